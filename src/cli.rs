@@ -1,0 +1,188 @@
+//! The `vrsm` command line: `render`, `scenes` and `compare`.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use crate::image_io::{read_linear, OutputFile};
+use crate::metrics;
+use crate::radial::{Integrator, Overflow};
+use crate::render::{render, Aov, Method, RenderSettings};
+use crate::scene::{builtin, validate_image_size, Scene, SceneDesc};
+
+#[derive(Parser, Debug)]
+#[command(name = "vrsm", version, about = "Volumetric Radial Shadow Maps: light shafts, three ways")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Renderer {
+    /// A GPU adapter when the GPU renderer is available, else the CPU renderer.
+    Auto,
+    Cpu,
+    Gpu,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// Built-in scene name (see `vrsm scenes`) or a scene TOML file.
+    #[arg(long, default_value = "paper", conflicts_with = "mesh")]
+    pub scene: String,
+    /// Render a mesh file (OBJ/PLY, optionally .gz) in the default set-up, scaled to fit the shaft.
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Method::Radial)]
+    pub method: Method,
+    /// Traditional: samples per ray; radial: texels per spoke.
+    #[arg(long, default_value_t = 256)]
+    pub steps: u32,
+    /// Shadow-map resolution N (N×N).
+    #[arg(long = "shadow-map", default_value_t = 1024)]
+    pub shadow_map: u32,
+    /// Radial: number of spokes.
+    #[arg(long, default_value_t = 1024)]
+    pub spokes: u32,
+    /// Radial: segment capacity per spoke.
+    #[arg(long = "max-segments", default_value_t = 32)]
+    pub max_segments: u32,
+    /// Radial: how lit segments become radiance.
+    #[arg(long, value_enum, default_value_t = Integrator::Exact)]
+    pub integrator: Integrator,
+    /// Radial: rays of spokes needing more than --max-segments are marched (`march`) or left dark past
+    /// the cap as in the paper (`drop`).
+    #[arg(long, value_enum, default_value_t = Overflow::March)]
+    pub overflow: Overflow,
+    /// Image size WIDTHxHEIGHT (default: the scene's, 1920x1080 for the built-ins).
+    #[arg(long)]
+    pub size: Option<String>,
+    #[arg(long, value_enum, default_value_t = Aov::Combined)]
+    pub aov: Aov,
+    #[arg(long, value_enum, default_value_t = Renderer::Auto)]
+    pub renderer: Renderer,
+    /// Exposure in stops for PNG output.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Output image: .png (tone-mapped sRGB), .exr or .pfm (linear float RGB).
+    #[arg(long, default_value = "vrsm.png")]
+    pub out: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render an image.
+    Render(Box<RenderArgs>),
+    /// List the built-in scenes, or print one as a scene file.
+    Scenes {
+        /// Print the named built-in scene as TOML (readable back with --scene FILE).
+        #[arg(long)]
+        dump: Option<String>,
+    },
+    /// Compare two linear images (EXR or PFM) of equal size: A is tested against reference B.
+    Compare {
+        a: PathBuf,
+        b: PathBuf,
+        /// Print one JSON object with psnr_db, mae, max_abs, flip_mean.
+        #[arg(long)]
+        json: bool,
+        /// Exposure (stops) of the display transform under which FLIP is computed.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+    },
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().with_context(|| format!("--size {s}: '{v}' is not a whole number"));
+    let (w, h) = (parse(w)?, parse(h)?);
+    validate_image_size(w, h).with_context(|| format!("--size {s}"))?;
+    Ok((w, h))
+}
+
+/// Resolves `--scene`: a built-in name, unless a file of that name exists, else a file path.
+pub fn load_scene(name: &str) -> Result<Scene> {
+    let path = Path::new(name);
+    if builtin::NAMES.contains(&name) && !path.is_file() {
+        return builtin::desc(name)?.build(Path::new("."));
+    }
+    if !path.exists() {
+        bail!("--scene {name}: no built-in scene or file of that name (built-ins: {})", builtin::NAMES.join(", "));
+    }
+    Ok(SceneDesc::load(path)?.1)
+}
+
+fn run_render(args: &RenderArgs) -> Result<()> {
+    let settings = RenderSettings {
+        method: args.method,
+        steps: args.steps,
+        shadow_map: args.shadow_map,
+        spokes: args.spokes,
+        max_segments: args.max_segments,
+        integrator: args.integrator,
+        overflow: args.overflow,
+        progress: std::io::stderr().is_terminal(),
+    };
+    settings.validate()?;
+    if !args.exposure.is_finite() {
+        bail!("--exposure {}: must be a finite number", args.exposure);
+    }
+    match args.renderer {
+        Renderer::Gpu => bail!("--renderer gpu: the GPU renderer is not available yet in this build; use --renderer cpu"),
+        Renderer::Auto => eprintln!("renderer: cpu (auto: this build has no GPU renderer yet)"),
+        Renderer::Cpu => {}
+    }
+    let size = args.size.as_deref().map(parse_size).transpose()?;
+    let mut scene = match &args.mesh {
+        Some(mesh) => {
+            if !mesh.is_file() {
+                bail!("--mesh {}: no such file", mesh.display());
+            }
+            builtin::with_mesh(mesh)?.build(Path::new("."))?
+        }
+        None => load_scene(&args.scene)?,
+    };
+    if let Some((w, h)) = size {
+        scene.camera.width = w;
+        scene.camera.height = h;
+    }
+    // Claim the output before rendering, so an unwritable path fails fast and nothing partial remains.
+    let out = OutputFile::create(&args.out)?;
+    let output = render(&scene, &settings)?;
+    out.commit(&output.image(args.aov), args.exposure)?;
+    println!("{} -> {}", output.stats.summary(), args.out.display());
+    Ok(())
+}
+
+fn run_compare(a: &Path, b: &Path, json: bool, exposure: f32) -> Result<()> {
+    let (ia, ib) = (read_linear(a)?, read_linear(b)?);
+    let c = metrics::compare(&ia, &ib, exposure).with_context(|| format!("comparing {} with {}", a.display(), b.display()))?;
+    if json {
+        println!("{}", serde_json::to_string(&c)?);
+    } else {
+        println!("PSNR {:.2} dB  MAE {:.6}  max |diff| {:.6}  FLIP mean {:.5}", c.psnr_db, c.mae, c.max_abs, c.flip_mean);
+    }
+    Ok(())
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(args) => run_render(&args),
+        Command::Scenes { dump: None } => {
+            for name in builtin::NAMES {
+                println!("{name:10} {}", builtin::summary(name));
+            }
+            Ok(())
+        }
+        Command::Scenes { dump: Some(name) } => {
+            print!("{}", builtin::desc(&name)?.to_toml());
+            Ok(())
+        }
+        Command::Compare { a, b, json, exposure } => run_compare(&a, &b, json, exposure),
+    }
+}

@@ -1,0 +1,173 @@
+//! The reference method: ground truth with exact geometric visibility.
+//!
+//! A point `x` is shadowed by triangle `ABC` iff the segment from the light `L` to `x` crosses it, i.e. iff
+//! `x` lies in the triangle's shadow volume: inside the three planes through `L` and its edges and beyond
+//! its own plane. That is an intersection of four half-spaces, so along a camera ray it is one interval,
+//! found exactly by clipping. The union of these intervals over all triangles is the ray's shadowed set;
+//! its complement within the frustum-clipped interval is integrated exactly ([`inscatter_interval`]).
+//! Only triangles touching the ray's epipolar triangle `(L, x(t_min), x(t_max))` can contribute, which a BVH
+//! query finds. Surfaces use exact shadow rays.
+
+use glam::{DVec3, Vec3};
+
+use crate::bvh::{Bvh, Triangle};
+use crate::geometry::{LightFrame, PrimaryRay};
+use crate::medium::{inscatter_interval, Medium};
+
+/// Samples per ray in the rare case that the epipolar plane is undefined (a ray through the light).
+const SAMPLES_ON_LIGHT_LINE: u32 = 4096;
+
+/// The interval of `t` in `[t_min, t_max]` where `eye + t dir` is in `tri`'s shadow volume.
+pub fn shadow_interval(light: DVec3, eye: DVec3, dir: DVec3, tri: &Triangle, t_min: f64, t_max: f64) -> Option<(f64, f64)> {
+    let v = tri.v.map(|p| p.as_dvec3());
+    let mut bounds: [(f64, f64); 4] = [(0.0, 0.0); 4];
+    for e in 0..3 {
+        let (p, q, r) = (v[e], v[(e + 1) % 3], v[(e + 2) % 3]);
+        let n = (p - light).cross(q - light);
+        let s = n.dot(r - light).signum();
+        if s == 0.0 {
+            return None; // the triangle is edge-on to the light: no shadow volume
+        }
+        bounds[e] = (s * n.dot(eye - light), s * n.dot(dir));
+    }
+    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    let side = n.dot(light - v[0]);
+    if side == 0.0 {
+        return None;
+    }
+    let s = -side.signum();
+    bounds[3] = (s * n.dot(eye - v[0]), s * n.dot(dir));
+    let (mut lo, mut hi) = (t_min, t_max);
+    for (a, b) in bounds {
+        if b == 0.0 {
+            if a < 0.0 {
+                return None;
+            }
+        } else if b > 0.0 {
+            lo = lo.max(-a / b);
+        } else {
+            hi = hi.min(-a / b);
+        }
+    }
+    (lo < hi).then_some((lo, hi))
+}
+
+/// The lit sub-intervals of `[t_min, t_max]` along `eye + t dir`, exactly.
+pub fn lit_intervals(bvh: &Bvh, light: Vec3, eye: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Vec<(f32, f32)> {
+    let (l, e, d) = (light.as_dvec3(), eye.as_dvec3(), dir.as_dvec3());
+    let (t0, t1) = (t_min as f64, t_max as f64);
+    let normal = d.cross(l - e);
+    if normal.length() < 1e-9 * (l - e).length().max(1e-9) {
+        return sampled_lit_intervals(bvh, light, eye, dir, t_min, t_max);
+    }
+    let (a, b) = (e + t0 * d, e + t1 * d);
+    let lo = l.min(a).min(b).as_vec3() - Vec3::splat(1e-4);
+    let hi = l.max(a).max(b).as_vec3() + Vec3::splat(1e-4);
+    let n = normal.normalize().as_vec3();
+    let mut shadows: Vec<(f64, f64)> = Vec::new();
+    bvh.for_each_near_plane(n, n.dot(light), lo, hi, |tri| {
+        if let Some(iv) = shadow_interval(l, e, d, tri, t0, t1) {
+            shadows.push(iv);
+        }
+    });
+    complement(shadows, t0, t1)
+}
+
+/// Lit intervals when every point of the ray lies on one light ray's line: sampled, with each change of
+/// visibility placed at the midpoint between samples.
+fn sampled_lit_intervals(bvh: &Bvh, light: Vec3, eye: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Vec<(f32, f32)> {
+    let n = SAMPLES_ON_LIGHT_LINE;
+    let dt = (t_max - t_min) / n as f32;
+    let mut shadows = Vec::new();
+    for k in 0..n {
+        let t = t_min + (k as f32 + 0.5) * dt;
+        let x = eye + t * dir;
+        let to_light = light - x;
+        let dist = to_light.length();
+        if dist > 0.0 && bvh.any_hit(x, to_light / dist, 1e-5, dist) {
+            shadows.push(((t - 0.5 * dt) as f64, (t + 0.5 * dt) as f64));
+        }
+    }
+    complement(shadows, t_min as f64, t_max as f64)
+}
+
+/// `[t0, t1]` minus the union of `shadows`.
+fn complement(mut shadows: Vec<(f64, f64)>, t0: f64, t1: f64) -> Vec<(f32, f32)> {
+    shadows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut lit = Vec::new();
+    let mut cursor = t0;
+    for (a, b) in shadows {
+        if a > cursor {
+            lit.push((cursor as f32, a as f32));
+        }
+        cursor = cursor.max(b);
+    }
+    if cursor < t1 {
+        lit.push((cursor as f32, t1 as f32));
+    }
+    lit
+}
+
+/// In-scatter per unit intensity along `ray` with exact visibility; also returns the number of lit
+/// intervals.
+pub fn inscatter(bvh: &Bvh, light: &LightFrame, medium: &Medium, ray: &PrimaryRay) -> (f32, u32) {
+    let Some((t_min, t_max)) = ray.interval else { return (0.0, 0) };
+    let lit = lit_intervals(bvh, light.position, ray.origin, ray.dir, t_min, t_max);
+    let value = lit.iter().map(|&(a, b)| inscatter_interval(medium, &ray.light, a, b)).sum();
+    (value, lit.len() as u32)
+}
+
+/// Exact light visibility of a surface point with unit normal `normal` facing the light side.
+pub fn surface_visible(bvh: &Bvh, light: &LightFrame, point: Vec3, normal: Vec3) -> bool {
+    if !light.contains(point) {
+        return false;
+    }
+    let eps = 1e-4 * (1.0 + point.abs().max_element());
+    let origin = point + normal * eps;
+    let to_light = light.position - origin;
+    let dist = to_light.length();
+    !bvh.any_hit(origin, to_light / dist, 0.0, dist)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    #[test]
+    fn shadow_intervals_agree_with_shadow_rays() {
+        let mut rng = SplitMix64::new(17);
+        let light = Vec3::new(0.0, 6.0, 0.0);
+        let tris: Vec<Triangle> = (0..40)
+            .map(|i| {
+                let c = Vec3::new(rng.range(-2.0, 2.0), rng.range(2.0, 4.0), rng.range(-2.0, 2.0));
+                Triangle { v: [c, c + rng.unit_vector(), c + rng.unit_vector()], mesh: i }
+            })
+            .collect();
+        let bvh = Bvh::new(tris);
+        for _ in 0..200 {
+            let eye = Vec3::new(rng.range(-6.0, 6.0), rng.range(-1.0, 1.0), 8.0);
+            let dir = (Vec3::new(rng.range(-2.0, 2.0), rng.range(0.0, 3.0), 0.0) - eye).normalize();
+            let lit = lit_intervals(&bvh, light, eye, dir, 0.0, 16.0);
+            for k in 0..400 {
+                let t = (k as f32 + 0.5) * 16.0 / 400.0;
+                let near_edge = lit.iter().any(|&(a, b)| (t - a).abs() < 1e-3 || (t - b).abs() < 1e-3);
+                if near_edge {
+                    continue;
+                }
+                let x = eye + t * dir;
+                let to_light = light - x;
+                let shadowed = bvh.any_hit(x, to_light.normalize(), 0.0, to_light.length());
+                let in_lit = lit.iter().any(|&(a, b)| t > a && t < b);
+                assert_eq!(in_lit, !shadowed, "t={t} lit={lit:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn complement_merges_overlaps() {
+        let lit = complement(vec![(2.0, 3.0), (1.0, 2.5), (5.0, 6.0)], 0.0, 10.0);
+        assert_eq!(lit, vec![(0.0, 1.0), (3.0, 5.0), (6.0, 10.0)]);
+        assert!(complement(vec![(-1.0, 11.0)], 0.0, 10.0).is_empty());
+    }
+}

@@ -1,0 +1,289 @@
+//! Triangle meshes from OBJ and PLY files (ASCII or binary PLY; either optionally gzipped).
+//!
+//! Every loader returns an [`IndexedMesh`] that has been checked: finite coordinates, indices in range, at
+//! least one non-degenerate triangle. Malformed input of any kind is an error naming the file, never a panic.
+
+use std::collections::HashMap;
+use std::io::{BufReader, Cursor, Read};
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Context, Result};
+use glam::Vec3;
+use ply_rs::parser::Parser;
+use ply_rs::ply::{DefaultElement, Property, PropertyAccess};
+
+/// Largest vertex or face count accepted from a file header (keeps a corrupt count from exhausting memory).
+pub const MAX_ELEMENTS: usize = 20_000_000;
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct IndexedMesh {
+    pub positions: Vec<Vec3>,
+    pub faces: Vec<[u32; 3]>,
+}
+
+impl IndexedMesh {
+    /// Welds a triangle soup by exact vertex position.
+    pub fn from_triangles(tris: &[[Vec3; 3]]) -> Self {
+        let mut index: HashMap<[u32; 3], u32> = HashMap::new();
+        let mut mesh = IndexedMesh::default();
+        for t in tris {
+            let face = t.map(|v| {
+                *index.entry(v.to_array().map(f32::to_bits)).or_insert_with(|| {
+                    mesh.positions.push(v);
+                    mesh.positions.len() as u32 - 1
+                })
+            });
+            mesh.faces.push(face);
+        }
+        mesh
+    }
+
+    /// Closed and consistently oriented: every edge is used exactly twice, once in each direction.
+    pub fn is_closed(&self) -> bool {
+        let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(self.faces.len() * 3);
+        for f in &self.faces {
+            for (a, b) in [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])] {
+                *directed.entry((a, b)).or_default() += 1;
+            }
+        }
+        !directed.is_empty() && directed.iter().all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1))
+    }
+
+    /// The non-degenerate triangles as vertex triples.
+    pub fn triangles(&self) -> Vec<[Vec3; 3]> {
+        self.faces
+            .iter()
+            .map(|f| f.map(|i| self.positions[i as usize]))
+            .filter(|t| (t[1] - t[0]).cross(t[2] - t[0]).length_squared() > 0.0)
+            .collect()
+    }
+
+    fn check(self, origin: &str) -> Result<Self> {
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            bail!("{origin}: vertex {i} has a non-finite coordinate {}", self.positions[i]);
+        }
+        let n = self.positions.len() as u32;
+        if let Some(i) = self.faces.iter().position(|f| f.iter().any(|&v| v >= n)) {
+            bail!("{origin}: face {i} refers to vertex {:?}, but the file has {n} vertices", self.faces[i]);
+        }
+        if self.triangles().is_empty() {
+            bail!("{origin}: the mesh has no triangles with non-zero area");
+        }
+        Ok(self)
+    }
+}
+
+/// Loads an OBJ or PLY mesh, gzipped or not (chosen by extension: `.obj`, `.ply`, optionally `.gz`).
+pub fn load_mesh(path: &Path) -> Result<IndexedMesh> {
+    let origin = path.display().to_string();
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read mesh file {origin}"))?;
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_ascii_lowercase();
+    let stem = name.strip_suffix(".gz").unwrap_or(&name);
+    let data = if bytes.starts_with(&[0x1f, 0x8b]) {
+        let mut out = Vec::new();
+        flate2::read::GzDecoder::new(&bytes[..])
+            .read_to_end(&mut out)
+            .with_context(|| format!("{origin}: corrupt gzip data"))?;
+        out
+    } else {
+        bytes
+    };
+    if stem.ends_with(".obj") {
+        parse_obj(&data, &origin)
+    } else if stem.ends_with(".ply") {
+        parse_ply(&data, &origin)
+    } else {
+        bail!("{origin}: unknown mesh format (expected .obj, .ply, .obj.gz or .ply.gz)")
+    }
+}
+
+pub fn parse_obj(data: &[u8], origin: &str) -> Result<IndexedMesh> {
+    let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+    let (models, _) = tobj::load_obj_buf(&mut BufReader::new(Cursor::new(data)), &options, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| anyhow!("{origin}: malformed OBJ: {e}"))?;
+    let mut mesh = IndexedMesh::default();
+    for model in models {
+        let m = model.mesh;
+        if m.positions.len() % 3 != 0 || m.indices.len() % 3 != 0 {
+            bail!("{origin}: malformed OBJ: incomplete vertex or face data");
+        }
+        let base = mesh.positions.len() as u32;
+        mesh.positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
+        mesh.faces.extend(m.indices.chunks_exact(3).map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+    }
+    mesh.check(origin)
+}
+
+#[derive(Default)]
+struct PlyVertex(Vec3);
+
+impl PropertyAccess for PlyVertex {
+    fn new() -> Self {
+        Self::default()
+    }
+    fn set_property(&mut self, name: String, property: Property) {
+        let axis = match name.as_str() {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => return,
+        };
+        self.0[axis] = match property {
+            Property::Float(v) => v,
+            Property::Double(v) => v as f32,
+            Property::Int(v) => v as f32,
+            Property::UInt(v) => v as f32,
+            Property::Short(v) => v as f32,
+            Property::UShort(v) => v as f32,
+            Property::Char(v) => v as f32,
+            Property::UChar(v) => v as f32,
+            _ => f32::NAN,
+        };
+    }
+}
+
+#[derive(Default)]
+struct PlyFace(Vec<i64>);
+
+impl PropertyAccess for PlyFace {
+    fn new() -> Self {
+        Self::default()
+    }
+    fn set_property(&mut self, name: String, property: Property) {
+        if name != "vertex_indices" && name != "vertex_index" {
+            return;
+        }
+        self.0 = match property {
+            Property::ListInt(v) => v.into_iter().map(i64::from).collect(),
+            Property::ListUInt(v) => v.into_iter().map(i64::from).collect(),
+            Property::ListShort(v) => v.into_iter().map(i64::from).collect(),
+            Property::ListUShort(v) => v.into_iter().map(i64::from).collect(),
+            Property::ListChar(v) => v.into_iter().map(i64::from).collect(),
+            Property::ListUChar(v) => v.into_iter().map(i64::from).collect(),
+            _ => vec![-1],
+        };
+    }
+}
+
+pub fn parse_ply(data: &[u8], origin: &str) -> Result<IndexedMesh> {
+    // ply-rs panics on some malformed payloads; turn that into an error.
+    let parsed = std::panic::catch_unwind(|| parse_ply_inner(data, origin));
+    match parsed {
+        Ok(result) => result,
+        Err(_) => bail!("{origin}: malformed PLY (the parser rejected the data)"),
+    }
+}
+
+fn parse_ply_inner(data: &[u8], origin: &str) -> Result<IndexedMesh> {
+    let mut reader = BufReader::new(Cursor::new(data));
+    let vertex_parser = Parser::<PlyVertex>::new();
+    let face_parser = Parser::<PlyFace>::new();
+    let other_parser = Parser::<DefaultElement>::new();
+    let header = vertex_parser.read_header(&mut reader).map_err(|e| anyhow!("{origin}: malformed PLY header: {e}"))?;
+    let mut vertices = None;
+    let mut faces = None;
+    for (_, element) in &header.elements {
+        if element.count > MAX_ELEMENTS {
+            bail!("{origin}: PLY element '{}' declares {} entries (limit {MAX_ELEMENTS})", element.name, element.count);
+        }
+        let err = |e: std::io::Error| anyhow!("{origin}: malformed PLY data in element '{}': {e}", element.name);
+        match element.name.as_str() {
+            "vertex" => vertices = Some(vertex_parser.read_payload_for_element(&mut reader, element, &header).map_err(err)?),
+            "face" => faces = Some(face_parser.read_payload_for_element(&mut reader, element, &header).map_err(err)?),
+            _ => {
+                other_parser.read_payload_for_element(&mut reader, element, &header).map_err(err)?;
+            }
+        }
+    }
+    let vertices = vertices.ok_or_else(|| anyhow!("{origin}: PLY file has no 'vertex' element"))?;
+    let faces = faces.ok_or_else(|| anyhow!("{origin}: PLY file has no 'face' element"))?;
+    let mut mesh = IndexedMesh { positions: vertices.into_iter().map(|v| v.0).collect(), faces: Vec::new() };
+    let n = mesh.positions.len() as i64;
+    for (i, face) in faces.iter().enumerate() {
+        if face.0.len() < 3 || face.0.iter().any(|&v| v < 0 || v >= n) {
+            bail!("{origin}: face {i} has invalid vertex indices {:?} ({} vertices)", face.0, n);
+        }
+        // Fan-triangulate polygons.
+        for k in 1..face.0.len() - 1 {
+            mesh.faces.push([face.0[0] as u32, face.0[k] as u32, face.0[k + 1] as u32]);
+        }
+    }
+    mesh.check(origin)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TETRA_PLY: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+
+    #[test]
+    fn ascii_ply_tetrahedron_is_closed() {
+        let m = parse_ply(TETRA_PLY.as_bytes(), "t.ply").unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.faces.len(), 4);
+        assert!(m.is_closed());
+    }
+
+    #[test]
+    fn binary_ply_and_gzip_load() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut bin = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
+        for v in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+            for c in v {
+                bin.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        bin.push(3);
+        for i in [0u32, 1, 2] {
+            bin.extend_from_slice(&i.to_le_bytes());
+        }
+        let path = dir.path().join("tri.ply");
+        std::fs::write(&path, &bin).unwrap();
+        let m = load_mesh(&path).unwrap();
+        assert_eq!(m.faces, vec![[0, 1, 2]]);
+        assert!(!m.is_closed());
+        let gz_path = dir.path().join("tet.ply.gz");
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        std::io::Write::write_all(&mut enc, TETRA_PLY.as_bytes()).unwrap();
+        std::fs::write(&gz_path, enc.finish().unwrap()).unwrap();
+        assert_eq!(load_mesh(&gz_path).unwrap().faces.len(), 4);
+    }
+
+    #[test]
+    fn obj_quads_are_triangulated() {
+        let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+        let m = parse_obj(obj.as_bytes(), "q.obj").unwrap();
+        assert_eq!(m.faces.len(), 2);
+    }
+
+    #[test]
+    fn malformed_meshes_are_errors_not_panics() {
+        let cases: Vec<(&str, Vec<u8>)> = vec![
+            ("empty.ply", vec![]),
+            ("garbage.ply", b"\x00\x01garbage\xff".to_vec()),
+            ("truncated.ply", TETRA_PLY.as_bytes()[..TETRA_PLY.len() - 20].to_vec()),
+            ("huge.ply", TETRA_PLY.replace("element vertex 4", "element vertex 99999999999").into_bytes()),
+            ("badindex.ply", TETRA_PLY.replace("3 1 2 3", "3 1 2 9").into_bytes()),
+            ("nan.ply", TETRA_PLY.replace("0 0 1\n", "0 nan 1\n").into_bytes()),
+            ("degenerate.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n".to_vec()),
+            ("badindex.obj", b"v 0 0 0\nv 1 0 0\nf 1 2 7\n".to_vec()),
+            ("nan.obj", b"v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n".to_vec()),
+            ("empty.obj", b"".to_vec()),
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        for (name, data) in cases {
+            let path = dir.path().join(name);
+            std::fs::write(&path, &data).unwrap();
+            let e = load_mesh(&path).expect_err(name);
+            assert!(format!("{e:#}").contains(name), "{name}: {e:#}");
+        }
+        let e = load_mesh(&dir.path().join("missing.ply")).unwrap_err();
+        assert!(format!("{e:#}").contains("cannot read mesh file"));
+        std::fs::write(dir.path().join("x.stl"), b"solid").unwrap();
+        assert!(format!("{:#}", load_mesh(&dir.path().join("x.stl")).unwrap_err()).contains("unknown mesh format"));
+    }
+}
