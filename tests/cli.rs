@@ -1,0 +1,168 @@
+//! The command line: defaults, round trips, and every kind of bad input (message, non-zero exit, no
+//! output file, no panic).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn vrsm(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vrsm")).args(args).current_dir(dir).output().expect("run vrsm")
+}
+
+fn text(out: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+}
+
+/// Asserts failure with a message containing `needle`, no panic, and an empty output directory apart from
+/// the files listed in `keep`.
+fn assert_rejected(dir: &Path, args: &[&str], needle: &str, keep: &[&str]) {
+    let out = vrsm(dir, args);
+    let msg = text(&out);
+    assert!(!out.status.success(), "{args:?} should fail:\n{msg}");
+    assert!(msg.contains(needle), "{args:?}: message should mention '{needle}':\n{msg}");
+    assert!(!msg.contains("panicked"), "{args:?} panicked:\n{msg}");
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !keep.contains(&n.as_str()))
+        .collect();
+    assert!(left.is_empty(), "{args:?} left files behind: {left:?}");
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+#[test]
+fn default_render_writes_vrsm_png_with_summary() {
+    let dir = tmp();
+    let out = vrsm(dir.path(), &["render"]);
+    let msg = text(&out);
+    assert!(out.status.success(), "{msg}");
+    assert!(msg.contains("radial 1920x1080") && msg.contains("segments per spoke"), "{msg}");
+    let png = image::open(dir.path().join("vrsm.png")).expect("vrsm.png").to_rgb8();
+    assert_eq!(png.dimensions(), (1920, 1080));
+    let distinct: std::collections::HashSet<_> = png.pixels().map(|p| p.0).collect();
+    assert!(distinct.len() > 100, "the image should not be flat");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only vrsm.png is written");
+}
+
+#[test]
+fn dumped_scene_renders_identically() {
+    let dir = tmp();
+    let dump = vrsm(dir.path(), &["scenes", "--dump", "paper"]);
+    assert!(dump.status.success());
+    std::fs::write(dir.path().join("paper.toml"), &dump.stdout).unwrap();
+    let a = vrsm(dir.path(), &["render", "--size", "96x54", "--out", "a.pfm"]);
+    let b = vrsm(dir.path(), &["render", "--scene", "paper.toml", "--size", "96x54", "--out", "b.pfm"]);
+    assert!(a.status.success() && b.status.success(), "{}{}", text(&a), text(&b));
+    assert_eq!(std::fs::read(dir.path().join("a.pfm")).unwrap(), std::fs::read(dir.path().join("b.pfm")).unwrap());
+    let list = text(&vrsm(dir.path(), &["scenes"]));
+    assert!(list.contains("paper") && list.contains("dragon"));
+}
+
+#[test]
+fn compare_prints_json_metrics() {
+    let dir = tmp();
+    for (name, method) in [("r.exr", "radial"), ("t.exr", "traditional")] {
+        let out = vrsm(dir.path(), &["render", "--size", "64x36", "--aov", "inscatter", "--method", method, "--out", name]);
+        assert!(out.status.success(), "{}", text(&out));
+    }
+    let out = vrsm(dir.path(), &["compare", "r.exr", "t.exr", "--json"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    for key in ["psnr_db", "mae", "max_abs", "flip_mean"] {
+        assert!(v[key].is_number(), "{key} missing in {v}");
+    }
+    assert!(v["psnr_db"].as_f64().unwrap() > 20.0);
+    let out = vrsm(dir.path(), &["render", "--size", "32x18", "--out", "small.exr"]);
+    assert!(out.status.success());
+    let out = vrsm(dir.path(), &["compare", "r.exr", "small.exr"]);
+    assert!(!out.status.success() && text(&out).contains("differ in size"));
+    let out = vrsm(dir.path(), &["compare", "r.exr", "missing.exr"]);
+    assert!(!out.status.success() && text(&out).contains("missing.exr"));
+}
+
+#[test]
+fn bad_command_line_values_are_rejected() {
+    let dir = tmp();
+    let d = dir.path();
+    let r = |extra: &[&str]| {
+        let mut v = vec!["render", "--out", "x.png"];
+        if !extra.contains(&"--size") {
+            v.extend(["--size", "32x18"]);
+        }
+        v.extend_from_slice(extra);
+        v.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (r(&["--size", "0x10"]), "at least 1"),
+        (r(&["--size", "100000x100000"]), "too large"),
+        (r(&["--size", "wide"]), "WIDTHxHEIGHT"),
+        (r(&["--size", "12x-3"]), "not a whole number"),
+        (r(&["--steps", "0"]), "--steps"),
+        (r(&["--steps", "9999999"]), "--steps"),
+        (r(&["--spokes", "0"]), "--spokes"),
+        (r(&["--shadow-map", "100000"]), "--shadow-map"),
+        (r(&["--max-segments", "0"]), "--max-segments"),
+        (r(&["--steps=-4"]), "--steps"),
+        (r(&["--exposure", "NaN"]), "--exposure"),
+        (r(&["--scene", "nosuch"]), "no built-in scene or file"),
+        (r(&["--renderer", "gpu"]), "not available"),
+        (r(&["--mesh", "missing.obj"]), "missing.obj"),
+        (r(&["--spokes", "65536", "--steps", "65536"]), "radial texels"),
+    ];
+    for (args, needle) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        assert_rejected(d, &args, needle, &[]);
+    }
+}
+
+#[test]
+fn unwritable_outputs_are_rejected_before_rendering() {
+    let dir = tmp();
+    let d = dir.path();
+    assert_rejected(d, &["render", "--size", "8x8", "--out", "no/such/dir/x.png"], "cannot write output", &[]);
+    assert_rejected(d, &["render", "--size", "8x8", "--out", "x.bmp"], "unsupported image format", &[]);
+    std::fs::create_dir(d.join("adir.png")).unwrap();
+    assert_rejected(d, &["render", "--size", "8x8", "--out", "adir.png"], "directory", &["adir.png"]);
+}
+
+#[test]
+fn bad_scene_and_mesh_files_are_rejected() {
+    let dir = tmp();
+    let d = dir.path();
+    let good = String::from_utf8(vrsm(d, &["scenes", "--dump", "paper"]).stdout).unwrap();
+    let files: Vec<(&str, String, &str)> = vec![
+        ("syntax.toml", "[camera\nposition = [1,2".to_string(), "syntax.toml"),
+        ("unknown.toml", good.replacen("fov_y_deg", "fov", 1), "unknown field"),
+        ("fov.toml", good.replacen("fov_y_deg = 50.0", "fov_y_deg = 0.0", 1), "camera.fov_y_deg"),
+        ("nearfar.toml", good.replacen("near = 0.5", "near = 40.0", 1), "light.far"),
+        ("nan.toml", good.replacen("sigma_s = 0.06", "sigma_s = nan", 1), "medium.sigma_s"),
+        ("size.toml", good.replacen("width = 1920", "width = 0", 1), "at least 1"),
+        ("up.toml", good.replacen("up = [0.0, 1.0, 0.0]", "up = [0.0, 0.0, 0.0]", 1), "camera.up"),
+        ("mesh.toml", format!("{good}\n[[mesh]]\nshape = \"file\"\npath = \"broken.ply\"\n"), "broken.ply"),
+        ("missing.toml", format!("{good}\n[[mesh]]\nshape = \"file\"\npath = \"nothere.obj\"\n"), "nothere.obj"),
+    ];
+    std::fs::write(d.join("broken.ply"), b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n").unwrap();
+    std::fs::write(d.join("garbage.obj"), b"v 1 2\nf 1 2 3\n").unwrap();
+    let mut keep: Vec<&str> = files.iter().map(|f| f.0).collect();
+    keep.extend(["broken.ply", "garbage.obj"]);
+    for (name, body, _) in &files {
+        std::fs::write(d.join(name), body).unwrap();
+    }
+    for (name, _, needle) in &files {
+        assert_rejected(d, &["render", "--scene", name, "--size", "8x8", "--out", "x.exr"], needle, &keep);
+    }
+    assert_rejected(d, &["render", "--mesh", "broken.ply", "--size", "8x8"], "broken.ply", &keep);
+    assert_rejected(d, &["render", "--mesh", "garbage.obj", "--size", "8x8"], "garbage.obj", &keep);
+}
+
+#[test]
+fn user_mesh_renders_in_the_default_setup() {
+    let dir = tmp();
+    let obj = "v -1 0 -1\nv 1 0 -1\nv 0 0 1\nv 0 2 0\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n";
+    std::fs::write(dir.path().join("tet.obj"), obj).unwrap();
+    let out = vrsm(dir.path(), &["render", "--mesh", "tet.obj", "--size", "64x36", "--out", "tet.png"]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(PathBuf::from(dir.path().join("tet.png")).is_file());
+}

@@ -1,0 +1,133 @@
+//! End-to-end checks of the three methods on the CPU renderer.
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+use vrsm::geometry::{CameraFrame, LightFrame};
+use vrsm::image_io::Image;
+use vrsm::metrics::psnr;
+use vrsm::render::{render, Aov, Method, RenderSettings};
+use vrsm::scene::{builtin, Scene};
+
+fn paper_small() -> Scene {
+    let mut scene = builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    scene
+}
+
+fn inscatter(scene: &Scene, method: Method, steps: u32) -> Image {
+    let settings = RenderSettings { method, steps, ..RenderSettings::default() };
+    render(scene, &settings).expect("render").image(Aov::Inscatter)
+}
+
+fn mse(a: &Image, b: &Image) -> f64 {
+    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum::<f64>() / a.pixels.len() as f64
+}
+
+fn mean(a: &Image) -> f64 {
+    a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
+}
+
+#[test]
+fn radial_matches_reference_and_traditional_converges() {
+    let scene = paper_small();
+    let reference = inscatter(&scene, Method::Reference, 256);
+    assert!(mean(&reference) > 0.0, "the paper scene must show in-scatter");
+    let radial = inscatter(&scene, Method::Radial, 256);
+    let p = psnr(&radial, &reference).unwrap();
+    assert!(p >= 35.0, "radial vs reference PSNR {p:.2} dB");
+    // PSNR against the peak is dominated by the glow near the light; also bound the mean error.
+    let mae = radial.pixels.iter().zip(&reference.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+        / radial.pixels.len() as f64;
+    assert!(mae <= 0.02 * mean(&reference), "radial MAE {mae} vs mean {}", mean(&reference));
+
+    let errors: Vec<f64> = [64, 256, 1024].iter().map(|&s| mse(&inscatter(&scene, Method::Traditional, s), &reference)).collect();
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "traditional error must shrink with steps: {errors:?}");
+}
+
+/// No occluders, no absorption, isotropic phase, thin medium: the in-scatter of a ray is
+/// `σ_s I (φ1 - φ0) / (4π h)` over the part of the ray inside the light frustum.
+#[test]
+fn unoccluded_ray_matches_closed_form_in_every_method() {
+    let mut scene = paper_small();
+    scene.meshes.clear();
+    scene.medium = vrsm::medium::Medium { sigma_s: 1e-6, sigma_a: 0.0, g: 0.0 };
+    scene.camera.width = 64;
+    scene.camera.height = 36;
+    let camera = CameraFrame::new(&scene.camera);
+    let light = LightFrame::new(&scene.light);
+    let outputs: Vec<(Method, Image)> = [(Method::Reference, 256), (Method::Radial, 256), (Method::Traditional, 4096)]
+        .iter()
+        .map(|&(m, s)| (m, inscatter(&scene, m, s)))
+        .collect();
+    let mut checked = 0;
+    for py in (0..36).step_by(5) {
+        for px in (0..64).step_by(5) {
+            let d = camera.pixel_ray(px, py);
+            // The frustum interval by bisection on membership, independent of the clipping code.
+            let inside = |t: f32| light.contains(camera.position + t * d);
+            let samples: Vec<f32> = (0..20000).map(|i| i as f32 * scene.camera.far / 20000.0).collect();
+            let Some(first) = samples.iter().position(|&t| inside(t)) else { continue };
+            let last = samples.iter().rposition(|&t| inside(t)).unwrap();
+            let refine = |mut lo: f32, mut hi: f32, lo_inside: bool| {
+                for _ in 0..40 {
+                    let mid = 0.5 * (lo + hi);
+                    if inside(mid) == lo_inside { lo = mid } else { hi = mid }
+                }
+                0.5 * (lo + hi)
+            };
+            let t0 = if first == 0 { 0.0 } else { refine(samples[first - 1], samples[first], false) };
+            let t1 = if last + 1 == samples.len() { scene.camera.far } else { refine(samples[last], samples[last + 1], true) };
+            let to_light = light.position - camera.position;
+            let t_c = to_light.dot(d);
+            let h = (to_light - t_c * d).length();
+            let phi = |t: f32| ((t - t_c) / h).atan();
+            let closed = scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.light.intensity;
+            for (method, image) in &outputs {
+                let got = image.get(px, py);
+                let tol = if *method == Method::Traditional { 2e-2 } else { 1e-3 };
+                assert!(
+                    (got - closed).abs().max_element() <= tol * closed.max_element(),
+                    "{method:?} pixel {px},{py}: {got} vs closed form {closed}"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "the view must cross the light frustum ({checked} pixels checked)");
+}
+
+#[test]
+fn camera_in_the_light_plane_falls_back_and_says_so() {
+    let mut scene = paper_small();
+    let l = &scene.light;
+    let forward = (l.target - l.position).normalize();
+    let side = forward.cross(Vec3::Y).normalize();
+    scene.camera.position = l.position + side * 4.0;
+    scene.camera.target = l.target;
+    let out = render(&scene, &RenderSettings::default()).unwrap();
+    assert_eq!(out.stats.method, Method::Traditional);
+    assert!(out.stats.fallback.as_deref().unwrap_or_default().contains("light's plane"));
+    assert!(out.stats.summary().contains("FALLBACK"));
+    assert!(out.image(Aov::Combined).pixels.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn paper_integrator_and_drop_overflow_render_finite_images() {
+    let scene = paper_small();
+    let settings = RenderSettings {
+        integrator: vrsm::radial::Integrator::Paper,
+        overflow: vrsm::radial::Overflow::Drop,
+        max_segments: 4,
+        ..RenderSettings::default()
+    };
+    let out = render(&scene, &settings).unwrap();
+    let seg = out.stats.segments.clone().unwrap();
+    assert!(seg.capped_spokes > 0 && seg.fallback_pixels == 0, "{seg:?}");
+    let image = out.image(Aov::Inscatter);
+    assert!(image.pixels.iter().all(|p| p.is_finite()) && mean(&image) > 0.0);
+    // With marching on overflow the same cap gives the uncapped answer where the spoke overflowed.
+    let marched = render(&scene, &RenderSettings { max_segments: 4, ..RenderSettings::default() }).unwrap();
+    assert!(marched.stats.segments.unwrap().fallback_pixels > 0);
+}
