@@ -555,3 +555,17 @@ mod tests {
         assert!(e.contains("x.toml"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod example_file {
+    use super::*;
+
+    #[test]
+    fn example_scene_file_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");
+        let (desc, scene) = SceneDesc::load(&path).expect("scenes/example.toml is valid");
+        assert_eq!(scene.meshes.len(), 4);
+        assert_eq!((desc.camera.width, desc.camera.height), (1280, 720));
+        assert!(!scene.meshes[1].triangles.is_empty() && scene.meshes.iter().all(|m| m.closed));
+    }
+}
