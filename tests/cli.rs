@@ -166,3 +166,17 @@ fn user_mesh_renders_in_the_default_setup() {
     assert!(out.status.success(), "{}", text(&out));
     assert!(PathBuf::from(dir.path().join("tet.png")).is_file());
 }
+
+#[test]
+fn missing_dragon_model_names_the_fetch_script() {
+    let dir = tmp();
+    let out = Command::new(env!("CARGO_BIN_EXE_vrsm"))
+        .args(["render", "--scene", "dragon", "--size", "8x8", "--out", "d.png"])
+        .env("VRSM_ASSETS", dir.path().join("empty"))
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(text(&out).contains("scripts/fetch-dragon.sh"), "{}", text(&out));
+    assert!(!dir.path().join("d.png").exists());
+}

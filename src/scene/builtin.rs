@@ -105,9 +105,9 @@ pub fn desc(name: &str) -> Result<SceneDesc> {
             ground(),
             MeshDesc {
                 path: Some(DRAGON_MODEL.to_string()),
-                fit: Some(3.0),
-                position: [0.0, 0.0, 0.3],
-                rotation_deg: [0.0, -60.0, 0.0],
+                fit: Some(4.0),
+                position: [-0.5, 0.0, 0.8],
+                rotation_deg: [0.0, 200.0, 0.0],
                 albedo: [0.8, 0.75, 0.6],
                 ..mesh(Shape::File, "dragon")
             },
