@@ -21,7 +21,7 @@ pub struct Cli {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Renderer {
-    /// A GPU adapter when the GPU renderer is available, else the CPU renderer.
+    /// A GPU adapter when there is one (software adapters such as lavapipe included), else the CPU.
     Auto,
     Cpu,
     Gpu,
@@ -63,6 +63,9 @@ pub struct RenderArgs {
     pub aov: Aov,
     #[arg(long, value_enum, default_value_t = Renderer::Auto)]
     pub renderer: Renderer,
+    /// Print per-pass times (GPU timestamps where supported, wall clock otherwise).
+    #[arg(long)]
+    pub timings: bool,
     /// Exposure in stops for PNG output.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
@@ -132,11 +135,6 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     if !args.exposure.is_finite() {
         bail!("--exposure {}: must be a finite number", args.exposure);
     }
-    match args.renderer {
-        Renderer::Gpu => bail!("--renderer gpu: the GPU renderer is not available yet in this build; use --renderer cpu"),
-        Renderer::Auto => eprintln!("renderer: cpu (auto: this build has no GPU renderer yet)"),
-        Renderer::Cpu => {}
-    }
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let mut scene = match &args.mesh {
         Some(mesh) => {
@@ -153,10 +151,60 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     // Claim the output before rendering, so an unwritable path fails fast and nothing partial remains.
     let out = OutputFile::create(&args.out)?;
-    let output = render(&scene, &settings)?;
+    let gpu = choose_gpu(args.renderer, args.method)?;
+    let (output, timings) = match &gpu {
+        Some(ctx) => {
+            let r = crate::gpu::render_gpu(ctx, &scene, &settings, args.exposure)?;
+            (r.output, Some((r.timings, r.timing_source)))
+        }
+        None => {
+            let start = std::time::Instant::now();
+            let output = render(&scene, &settings)?;
+            let wall = vec![crate::gpu::PassTiming { name: "cpu render".into(), ms: start.elapsed().as_secs_f64() * 1e3 }];
+            (output, Some((wall, "wall clock (CPU renderer)")))
+        }
+    };
     out.commit(&output.image(args.aov), args.exposure)?;
     println!("{} -> {}", output.stats.summary(), args.out.display());
+    if args.timings {
+        if let Some((timings, source)) = timings {
+            println!("pass timings ({source}):");
+            for t in &timings {
+                println!("  {:<18} {:>10.3} ms", t.name, t.ms);
+            }
+            println!("  {:<18} {:>10.3} ms", "total", timings.iter().map(|t| t.ms).sum::<f64>());
+        }
+    }
     Ok(())
+}
+
+/// Opens a GPU for `--renderer gpu|auto`, or `None` for the CPU renderer; says what it chose.
+fn choose_gpu(renderer: Renderer, method: Method) -> Result<Option<crate::gpu::GpuContext>> {
+    match renderer {
+        Renderer::Cpu => Ok(None),
+        Renderer::Gpu => {
+            if method == Method::Reference {
+                bail!("--renderer gpu: the reference method runs on the CPU renderer only (use --renderer cpu or auto)");
+            }
+            let ctx = crate::gpu::GpuContext::new().context("--renderer gpu")?;
+            eprintln!("renderer: gpu, {}", ctx.describe());
+            Ok(Some(ctx))
+        }
+        Renderer::Auto if method == Method::Reference => {
+            eprintln!("renderer: cpu (auto: the reference method runs on the CPU)");
+            Ok(None)
+        }
+        Renderer::Auto => match crate::gpu::GpuContext::new() {
+            Ok(ctx) => {
+                eprintln!("renderer: gpu (auto), {}", ctx.describe());
+                Ok(Some(ctx))
+            }
+            Err(e) => {
+                eprintln!("renderer: cpu (auto: {e:#})");
+                Ok(None)
+            }
+        },
+    }
 }
 
 fn run_compare(a: &Path, b: &Path, json: bool, exposure: f32) -> Result<()> {

@@ -26,3 +26,4 @@ pub mod render;
 pub mod scene;
 pub mod shadow_map;
 pub mod traditional;
+pub mod gpu;

@@ -133,6 +133,8 @@ pub struct SegmentStats {
 #[derive(Clone, Debug, Serialize)]
 pub struct RenderStats {
     pub method: Method,
+    /// "cpu, N threads" or "gpu: adapter (backend, type)".
+    pub renderer: String,
     pub width: u32,
     pub height: u32,
     pub seconds: f64,
@@ -147,12 +149,12 @@ pub struct RenderStats {
 impl RenderStats {
     pub fn summary(&self) -> String {
         let mut s = format!(
-            "{} {}x{} in {:.3} s (cpu, {} threads), {:.1} reads/pixel",
+            "{} {}x{} in {:.3} s ({}), {:.1} reads/pixel",
             self.method.name(),
             self.width,
             self.height,
             self.seconds,
-            rayon::current_num_threads(),
+            self.renderer,
             self.reads_per_pixel
         );
         if let Some(seg) = &self.segments {
@@ -177,13 +179,18 @@ pub struct RenderOutput {
     pub inscatter: Vec<Vec3>,
     /// `T(t_hit) L_surf`.
     pub surface: Vec<Vec3>,
+    /// The composite pass's sum, where a GPU produced it (else `surface + inscatter` is formed here).
+    pub combined: Option<Vec<Vec3>>,
     pub stats: RenderStats,
 }
 
 impl RenderOutput {
     pub fn image(&self, aov: Aov) -> Image {
         let pixels = match aov {
-            Aov::Combined => self.inscatter.iter().zip(&self.surface).map(|(a, b)| *a + *b).collect(),
+            Aov::Combined => match &self.combined {
+                Some(c) => c.clone(),
+                None => self.inscatter.iter().zip(&self.surface).map(|(a, b)| *a + *b).collect(),
+            },
             Aov::Inscatter => self.inscatter.clone(),
             Aov::Surface => self.surface.clone(),
         };
@@ -326,6 +333,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
     });
     let stats = RenderStats {
         method,
+        renderer: format!("cpu, {} threads", rayon::current_num_threads()),
         width,
         height,
         seconds: start.elapsed().as_secs_f64(),
@@ -333,5 +341,5 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
         segments,
         fallback,
     };
-    Ok(RenderOutput { width, height, inscatter, surface, stats })
+    Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats })
 }

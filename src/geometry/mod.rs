@@ -109,6 +109,9 @@ impl CameraFrame {
 #[derive(Clone, Debug)]
 pub struct LightFrame {
     pub position: Vec3,
+    pub up: Vec3,
+    pub fov_y: f32,
+    pub aspect: f32,
     pub forward: Vec3,
     pub near: f32,
     pub far: f32,
@@ -131,6 +134,9 @@ impl LightFrame {
         let light_clip_from_world = proj * view;
         Self {
             position: light.position,
+            up: light.up.normalize(),
+            fov_y: light.fov_y_deg.to_radians(),
+            aspect: light.aspect,
             forward,
             near: light.near,
             far: light.far,
@@ -138,6 +144,13 @@ impl LightFrame {
             light_clip_from_world,
             world_from_light_clip: light_clip_from_world.inverse(),
         }
+    }
+
+    /// The light's projection with the far plane at infinity (same x and y as `light_clip_from_world`):
+    /// the depth passes keep faces beyond the far distance, which still bound solids.
+    pub fn depth_clip_from_world(&self) -> Mat4 {
+        let view = glam::camera::rh::view::look_at_mat4(self.position, self.position + self.forward, self.up);
+        glam::camera::rh::proj::directx::perspective_infinite(self.fov_y, self.aspect, self.near) * view
     }
 
     /// Homogeneous light-clip coordinates of a world point.

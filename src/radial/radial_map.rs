@@ -36,12 +36,8 @@ impl RadialShadowMap {
         spokes: u32,
         steps: u32,
     ) -> Self {
-        let radial_ranges: Vec<(f32, f32)> = (0..spokes)
-            .map(|i| {
-                let a = angular.spoke_angle(i, spokes);
-                radial_range(epi.epipole, Vec2::new(a.cos(), a.sin())).unwrap_or((0.0, 0.0))
-            })
-            .collect();
+        let table = spoke_table(epi, &angular, spokes);
+        let radial_ranges: Vec<(f32, f32)> = table.iter().map(|s| (s[0], s[1])).collect();
         let n = spokes as usize * steps as usize;
         let mut front = vec![NO_OCCLUDER; n];
         let mut back = vec![NO_OCCLUDER; n];
@@ -51,8 +47,7 @@ impl RadialShadowMap {
                 if r_max <= r_min {
                     return;
                 }
-                let a = angular.spoke_angle(i as u32, spokes);
-                let dir = Vec2::new(a.cos(), a.sin());
+                let dir = Vec2::new(table[i][2], table[i][3]);
                 for j in 0..steps as usize {
                     let r = r_min + (j as f32 + 0.5) / steps as f32 * (r_max - r_min);
                     let (f, b) = radial_texel(light, epi, maps, epi.epipole + r * dir);
@@ -69,6 +64,19 @@ impl RadialShadowMap {
         let e = s + self.steps as usize;
         (&self.front[s..e], &self.back[s..e])
     }
+}
+
+/// Per spoke `[r_min, r_max, direction.x, direction.y]` (Section 3.2); `r_min = r_max = 0` marks a spoke
+/// that misses the shadow map. The CPU and GPU radial maps both read this table.
+pub fn spoke_table(epi: &EpipolarFrame, angular: &AngularRange, spokes: u32) -> Vec<[f32; 4]> {
+    (0..spokes)
+        .map(|i| {
+            let a = angular.spoke_angle(i, spokes);
+            let dir = Vec2::new(a.cos(), a.sin());
+            let (r_min, r_max) = radial_range(epi.epipole, dir).unwrap_or((0.0, 0.0));
+            [r_min, r_max, dir.x, dir.y]
+        })
+        .collect()
 }
 
 /// Front and back versine β of the light ray through shadow-map point `ndc`. The depth comes from the

@@ -1,0 +1,104 @@
+// radial_inscatter.wgsl — paper Section 3.5, Algorithm 1: per pixel, find the ray's spoke and versine, walk
+// the spoke's segments over the ray's frustum- and depth-clipped range, and integrate every lit range
+// exactly (twin of RadialFrame::inscatter and walk_segments). Rays without a usable spoke, and rays of
+// overflowing spokes unless overflow = drop, are marched against the shadow map instead.
+
+@group(0) @binding(0) var<uniform> frame: FrameUniforms;
+@group(0) @binding(1) var front_map: texture_2d<f32>;
+@group(0) @binding(2) var t_hit_map: texture_2d<f32>;
+@group(0) @binding(3) var<storage, read> spokes: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> segments: array<vec2<f32>>;
+@group(0) @binding(5) var<storage, read> counts: array<vec2<u32>>;
+@group(0) @binding(6) var inscatter_out: texture_storage_2d<rgba32float, write>;
+// [0]: segments walked, [1]: pixels marched instead
+@group(0) @binding(7) var<storage, read_write> stats: array<atomic<u32>, 2>;
+
+fn lit_range(s: RaySpoke, ray: vec2<f32>, spoke: vec4<f32>, a: f32, b: f32, t_min: f32, t_max: f32) -> f32 {
+    let span = spoke.y - spoke.x;
+    if (frame.radial.z == 1u) {
+        return frame.medium.x * (b - a) * span * 2.0;
+    }
+    let ta = clamp(t_from_radial(s, spoke.x + a * span), t_min, t_max);
+    let tb = clamp(t_from_radial(s, spoke.x + b * span), t_min, t_max);
+    return inscatter_interval(frame_medium(frame), ray, min(ta, tb), max(ta, tb));
+}
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= frame.sizes.x || gid.y >= frame.sizes.y) {
+        return;
+    }
+    let d = camera_ray_through(frame, f32(gid.x) + 0.5, f32(gid.y) + 0.5);
+    let t_hit = textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r;
+    let dir_clip = frame.light_clip_from_world * vec4<f32>(d, 0.0);
+    let clip = clip_ray_to_light_frustum(frame.eye_clip, dir_clip, 0.0, t_hit);
+    var value = 0.0;
+    if (clip.z > 0.0) {
+        let t_min = clip.x;
+        let t_max = clip.y;
+        let ray = ray_light(frame.eye.xyz, d, frame.light_position.xyz);
+        let s = ray_spoke(frame.eye_clip, frame.epipole_range.xy, dir_clip);
+        var fallback = !s.valid;
+        if (!fallback) {
+            let i = spoke_index(frame.epipole_range.z, frame.epipole_range.w, s.angle, frame.radial.x);
+            let spoke = spokes[i];
+            let span = spoke.y - spoke.x;
+            let count = counts[i];
+            let capped = count.y > count.x;
+            if (!(span > 0.0) || (capped && frame.radial.w == 0u)) {
+                fallback = true;
+            } else {
+                let ua = (radial_from_t(s, t_min) - spoke.x) / span;
+                let ub = (radial_from_t(s, t_max) - spoke.x) / span;
+                let u0 = min(ua, ub);
+                let u1 = max(ua, ub);
+                let q = versine(frame.baseline.xyz, d);
+                let base = i * frame.radial.y;
+                var start = -NO_OCCLUDER;
+                var open = false;
+                var o = 0.0;
+                var e = 0.0;
+                var walked = 0u;
+                for (var k = 0u; k < count.x; k++) {
+                    let seg = segments[base + k];
+                    let end = select(seg.x, NO_OCCLUDER, k + 1u == count.x && !capped);
+                    if (end <= u0) {
+                        start = end;
+                        continue;
+                    }
+                    if (start >= u1) {
+                        break;
+                    }
+                    walked += 1u;
+                    let a = max(start, u0);
+                    let b = min(end, u1);
+                    if (q <= seg.y) {
+                        if (open && e >= a) {
+                            e = b;
+                        } else {
+                            if (open) {
+                                value += lit_range(s, ray, spoke, o, e, t_min, t_max);
+                            }
+                            open = true;
+                            o = a;
+                            e = b;
+                        }
+                    } else if (open) {
+                        value += lit_range(s, ray, spoke, o, e, t_min, t_max);
+                        open = false;
+                    }
+                    start = end;
+                }
+                if (open) {
+                    value += lit_range(s, ray, spoke, o, e, t_min, t_max);
+                }
+                atomicAdd(&stats[0], walked);
+            }
+        }
+        if (fallback) {
+            value = march(dir_clip, ray, t_min, t_max, frame.sizes.w);
+            atomicAdd(&stats[1], 1u);
+        }
+    }
+    textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(value * frame.light_intensity.xyz, 1.0));
+}

@@ -1,0 +1,224 @@
+// shared.wgsl — the per-frame uniforms and the math every vrsm pass shares. Each function here has a CPU
+// twin of the same name (src/medium.rs, src/geometry/*, src/radial/angular_range.rs, src/image_io.rs),
+// and tests/gpu.rs runs both on the same inputs. Prepended to every pass's shader source.
+
+// Layout mirrored by `FrameUniforms` in src/gpu/uniforms.rs (a test checks every offset).
+struct FrameUniforms {
+    camera_clip_from_world: mat4x4<f32>,
+    light_clip_from_world: mat4x4<f32>,
+    world_from_light_clip: mat4x4<f32>,
+    // the light's projection with its far plane at infinity, for the depth passes: shadow maps keep
+    // faces beyond the light's far distance (a back face there still bounds a solid)
+    light_depth_clip_from_world: mat4x4<f32>,
+    // xyz: camera position; w: camera far (where rays that hit nothing end)
+    eye: vec4<f32>,
+    // xyz: camera forward; w: tan(fov_y / 2)
+    camera_forward: vec4<f32>,
+    // xyz: camera right; w: aspect
+    camera_right: vec4<f32>,
+    // xyz: camera up
+    camera_up: vec4<f32>,
+    // xyz: light position; w: light near
+    light_position: vec4<f32>,
+    // xyz: light forward; w: light far
+    light_forward: vec4<f32>,
+    // rgb: radiant intensity; w: tan(light fov_y / 2)
+    light_intensity: vec4<f32>,
+    // the camera position in light clip space (homogeneous)
+    eye_clip: vec4<f32>,
+    // xyz: normalize(L - E)
+    baseline: vec4<f32>,
+    // xy: epipole (NDC); z: angular range start; w: angular range width
+    epipole_range: vec4<f32>,
+    // sigma_s, sigma_a, g, sigma_t
+    medium: vec4<f32>,
+    // width, height, shadow-map resolution, steps
+    sizes: vec4<u32>,
+    // spokes, max_segments, integrator (0 exact, 1 paper), overflow (0 march, 1 drop)
+    radial: vec4<u32>,
+}
+
+// Stored where a light ray meets no occluder (the CPU uses +inf).
+const NO_OCCLUDER: f32 = 3.0e38;
+const PI: f32 = 3.14159265358979;
+const TAU: f32 = 6.28318530717959;
+// Below this distance of the light from a ray's line the 1/d^2 singularity is cut off.
+const MIN_LIGHT_DISTANCE: f32 = 1e-4;
+
+struct Medium {
+    sigma_s: f32,
+    sigma_a: f32,
+    g: f32,
+}
+
+fn phase_hg(cos_theta: f32, g: f32) -> f32 {
+    let denom = 1.0 + g * g - 2.0 * g * cos_theta;
+    return (1.0 - g * g) / (4.0 * PI * denom * sqrt(denom));
+}
+
+fn transmittance(sigma_t: f32, distance: f32) -> f32 {
+    return exp(-sigma_t * distance);
+}
+
+// The ray's closest approach to the light: (t_c, h).
+fn ray_light(eye: vec3<f32>, dir: vec3<f32>, light: vec3<f32>) -> vec2<f32> {
+    let to_light = light - eye;
+    let t_c = dot(to_light, dir);
+    let h = max(length(to_light - t_c * dir), MIN_LIGHT_DISTANCE);
+    return vec2<f32>(t_c, h);
+}
+
+fn light_distance(ray: vec2<f32>, t: f32) -> f32 {
+    return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
+}
+
+// T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h).
+fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
+    let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
+    let dist = sqrt(dist2);
+    let mu = -(t - ray.x) / dist;
+    return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
+}
+
+// Exact in-scatter over [t0, t1]: Gauss-Legendre in phi with t - t_c = h tan(phi).
+fn inscatter_interval(m: Medium, ray: vec2<f32>, t0: f32, t1: f32) -> f32 {
+    if (!(t1 > t0)) {
+        return 0.0;
+    }
+    let phi0 = atan((t0 - ray.x) / ray.y);
+    let phi1 = atan((t1 - ray.x) / ray.y);
+    let sigma_t = m.sigma_s + m.sigma_a;
+    let piece_width = min(0.5 * (1.0 - abs(m.g)) + 0.05, 0.5);
+    let by_angle = ceil((phi1 - phi0) / piece_width);
+    let by_extinction = ceil(2.0 * sigma_t * (t1 - t0));
+    let pieces = u32(clamp(max(by_angle, by_extinction), 1.0, 64.0));
+    let step = (phi1 - phi0) / f32(pieces);
+    var nodes = array<vec2<f32>, 4>(
+        vec2<f32>(-0.8611363, 0.34785485),
+        vec2<f32>(-0.33998104, 0.65214515),
+        vec2<f32>(0.33998104, 0.65214515),
+        vec2<f32>(0.8611363, 0.34785485),
+    );
+    var sum = 0.0;
+    for (var piece = 0u; piece < pieces; piece++) {
+        let mid = phi0 + (f32(piece) + 0.5) * step;
+        for (var k = 0u; k < 4u; k++) {
+            let phi = mid + 0.5 * step * nodes[k].x;
+            let t = ray.x + ray.y * tan(phi);
+            let dist = light_distance(ray, t);
+            sum += nodes[k].y * phase_hg(-sin(phi), m.g) * transmittance(sigma_t, t + dist);
+        }
+    }
+    return m.sigma_s * sum * 0.5 * step / ray.y;
+}
+
+// Liang-Barsky clip of eye_clip + t dir_clip to the light frustum within [t_lo, t_hi]:
+// (t_min, t_max, 1) or (_, _, 0) when empty.
+fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32) -> vec3<f32> {
+    var a = array<f32, 6>(e.w + e.x, e.w - e.x, e.w + e.y, e.w - e.y, e.z, e.w - e.z);
+    var b = array<f32, 6>(d.w + d.x, d.w - d.x, d.w + d.y, d.w - d.y, d.z, d.w - d.z);
+    var t_min = t_lo;
+    var t_max = t_hi;
+    for (var i = 0u; i < 6u; i++) {
+        if (b[i] == 0.0) {
+            if (a[i] < 0.0) {
+                return vec3<f32>(0.0, 0.0, 0.0);
+            }
+        } else {
+            let t = -a[i] / b[i];
+            if (b[i] > 0.0) {
+                t_min = max(t_min, t);
+            } else {
+                t_max = min(t_max, t);
+            }
+        }
+    }
+    return vec3<f32>(t_min, t_max, select(0.0, 1.0, t_min < t_max));
+}
+
+// 1 - dot(a, b) for unit vectors, as |a - b|^2 / 2.
+fn versine(a: vec3<f32>, b: vec3<f32>) -> f32 {
+    let d = a - b;
+    return 0.5 * dot(d, d);
+}
+
+struct RaySpoke {
+    direction: vec2<f32>,
+    angle: f32,
+    k: f32,
+    w_eye: f32,
+    w_dir: f32,
+    valid: bool,
+}
+
+fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> RaySpoke {
+    var s: RaySpoke;
+    let v = dir_clip.xy - dir_clip.w * epipole;
+    s.k = length(v);
+    s.valid = s.k > 1e-12;
+    s.direction = v / max(s.k, 1e-30);
+    s.angle = atan2(s.direction.y, s.direction.x);
+    s.w_eye = eye_clip.w;
+    s.w_dir = dir_clip.w;
+    return s;
+}
+
+fn radial_from_t(s: RaySpoke, t: f32) -> f32 {
+    return s.k * t / (s.w_eye + t * s.w_dir);
+}
+
+fn t_from_radial(s: RaySpoke, r: f32) -> f32 {
+    return r * s.w_eye / (s.k - r * s.w_dir);
+}
+
+// Position of `angle` in the arc [start, start + width] as a fraction; outside clamps to the nearer end.
+fn angular_fraction(start: f32, width: f32, angle: f32) -> f32 {
+    var o = angle - start;
+    o = o - floor(o / TAU) * TAU;
+    if (o >= TAU) {
+        o = 0.0;
+    }
+    if (o <= width) {
+        return o / width;
+    }
+    return select(0.0, 1.0, o - width < TAU - o);
+}
+
+fn spoke_index(start: f32, width: f32, angle: f32, spokes: u32) -> u32 {
+    return min(u32(angular_fraction(start, width, angle) * f32(spokes)), spokes - 1u);
+}
+
+// Texel (column, row) containing NDC point p, with z = 1 when inside the map.
+fn texel_of_ndc(p: vec2<f32>, resolution: u32) -> vec3<i32> {
+    let res = f32(resolution);
+    let u = (p.x * 0.5 + 0.5) * res;
+    let v = (0.5 - p.y * 0.5) * res;
+    let inside = u >= 0.0 && v >= 0.0 && u <= res && v <= res;
+    let last = i32(resolution) - 1;
+    return vec3<i32>(min(i32(max(u, 0.0)), last), min(i32(max(v, 0.0)), last), select(0, 1, inside));
+}
+
+// Unit direction through the film point (x, y) in pixel units.
+fn camera_ray_through(u: FrameUniforms, x: f32, y: f32) -> vec3<f32> {
+    let ndc_x = 2.0 * x / f32(u.sizes.x) - 1.0;
+    let ndc_y = 1.0 - 2.0 * y / f32(u.sizes.y);
+    let tan_half = u.camera_forward.w;
+    return normalize(u.camera_forward.xyz + u.camera_right.xyz * (ndc_x * tan_half * u.camera_right.w)
+        + u.camera_up.xyz * (ndc_y * tan_half));
+}
+
+fn aces_filmic(x_in: f32) -> f32 {
+    let x = max(x_in, 0.0);
+    return clamp(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
+}
+
+fn encode_srgb(x: f32) -> f32 {
+    if (x <= 0.0031308) {
+        return 12.92 * x;
+    }
+    return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
+}
+
+fn frame_medium(u: FrameUniforms) -> Medium {
+    return Medium(u.medium.x, u.medium.y, u.medium.z);
+}

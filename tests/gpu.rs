@@ -1,0 +1,256 @@
+//! GPU renderer checks (lavapipe in CI): GPU and CPU agree per method, every WGSL math function matches its
+//! CPU twin, and the segments pass reproduces the CPU's segments exactly.
+//!
+//! Without an adapter these tests skip with a message, except when `CI` is set, where they fail.
+
+use glam::{Vec2, Vec3, Vec4};
+use vrsm::gpu::{ComputeKernel, GpuContext};
+use vrsm::metrics::{flip_mean, psnr};
+use vrsm::radial::angular_range::AngularRange;
+use vrsm::render::{render, Aov, Method, RenderSettings};
+use vrsm::rng::SplitMix64;
+use wgpu::util::DeviceExt;
+
+fn gpu() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var_os("CI").is_some() => panic!("CI must provide a GPU adapter (lavapipe): {e:#}"),
+        Err(e) => {
+            eprintln!("skipping GPU test: {e:#}");
+            None
+        }
+    }
+}
+
+#[test]
+fn gpu_and_cpu_agree_for_each_method() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    for method in [Method::Radial, Method::Traditional] {
+        let settings = RenderSettings { method, ..RenderSettings::default() };
+        let cpu = render(&scene, &settings).unwrap();
+        let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+        let (a, b) = (gpu.image(Aov::Inscatter), cpu.image(Aov::Inscatter));
+        let p = psnr(&a, &b).unwrap();
+        let f = flip_mean(&a, &b, 0.0).unwrap();
+        assert!(p >= 40.0 && f <= 0.01, "{method:?}: in-scatter PSNR {p:.1} dB, FLIP {f:.4}");
+        let fc = flip_mean(&gpu.image(Aov::Combined), &cpu.image(Aov::Combined), 0.0).unwrap();
+        assert!(fc <= 0.01, "{method:?}: combined FLIP {fc:.4}");
+        // The composite pass forms surface + in-scatter.
+        let sum: Vec<Vec3> = gpu.surface.iter().zip(&gpu.inscatter).map(|(s, i)| *s + *i).collect();
+        let combined = gpu.combined.as_ref().unwrap();
+        assert!(sum.iter().zip(combined).all(|(x, y)| (*x - *y).abs().max_element() <= 1e-5 * (1.0 + y.max_element())));
+        assert_eq!(gpu.stats.method, cpu.stats.method);
+        if let (Some(g), Some(c)) = (&gpu.stats.segments, &cpu.stats.segments) {
+            // Max and capped counts agree exactly; the mean may differ where ulp-level differences between the
+            // GPU's and CPU's versines flip a near-tie (the segments pass itself is exact, see below).
+            assert_eq!(g.segments_max, c.segments_max);
+            assert_eq!(g.capped_spokes, c.capped_spokes);
+            assert_eq!(g.spokes, c.spokes);
+            assert!((g.segments_mean - c.segments_mean).abs() <= 0.02 * c.segments_mean, "{g:?} vs {c:?}");
+        }
+    }
+}
+
+/// Runs the twin harness for function `which` on `cases` (four vec4 each).
+fn run_twins(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]]) -> Vec<Vec4> {
+    let device = &ctx.device;
+    let kernel = ComputeKernel::new(device, "twins", &[include_str!("gpu_twins.wgsl")]);
+    let flat: Vec<[f32; 4]> = cases.iter().flat_map(|c| c.map(|v| v.to_array())).collect();
+    let inputs = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("twins::inputs"),
+        contents: bytemuck::cast_slice(&flat),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let size = (cases.len() * 16) as u64;
+    let outputs = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("twins::outputs"),
+        size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let which_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("twins::which"),
+        contents: bytemuck::cast_slice(&[which, cases.len() as u32, 0, 0]),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let bind = kernel.bind(device, &[inputs.as_entire_binding(), outputs.as_entire_binding(), which_buf.as_entire_binding()]);
+    let mut encoder = device.create_command_encoder(&Default::default());
+    kernel.encode(&mut encoder, vrsm::gpu::Timer { profiler: None }, &bind, [(cases.len() as u32).div_ceil(64), 1, 1]);
+    ctx.queue.submit([encoder.finish()]);
+    let bytes = vrsm::gpu::read_buffer(device, &ctx.queue, &outputs, size).unwrap();
+    bytemuck::cast_slice::<u8, [f32; 4]>(&bytes).iter().map(|v| Vec4::from_array(*v)).collect()
+}
+
+fn close(a: f32, b: f32, rel: f32) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-30) || (a - b).abs() <= 1e-7
+}
+
+#[test]
+fn wgsl_math_matches_cpu_twins() {
+    let Some(ctx) = gpu() else { return };
+    use vrsm::image_io::{aces_filmic, encode_srgb};
+    use vrsm::medium::{inscatter_density, inscatter_interval, phase_hg, transmittance, Medium, RayLight};
+    let mut rng = SplitMix64::new(2024);
+    let n = 256;
+    let z = Vec4::ZERO;
+    let r4 = |rng: &mut SplitMix64, lo: f32, hi: f32| Vec4::new(rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi));
+
+    // phase_hg, transmittance
+    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(-1.0, 1.0), rng.range(-0.95, 0.95), 0.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 0, &cases)) {
+        assert!(close(g.x, phase_hg(c[0].x, c[0].y), 1e-4), "phase_hg{:?}: {} vs {}", c[0], g.x, phase_hg(c[0].x, c[0].y));
+    }
+    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(0.0, 1.0), rng.range(0.0, 20.0), 0.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 1, &cases)) {
+        assert!(close(g.x, transmittance(c[0].x, c[0].y), 1e-5));
+    }
+    // inscatter_interval, inscatter_density
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let m = Vec4::new(rng.range(0.0, 0.2), rng.range(0.0, 0.1), rng.range(-0.9, 0.9), 0.0);
+            let t0 = rng.range(0.0, 10.0);
+            [m, Vec4::new(rng.range(-5.0, 15.0), rng.range(0.05, 5.0), t0, t0 + rng.range(0.0, 20.0)), z, z]
+        })
+        .collect();
+    let gpu_int = run_twins(&ctx, 2, &cases);
+    let gpu_den = run_twins(&ctx, 3, &cases);
+    for ((c, gi), gd) in cases.iter().zip(gpu_int).zip(gpu_den) {
+        let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
+        let ray = RayLight { t_c: c[1].x, h: c[1].y };
+        let ci = inscatter_interval(&m, &ray, c[1].z, c[1].w);
+        let cd = inscatter_density(&m, &ray, c[1].z);
+        assert!(close(gi.x, ci, 1e-3), "inscatter_interval {c:?}: {} vs {ci}", gi.x);
+        assert!(close(gd.x, cd, 1e-4), "inscatter_density {c:?}: {} vs {cd}", gd.x);
+    }
+    // clip_ray_to_light_frustum
+    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [r4(&mut rng, -2.0, 2.0), r4(&mut rng, -1.0, 1.0), Vec4::new(0.0, rng.range(0.0, 50.0), 0.0, 0.0), z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 4, &cases)) {
+        let cpu = vrsm::geometry::clip::clip_ray_to_light_frustum(c[0], c[1], c[2].x, c[2].y);
+        match cpu {
+            None => assert_eq!(g.z, 0.0, "clip {c:?}: gpu {g}"),
+            Some((a, b)) => {
+                assert_eq!(g.z, 1.0, "clip {c:?}: cpu {a},{b}");
+                assert!(close(g.x, a, 1e-5) && close(g.y, b, 1e-5), "clip {c:?}: {g} vs {a},{b}");
+            }
+        }
+    }
+    // versine
+    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [rng.unit_vector().extend(0.0), rng.unit_vector().extend(0.0), z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 5, &cases)) {
+        let cpu = vrsm::geometry::epipolar::versine(c[0].truncate(), c[1].truncate());
+        assert!(close(g.x, cpu, 1e-5), "versine: {} vs {cpu}", g.x);
+    }
+    // ray_spoke, radial_from_t, t_from_radial
+    let light = vrsm::geometry::LightFrame::new(&vrsm::scene::builtin::paper().light);
+    let eye = Vec3::new(6.0, 2.2, 7.5);
+    let epi = vrsm::geometry::epipolar::EpipolarFrame::new(eye, &light);
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let dc = light.clip_of_direction(rng.unit_vector());
+            [epi.eye_clip, epi.epipole.extend(0.0).extend(0.0), dc, Vec4::new(rng.range(0.0, 5.0), rng.range(0.0, 1.0), 0.0, 0.0)]
+        })
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 6, &cases)) {
+        let s = epi.ray_spoke(c[2]).unwrap();
+        let (r, t) = (s.radial_from_t(c[3].x), s.t_from_radial(c[3].y));
+        assert!((g.x - s.angle).abs() <= 2e-5 && close(g.y, s.k, 1e-5), "ray_spoke: {g} vs {} {}", s.angle, s.k);
+        assert!(close(g.z, r, 1e-4) && close(g.w, t, 1e-3), "radial mapping: {g} vs {r} {t}");
+    }
+    // angular_fraction and spoke_index
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| [Vec4::new(rng.range(-3.1, 3.1), rng.range(0.1, 6.28), rng.range(-3.14, 3.14), 1024.0), z, z, z])
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 7, &cases)) {
+        let range = AngularRange { start: c[0].x, width: c[0].y };
+        assert!(close(g.x, range.fraction(c[0].z), 1e-4), "fraction {c:?}: {} vs {}", g.x, range.fraction(c[0].z));
+        let cpu_index = range.spoke_index(c[0].z, 1024) as f32;
+        assert!((g.y - cpu_index).abs() <= 1.0, "spoke_index {c:?}: {} vs {cpu_index}", g.y);
+    }
+    // aces_filmic, encode_srgb
+    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(0.0, 8.0), rng.range(0.0, 1.0), 0.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 8, &cases)) {
+        assert!(close(g.x, aces_filmic(c[0].x), 1e-5) && close(g.y, encode_srgb(c[0].y), 1e-4));
+    }
+    // texel_of_ndc
+    let grid = vrsm::geometry::TexelGrid { resolution: 512 };
+    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(-1.1, 1.1), rng.range(-1.1, 1.1), 512.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 9, &cases)) {
+        match grid.texel_of_ndc(Vec2::new(c[0].x, c[0].y)) {
+            None => assert_eq!(g.z, 0.0),
+            Some((col, row)) => assert_eq!((g.x, g.y, g.z), (col as f32, row as f32, 1.0), "{c:?}"),
+        }
+    }
+}
+
+#[test]
+fn segments_pass_matches_cpu_exactly() {
+    let Some(ctx) = gpu() else { return };
+    let device = &ctx.device;
+    let (spokes, steps, max_segments) = (96u32, 128u32, 16u32);
+    let mut rng = SplitMix64::new(77);
+    // Random rows of objects (with and without slack) and lit gaps.
+    let mut rows: Vec<[f32; 2]> = Vec::new();
+    for _ in 0..spokes {
+        let mut j = 0;
+        while j < steps {
+            let len = 1 + (rng.next_u64() % 24) as u32;
+            let object = rng.next_f32() < 0.6;
+            let base = rng.range(0.0, 1.5);
+            for _ in j..(j + len).min(steps) {
+                let f = base + rng.range(0.0, 0.03);
+                rows.push(if object { [f, f + rng.range(0.0, 0.2)] } else { [3.0e38, 3.0e38] });
+            }
+            j += len;
+        }
+    }
+    let table: Vec<[f32; 4]> = (0..spokes).map(|_| [0.0, 1.0, 1.0, 0.0]).collect();
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 8;
+    scene.camera.height = 8;
+    let settings = RenderSettings { steps, spokes, max_segments, ..RenderSettings::default() };
+    let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
+    let light = vrsm::geometry::LightFrame::new(&scene.light);
+    let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene, &camera, &light, &settings, None);
+    let init = |label, contents: &[u8], usage| device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage });
+    let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
+    let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
+    let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
+    let out = |label, size| {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        })
+    };
+    let seg_size = (spokes * max_segments * 8) as u64;
+    let seg_buf = out("test::segments", seg_size);
+    let count_buf = out("test::counts", (spokes * 8) as u64);
+    let kernel = vrsm::gpu::segments::kernel(device);
+    let bind = kernel.bind(device, &[frame.as_entire_binding(), table_buf.as_entire_binding(), map_buf.as_entire_binding(), seg_buf.as_entire_binding(), count_buf.as_entire_binding()]);
+    let mut encoder = device.create_command_encoder(&Default::default());
+    kernel.encode(&mut encoder, vrsm::gpu::Timer { profiler: None }, &bind, vrsm::gpu::segments::workgroups(spokes));
+    ctx.queue.submit([encoder.finish()]);
+    let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&vrsm::gpu::read_buffer(device, &ctx.queue, &count_buf, (spokes * 8) as u64).unwrap()).to_vec();
+    let segs: Vec<[f32; 2]> = bytemuck::cast_slice(&vrsm::gpu::read_buffer(device, &ctx.queue, &seg_buf, seg_size).unwrap()).to_vec();
+    let mut capped = 0;
+    for i in 0..spokes as usize {
+        let row = &rows[i * steps as usize..(i + 1) * steps as usize];
+        let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
+        let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
+        let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
+        let mut cpu = vec![vrsm::radial::segments::Segment { end: 0.0, versine: 0.0 }; max_segments as usize];
+        let (stored, needed) = vrsm::radial::segments::build_spoke_segments(&front, &back, &mut cpu);
+        assert_eq!(counts[i], [stored, needed], "spoke {i}");
+        capped += (needed > stored) as u32;
+        for k in 0..stored as usize {
+            let g = segs[i * max_segments as usize + k];
+            assert_eq!(g[0], cpu[k].end, "spoke {i} segment {k} end");
+            assert_eq!(inf(g[1]), cpu[k].versine, "spoke {i} segment {k} value");
+        }
+    }
+    assert!(capped > 0 && capped < spokes, "the rows should exercise the cap ({capped} capped)");
+}
