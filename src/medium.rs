@@ -98,7 +98,7 @@ pub fn inscatter_interval(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> 
     let phi1 = ((t1 - ray.t_c) / ray.h).atan();
     let sigma_t = medium.sigma_t();
     // Pieces: narrow enough for the phase lobe (width ~ 1 - |g|) and for about one e-fold of extinction each.
-    let piece_width = (0.5 * (1.0 - medium.g.abs()) + 0.05).min(0.5);
+    let piece_width = 1.0 - 0.9 * medium.g.abs();
     let by_angle = ((phi1 - phi0) / piece_width).ceil();
     let by_extinction = (2.0 * sigma_t * (t1 - t0)).ceil();
     let pieces = by_angle.max(by_extinction).clamp(1.0, 64.0) as u32;

@@ -23,11 +23,34 @@ fn lit_range(s: RaySpoke, ray: vec2<f32>, spoke: vec4<f32>, a: f32, b: f32, t_mi
     return inscatter_interval(frame_medium(frame), ray, min(ta, tb), max(ta, tb));
 }
 
+// Per-workgroup statistics, added to the global counters once per workgroup (not once per pixel).
+var<workgroup> group_walked: atomic<u32>;
+var<workgroup> group_marched: atomic<u32>;
+
 @compute @workgroup_size(8, 8)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    if (gid.x >= frame.sizes.x || gid.y >= frame.sizes.y) {
-        return;
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
+    if (local == 0u) {
+        atomicStore(&group_walked, 0u);
+        atomicStore(&group_marched, 0u);
     }
+    workgroupBarrier();
+    let counts_walked = shade(gid);
+    atomicAdd(&group_walked, counts_walked.x);
+    atomicAdd(&group_marched, counts_walked.y);
+    workgroupBarrier();
+    if (local == 0u) {
+        atomicAdd(&stats[0], atomicLoad(&group_walked));
+        atomicAdd(&stats[1], atomicLoad(&group_marched));
+    }
+}
+
+// Shades one pixel; returns (segments walked, 1 if marched instead).
+fn shade(gid: vec3<u32>) -> vec2<u32> {
+    if (gid.x >= frame.sizes.x || gid.y >= frame.sizes.y) {
+        return vec2<u32>(0u);
+    }
+    var walked = 0u;
+    var marched = 0u;
     let d = camera_ray_through(frame, f32(gid.x) + 0.5, f32(gid.y) + 0.5);
     let t_hit = textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r;
     let dir_clip = frame.light_clip_from_world * vec4<f32>(d, 0.0);
@@ -58,7 +81,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 var open = false;
                 var o = 0.0;
                 var e = 0.0;
-                var walked = 0u;
                 for (var k = 0u; k < count.x; k++) {
                     let seg = segments[base + k];
                     let end = select(seg.x, NO_OCCLUDER, k + 1u == count.x && !capped);
@@ -92,13 +114,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 if (open) {
                     value += lit_range(s, ray, spoke, o, e, t_min, t_max);
                 }
-                atomicAdd(&stats[0], walked);
             }
         }
         if (fallback) {
             value = march(dir_clip, ray, t_min, t_max, frame.sizes.w);
-            atomicAdd(&stats[1], 1u);
+            marched = 1u;
         }
     }
     textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(value * frame.light_intensity.xyz, 1.0));
+    return vec2<u32>(walked, marched);
 }
