@@ -107,7 +107,6 @@ fn bad_command_line_values_are_rejected() {
         (r(&["--steps=-4"]), "--steps"),
         (r(&["--exposure", "NaN"]), "--exposure"),
         (r(&["--scene", "nosuch"]), "no built-in scene or file"),
-        (r(&["--renderer", "gpu"]), "not available"),
         (r(&["--mesh", "missing.obj"]), "missing.obj"),
         (r(&["--spokes", "65536", "--steps", "65536"]), "radial texels"),
     ];
@@ -179,4 +178,23 @@ fn missing_dragon_model_names_the_fetch_script() {
     assert!(!out.status.success());
     assert!(text(&out).contains("scripts/fetch-dragon.sh"), "{}", text(&out));
     assert!(!dir.path().join("d.png").exists());
+}
+
+#[test]
+fn gpu_renderer_names_its_adapter_and_times_passes() {
+    let dir = tmp();
+    let out = vrsm(dir.path(), &["render", "--renderer", "gpu", "--size", "64x36", "--timings", "--out", "g.png"]);
+    let msg = text(&out);
+    if !out.status.success() {
+        assert!(std::env::var_os("CI").is_none(), "CI must provide a GPU adapter (lavapipe):\n{msg}");
+        assert!(msg.contains("no GPU adapter") || msg.contains("cannot run"), "{msg}");
+        assert!(!dir.path().join("g.png").exists());
+        eprintln!("skipping: {msg}");
+        return;
+    }
+    assert!(msg.contains("renderer: gpu,") && msg.contains("gpu: "), "{msg}");
+    assert!(["Vulkan", "Metal", "Dx12", "Gl"].iter().any(|b| msg.contains(b)), "backend named: {msg}");
+    assert!(msg.contains("pass timings") && msg.contains("light_depth") && msg.contains("radial_inscatter"), "{msg}");
+    assert!(dir.path().join("g.png").is_file());
+    assert_rejected(dir.path(), &["render", "--renderer", "gpu", "--method", "reference", "--size", "8x8", "--out", "r.png"], "CPU renderer only", &["g.png"]);
 }

@@ -15,10 +15,31 @@ pub struct GpuContext {
 impl GpuContext {
     /// The adapter wgpu picks, honouring `WGPU_BACKEND` and `WGPU_ADAPTER_NAME`; an error if there is none.
     pub fn new() -> Result<Self> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(&instance, None))
-            .map_err(|e| anyhow!("no GPU adapter found ({e}); install a Vulkan driver (e.g. mesa-vulkan-drivers for lavapipe) or use --renderer cpu"))?;
+        // WGPU_BACKEND decides when set; otherwise the primary backends (Vulkan, Metal, DX12) first, then GL,
+        // so that a GL-only machine (llvmpipe) still gets an adapter without probing GL everywhere.
+        let attempts = match wgpu::Backends::from_env() {
+            Some(b) => vec![b],
+            None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::GL],
+        };
+        let mut found = None;
+        let mut last_error = String::from("no backend tried");
+        for backends in attempts {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+            desc.backends = backends;
+            let instance = wgpu::Instance::new(desc);
+            match pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(&instance, None)) {
+                Ok(adapter) => {
+                    found = Some(adapter);
+                    break;
+                }
+                Err(e) => last_error = e.to_string(),
+            }
+        }
+        let adapter = found.ok_or_else(|| {
+            anyhow!("no GPU adapter found ({last_error}); install a Vulkan driver (e.g. mesa-vulkan-drivers for lavapipe) or use --renderer cpu")
+        })?;
         let info = adapter.get_info();
+        check_capabilities(&adapter).map_err(|e| anyhow!("adapter {} ({:?}) cannot run vrsm's passes: {e}", info.name, info.backend))?;
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let required_features = if timestamps { wgpu::Features::TIMESTAMP_QUERY } else { wgpu::Features::empty() };
         // Ask for the adapter's own limits so that large images and buffers work where the hardware allows.
@@ -40,22 +61,44 @@ impl GpuContext {
 
     /// Checks sizes against the device limits before any GPU work.
     pub fn check_limits(&self, width: u32, height: u32, shadow_map: u32, storage_bytes: &[(&str, u64)]) -> Result<()> {
-        let limits = self.device.limits();
-        let max_dim = limits.max_texture_dimension_2d;
-        for (what, v) in [("image width", width), ("image height", height), ("shadow map", shadow_map)] {
-            if v > max_dim {
-                bail!("{what} {v} exceeds this GPU's largest texture ({max_dim}) on {}", self.info.name);
-            }
-        }
-        for (what, bytes) in storage_bytes {
-            if *bytes > limits.max_storage_buffer_binding_size as u64 || *bytes > limits.max_buffer_size {
-                bail!(
-                    "{what} needs {bytes} bytes, more than this GPU allows in one storage buffer ({}) on {}",
-                    (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size),
-                    self.info.name
-                );
-            }
-        }
-        Ok(())
+        check_device_limits(&self.device, width, height, shadow_map, storage_bytes)
+            .map_err(|e| anyhow!("{e} (adapter {})", self.info.name))
     }
+}
+
+/// What the passes need beyond WebGPU's baseline, checked before any pipeline is made.
+fn check_capabilities(adapter: &wgpu::Adapter) -> Result<()> {
+    let downlevel = adapter.get_downlevel_capabilities();
+    if !downlevel.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
+        bail!("no compute shaders");
+    }
+    use wgpu::TextureUsages as U;
+    for (format, usages, what) in [
+        (wgpu::TextureFormat::R32Float, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::STORAGE_BINDING, "R32Float render targets"),
+        (wgpu::TextureFormat::Rgba32Float, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::STORAGE_BINDING, "Rgba32Float render and storage targets"),
+        (wgpu::TextureFormat::Rgba8Unorm, U::STORAGE_BINDING, "Rgba8Unorm storage textures"),
+    ] {
+        if !adapter.get_texture_format_features(format).allowed_usages.contains(usages) {
+            bail!("no {what}");
+        }
+    }
+    Ok(())
+}
+
+/// Checks image, shadow-map and storage-buffer sizes against `device`'s limits.
+pub fn check_device_limits(device: &wgpu::Device, width: u32, height: u32, shadow_map: u32, storage_bytes: &[(&str, u64)]) -> Result<()> {
+    let limits = device.limits();
+    let max_dim = limits.max_texture_dimension_2d;
+    for (what, v) in [("image width", width), ("image height", height), ("shadow map", shadow_map)] {
+        if v > max_dim {
+            bail!("{what} {v} exceeds this GPU's largest texture ({max_dim})");
+        }
+    }
+    let max_bytes = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+    for (what, bytes) in storage_bytes {
+        if *bytes > max_bytes {
+            bail!("{what} needs {bytes} bytes, more than this GPU allows in one storage buffer ({max_bytes})");
+        }
+    }
+    Ok(())
 }

@@ -54,6 +54,17 @@ impl SceneBuffers {
         Self { vertices, closed_vertices, open_vertices }
     }
 
+    /// The scene as shadow casters for [`LightDepthPass`].
+    pub fn casters(&self) -> super::shafts::Casters<'_> {
+        let end = self.closed_vertices + self.open_vertices;
+        super::shafts::Casters {
+            buffer: &self.vertices,
+            stride: std::mem::size_of::<SceneVertex>() as u64,
+            closed: 0..self.closed_vertices,
+            open: self.closed_vertices..end,
+        }
+    }
+
     pub fn vertex_layout() -> wgpu::VertexBufferLayout<'static> {
         wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<SceneVertex>() as u64,
@@ -103,7 +114,8 @@ pub struct LightDepthPass {
 }
 
 impl LightDepthPass {
-    pub fn new(device: &wgpu::Device, frame_layout: &wgpu::BindGroupLayout) -> Self {
+    /// `stride`: bytes per vertex of the caster buffers this pass will draw (positions at offset 0).
+    pub fn new(device: &wgpu::Device, frame_layout: &wgpu::BindGroupLayout, stride: u64) -> Self {
         let module = super::shader(device, "light_depth::shader", &[include_str!("light_depth.wgsl")]);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("light_depth::layout"),
@@ -119,7 +131,7 @@ impl LightDepthPass {
                     entry_point: Some("vs_main"),
                     compilation_options: Default::default(),
                     buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<SceneVertex>() as u64,
+                        array_stride: stride,
                         step_mode: wgpu::VertexStepMode::Vertex,
                         attributes: &SCENE_VERTEX_ATTRIBUTES[..1],
                     })],
@@ -159,7 +171,7 @@ impl LightDepthPass {
         encoder: &mut wgpu::CommandEncoder,
         timer: Timer,
         frame: &wgpu::BindGroup,
-        scene: &SceneBuffers,
+        casters: &super::shafts::Casters,
         targets: &LightDepthTargets,
     ) {
         let query = timer.begin("light_depth", encoder);
@@ -189,14 +201,14 @@ impl LightDepthPass {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, frame, &[]);
-            pass.set_vertex_buffer(0, scene.vertices.slice(..));
-            if scene.closed_vertices > 0 {
+            pass.set_vertex_buffer(0, casters.buffer.slice(..));
+            if !casters.closed.is_empty() {
                 pass.set_pipeline(faces);
-                pass.draw(0..scene.closed_vertices, 0..1);
+                pass.draw(casters.closed.clone(), 0..1);
             }
-            if scene.open_vertices > 0 {
+            if !casters.open.is_empty() {
                 pass.set_pipeline(&self.open);
-                pass.draw(scene.closed_vertices..scene.closed_vertices + scene.open_vertices, 0..1);
+                pass.draw(casters.open.clone(), 0..1);
             }
         }
         timer.end(encoder, query);

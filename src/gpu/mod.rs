@@ -12,6 +12,9 @@
 //! | traditional in-scatter (ray march) | [`traditional`] | 4 |
 //! | composite | [`composite`] | — |
 //!
+//! [`LightShafts`] packages the light-depth and in-scatter passes for embedding in another wgpu
+//! application; [`render_gpu`] adds the camera and composite passes around it for `vrsm render`.
+//!
 //! Every pass is a struct of persistent state made by `new(device, ...)` and run by `encode(...)`, labelled
 //! with its owner and wrapped in a debug group and, where the adapter supports timestamps, a timer scope.
 
@@ -23,11 +26,13 @@ pub mod radial_inscatter;
 pub mod radial_map;
 pub mod renderer;
 pub mod segments;
+pub mod shafts;
 pub mod traditional;
 pub mod uniforms;
 
 pub use context::GpuContext;
 pub use renderer::{render_gpu, render_gpu_with, GpuIntermediates, GpuRender, PassTiming};
+pub use shafts::{Casters, FramePlan, LightShafts, SceneDepth, ShaftFrame};
 
 /// The shared WGSL (uniforms and math) prepended to every pass's shader.
 pub const SHARED_WGSL: &str = include_str!("shared.wgsl");

@@ -9,14 +9,12 @@ use glam::Vec3;
 use wgpu::util::DeviceExt;
 
 use super::camera::{CameraPass, CameraTargets};
-use super::light_depth::{LightDepthPass, LightDepthTargets, SceneBuffers};
-use super::uniforms::FrameUniforms;
-use super::{composite, radial_inscatter, radial_map, segments, traditional, GpuContext, Timer};
-use crate::geometry::epipolar::EpipolarFrame;
+use super::light_depth::SceneBuffers;
+use super::shafts::LightShafts;
+use super::{composite, GpuContext, Timer};
 use crate::geometry::{CameraFrame, LightFrame};
-use crate::radial::angular_range::{angular_range, AngularRange};
 use crate::render::{Method, RenderOutput, RenderSettings, RenderStats, SegmentStats};
-use crate::scene::{validate_image_size, Scene};
+use crate::scene::Scene;
 
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PassTiming {
@@ -47,15 +45,6 @@ pub struct GpuRender {
     pub timing_source: &'static str,
 }
 
-fn storage(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: size.max(16),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
-}
-
 fn storage_texture(device: &wgpu::Device, label: &str, width: u32, height: u32, format: wgpu::TextureFormat) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
@@ -82,57 +71,24 @@ pub fn render_gpu_with(
     exposure: f32,
     keep_intermediates: bool,
 ) -> Result<GpuRender> {
-    settings.validate()?;
     if settings.method == Method::Reference {
         bail!("the reference method runs on the CPU renderer only (use --renderer cpu or auto)");
     }
     let (width, height) = (scene.camera.width, scene.camera.height);
-    validate_image_size(width, height)?;
     let start = Instant::now();
     let device = &ctx.device;
+    let stride = std::mem::size_of::<super::light_depth::SceneVertex>() as u64;
+    let shafts = LightShafts::new(device, settings, width, height, stride).map_err(|e| anyhow::anyhow!("{e:#} (adapter {})", ctx.info.name))?;
+    let plan = shafts.prepare(&ctx.queue, scene);
+    let method = plan.method;
     let camera = CameraFrame::new(&scene.camera);
     let light = LightFrame::new(&scene.light);
 
-    // Per-frame CPU work of Sections 3.1 and 3.2, and the frame-level fallback.
-    let mut method = settings.method;
-    let mut fallback = None;
-    let epi = EpipolarFrame::new(camera.position, &light);
-    if method == Method::Radial {
-        if let Some(d) = epi.degeneracy(&light) {
-            fallback = Some(format!("{}: rendered with the traditional march", d.describe()));
-            method = Method::Traditional;
-        }
-    }
-    let range = angular_range(&camera, &light, &epi).unwrap_or(AngularRange::FULL);
-    let (spokes, steps, max_segments) = (settings.spokes, settings.steps, settings.max_segments);
-    let radial_bytes = spokes as u64 * steps as u64 * 8;
-    let segment_bytes = spokes as u64 * max_segments as u64 * 8;
-    ctx.check_limits(width, height, settings.shadow_map, &[("the radial shadow map", radial_bytes), ("the segment buffer", segment_bytes)])?;
-
-    let uniforms = FrameUniforms::build(scene, &camera, &light, settings, Some((&epi, range)));
-    let frame_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("frame::uniforms"),
-        contents: bytemuck::bytes_of(&uniforms),
-        usage: wgpu::BufferUsages::UNIFORM,
-    });
-    let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("frame::layout"),
-        entries: &[wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
-            count: None,
-        }],
-    });
-    let frame_bind = super::bind_group(device, "frame::bind_group", &frame_layout, &[frame_buffer.as_entire_binding()]);
-
     let scene_buffers = SceneBuffers::new(device, scene);
-    let light_targets = LightDepthTargets::new(device, settings.shadow_map);
+    let casters = scene_buffers.casters();
     let camera_targets = CameraTargets::new(device, width, height);
-    let light_pass = LightDepthPass::new(device, &frame_layout);
-    let camera_pass = CameraPass::new(device, &frame_layout);
-    let front_view = light_targets.front.create_view(&Default::default());
-    let back_view = light_targets.back.create_view(&Default::default());
+    let camera_pass = CameraPass::new(device, &shafts.frame_layout);
+    let front_view = shafts.light_targets.front.create_view(&Default::default());
     let t_hit_view = camera_targets.t_hit.create_view(&Default::default());
     let surface_view = camera_targets.surface.create_view(&Default::default());
     let maps_bind = super::bind_group(device, "camera::maps_bind_group", &camera_pass.maps_layout, &[wgpu::BindingResource::TextureView(&front_view)]);
@@ -143,72 +99,38 @@ pub fn render_gpu_with(
     let inscatter_view = inscatter.create_view(&Default::default());
     let combined_view = combined.create_view(&Default::default());
     let display_view = display.create_view(&Default::default());
-
-    let spoke_table = crate::radial::radial_map::spoke_table(&epi, &range, spokes);
-    let spokes_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("radial::spoke_table"),
-        contents: bytemuck::cast_slice(&spoke_table),
-        usage: wgpu::BufferUsages::STORAGE,
-    });
-    let radial_buffer = storage(device, "radial_map::texels", if method == Method::Radial { radial_bytes } else { 16 });
-    let segments_buffer = storage(device, "segments::segments", if method == Method::Radial { segment_bytes } else { 16 });
-    let counts_buffer = storage(device, "segments::counts", spokes as u64 * 8);
-    let stats_buffer = storage(device, "radial_inscatter::stats", 8);
     let exposure_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("composite::exposure"),
         contents: bytemuck::cast_slice(&[exposure.exp2(), 0.0, 0.0, 0.0]),
         usage: wgpu::BufferUsages::UNIFORM,
     });
-
     let tex = wgpu::BindingResource::TextureView;
-    let frame_res = frame_buffer.as_entire_binding();
-    let radial_kernels = (method == Method::Radial).then(|| {
-        let map = radial_map::kernel(device);
-        let seg = segments::kernel(device);
-        let walk = radial_inscatter::kernel(device);
-        let map_bind = map.bind(device, &[frame_res.clone(), tex(&front_view), tex(&back_view), spokes_buffer.as_entire_binding(), radial_buffer.as_entire_binding()]);
-        let seg_bind = seg.bind(device, &[frame_res.clone(), spokes_buffer.as_entire_binding(), radial_buffer.as_entire_binding(), segments_buffer.as_entire_binding(), counts_buffer.as_entire_binding()]);
-        let walk_bind = walk.bind(
-            device,
-            &[
-                frame_res.clone(),
-                tex(&front_view),
-                tex(&t_hit_view),
-                spokes_buffer.as_entire_binding(),
-                segments_buffer.as_entire_binding(),
-                counts_buffer.as_entire_binding(),
-                tex(&inscatter_view),
-                stats_buffer.as_entire_binding(),
-            ],
-        );
-        (map, map_bind, seg, seg_bind, walk, walk_bind)
-    });
-    let march_kernel = (method == Method::Traditional).then(|| {
-        let k = traditional::kernel(device);
-        let b = k.bind(device, &[frame_res.clone(), tex(&front_view), tex(&t_hit_view), tex(&inscatter_view)]);
-        (k, b)
-    });
     let comp = composite::kernel(device);
     let comp_bind = comp.bind(
         device,
-        &[frame_res.clone(), tex(&surface_view), tex(&inscatter_view), tex(&combined_view), tex(&display_view), exposure_buffer.as_entire_binding()],
+        &[
+            shafts.frame_buffer.as_entire_binding(),
+            tex(&surface_view),
+            tex(&inscatter_view),
+            tex(&combined_view),
+            tex(&display_view),
+            exposure_buffer.as_entire_binding(),
+        ],
     );
 
     // The passes in order; each encodes into the encoder it is given.
     type Encode<'a> = Box<dyn Fn(&mut wgpu::CommandEncoder, Timer) + 'a>;
-    let mut passes: Vec<(&str, Encode)> = vec![
-        ("light_depth", Box::new(|e: &mut wgpu::CommandEncoder, t| light_pass.encode(e, t, &frame_bind, &scene_buffers, &light_targets))),
-        ("camera", Box::new(|e: &mut wgpu::CommandEncoder, t| camera_pass.encode(e, t, &frame_bind, &maps_bind, &scene_buffers, &camera_targets, camera.far))),
+    let passes: Vec<(&str, Encode)> = vec![
+        ("light_depth", Box::new(|e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(e, t, &casters))),
+        (
+            "camera",
+            Box::new(|e: &mut wgpu::CommandEncoder, t| {
+                camera_pass.encode(e, t, shafts.frame_bind_group(), &maps_bind, &scene_buffers, &camera_targets, camera.far)
+            }),
+        ),
+        ("inscatter", Box::new(|e: &mut wgpu::CommandEncoder, t| shafts.encode_inscatter(device, e, t, &plan, &t_hit_view, &inscatter_view))),
+        ("composite", Box::new(|e: &mut wgpu::CommandEncoder, t| comp.encode(e, t, &comp_bind, composite::workgroups(width, height)))),
     ];
-    if let Some((map, map_bind, seg, seg_bind, walk, walk_bind)) = &radial_kernels {
-        passes.push(("radial_map", Box::new(move |e: &mut wgpu::CommandEncoder, t| map.encode(e, t, map_bind, radial_map::workgroups(spokes, steps)))));
-        passes.push(("segments", Box::new(move |e: &mut wgpu::CommandEncoder, t| seg.encode(e, t, seg_bind, segments::workgroups(spokes)))));
-        passes.push(("radial_inscatter", Box::new(move |e: &mut wgpu::CommandEncoder, t| walk.encode(e, t, walk_bind, radial_inscatter::workgroups(width, height)))));
-    }
-    if let Some((k, b)) = &march_kernel {
-        passes.push(("traditional", Box::new(move |e: &mut wgpu::CommandEncoder, t| k.encode(e, t, b, traditional::workgroups(width, height)))));
-    }
-    passes.push(("composite", Box::new(|e: &mut wgpu::CommandEncoder, t| comp.encode(e, t, &comp_bind, composite::workgroups(width, height)))));
 
     let wait = || {
         device
@@ -254,10 +176,11 @@ pub fn render_gpu_with(
     let surface_px = to_vec3(super::read_rgba32f(device, &ctx.queue, &camera_targets.surface)?);
     let combined_px = to_vec3(super::read_rgba32f(device, &ctx.queue, &combined)?);
 
+    let (spokes, steps) = (settings.spokes, settings.steps);
     let pixels = width as u64 * height as u64;
     let (reads, segments) = if method == Method::Radial {
-        let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &counts_buffer, spokes as u64 * 8)?).to_vec();
-        let stats: Vec<u32> = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &stats_buffer, 8)?).to_vec();
+        let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &shafts.counts_buffer, spokes as u64 * 8)?).to_vec();
+        let stats: Vec<u32> = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &shafts.stats_buffer, 8)?).to_vec();
         let active: Vec<u32> = counts.iter().map(|c| c[1]).filter(|&n| n > 0).collect();
         let seg = SegmentStats {
             spokes,
@@ -287,20 +210,22 @@ pub fn render_gpu_with(
         seconds: start.elapsed().as_secs_f64(),
         reads_per_pixel: reads as f64 / pixels as f64,
         segments,
-        fallback,
+        fallback: plan.fallback.clone(),
     };
     let intermediates = if keep_intermediates {
-        let red = |t: &wgpu::Texture| -> Result<Vec<f32>> { Ok(super::read_r32f(device, &ctx.queue, t)?) };
+        let red = |t: &wgpu::Texture| super::read_r32f(device, &ctx.queue, t);
         let mut i = GpuIntermediates {
-            front: red(&light_targets.front)?,
-            back: red(&light_targets.back)?,
+            front: red(&shafts.light_targets.front)?,
+            back: red(&shafts.light_targets.back)?,
             t_hit: red(&camera_targets.t_hit)?,
             ..Default::default()
         };
         if method == Method::Radial {
-            i.radial_map = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &radial_buffer, radial_bytes)?).to_vec();
-            i.counts = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &counts_buffer, spokes as u64 * 8)?).to_vec();
-            i.segments = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &segments_buffer, segment_bytes)?).to_vec();
+            let radial_bytes = spokes as u64 * steps as u64 * 8;
+            let segment_bytes = spokes as u64 * settings.max_segments as u64 * 8;
+            i.radial_map = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &shafts.radial_buffer, radial_bytes)?).to_vec();
+            i.counts = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &shafts.counts_buffer, spokes as u64 * 8)?).to_vec();
+            i.segments = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &shafts.segments_buffer, segment_bytes)?).to_vec();
         }
         Some(i)
     } else {
