@@ -9,7 +9,7 @@ use glam::{Vec2, Vec3, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::bvh::{ray_triangle, Triangle};
-use crate::geometry::{LightFrame, TexelGrid};
+use crate::geometry::{clip_inside_frustum, LightFrame, TexelGrid};
 use crate::scene::Scene;
 
 pub struct ShadowMaps {
@@ -84,7 +84,7 @@ impl ShadowMaps {
     /// Shadow test for a point of the medium: inside the frustum and no front face nearer the light.
     pub fn lit_volume(&self, light: &LightFrame, point: Vec3) -> bool {
         let c = light.clip_of_point(point);
-        if !(c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z >= 0.0 && c.z <= c.w) {
+        if !clip_inside_frustum(c) {
             return false;
         }
         match self.sample(c.xy() / c.w) {
@@ -97,7 +97,7 @@ impl ShadowMaps {
     /// slope-scaled bias of about 1.5 texels hides self-shadowing of the lit surface.
     pub fn lit_surface(&self, light: &LightFrame, point: Vec3, n_dot_l: f32, tan_half_fov: f32) -> bool {
         let c = light.clip_of_point(point);
-        if !(c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z >= 0.0 && c.z <= c.w) {
+        if !clip_inside_frustum(c) {
             return false;
         }
         let dist = (point - light.position).length();

@@ -165,8 +165,7 @@ impl LightFrame {
 
     /// Whether a world point lies inside the light frustum (inclusive bounds).
     pub fn contains(&self, p: Vec3) -> bool {
-        let c = self.clip_of_point(p);
-        c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z >= 0.0 && c.z <= c.w
+        clip_inside_frustum(self.clip_of_point(p))
     }
 
     /// Unit world direction of the light ray through NDC point `ndc` of the shadow map.
@@ -174,6 +173,11 @@ impl LightFrame {
         let far_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 1.0, 1.0);
         (far_point.xyz() / far_point.w - self.position).normalize()
     }
+}
+
+/// Whether homogeneous light-clip coordinates lie inside the frustum (inclusive bounds).
+pub fn clip_inside_frustum(c: Vec4) -> bool {
+    c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z >= 0.0 && c.z <= c.w
 }
 
 /// Shadow-map texel addressing shared by every pass that reads or writes a light-space map.

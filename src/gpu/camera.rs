@@ -16,18 +16,7 @@ pub struct CameraTargets {
 
 impl CameraTargets {
     pub fn new(device: &wgpu::Device, width: u32, height: u32) -> Self {
-        let make = |label, format, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
+        let make = |label, format, usage| super::texture_2d(device, label, width, height, format, usage);
         let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
         Self {
             t_hit: make("camera::t_hit", DISTANCE_FORMAT, usage),
@@ -73,13 +62,7 @@ impl CameraPass {
                 buffers: &[Some(SceneBuffers::vertex_layout())],
             },
             primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
+            depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
             multisample: Default::default(),
             fragment: Some(wgpu::FragmentState {
                 module: &module,

@@ -134,16 +134,8 @@ impl LightShafts {
         });
         let frame_bind = super::bind_group(device, "shafts::frame_bind_group", &frame_layout, &[frame_buffer.as_entire_binding()]);
         let radial = settings.method == Method::Radial;
-        let distance = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("shafts::distance"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::R32Float,
-            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
+        let usage = wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING;
+        let distance = super::texture_2d(device, "shafts::distance", width, height, wgpu::TextureFormat::R32Float, usage);
         Ok(Self {
             settings: *settings,
             width,
