@@ -74,10 +74,58 @@ pub struct RenderArgs {
     pub out: PathBuf,
 }
 
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Built-in scene name or a scene TOML file.
+    #[arg(long, default_value = "paper")]
+    pub scene: String,
+    /// Image size WIDTHxHEIGHT (default: the scene's, 1920x1080 for the built-ins).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Step counts to measure, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "128,256,512,1024")]
+    pub steps: Vec<u32>,
+    /// Methods to measure, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "radial,traditional")]
+    pub methods: Vec<Method>,
+    /// Timed frames per row, after warm-up.
+    #[arg(long, default_value_t = 20)]
+    pub frames: u32,
+    /// Untimed warm-up frames per row.
+    #[arg(long, default_value_t = 3)]
+    pub warmup: u32,
+    #[arg(long, value_enum, default_value_t = Renderer::Gpu)]
+    pub renderer: Renderer,
+    #[arg(long = "shadow-map", default_value_t = 1024)]
+    pub shadow_map: u32,
+    #[arg(long, default_value_t = 1024)]
+    pub spokes: u32,
+    #[arg(long = "max-segments", default_value_t = 32)]
+    pub max_segments: u32,
+    /// Size WIDTHxHEIGHT at which fidelity against the reference is measured (default: the bench size).
+    #[arg(long = "fidelity-size")]
+    pub fidelity_size: Option<String>,
+    /// Where reference renders are cached (default: $VRSM_CACHE, else .vrsm-cache).
+    #[arg(long = "cache-dir")]
+    pub cache_dir: Option<PathBuf>,
+    /// Write the report as one JSON object.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write the rows as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Plot time against steps and error against time into a PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Render an image.
     Render(Box<RenderArgs>),
+    /// Reproduce the paper's Table 1: time per frame of both methods against step count, with error
+    /// against the ground truth.
+    Bench(Box<BenchArgs>),
     /// List the built-in scenes, or print one as a scene file.
     Scenes {
         /// Print the named built-in scene as TOML (readable back with --scene FILE).
@@ -158,10 +206,9 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             (r.output, Some((r.timings, r.timing_source)))
         }
         None => {
-            let start = std::time::Instant::now();
             let output = render(&scene, &settings)?;
-            let wall = vec![crate::gpu::PassTiming { name: "cpu render".into(), ms: start.elapsed().as_secs_f64() * 1e3 }];
-            (output, Some((wall, "wall clock (CPU renderer)")))
+            let stages = output.stats.passes.clone();
+            (output, Some((stages, "wall clock of the CPU renderer's stages")))
         }
     };
     out.commit(&output.image(args.aov), args.exposure)?;
@@ -218,9 +265,83 @@ fn run_compare(a: &Path, b: &Path, json: bool, exposure: f32) -> Result<()> {
     Ok(())
 }
 
+fn check_writable(path: &Path) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        bail!("cannot write {}: no such directory {}", path.display(), dir.display());
+    }
+    if path.is_dir() {
+        bail!("cannot write {}: is a directory", path.display());
+    }
+    Ok(())
+}
+
+fn run_bench(args: &BenchArgs) -> Result<()> {
+    if args.steps.is_empty() || args.methods.is_empty() {
+        bail!("--steps and --methods need at least one value each");
+    }
+    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
+        check_writable(path)?;
+    }
+    if let Some(plot) = &args.plot {
+        crate::image_io::Format::from_path(plot)?;
+    }
+    let mut scene = load_scene(&args.scene)?;
+    if let Some(size) = &args.size {
+        let (w, h) = parse_size(size)?;
+        scene.camera.width = w;
+        scene.camera.height = h;
+    }
+    let fidelity_size = match &args.fidelity_size {
+        Some(s) => parse_size(s).context("--fidelity-size")?,
+        None => (scene.camera.width, scene.camera.height),
+    };
+    let base = RenderSettings {
+        shadow_map: args.shadow_map,
+        spokes: args.spokes,
+        max_segments: args.max_segments,
+        ..RenderSettings::default()
+    };
+    for &steps in &args.steps {
+        RenderSettings { steps, ..base }.validate()?;
+    }
+    let gpu = choose_gpu(args.renderer, Method::Radial)?;
+    let cache_dir = args
+        .cache_dir
+        .clone()
+        .or_else(|| std::env::var_os("VRSM_CACHE").map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from(".vrsm-cache"));
+    let opts = crate::bench::BenchOptions {
+        scene_name: args.scene.clone(),
+        scene,
+        steps: args.steps.clone(),
+        methods: args.methods.clone(),
+        frames: args.frames,
+        warmup: args.warmup,
+        base,
+        fidelity_size,
+        gpu: gpu.as_ref(),
+        cache_dir,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let report = crate::bench::run(&opts)?;
+    print!("{}", crate::bench::table(&report));
+    if let Some(path) = &args.json {
+        crate::bench::write_text(path, &serde_json::to_string_pretty(&report)?)?;
+    }
+    if let Some(path) = &args.csv {
+        crate::bench::write_text(path, &crate::bench::csv(&report))?;
+    }
+    if let Some(path) = &args.plot {
+        crate::bench::plot(&report, path)?;
+    }
+    Ok(())
+}
+
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => run_render(&args),
+        Command::Bench(args) => run_bench(&args),
         Command::Scenes { dump: None } => {
             for name in builtin::NAMES {
                 println!("{name:10} {}", builtin::summary(name));

@@ -102,6 +102,25 @@ impl OutputFile {
         &self.target
     }
 
+    /// Writes an image whose values are already display-encoded in [0, 1] as 8-bit PNG (no tone mapping).
+    pub fn commit_srgb8(mut self, image: &Image) -> Result<()> {
+        if self.format != Format::Png {
+            bail!("{}: plots are written as .png", self.target.display());
+        }
+        let bytes: Vec<u8> = image.pixels.iter().flat_map(|p| p.to_array()).map(|x| (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8).collect();
+        let buffer = image::RgbImage::from_raw(image.width, image.height, bytes).expect("buffer size matches the image");
+        let written = (|| -> Result<()> {
+            let mut out = BufWriter::new(File::create(&self.temp)?);
+            buffer.write_to(&mut out, image::ImageFormat::Png)?;
+            out.flush()?;
+            Ok(())
+        })();
+        written.with_context(|| format!("cannot write output {}", self.target.display()))?;
+        std::fs::rename(&self.temp, &self.target).with_context(|| format!("cannot write output {}", self.target.display()))?;
+        self.committed = true;
+        Ok(())
+    }
+
     /// Writes the image to the temporary file, then renames it over the target.
     pub fn commit(mut self, image: &Image, exposure: f32) -> Result<()> {
         if image.pixels.iter().any(|p| !p.is_finite()) {

@@ -12,12 +12,14 @@
 //! [`geometry`] (frames and projection, frustum clipping, the epipolar spoke mapping) and [`medium`]
 //! (phase function, transmittance, the exact interval integral).
 
+pub mod bench;
 pub mod bvh;
 pub mod cli;
 pub mod geometry;
 pub mod image_io;
 pub mod medium;
 pub mod metrics;
+pub mod plot;
 pub mod progress;
 pub mod radial;
 pub mod reference;

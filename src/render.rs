@@ -119,6 +119,13 @@ impl RenderSettings {
     }
 }
 
+/// The time one pass (or CPU stage) took.
+#[derive(Clone, Debug, Serialize)]
+pub struct PassTiming {
+    pub name: String,
+    pub ms: f64,
+}
+
 /// Statistics of the radial method's segment buffer.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct SegmentStats {
@@ -128,6 +135,21 @@ pub struct SegmentStats {
     pub capped_spokes: u32,
     /// Pixels whose ray was marched instead: no usable spoke, or (with `--overflow march`) a capped one.
     pub fallback_pixels: u64,
+}
+
+impl SegmentStats {
+    /// Statistics from the segments each spoke needed; spokes that need none (outside the map) are
+    /// left out of the mean.
+    pub fn from_counts(needed: &[u32], capped_spokes: u32, fallback_pixels: u64) -> Self {
+        let active: Vec<u32> = needed.iter().copied().filter(|&n| n > 0).collect();
+        Self {
+            spokes: needed.len() as u32,
+            segments_mean: if active.is_empty() { 0.0 } else { active.iter().map(|&n| n as f64).sum::<f64>() / active.len() as f64 },
+            segments_max: active.iter().copied().max().unwrap_or(0),
+            capped_spokes,
+            fallback_pixels,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -144,6 +166,9 @@ pub struct RenderStats {
     pub segments: Option<SegmentStats>,
     /// Set when the whole frame used another method than requested, with the reason.
     pub fallback: Option<String>,
+    /// Wall-clock time of the CPU renderer's stages (empty for the GPU renderer, which reports its pass
+    /// times separately).
+    pub passes: Vec<PassTiming>,
 }
 
 impl RenderStats {
@@ -210,10 +235,20 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
     let (width, height) = (scene.camera.width, scene.camera.height);
     validate_image_size(width, height)?;
     let start = Instant::now();
+    let mut passes = Vec::new();
+    let mut stage = Instant::now();
+    let mut lap = |name: &str, passes: &mut Vec<PassTiming>| {
+        passes.push(PassTiming { name: name.to_string(), ms: stage.elapsed().as_secs_f64() * 1e3 });
+        stage = Instant::now();
+    };
     let camera = CameraFrame::new(&scene.camera);
     let light = LightFrame::new(&scene.light);
     let bvh = Bvh::new(scene.triangles());
+    lap("bvh", &mut passes);
     let maps = (settings.method != Method::Reference).then(|| ShadowMaps::render(scene, &light, settings.shadow_map));
+    if maps.is_some() {
+        lap("light_depth", &mut passes);
+    }
 
     let mut method = settings.method;
     let mut fallback = None;
@@ -237,6 +272,9 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
         }
         _ => None,
     };
+    if radial.is_some() {
+        lap("radial_map+segments", &mut passes);
+    }
     let visibility = match &maps {
         Some(m) => Visibility::ShadowMap(m),
         None => Visibility::Exact,
@@ -309,6 +347,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
         })
         .collect();
     progress.finish();
+    lap("pixels", &mut passes);
 
     let pixels = width as usize * height as usize;
     let mut inscatter = Vec::with_capacity(pixels);
@@ -322,14 +361,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
     }
     let segments = radial.as_ref().and_then(|frame| {
         let seg = frame.segments.as_ref()?;
-        let active: Vec<u32> = seg.needed.iter().copied().filter(|&n| n > 0).collect();
-        Some(SegmentStats {
-            spokes: seg.needed.len() as u32,
-            segments_mean: if active.is_empty() { 0.0 } else { active.iter().sum::<u32>() as f64 / active.len() as f64 },
-            segments_max: active.iter().copied().max().unwrap_or(0),
-            capped_spokes: seg.capped_spokes(),
-            fallback_pixels: fell_back,
-        })
+        Some(SegmentStats::from_counts(&seg.needed, seg.capped_spokes(), fell_back))
     });
     let stats = RenderStats {
         method,
@@ -340,6 +372,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
         reads_per_pixel: reads as f64 / pixels as f64,
         segments,
         fallback,
+        passes,
     };
     Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats })
 }

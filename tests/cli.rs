@@ -198,3 +198,53 @@ fn gpu_renderer_names_its_adapter_and_times_passes() {
     assert!(dir.path().join("g.png").is_file());
     assert_rejected(dir.path(), &["render", "--renderer", "gpu", "--method", "reference", "--size", "8x8", "--out", "r.png"], "CPU renderer only", &["g.png"]);
 }
+
+#[test]
+fn small_bench_writes_every_field() {
+    let dir = tmp();
+    let args = [
+        "bench", "--size", "64x36", "--steps", "16,64", "--frames", "2", "--warmup", "1", "--renderer", "auto",
+        "--json", "b.json", "--csv", "b.csv", "--plot", "b.png", "--cache-dir", "cache",
+    ];
+    let out = vrsm(dir.path(), &args);
+    let msg = text(&out);
+    assert!(out.status.success(), "{msg}");
+    assert!(msg.contains("Step resolution") && msg.contains("Trad/Radial"), "{msg}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("b.json")).unwrap()).unwrap();
+    for key in ["adapter", "backend", "renderer", "scene", "width", "height", "shadow_map", "spokes", "max_segments", "rows"] {
+        assert!(!v[key].is_null(), "missing {key} in {v}");
+    }
+    assert_eq!(v["width"], 64);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    for row in rows {
+        for key in ["method", "steps", "ms", "ms_min", "ms_max", "passes", "psnr_db", "flip_mean", "reads_per_pixel"] {
+            assert!(!row[key].is_null(), "missing {key} in {row}");
+        }
+        assert!(row["ms_min"].as_f64().unwrap() <= row["ms"].as_f64().unwrap());
+        assert!(row["ms"].as_f64().unwrap() <= row["ms_max"].as_f64().unwrap());
+        assert!(row["passes"].as_object().is_some_and(|p| !p.is_empty()));
+        if row["method"] == "radial" {
+            for key in ["segments_mean", "segments_max", "capped_spokes"] {
+                assert!(row[key].is_number(), "missing {key} in {row}");
+            }
+        }
+    }
+    let csv = std::fs::read_to_string(dir.path().join("b.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5);
+    assert!(image::open(dir.path().join("b.png")).is_ok());
+    // The reference is cached: a second run renders no new one.
+    let cached = std::fs::read_dir(dir.path().join("cache")).unwrap().count();
+    let again = vrsm(dir.path(), &["bench", "--size", "64x36", "--steps", "16", "--frames", "1", "--warmup", "0", "--renderer", "auto", "--cache-dir", "cache"]);
+    assert!(again.status.success() && !text(&again).contains("rendering the reference"), "{}", text(&again));
+    assert_eq!(std::fs::read_dir(dir.path().join("cache")).unwrap().count(), cached);
+}
+
+#[test]
+fn bench_rejects_bad_options() {
+    let dir = tmp();
+    assert_rejected(dir.path(), &["bench", "--frames", "0", "--size", "8x8", "--renderer", "cpu"], "--frames", &[]);
+    assert_rejected(dir.path(), &["bench", "--json", "no/dir/b.json", "--renderer", "cpu"], "no such directory", &[]);
+    assert_rejected(dir.path(), &["bench", "--steps", "0", "--renderer", "cpu"], "--steps", &[]);
+    assert_rejected(dir.path(), &["bench", "--methods", "reference", "--size", "8x8", "--renderer", "cpu", "--cache-dir", "c"], "reference", &["c"]);
+}

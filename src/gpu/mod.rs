@@ -31,7 +31,8 @@ pub mod traditional;
 pub mod uniforms;
 
 pub use context::GpuContext;
-pub use renderer::{render_gpu, render_gpu_with, GpuIntermediates, GpuRender, PassTiming};
+pub use crate::render::PassTiming;
+pub use renderer::{render_gpu, render_gpu_with, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer};
 pub use shafts::{Casters, FramePlan, LightShafts, SceneDepth, ShaftFrame};
 
 /// The shared WGSL (uniforms and math) prepended to every pass's shader.

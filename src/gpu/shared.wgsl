@@ -120,25 +120,27 @@ fn inscatter_interval(m: Medium, ray: vec2<f32>, t0: f32, t1: f32) -> f32 {
 // Liang-Barsky clip of eye_clip + t dir_clip to the light frustum within [t_lo, t_hi]:
 // (t_min, t_max, 1) or (_, _, 0) when empty.
 fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32) -> vec3<f32> {
-    var a = array<f32, 6>(e.w + e.x, e.w - e.x, e.w + e.y, e.w - e.y, e.z, e.w - e.z);
-    var b = array<f32, 6>(d.w + d.x, d.w - d.x, d.w + d.y, d.w - d.y, d.z, d.w - d.z);
-    var t_min = t_lo;
-    var t_max = t_hi;
-    for (var i = 0u; i < 6u; i++) {
-        if (b[i] == 0.0) {
-            if (a[i] < 0.0) {
-                return vec3<f32>(0.0, 0.0, 0.0);
-            }
-        } else {
-            let t = -a[i] / b[i];
-            if (b[i] > 0.0) {
-                t_min = max(t_min, t);
-            } else {
-                t_max = min(t_max, t);
-            }
-        }
+    // The six bounds written out (a private array indexed in a loop is slow on some drivers).
+    var r = vec3<f32>(t_lo, t_hi, 1.0);
+    r = clip_bound(r, e.w + e.x, d.w + d.x);
+    r = clip_bound(r, e.w - e.x, d.w - d.x);
+    r = clip_bound(r, e.w + e.y, d.w + d.y);
+    r = clip_bound(r, e.w - e.y, d.w - d.y);
+    r = clip_bound(r, e.z, d.z);
+    r = clip_bound(r, e.w - e.z, d.w - d.z);
+    return vec3<f32>(r.x, r.y, select(0.0, 1.0, r.z > 0.0 && r.x < r.y));
+}
+
+// One Liang-Barsky bound a + t b >= 0 applied to (t_min, t_max, still_valid).
+fn clip_bound(r: vec3<f32>, a: f32, b: f32) -> vec3<f32> {
+    if (b == 0.0) {
+        return vec3<f32>(r.x, r.y, select(r.z, 0.0, a < 0.0));
     }
-    return vec3<f32>(t_min, t_max, select(0.0, 1.0, t_min < t_max));
+    let t = -a / b;
+    if (b > 0.0) {
+        return vec3<f32>(max(r.x, t), r.y, r.z);
+    }
+    return vec3<f32>(r.x, min(r.y, t), r.z);
 }
 
 // 1 - dot(a, b) for unit vectors, as |a - b|^2 / 2.
