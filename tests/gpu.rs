@@ -313,3 +313,36 @@ fn embedding_api_reproduces_the_renderer() {
     let mut encoder = device.create_command_encoder(&Default::default());
     assert!(shafts.encode(device, &ctx.queue, &mut encoder, &frame, vrsm::gpu::Timer { profiler: None }).is_err());
 }
+
+#[path = "common/placements.rs"]
+mod placements;
+
+/// A smaller sample of the placement property test on the GPU renderer: finite, and the GPU radial
+/// in-scatter close to the CPU reference (same relative measure and tolerance as tests/placements.rs).
+#[test]
+fn random_placements_on_the_gpu() {
+    let Some(ctx) = gpu() else { return };
+    let classes = placements::CLASSES;
+    let small = RenderSettings { shadow_map: 512, spokes: 256, steps: 256, ..RenderSettings::default() };
+    let mean = |a: &vrsm::image_io::Image| a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64;
+    let mut worst: f64 = 0.0;
+    for seed in 0..63u64 {
+        let class = classes[(seed % 9) as usize];
+        let scene = placements::placement(seed, class);
+        let out = vrsm::gpu::render_gpu(&ctx, &scene, &small, 0.0).unwrap().output;
+        for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
+            assert!(out.image(aov).pixels.iter().all(|p| p.is_finite()), "seed {seed} ({class:?}): non-finite {aov:?}");
+        }
+        let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter);
+        let mut open = scene.clone();
+        open.meshes.clear();
+        let scale = mean(&render(&open, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter)).max(1e-12);
+        let g = out.image(Aov::Inscatter);
+        let err = g.pixels.iter().zip(&reference.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+            / g.pixels.len() as f64
+            / scale;
+        assert!(err <= 0.03, "seed {seed} ({class:?}): GPU radial relative error {err:.4} ({})", out.stats.summary());
+        worst = worst.max(err);
+    }
+    eprintln!("GPU placements: worst relative error {worst:.4}");
+}

@@ -131,3 +131,28 @@ fn paper_integrator_and_drop_overflow_render_finite_images() {
     let marched = render(&scene, &RenderSettings { max_segments: 4, ..RenderSettings::default() }).unwrap();
     assert!(marched.stats.segments.unwrap().fallback_pixels > 0);
 }
+
+/// The picket fence needs far more than 32 segments on many spokes; with overflowing spokes marched the
+/// radial image still matches the reference (the paper's Figures 10-11 artifacts do not appear), while
+/// the paper's behaviour (`--overflow drop`) loses light.
+#[test]
+fn fence_overflows_without_artifacts() {
+    let mut scene = builtin::desc("fence").unwrap().build(std::path::Path::new(".")).unwrap();
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    let reference = inscatter(&scene, Method::Reference, 256);
+    let out = render(&scene, &RenderSettings::default()).unwrap();
+    let seg = out.stats.segments.clone().unwrap();
+    assert!(seg.segments_max > 32 && seg.capped_spokes > 0 && seg.fallback_pixels > 0, "{seg:?}");
+    let radial = out.image(Aov::Inscatter);
+    let err = |img: &Image| {
+        img.pixels.iter().zip(&reference.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+            / img.pixels.len() as f64
+            / mean(&reference)
+    };
+    let marched = err(&radial);
+    assert!(marched <= 0.05, "radial with overflow marching: relative error {marched:.4}");
+    let dropped = render(&scene, &RenderSettings { overflow: vrsm::radial::Overflow::Drop, ..RenderSettings::default() }).unwrap();
+    let dropped_err = err(&dropped.image(Aov::Inscatter));
+    assert!(dropped_err > 2.0 * marched, "dropping overflowing segments should visibly lose light: {dropped_err:.4} vs {marched:.4}");
+}

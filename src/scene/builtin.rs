@@ -11,13 +11,14 @@ use anyhow::{bail, Result};
 
 use super::{CameraDesc, LightDesc, MediumDesc, MeshDesc, Scene, SceneDesc, Shape};
 
-pub const NAMES: [&str; 2] = ["paper", "dragon"];
+pub const NAMES: [&str; 3] = ["paper", "dragon", "fence"];
 
 /// One-line descriptions for `vrsm scenes`.
 pub fn summary(name: &str) -> &'static str {
     match name {
         "paper" => "the paper's test scene: a cube and a cuboid with a hole in a light shaft (no files needed)",
         "dragon" => "the Stanford dragon in a light shaft (run scripts/fetch-dragon.sh first)",
+        "fence" => "a picket fence across the shaft: spokes need far more than 32 segments (tests overflow)",
         _ => "",
     }
 }
@@ -112,6 +113,20 @@ pub fn desc(name: &str) -> Result<SceneDesc> {
                 ..mesh(Shape::File, "dragon")
             },
         ],
+        "fence" => {
+            let mut meshes = vec![ground()];
+            // Thin slats, perpendicular to the light's direction, across the beam.
+            for k in 0..28 {
+                let z = -3.4 + k as f64 * 0.25;
+                meshes.push(MeshDesc {
+                    size: Some(vec![0.12, 3.2, 0.1]),
+                    position: [-3.0, 1.6, z],
+                    albedo: [0.7, 0.6, 0.5],
+                    ..mesh(Shape::Box, &format!("slat {k}"))
+                });
+            }
+            meshes
+        }
         other => bail!("unknown built-in scene '{other}' (built-ins: {})", NAMES.join(", ")),
     };
     Ok(SceneDesc { camera, light, medium, meshes })

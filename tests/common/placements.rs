@@ -1,0 +1,119 @@
+//! Random camera placements of every class in the geometry notes, shared by the CPU property test
+//! (tests/placements.rs) and its GPU sample (tests/gpu.rs).
+
+use glam::Vec3;
+use vrsm::geometry::LightFrame;
+use vrsm::rng::SplitMix64;
+use vrsm::scene::{builtin, Scene};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Class {
+    InsideFrustum,
+    BesideFrustum,
+    BehindLightPlane,
+    InLightPlane,
+    AtLight,
+    LookingIntoLight,
+    LookingAway,
+    LightContainsCamera,
+    CameraContainsLight,
+}
+
+pub const CLASSES: [Class; 9] = [
+    Class::InsideFrustum,
+    Class::BesideFrustum,
+    Class::BehindLightPlane,
+    Class::InLightPlane,
+    Class::AtLight,
+    Class::LookingIntoLight,
+    Class::LookingAway,
+    Class::LightContainsCamera,
+    Class::CameraContainsLight,
+];
+
+/// Whether `p` lies inside a closed mesh of `scene` (odd number of crossings along a fixed ray).
+pub fn inside_solid(scene: &Scene, p: Vec3) -> bool {
+    let dir = Vec3::new(0.5773, 0.5774, 0.5775).normalize();
+    scene.meshes.iter().filter(|m| m.closed).any(|m| {
+        let hits = m
+            .triangles
+            .iter()
+            .filter(|t| vrsm::bvh::ray_triangle(p, dir, &vrsm::bvh::Triangle { v: **t, mesh: 0 }).is_some())
+            .count();
+        hits % 2 == 1
+    })
+}
+
+/// A random placement of class `class` from `seed`, with the camera outside every solid (the method's
+/// premise; see the README): placements inside one are drawn again from the next seed of the stream.
+pub fn placement(seed: u64, class: Class) -> Scene {
+    for attempt in 0..64u64 {
+        let scene = raw_placement(seed.wrapping_add(attempt << 32), class);
+        if !inside_solid(&scene, scene.camera.position) {
+            return scene;
+        }
+    }
+    panic!("seed {seed}: no placement of {class:?} outside the solids");
+}
+
+fn raw_placement(seed: u64, class: Class) -> Scene {
+    let mut rng = SplitMix64::new(seed);
+    let mut scene = builtin::paper();
+    scene.camera.width = 32;
+    scene.camera.height = 18;
+    let l = scene.light.clone();
+    let frame = LightFrame::new(&l);
+    let fwd = frame.forward;
+    let side = fwd.cross(Vec3::Y).normalize();
+    let up = side.cross(fwd);
+    let jitter = |rng: &mut SplitMix64, s: f32| Vec3::new(rng.range(-s, s), rng.range(-s, s), rng.range(-s, s));
+    let cam = &mut scene.camera;
+    cam.fov_y_deg = rng.range(25.0, 90.0);
+    match class {
+        Class::InsideFrustum => {
+            cam.position = l.position + fwd * rng.range(2.0, 12.0) + jitter(&mut rng, 0.5);
+            cam.target = cam.position + rng.unit_vector();
+        }
+        Class::BesideFrustum => {
+            cam.position = l.position + fwd * rng.range(1.0, 10.0) + side * rng.range(6.0, 12.0) * if rng.next_f32() < 0.5 { 1.0 } else { -1.0 } + up * rng.range(-2.0, 4.0);
+            cam.target = l.position + fwd * rng.range(3.0, 10.0) + jitter(&mut rng, 2.0);
+        }
+        Class::BehindLightPlane => {
+            cam.position = l.position - fwd * rng.range(0.5, 6.0) + side * rng.range(-4.0, 4.0) + up * rng.range(-1.0, 3.0);
+            cam.target = cam.position + (fwd + jitter(&mut rng, 0.8)).normalize();
+        }
+        Class::InLightPlane => {
+            cam.position = l.position + side * rng.range(-8.0, 8.0) + up * rng.range(-3.0, 3.0) + fwd * rng.range(-1e-4, 1e-4);
+            cam.target = l.position + fwd * rng.range(3.0, 10.0);
+        }
+        Class::AtLight => {
+            cam.position = l.position + jitter(&mut rng, 0.02);
+            cam.target = cam.position + (fwd + jitter(&mut rng, 0.5)).normalize();
+        }
+        Class::LookingIntoLight => {
+            cam.position = l.position + fwd * rng.range(3.0, 12.0) + jitter(&mut rng, 2.0);
+            cam.target = l.position + jitter(&mut rng, 0.3);
+        }
+        Class::LookingAway => {
+            cam.position = l.position + fwd * rng.range(3.0, 12.0) + jitter(&mut rng, 2.0);
+            cam.target = cam.position + (cam.position - l.position).normalize() + jitter(&mut rng, 0.2);
+        }
+        Class::LightContainsCamera => {
+            cam.position = l.position + fwd * rng.range(2.0, 6.0) + jitter(&mut rng, 0.2);
+            cam.target = cam.position + fwd;
+            cam.fov_y_deg = rng.range(5.0, 20.0);
+        }
+        Class::CameraContainsLight => {
+            cam.position = l.position + fwd * rng.range(8.0, 15.0) + side * rng.range(10.0, 25.0) + up * rng.range(2.0, 8.0);
+            cam.target = l.position + fwd * 8.0;
+            cam.fov_y_deg = rng.range(90.0, 140.0);
+        }
+    }
+    // Keep the up vector valid for near-vertical views.
+    let view = (cam.target - cam.position).normalize();
+    if view.cross(cam.up).length() < 0.05 {
+        cam.up = Vec3::X;
+    }
+    scene
+}
+
