@@ -13,7 +13,9 @@ use wgpu::util::DeviceExt;
 
 /// Axis-aligned box as 12 counter-clockwise (outward) triangles.
 fn cuboid(lo: Vec3, hi: Vec3, out: &mut Vec<[f32; 3]>) {
-    let c = |x: bool, y: bool, z: bool| Vec3::new(if x { hi.x } else { lo.x }, if y { hi.y } else { lo.y }, if z { hi.z } else { lo.z });
+    let c = |x: bool, y: bool, z: bool| {
+        Vec3::new(if x { hi.x } else { lo.x }, if y { hi.y } else { lo.y }, if z { hi.z } else { lo.z })
+    };
     let faces = [
         [c(true, false, false), c(true, true, false), c(true, true, true), c(true, false, true)],
         [c(false, false, false), c(false, false, true), c(false, true, true), c(false, true, false)],
@@ -75,8 +77,12 @@ fn main() -> anyhow::Result<()> {
     let medium = Medium { sigma_s: 0.08, sigma_a: 0.01, g: 0.3 };
 
     // The application's depth pass with its own projection.
-    let clip_from_world = glam::camera::rh::proj::directx::perspective(camera.fov_y_deg.to_radians(), width as f32 / height as f32, 0.05, camera.far)
-        * glam::camera::rh::view::look_at_mat4(camera.position, camera.target, camera.up);
+    let clip_from_world = glam::camera::rh::proj::directx::perspective(
+        camera.fov_y_deg.to_radians(),
+        width as f32 / height as f32,
+        0.05,
+        camera.far,
+    ) * glam::camera::rh::view::look_at_mat4(camera.position, camera.target, camera.up);
     let depth = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("app::depth"),
         size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },

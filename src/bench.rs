@@ -110,7 +110,13 @@ fn fnv1a(hash: &mut u64, bytes: &[u8]) {
 /// the crate version (a new version may change the reference).
 pub fn reference_key(scene: &Scene, width: u32, height: u32) -> String {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
-    let header = format!("{}|{:?}|{:?}|{:?}|{width}x{height}", env!("CARGO_PKG_VERSION"), scene.camera, scene.light, scene.medium);
+    let header = format!(
+        "{}|{:?}|{:?}|{:?}|{width}x{height}",
+        env!("CARGO_PKG_VERSION"),
+        scene.camera,
+        scene.light,
+        scene.medium
+    );
     fnv1a(&mut h, header.as_bytes());
     for mesh in &scene.meshes {
         fnv1a(&mut h, format!("{:?}{}", mesh.albedo, mesh.closed).as_bytes());
@@ -139,7 +145,8 @@ pub fn reference_inscatter(scene: &Scene, width: u32, height: u32, cache_dir: &P
     eprintln!("rendering the reference in-scatter at {width}x{height} for fidelity (cached in {})", path.display());
     let settings = RenderSettings { method: Method::Reference, progress, ..RenderSettings::default() };
     let image = render(&scene, &settings)?.image(Aov::Inscatter);
-    std::fs::create_dir_all(cache_dir).with_context(|| format!("cannot create the cache folder {}", cache_dir.display()))?;
+    std::fs::create_dir_all(cache_dir)
+        .with_context(|| format!("cannot create the cache folder {}", cache_dir.display()))?;
     OutputFile::create(&path)?.commit(&image, 0.0)?;
     Ok(image)
 }
@@ -294,14 +301,16 @@ pub fn table(report: &BenchReport) -> String {
     let mut steps: Vec<u32> = report.rows.iter().map(|r| r.steps).collect();
     steps.sort();
     steps.dedup();
-    let fmt_t = |r: Option<&BenchRow>| r.map_or("-".to_string(), |r| format!("{:8.2} ({:.2}-{:.2})", r.ms, r.ms_min, r.ms_max));
+    let fmt_t =
+        |r: Option<&BenchRow>| r.map_or("-".to_string(), |r| format!("{:8.2} ({:.2}-{:.2})", r.ms, r.ms_min, r.ms_max));
     for st in steps {
         let (t, r) = (find(report, Method::Traditional, st), find(report, Method::Radial, st));
         let ratio = match (t, r) {
             (Some(t), Some(r)) => format!("{:.2}x", t.ms / r.ms),
             _ => "-".into(),
         };
-        let pair = |f: &dyn Fn(&BenchRow) -> String| format!("{} / {}", t.map_or("-".into(), f), r.map_or("-".into(), f));
+        let pair =
+            |f: &dyn Fn(&BenchRow) -> String| format!("{} / {}", t.map_or("-".into(), f), r.map_or("-".into(), f));
         let seg = r.map_or("-".into(), |r| match (r.segments_mean, r.segments_max, r.capped_spokes) {
             (Some(m), Some(x), Some(c)) => format!("{m:.2}/{x}, {c}"),
             _ => r.fallback.clone().unwrap_or("-".into()),
@@ -321,7 +330,8 @@ pub fn table(report: &BenchReport) -> String {
     if !names.is_empty() {
         s += "\nper-pass medians (ms):\n";
         for r in &report.rows {
-            let parts: Vec<String> = names.iter().filter_map(|n| r.passes.get(*n).map(|v| format!("{n} {v:.2}"))).collect();
+            let parts: Vec<String> =
+                names.iter().filter_map(|n| r.passes.get(*n).map(|v| format!("{n} {v:.2}"))).collect();
             s += &format!("  {:11} {:5}: {}\n", r.method.name(), r.steps, parts.join(", "));
         }
     }
@@ -376,16 +386,45 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
         })
         .collect();
     let title = format!("{} {}x{} on {}", report.scene, report.width, report.height, report.adapter);
-    canvas.chart(&Chart { x0: 0, y0: 0, width: 600, height: 480, title: &title, x_label: "steps", y_label: "ms per frame", log_x: true }, &by_steps);
+    canvas.chart(
+        &Chart {
+            x0: 0,
+            y0: 0,
+            width: 600,
+            height: 480,
+            title: &title,
+            x_label: "steps",
+            y_label: "ms per frame",
+            log_x: true,
+        },
+        &by_steps,
+    );
     let by_time: Vec<Series> = methods
         .iter()
         .map(|&m| Series {
             label: m.name(),
             color: colours(m),
-            points: report.rows.iter().filter(|r| r.method == m && r.psnr_db.is_finite()).map(|r| (r.ms, r.psnr_db)).collect(),
+            points: report
+                .rows
+                .iter()
+                .filter(|r| r.method == m && r.psnr_db.is_finite())
+                .map(|r| (r.ms, r.psnr_db))
+                .collect(),
         })
         .collect();
-    canvas.chart(&Chart { x0: 600, y0: 0, width: 600, height: 480, title: "error against time", x_label: "ms per frame", y_label: "psnr db", log_x: false }, &by_time);
+    canvas.chart(
+        &Chart {
+            x0: 600,
+            y0: 0,
+            width: 600,
+            height: 480,
+            title: "error against time",
+            x_label: "ms per frame",
+            y_label: "psnr db",
+            log_x: false,
+        },
+        &by_time,
+    );
     canvas.save(path)
 }
 

@@ -45,12 +45,8 @@ const LEAF_SIZE: usize = 4;
 impl Bvh {
     pub fn new(triangles: Vec<Triangle>) -> Self {
         let mut bvh = Self { nodes: Vec::with_capacity(2 * triangles.len() / LEAF_SIZE + 1), triangles };
-        let mut centroids: Vec<(Vec3, u32)> = bvh
-            .triangles
-            .iter()
-            .enumerate()
-            .map(|(i, t)| ((t.v[0] + t.v[1] + t.v[2]) / 3.0, i as u32))
-            .collect();
+        let mut centroids: Vec<(Vec3, u32)> =
+            bvh.triangles.iter().enumerate().map(|(i, t)| ((t.v[0] + t.v[1] + t.v[2]) / 3.0, i as u32)).collect();
         if !centroids.is_empty() {
             bvh.build(&mut centroids, 0);
         }

@@ -147,9 +147,8 @@ pub enum Command {
 
 /// Parses `WIDTHxHEIGHT`.
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
+    let (w, h) =
+        s.split_once(['x', 'X']).with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
     let parse = |v: &str| v.trim().parse::<u32>().with_context(|| format!("--size {s}: '{v}' is not a whole number"));
     let (w, h) = (parse(w)?, parse(h)?);
     validate_image_size(w, h).with_context(|| format!("--size {s}"))?;
@@ -231,7 +230,9 @@ fn choose_gpu(renderer: Renderer, method: Method) -> Result<Option<crate::gpu::G
         Renderer::Cpu => Ok(None),
         Renderer::Gpu => {
             if method == Method::Reference {
-                bail!("--renderer gpu: the reference method runs on the CPU renderer only (use --renderer cpu or auto)");
+                bail!(
+                    "--renderer gpu: the reference method runs on the CPU renderer only (use --renderer cpu or auto)"
+                );
             }
             let ctx = crate::gpu::GpuContext::new().context("--renderer gpu")?;
             eprintln!("renderer: gpu, {}", ctx.describe());
@@ -256,11 +257,15 @@ fn choose_gpu(renderer: Renderer, method: Method) -> Result<Option<crate::gpu::G
 
 fn run_compare(a: &Path, b: &Path, json: bool, exposure: f32) -> Result<()> {
     let (ia, ib) = (read_linear(a)?, read_linear(b)?);
-    let c = metrics::compare(&ia, &ib, exposure).with_context(|| format!("comparing {} with {}", a.display(), b.display()))?;
+    let c = metrics::compare(&ia, &ib, exposure)
+        .with_context(|| format!("comparing {} with {}", a.display(), b.display()))?;
     if json {
         println!("{}", serde_json::to_string(&c)?);
     } else {
-        println!("PSNR {:.2} dB  MAE {:.6}  max |diff| {:.6}  FLIP mean {:.5}", c.psnr_db, c.mae, c.max_abs, c.flip_mean);
+        println!(
+            "PSNR {:.2} dB  MAE {:.6}  max |diff| {:.6}  FLIP mean {:.5}",
+            c.psnr_db, c.mae, c.max_abs, c.flip_mean
+        );
     }
     Ok(())
 }

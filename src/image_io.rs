@@ -107,8 +107,10 @@ impl OutputFile {
         if self.format != Format::Png {
             bail!("{}: plots are written as .png", self.target.display());
         }
-        let bytes: Vec<u8> = image.pixels.iter().flat_map(|p| p.to_array()).map(|x| (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8).collect();
-        let buffer = image::RgbImage::from_raw(image.width, image.height, bytes).expect("buffer size matches the image");
+        let bytes: Vec<u8> =
+            image.pixels.iter().flat_map(|p| p.to_array()).map(|x| (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8).collect();
+        let buffer =
+            image::RgbImage::from_raw(image.width, image.height, bytes).expect("buffer size matches the image");
         let written = (|| -> Result<()> {
             let mut out = BufWriter::new(File::create(&self.temp)?);
             buffer.write_to(&mut out, image::ImageFormat::Png)?;
@@ -116,7 +118,8 @@ impl OutputFile {
             Ok(())
         })();
         written.with_context(|| format!("cannot write output {}", self.target.display()))?;
-        std::fs::rename(&self.temp, &self.target).with_context(|| format!("cannot write output {}", self.target.display()))?;
+        std::fs::rename(&self.temp, &self.target)
+            .with_context(|| format!("cannot write output {}", self.target.display()))?;
         self.committed = true;
         Ok(())
     }
@@ -132,7 +135,8 @@ impl OutputFile {
             Format::Pfm => write_pfm(&self.temp, image),
         };
         written.with_context(|| format!("cannot write output {}", self.target.display()))?;
-        std::fs::rename(&self.temp, &self.target).with_context(|| format!("cannot write output {}", self.target.display()))?;
+        std::fs::rename(&self.temp, &self.target)
+            .with_context(|| format!("cannot write output {}", self.target.display()))?;
         self.committed = true;
         Ok(())
     }
@@ -206,7 +210,9 @@ fn read_exr(path: &Path) -> Result<Image> {
     }
     let image = exr::prelude::read_first_rgba_layer_from_file(
         path,
-        |resolution, _| (resolution.width(), resolution.height(), vec![Vec3::ZERO; resolution.width() * resolution.height()]),
+        |resolution, _| {
+            (resolution.width(), resolution.height(), vec![Vec3::ZERO; resolution.width() * resolution.height()])
+        },
         |(w, _, pixels), pos, (r, g, b, _a): (f32, f32, f32, f32)| pixels[pos.y() * *w + pos.x()] = Vec3::new(r, g, b),
     )
     .map_err(|e| anyhow!("cannot read image {origin}: {e}"))?;

@@ -26,14 +26,16 @@ fn check_sizes(a: &Image, b: &Image) -> Result<()> {
 pub fn psnr(test: &Image, reference: &Image) -> Result<f64> {
     check_sizes(test, reference)?;
     let peak = reference.pixels.iter().map(|p| p.max_element() as f64).fold(0.0, f64::max);
-    let mse = test
-        .pixels
-        .iter()
-        .zip(&reference.pixels)
-        .map(|(a, b)| (*a - *b).as_dvec3().length_squared())
-        .sum::<f64>()
-        / (3 * test.pixels.len()) as f64;
-    Ok(if mse == 0.0 { f64::INFINITY } else if peak == 0.0 { f64::NEG_INFINITY } else { 10.0 * (peak * peak / mse).log10() })
+    let mse =
+        test.pixels.iter().zip(&reference.pixels).map(|(a, b)| (*a - *b).as_dvec3().length_squared()).sum::<f64>()
+            / (3 * test.pixels.len()) as f64;
+    Ok(if mse == 0.0 {
+        f64::INFINITY
+    } else if peak == 0.0 {
+        f64::NEG_INFINITY
+    } else {
+        10.0 * (peak * peak / mse).log10()
+    })
 }
 
 /// Mean FLIP error of the images tone-mapped at `exposure` exactly like PNG output (LDR FLIP on sRGB).

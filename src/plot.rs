@@ -134,7 +134,11 @@ impl Canvas {
         let grey = [220, 220, 220];
         let (left, top) = (chart.x0 as i64 + 70, chart.y0 as i64 + 48);
         let (w, h) = (chart.width as i64 - 90, chart.height as i64 - 98);
-        let all: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.iter().copied()).filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+        let all: Vec<(f64, f64)> = series
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .collect();
         if all.is_empty() {
             return;
         }
@@ -182,7 +186,8 @@ impl Canvas {
         self.text(left + w / 2 - Canvas::text_width(chart.x_label) / 2, top + h + 28, chart.x_label, black);
         self.text(chart.x0 as i64 + 4, chart.y0 as i64 + 26, chart.y_label, black);
         for (i, s) in series.iter().enumerate() {
-            let mut data: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            let mut data: Vec<(f64, f64)> =
+                s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
             data.sort_by(|a, b| a.0.total_cmp(&b.0));
             let pts: Vec<(f64, f64)> = data.iter().map(|&(x, y)| (px(x), py(y))).collect();
             for pair in pts.windows(2) {
@@ -228,7 +233,8 @@ mod tests {
     #[test]
     fn chart_draws_series_and_labels() {
         let mut c = Canvas::new(400, 300);
-        let chart = Chart { x0: 0, y0: 0, width: 400, height: 300, title: "t", x_label: "steps", y_label: "ms", log_x: true };
+        let chart =
+            Chart { x0: 0, y0: 0, width: 400, height: 300, title: "t", x_label: "steps", y_label: "ms", log_x: true };
         c.chart(&chart, &[Series { label: "radial", color: [200, 0, 0], points: vec![(128.0, 2.0), (1024.0, 5.0)] }]);
         assert!(c.pixels.iter().any(|p| *p == [200, 0, 0]), "series colour drawn");
         assert!(c.pixels.iter().filter(|p| **p == [30, 30, 30]).count() > 100, "axes and text drawn");

@@ -18,7 +18,14 @@ use crate::medium::{inscatter_interval, Medium};
 const SAMPLES_ON_LIGHT_LINE: u32 = 4096;
 
 /// The interval of `t` in `[t_min, t_max]` where `eye + t dir` is in `tri`'s shadow volume.
-pub fn shadow_interval(light: DVec3, eye: DVec3, dir: DVec3, tri: &Triangle, t_min: f64, t_max: f64) -> Option<(f64, f64)> {
+pub fn shadow_interval(
+    light: DVec3,
+    eye: DVec3,
+    dir: DVec3,
+    tri: &Triangle,
+    t_min: f64,
+    t_max: f64,
+) -> Option<(f64, f64)> {
     let v = tri.v.map(|p| p.as_dvec3());
     let mut bounds: [(f64, f64); 4] = [(0.0, 0.0); 4];
     for e in 0..3 {

@@ -108,11 +108,19 @@ impl RenderSettings {
         if self.method == Method::Radial {
             let texels = self.spokes as u64 * self.steps as u64;
             if texels > MAX_RADIAL_TEXELS {
-                bail!("--spokes {} × --steps {} = {texels} radial texels exceeds the limit of {MAX_RADIAL_TEXELS}", self.spokes, self.steps);
+                bail!(
+                    "--spokes {} × --steps {} = {texels} radial texels exceeds the limit of {MAX_RADIAL_TEXELS}",
+                    self.spokes,
+                    self.steps
+                );
             }
             let slots = self.spokes as u64 * self.max_segments as u64;
             if slots > MAX_SEGMENT_SLOTS {
-                bail!("--spokes {} × --max-segments {} = {slots} segments exceeds the limit of {MAX_SEGMENT_SLOTS}", self.spokes, self.max_segments);
+                bail!(
+                    "--spokes {} × --max-segments {} = {slots} segments exceeds the limit of {MAX_SEGMENT_SLOTS}",
+                    self.spokes,
+                    self.max_segments
+                );
             }
         }
         Ok(())
@@ -144,7 +152,11 @@ impl SegmentStats {
         let active: Vec<u32> = needed.iter().copied().filter(|&n| n > 0).collect();
         Self {
             spokes: needed.len() as u32,
-            segments_mean: if active.is_empty() { 0.0 } else { active.iter().map(|&n| n as f64).sum::<f64>() / active.len() as f64 },
+            segments_mean: if active.is_empty() {
+                0.0
+            } else {
+                active.iter().map(|&n| n as f64).sum::<f64>() / active.len() as f64
+            },
             segments_max: active.iter().copied().max().unwrap_or(0),
             capped_spokes,
             fallback_pixels,

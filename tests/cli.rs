@@ -64,7 +64,8 @@ fn dumped_scene_renders_identically() {
 fn compare_prints_json_metrics() {
     let dir = tmp();
     for (name, method) in [("r.exr", "radial"), ("t.exr", "traditional")] {
-        let out = vrsm(dir.path(), &["render", "--size", "64x36", "--aov", "inscatter", "--method", method, "--out", name]);
+        let out =
+            vrsm(dir.path(), &["render", "--size", "64x36", "--aov", "inscatter", "--method", method, "--out", name]);
         assert!(out.status.success(), "{}", text(&out));
     }
     let out = vrsm(dir.path(), &["compare", "r.exr", "t.exr", "--json"]);
@@ -196,22 +197,47 @@ fn gpu_renderer_names_its_adapter_and_times_passes() {
     assert!(["Vulkan", "Metal", "Dx12", "Gl"].iter().any(|b| msg.contains(b)), "backend named: {msg}");
     assert!(msg.contains("pass timings") && msg.contains("light_depth") && msg.contains("radial_inscatter"), "{msg}");
     assert!(dir.path().join("g.png").is_file());
-    assert_rejected(dir.path(), &["render", "--renderer", "gpu", "--method", "reference", "--size", "8x8", "--out", "r.png"], "CPU renderer only", &["g.png"]);
+    assert_rejected(
+        dir.path(),
+        &["render", "--renderer", "gpu", "--method", "reference", "--size", "8x8", "--out", "r.png"],
+        "CPU renderer only",
+        &["g.png"],
+    );
 }
 
 #[test]
 fn small_bench_writes_every_field() {
     let dir = tmp();
     let args = [
-        "bench", "--size", "64x36", "--steps", "16,64", "--frames", "2", "--warmup", "1", "--renderer", "auto",
-        "--json", "b.json", "--csv", "b.csv", "--plot", "b.png", "--cache-dir", "cache",
+        "bench",
+        "--size",
+        "64x36",
+        "--steps",
+        "16,64",
+        "--frames",
+        "2",
+        "--warmup",
+        "1",
+        "--renderer",
+        "auto",
+        "--json",
+        "b.json",
+        "--csv",
+        "b.csv",
+        "--plot",
+        "b.png",
+        "--cache-dir",
+        "cache",
     ];
     let out = vrsm(dir.path(), &args);
     let msg = text(&out);
     assert!(out.status.success(), "{msg}");
     assert!(msg.contains("Step resolution") && msg.contains("Trad/Radial"), "{msg}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("b.json")).unwrap()).unwrap();
-    for key in ["adapter", "backend", "renderer", "scene", "width", "height", "shadow_map", "spokes", "max_segments", "rows"] {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("b.json")).unwrap()).unwrap();
+    for key in
+        ["adapter", "backend", "renderer", "scene", "width", "height", "shadow_map", "spokes", "max_segments", "rows"]
+    {
         assert!(!v[key].is_null(), "missing {key} in {v}");
     }
     assert_eq!(v["width"], 64);
@@ -235,7 +261,24 @@ fn small_bench_writes_every_field() {
     assert!(image::open(dir.path().join("b.png")).is_ok());
     // The reference is cached: a second run renders no new one.
     let cached = std::fs::read_dir(dir.path().join("cache")).unwrap().count();
-    let again = vrsm(dir.path(), &["bench", "--size", "64x36", "--steps", "16", "--frames", "1", "--warmup", "0", "--renderer", "auto", "--cache-dir", "cache"]);
+    let again = vrsm(
+        dir.path(),
+        &[
+            "bench",
+            "--size",
+            "64x36",
+            "--steps",
+            "16",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--renderer",
+            "auto",
+            "--cache-dir",
+            "cache",
+        ],
+    );
     assert!(again.status.success() && !text(&again).contains("rendering the reference"), "{}", text(&again));
     assert_eq!(std::fs::read_dir(dir.path().join("cache")).unwrap().count(), cached);
 }
@@ -246,5 +289,10 @@ fn bench_rejects_bad_options() {
     assert_rejected(dir.path(), &["bench", "--frames", "0", "--size", "8x8", "--renderer", "cpu"], "--frames", &[]);
     assert_rejected(dir.path(), &["bench", "--json", "no/dir/b.json", "--renderer", "cpu"], "no such directory", &[]);
     assert_rejected(dir.path(), &["bench", "--steps", "0", "--renderer", "cpu"], "--steps", &[]);
-    assert_rejected(dir.path(), &["bench", "--methods", "reference", "--size", "8x8", "--renderer", "cpu", "--cache-dir", "c"], "reference", &["c"]);
+    assert_rejected(
+        dir.path(),
+        &["bench", "--methods", "reference", "--size", "8x8", "--renderer", "cpu", "--cache-dir", "c"],
+        "reference",
+        &["c"],
+    );
 }

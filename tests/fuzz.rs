@@ -62,12 +62,19 @@ fn mutate(rng: &mut SplitMix64, data: &[u8]) -> Vec<u8> {
 #[test]
 fn mesh_parsers_never_panic() {
     let mut rng = SplitMix64::new(4242);
-    let seeds: [(&str, Vec<u8>); 3] = [("t.ply", PLY.as_bytes().to_vec()), ("b.ply", binary_ply()), ("t.obj", OBJ.as_bytes().to_vec())];
+    let seeds: [(&str, Vec<u8>); 3] =
+        [("t.ply", PLY.as_bytes().to_vec()), ("b.ply", binary_ply()), ("t.obj", OBJ.as_bytes().to_vec())];
     let mut errors = 0;
     for case in 0..3000 {
         let (name, base) = &seeds[case % 3];
         let data = mutate(&mut rng, base);
-        let result = std::panic::catch_unwind(|| if name.ends_with(".obj") { parse_obj(&data, name) } else { parse_ply(&data, name) });
+        let result = std::panic::catch_unwind(|| {
+            if name.ends_with(".obj") {
+                parse_obj(&data, name)
+            } else {
+                parse_ply(&data, name)
+            }
+        });
         match result {
             Err(_) => panic!("case {case} ({name}) panicked on {:?}", String::from_utf8_lossy(&data)),
             Ok(Ok(mesh)) => {
@@ -91,12 +98,16 @@ fn scene_parser_never_panics() {
     for case in 0..1500 {
         let data = mutate(&mut rng, good.as_bytes());
         let text = String::from_utf8_lossy(&data).into_owned();
-        let result = std::panic::catch_unwind(|| SceneDesc::from_toml(&text, "fuzz.toml").and_then(|d| d.build(Path::new("."))));
+        let result =
+            std::panic::catch_unwind(|| SceneDesc::from_toml(&text, "fuzz.toml").and_then(|d| d.build(Path::new("."))));
         match result {
             Err(_) => panic!("case {case} panicked on:\n{text}"),
             Ok(Ok(scene)) => {
                 let c = &scene.camera;
-                assert!(c.position.is_finite() && c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0 && c.width > 0, "case {case}: accepted an invalid camera");
+                assert!(
+                    c.position.is_finite() && c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0 && c.width > 0,
+                    "case {case}: accepted an invalid camera"
+                );
             }
             Ok(Err(_)) => rejected += 1,
         }

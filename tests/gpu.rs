@@ -76,7 +76,8 @@ fn run_twins(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]]) -> Vec<Vec4> {
         contents: bytemuck::cast_slice(&[which, cases.len() as u32, 0, 0]),
         usage: wgpu::BufferUsages::UNIFORM,
     });
-    let bind = kernel.bind(device, &[inputs.as_entire_binding(), outputs.as_entire_binding(), which_buf.as_entire_binding()]);
+    let bind =
+        kernel.bind(device, &[inputs.as_entire_binding(), outputs.as_entire_binding(), which_buf.as_entire_binding()]);
     let mut encoder = device.create_command_encoder(&Default::default());
     kernel.encode(&mut encoder, vrsm::gpu::Timer { profiler: None }, &bind, [(cases.len() as u32).div_ceil(64), 1, 1]);
     ctx.queue.submit([encoder.finish()]);
@@ -96,14 +97,24 @@ fn wgsl_math_matches_cpu_twins() {
     let mut rng = SplitMix64::new(2024);
     let n = 256;
     let z = Vec4::ZERO;
-    let r4 = |rng: &mut SplitMix64, lo: f32, hi: f32| Vec4::new(rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi));
+    let r4 = |rng: &mut SplitMix64, lo: f32, hi: f32| {
+        Vec4::new(rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi))
+    };
 
     // phase_hg, transmittance
-    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(-1.0, 1.0), rng.range(-0.95, 0.95), 0.0, 0.0), z, z, z]).collect();
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(-1.0, 1.0), rng.range(-0.95, 0.95), 0.0, 0.0), z, z, z]).collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 0, &cases)) {
-        assert!(close(g.x, phase_hg(c[0].x, c[0].y), 1e-4), "phase_hg{:?}: {} vs {}", c[0], g.x, phase_hg(c[0].x, c[0].y));
+        assert!(
+            close(g.x, phase_hg(c[0].x, c[0].y), 1e-4),
+            "phase_hg{:?}: {} vs {}",
+            c[0],
+            g.x,
+            phase_hg(c[0].x, c[0].y)
+        );
     }
-    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(0.0, 1.0), rng.range(0.0, 20.0), 0.0, 0.0), z, z, z]).collect();
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(0.0, 1.0), rng.range(0.0, 20.0), 0.0, 0.0), z, z, z]).collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 1, &cases)) {
         assert!(close(g.x, transmittance(c[0].x, c[0].y), 1e-5));
     }
@@ -126,7 +137,9 @@ fn wgsl_math_matches_cpu_twins() {
         assert!(close(gd.x, cd, 1e-4), "inscatter_density {c:?}: {} vs {cd}", gd.x);
     }
     // clip_ray_to_light_frustum
-    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [r4(&mut rng, -2.0, 2.0), r4(&mut rng, -1.0, 1.0), Vec4::new(0.0, rng.range(0.0, 50.0), 0.0, 0.0), z]).collect();
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| [r4(&mut rng, -2.0, 2.0), r4(&mut rng, -1.0, 1.0), Vec4::new(0.0, rng.range(0.0, 50.0), 0.0, 0.0), z])
+        .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 4, &cases)) {
         let cpu = vrsm::geometry::clip::clip_ray_to_light_frustum(c[0], c[1], c[2].x, c[2].y);
         match cpu {
@@ -138,7 +151,8 @@ fn wgsl_math_matches_cpu_twins() {
         }
     }
     // versine
-    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [rng.unit_vector().extend(0.0), rng.unit_vector().extend(0.0), z, z]).collect();
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [rng.unit_vector().extend(0.0), rng.unit_vector().extend(0.0), z, z]).collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 5, &cases)) {
         let cpu = vrsm::geometry::epipolar::versine(c[0].truncate(), c[1].truncate());
         assert!(close(g.x, cpu, 1e-5), "versine: {} vs {cpu}", g.x);
@@ -150,7 +164,12 @@ fn wgsl_math_matches_cpu_twins() {
     let cases: Vec<[Vec4; 4]> = (0..n)
         .map(|_| {
             let dc = light.clip_of_direction(rng.unit_vector());
-            [epi.eye_clip, epi.epipole.extend(0.0).extend(0.0), dc, Vec4::new(rng.range(0.0, 5.0), rng.range(0.0, 1.0), 0.0, 0.0)]
+            [
+                epi.eye_clip,
+                epi.epipole.extend(0.0).extend(0.0),
+                dc,
+                Vec4::new(rng.range(0.0, 5.0), rng.range(0.0, 1.0), 0.0, 0.0),
+            ]
         })
         .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 6, &cases)) {
@@ -170,13 +189,15 @@ fn wgsl_math_matches_cpu_twins() {
         assert!((g.y - cpu_index).abs() <= 1.0, "spoke_index {c:?}: {} vs {cpu_index}", g.y);
     }
     // aces_filmic, encode_srgb
-    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(0.0, 8.0), rng.range(0.0, 1.0), 0.0, 0.0), z, z, z]).collect();
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(0.0, 8.0), rng.range(0.0, 1.0), 0.0, 0.0), z, z, z]).collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 8, &cases)) {
         assert!(close(g.x, aces_filmic(c[0].x), 1e-5) && close(g.y, encode_srgb(c[0].y), 1e-4));
     }
     // texel_of_ndc
     let grid = vrsm::geometry::TexelGrid { resolution: 512 };
-    let cases: Vec<[Vec4; 4]> = (0..n).map(|_| [Vec4::new(rng.range(-1.1, 1.1), rng.range(-1.1, 1.1), 512.0, 0.0), z, z, z]).collect();
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(-1.1, 1.1), rng.range(-1.1, 1.1), 512.0, 0.0), z, z, z]).collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 9, &cases)) {
         match grid.texel_of_ndc(Vec2::new(c[0].x, c[0].y)) {
             None => assert_eq!(g.z, 0.0),
@@ -214,7 +235,9 @@ fn segments_pass_matches_cpu_exactly() {
     let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
     let light = vrsm::geometry::LightFrame::new(&scene.light);
     let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene, &camera, &light, &settings, None);
-    let init = |label, contents: &[u8], usage| device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage });
+    let init = |label, contents: &[u8], usage| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+    };
     let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
     let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
     let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
@@ -230,12 +253,24 @@ fn segments_pass_matches_cpu_exactly() {
     let seg_buf = out("test::segments", seg_size);
     let count_buf = out("test::counts", (spokes * 8) as u64);
     let kernel = vrsm::gpu::segments::kernel(device);
-    let bind = kernel.bind(device, &[frame.as_entire_binding(), table_buf.as_entire_binding(), map_buf.as_entire_binding(), seg_buf.as_entire_binding(), count_buf.as_entire_binding()]);
+    let bind = kernel.bind(
+        device,
+        &[
+            frame.as_entire_binding(),
+            table_buf.as_entire_binding(),
+            map_buf.as_entire_binding(),
+            seg_buf.as_entire_binding(),
+            count_buf.as_entire_binding(),
+        ],
+    );
     let mut encoder = device.create_command_encoder(&Default::default());
     kernel.encode(&mut encoder, vrsm::gpu::Timer { profiler: None }, &bind, vrsm::gpu::segments::workgroups(spokes));
     ctx.queue.submit([encoder.finish()]);
-    let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&vrsm::gpu::read_buffer(device, &ctx.queue, &count_buf, (spokes * 8) as u64).unwrap()).to_vec();
-    let segs: Vec<[f32; 2]> = bytemuck::cast_slice(&vrsm::gpu::read_buffer(device, &ctx.queue, &seg_buf, seg_size).unwrap()).to_vec();
+    let counts: Vec<[u32; 2]> =
+        bytemuck::cast_slice(&vrsm::gpu::read_buffer(device, &ctx.queue, &count_buf, (spokes * 8) as u64).unwrap())
+            .to_vec();
+    let segs: Vec<[f32; 2]> =
+        bytemuck::cast_slice(&vrsm::gpu::read_buffer(device, &ctx.queue, &seg_buf, seg_size).unwrap()).to_vec();
     let mut capped = 0;
     for i in 0..spokes as usize {
         let row = &rows[i * steps as usize..(i + 1) * steps as usize];
@@ -267,7 +302,16 @@ fn embedding_api_reproduces_the_renderer() {
     let t_hit = full.intermediates.unwrap().t_hit;
     let size = wgpu::Extent3d { width: 160, height: 90, depth_or_array_layers: 1 };
     let texture = |label, format, usage| {
-        device.create_texture(&wgpu::TextureDescriptor { label: Some(label), size, mip_level_count: 1, sample_count: 1, dimension: wgpu::TextureDimension::D2, format, usage, view_formats: &[] })
+        device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage,
+            view_formats: &[],
+        })
     };
     let distance = device.create_texture_with_data(
         &ctx.queue,
@@ -284,7 +328,11 @@ fn embedding_api_reproduces_the_renderer() {
         Default::default(),
         bytemuck::cast_slice(&t_hit),
     );
-    let output = texture("test::output", wgpu::TextureFormat::Rgba32Float, wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC);
+    let output = texture(
+        "test::output",
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
+    );
     let buffers = vrsm::gpu::light_depth::SceneBuffers::new(device, &scene);
     let stride = std::mem::size_of::<vrsm::gpu::light_depth::SceneVertex>() as u64;
     let shafts = vrsm::gpu::LightShafts::new(device, &settings, 160, 90, stride).unwrap();
@@ -304,7 +352,10 @@ fn embedding_api_reproduces_the_renderer() {
     ctx.queue.submit([encoder.finish()]);
     let got = vrsm::gpu::read_rgba32f(device, &ctx.queue, &output).unwrap();
     for (g, e) in got.iter().zip(&full.output.inscatter) {
-        assert!((Vec3::new(g[0], g[1], g[2]) - *e).abs().max_element() <= 1e-6 * (1.0 + e.max_element()), "{g:?} vs {e}");
+        assert!(
+            (Vec3::new(g[0], g[1], g[2]) - *e).abs().max_element() <= 1e-6 * (1.0 + e.max_element()),
+            "{g:?} vs {e}"
+        );
     }
     // A caller's mismatched size is an error, not a validation panic.
     let mut wrong = scene.camera.clone();
@@ -324,7 +375,9 @@ fn random_placements_on_the_gpu() {
     let Some(ctx) = gpu() else { return };
     let classes = placements::CLASSES;
     let small = RenderSettings { shadow_map: 512, spokes: 256, steps: 256, ..RenderSettings::default() };
-    let mean = |a: &vrsm::image_io::Image| a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64;
+    let mean = |a: &vrsm::image_io::Image| {
+        a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
+    };
     let mut worst: f64 = 0.0;
     for seed in 0..63u64 {
         let class = classes[(seed % 9) as usize];
@@ -333,12 +386,20 @@ fn random_placements_on_the_gpu() {
         for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
             assert!(out.image(aov).pixels.iter().all(|p| p.is_finite()), "seed {seed} ({class:?}): non-finite {aov:?}");
         }
-        let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter);
+        let reference =
+            render(&scene, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter);
         let mut open = scene.clone();
         open.meshes.clear();
-        let scale = mean(&render(&open, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter)).max(1e-12);
+        let scale =
+            mean(&render(&open, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter))
+                .max(1e-12);
         let g = out.image(Aov::Inscatter);
-        let err = g.pixels.iter().zip(&reference.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+        let err = g
+            .pixels
+            .iter()
+            .zip(&reference.pixels)
+            .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+            .sum::<f64>()
             / g.pixels.len() as f64
             / scale;
         assert!(err <= 0.03, "seed {seed} ({class:?}): GPU radial relative error {err:.4} ({})", out.stats.summary());

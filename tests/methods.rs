@@ -22,7 +22,8 @@ fn inscatter(scene: &Scene, method: Method, steps: u32) -> Image {
 }
 
 fn mse(a: &Image, b: &Image) -> f64 {
-    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum::<f64>() / a.pixels.len() as f64
+    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum::<f64>()
+        / a.pixels.len() as f64
 }
 
 fn mean(a: &Image) -> f64 {
@@ -38,11 +39,17 @@ fn radial_matches_reference_and_traditional_converges() {
     let p = psnr(&radial, &reference).unwrap();
     assert!(p >= 35.0, "radial vs reference PSNR {p:.2} dB");
     // PSNR against the peak is dominated by the glow near the light; also bound the mean error.
-    let mae = radial.pixels.iter().zip(&reference.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+    let mae = radial
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+        .sum::<f64>()
         / radial.pixels.len() as f64;
     assert!(mae <= 0.02 * mean(&reference), "radial MAE {mae} vs mean {}", mean(&reference));
 
-    let errors: Vec<f64> = [64, 256, 1024].iter().map(|&s| mse(&inscatter(&scene, Method::Traditional, s), &reference)).collect();
+    let errors: Vec<f64> =
+        [64, 256, 1024].iter().map(|&s| mse(&inscatter(&scene, Method::Traditional, s), &reference)).collect();
     assert!(errors[0] > errors[1] && errors[1] > errors[2], "traditional error must shrink with steps: {errors:?}");
 }
 
@@ -73,12 +80,20 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
             let refine = |mut lo: f32, mut hi: f32, lo_inside: bool| {
                 for _ in 0..40 {
                     let mid = 0.5 * (lo + hi);
-                    if inside(mid) == lo_inside { lo = mid } else { hi = mid }
+                    if inside(mid) == lo_inside {
+                        lo = mid
+                    } else {
+                        hi = mid
+                    }
                 }
                 0.5 * (lo + hi)
             };
             let t0 = if first == 0 { 0.0 } else { refine(samples[first - 1], samples[first], false) };
-            let t1 = if last + 1 == samples.len() { scene.camera.far } else { refine(samples[last], samples[last + 1], true) };
+            let t1 = if last + 1 == samples.len() {
+                scene.camera.far
+            } else {
+                refine(samples[last], samples[last + 1], true)
+            };
             let to_light = light.position - camera.position;
             let t_c = to_light.dot(d);
             let h = (to_light - t_c * d).length();
@@ -146,13 +161,22 @@ fn fence_overflows_without_artifacts() {
     assert!(seg.segments_max > 32 && seg.capped_spokes > 0 && seg.fallback_pixels > 0, "{seg:?}");
     let radial = out.image(Aov::Inscatter);
     let err = |img: &Image| {
-        img.pixels.iter().zip(&reference.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+        img.pixels
+            .iter()
+            .zip(&reference.pixels)
+            .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+            .sum::<f64>()
             / img.pixels.len() as f64
             / mean(&reference)
     };
     let marched = err(&radial);
     assert!(marched <= 0.05, "radial with overflow marching: relative error {marched:.4}");
-    let dropped = render(&scene, &RenderSettings { overflow: vrsm::radial::Overflow::Drop, ..RenderSettings::default() }).unwrap();
+    let dropped =
+        render(&scene, &RenderSettings { overflow: vrsm::radial::Overflow::Drop, ..RenderSettings::default() })
+            .unwrap();
     let dropped_err = err(&dropped.image(Aov::Inscatter));
-    assert!(dropped_err > 2.0 * marched, "dropping overflowing segments should visibly lose light: {dropped_err:.4} vs {marched:.4}");
+    assert!(
+        dropped_err > 2.0 * marched,
+        "dropping overflowing segments should visibly lose light: {dropped_err:.4} vs {marched:.4}"
+    );
 }

@@ -13,7 +13,8 @@ use vrsm::image_io::Image;
 use vrsm::render::{render, Aov, Method, RenderSettings};
 
 fn mean_abs(a: &Image, b: &Image) -> f64 {
-    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).abs().as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
+    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+        / a.pixels.len() as f64
 }
 
 fn mean(a: &Image) -> f64 {
@@ -31,7 +32,8 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
     let radial = render(&scene, &small).map_err(|e| format!("radial failed: {e:#}"))?;
     let traditional = render(&scene, &RenderSettings { method: Method::Traditional, steps: 2048, ..small })
         .map_err(|e| format!("traditional failed: {e:#}"))?;
-    let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small }).map_err(|e| format!("reference failed: {e:#}"))?;
+    let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small })
+        .map_err(|e| format!("reference failed: {e:#}"))?;
     for (name, out) in [("radial", &radial), ("traditional", &traditional), ("reference", &reference)] {
         for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
             if out.image(aov).pixels.iter().any(|p| !p.is_finite()) {
@@ -42,7 +44,8 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
     let (r, t, g) = (radial.image(Aov::Inscatter), traditional.image(Aov::Inscatter), reference.image(Aov::Inscatter));
     let mut open = scene.clone();
     open.meshes.clear();
-    let unoccluded = render(&open, &RenderSettings { method: Method::Reference, ..small }).map_err(|e| format!("{e:#}"))?;
+    let unoccluded =
+        render(&open, &RenderSettings { method: Method::Reference, ..small }).map_err(|e| format!("{e:#}"))?;
     let scale = mean(&unoccluded.image(Aov::Inscatter)).max(1e-12);
     let (vs_trad, vs_ref) = (mean_abs(&r, &t) / scale, mean_abs(&r, &g) / scale);
     if vs_trad > TOLERANCE || vs_ref > TOLERANCE {
@@ -87,5 +90,11 @@ fn random_placements_are_finite_and_agree() {
         );
     }
     assert!(counts.iter().all(|&c| c > 0 || cases.len() == 1));
-    assert!(failures.is_empty(), "{} of {} placements failed (replay with VRSM_SEED):\n{}", failures.len(), cases.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} placements failed (replay with VRSM_SEED):\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
 }

@@ -96,12 +96,7 @@ impl CameraFrame {
     /// primary-ray directions.
     pub fn corner_rays(&self) -> [Vec3; 4] {
         let (w, h) = (self.width as f32, self.height as f32);
-        [
-            self.ray_through(0.0, 0.0),
-            self.ray_through(w, 0.0),
-            self.ray_through(w, h),
-            self.ray_through(0.0, h),
-        ]
+        [self.ray_through(0.0, 0.0), self.ray_through(w, 0.0), self.ray_through(w, h), self.ray_through(0.0, h)]
     }
 }
 
@@ -203,10 +198,7 @@ impl TexelGrid {
     /// NDC position of the centre of texel `(column, row)`.
     pub fn ndc_of_texel(&self, column: u32, row: u32) -> Vec2 {
         let res = self.resolution as f32;
-        Vec2::new(
-            (column as f32 + 0.5) / res * 2.0 - 1.0,
-            1.0 - (row as f32 + 0.5) / res * 2.0,
-        )
+        Vec2::new((column as f32 + 0.5) / res * 2.0 - 1.0, 1.0 - (row as f32 + 0.5) / res * 2.0)
     }
 }
 

@@ -17,7 +17,9 @@ pub struct CameraTargets {
 impl CameraTargets {
     pub fn new(device: &wgpu::Device, width: u32, height: u32) -> Self {
         let make = |label, format, usage| super::texture_2d(device, label, width, height, format, usage);
-        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC;
         Self {
             t_hit: make("camera::t_hit", DISTANCE_FORMAT, usage),
             surface: make("camera::surface", SURFACE_FORMAT, usage),

@@ -39,7 +39,8 @@ impl GpuContext {
             anyhow!("no GPU adapter found ({last_error}); install a Vulkan driver (e.g. mesa-vulkan-drivers for lavapipe) or use --renderer cpu")
         })?;
         let info = adapter.get_info();
-        check_capabilities(&adapter).map_err(|e| anyhow!("adapter {} ({:?}) cannot run vrsm's passes: {e}", info.name, info.backend))?;
+        check_capabilities(&adapter)
+            .map_err(|e| anyhow!("adapter {} ({:?}) cannot run vrsm's passes: {e}", info.name, info.backend))?;
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let required_features = if timestamps { wgpu::Features::TIMESTAMP_QUERY } else { wgpu::Features::empty() };
         // Ask for the adapter's own limits so that large images and buffers work where the hardware allows.
@@ -74,8 +75,16 @@ fn check_capabilities(adapter: &wgpu::Adapter) -> Result<()> {
     }
     use wgpu::TextureUsages as U;
     for (format, usages, what) in [
-        (wgpu::TextureFormat::R32Float, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::STORAGE_BINDING, "R32Float render targets"),
-        (wgpu::TextureFormat::Rgba32Float, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::STORAGE_BINDING, "Rgba32Float render and storage targets"),
+        (
+            wgpu::TextureFormat::R32Float,
+            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::STORAGE_BINDING,
+            "R32Float render targets",
+        ),
+        (
+            wgpu::TextureFormat::Rgba32Float,
+            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::STORAGE_BINDING,
+            "Rgba32Float render and storage targets",
+        ),
         (wgpu::TextureFormat::Rgba8Unorm, U::STORAGE_BINDING, "Rgba8Unorm storage textures"),
     ] {
         if !adapter.get_texture_format_features(format).allowed_usages.contains(usages) {
@@ -86,7 +95,13 @@ fn check_capabilities(adapter: &wgpu::Adapter) -> Result<()> {
 }
 
 /// Checks image, shadow-map and storage-buffer sizes against `device`'s limits.
-pub fn check_device_limits(device: &wgpu::Device, width: u32, height: u32, shadow_map: u32, storage_bytes: &[(&str, u64)]) -> Result<()> {
+pub fn check_device_limits(
+    device: &wgpu::Device,
+    width: u32,
+    height: u32,
+    shadow_map: u32,
+    storage_bytes: &[(&str, u64)],
+) -> Result<()> {
     let limits = device.limits();
     let max_dim = limits.max_texture_dimension_2d;
     for (what, v) in [("image width", width), ("image height", height), ("shadow map", shadow_map)] {

@@ -87,7 +87,9 @@ pub struct LightDepthTargets {
 impl LightDepthTargets {
     pub fn new(device: &wgpu::Device, resolution: u32) -> Self {
         let make = |label, format, usage| super::texture_2d(device, label, resolution, resolution, format, usage);
-        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC;
         Self {
             front: make("light_depth::front", DISTANCE_FORMAT, usage),
             back: make("light_depth::back", DISTANCE_FORMAT, usage),
@@ -159,7 +161,9 @@ impl LightDepthPass {
     ) {
         let query = timer.begin("light_depth", encoder);
         let depth_view = targets.depth.create_view(&Default::default());
-        for (i, (texture, faces)) in [(&targets.front, &self.front), (&targets.back, &self.back)].into_iter().enumerate() {
+        for (i, (texture, faces)) in
+            [(&targets.front, &self.front), (&targets.back, &self.back)].into_iter().enumerate()
+        {
             let view = texture.create_view(&Default::default());
             // Only the first pass carries the timestamp writes, so the scope spans both.
             let timestamps = if i == 0 { query.as_ref().and_then(|q| q.render_pass_timestamp_writes()) } else { None };

@@ -30,8 +30,8 @@ pub mod shafts;
 pub mod traditional;
 pub mod uniforms;
 
-pub use context::GpuContext;
 pub use crate::render::PassTiming;
+pub use context::GpuContext;
 pub use renderer::{render_gpu, render_gpu_with, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer};
 pub use shafts::{Casters, FramePlan, LightShafts, SceneDepth, ShaftFrame};
 
@@ -92,7 +92,14 @@ pub fn compute_pass(
 }
 
 /// A single-level 2D texture.
-pub fn texture_2d(device: &wgpu::Device, label: &str, width: u32, height: u32, format: wgpu::TextureFormat, usage: wgpu::TextureUsages) -> wgpu::Texture {
+pub fn texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
@@ -140,7 +147,13 @@ impl ComputeKernel {
     }
 
     /// Dispatches `workgroups` inside this kernel's debug group and timer scope.
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: Timer, bind: &wgpu::BindGroup, workgroups: [u32; 3]) {
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        bind: &wgpu::BindGroup,
+        workgroups: [u32; 3],
+    ) {
         compute_pass(encoder, timer, self.label, |pass| {
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, bind, &[]);
@@ -150,7 +163,12 @@ impl ComputeKernel {
 }
 
 /// A compute pipeline with an automatic layout.
-pub fn compute_pipeline(device: &wgpu::Device, label: &str, module: &wgpu::ShaderModule, entry: &str) -> wgpu::ComputePipeline {
+pub fn compute_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+) -> wgpu::ComputePipeline {
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(label),
         layout: None,
@@ -177,14 +195,20 @@ pub fn bind_group(
 }
 
 /// Reads a buffer back (blocking).
-pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, source: &wgpu::Buffer, size: u64) -> anyhow::Result<Vec<u8>> {
+pub fn read_buffer(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    source: &wgpu::Buffer,
+    size: u64,
+) -> anyhow::Result<Vec<u8>> {
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback::staging"),
         size,
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback::encoder") });
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback::encoder") });
     encoder.copy_buffer_to_buffer(source, 0, &staging, 0, size);
     queue.submit([encoder.finish()]);
     map_and_read(device, &staging, size)
@@ -207,7 +231,11 @@ fn map_and_read(device: &wgpu::Device, staging: &wgpu::Buffer, size: u64) -> any
 }
 
 /// Reads a 2D Rgba32Float texture back as rows of `[f32; 4]`.
-pub fn read_rgba32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> anyhow::Result<Vec<[f32; 4]>> {
+pub fn read_rgba32f(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> anyhow::Result<Vec<[f32; 4]>> {
     Ok(bytemuck::cast_slice(&read_texture(device, queue, texture, 16)?).to_vec())
 }
 
@@ -217,9 +245,15 @@ pub fn read_r32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Tex
 }
 
 /// Reads a 2D texture with `texel_bytes` per texel back as tightly packed rows.
-fn read_texture(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture, texel_bytes: u64) -> anyhow::Result<Vec<u8>> {
+fn read_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    texel_bytes: u64,
+) -> anyhow::Result<Vec<u8>> {
     let (w, h) = (texture.width(), texture.height());
-    let row = (w as u64 * texel_bytes).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64;
+    let row = (w as u64 * texel_bytes).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64)
+        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64;
     let size = row * h as u64;
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback::texture_staging"),
@@ -227,7 +261,8 @@ fn read_texture(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Text
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback::encoder") });
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback::encoder") });
     encoder.copy_texture_to_buffer(
         texture.as_image_copy(),
         wgpu::TexelCopyBufferInfo {

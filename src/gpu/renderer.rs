@@ -39,8 +39,15 @@ pub struct GpuRender {
     pub timing_source: &'static str,
 }
 
-fn storage_texture(device: &wgpu::Device, label: &str, width: u32, height: u32, format: wgpu::TextureFormat) -> wgpu::Texture {
-    let usage = wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
+fn storage_texture(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
+    let usage =
+        wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
     super::texture_2d(device, label, width, height, format, usage)
 }
 
@@ -110,7 +117,12 @@ impl<'c> GpuSceneRenderer<'c> {
         let camera_pass = CameraPass::new(device, &shafts.frame_layout);
         let front_view = shafts.light_targets.front.create_view(&Default::default());
         let surface_view = camera_targets.surface.create_view(&Default::default());
-        let maps_bind = super::bind_group(device, "camera::maps_bind_group", &camera_pass.maps_layout, &[wgpu::BindingResource::TextureView(&front_view)]);
+        let maps_bind = super::bind_group(
+            device,
+            "camera::maps_bind_group",
+            &camera_pass.maps_layout,
+            &[wgpu::BindingResource::TextureView(&front_view)],
+        );
         let inscatter = storage_texture(device, "inscatter::output", width, height, wgpu::TextureFormat::Rgba32Float);
         let combined = storage_texture(device, "composite::combined", width, height, wgpu::TextureFormat::Rgba32Float);
         let display = storage_texture(device, "composite::display", width, height, wgpu::TextureFormat::Rgba8Unorm);
@@ -188,8 +200,18 @@ impl<'c> GpuSceneRenderer<'c> {
                     camera_pass.encode(e, t, shafts.frame_bind_group(), maps_bind, scene_buffers, camera_targets, far)
                 }),
             ),
-            ("inscatter", Box::new(|e: &mut wgpu::CommandEncoder, t| shafts.encode_inscatter(device, e, t, plan, &t_hit_view, &inscatter_view))),
-            ("composite", Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(e, t, composite_bind, composite::workgroups(width, height)))),
+            (
+                "inscatter",
+                Box::new(|e: &mut wgpu::CommandEncoder, t| {
+                    shafts.encode_inscatter(device, e, t, plan, &t_hit_view, &inscatter_view)
+                }),
+            ),
+            (
+                "composite",
+                Box::new(|e: &mut wgpu::CommandEncoder, t| {
+                    composite.encode(e, t, composite_bind, composite::workgroups(width, height))
+                }),
+            ),
         ];
         let wait = || {
             device
@@ -202,14 +224,16 @@ impl<'c> GpuSceneRenderer<'c> {
             source = "wall clock (separately submitted passes)";
             for (name, encode) in &passes {
                 let p0 = Instant::now();
-                let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
+                let mut encoder =
+                    device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
                 encode(&mut encoder, Timer { profiler: None });
                 ctx.queue.submit([encoder.finish()]);
                 wait()?;
                 timings.push(PassTiming { name: name.to_string(), ms: p0.elapsed().as_secs_f64() * 1e3 });
             }
         } else {
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
             for (_, encode) in &passes {
                 encode(&mut encoder, Timer { profiler: self.profiler.as_ref() });
             }
@@ -218,7 +242,8 @@ impl<'c> GpuSceneRenderer<'c> {
             }
             ctx.queue.submit([encoder.finish()]);
             wait()?;
-            source = if self.profiler.is_some() { "GPU timestamps" } else { "none (no timestamp queries on this adapter)" };
+            source =
+                if self.profiler.is_some() { "GPU timestamps" } else { "none (no timestamp queries on this adapter)" };
         }
         drop(passes);
         let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -226,7 +251,9 @@ impl<'c> GpuSceneRenderer<'c> {
             profiler.end_frame().map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?;
             // The queries were resolved with the frame; poll until the profiler has mapped them.
             for _ in 0..100 {
-                device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
+                device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
                 if let Some(results) = profiler.process_finished_frame(ctx.queue.get_timestamp_period()) {
                     timings = results
                         .into_iter()
@@ -251,12 +278,21 @@ impl<'c> GpuSceneRenderer<'c> {
         let method = self.plan.method;
         let pixels = width as u64 * height as u64;
         let (reads, segments) = if method == Method::Radial {
-            let counts: Vec<[u32; 2]> =
-                bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &self.shafts.counts_buffer, spokes as u64 * 8)?).to_vec();
-            let stats: Vec<u32> = bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &self.shafts.stats_buffer, 8)?).to_vec();
+            let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&super::read_buffer(
+                device,
+                &ctx.queue,
+                &self.shafts.counts_buffer,
+                spokes as u64 * 8,
+            )?)
+            .to_vec();
+            let stats: Vec<u32> =
+                bytemuck::cast_slice(&super::read_buffer(device, &ctx.queue, &self.shafts.stats_buffer, 8)?).to_vec();
             let needed: Vec<u32> = counts.iter().map(|c| c[1]).collect();
             let capped = counts.iter().filter(|c| c[1] > c[0]).count() as u32;
-            (stats[0] as u64 + stats[1] as u64 * steps as u64, Some(SegmentStats::from_counts(&needed, capped, stats[1] as u64)))
+            (
+                stats[0] as u64 + stats[1] as u64 * steps as u64,
+                Some(SegmentStats::from_counts(&needed, capped, stats[1] as u64)),
+            )
         } else {
             // Every ray with a non-empty frustum interval takes `steps` samples; count them on the CPU.
             let camera = CameraFrame::new(&self.scene.camera);
@@ -266,7 +302,13 @@ impl<'c> GpuSceneRenderer<'c> {
                 .flat_map(|y| (0..width).map(move |x| (x, y)))
                 .filter(|&(x, y)| {
                     let d = camera.pixel_ray(x, y);
-                    crate::geometry::clip::clip_ray_to_light_frustum(eye_clip, light.clip_of_direction(d), 0.0, camera.far).is_some()
+                    crate::geometry::clip::clip_ray_to_light_frustum(
+                        eye_clip,
+                        light.clip_of_direction(d),
+                        0.0,
+                        camera.far,
+                    )
+                    .is_some()
                 })
                 .count() as u64;
             (marched * steps as u64, None)
@@ -298,9 +340,12 @@ impl<'c> GpuSceneRenderer<'c> {
         if self.plan.method == Method::Radial {
             let s = &self.settings;
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
-            i.radial_map = bytemuck::cast_slice(&read(&self.shafts.radial_buffer, s.spokes as u64 * s.steps as u64 * 8)?).to_vec();
+            i.radial_map =
+                bytemuck::cast_slice(&read(&self.shafts.radial_buffer, s.spokes as u64 * s.steps as u64 * 8)?).to_vec();
             i.counts = bytemuck::cast_slice(&read(&self.shafts.counts_buffer, s.spokes as u64 * 8)?).to_vec();
-            i.segments = bytemuck::cast_slice(&read(&self.shafts.segments_buffer, s.spokes as u64 * s.max_segments as u64 * 8)?).to_vec();
+            i.segments =
+                bytemuck::cast_slice(&read(&self.shafts.segments_buffer, s.spokes as u64 * s.max_segments as u64 * 8)?)
+                    .to_vec();
         }
         Ok(i)
     }

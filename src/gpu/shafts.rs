@@ -102,7 +102,13 @@ fn storage(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {
 impl LightShafts {
     /// Creates the passes and their buffers for images of `width × height` and shadow casters with
     /// `caster_stride` bytes per vertex; checks the sizes against the device's limits first.
-    pub fn new(device: &wgpu::Device, settings: &RenderSettings, width: u32, height: u32, caster_stride: u64) -> Result<Self> {
+    pub fn new(
+        device: &wgpu::Device,
+        settings: &RenderSettings,
+        width: u32,
+        height: u32,
+        caster_stride: u64,
+    ) -> Result<Self> {
         settings.validate()?;
         crate::scene::validate_image_size(width, height)?;
         if settings.method == Method::Reference {
@@ -128,14 +134,20 @@ impl LightShafts {
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
                 visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
                 count: None,
             }],
         });
-        let frame_bind = super::bind_group(device, "shafts::frame_bind_group", &frame_layout, &[frame_buffer.as_entire_binding()]);
+        let frame_bind =
+            super::bind_group(device, "shafts::frame_bind_group", &frame_layout, &[frame_buffer.as_entire_binding()]);
         let radial = settings.method == Method::Radial;
         let usage = wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING;
-        let distance = super::texture_2d(device, "shafts::distance", width, height, wgpu::TextureFormat::R32Float, usage);
+        let distance =
+            super::texture_2d(device, "shafts::distance", width, height, wgpu::TextureFormat::R32Float, usage);
         Ok(Self {
             settings: *settings,
             width,
@@ -213,11 +225,26 @@ impl LightShafts {
         let frame = self.frame_buffer.as_entire_binding();
         let (w, h, s) = (self.width, self.height, &self.settings);
         if plan.method == Method::Radial {
-            let bind = self.map_kernel.bind(device, &[frame.clone(), tex(&front), tex(&back), self.spokes_buffer.as_entire_binding(), self.radial_buffer.as_entire_binding()]);
+            let bind = self.map_kernel.bind(
+                device,
+                &[
+                    frame.clone(),
+                    tex(&front),
+                    tex(&back),
+                    self.spokes_buffer.as_entire_binding(),
+                    self.radial_buffer.as_entire_binding(),
+                ],
+            );
             self.map_kernel.encode(encoder, timer, &bind, radial_map::workgroups(s.spokes, s.steps));
             let bind = self.segments_kernel.bind(
                 device,
-                &[frame.clone(), self.spokes_buffer.as_entire_binding(), self.radial_buffer.as_entire_binding(), self.segments_buffer.as_entire_binding(), self.counts_buffer.as_entire_binding()],
+                &[
+                    frame.clone(),
+                    self.spokes_buffer.as_entire_binding(),
+                    self.radial_buffer.as_entire_binding(),
+                    self.segments_buffer.as_entire_binding(),
+                    self.counts_buffer.as_entire_binding(),
+                ],
             );
             self.segments_kernel.encode(encoder, timer, &bind, segments::workgroups(s.spokes));
             let bind = self.walk_kernel.bind(
@@ -251,7 +278,11 @@ impl LightShafts {
         timer: Timer,
     ) -> Result<FramePlan> {
         if frame.casters.stride != self.caster_stride {
-            bail!("caster stride {} differs from the {} this LightShafts was created for", frame.casters.stride, self.caster_stride);
+            bail!(
+                "caster stride {} differs from the {} this LightShafts was created for",
+                frame.casters.stride,
+                self.caster_stride
+            );
         }
         if (frame.camera.width, frame.camera.height) != (self.width, self.height) {
             bail!(
@@ -262,7 +293,12 @@ impl LightShafts {
                 self.height
             );
         }
-        let scene = Scene { camera: frame.camera.clone(), light: frame.light.clone(), medium: *frame.medium, meshes: Vec::new() };
+        let scene = Scene {
+            camera: frame.camera.clone(),
+            light: frame.light.clone(),
+            medium: *frame.medium,
+            meshes: Vec::new(),
+        };
         let plan = self.prepare(queue, &scene);
         self.encode_light_depth(encoder, timer, &frame.casters);
         let converted;
@@ -273,7 +309,12 @@ impl LightShafts {
                 converted = self.distance.create_view(&Default::default());
                 let bind = self.depth_kernel.bind(
                     device,
-                    &[self.frame_buffer.as_entire_binding(), wgpu::BindingResource::TextureView(view), wgpu::BindingResource::TextureView(&converted), self.clip_buffer.as_entire_binding()],
+                    &[
+                        self.frame_buffer.as_entire_binding(),
+                        wgpu::BindingResource::TextureView(view),
+                        wgpu::BindingResource::TextureView(&converted),
+                        self.clip_buffer.as_entire_binding(),
+                    ],
                 );
                 self.depth_kernel.encode(encoder, timer, &bind, [self.width.div_ceil(8), self.height.div_ceil(8), 1]);
                 &converted

@@ -99,10 +99,9 @@ pub fn load_mesh(path: &Path) -> Result<IndexedMesh> {
 
 pub fn parse_obj(data: &[u8], origin: &str) -> Result<IndexedMesh> {
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    let (models, _) = tobj::load_obj_buf(&mut BufReader::new(Cursor::new(data)), &options, |_| {
-        Err(tobj::LoadError::OpenFileFailed)
-    })
-    .map_err(|e| anyhow!("{origin}: malformed OBJ: {e}"))?;
+    let (models, _) =
+        tobj::load_obj_buf(&mut BufReader::new(Cursor::new(data)), &options, |_| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| anyhow!("{origin}: malformed OBJ: {e}"))?;
     let mut mesh = IndexedMesh::default();
     for model in models {
         let m = model.mesh;
@@ -190,7 +189,9 @@ fn parse_ply_inner(data: &[u8], origin: &str) -> Result<IndexedMesh> {
         }
         let err = |e: std::io::Error| anyhow!("{origin}: malformed PLY data in element '{}': {e}", element.name);
         match element.name.as_str() {
-            "vertex" => vertices = Some(vertex_parser.read_payload_for_element(&mut reader, element, &header).map_err(err)?),
+            "vertex" => {
+                vertices = Some(vertex_parser.read_payload_for_element(&mut reader, element, &header).map_err(err)?)
+            }
             "face" => faces = Some(face_parser.read_payload_for_element(&mut reader, element, &header).map_err(err)?),
             _ => {
                 other_parser.read_payload_for_element(&mut reader, element, &header).map_err(err)?;

@@ -262,7 +262,11 @@ impl Check<'_> {
             bail!("{}.up: must not be the zero vector", self.field);
         }
         if forward.normalize().cross(u.normalize()).length() < 1e-4 {
-            bail!("{}.up: {u} is parallel to the view direction {}; choose another up vector", self.field, forward.normalize());
+            bail!(
+                "{}.up: {u} is parallel to the view direction {}; choose another up vector",
+                self.field,
+                forward.normalize()
+            );
         }
         Ok(())
     }
@@ -335,12 +339,8 @@ impl SceneDesc {
         let c = &self.camera;
         let l = &self.light;
         let m = &self.medium;
-        let meshes = self
-            .meshes
-            .iter()
-            .enumerate()
-            .map(|(i, desc)| desc.build(i, base_dir))
-            .collect::<Result<Vec<_>>>()?;
+        let meshes =
+            self.meshes.iter().enumerate().map(|(i, desc)| desc.build(i, base_dir)).collect::<Result<Vec<_>>>()?;
         Ok(Scene {
             camera: Camera {
                 position: v3(c.position),
@@ -368,7 +368,8 @@ impl SceneDesc {
 
     /// Reads, validates and builds a scene file.
     pub fn load(path: &Path) -> Result<(SceneDesc, Scene)> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {}", path.display()))?;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {}", path.display()))?;
         let origin = path.display().to_string();
         let desc = Self::from_toml(&text, &origin)?;
         let base = path.parent().unwrap_or(Path::new("."));
@@ -489,10 +490,7 @@ impl MeshDesc {
             (r[2] as f32).to_radians(),
         );
         let world_from_local = Mat4::from_scale_rotation_translation(v3(self.scale), rotation, v3(self.position));
-        let triangles = local
-            .iter()
-            .map(|t| t.map(|v| world_from_local.transform_point3(v)))
-            .collect();
+        let triangles = local.iter().map(|t| t.map(|v| world_from_local.transform_point3(v))).collect();
         Ok(Mesh { name, triangles, albedo: v3(self.albedo), closed: self.closed.unwrap_or(detected_closed) })
     }
 }

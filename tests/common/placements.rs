@@ -75,15 +75,20 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
             cam.target = cam.position + rng.unit_vector();
         }
         Class::BesideFrustum => {
-            cam.position = l.position + fwd * rng.range(1.0, 10.0) + side * rng.range(6.0, 12.0) * if rng.next_f32() < 0.5 { 1.0 } else { -1.0 } + up * rng.range(-2.0, 4.0);
+            cam.position = l.position
+                + fwd * rng.range(1.0, 10.0)
+                + side * rng.range(6.0, 12.0) * if rng.next_f32() < 0.5 { 1.0 } else { -1.0 }
+                + up * rng.range(-2.0, 4.0);
             cam.target = l.position + fwd * rng.range(3.0, 10.0) + jitter(&mut rng, 2.0);
         }
         Class::BehindLightPlane => {
-            cam.position = l.position - fwd * rng.range(0.5, 6.0) + side * rng.range(-4.0, 4.0) + up * rng.range(-1.0, 3.0);
+            cam.position =
+                l.position - fwd * rng.range(0.5, 6.0) + side * rng.range(-4.0, 4.0) + up * rng.range(-1.0, 3.0);
             cam.target = cam.position + (fwd + jitter(&mut rng, 0.8)).normalize();
         }
         Class::InLightPlane => {
-            cam.position = l.position + side * rng.range(-8.0, 8.0) + up * rng.range(-3.0, 3.0) + fwd * rng.range(-1e-4, 1e-4);
+            cam.position =
+                l.position + side * rng.range(-8.0, 8.0) + up * rng.range(-3.0, 3.0) + fwd * rng.range(-1e-4, 1e-4);
             cam.target = l.position + fwd * rng.range(3.0, 10.0);
         }
         Class::AtLight => {
@@ -104,7 +109,8 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
             cam.fov_y_deg = rng.range(5.0, 20.0);
         }
         Class::CameraContainsLight => {
-            cam.position = l.position + fwd * rng.range(8.0, 15.0) + side * rng.range(10.0, 25.0) + up * rng.range(2.0, 8.0);
+            cam.position =
+                l.position + fwd * rng.range(8.0, 15.0) + side * rng.range(10.0, 25.0) + up * rng.range(2.0, 8.0);
             cam.target = l.position + fwd * 8.0;
             cam.fov_y_deg = rng.range(90.0, 140.0);
         }
@@ -116,4 +122,3 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
     }
     scene
 }
-
