@@ -180,3 +180,43 @@ fn fence_overflows_without_artifacts() {
         "dropping overflowing segments should visibly lose light: {dropped_err:.4} vs {marched:.4}"
     );
 }
+
+/// Open meshes have no inside: drawn into both shadow maps, they give no slack, and the radial method
+/// still matches the reference around a free-standing quad in the shaft.
+#[test]
+fn open_mesh_occluder_matches_reference() {
+    let mut desc = builtin::desc("paper").unwrap();
+    desc.meshes.truncate(1);
+    desc.meshes.push(vrsm::scene::MeshDesc {
+        name: Some("sheet".into()),
+        shape: vrsm::scene::Shape::Plane,
+        size: Some(vec![1.5, 1.5]),
+        hole: None,
+        path: None,
+        fit: None,
+        position: [-3.5, 2.8, 0.0],
+        rotation_deg: [0.0, 0.0, -60.0],
+        scale: [1.0, 1.0, 1.0],
+        albedo: [0.8, 0.8, 0.8],
+        closed: None,
+    });
+    let mut scene = desc.build(std::path::Path::new(".")).unwrap();
+    assert!(!scene.meshes[1].closed);
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    let reference = inscatter(&scene, Method::Reference, 256);
+    let radial = inscatter(&scene, Method::Radial, 256);
+    let err = radial
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+        .sum::<f64>()
+        / radial.pixels.len() as f64
+        / mean(&reference);
+    assert!(err <= 0.03, "open sheet: relative error {err:.4}");
+    // The sheet really casts a shadow (the test would be vacuous otherwise).
+    let mut no_sheet = scene.clone();
+    no_sheet.meshes.truncate(1);
+    assert!(mean(&inscatter(&no_sheet, Method::Reference, 256)) > 1.01 * mean(&reference));
+}

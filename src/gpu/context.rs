@@ -10,6 +10,9 @@ pub struct GpuContext {
     pub info: wgpu::AdapterInfo,
     /// Timestamp queries are available (per-pass GPU timing).
     pub timestamps: bool,
+    /// The first error wgpu reported outside an error scope (validation, out of memory, device loss),
+    /// recorded instead of panicking; see [`GpuContext::check_errors`].
+    errors: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
 impl GpuContext {
@@ -52,7 +55,24 @@ impl GpuContext {
             ..Default::default()
         }))
         .map_err(|e| anyhow!("could not open a device on {} ({:?}): {e}", info.name, info.backend))?;
-        Ok(Self { adapter, device, queue, info, timestamps })
+        let errors = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let sink = errors.clone();
+        device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+            let mut slot = sink.lock().unwrap_or_else(|p| p.into_inner());
+            if slot.is_none() {
+                *slot = Some(e.to_string());
+            }
+        }));
+        Ok(Self { adapter, device, queue, info, timestamps, errors })
+    }
+
+    /// Fails with the first GPU error recorded since the last check (out of memory, device lost, ...).
+    pub fn check_errors(&self) -> Result<()> {
+        let mut slot = self.errors.lock().unwrap_or_else(|p| p.into_inner());
+        match slot.take() {
+            Some(e) => bail!("GPU error on {}: {}", self.info.name, e.lines().next().unwrap_or("unknown")),
+            None => Ok(()),
+        }
     }
 
     /// "name (backend, device type)".

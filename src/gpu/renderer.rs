@@ -111,6 +111,7 @@ impl<'c> GpuSceneRenderer<'c> {
         let stride = std::mem::size_of::<super::light_depth::SceneVertex>() as u64;
         let shafts = LightShafts::new(device, settings, width, height, stride)
             .map_err(|e| anyhow::anyhow!("{e:#} (adapter {})", ctx.info.name))?;
+        ctx.check_errors()?;
         let plan = shafts.prepare(&ctx.queue, scene);
         let scene_buffers = SceneBuffers::new(device, scene);
         let camera_targets = CameraTargets::new(device, width, height);
@@ -246,6 +247,7 @@ impl<'c> GpuSceneRenderer<'c> {
                 if self.profiler.is_some() { "GPU timestamps" } else { "none (no timestamp queries on this adapter)" };
         }
         drop(passes);
+        ctx.check_errors()?;
         let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
         if let (false, Some(profiler)) = (per_pass_wall_clock, self.profiler.as_mut()) {
             profiler.end_frame().map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?;
@@ -274,6 +276,7 @@ impl<'c> GpuSceneRenderer<'c> {
         let inscatter = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.inscatter)?);
         let surface = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.camera_targets.surface)?);
         let combined = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.combined)?);
+        ctx.check_errors()?;
         let (spokes, steps) = (self.settings.spokes, self.settings.steps);
         let method = self.plan.method;
         let pixels = width as u64 * height as u64;
