@@ -72,6 +72,9 @@ pub struct RenderArgs {
     /// Output image: .png (tone-mapped sRGB), .exr or .pfm (linear float RGB).
     #[arg(long, default_value = "vrsm.png")]
     pub out: PathBuf,
+    /// Write a debug view instead of the image (the paper's Figures 4, 5 and 10; CPU passes).
+    #[arg(long, value_enum)]
+    pub view: Option<crate::debug_views::DebugView>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -198,6 +201,15 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     // Claim the output before rendering, so an unwritable path fails fast and nothing partial remains.
     let out = OutputFile::create(&args.out)?;
+    if let Some(view) = args.view {
+        let image = crate::debug_views::render_view(&scene, &settings, view)?;
+        match crate::image_io::Format::from_path(&args.out)? {
+            crate::image_io::Format::Png => out.commit_srgb8(&image)?,
+            _ => out.commit(&image, 0.0)?,
+        }
+        println!("{view:?} view {}x{} -> {}", image.width, image.height, args.out.display());
+        return Ok(());
+    }
     let gpu = choose_gpu(args.renderer, args.method)?;
     let (output, timings) = match &gpu {
         Some(ctx) => {

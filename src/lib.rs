@@ -15,6 +15,7 @@
 pub mod bench;
 pub mod bvh;
 pub mod cli;
+pub mod debug_views;
 pub mod geometry;
 pub mod gpu;
 pub mod image_io;

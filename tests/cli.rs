@@ -296,3 +296,37 @@ fn bench_rejects_bad_options() {
         &["c"],
     );
 }
+
+#[test]
+fn headless_debug_views_are_written() {
+    let dir = tmp();
+    for view in ["shadow-map", "back-shadow-map", "radial-map", "segments", "inscatter"] {
+        let name = format!("{view}.png");
+        let out = vrsm(
+            dir.path(),
+            &[
+                "render",
+                "--view",
+                view,
+                "--shadow-map",
+                "128",
+                "--spokes",
+                "64",
+                "--steps",
+                "64",
+                "--size",
+                "64x36",
+                "--out",
+                &name,
+            ],
+        );
+        assert!(out.status.success(), "{view}: {}", text(&out));
+        assert!(image::open(dir.path().join(&name)).is_ok(), "{view}");
+    }
+    assert_rejected(
+        dir.path(),
+        &["render", "--view", "segments", "--shadow-map", "4096", "--out", "big.png"],
+        "not drawn",
+        &["shadow-map.png", "back-shadow-map.png", "radial-map.png", "segments.png", "inscatter.png"],
+    );
+}
