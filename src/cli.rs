@@ -122,8 +122,33 @@ pub struct BenchArgs {
     pub plot: Option<PathBuf>,
 }
 
+#[derive(clap::Args, Debug)]
+pub struct ViewArgs {
+    /// Built-in scene name or a scene TOML file.
+    #[arg(long, default_value = "paper", conflicts_with = "mesh")]
+    pub scene: String,
+    /// View a mesh file in the default set-up.
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Method::Radial)]
+    pub method: Method,
+    /// Render this many frames, write --screenshot and exit.
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Where --frames writes its screenshot (PNG).
+    #[arg(long, requires = "frames")]
+    pub screenshot: Option<PathBuf>,
+    /// Scene view size WIDTHxHEIGHT (default 960x540).
+    #[arg(long, default_value = "960x540")]
+    pub size: String,
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+}
+
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Open the interactive viewer (needs a display and a GPU adapter; lavapipe works under Xvfb).
+    View(Box<ViewArgs>),
     /// Render an image.
     Render(Box<RenderArgs>),
     /// Reproduce the paper's Table 1: time per frame of both methods against step count, with error
@@ -282,6 +307,41 @@ fn run_compare(a: &Path, b: &Path, json: bool, exposure: f32) -> Result<()> {
     Ok(())
 }
 
+fn run_view(args: &ViewArgs) -> Result<()> {
+    if args.frames == Some(0) {
+        bail!("--frames must be at least 1");
+    }
+    if !args.exposure.is_finite() {
+        bail!("--exposure {}: must be a finite number", args.exposure);
+    }
+    if let Some(path) = &args.screenshot {
+        check_writable(path)?;
+        if crate::image_io::Format::from_path(path)? != crate::image_io::Format::Png {
+            bail!("--screenshot {}: screenshots are PNG", path.display());
+        }
+    }
+    let (w, h) = parse_size(&args.size)?;
+    let mut scene = match &args.mesh {
+        Some(mesh) => {
+            if !mesh.is_file() {
+                bail!("--mesh {}: no such file", mesh.display());
+            }
+            builtin::with_mesh(mesh)?.build(Path::new("."))?
+        }
+        None => load_scene(&args.scene)?,
+    };
+    scene.camera.width = w;
+    scene.camera.height = h;
+    let settings = RenderSettings { method: args.method, ..RenderSettings::default() };
+    crate::viewer::run(crate::viewer::ViewOptions {
+        scene,
+        settings,
+        exposure: args.exposure,
+        frames: args.frames,
+        screenshot: args.screenshot.clone(),
+    })
+}
+
 fn check_writable(path: &Path) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     if !dir.is_dir() {
@@ -359,6 +419,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => run_render(&args),
         Command::Bench(args) => run_bench(&args),
+        Command::View(args) => run_view(&args),
         Command::Scenes { dump: None } => {
             for name in builtin::NAMES {
                 println!("{name:10} {}", builtin::summary(name));

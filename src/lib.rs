@@ -30,3 +30,4 @@ pub mod rng;
 pub mod scene;
 pub mod shadow_map;
 pub mod traditional;
+pub mod viewer;

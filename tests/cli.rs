@@ -330,3 +330,55 @@ fn headless_debug_views_are_written() {
         &["shadow-map.png", "back-shadow-map.png", "radial-map.png", "segments.png", "inscatter.png"],
     );
 }
+
+#[test]
+fn viewer_runs_under_xvfb_and_screenshots_the_scene() {
+    let dir = tmp();
+    let has_xvfb = Command::new("sh").args(["-c", "command -v xvfb-run"]).output().is_ok_and(|o| o.status.success());
+    if !has_xvfb {
+        assert!(std::env::var_os("CI").is_none(), "CI must install xvfb (xvfb-run) for the viewer test");
+        eprintln!("skipping: xvfb-run not installed");
+        return;
+    }
+    let out = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1400x900x24",
+            env!("CARGO_BIN_EXE_vrsm"),
+            "view",
+            "--frames",
+            "3",
+            "--size",
+            "320x180",
+            "--screenshot",
+            "shot.png",
+        ])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let msg = text(&out);
+    assert!(out.status.success(), "{msg}");
+    let png = image::open(dir.path().join("shot.png")).expect("screenshot").to_rgb8();
+    let distinct: std::collections::HashSet<_> = png.pixels().map(|p| p.0).collect();
+    assert!(
+        distinct.len() > 50,
+        "the screenshot should show the scene, not a flat colour ({} colours)",
+        distinct.len()
+    );
+}
+
+#[test]
+fn viewer_without_a_display_says_so() {
+    let dir = tmp();
+    let out = Command::new(env!("CARGO_BIN_EXE_vrsm"))
+        .args(["view", "--frames", "1", "--screenshot", "s.png"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(text(&out).contains("needs a display"), "{}", text(&out));
+    assert!(!dir.path().join("s.png").exists());
+}

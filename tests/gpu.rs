@@ -407,3 +407,15 @@ fn random_placements_on_the_gpu() {
     }
     eprintln!("GPU placements: worst relative error {worst:.4}");
 }
+
+#[test]
+fn sizes_past_the_device_limits_are_refused_before_gpu_work() {
+    let Some(ctx) = gpu() else { return };
+    let max = ctx.device.limits().max_texture_dimension_2d;
+    let e = vrsm::gpu::context::check_device_limits(&ctx.device, max + 1, 8, 64, &[]).unwrap_err();
+    assert!(format!("{e}").contains("largest texture"), "{e}");
+    let e = vrsm::gpu::context::check_device_limits(&ctx.device, 8, 8, 64, &[("the radial shadow map", 1 << 50)])
+        .unwrap_err();
+    assert!(format!("{e}").contains("the radial shadow map needs"), "{e}");
+    assert!(vrsm::gpu::context::check_device_limits(&ctx.device, 64, 64, 64, &[("x", 1024)]).is_ok());
+}

@@ -18,6 +18,14 @@ pub struct GpuContext {
 impl GpuContext {
     /// The adapter wgpu picks, honouring `WGPU_BACKEND` and `WGPU_ADAPTER_NAME`; an error if there is none.
     pub fn new() -> Result<Self> {
+        Self::with_surface(None).map(|(ctx, _)| ctx)
+    }
+
+    /// Like [`GpuContext::new`]; with `window`, the adapter must be able to present to a surface made
+    /// for it, which is returned too.
+    pub fn with_surface(
+        window: Option<std::sync::Arc<winit::window::Window>>,
+    ) -> Result<(Self, Option<wgpu::Surface<'static>>)> {
         // WGPU_BACKEND decides when set; otherwise the primary backends (Vulkan, Metal, DX12) first, then GL,
         // so that a GL-only machine (llvmpipe) still gets an adapter without probing GL everywhere.
         let attempts = match wgpu::Backends::from_env() {
@@ -30,15 +38,25 @@ impl GpuContext {
             let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
             desc.backends = backends;
             let instance = wgpu::Instance::new(desc);
-            match pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(&instance, None)) {
+            let surface = match &window {
+                Some(w) => match instance.create_surface(w.clone()) {
+                    Ok(s) => Some(s),
+                    Err(e) => {
+                        last_error = format!("cannot create a window surface: {e}");
+                        continue;
+                    }
+                },
+                None => None,
+            };
+            match pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(&instance, surface.as_ref())) {
                 Ok(adapter) => {
-                    found = Some(adapter);
+                    found = Some((adapter, surface));
                     break;
                 }
                 Err(e) => last_error = e.to_string(),
             }
         }
-        let adapter = found.ok_or_else(|| {
+        let (adapter, surface) = found.ok_or_else(|| {
             anyhow!("no GPU adapter found ({last_error}); install a Vulkan driver (e.g. mesa-vulkan-drivers for lavapipe) or use --renderer cpu")
         })?;
         let info = adapter.get_info();
@@ -63,14 +81,17 @@ impl GpuContext {
                 *slot = Some(e.to_string());
             }
         }));
-        Ok(Self { adapter, device, queue, info, timestamps, errors })
+        Ok((Self { adapter, device, queue, info, timestamps, errors }, surface))
     }
 
     /// Fails with the first GPU error recorded since the last check (out of memory, device lost, ...).
     pub fn check_errors(&self) -> Result<()> {
         let mut slot = self.errors.lock().unwrap_or_else(|p| p.into_inner());
         match slot.take() {
-            Some(e) => bail!("GPU error on {}: {}", self.info.name, e.lines().next().unwrap_or("unknown")),
+            Some(e) => {
+                let text: Vec<&str> = e.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+                bail!("GPU error on {}: {}", self.info.name, text.join(" / "))
+            }
             None => Ok(()),
         }
     }

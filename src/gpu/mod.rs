@@ -239,6 +239,11 @@ pub fn read_rgba32f(
     Ok(bytemuck::cast_slice(&read_texture(device, queue, texture, 16)?).to_vec())
 }
 
+/// Reads a 2D Rgba8 texture back as tightly packed RGBA bytes.
+pub fn read_rgba8(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> anyhow::Result<Vec<u8>> {
+    read_texture(device, queue, texture, 4)
+}
+
 /// Reads a 2D R32Float texture back, row-major.
 pub fn read_r32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> anyhow::Result<Vec<f32>> {
     Ok(bytemuck::cast_slice(&read_texture(device, queue, texture, 4)?).to_vec())

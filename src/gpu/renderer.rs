@@ -95,7 +95,8 @@ pub struct GpuSceneRenderer<'c> {
     maps_bind: wgpu::BindGroup,
     inscatter: wgpu::Texture,
     combined: wgpu::Texture,
-    _display: wgpu::Texture,
+    display: wgpu::Texture,
+    exposure_buffer: wgpu::Buffer,
     composite: super::ComputeKernel,
     composite_bind: wgpu::BindGroup,
     profiler: Option<wgpu_profiler::GpuProfiler>,
@@ -130,7 +131,7 @@ impl<'c> GpuSceneRenderer<'c> {
         let exposure_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("composite::exposure"),
             contents: bytemuck::cast_slice(&[exposure.exp2(), 0.0, 0.0, 0.0]),
-            usage: wgpu::BufferUsages::UNIFORM,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let tex = wgpu::BindingResource::TextureView;
         let composite = composite::kernel(device);
@@ -165,11 +166,34 @@ impl<'c> GpuSceneRenderer<'c> {
             maps_bind,
             inscatter,
             combined,
-            _display: display,
+            display,
+            exposure_buffer,
             composite,
             composite_bind,
             profiler,
         })
+    }
+
+    /// Changes the camera, light and medium for the next frames (the geometry and settings stay).
+    pub fn set_view(
+        &mut self,
+        camera: &crate::scene::Camera,
+        light: &crate::scene::Light,
+        medium: &crate::medium::Medium,
+    ) {
+        self.scene.camera = camera.clone();
+        self.scene.light = light.clone();
+        self.scene.medium = *medium;
+    }
+
+    /// Sets the display transform's exposure (stops) for the next frames.
+    pub fn set_exposure(&self, exposure: f32) {
+        self.ctx.queue.write_buffer(&self.exposure_buffer, 0, bytemuck::cast_slice(&[exposure.exp2(), 0.0, 0.0, 0.0]));
+    }
+
+    /// The tone-mapped 8-bit image of the last frame (Rgba8Unorm holding sRGB-encoded values).
+    pub fn display_texture(&self) -> &wgpu::Texture {
+        &self.display
     }
 
     /// The method the frame runs (the traditional march when the radial frame is degenerate).

@@ -230,6 +230,21 @@ element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0
     }
 
     #[test]
+    fn non_manifold_and_flipped_meshes_are_open() {
+        let tet = parse_ply(TETRA_PLY.as_bytes(), "t.ply").unwrap();
+        // Two tetrahedra sharing edge 0-1: that edge is used four times.
+        let mut two = tet.clone();
+        let offset = two.positions.len() as u32;
+        two.positions.extend([glam::Vec3::new(0.0, -1.0, 0.0), glam::Vec3::new(0.0, 0.0, -1.0)]);
+        two.faces.extend([[0, 1, offset], [0, offset + 1, 1], [1, offset + 1, offset], [0, offset, offset + 1]]);
+        assert!(!two.is_closed());
+        // One face flipped: edges no longer pair up in opposite directions.
+        let mut flipped = tet.clone();
+        flipped.faces[0].swap(1, 2);
+        assert!(!flipped.is_closed());
+    }
+
+    #[test]
     fn binary_ply_and_gzip_load() {
         let dir = tempfile::tempdir().unwrap();
         let mut bin = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
