@@ -183,6 +183,19 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     Ok((w, h))
 }
 
+/// The scene of `--scene NAME|FILE`, or of `--mesh FILE` placed in the default set-up.
+fn scene_or_mesh(scene: &str, mesh: Option<&Path>) -> Result<Scene> {
+    match mesh {
+        Some(mesh) => {
+            if !mesh.is_file() {
+                bail!("--mesh {}: no such file", mesh.display());
+            }
+            builtin::with_mesh(mesh)?.build(Path::new("."))
+        }
+        None => load_scene(scene),
+    }
+}
+
 /// Resolves `--scene`: a built-in name, unless a file of that name exists, else a file path.
 pub fn load_scene(name: &str) -> Result<Scene> {
     let path = Path::new(name);
@@ -211,15 +224,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         bail!("--exposure {}: must be a finite number", args.exposure);
     }
     let size = args.size.as_deref().map(parse_size).transpose()?;
-    let mut scene = match &args.mesh {
-        Some(mesh) => {
-            if !mesh.is_file() {
-                bail!("--mesh {}: no such file", mesh.display());
-            }
-            builtin::with_mesh(mesh)?.build(Path::new("."))?
-        }
-        None => load_scene(&args.scene)?,
-    };
+    let mut scene = scene_or_mesh(&args.scene, args.mesh.as_deref())?;
     if let Some((w, h)) = size {
         scene.camera.width = w;
         scene.camera.height = h;
@@ -321,15 +326,7 @@ fn run_view(args: &ViewArgs) -> Result<()> {
         }
     }
     let (w, h) = parse_size(&args.size)?;
-    let mut scene = match &args.mesh {
-        Some(mesh) => {
-            if !mesh.is_file() {
-                bail!("--mesh {}: no such file", mesh.display());
-            }
-            builtin::with_mesh(mesh)?.build(Path::new("."))?
-        }
-        None => load_scene(&args.scene)?,
-    };
+    let mut scene = scene_or_mesh(&args.scene, args.mesh.as_deref())?;
     scene.camera.width = w;
     scene.camera.height = h;
     let settings = RenderSettings { method: args.method, ..RenderSettings::default() };

@@ -8,7 +8,7 @@ use glam::{Vec2, Vec3};
 
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::image_io::Image;
-use crate::radial::{RadialFrame, RadialSettings};
+use crate::radial::RadialFrame;
 use crate::render::{render, Aov, RenderSettings};
 use crate::scene::Scene;
 use crate::shadow_map::ShadowMaps;
@@ -71,14 +71,7 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
         DebugView::BackShadowMap => Ok(grey(&maps.back, res, res)),
         DebugView::RadialMap | DebugView::Segments => {
             let camera = CameraFrame::new(&scene.camera);
-            let radial_settings = RadialSettings {
-                spokes: settings.spokes,
-                steps: settings.steps,
-                max_segments: settings.max_segments,
-                integrator: settings.integrator,
-                overflow: settings.overflow,
-            };
-            let frame = RadialFrame::prepare(&camera, &light, &maps, radial_settings)
+            let frame = RadialFrame::prepare(&camera, &light, &maps, settings.radial())
                 .map_err(|d| anyhow::anyhow!("--view {view:?}: no radial frame: {}", d.describe()))?;
             let (Some(map), Some(segments)) = (&frame.map, &frame.segments) else {
                 bail!("--view {view:?}: no camera ray meets the light frustum, so there are no spokes");

@@ -94,6 +94,17 @@ pub const MAX_RADIAL_TEXELS: u64 = 1 << 27;
 pub const MAX_SEGMENT_SLOTS: u64 = 1 << 26;
 
 impl RenderSettings {
+    /// The radial method's part of the settings.
+    pub fn radial(&self) -> RadialSettings {
+        RadialSettings {
+            spokes: self.spokes,
+            steps: self.steps,
+            max_segments: self.max_segments,
+            integrator: self.integrator,
+            overflow: self.overflow,
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
         let check = |name: &str, v: u32, max: u32| {
             if v == 0 || v > max {
@@ -265,23 +276,14 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
     let mut method = settings.method;
     let mut fallback = None;
     let radial = match (settings.method, &maps) {
-        (Method::Radial, Some(maps)) => {
-            let radial_settings = RadialSettings {
-                spokes: settings.spokes,
-                steps: settings.steps,
-                max_segments: settings.max_segments,
-                integrator: settings.integrator,
-                overflow: settings.overflow,
-            };
-            match RadialFrame::prepare(&camera, &light, maps, radial_settings) {
-                Ok(frame) => Some(frame),
-                Err(degeneracy) => {
-                    fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
-                    method = Method::Traditional;
-                    None
-                }
+        (Method::Radial, Some(maps)) => match RadialFrame::prepare(&camera, &light, maps, settings.radial()) {
+            Ok(frame) => Some(frame),
+            Err(degeneracy) => {
+                fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
+                method = Method::Traditional;
+                None
             }
-        }
+        },
         _ => None,
     };
     if radial.is_some() {
