@@ -189,6 +189,8 @@ pub struct RenderStats {
     pub segments: Option<SegmentStats>,
     /// Set when the whole frame used another method than requested, with the reason.
     pub fallback: Option<String>,
+    /// Set-ups outside the methods' premises (see [`Scene::warnings`]).
+    pub warnings: Vec<String>,
     /// Wall-clock time of the CPU renderer's stages (empty for the GPU renderer, which reports its pass
     /// times separately).
     pub passes: Vec<PassTiming>,
@@ -216,6 +218,9 @@ impl RenderStats {
         }
         if let Some(f) = &self.fallback {
             s += &format!("; FALLBACK: {f}");
+        }
+        for w in &self.warnings {
+            s += &format!("; WARNING: {w}");
         }
         s
     }
@@ -386,6 +391,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
         reads_per_pixel: reads as f64 / pixels as f64,
         segments,
         fallback,
+        warnings: scene.warnings(),
         passes,
     };
     Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats })

@@ -220,3 +220,19 @@ fn open_mesh_occluder_matches_reference() {
     no_sheet.meshes.truncate(1);
     assert!(mean(&inscatter(&no_sheet, Method::Reference, 256)) > 1.01 * mean(&reference));
 }
+
+#[test]
+fn camera_inside_a_solid_is_reported() {
+    let mut scene = paper_small();
+    let cube = scene.meshes.iter().find(|m| m.name == "cube").unwrap();
+    let centre = cube.triangles.iter().flatten().fold(Vec3::ZERO, |a, v| a + *v) / (cube.triangles.len() * 3) as f32;
+    scene.camera.position = centre;
+    scene.camera.target = centre + Vec3::X;
+    let out = render(&scene, &RenderSettings::default()).unwrap();
+    assert!(
+        out.stats.summary().contains("WARNING: the camera is inside the closed mesh 'cube'"),
+        "{}",
+        out.stats.summary()
+    );
+    assert!(paper_small().warnings().is_empty());
+}

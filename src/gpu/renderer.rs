@@ -349,6 +349,7 @@ impl<'c> GpuSceneRenderer<'c> {
             reads_per_pixel: reads as f64 / pixels as f64,
             segments,
             fallback: self.plan.fallback.clone(),
+            warnings: self.scene.warnings(),
             passes: Vec::new(),
         };
         Ok(RenderOutput { width, height, inscatter, surface, combined: Some(combined), stats })

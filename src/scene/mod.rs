@@ -77,6 +77,32 @@ impl Scene {
             .collect()
     }
 
+    /// The first closed mesh containing `p` (odd number of crossings along a fixed ray), if any. The
+    /// radial method assumes the camera is outside every solid.
+    pub fn closed_mesh_containing(&self, p: Vec3) -> Option<&Mesh> {
+        let dir = Vec3::new(0.5773, 0.5774, 0.5775).normalize();
+        self.meshes.iter().filter(|m| m.closed).find(|m| {
+            let crossings = m
+                .triangles
+                .iter()
+                .filter(|t| crate::bvh::ray_triangle(p, dir, &Triangle { v: **t, mesh: 0 }).is_some())
+                .count();
+            crossings % 2 == 1
+        })
+    }
+
+    /// Warnings about set-ups outside the methods' premises, for the render summary.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if let Some(m) = self.closed_mesh_containing(self.camera.position) {
+            w.push(format!(
+                "the camera is inside the closed mesh '{}'; the radial method assumes it is outside every solid",
+                m.name
+            ));
+        }
+        w
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.meshes.iter().map(|m| m.triangles.len()).sum()
     }

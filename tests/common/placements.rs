@@ -31,17 +31,9 @@ pub const CLASSES: [Class; 9] = [
     Class::CameraContainsLight,
 ];
 
-/// Whether `p` lies inside a closed mesh of `scene` (odd number of crossings along a fixed ray).
+/// Whether `p` lies inside a closed mesh of `scene`.
 pub fn inside_solid(scene: &Scene, p: Vec3) -> bool {
-    let dir = Vec3::new(0.5773, 0.5774, 0.5775).normalize();
-    scene.meshes.iter().filter(|m| m.closed).any(|m| {
-        let hits = m
-            .triangles
-            .iter()
-            .filter(|t| vrsm::bvh::ray_triangle(p, dir, &vrsm::bvh::Triangle { v: **t, mesh: 0 }).is_some())
-            .count();
-        hits % 2 == 1
-    })
+    scene.closed_mesh_containing(p).is_some()
 }
 
 /// A random placement of class `class` from `seed`, with the camera outside every solid (the method's
