@@ -133,7 +133,10 @@ impl Viewer {
         let ctx: &'static GpuContext = Box::leak(Box::new(ctx));
         let size = window.inner_size();
         let caps = surface.get_capabilities(&ctx.adapter);
-        let format = caps.formats.iter().copied().find(|f| !f.is_srgb()).unwrap_or(caps.formats[0]);
+        let (Some(&first), Some(&alpha_mode)) = (caps.formats.first(), caps.alpha_modes.first()) else {
+            anyhow::bail!("the adapter {} cannot present to this window", ctx.info.name);
+        };
+        let format = caps.formats.iter().copied().find(|f| !f.is_srgb()).unwrap_or(first);
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
             format,
@@ -141,7 +144,7 @@ impl Viewer {
             height: size.height.max(1),
             present_mode: wgpu::PresentMode::AutoVsync,
             desired_maximum_frame_latency: 2,
-            alpha_mode: caps.alpha_modes[0],
+            alpha_mode,
             view_formats: vec![],
             color_space: Default::default(),
         };
