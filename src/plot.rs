@@ -154,7 +154,8 @@ impl Canvas {
             ymax += 1.0;
         }
         let pad = 0.08 * (ymax - ymin);
-        ymin = (ymin - pad).min(if ymin >= 0.0 { 0.0f64.max(ymin - pad) } else { ymin - pad });
+        // Non-negative data (times, dB) keeps a non-negative axis.
+        ymin = if ymin >= 0.0 { (ymin - pad).max(0.0) } else { ymin - pad };
         ymax += pad;
         let px = |x: f64| left as f64 + (fx(x) - xmin) / (xmax - xmin) * w as f64;
         let py = |y: f64| (top + h) as f64 - (y - ymin) / (ymax - ymin) * h as f64;
