@@ -301,18 +301,7 @@ fn embedding_api_reproduces_the_renderer() {
     let full = vrsm::gpu::render_gpu_with(&ctx, &scene, &settings, 0.0, true).unwrap();
     let t_hit = full.intermediates.unwrap().t_hit;
     let size = wgpu::Extent3d { width: 160, height: 90, depth_or_array_layers: 1 };
-    let texture = |label, format, usage| {
-        device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage,
-            view_formats: &[],
-        })
-    };
+    let texture = |label, format, usage| vrsm::gpu::texture_2d(device, label, 160, 90, format, usage);
     let distance = device.create_texture_with_data(
         &ctx.queue,
         &wgpu::TextureDescriptor {

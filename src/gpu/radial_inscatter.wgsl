@@ -51,15 +51,14 @@ fn shade(gid: vec3<u32>) -> vec2<u32> {
     }
     var walked = 0u;
     var marched = 0u;
-    let d = camera_ray_through(frame, f32(gid.x) + 0.5, f32(gid.y) + 0.5);
-    let t_hit = textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r;
-    let dir_clip = frame.light_clip_from_world * vec4<f32>(d, 0.0);
-    let clip = clip_ray_to_light_frustum(frame.eye_clip, dir_clip, 0.0, t_hit);
+    let r = pixel_ray(frame, gid.xy, textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r);
+    let d = r.dir;
+    let dir_clip = r.dir_clip;
     var value = 0.0;
-    if (clip.z > 0.0) {
-        let t_min = clip.x;
-        let t_max = clip.y;
-        let ray = ray_light(frame.eye.xyz, d, frame.light_position.xyz);
+    if (r.valid) {
+        let t_min = r.t_min;
+        let t_max = r.t_max;
+        let ray = r.light;
         let s = ray_spoke(frame.eye_clip, frame.epipole_range.xy, dir_clip);
         var fallback = !s.valid;
         if (!fallback) {

@@ -214,6 +214,30 @@ fn camera_ray_through(u: FrameUniforms, x: f32, y: f32) -> vec3<f32> {
         + u.camera_up.xyz * (ndc_y * tan_half));
 }
 
+// A pixel's primary ray, clipped to the light frustum and to the surface it hits (twin of PrimaryRay).
+struct PixelRay {
+    dir: vec3<f32>,
+    dir_clip: vec4<f32>,
+    // (t_c, h): the ray's closest approach to the light
+    light: vec2<f32>,
+    t_min: f32,
+    t_max: f32,
+    // false when no part of the ray is inside the light frustum before the hit
+    valid: bool,
+}
+
+fn pixel_ray(u: FrameUniforms, pixel: vec2<u32>, t_hit: f32) -> PixelRay {
+    var r: PixelRay;
+    r.dir = camera_ray_through(u, f32(pixel.x) + 0.5, f32(pixel.y) + 0.5);
+    r.dir_clip = u.light_clip_from_world * vec4<f32>(r.dir, 0.0);
+    let clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit);
+    r.light = ray_light(u.eye.xyz, r.dir, u.light_position.xyz);
+    r.t_min = clip.x;
+    r.t_max = clip.y;
+    r.valid = clip.z > 0.0;
+    return r;
+}
+
 fn aces_filmic(x_in: f32) -> f32 {
     let x = max(x_in, 0.0);
     return clamp(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
