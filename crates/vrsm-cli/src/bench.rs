@@ -1,0 +1,495 @@
+//! `vrsm bench`: the paper's Table 1 (time of both methods against step count) on the machine at hand,
+//! with work counts and fidelity against the ground truth.
+//!
+//! Every (method, steps) row is timed over `frames` frames after warm-up on one renderer and adapter in
+//! one run: the median, minimum and maximum whole-pipeline time (GPU timestamps summed over the passes
+//! where the adapter has them; wall clock otherwise and beside them), per-pass medians, shadow reads per
+//! pixel, segment statistics, and the in-scatter's PSNR and FLIP against the reference, which is rendered
+//! once per scene and size and cached on disk.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+
+use crate::flip::flip_mean;
+use crate::progress::{Progress, TerminalProgress};
+use vrsm::cpu::{render, render_with_progress};
+use vrsm::gpu::{GpuContext, GpuSceneRenderer};
+use vrsm::image_io::{read_linear, Image, OutputFile};
+use vrsm::metrics::image_errors;
+use vrsm::scene::Scene;
+use vrsm::{Aov, Choice, Method, RenderOutput, RenderSettings};
+
+/// Median, minimum and maximum of a set of timings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TimingStats {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl TimingStats {
+    /// `None` for an empty set; the median of an even count is the mean of the middle two.
+    pub fn of(samples: &[f64]) -> Option<Self> {
+        if samples.is_empty() {
+            return None;
+        }
+        let mut s = samples.to_vec();
+        s.sort_by(f64::total_cmp);
+        let n = s.len();
+        let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
+        Some(Self { median, min: s[0], max: s[n - 1] })
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    pub method: Method,
+    pub steps: u32,
+    /// Median whole-pipeline time per frame (ms): GPU timestamps summed over passes where available,
+    /// else wall clock.
+    pub ms: f64,
+    pub ms_min: f64,
+    pub ms_max: f64,
+    /// Median wall-clock time per frame (ms), per-frame CPU work and synchronisation included.
+    pub ms_wall: f64,
+    /// Median time per pass (ms).
+    pub passes: BTreeMap<String, f64>,
+    pub psnr_db: f64,
+    pub flip_mean: f64,
+    /// `mean |a − b| / mean b` of the in-scatter against the reference.
+    pub rel_mean: f64,
+    /// The 99th percentile of per-pixel relative error over the reference's brighter pixels.
+    pub rel_p99: f64,
+    pub reads_per_pixel: f64,
+    pub segments_mean: Option<f64>,
+    pub segments_max: Option<u32>,
+    pub capped_spokes: Option<u32>,
+    /// Pixels whose ray was marched instead of walked (radial).
+    pub marched_pixels: Option<u64>,
+    /// Set when the frame fell back to another method.
+    pub fallback: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub adapter: String,
+    pub backend: String,
+    pub renderer: String,
+    pub timing: String,
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub fidelity_width: u32,
+    pub fidelity_height: u32,
+    pub shadow_map: u32,
+    pub spokes: u32,
+    pub max_segments: u32,
+    pub frames: u32,
+    pub rows: Vec<BenchRow>,
+}
+
+pub struct BenchOptions<'a> {
+    pub scene_name: String,
+    pub scene: Scene,
+    pub steps: Vec<u32>,
+    pub methods: Vec<Method>,
+    pub frames: u32,
+    pub warmup: u32,
+    pub base: RenderSettings,
+    /// Size at which fidelity is measured (the bench size by default).
+    pub fidelity_size: (u32, u32),
+    pub gpu: Option<&'a GpuContext>,
+    pub cache_dir: PathBuf,
+    pub progress: bool,
+}
+
+/// A stable 64-bit FNV-1a hash.
+fn fnv1a(hash: &mut u64, bytes: &[u8]) {
+    for b in bytes {
+        *hash ^= *b as u64;
+        *hash = hash.wrapping_mul(0x0100_0000_01b3);
+    }
+}
+
+/// Cache key of the reference in-scatter of `scene` at `width × height`: every scene value, the size, and
+/// the crate version (a new version may change the reference).
+pub fn reference_key(scene: &Scene, width: u32, height: u32) -> String {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let header = format!(
+        "{}|{:?}|{:?}|{:?}|{width}x{height}",
+        env!("CARGO_PKG_VERSION"),
+        scene.camera,
+        scene.light,
+        scene.medium
+    );
+    fnv1a(&mut h, header.as_bytes());
+    for mesh in &scene.meshes {
+        fnv1a(&mut h, format!("{:?}{}", mesh.albedo, mesh.closed).as_bytes());
+        for t in &mesh.triangles {
+            for v in t {
+                for c in v.to_array() {
+                    fnv1a(&mut h, &c.to_bits().to_le_bytes());
+                }
+            }
+        }
+    }
+    format!("{h:016x}")
+}
+
+/// The reference in-scatter of `scene` at the given size, from the cache or rendered (and cached).
+pub fn reference_inscatter(scene: &Scene, width: u32, height: u32, cache_dir: &Path, progress: bool) -> Result<Image> {
+    let mut scene = scene.clone();
+    scene.camera.width = width;
+    scene.camera.height = height;
+    let path = cache_dir.join(format!("reference-{}.exr", reference_key(&scene, width, height)));
+    if let Ok(image) = read_linear(&path) {
+        if (image.width, image.height) == (width, height) {
+            return Ok(image);
+        }
+    }
+    eprintln!("rendering the reference in-scatter at {width}x{height} for fidelity (cached in {})", path.display());
+    let settings = RenderSettings { method: Method::Reference, ..RenderSettings::default() };
+    let image = render_with_progress(&scene, &settings, &TerminalProgress::new(progress))?.image(Aov::Inscatter);
+    std::fs::create_dir_all(cache_dir)
+        .with_context(|| format!("cannot create the cache folder {}", cache_dir.display()))?;
+    OutputFile::create(&path)?.commit(&image, 0.0)?;
+    Ok(image)
+}
+
+fn render_once(gpu: Option<&GpuContext>, scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> {
+    match gpu {
+        Some(ctx) => Ok(vrsm::gpu::render_gpu(ctx, scene, settings, 0.0)?.output),
+        None => render(scene, settings),
+    }
+}
+
+/// Runs the benchmark.
+pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
+    if opts.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    if opts.methods.contains(&Method::Reference) {
+        bail!("--methods: the reference is the ground truth of the fidelity columns, not a benchmarked method");
+    }
+    let (fw, fh) = opts.fidelity_size;
+    let reference = reference_inscatter(&opts.scene, fw, fh, &opts.cache_dir, opts.progress)?;
+    let total = (opts.methods.len() * opts.steps.len()) as u64 * (opts.frames + opts.warmup) as u64;
+    let progress = Progress::new("bench", total, opts.progress);
+    let mut rows = Vec::new();
+    let mut timing = String::from("wall clock (CPU renderer)");
+    for &method in &opts.methods {
+        for &steps in &opts.steps {
+            let settings = RenderSettings { method, steps, ..opts.base };
+            settings.validate()?;
+            let mut pipeline = Vec::new();
+            let mut wall = Vec::new();
+            let mut passes: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+            let output = match opts.gpu {
+                Some(ctx) => {
+                    let mut r = GpuSceneRenderer::new(ctx, &opts.scene, &settings, 0.0)?;
+                    for frame in 0..opts.warmup + opts.frames {
+                        let t = r.frame(false)?;
+                        progress.inc(1);
+                        if frame < opts.warmup {
+                            continue;
+                        }
+                        wall.push(t.wall_ms);
+                        if t.passes.is_empty() {
+                            pipeline.push(t.wall_ms);
+                        } else {
+                            timing = t.source.to_string();
+                            pipeline.push(t.passes.iter().map(|p| p.ms).sum());
+                        }
+                        for p in t.passes {
+                            passes.entry(p.name).or_default().push(p.ms);
+                        }
+                    }
+                    if timing.starts_with("wall") || timing.starts_with("none") {
+                        timing = "wall clock (no timestamp queries on this adapter)".into();
+                    }
+                    r.output(0.0)?
+                }
+                None => {
+                    let mut last = None;
+                    for frame in 0..opts.warmup + opts.frames {
+                        let out = render(&opts.scene, &settings)?;
+                        progress.inc(1);
+                        if frame >= opts.warmup {
+                            let ms = out.stats.seconds * 1e3;
+                            pipeline.push(ms);
+                            wall.push(ms);
+                            for p in &out.stats.passes {
+                                passes.entry(p.name.clone()).or_default().push(p.ms);
+                            }
+                        }
+                        last = Some(out);
+                    }
+                    last.expect("at least one frame")
+                }
+            };
+            // Fidelity at the fidelity size (the timed output when the sizes agree).
+            let image = if (output.width, output.height) == (fw, fh) {
+                output.image(Aov::Inscatter)
+            } else {
+                let mut small = opts.scene.clone();
+                small.camera.width = fw;
+                small.camera.height = fh;
+                render_once(opts.gpu, &small, &settings)?.image(Aov::Inscatter)
+            };
+            let t = TimingStats::of(&pipeline).expect("frames > 0");
+            let seg = output.stats.segments.clone();
+            let errors = image_errors(&image, &reference)?;
+            rows.push(BenchRow {
+                method: output.stats.method,
+                steps,
+                ms: t.median,
+                ms_min: t.min,
+                ms_max: t.max,
+                ms_wall: TimingStats::of(&wall).expect("frames > 0").median,
+                passes: passes.into_iter().map(|(k, v)| (k, TimingStats::of(&v).expect("non-empty").median)).collect(),
+                psnr_db: errors.psnr_db,
+                flip_mean: flip_mean(&image, &reference, 0.0)?,
+                rel_mean: errors.rel_mean,
+                rel_p99: errors.rel_p99,
+                reads_per_pixel: output.stats.reads_per_pixel,
+                segments_mean: seg.as_ref().map(|s| s.segments_mean),
+                segments_max: seg.as_ref().map(|s| s.segments_max),
+                capped_spokes: seg.as_ref().map(|s| s.capped_spokes),
+                marched_pixels: seg.as_ref().map(|s| s.fallback_pixels),
+                fallback: output.stats.fallback.clone(),
+            });
+        }
+    }
+    progress.finish();
+    let (adapter, backend, renderer) = match opts.gpu {
+        Some(ctx) => (ctx.info.name.clone(), format!("{:?}", ctx.info.backend), "gpu".to_string()),
+        None => (format!("cpu, {} threads", rayon::current_num_threads()), "cpu".to_string(), "cpu".to_string()),
+    };
+    Ok(BenchReport {
+        adapter,
+        backend,
+        renderer,
+        timing,
+        scene: opts.scene_name.clone(),
+        width: opts.scene.camera.width,
+        height: opts.scene.camera.height,
+        fidelity_width: fw,
+        fidelity_height: fh,
+        shadow_map: opts.base.shadow_map,
+        spokes: opts.base.spokes,
+        max_segments: opts.base.max_segments,
+        frames: opts.frames,
+        rows,
+    })
+}
+
+fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
+    report.rows.iter().find(|r| r.method == method && r.steps == steps)
+}
+
+/// The report as a table laid out like the paper's Table 1, with ratio and error columns added.
+pub fn table(report: &BenchReport) -> String {
+    let mut s = format!(
+        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes, max {} segments, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
+        report.scene,
+        report.width,
+        report.height,
+        report.shadow_map,
+        report.spokes,
+        report.max_segments,
+        report.frames,
+        report.adapter,
+        report.backend,
+        report.renderer,
+        report.timing,
+        report.fidelity_width,
+        report.fidelity_height
+    );
+    s += "Step resolution | Traditional ms (min-max)  | Radial ms (min-max)       | Trad/Radial | PSNR trad/radial dB | FLIP trad/radial | rel_mean trad/radial | rel_p99 trad/radial | reads/px trad/radial | segments mean/max, capped, marched px\n";
+    s += "----------------|---------------------------|---------------------------|-------------|---------------------|------------------|----------------------|---------------------|----------------------|--------------------------------------\n";
+    let mut steps: Vec<u32> = report.rows.iter().map(|r| r.steps).collect();
+    steps.sort();
+    steps.dedup();
+    let fmt_t =
+        |r: Option<&BenchRow>| r.map_or("-".to_string(), |r| format!("{:8.2} ({:.2}-{:.2})", r.ms, r.ms_min, r.ms_max));
+    for st in steps {
+        let (t, r) = (find(report, Method::Traditional, st), find(report, Method::Radial, st));
+        let ratio = match (t, r) {
+            (Some(t), Some(r)) => format!("{:.2}x", t.ms / r.ms),
+            _ => "-".into(),
+        };
+        let pair =
+            |f: &dyn Fn(&BenchRow) -> String| format!("{} / {}", t.map_or("-".into(), f), r.map_or("-".into(), f));
+        let seg = r.map_or("-".into(), |r| match (r.segments_mean, r.segments_max, r.capped_spokes) {
+            (Some(m), Some(x), Some(c)) => format!("{m:.2}/{x}, {c}, {}", r.marched_pixels.unwrap_or(0)),
+            _ => r.fallback.clone().unwrap_or("-".into()),
+        });
+        s += &format!(
+            "{st:15} | {:25} | {:25} | {ratio:>11} | {:>19} | {:>16} | {:>20} | {:>19} | {:>20} | {seg}\n",
+            fmt_t(t),
+            fmt_t(r),
+            pair(&|x| format!("{:.1}", x.psnr_db)),
+            pair(&|x| format!("{:.4}", x.flip_mean)),
+            pair(&|x| format!("{:.2e}", x.rel_mean)),
+            pair(&|x| format!("{:.2e}", x.rel_p99)),
+            pair(&|x| format!("{:.1}", x.reads_per_pixel)),
+        );
+    }
+    let mut names: Vec<&String> = report.rows.iter().flat_map(|r| r.passes.keys()).collect();
+    names.sort();
+    names.dedup();
+    if !names.is_empty() {
+        s += "\nper-pass medians (ms):\n";
+        for r in &report.rows {
+            let parts: Vec<String> =
+                names.iter().filter_map(|n| r.passes.get(*n).map(|v| format!("{n} {v:.2}"))).collect();
+            s += &format!("  {:11} {:5}: {}\n", r.method.name(), r.steps, parts.join(", "));
+        }
+    }
+    s
+}
+
+/// One CSV line per row.
+pub fn csv(report: &BenchReport) -> String {
+    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,capped_spokes,marched_pixels\n");
+    let opt = |v: Option<String>| v.unwrap_or_default();
+    for r in &report.rows {
+        s += &format!(
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{}\n",
+            r.method.name(),
+            r.steps,
+            r.ms,
+            r.ms_min,
+            r.ms_max,
+            r.ms_wall,
+            r.psnr_db,
+            r.flip_mean,
+            r.rel_mean,
+            r.rel_p99,
+            r.reads_per_pixel,
+            opt(r.segments_mean.map(|v| format!("{v:.3}"))),
+            opt(r.segments_max.map(|v| v.to_string())),
+            opt(r.capped_spokes.map(|v| v.to_string())),
+            opt(r.marched_pixels.map(|v| v.to_string())),
+        );
+    }
+    s
+}
+
+/// Writes `text` to `path` atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().with_context(|| format!("{}: not a file path", path.display()))?;
+    let temp = dir.join(format!(".{}.{}.partial", name.to_string_lossy(), std::process::id()));
+    std::fs::write(&temp, text).with_context(|| format!("cannot write {}", path.display()))?;
+    std::fs::rename(&temp, path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Time against steps for both methods, and error (PSNR) against time, side by side.
+pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
+    use crate::plot::{Canvas, Chart, Series};
+    let mut canvas = Canvas::new(1200, 480);
+    let colours = |m: Method| if m == Method::Radial { [214, 96, 40] } else { [40, 110, 200] };
+    let methods = [Method::Traditional, Method::Radial];
+    let by_steps: Vec<Series> = methods
+        .iter()
+        .map(|&m| Series {
+            label: m.name(),
+            color: colours(m),
+            points: report.rows.iter().filter(|r| r.method == m).map(|r| (r.steps as f64, r.ms)).collect(),
+        })
+        .collect();
+    let title = format!("{} {}x{} on {}", report.scene, report.width, report.height, report.adapter);
+    canvas.chart(
+        &Chart {
+            x0: 0,
+            y0: 0,
+            width: 600,
+            height: 480,
+            title: &title,
+            x_label: "steps",
+            y_label: "ms per frame",
+            log_x: true,
+        },
+        &by_steps,
+    );
+    let by_time: Vec<Series> = methods
+        .iter()
+        .map(|&m| Series {
+            label: m.name(),
+            color: colours(m),
+            points: report
+                .rows
+                .iter()
+                .filter(|r| r.method == m && r.psnr_db.is_finite())
+                .map(|r| (r.ms, r.psnr_db))
+                .collect(),
+        })
+        .collect();
+    canvas.chart(
+        &Chart {
+            x0: 600,
+            y0: 0,
+            width: 600,
+            height: 480,
+            title: "error against time",
+            x_label: "ms per frame",
+            y_label: "psnr db",
+            log_x: false,
+        },
+        &by_time,
+    );
+    canvas.save(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timing_statistics() {
+        assert_eq!(TimingStats::of(&[]), None);
+        assert_eq!(TimingStats::of(&[3.0, 1.0, 2.0]), Some(TimingStats { median: 2.0, min: 1.0, max: 3.0 }));
+        assert_eq!(TimingStats::of(&[4.0, 1.0, 2.0, 3.0]).unwrap().median, 2.5);
+    }
+
+    #[test]
+    fn reference_key_changes_with_every_setting() {
+        let scene = vrsm::scene::builtin::paper();
+        let base = reference_key(&scene, 64, 36);
+        assert_eq!(base, reference_key(&scene.clone(), 64, 36), "deterministic");
+        assert_ne!(base, reference_key(&scene, 64, 37));
+        let mut s = scene.clone();
+        s.medium.g = 0.31;
+        assert_ne!(base, reference_key(&s, 64, 36));
+        let mut s = scene.clone();
+        s.light.position.x += 1e-3;
+        assert_ne!(base, reference_key(&s, 64, 36));
+        let mut s = scene.clone();
+        s.meshes[2].triangles[0][0].y += 1e-4;
+        assert_ne!(base, reference_key(&s, 64, 36));
+    }
+
+    #[test]
+    fn reference_cache_is_reused_and_invalidated() {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = vrsm::scene::builtin::paper();
+        let a = reference_inscatter(&scene, 32, 18, dir.path(), false).unwrap();
+        let files = |d: &Path| std::fs::read_dir(d).unwrap().count();
+        assert_eq!(files(dir.path()), 1);
+        // A cached file is read back, not re-rendered: replace it with a marker image of the same size.
+        let path = std::fs::read_dir(dir.path()).unwrap().next().unwrap().unwrap().path();
+        let marker = Image::new(32, 18, vec![glam::Vec3::splat(7.0); 32 * 18]);
+        OutputFile::create(&path).unwrap().commit(&marker, 0.0).unwrap();
+        assert_eq!(reference_inscatter(&scene, 32, 18, dir.path(), false).unwrap(), marker);
+        // A changed setting misses the cache.
+        let mut other = scene.clone();
+        other.medium.sigma_s *= 2.0;
+        let b = reference_inscatter(&other, 32, 18, dir.path(), false).unwrap();
+        assert_eq!(files(dir.path()), 2);
+        assert_ne!(a, b);
+    }
+}

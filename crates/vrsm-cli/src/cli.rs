@@ -1,0 +1,439 @@
+//! The `vrsm` command line: `render`, `scenes` and `compare`.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use crate::progress::TerminalProgress;
+use vrsm::cpu::render_with_progress;
+use vrsm::debug_views::DebugView;
+use vrsm::image_io::{read_linear, OutputFile};
+use vrsm::scene::{builtin, validate_image_size, Scene, SceneDesc};
+use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings};
+
+/// The library's defaults (the one place they are set).
+const DEFAULTS: RenderSettings = RenderSettings::DEFAULT;
+
+/// A parser for one of the library's [`Choice`] settings: its names, with their help, as the values.
+fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(T::ALL.iter().map(|v| PossibleValue::new(v.name()).help(v.help())))
+        .map(|name| T::from_name(&name).expect("clap accepts only the listed names"))
+}
+
+#[derive(Parser, Debug)]
+#[command(name = "vrsm", version, about = "Volumetric Radial Shadow Maps: light shafts, three ways")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Renderer {
+    /// A GPU adapter when there is one (software adapters such as lavapipe included), else the CPU.
+    Auto,
+    Cpu,
+    Gpu,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// Built-in scene name (see `vrsm scenes`) or a scene TOML file.
+    #[arg(long, default_value = "paper", conflicts_with = "mesh")]
+    pub scene: String,
+    /// Render a mesh file (OBJ/PLY, optionally .gz) in the default set-up, scaled to fit the shaft.
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
+    #[arg(long, value_parser = choice::<Method>(), default_value = DEFAULTS.method.name())]
+    pub method: Method,
+    /// Traditional: samples per ray; radial: texels per spoke.
+    #[arg(long, default_value_t = DEFAULTS.steps)]
+    pub steps: u32,
+    /// Shadow-map resolution N (N×N).
+    #[arg(long = "shadow-map", default_value_t = DEFAULTS.shadow_map)]
+    pub shadow_map: u32,
+    /// Radial: number of spokes.
+    #[arg(long, default_value_t = DEFAULTS.spokes)]
+    pub spokes: u32,
+    /// Radial: segment capacity per spoke.
+    #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
+    pub max_segments: u32,
+    /// Radial: how lit segments become radiance.
+    #[arg(long, value_parser = choice::<Integrator>(), default_value = DEFAULTS.integrator.name())]
+    pub integrator: Integrator,
+    /// Radial: rays of spokes needing more than --max-segments are marched (`march`) or left dark past
+    /// the cap as in the paper (`drop`).
+    #[arg(long, value_parser = choice::<Overflow>(), default_value = DEFAULTS.overflow.name())]
+    pub overflow: Overflow,
+    /// Image size WIDTHxHEIGHT (default: the scene's, 1920x1080 for the built-ins).
+    #[arg(long)]
+    pub size: Option<String>,
+    #[arg(long, value_parser = choice::<Aov>(), default_value = Aov::Combined.name())]
+    pub aov: Aov,
+    #[arg(long, value_enum, default_value_t = Renderer::Auto)]
+    pub renderer: Renderer,
+    /// Print per-pass times (GPU timestamps where supported, wall clock otherwise).
+    #[arg(long)]
+    pub timings: bool,
+    /// Exposure in stops for PNG output.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Output image: .png (tone-mapped sRGB), .exr or .pfm (linear float RGB).
+    #[arg(long, default_value = "vrsm.png")]
+    pub out: PathBuf,
+    /// Write a debug view instead of the image (the paper's Figures 4, 5 and 10; CPU passes).
+    #[arg(long, value_parser = choice::<DebugView>())]
+    pub view: Option<DebugView>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Built-in scene name or a scene TOML file.
+    #[arg(long, default_value = "paper")]
+    pub scene: String,
+    /// Image size WIDTHxHEIGHT (default: the scene's, 1920x1080 for the built-ins).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Step counts to measure, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "128,256,512,1024")]
+    pub steps: Vec<u32>,
+    /// Methods to measure, comma-separated.
+    #[arg(long, value_parser = choice::<Method>(), value_delimiter = ',', default_value = "radial,traditional")]
+    pub methods: Vec<Method>,
+    /// Timed frames per row, after warm-up.
+    #[arg(long, default_value_t = 20)]
+    pub frames: u32,
+    /// Untimed warm-up frames per row.
+    #[arg(long, default_value_t = 3)]
+    pub warmup: u32,
+    #[arg(long, value_enum, default_value_t = Renderer::Gpu)]
+    pub renderer: Renderer,
+    #[arg(long = "shadow-map", default_value_t = DEFAULTS.shadow_map)]
+    pub shadow_map: u32,
+    #[arg(long, default_value_t = DEFAULTS.spokes)]
+    pub spokes: u32,
+    #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
+    pub max_segments: u32,
+    /// Size WIDTHxHEIGHT at which fidelity against the reference is measured (default: the bench size).
+    #[arg(long = "fidelity-size")]
+    pub fidelity_size: Option<String>,
+    /// Where reference renders are cached (default: $VRSM_CACHE, else .vrsm-cache).
+    #[arg(long = "cache-dir")]
+    pub cache_dir: Option<PathBuf>,
+    /// Write the report as one JSON object.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write the rows as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Plot time against steps and error against time into a PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ViewArgs {
+    /// Built-in scene name or a scene TOML file.
+    #[arg(long, default_value = "paper", conflicts_with = "mesh")]
+    pub scene: String,
+    /// View a mesh file in the default set-up.
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
+    #[arg(long, value_parser = choice::<Method>(), default_value = DEFAULTS.method.name())]
+    pub method: Method,
+    /// Render this many frames, write --screenshot and exit.
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Where --frames writes its screenshot (PNG).
+    #[arg(long, requires = "frames")]
+    pub screenshot: Option<PathBuf>,
+    /// Scene view size WIDTHxHEIGHT (default 960x540).
+    #[arg(long, default_value = "960x540")]
+    pub size: String,
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Open the interactive viewer (needs a display and a GPU adapter; lavapipe works under Xvfb).
+    View(Box<ViewArgs>),
+    /// Render an image.
+    Render(Box<RenderArgs>),
+    /// Reproduce the paper's Table 1: time per frame of both methods against step count, with error
+    /// against the ground truth.
+    Bench(Box<BenchArgs>),
+    /// List the built-in scenes, or print one as a scene file.
+    Scenes {
+        /// Print the named built-in scene as TOML (readable back with --scene FILE).
+        #[arg(long)]
+        dump: Option<String>,
+    },
+    /// Compare two linear images (EXR or PFM) of equal size: A is tested against reference B.
+    Compare {
+        a: PathBuf,
+        b: PathBuf,
+        /// Print one JSON object with psnr_db, mae, max_abs, flip_mean, rel_mean, rel_p99.
+        #[arg(long)]
+        json: bool,
+        /// Exposure (stops) of the display transform under which FLIP is computed.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+    },
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) =
+        s.split_once(['x', 'X']).with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().with_context(|| format!("--size {s}: '{v}' is not a whole number"));
+    let (w, h) = (parse(w)?, parse(h)?);
+    validate_image_size(w, h).with_context(|| format!("--size {s}"))?;
+    Ok((w, h))
+}
+
+/// The scene of `--scene NAME|FILE`, or of `--mesh FILE` placed in the default set-up.
+fn scene_or_mesh(scene: &str, mesh: Option<&Path>) -> Result<Scene> {
+    match mesh {
+        Some(mesh) => {
+            if !mesh.is_file() {
+                bail!("--mesh {}: no such file", mesh.display());
+            }
+            builtin::with_mesh(mesh)?.build(Path::new("."))
+        }
+        None => load_scene(scene),
+    }
+}
+
+/// Resolves `--scene`: a built-in name, unless a file of that name exists, else a file path.
+pub fn load_scene(name: &str) -> Result<Scene> {
+    let path = Path::new(name);
+    if builtin::NAMES.contains(&name) && !path.is_file() {
+        return builtin::desc(name)?.build(Path::new("."));
+    }
+    if !path.exists() {
+        bail!("--scene {name}: no built-in scene or file of that name (built-ins: {})", builtin::NAMES.join(", "));
+    }
+    Ok(SceneDesc::load(path)?.1)
+}
+
+fn run_render(args: &RenderArgs) -> Result<()> {
+    let settings = RenderSettings {
+        method: args.method,
+        steps: args.steps,
+        shadow_map: args.shadow_map,
+        spokes: args.spokes,
+        max_segments: args.max_segments,
+        integrator: args.integrator,
+        overflow: args.overflow,
+    };
+    settings.validate()?;
+    if !args.exposure.is_finite() {
+        bail!("--exposure {}: must be a finite number", args.exposure);
+    }
+    let size = args.size.as_deref().map(parse_size).transpose()?;
+    let mut scene = scene_or_mesh(&args.scene, args.mesh.as_deref())?;
+    if let Some((w, h)) = size {
+        scene.camera.width = w;
+        scene.camera.height = h;
+    }
+    // Claim the output before rendering, so an unwritable path fails fast and nothing partial remains.
+    let out = OutputFile::create(&args.out)?;
+    if let Some(view) = args.view {
+        let image = vrsm::debug_views::render_view(&scene, &settings, view)?;
+        match vrsm::image_io::Format::from_path(&args.out)? {
+            vrsm::image_io::Format::Png => out.commit_srgb8(&image)?,
+            _ => out.commit(&image, 0.0)?,
+        }
+        println!("{view:?} view {}x{} -> {}", image.width, image.height, args.out.display());
+        return Ok(());
+    }
+    let gpu = choose_gpu(args.renderer, args.method)?;
+    let (output, timings) = match &gpu {
+        Some(ctx) => {
+            let r = vrsm::gpu::render_gpu(ctx, &scene, &settings, args.exposure)?;
+            (r.output, Some((r.timings, r.timing_source)))
+        }
+        None => {
+            let output =
+                render_with_progress(&scene, &settings, &TerminalProgress::new(std::io::stderr().is_terminal()))?;
+            let stages = output.stats.passes.clone();
+            (output, Some((stages, "wall clock of the CPU renderer's stages")))
+        }
+    };
+    out.commit(&output.image(args.aov), args.exposure)?;
+    println!("{} -> {}", output.stats.summary(), args.out.display());
+    if args.timings {
+        if let Some((timings, source)) = timings {
+            println!("pass timings ({source}):");
+            for t in &timings {
+                println!("  {:<18} {:>10.3} ms", t.name, t.ms);
+            }
+            println!("  {:<18} {:>10.3} ms", "total", timings.iter().map(|t| t.ms).sum::<f64>());
+        }
+    }
+    Ok(())
+}
+
+/// Opens a GPU for `--renderer gpu|auto`, or `None` for the CPU renderer; says what it chose.
+fn choose_gpu(renderer: Renderer, method: Method) -> Result<Option<vrsm::gpu::GpuContext>> {
+    match renderer {
+        Renderer::Cpu => Ok(None),
+        Renderer::Gpu => {
+            method.check_gpu().context("--renderer gpu")?;
+            let ctx = vrsm::gpu::GpuContext::new().context("--renderer gpu")?;
+            eprintln!("renderer: gpu, {}", ctx.describe());
+            Ok(Some(ctx))
+        }
+        Renderer::Auto if method == Method::Reference => {
+            eprintln!("renderer: cpu (auto: the reference method runs on the CPU)");
+            Ok(None)
+        }
+        Renderer::Auto => match vrsm::gpu::GpuContext::new() {
+            Ok(ctx) => {
+                eprintln!("renderer: gpu (auto), {}", ctx.describe());
+                Ok(Some(ctx))
+            }
+            Err(e) => {
+                eprintln!("renderer: cpu (auto: {e:#})");
+                Ok(None)
+            }
+        },
+    }
+}
+
+fn run_compare(a: &Path, b: &Path, json: bool, exposure: f32) -> Result<()> {
+    let (ia, ib) = (read_linear(a)?, read_linear(b)?);
+    let c = crate::flip::compare(&ia, &ib, exposure)
+        .with_context(|| format!("comparing {} with {}", a.display(), b.display()))?;
+    if json {
+        println!("{}", serde_json::to_string(&c)?);
+    } else {
+        println!(
+            "PSNR {:.2} dB  MAE {:.6}  max |diff| {:.6}  FLIP mean {:.5}  rel_mean {:.3e}  rel_p99 {:.3e}",
+            c.psnr_db, c.mae, c.max_abs, c.flip_mean, c.rel_mean, c.rel_p99
+        );
+    }
+    Ok(())
+}
+
+fn run_view(args: &ViewArgs) -> Result<()> {
+    if args.frames == Some(0) {
+        bail!("--frames must be at least 1");
+    }
+    if !args.exposure.is_finite() {
+        bail!("--exposure {}: must be a finite number", args.exposure);
+    }
+    if let Some(path) = &args.screenshot {
+        check_writable(path)?;
+        if vrsm::image_io::Format::from_path(path)? != vrsm::image_io::Format::Png {
+            bail!("--screenshot {}: screenshots are PNG", path.display());
+        }
+    }
+    let (w, h) = parse_size(&args.size)?;
+    let mut scene = scene_or_mesh(&args.scene, args.mesh.as_deref())?;
+    scene.camera.width = w;
+    scene.camera.height = h;
+    let settings = RenderSettings { method: args.method, ..RenderSettings::default() };
+    crate::viewer::run(crate::viewer::ViewOptions {
+        scene,
+        settings,
+        exposure: args.exposure,
+        frames: args.frames,
+        screenshot: args.screenshot.clone(),
+    })
+}
+
+fn check_writable(path: &Path) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        bail!("cannot write {}: no such directory {}", path.display(), dir.display());
+    }
+    if path.is_dir() {
+        bail!("cannot write {}: is a directory", path.display());
+    }
+    Ok(())
+}
+
+fn run_bench(args: &BenchArgs) -> Result<()> {
+    if args.steps.is_empty() || args.methods.is_empty() {
+        bail!("--steps and --methods need at least one value each");
+    }
+    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
+        check_writable(path)?;
+    }
+    if let Some(plot) = &args.plot {
+        vrsm::image_io::Format::from_path(plot)?;
+    }
+    let mut scene = load_scene(&args.scene)?;
+    if let Some(size) = &args.size {
+        let (w, h) = parse_size(size)?;
+        scene.camera.width = w;
+        scene.camera.height = h;
+    }
+    let fidelity_size = match &args.fidelity_size {
+        Some(s) => parse_size(s).context("--fidelity-size")?,
+        None => (scene.camera.width, scene.camera.height),
+    };
+    let base = RenderSettings {
+        shadow_map: args.shadow_map,
+        spokes: args.spokes,
+        max_segments: args.max_segments,
+        ..RenderSettings::default()
+    };
+    for &steps in &args.steps {
+        RenderSettings { steps, ..base }.validate()?;
+    }
+    let gpu = choose_gpu(args.renderer, Method::Radial)?;
+    let cache_dir = args
+        .cache_dir
+        .clone()
+        .or_else(|| std::env::var_os("VRSM_CACHE").map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from(".vrsm-cache"));
+    let opts = crate::bench::BenchOptions {
+        scene_name: args.scene.clone(),
+        scene,
+        steps: args.steps.clone(),
+        methods: args.methods.clone(),
+        frames: args.frames,
+        warmup: args.warmup,
+        base,
+        fidelity_size,
+        gpu: gpu.as_ref(),
+        cache_dir,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let report = crate::bench::run(&opts)?;
+    print!("{}", crate::bench::table(&report));
+    if let Some(path) = &args.json {
+        crate::bench::write_text(path, &serde_json::to_string_pretty(&report)?)?;
+    }
+    if let Some(path) = &args.csv {
+        crate::bench::write_text(path, &crate::bench::csv(&report))?;
+    }
+    if let Some(path) = &args.plot {
+        crate::bench::plot(&report, path)?;
+    }
+    Ok(())
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(args) => run_render(&args),
+        Command::Bench(args) => run_bench(&args),
+        Command::View(args) => run_view(&args),
+        Command::Scenes { dump: None } => {
+            for name in builtin::NAMES {
+                println!("{name:10} {}", builtin::summary(name));
+            }
+            Ok(())
+        }
+        Command::Scenes { dump: Some(name) } => {
+            print!("{}", builtin::desc(&name)?.to_toml());
+            Ok(())
+        }
+        Command::Compare { a, b, json, exposure } => run_compare(&a, &b, json, exposure),
+    }
+}

@@ -1,0 +1,194 @@
+//! The CPU renderer: camera pass (nearest surface and its direct light), then one of the three methods
+//! for the in-scatter, composed as `L = T(t_hit) L_surf + L_in`. It is the readable twin of the GPU
+//! renderer ([`crate::gpu`]) and the only renderer of the `reference` method.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::bvh::Bvh;
+use crate::geometry::{primary_ray, CameraFrame, LightFrame};
+use crate::medium::transmittance;
+use crate::radial::RadialFrame;
+use crate::scene::{validate_image_size, Scene};
+use crate::settings::{Choice, Method, RenderSettings};
+use crate::shadow_map::ShadowMaps;
+use crate::stats::{PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};
+use crate::{reference, traditional};
+
+/// How surfaces and the medium see the light in this frame.
+enum Visibility<'a> {
+    Exact,
+    ShadowMap(&'a ShadowMaps),
+}
+
+/// Told how far a long render has come (the command line draws a progress bar with it).
+pub trait ProgressSink: Sync {
+    /// The render is about to do `total` units of work (image rows).
+    fn start(&self, label: &str, total: u64);
+    /// `n` more units are done.
+    fn advance(&self, n: u64);
+    /// The render has finished.
+    fn finish(&self);
+}
+
+/// A [`ProgressSink`] that ignores everything.
+pub struct NoProgress;
+
+impl ProgressSink for NoProgress {
+    fn start(&self, _: &str, _: u64) {}
+    fn advance(&self, _: u64) {}
+    fn finish(&self) {}
+}
+
+/// Renders `scene` with `settings` on all cores.
+pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> {
+    render_with_progress(scene, settings, &NoProgress)
+}
+
+/// [`render`], reporting its progress to `progress`.
+pub fn render_with_progress(
+    scene: &Scene,
+    settings: &RenderSettings,
+    progress: &dyn ProgressSink,
+) -> Result<RenderOutput> {
+    settings.validate()?;
+    let (width, height) = (scene.camera.width, scene.camera.height);
+    validate_image_size(width, height)?;
+    let start = Instant::now();
+    let mut passes = Vec::new();
+    let mut stage = Instant::now();
+    let mut lap = |name: &str, passes: &mut Vec<PassTiming>| {
+        passes.push(PassTiming { name: name.to_string(), ms: stage.elapsed().as_secs_f64() * 1e3 });
+        stage = Instant::now();
+    };
+    let camera = CameraFrame::new(&scene.camera);
+    let light = LightFrame::new(&scene.light);
+    let bvh = Bvh::new(scene.triangles());
+    lap("bvh", &mut passes);
+    let maps = (settings.method != Method::Reference).then(|| ShadowMaps::render(scene, &light, settings.shadow_map));
+    if maps.is_some() {
+        lap("light_depth", &mut passes);
+    }
+
+    let mut method = settings.method;
+    let mut fallback = None;
+    let radial = match (settings.method, &maps) {
+        (Method::Radial, Some(maps)) => match RadialFrame::prepare(&camera, &light, maps, settings) {
+            Ok(frame) => Some(frame),
+            Err(degeneracy) => {
+                fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
+                method = Method::Traditional;
+                None
+            }
+        },
+        _ => None,
+    };
+    if radial.is_some() {
+        lap("radial_map+segments", &mut passes);
+    }
+    let visibility = match &maps {
+        Some(m) => Visibility::ShadowMap(m),
+        None => Visibility::Exact,
+    };
+
+    let eye_clip = light.clip_of_point(camera.position);
+    let tan_half_light_fov = light.tan_half_fov_y();
+    let sigma_t = scene.medium.sigma_t();
+    progress.start(&format!("{} {width}x{height}", method.name()), height as u64);
+    let rows: Vec<(Vec<Vec3>, Vec<Vec3>, PixelCounts)> = (0..height)
+        .into_par_iter()
+        .map(|py| {
+            let mut inscatter = Vec::with_capacity(width as usize);
+            let mut surface = Vec::with_capacity(width as usize);
+            let mut counts = PixelCounts::default();
+            for px in 0..width {
+                let dir = camera.pixel_ray(px, py);
+                let hit = bvh.closest_hit(camera.position, dir, 0.0, camera.far);
+                let t_hit = hit.map_or(camera.far, |h| h.t);
+                let ray = primary_ray(&light, camera.position, eye_clip, dir, t_hit);
+
+                // Surface: albedo/π · I · V · T_L · max(0, n·l) / |x - L|², seen through T(t_hit).
+                let mut radiance = Vec3::ZERO;
+                if let Some(h) = hit {
+                    let tri = &bvh.triangles[h.triangle as usize];
+                    let mesh = &scene.meshes[tri.mesh as usize];
+                    let mut n = tri.normal().normalize();
+                    if n.dot(dir) > 0.0 {
+                        n = -n;
+                    }
+                    let x = ray.at(t_hit);
+                    let to_light = light.position - x;
+                    let dist = to_light.length();
+                    let n_dot_l = n.dot(to_light / dist);
+                    if n_dot_l > 0.0 {
+                        let visible = match visibility {
+                            Visibility::Exact => reference::surface_visible(&bvh, &light, x, n),
+                            Visibility::ShadowMap(m) => m.lit_surface(&light, x, n_dot_l, tan_half_light_fov),
+                        };
+                        if visible {
+                            radiance = mesh.albedo / std::f32::consts::PI
+                                * light.intensity
+                                * (n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
+                        }
+                    }
+                }
+                surface.push(radiance * transmittance(sigma_t, t_hit));
+
+                let value = match (method, &maps, &radial) {
+                    (Method::Radial, Some(m), Some(frame)) => {
+                        let p = frame.inscatter(m, &scene.medium, &ray);
+                        counts.segments_walked += p.segments_walked as u64;
+                        counts.rays_marched += p.fell_back as u64;
+                        p.value
+                    }
+                    (Method::Traditional, Some(m), _) => {
+                        counts.rays_marched += ray.interval.is_some() as u64;
+                        traditional::march(m, &scene.medium, &ray, settings.steps)
+                    }
+                    _ => {
+                        let (v, intervals) = reference::inscatter(&bvh, &light, &scene.medium, &ray);
+                        counts.lit_intervals += intervals as u64;
+                        v
+                    }
+                };
+                inscatter.push(light.intensity * value);
+            }
+            progress.advance(1);
+            (inscatter, surface, counts)
+        })
+        .collect();
+    progress.finish();
+    lap("pixels", &mut passes);
+
+    let pixels = width as usize * height as usize;
+    let mut inscatter = Vec::with_capacity(pixels);
+    let mut surface = Vec::with_capacity(pixels);
+    let mut counts = PixelCounts::default();
+    for (a, b, c) in rows {
+        inscatter.extend(a);
+        surface.extend(b);
+        counts.add(&c);
+    }
+    let segments = radial.as_ref().and_then(|frame| {
+        let seg = frame.segments.as_ref()?;
+        let per_spoke = seg.stored.iter().copied().zip(seg.needed.iter().copied());
+        Some(SegmentStats::from_counts(per_spoke, counts.rays_marched))
+    });
+    let stats = RenderStats {
+        method,
+        renderer: format!("cpu, {} threads", rayon::current_num_threads()),
+        width,
+        height,
+        seconds: start.elapsed().as_secs_f64(),
+        reads_per_pixel: RenderStats::reads_per_pixel(&counts, settings.steps, width, height),
+        counts,
+        segments,
+        fallback,
+        warnings: scene.warnings(),
+        passes,
+    };
+    Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats })
+}

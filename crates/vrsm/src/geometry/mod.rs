@@ -1,0 +1,258 @@
+//! Geometry shared by every method: camera and light frames (projection), clipping a camera ray to the
+//! light frustum, and the epipolar mapping of a camera ray onto its spoke of the shadow map.
+//!
+//! Conventions follow wgpu: light clip space has NDC x, y in [-1, 1] (y up) and z in [0, 1]. Shadow-map
+//! texel rows run top to bottom, so row 0 is NDC y = +1.
+
+pub mod clip;
+pub mod epipolar;
+
+use glam::{Mat4, Vec2, Vec3, Vec4, Vec4Swizzles};
+
+use crate::medium::{ray_light, RayLight};
+use crate::scene::{Camera, Light};
+
+/// A primary ray with everything every method needs: its light-clip direction, its relation to the light,
+/// and the part of it inside the light frustum before the surface it hits.
+#[derive(Clone, Copy, Debug)]
+pub struct PrimaryRay {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub origin_clip: Vec4,
+    pub dir_clip: Vec4,
+    pub light: RayLight,
+    /// `[t_min, t_max]` inside the light frustum and before the hit, if non-empty.
+    pub interval: Option<(f32, f32)>,
+}
+
+/// The primary ray from `origin` (`origin_clip` in light clip space) along unit `dir`, ending at `t_hit`.
+pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec3, t_hit: f32) -> PrimaryRay {
+    let dir_clip = light.clip_of_direction(dir);
+    PrimaryRay {
+        origin,
+        dir,
+        origin_clip,
+        dir_clip,
+        light: ray_light(origin, dir, light.position),
+        interval: clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit),
+    }
+}
+
+impl PrimaryRay {
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + t * self.dir
+    }
+}
+
+/// A pinhole camera prepared for generating primary rays.
+#[derive(Clone, Debug)]
+pub struct CameraFrame {
+    pub position: Vec3,
+    pub forward: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    /// Vertical field of view (radians).
+    pub fov_y: f32,
+    /// tan(fov_y / 2).
+    pub tan_half_fov_y: f32,
+    pub aspect: f32,
+    pub width: u32,
+    pub height: u32,
+    /// Distance at which a ray that hits nothing ends.
+    pub far: f32,
+}
+
+impl CameraFrame {
+    pub fn new(camera: &Camera) -> Self {
+        let forward = (camera.target - camera.position).normalize();
+        let right = forward.cross(camera.up).normalize();
+        let up = right.cross(forward);
+        Self {
+            position: camera.position,
+            forward,
+            right,
+            up,
+            fov_y: camera.fov_y_deg.to_radians(),
+            tan_half_fov_y: (camera.fov_y_deg.to_radians() * 0.5).tan(),
+            aspect: camera.width as f32 / camera.height as f32,
+            width: camera.width,
+            height: camera.height,
+            far: camera.far,
+        }
+    }
+
+    /// Unit direction through the film point `(x, y)` in pixel units (pixel centres at `i + 0.5`).
+    pub fn ray_through(&self, x: f32, y: f32) -> Vec3 {
+        let ndc_x = 2.0 * x / self.width as f32 - 1.0;
+        let ndc_y = 1.0 - 2.0 * y / self.height as f32;
+        (self.forward
+            + self.right * (ndc_x * self.tan_half_fov_y * self.aspect)
+            + self.up * (ndc_y * self.tan_half_fov_y))
+            .normalize()
+    }
+
+    /// Unit direction through the centre of pixel `(px, py)`.
+    pub fn pixel_ray(&self, px: u32, py: u32) -> Vec3 {
+        self.ray_through(px as f32 + 0.5, py as f32 + 0.5)
+    }
+
+    /// The four edge directions of the view frustum (its corner rays), which generate the whole cone of
+    /// primary-ray directions.
+    pub fn corner_rays(&self) -> [Vec3; 4] {
+        let (w, h) = (self.width as f32, self.height as f32);
+        [self.ray_through(0.0, 0.0), self.ray_through(w, 0.0), self.ray_through(w, h), self.ray_through(0.0, h)]
+    }
+}
+
+/// The frustum-confined point light prepared for projection.
+#[derive(Clone, Debug)]
+pub struct LightFrame {
+    pub position: Vec3,
+    pub up: Vec3,
+    pub fov_y: f32,
+    pub aspect: f32,
+    pub forward: Vec3,
+    pub near: f32,
+    pub far: f32,
+    /// Radiant intensity inside the frustum (W/sr per channel).
+    pub intensity: Vec3,
+    pub light_clip_from_world: Mat4,
+    pub world_from_light_clip: Mat4,
+}
+
+impl LightFrame {
+    pub fn new(light: &Light) -> Self {
+        let forward = (light.target - light.position).normalize();
+        let view = glam::camera::rh::view::look_at_mat4(light.position, light.target, light.up.normalize());
+        let proj = glam::camera::rh::proj::directx::perspective(
+            light.fov_y_deg.to_radians(),
+            light.aspect,
+            light.near,
+            light.far,
+        );
+        let light_clip_from_world = proj * view;
+        Self {
+            position: light.position,
+            up: light.up.normalize(),
+            fov_y: light.fov_y_deg.to_radians(),
+            aspect: light.aspect,
+            forward,
+            near: light.near,
+            far: light.far,
+            intensity: light.intensity,
+            light_clip_from_world,
+            world_from_light_clip: light_clip_from_world.inverse(),
+        }
+    }
+
+    /// The light's projection with the far plane at infinity (same x and y as `light_clip_from_world`):
+    /// the depth passes keep faces beyond the far distance, which still bound solids.
+    pub fn depth_clip_from_world(&self) -> Mat4 {
+        let view = glam::camera::rh::view::look_at_mat4(self.position, self.position + self.forward, self.up);
+        glam::camera::rh::proj::directx::perspective_infinite(self.fov_y, self.aspect, self.near) * view
+    }
+
+    /// Homogeneous light-clip coordinates of a world point.
+    pub fn clip_of_point(&self, p: Vec3) -> Vec4 {
+        self.light_clip_from_world * p.extend(1.0)
+    }
+
+    /// Homogeneous light-clip coordinates of a world direction (w = 0).
+    pub fn clip_of_direction(&self, d: Vec3) -> Vec4 {
+        self.light_clip_from_world * d.extend(0.0)
+    }
+
+    /// tan(fov_y / 2) of the light frustum.
+    pub fn tan_half_fov_y(&self) -> f32 {
+        (self.fov_y * 0.5).tan()
+    }
+
+    /// Whether a world point lies inside the light frustum (inclusive bounds).
+    pub fn contains(&self, p: Vec3) -> bool {
+        clip_inside_frustum(self.clip_of_point(p))
+    }
+
+    /// Unit world direction of the light ray through NDC point `ndc` of the shadow map.
+    pub fn direction_through_ndc(&self, ndc: Vec2) -> Vec3 {
+        let far_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 1.0, 1.0);
+        (far_point.xyz() / far_point.w - self.position).normalize()
+    }
+}
+
+/// Whether homogeneous light-clip coordinates lie inside the frustum (inclusive bounds).
+pub fn clip_inside_frustum(c: Vec4) -> bool {
+    c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z >= 0.0 && c.z <= c.w
+}
+
+/// Shadow-map texel addressing shared by every pass that reads or writes a light-space map.
+#[derive(Clone, Copy, Debug)]
+pub struct TexelGrid {
+    pub resolution: u32,
+}
+
+impl TexelGrid {
+    /// Texel index `(column, row)` containing NDC point `ndc`, or `None` outside [-1, 1]².
+    pub fn texel_of_ndc(&self, ndc: Vec2) -> Option<(u32, u32)> {
+        let res = self.resolution as f32;
+        let u = (ndc.x * 0.5 + 0.5) * res;
+        let v = (0.5 - ndc.y * 0.5) * res;
+        // NaN fails both comparisons and is rejected with the out-of-range values.
+        if !(u >= 0.0 && v >= 0.0 && u <= res && v <= res) {
+            return None;
+        }
+        let last = self.resolution - 1;
+        Some(((u as u32).min(last), (v as u32).min(last)))
+    }
+
+    /// NDC position of the centre of texel `(column, row)`.
+    pub fn ndc_of_texel(&self, column: u32, row: u32) -> Vec2 {
+        let res = self.resolution as f32;
+        Vec2::new((column as f32 + 0.5) / res * 2.0 - 1.0, 1.0 - (row as f32 + 0.5) / res * 2.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::builtin;
+
+    #[test]
+    fn texel_round_trip() {
+        let grid = TexelGrid { resolution: 64 };
+        for row in [0, 7, 63] {
+            for column in [0, 31, 63] {
+                assert_eq!(grid.texel_of_ndc(grid.ndc_of_texel(column, row)), Some((column, row)));
+            }
+        }
+        assert_eq!(grid.texel_of_ndc(Vec2::new(1.01, 0.0)), None);
+        assert_eq!(grid.texel_of_ndc(Vec2::new(f32::NAN, 0.0)), None);
+        // Row 0 is the top of the map (NDC y = +1).
+        assert_eq!(grid.texel_of_ndc(Vec2::new(-0.99, 0.99)), Some((0, 0)));
+    }
+
+    #[test]
+    fn light_direction_through_ndc_projects_back() {
+        let scene = builtin::paper();
+        let light = LightFrame::new(&scene.light);
+        for ndc in [Vec2::ZERO, Vec2::new(0.5, -0.3), Vec2::new(-0.9, 0.9)] {
+            let d = light.direction_through_ndc(ndc);
+            let c = light.clip_of_point(light.position + d * 5.0);
+            assert!((c.xy() / c.w - ndc).length() < 1e-4, "{ndc} -> {:?}", c.xy() / c.w);
+        }
+        assert!(light.contains(light.position + light.forward * (light.near + 1.0)));
+        assert!(!light.contains(light.position - light.forward));
+    }
+
+    #[test]
+    fn camera_corner_rays_bound_pixel_rays() {
+        let scene = builtin::paper();
+        let cam = CameraFrame::new(&scene.camera);
+        let corners = cam.corner_rays();
+        let centre = cam.pixel_ray(cam.width / 2, cam.height / 2);
+        assert!(centre.dot(cam.forward) > 0.999);
+        for c in corners {
+            assert!(c.dot(cam.forward) < centre.dot(cam.forward));
+            assert!((c.length() - 1.0).abs() < 1e-5);
+        }
+    }
+}

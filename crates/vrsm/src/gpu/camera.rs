@@ -1,0 +1,141 @@
+//! Camera pass: rasterises the scene from the camera into the distance to the nearest surface (`t_hit`,
+//! R32Float, cleared to the camera's far distance) and the attenuated surface radiance `T(t_hit) L_surf`
+//! (Rgba32Float), shadowed by the front-face shadow map (twin of the CPU renderer's surface term and
+//! [`crate::shadow_map::ShadowMaps::lit_surface`]).
+
+use anyhow::Result;
+
+use super::light_depth::DISTANCE_FORMAT;
+use super::pass::{checked, decl, Binding, BindingDecl, DeclaredLayout};
+use super::scene_buffers::SceneBuffers;
+use super::Timer;
+
+const OWNER: &str = "camera";
+pub const SURFACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+const BINDINGS: &[BindingDecl] = &[decl("frame", Binding::Uniform), decl("front_map", Binding::Texture)];
+
+pub struct CameraConfig {
+    pub width: u32,
+    pub height: u32,
+}
+
+pub struct CameraInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    pub front_map: &'a wgpu::TextureView,
+    pub scene: &'a SceneBuffers,
+    /// Where rays that hit nothing end (the clear value of `t_hit`).
+    pub camera_far: f32,
+}
+
+pub struct CameraPass {
+    layout: DeclaredLayout,
+    pipeline: wgpu::RenderPipeline,
+    /// Distance along each pixel's ray to the nearest surface.
+    pub t_hit: wgpu::Texture,
+    /// `T(t_hit) L_surf` per pixel.
+    pub surface: wgpu::Texture,
+    depth: wgpu::Texture,
+}
+
+impl CameraPass {
+    pub fn new(device: &wgpu::Device, config: &CameraConfig) -> Result<Self> {
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, BINDINGS);
+        let pipeline = checked(device, OWNER, &[&layout], || {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("camera::shader"),
+                source: wgpu::ShaderSource::Wgsl(super::shader_source(&[include_str!("camera.wgsl")]).into()),
+            });
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("camera::pipeline_layout"),
+                bind_group_layouts: &[Some(&layout.layout)],
+                immediate_size: 0,
+            });
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("camera::pipeline"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(SceneBuffers::vertex_layout())],
+                },
+                primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(DISTANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        })?;
+        let make = |label, format, usage| super::texture_2d(device, label, config.width, config.height, format, usage);
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC;
+        Ok(Self {
+            layout,
+            pipeline,
+            t_hit: make("camera::t_hit", DISTANCE_FORMAT, usage),
+            surface: make("camera::surface", SURFACE_FORMAT, usage),
+            depth: make("camera::depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
+        })
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &CameraInputs,
+    ) {
+        let bind = self
+            .layout
+            .bind(device, &[inputs.frame.as_entire_binding(), wgpu::BindingResource::TextureView(inputs.front_map)]);
+        let query = timer.begin(OWNER, encoder);
+        let t_view = self.t_hit.create_view(&Default::default());
+        let s_view = self.surface.create_view(&Default::default());
+        let d_view = self.depth.create_view(&Default::default());
+        let clear = |c: wgpu::Color| wgpu::Operations { load: wgpu::LoadOp::Clear(c), store: wgpu::StoreOp::Store };
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("camera::pass"),
+                color_attachments: &[
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &t_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: clear(wgpu::Color { r: inputs.camera_far as f64, g: 0.0, b: 0.0, a: 0.0 }),
+                    }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &s_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: clear(wgpu::Color::TRANSPARENT),
+                    }),
+                ],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &d_view,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: query.as_ref().and_then(|q| q.render_pass_timestamp_writes()),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.set_vertex_buffer(0, inputs.scene.vertices.slice(..));
+            let total = inputs.scene.closed_vertices + inputs.scene.open_vertices;
+            if total > 0 {
+                pass.draw(0..total, 0..1);
+            }
+        }
+        timer.end(encoder, query);
+    }
+}

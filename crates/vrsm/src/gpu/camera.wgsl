@@ -1,0 +1,73 @@
+// camera.wgsl — the camera pass: rasterises the scene from the camera and writes, per pixel, the distance
+// t_hit to the nearest surface and its attenuated direct light T(t_hit) L_surf, shadowed by the front-face
+// shadow map (twin of ShadowMaps::lit_surface and the CPU renderer's surface term).
+
+@group(0) @binding(0) var<uniform> frame: FrameUniforms;
+@group(0) @binding(1) var front_map: texture_2d<f32>;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) @interpolate(flat) normal: vec3<f32>,
+    @location(2) @interpolate(flat) albedo: vec3<f32>,
+}
+
+@vertex
+fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) albedo: vec3<f32>) -> VsOut {
+    var out: VsOut;
+    out.clip = frame.camera_clip_from_world * vec4<f32>(position, 1.0);
+    out.world = position;
+    out.normal = normal;
+    out.albedo = albedo;
+    return out;
+}
+
+struct FsOut {
+    @location(0) t_hit: f32,
+    @location(1) surface: vec4<f32>,
+}
+
+// Twin of geometry::clip_inside_frustum.
+fn clip_inside_frustum(c: vec4<f32>) -> bool {
+    return c.w > 0.0 && abs(c.x) <= c.w && abs(c.y) <= c.w && c.z >= 0.0 && c.z <= c.w;
+}
+
+// Shadow test of a surface point with a slope-scaled bias of about 1.5 texels (twin of
+// ShadowMaps::lit_surface).
+fn lit_surface(point: vec3<f32>, n_dot_l: f32) -> bool {
+    let c = frame.light_clip_from_world * vec4<f32>(point, 1.0);
+    if (!clip_inside_frustum(c)) {
+        return false;
+    }
+    let texel = texel_of_ndc(c.xy / c.w, frame.shadow_map);
+    if (texel.z == 0) {
+        return false;
+    }
+    let dist = length(point - frame.light_position);
+    let footprint = dist * 2.0 * frame.tan_half_light_fov / f32(frame.shadow_map);
+    let bias = 1.5 * footprint / max(n_dot_l, 0.1);
+    return dist <= textureLoad(front_map, texel.xy, 0).r + bias;
+}
+
+@fragment
+fn fs_main(in: VsOut) -> FsOut {
+    let eye = frame.eye;
+    let t_hit = length(in.world - eye);
+    let dir = (in.world - eye) / t_hit;
+    var n = normalize(in.normal);
+    if (dot(n, dir) > 0.0) {
+        n = -n;
+    }
+    let to_light = frame.light_position - in.world;
+    let dist = length(to_light);
+    let n_dot_l = dot(n, to_light / dist);
+    let sigma_t = frame.sigma_t;
+    var radiance = vec3<f32>(0.0);
+    if (n_dot_l > 0.0 && lit_surface(in.world, n_dot_l)) {
+        radiance = in.albedo / PI * frame.light_intensity * (n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
+    }
+    var out: FsOut;
+    out.t_hit = t_hit;
+    out.surface = vec4<f32>(radiance * transmittance(sigma_t, t_hit), 1.0);
+    return out;
+}

@@ -1,0 +1,82 @@
+//! Composite pass: `L = T(t_hit) L_surf + L_in` in linear float (for EXR/PFM and the combined AOV) and the
+//! display transform (exposure, ACES filmic, sRGB; twins of [`crate::image_io::aces_filmic`] and
+//! [`crate::image_io::encode_srgb`]) into 8 bits. It owns both images and the exposure uniform.
+
+use anyhow::Result;
+
+use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::Timer;
+
+const OWNER: &str = "composite";
+const BINDINGS: &[BindingDecl] = &[
+    decl("frame", Binding::Uniform),
+    decl("surface", Binding::Texture),
+    decl("inscatter", Binding::Texture),
+    decl("combined", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
+    decl("display", Binding::StorageTexture(wgpu::TextureFormat::Rgba8Unorm)),
+    decl("exposure", Binding::Uniform),
+];
+
+pub struct CompositeConfig {
+    pub width: u32,
+    pub height: u32,
+}
+
+pub struct CompositeInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    pub surface: &'a wgpu::TextureView,
+    pub inscatter: &'a wgpu::TextureView,
+}
+
+pub struct CompositePass {
+    config: CompositeConfig,
+    layout: DeclaredLayout,
+    pipeline: wgpu::ComputePipeline,
+    /// Linear `surface + inscatter` (Rgba32Float).
+    pub combined: wgpu::Texture,
+    /// The tone-mapped image (Rgba8Unorm holding sRGB-encoded values).
+    pub display: wgpu::Texture,
+    exposure: wgpu::Buffer,
+}
+
+impl CompositePass {
+    pub fn new(device: &wgpu::Device, config: CompositeConfig) -> Result<Self> {
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("composite.wgsl")], &[])?;
+        let usage =
+            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
+        let (w, h) = (config.width, config.height);
+        let combined = super::texture_2d(device, "composite::combined", w, h, wgpu::TextureFormat::Rgba32Float, usage);
+        let display = super::texture_2d(device, "composite::display", w, h, wgpu::TextureFormat::Rgba8Unorm, usage);
+        let exposure = super::uniform_buffer(device, "composite::exposure", 16);
+        Ok(Self { config, layout, pipeline, combined, display, exposure })
+    }
+
+    /// Sets the display transform's exposure (stops) for the next frames.
+    pub fn set_exposure(&self, queue: &wgpu::Queue, exposure: f32) {
+        queue.write_buffer(&self.exposure, 0, bytemuck::cast_slice(&[exposure.exp2(), 0.0, 0.0, 0.0]));
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &CompositeInputs,
+    ) {
+        let tex = wgpu::BindingResource::TextureView;
+        let bind = self.layout.bind(
+            device,
+            &[
+                inputs.frame.as_entire_binding(),
+                tex(inputs.surface),
+                tex(inputs.inscatter),
+                tex(&self.combined.create_view(&Default::default())),
+                tex(&self.display.create_view(&Default::default())),
+                self.exposure.as_entire_binding(),
+            ],
+        );
+        let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
+        dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
+    }
+}

@@ -1,0 +1,85 @@
+//! Depth-to-distance pass (embedding): turns an application's depth buffer into the distance along each
+//! pixel's ray to the nearest surface, the `t_hit` the in-scatter passes read. It owns the distance image
+//! and the uniform with the application's inverse camera projection.
+
+use anyhow::Result;
+use glam::Mat4;
+
+use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::Timer;
+
+const OWNER: &str = "depth_to_distance";
+const BINDINGS: &[BindingDecl] = &[
+    decl("frame", Binding::Uniform),
+    decl("depth", Binding::DepthTexture),
+    decl("distance", Binding::StorageTexture(wgpu::TextureFormat::R32Float)),
+    decl("world_from_camera_clip", Binding::Uniform),
+];
+
+pub struct DepthToDistanceConfig {
+    pub width: u32,
+    pub height: u32,
+}
+
+pub struct DepthToDistanceInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    /// `Depth32Float`, z in [0, 1], cleared to 1.
+    pub depth: &'a wgpu::TextureView,
+}
+
+pub struct DepthToDistancePass {
+    config: DepthToDistanceConfig,
+    layout: DeclaredLayout,
+    pipeline: wgpu::ComputePipeline,
+    /// Distance to the nearest surface per pixel (R32Float).
+    pub distance: wgpu::Texture,
+    world_from_camera_clip: wgpu::Buffer,
+}
+
+impl DepthToDistancePass {
+    pub fn new(device: &wgpu::Device, config: DepthToDistanceConfig) -> Result<Self> {
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("depth_to_distance.wgsl")], &[])?;
+        let usage = wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING;
+        let distance = super::texture_2d(
+            device,
+            "depth_to_distance::distance",
+            config.width,
+            config.height,
+            wgpu::TextureFormat::R32Float,
+            usage,
+        );
+        let world_from_camera_clip = super::uniform_buffer(device, "depth_to_distance::world_from_camera_clip", 64);
+        Ok(Self { config, layout, pipeline, distance, world_from_camera_clip })
+    }
+
+    /// Sets the inverse of the projection the application's depth buffer was made with.
+    pub fn set_projection(&self, queue: &wgpu::Queue, world_from_camera_clip: Mat4) {
+        queue.write_buffer(
+            &self.world_from_camera_clip,
+            0,
+            bytemuck::cast_slice(&world_from_camera_clip.to_cols_array()),
+        );
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &DepthToDistanceInputs,
+    ) {
+        let tex = wgpu::BindingResource::TextureView;
+        let bind = self.layout.bind(
+            device,
+            &[
+                inputs.frame.as_entire_binding(),
+                tex(inputs.depth),
+                tex(&self.distance.create_view(&Default::default())),
+                self.world_from_camera_clip.as_entire_binding(),
+            ],
+        );
+        let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
+        dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
+    }
+}

@@ -1,0 +1,174 @@
+//! Light depth pass (paper Section 3.3): the front-face and back-face shadow maps, storing the distance
+//! from the light in R32Float (cleared to "no occluder"), rasterised from the light's frustum. Front faces
+//! face the light (counter-clockwise); open meshes are drawn into both maps, as on the CPU
+//! ([`crate::shadow_map`]).
+
+use std::ops::Range;
+
+use anyhow::Result;
+
+use super::pass::{checked, decl, Binding, BindingDecl, DeclaredLayout};
+use super::Timer;
+
+const OWNER: &str = "light_depth";
+pub const DISTANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// What the maps hold where a light ray meets no occluder (WGSL `NO_OCCLUDER`; the CPU uses `+∞`).
+pub const NO_OCCLUDER: f32 = 3.0e38;
+
+const BINDINGS: &[BindingDecl] = &[decl("frame", Binding::Uniform)];
+
+/// Shadow casters: positions (`Float32x3` at offset 0 of each vertex) of non-indexed triangles, counter-
+/// clockwise outside; `closed` vertices form closed solids, `open` vertices open surfaces (see the README).
+pub struct Casters<'a> {
+    pub buffer: &'a wgpu::Buffer,
+    pub stride: u64,
+    pub closed: Range<u32>,
+    pub open: Range<u32>,
+}
+
+pub struct LightDepthConfig {
+    /// Shadow-map resolution (square).
+    pub resolution: u32,
+    /// Bytes per vertex of the caster buffers this pass will draw (positions at offset 0).
+    pub caster_stride: u64,
+}
+
+pub struct LightDepthInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    pub casters: &'a Casters<'a>,
+}
+
+/// The pass: its pipelines and the two shadow maps it writes.
+pub struct LightDepthPass {
+    pub caster_stride: u64,
+    layout: DeclaredLayout,
+    front_pipeline: wgpu::RenderPipeline,
+    back_pipeline: wgpu::RenderPipeline,
+    open_pipeline: wgpu::RenderPipeline,
+    /// Distance of the nearest front face (facing the light) per texel.
+    pub front: wgpu::Texture,
+    /// Distance of the nearest back face per texel.
+    pub back: wgpu::Texture,
+    depth: wgpu::Texture,
+}
+
+impl LightDepthPass {
+    pub fn new(device: &wgpu::Device, config: &LightDepthConfig) -> Result<Self> {
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, BINDINGS);
+        let stride = config.caster_stride;
+        let (front_pipeline, back_pipeline, open_pipeline) = checked(device, OWNER, &[&layout], || {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("light_depth::shader"),
+                source: wgpu::ShaderSource::Wgsl(super::shader_source(&[include_str!("light_depth.wgsl")]).into()),
+            });
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("light_depth::pipeline_layout"),
+                bind_group_layouts: &[Some(&layout.layout)],
+                immediate_size: 0,
+            });
+            let pipeline = |label: &str, cull: Option<wgpu::Face>| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(wgpu::VertexBufferLayout {
+                            array_stride: stride,
+                            step_mode: wgpu::VertexStepMode::Vertex,
+                            attributes: &super::scene_buffers::SCENE_VERTEX_ATTRIBUTES[..1],
+                        })],
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        front_face: wgpu::FrontFace::Ccw,
+                        cull_mode: cull,
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs_main"),
+                        compilation_options: Default::default(),
+                        targets: &[Some(DISTANCE_FORMAT.into())],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+            (
+                pipeline("light_depth::front_pipeline", Some(wgpu::Face::Back)),
+                pipeline("light_depth::back_pipeline", Some(wgpu::Face::Front)),
+                pipeline("light_depth::open_pipeline", None),
+            )
+        })?;
+        let resolution = config.resolution;
+        let make = |label, format, usage| super::texture_2d(device, label, resolution, resolution, format, usage);
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC;
+        Ok(Self {
+            caster_stride: stride,
+            layout,
+            front_pipeline,
+            back_pipeline,
+            open_pipeline,
+            front: make("light_depth::front", DISTANCE_FORMAT, usage),
+            back: make("light_depth::back", DISTANCE_FORMAT, usage),
+            depth: make("light_depth::depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
+        })
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &LightDepthInputs,
+    ) {
+        let bind = self.layout.bind(device, &[inputs.frame.as_entire_binding()]);
+        let casters = inputs.casters;
+        let query = timer.begin(OWNER, encoder);
+        let depth_view = self.depth.create_view(&Default::default());
+        for (i, (texture, faces)) in
+            [(&self.front, &self.front_pipeline), (&self.back, &self.back_pipeline)].into_iter().enumerate()
+        {
+            let view = texture.create_view(&Default::default());
+            // Only the first pass carries the timestamp writes, so the scope spans both.
+            let timestamps = if i == 0 { query.as_ref().and_then(|q| q.render_pass_timestamp_writes()) } else { None };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some(if i == 0 { "light_depth::front_pass" } else { "light_depth::back_pass" }),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color { r: NO_OCCLUDER as f64, g: 0.0, b: 0.0, a: 0.0 }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: timestamps,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &bind, &[]);
+            pass.set_vertex_buffer(0, casters.buffer.slice(..));
+            if !casters.closed.is_empty() {
+                pass.set_pipeline(faces);
+                pass.draw(casters.closed.clone(), 0..1);
+            }
+            if !casters.open.is_empty() {
+                pass.set_pipeline(&self.open_pipeline);
+                pass.draw(casters.open.clone(), 0..1);
+            }
+        }
+        timer.end(encoder, query);
+    }
+}

@@ -1,0 +1,22 @@
+// light_depth.wgsl — paper Section 3.3: front- and back-face shadow maps storing the distance from the
+// light (R32Float). The pipeline's cull mode picks the faces; open meshes are drawn into both maps.
+
+@group(0) @binding(0) var<uniform> frame: FrameUniforms;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+}
+
+@vertex
+fn vs_main(@location(0) position: vec3<f32>) -> VsOut {
+    var out: VsOut;
+    out.clip = frame.light_depth_clip_from_world * vec4<f32>(position, 1.0);
+    out.world = position;
+    return out;
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) f32 {
+    return length(in.world - frame.light_position);
+}

@@ -1,0 +1,122 @@
+//! The wgpu renderer: the same pipeline as the CPU renderer, as GPU passes a reader of the paper
+//! recognises, one Rust module and one WGSL file each:
+//!
+//! | pass | module | paper |
+//! |---|---|---|
+//! | light depth: front- and back-face distance maps | [`light_depth`] | 3.3 |
+//! | camera: nearest surface distance and its direct light | [`camera`] | — |
+//! | depth to distance (embedding: the application's depth buffer) | [`depth_to_distance`] | — |
+//! | angular and radial ranges | CPU, [`crate::radial::angular_range`] | 3.1, 3.2 |
+//! | radial shadow map | [`radial_map`] | 3.3 |
+//! | shadow segments | [`segments`] | 3.4 |
+//! | radial in-scatter (segment walk) | [`radial_inscatter`] | 3.5 |
+//! | traditional in-scatter (ray march) | [`traditional`] | 4 |
+//! | composite | [`composite`] | — |
+//!
+//! Every pass is one struct that owns what it creates (its pipeline, its declared bind-group layout, its
+//! own buffers and textures), made by `new(device, &config)` and run by `encode(&self, encoder, timer,
+//! &Inputs)` with a named inputs struct from which it builds its bind group. Its WGSL sits beside it.
+//! Each pass runs in a debug group and, where the adapter has timestamp queries, a timer scope.
+//! [`LightShafts`] chains the light-depth and in-scatter passes for embedding in another wgpu
+//! application; [`GpuSceneRenderer`] adds the camera and composite passes around it for `vrsm render`.
+
+pub mod camera;
+pub mod composite;
+pub mod context;
+pub mod depth_to_distance;
+pub mod light_depth;
+pub mod pass;
+pub mod radial_inscatter;
+pub mod radial_map;
+pub mod readback;
+pub mod renderer;
+pub mod scene_buffers;
+pub mod segments;
+pub mod shafts;
+pub mod traditional;
+pub mod uniforms;
+
+pub use context::GpuContext;
+pub use light_depth::Casters;
+pub use pass::Timer;
+pub use readback::{read_buffer, read_r32f, read_rgba32f, read_rgba8};
+pub use renderer::{render_gpu, render_gpu_with, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer};
+pub use shafts::{FramePlan, LightShafts, SceneDepth, ShaftFrame};
+
+/// The shared WGSL (uniforms and math) prepended to every pass's shader.
+pub const SHARED_WGSL: &str = include_str!("shared.wgsl");
+/// The shadow-map march shared by the traditional pass and the radial pass's fallback.
+pub const MARCH_WGSL: &str = include_str!("march.wgsl");
+
+/// The WGSL source of a pass: the shared WGSL followed by `parts`.
+pub fn shader_source(parts: &[&str]) -> String {
+    let mut source = String::from(SHARED_WGSL);
+    for p in parts {
+        source.push('\n');
+        source.push_str(p);
+    }
+    source
+}
+
+/// A single-level 2D texture.
+pub fn texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// A storage buffer of `size` bytes (at least 16: wgpu refuses empty bindings) that can be copied from
+/// and written to.
+pub fn storage_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(16),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// A uniform buffer of `size` bytes, written with `queue.write_buffer`.
+pub fn uniform_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// The depth state of vrsm's rasterising passes.
+pub fn depth_state(format: wgpu::TextureFormat) -> wgpu::DepthStencilState {
+    wgpu::DepthStencilState {
+        format,
+        depth_write_enabled: Some(true),
+        depth_compare: Some(wgpu::CompareFunction::Less),
+        stencil: Default::default(),
+        bias: Default::default(),
+    }
+}
+
+/// Workgroups needed to cover `n` items in groups of `size`.
+pub fn groups(n: u32, size: u32) -> u32 {
+    n.div_ceil(size)
+}
+
+/// Workgroups of the 8×8 per-pixel compute passes over a `width × height` image.
+pub fn pixel_workgroups(width: u32, height: u32) -> [u32; 3] {
+    [groups(width, 8), groups(height, 8), 1]
+}

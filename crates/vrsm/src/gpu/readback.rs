@@ -1,0 +1,86 @@
+//! Blocking read-back of GPU buffers and textures, for tests, statistics and the command line's images.
+
+use anyhow::Result;
+
+/// Reads a buffer back (blocking).
+pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, source: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback::staging"),
+        size,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback::encoder") });
+    encoder.copy_buffer_to_buffer(source, 0, &staging, 0, size);
+    queue.submit([encoder.finish()]);
+    map_and_read(device, &staging, size)
+}
+
+fn map_and_read(device: &wgpu::Device, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    staging.map_async(wgpu::MapMode::Read, 0..size, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| anyhow::anyhow!("GPU device lost or timed out while reading back: {e}"))?;
+    rx.recv()
+        .map_err(|_| anyhow::anyhow!("GPU read-back was cancelled"))?
+        .map_err(|e| anyhow::anyhow!("GPU read-back failed: {e}"))?;
+    let data = staging.get_mapped_range(0..size).map_err(|e| anyhow::anyhow!("GPU read-back failed: {e:?}"))?.to_vec();
+    staging.unmap();
+    Ok(data)
+}
+
+/// Reads a 2D Rgba32Float texture back as rows of `[f32; 4]`.
+pub fn read_rgba32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<[f32; 4]>> {
+    Ok(bytemuck::cast_slice(&read_texture(device, queue, texture, 16)?).to_vec())
+}
+
+/// Reads a 2D Rgba8 texture back as tightly packed RGBA bytes.
+pub fn read_rgba8(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<u8>> {
+    read_texture(device, queue, texture, 4)
+}
+
+/// Reads a 2D R32Float texture back, row-major.
+pub fn read_r32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<f32>> {
+    Ok(bytemuck::cast_slice(&read_texture(device, queue, texture, 4)?).to_vec())
+}
+
+/// Reads a 2D texture with `texel_bytes` per texel back as tightly packed rows.
+fn read_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    texel_bytes: u64,
+) -> Result<Vec<u8>> {
+    let (w, h) = (texture.width(), texture.height());
+    let row = (w as u64 * texel_bytes).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64)
+        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64;
+    let size = row * h as u64;
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback::texture_staging"),
+        size,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback::encoder") });
+    encoder.copy_texture_to_buffer(
+        texture.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &staging,
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row as u32), rows_per_image: Some(h) },
+        },
+        wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+    );
+    queue.submit([encoder.finish()]);
+    let bytes = map_and_read(device, &staging, size)?;
+    let tight = w as usize * texel_bytes as usize;
+    let mut out = Vec::with_capacity(tight * h as usize);
+    for y in 0..h as usize {
+        out.extend_from_slice(&bytes[y * row as usize..y * row as usize + tight]);
+    }
+    Ok(out)
+}

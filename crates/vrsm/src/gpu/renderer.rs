@@ -1,0 +1,293 @@
+//! The GPU frame: sets up the resources for one render, encodes the passes in the paper's order, reads
+//! the images and statistics back, and reports per-pass times (GPU timestamps where the adapter supports
+//! them, otherwise wall-clock around separately submitted passes).
+
+use std::time::Instant;
+
+use anyhow::Result;
+use glam::Vec3;
+
+use super::camera::{CameraConfig, CameraInputs, CameraPass};
+use super::composite::{CompositeConfig, CompositeInputs, CompositePass};
+use super::scene_buffers::SceneBuffers;
+use super::shafts::{FramePlan, LightShafts};
+use super::{GpuContext, Timer};
+use crate::scene::Scene;
+use crate::settings::{Method, RenderSettings};
+use crate::stats::{PassTiming, RenderOutput, RenderStats};
+
+/// Intermediate results read back for tests and debug views.
+#[derive(Default)]
+pub struct GpuIntermediates {
+    /// Front and back distance maps, row-major, `NO_OCCLUDER` (3e38) where empty.
+    pub front: Vec<f32>,
+    pub back: Vec<f32>,
+    /// Per pixel distance to the nearest surface.
+    pub t_hit: Vec<f32>,
+    /// Radial shadow map texels `(front, back)` versine (radial method only).
+    pub radial_map: Vec<[f32; 2]>,
+    /// Per spoke `(stored, needed)` and the segments (`end`, versine) of every spoke slot.
+    pub counts: Vec<[u32; 2]>,
+    pub segments: Vec<[f32; 2]>,
+}
+
+pub struct GpuRender {
+    pub output: RenderOutput,
+    pub intermediates: Option<GpuIntermediates>,
+    pub timings: Vec<PassTiming>,
+    /// "GPU timestamps" or "wall clock (no timestamp queries on this adapter)".
+    pub timing_source: &'static str,
+}
+
+/// Renders `scene` on the GPU; the output matches the CPU renderer's ([`crate::cpu::render`]).
+pub fn render_gpu(ctx: &GpuContext, scene: &Scene, settings: &RenderSettings, exposure: f32) -> Result<GpuRender> {
+    render_gpu_with(ctx, scene, settings, exposure, false)
+}
+
+/// [`render_gpu`], optionally reading back the intermediate maps and buffers.
+pub fn render_gpu_with(
+    ctx: &GpuContext,
+    scene: &Scene,
+    settings: &RenderSettings,
+    exposure: f32,
+    keep_intermediates: bool,
+) -> Result<GpuRender> {
+    let start = Instant::now();
+    let mut renderer = GpuSceneRenderer::new(ctx, scene, settings, exposure)?;
+    let timing = renderer.frame(!ctx.timestamps)?;
+    let output = renderer.output(start.elapsed().as_secs_f64())?;
+    let intermediates = if keep_intermediates { Some(renderer.intermediates()?) } else { None };
+    Ok(GpuRender { output, intermediates, timings: timing.passes, timing_source: timing.source })
+}
+
+/// Times of one frame.
+#[derive(Clone, Debug)]
+pub struct FrameTiming {
+    /// Per pass: GPU timestamps where supported, else wall clock around separately submitted passes.
+    pub passes: Vec<PassTiming>,
+    pub source: &'static str,
+    /// Wall clock of the whole frame: per-frame CPU work, encoding, submission and completion.
+    pub wall_ms: f64,
+}
+
+/// The whole GPU pipeline for one scene and settings, created once and run frame after frame. It only
+/// chains passes: each pass owns its pipeline and its resources.
+pub struct GpuSceneRenderer<'c> {
+    ctx: &'c GpuContext,
+    scene: Scene,
+    settings: RenderSettings,
+    shafts: LightShafts,
+    plan: FramePlan,
+    scene_buffers: SceneBuffers,
+    camera: CameraPass,
+    /// The in-scatter passes' output (Rgba32Float).
+    inscatter: wgpu::Texture,
+    composite: CompositePass,
+    profiler: Option<wgpu_profiler::GpuProfiler>,
+}
+
+impl<'c> GpuSceneRenderer<'c> {
+    pub fn new(ctx: &'c GpuContext, scene: &Scene, settings: &RenderSettings, exposure: f32) -> Result<Self> {
+        settings.method.check_gpu()?;
+        let (width, height) = (scene.camera.width, scene.camera.height);
+        let device = &ctx.device;
+        let stride = std::mem::size_of::<super::scene_buffers::SceneVertex>() as u64;
+        let in_adapter = |e: anyhow::Error| anyhow::anyhow!("{e:#} (adapter {})", ctx.info.name);
+        let shafts = LightShafts::new(device, settings, width, height, stride).map_err(in_adapter)?;
+        let camera = CameraPass::new(device, &CameraConfig { width, height }).map_err(in_adapter)?;
+        let composite = CompositePass::new(device, CompositeConfig { width, height }).map_err(in_adapter)?;
+        ctx.check_errors()?;
+        composite.set_exposure(&ctx.queue, exposure);
+        let plan = shafts.prepare(&ctx.queue, &scene.camera, &scene.light, &scene.medium);
+        let usage =
+            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
+        let inscatter =
+            super::texture_2d(device, "renderer::inscatter", width, height, wgpu::TextureFormat::Rgba32Float, usage);
+        let profiler = if ctx.timestamps {
+            Some(
+                wgpu_profiler::GpuProfiler::new(device, wgpu_profiler::GpuProfilerSettings::default())
+                    .map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?,
+            )
+        } else {
+            None
+        };
+        Ok(Self {
+            ctx,
+            scene: scene.clone(),
+            settings: *settings,
+            shafts,
+            plan,
+            scene_buffers: SceneBuffers::new(device, scene),
+            camera,
+            inscatter,
+            composite,
+            profiler,
+        })
+    }
+
+    /// Changes the camera, light and medium for the next frames (the geometry and settings stay).
+    pub fn set_view(
+        &mut self,
+        camera: &crate::scene::Camera,
+        light: &crate::scene::Light,
+        medium: &crate::medium::Medium,
+    ) {
+        self.scene.camera = camera.clone();
+        self.scene.light = light.clone();
+        self.scene.medium = *medium;
+    }
+
+    /// Sets the display transform's exposure (stops) for the next frames.
+    pub fn set_exposure(&self, exposure: f32) {
+        self.composite.set_exposure(&self.ctx.queue, exposure);
+    }
+
+    /// The tone-mapped 8-bit image of the last frame (Rgba8Unorm holding sRGB-encoded values).
+    pub fn display_texture(&self) -> &wgpu::Texture {
+        &self.composite.display
+    }
+
+    /// The method the frame runs (the traditional march when the radial frame is degenerate).
+    pub fn method(&self) -> Method {
+        self.plan.method
+    }
+
+    /// Runs one frame. With `per_pass_wall_clock` (used when there are no timestamp queries) each pass is
+    /// submitted and waited for on its own, so that its wall-clock time can be taken.
+    pub fn frame(&mut self, per_pass_wall_clock: bool) -> Result<FrameTiming> {
+        let t0 = Instant::now();
+        let ctx = self.ctx;
+        let device = &ctx.device;
+        self.plan = self.shafts.prepare(&ctx.queue, &self.scene.camera, &self.scene.light, &self.scene.medium);
+        let casters = self.scene_buffers.casters();
+        let t_hit = self.camera.t_hit.create_view(&Default::default());
+        let surface = self.camera.surface.create_view(&Default::default());
+        let inscatter = self.inscatter.create_view(&Default::default());
+        let front_map = self.shafts.light_depth.front.create_view(&Default::default());
+        let (shafts, plan, camera, composite) = (&self.shafts, &self.plan, &self.camera, &self.composite);
+        let camera_inputs = CameraInputs {
+            frame: &shafts.frame,
+            front_map: &front_map,
+            scene: &self.scene_buffers,
+            camera_far: self.scene.camera.far,
+        };
+        let composite_inputs = CompositeInputs { frame: &shafts.frame, surface: &surface, inscatter: &inscatter };
+        type Encode<'a> = Box<dyn Fn(&mut wgpu::CommandEncoder, Timer) + 'a>;
+        let passes: Vec<(&str, Encode)> = vec![
+            (
+                "light_depth",
+                Box::new(|e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(device, e, t, &casters)),
+            ),
+            ("camera", Box::new(|e: &mut wgpu::CommandEncoder, t| camera.encode(device, e, t, &camera_inputs))),
+            (
+                "inscatter",
+                Box::new(|e: &mut wgpu::CommandEncoder, t| {
+                    shafts.encode_inscatter(device, e, t, plan, &t_hit, &inscatter)
+                }),
+            ),
+            (
+                "composite",
+                Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(device, e, t, &composite_inputs)),
+            ),
+        ];
+        let wait = || {
+            device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| anyhow::anyhow!("the GPU device was lost or timed out: {e}"))
+        };
+        let mut timings = Vec::new();
+        let source;
+        if per_pass_wall_clock {
+            source = "wall clock (separately submitted passes)";
+            for (name, encode) in &passes {
+                let p0 = Instant::now();
+                let mut encoder =
+                    device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
+                encode(&mut encoder, Timer::NONE);
+                ctx.queue.submit([encoder.finish()]);
+                wait()?;
+                timings.push(PassTiming { name: name.to_string(), ms: p0.elapsed().as_secs_f64() * 1e3 });
+            }
+        } else {
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
+            for (_, encode) in &passes {
+                encode(&mut encoder, Timer { profiler: self.profiler.as_ref() });
+            }
+            if let Some(p) = self.profiler.as_mut() {
+                p.resolve_queries(&mut encoder);
+            }
+            ctx.queue.submit([encoder.finish()]);
+            wait()?;
+            source =
+                if self.profiler.is_some() { "GPU timestamps" } else { "none (no timestamp queries on this adapter)" };
+        }
+        drop(passes);
+        ctx.check_errors()?;
+        let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+        if let (false, Some(profiler)) = (per_pass_wall_clock, self.profiler.as_mut()) {
+            profiler.end_frame().map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?;
+            // The queries were resolved with the frame; poll until the profiler has mapped them.
+            for _ in 0..100 {
+                device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
+                if let Some(results) = profiler.process_finished_frame(ctx.queue.get_timestamp_period()) {
+                    timings = results
+                        .into_iter()
+                        .filter_map(|r| r.time.map(|t| PassTiming { name: r.label, ms: (t.end - t.start) * 1e3 }))
+                        .collect();
+                    break;
+                }
+            }
+        }
+        Ok(FrameTiming { passes: timings, source, wall_ms })
+    }
+
+    /// Reads the last frame's images and statistics back.
+    pub fn output(&self, seconds: f64) -> Result<RenderOutput> {
+        let (ctx, device) = (self.ctx, &self.ctx.device);
+        let (width, height) = (self.scene.camera.width, self.scene.camera.height);
+        let to_vec3 = |v: Vec<[f32; 4]>| v.into_iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect::<Vec<_>>();
+        let inscatter = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.inscatter)?);
+        let surface = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.camera.surface)?);
+        let combined = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.composite.combined)?);
+        let (counts, segments) = self.shafts.read_stats(device, &ctx.queue, &self.plan)?;
+        ctx.check_errors()?;
+        let stats = RenderStats {
+            method: self.plan.method,
+            renderer: format!("gpu: {}", ctx.describe()),
+            width,
+            height,
+            seconds,
+            reads_per_pixel: RenderStats::reads_per_pixel(&counts, self.settings.steps, width, height),
+            counts,
+            segments,
+            fallback: self.plan.fallback.clone(),
+            warnings: self.scene.warnings(),
+            passes: Vec::new(),
+        };
+        Ok(RenderOutput { width, height, inscatter, surface, combined: Some(combined), stats })
+    }
+
+    /// Reads the intermediate maps and buffers of the last frame.
+    pub fn intermediates(&self) -> Result<GpuIntermediates> {
+        let (ctx, device) = (self.ctx, &self.ctx.device);
+        let red = |t: &wgpu::Texture| super::read_r32f(device, &ctx.queue, t);
+        let mut i = GpuIntermediates {
+            front: red(&self.shafts.light_depth.front)?,
+            back: red(&self.shafts.light_depth.back)?,
+            t_hit: red(&self.camera.t_hit)?,
+            ..Default::default()
+        };
+        if let (Some(radial), Method::Radial) = (&self.shafts.radial, self.plan.method) {
+            let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
+            i.radial_map = bytemuck::cast_slice(&read(&radial.map.radial_map, radial.map.config.bytes())?).to_vec();
+            i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
+            i.segments =
+                bytemuck::cast_slice(&read(&radial.segments.segments, radial.segments.config.segment_bytes())?)
+                    .to_vec();
+        }
+        Ok(i)
+    }
+}

@@ -1,0 +1,293 @@
+//! The embeddable light-shaft renderer: [`LightShafts`] chains vrsm's light-depth and in-scatter passes
+//! inside another wgpu application. It is created from the application's `wgpu::Device` and documented
+//! settings ([`RenderSettings`]); each frame it is given the camera, light and medium, the application's
+//! shadow casters (a vertex buffer of positions) and its scene depth, encodes its passes into the
+//! application's command encoder, and writes the in-scattered radiance into a texture the application owns.
+//!
+//! ```ignore
+//! let shafts = LightShafts::new(&device, &RenderSettings::default(), width, height, 12)?;
+//! // every frame:
+//! shafts.encode(&device, &queue, &mut encoder, &ShaftFrame {
+//!     camera: &camera, light: &light, medium: &medium,
+//!     casters: Casters { buffer: &vertices, stride: 12, closed: 0..n, open: 0..0 },
+//!     depth: SceneDepth::Depth { view: &depth_view, world_from_camera_clip },
+//!     output: &inscatter_view, // Rgba32Float, STORAGE_BINDING
+//! }, Timer::NONE)?;
+//! ```
+
+use anyhow::{bail, Result};
+use glam::Mat4;
+
+use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, DepthToDistancePass};
+use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
+use super::radial_inscatter::{RadialInscatterConfig, RadialInscatterInputs, RadialInscatterPass};
+use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
+use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
+use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
+use super::uniforms::FrameUniforms;
+use super::Timer;
+use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::{CameraFrame, LightFrame};
+use crate::medium::Medium;
+use crate::radial::angular_range::{angular_range, AngularRange};
+use crate::scene::{Camera, Light};
+use crate::settings::{Method, RenderSettings};
+use crate::stats::{PixelCounts, SegmentStats};
+
+/// The application's scene depth.
+pub enum SceneDepth<'a> {
+    /// R32Float distance along each pixel's ray to the nearest surface (camera far where empty).
+    Distance(&'a wgpu::TextureView),
+    /// A depth buffer (`Depth32Float`, z in [0, 1], cleared to 1) made with `world_from_camera_clip`'s
+    /// inverse.
+    Depth { view: &'a wgpu::TextureView, world_from_camera_clip: Mat4 },
+}
+
+pub struct ShaftFrame<'a> {
+    pub camera: &'a Camera,
+    pub light: &'a Light,
+    pub medium: &'a Medium,
+    pub casters: Casters<'a>,
+    pub depth: SceneDepth<'a>,
+    /// Receives the in-scattered radiance: `Rgba32Float` with `STORAGE_BINDING`, the camera's size.
+    pub output: &'a wgpu::TextureView,
+}
+
+/// What a frame did.
+#[derive(Clone, Debug)]
+pub struct FramePlan {
+    pub method: Method,
+    /// Why the frame used the traditional march although the radial method was asked for.
+    pub fallback: Option<String>,
+}
+
+/// The radial method's passes (made only when the settings ask for it).
+pub struct RadialPasses {
+    pub map: RadialMapPass,
+    pub segments: SegmentsPass,
+    pub inscatter: RadialInscatterPass,
+}
+
+pub struct LightShafts {
+    pub settings: RenderSettings,
+    pub width: u32,
+    pub height: u32,
+    /// The per-frame uniforms ([`FrameUniforms`]), written by [`LightShafts::prepare`].
+    pub frame: wgpu::Buffer,
+    /// Per spoke `[r_min, r_max, direction]` (Section 3.2), written by [`LightShafts::prepare`].
+    pub spokes: wgpu::Buffer,
+    pub light_depth: LightDepthPass,
+    depth_to_distance: DepthToDistancePass,
+    pub radial: Option<RadialPasses>,
+    /// Also the radial method's whole-frame fallback.
+    pub traditional: TraditionalPass,
+}
+
+impl LightShafts {
+    /// Creates the passes and their buffers for images of `width × height` and shadow casters with
+    /// `caster_stride` bytes per vertex; checks the sizes against the device's limits first.
+    pub fn new(
+        device: &wgpu::Device,
+        settings: &RenderSettings,
+        width: u32,
+        height: u32,
+        caster_stride: u64,
+    ) -> Result<Self> {
+        settings.validate()?;
+        crate::scene::validate_image_size(width, height)?;
+        settings.method.check_gpu()?;
+        let radial = settings.method == Method::Radial;
+        let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
+        let segments_config = SegmentsConfig { spokes: settings.spokes, max_segments: settings.max_segments };
+        if radial {
+            super::context::check_device_limits(
+                device,
+                width,
+                height,
+                settings.shadow_map,
+                &[
+                    ("the radial shadow map", map_config.bytes()),
+                    ("the segment buffer", segments_config.segment_bytes()),
+                ],
+            )?;
+        } else {
+            super::context::check_device_limits(device, width, height, settings.shadow_map, &[])?;
+        }
+        let radial = if radial {
+            Some(RadialPasses {
+                map: RadialMapPass::new(device, map_config)?,
+                segments: SegmentsPass::new(device, segments_config)?,
+                inscatter: RadialInscatterPass::new(
+                    device,
+                    RadialInscatterConfig {
+                        width,
+                        height,
+                        integrator: settings.integrator,
+                        overflow: settings.overflow,
+                    },
+                )?,
+            })
+        } else {
+            None
+        };
+        Ok(Self {
+            settings: *settings,
+            width,
+            height,
+            frame: super::uniform_buffer(device, "shafts::frame", std::mem::size_of::<FrameUniforms>() as u64),
+            spokes: super::storage_buffer(device, "shafts::spokes", settings.spokes as u64 * 16),
+            light_depth: LightDepthPass::new(
+                device,
+                &LightDepthConfig { resolution: settings.shadow_map, caster_stride },
+            )?,
+            depth_to_distance: DepthToDistancePass::new(device, DepthToDistanceConfig { width, height })?,
+            radial,
+            traditional: TraditionalPass::new(device, TraditionalConfig { width, height })?,
+        })
+    }
+
+    /// The per-frame CPU work (Sections 3.1–3.2 and the uniforms), written through `queue`.
+    pub fn prepare(&self, queue: &wgpu::Queue, camera: &Camera, light: &Light, medium: &Medium) -> FramePlan {
+        let camera = CameraFrame::new(camera);
+        let light = LightFrame::new(light);
+        let epi = EpipolarFrame::new(camera.position, &light);
+        let mut plan = FramePlan { method: self.settings.method, fallback: None };
+        if plan.method == Method::Radial {
+            if let Some(d) = epi.degeneracy(&light) {
+                plan.fallback = Some(format!("{}: rendered with the traditional march", d.describe()));
+                plan.method = Method::Traditional;
+            }
+        }
+        let range = angular_range(&camera, &light, &epi).unwrap_or(AngularRange::FULL);
+        let uniforms = FrameUniforms::build(medium, &camera, &light, &self.settings, Some((&epi, range)));
+        queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&uniforms));
+        let table = crate::radial::radial_map::spoke_table(&epi, &range, self.settings.spokes);
+        queue.write_buffer(&self.spokes, 0, bytemuck::cast_slice(&table));
+        plan
+    }
+
+    /// Encodes the light depth pass (front and back shadow maps).
+    pub fn encode_light_depth(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        casters: &Casters,
+    ) {
+        self.light_depth.encode(device, encoder, timer, &LightDepthInputs { frame: &self.frame, casters });
+    }
+
+    /// Encodes the in-scatter passes of `plan.method` reading `t_hit` (R32Float) into `output`.
+    pub fn encode_inscatter(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        plan: &FramePlan,
+        t_hit: &wgpu::TextureView,
+        output: &wgpu::TextureView,
+    ) {
+        let front_map = self.light_depth.front.create_view(&Default::default());
+        let frame = &self.frame;
+        match (&self.radial, plan.method) {
+            (Some(radial), Method::Radial) => {
+                let back_map = self.light_depth.back.create_view(&Default::default());
+                let map_inputs =
+                    RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
+                radial.map.encode(device, encoder, timer, &map_inputs);
+                let segment_inputs = SegmentsInputs { frame, spokes: &self.spokes, radial_map: &radial.map.radial_map };
+                radial.segments.encode(device, encoder, timer, &segment_inputs);
+                let inscatter_inputs = RadialInscatterInputs {
+                    frame,
+                    front_map: &front_map,
+                    t_hit,
+                    spokes: &self.spokes,
+                    segments: &radial.segments.segments,
+                    counts: &radial.segments.counts,
+                    output,
+                };
+                radial.inscatter.encode(device, encoder, timer, &inscatter_inputs);
+            }
+            _ => {
+                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output };
+                self.traditional.encode(device, encoder, timer, &inputs);
+            }
+        }
+    }
+
+    /// Everything for one frame of an embedding application: uniforms, light depth, depth conversion and
+    /// in-scatter, encoded into `encoder`.
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &ShaftFrame,
+        timer: Timer,
+    ) -> Result<FramePlan> {
+        if frame.casters.stride != self.light_depth.caster_stride {
+            bail!(
+                "caster stride {} differs from the {} this LightShafts was created for",
+                frame.casters.stride,
+                self.light_depth.caster_stride
+            );
+        }
+        if (frame.camera.width, frame.camera.height) != (self.width, self.height) {
+            bail!(
+                "camera size {}x{} differs from the {}x{} this LightShafts was created for",
+                frame.camera.width,
+                frame.camera.height,
+                self.width,
+                self.height
+            );
+        }
+        let plan = self.prepare(queue, frame.camera, frame.light, frame.medium);
+        self.encode_light_depth(device, encoder, timer, &frame.casters);
+        let converted;
+        let t_hit = match &frame.depth {
+            SceneDepth::Distance(view) => *view,
+            SceneDepth::Depth { view, world_from_camera_clip } => {
+                self.depth_to_distance.set_projection(queue, *world_from_camera_clip);
+                let inputs = DepthToDistanceInputs { frame: &self.frame, depth: view };
+                self.depth_to_distance.encode(device, encoder, timer, &inputs);
+                converted = self.depth_to_distance.distance.create_view(&Default::default());
+                &converted
+            }
+        };
+        self.encode_inscatter(device, encoder, timer, &plan, t_hit, frame.output);
+        Ok(plan)
+    }
+
+    /// The per-pixel counts and segment statistics of the last frame encoded with `plan` (blocking).
+    pub fn read_stats(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        plan: &FramePlan,
+    ) -> Result<(PixelCounts, Option<SegmentStats>)> {
+        match (&self.radial, plan.method) {
+            (Some(radial), Method::Radial) => {
+                let stats = radial.inscatter.read_stats(device, queue)?;
+                let counts = self.read_segment_counts(device, queue)?;
+                let pixel = PixelCounts {
+                    segments_walked: stats.segments_walked as u64,
+                    rays_marched: stats.rays_marched as u64,
+                    lit_intervals: 0,
+                };
+                let segments = SegmentStats::from_counts(counts.iter().map(|c| (c[0], c[1])), pixel.rays_marched);
+                Ok((pixel, Some(segments)))
+            }
+            _ => {
+                let marched = self.traditional.read_rays_marched(device, queue)?;
+                Ok((PixelCounts { rays_marched: marched as u64, ..Default::default() }, None))
+            }
+        }
+    }
+
+    /// `(stored, needed)` per spoke of the last radial frame (blocking; empty without the radial passes).
+    pub fn read_segment_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<[u32; 2]>> {
+        let Some(radial) = &self.radial else { return Ok(Vec::new()) };
+        let bytes = radial.segments.config.count_bytes();
+        Ok(bytemuck::cast_slice(&super::read_buffer(device, queue, &radial.segments.counts, bytes)?).to_vec())
+    }
+}

@@ -1,0 +1,267 @@
+// shared.wgsl — the per-frame uniforms and the math every vrsm pass shares. Each function here has a CPU
+// twin of the same name (src/medium.rs, src/geometry/*, src/radial/angular_range.rs, src/image_io.rs),
+// and tests/gpu.rs runs both on the same inputs. Prepended to every pass's shader source.
+
+// Layout mirrored by `FrameUniforms` in src/gpu/uniforms.rs (a test checks every member's name and offset).
+struct FrameUniforms {
+    camera_clip_from_world: mat4x4<f32>,
+    light_clip_from_world: mat4x4<f32>,
+    world_from_light_clip: mat4x4<f32>,
+    // the light's projection with its far plane at infinity, for the depth passes: shadow maps keep
+    // faces beyond the light's far distance (a back face there still bounds a solid)
+    light_depth_clip_from_world: mat4x4<f32>,
+    eye: vec3<f32>,
+    // where rays that hit nothing end
+    camera_far: f32,
+    camera_forward: vec3<f32>,
+    tan_half_fov_y: f32,
+    camera_right: vec3<f32>,
+    aspect: f32,
+    camera_up: vec3<f32>,
+    light_near: f32,
+    light_position: vec3<f32>,
+    light_far: f32,
+    light_forward: vec3<f32>,
+    tan_half_light_fov: f32,
+    // radiant intensity (RGB)
+    light_intensity: vec3<f32>,
+    sigma_t: f32,
+    // the camera position in light clip space (homogeneous)
+    eye_clip: vec4<f32>,
+    // normalize(L - E)
+    baseline: vec3<f32>,
+    sigma_s: f32,
+    // the epipole (light NDC) and the angular range [angular_start, angular_start + angular_width]
+    epipole: vec2<f32>,
+    angular_start: f32,
+    angular_width: f32,
+    sigma_a: f32,
+    g: f32,
+    width: u32,
+    height: u32,
+    shadow_map: u32,
+    steps: u32,
+    spokes: u32,
+    max_segments: u32,
+}
+
+// Stored where a light ray meets no occluder (the CPU uses +inf).
+const NO_OCCLUDER: f32 = 3.0e38;
+const PI: f32 = 3.14159265358979;
+const TAU: f32 = 6.28318530717959;
+// Below this distance of the light from a ray's line the 1/d^2 singularity is cut off.
+const MIN_LIGHT_DISTANCE: f32 = 1e-4;
+
+struct Medium {
+    sigma_s: f32,
+    sigma_a: f32,
+    g: f32,
+}
+
+fn phase_hg(cos_theta: f32, g: f32) -> f32 {
+    let denom = 1.0 + g * g - 2.0 * g * cos_theta;
+    return (1.0 - g * g) / (4.0 * PI * denom * sqrt(denom));
+}
+
+fn transmittance(sigma_t: f32, distance: f32) -> f32 {
+    return exp(-sigma_t * distance);
+}
+
+// The ray's closest approach to the light: (t_c, h).
+fn ray_light(eye: vec3<f32>, dir: vec3<f32>, light: vec3<f32>) -> vec2<f32> {
+    let to_light = light - eye;
+    let t_c = dot(to_light, dir);
+    let h = max(length(to_light - t_c * dir), MIN_LIGHT_DISTANCE);
+    return vec2<f32>(t_c, h);
+}
+
+fn light_distance(ray: vec2<f32>, t: f32) -> f32 {
+    return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
+}
+
+// T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h).
+fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
+    let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
+    let dist = sqrt(dist2);
+    let mu = -(t - ray.x) / dist;
+    return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
+}
+
+// The integrand in phi (without the 1/h factor) at one quadrature node.
+fn gl_node(m: Medium, ray: vec2<f32>, sigma_t: f32, phi: f32) -> f32 {
+    let t = ray.x + ray.y * tan(phi);
+    return phase_hg(-sin(phi), m.g) * transmittance(sigma_t, t + light_distance(ray, t));
+}
+
+// Exact in-scatter over [t0, t1]: Gauss-Legendre in phi with t - t_c = h tan(phi).
+fn inscatter_interval(m: Medium, ray: vec2<f32>, t0: f32, t1: f32) -> f32 {
+    if (!(t1 > t0)) {
+        return 0.0;
+    }
+    let phi0 = atan((t0 - ray.x) / ray.y);
+    let phi1 = atan((t1 - ray.x) / ray.y);
+    let sigma_t = m.sigma_s + m.sigma_a;
+    let piece_width = 1.0 - 0.9 * abs(m.g);
+    let by_angle = ceil((phi1 - phi0) / piece_width);
+    let by_extinction = ceil(2.0 * sigma_t * (t1 - t0));
+    let pieces = u32(clamp(max(by_angle, by_extinction), 1.0, 64.0));
+    let step = (phi1 - phi0) / f32(pieces);
+    // Gauss-Legendre nodes and weights, written out (a private array indexed in a loop is slow on some
+    // drivers).
+    let x0 = 0.33998104;
+    let x1 = 0.8611363;
+    let w0 = 0.65214515;
+    let w1 = 0.34785485;
+    var sum = 0.0;
+    for (var piece = 0u; piece < pieces; piece++) {
+        let mid = phi0 + (f32(piece) + 0.5) * step;
+        let half = 0.5 * step;
+        sum += w1 * gl_node(m, ray, sigma_t, mid - half * x1);
+        sum += w0 * gl_node(m, ray, sigma_t, mid - half * x0);
+        sum += w0 * gl_node(m, ray, sigma_t, mid + half * x0);
+        sum += w1 * gl_node(m, ray, sigma_t, mid + half * x1);
+    }
+    return m.sigma_s * sum * 0.5 * step / ray.y;
+}
+
+// Liang-Barsky clip of eye_clip + t dir_clip to the light frustum within [t_lo, t_hi]:
+// (t_min, t_max, 1) or (_, _, 0) when empty.
+fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32) -> vec3<f32> {
+    // The six bounds written out (a private array indexed in a loop is slow on some drivers).
+    var r = vec3<f32>(t_lo, t_hi, 1.0);
+    r = clip_bound(r, e.w + e.x, d.w + d.x);
+    r = clip_bound(r, e.w - e.x, d.w - d.x);
+    r = clip_bound(r, e.w + e.y, d.w + d.y);
+    r = clip_bound(r, e.w - e.y, d.w - d.y);
+    r = clip_bound(r, e.z, d.z);
+    r = clip_bound(r, e.w - e.z, d.w - d.z);
+    return vec3<f32>(r.x, r.y, select(0.0, 1.0, r.z > 0.0 && r.x < r.y));
+}
+
+// One Liang-Barsky bound a + t b >= 0 applied to (t_min, t_max, still_valid).
+fn clip_bound(r: vec3<f32>, a: f32, b: f32) -> vec3<f32> {
+    if (b == 0.0) {
+        return vec3<f32>(r.x, r.y, select(r.z, 0.0, a < 0.0));
+    }
+    let t = -a / b;
+    if (b > 0.0) {
+        return vec3<f32>(max(r.x, t), r.y, r.z);
+    }
+    return vec3<f32>(r.x, min(r.y, t), r.z);
+}
+
+// 1 - dot(a, b) for unit vectors, as |a - b|^2 / 2.
+fn versine(a: vec3<f32>, b: vec3<f32>) -> f32 {
+    let d = a - b;
+    return 0.5 * dot(d, d);
+}
+
+struct RaySpoke {
+    direction: vec2<f32>,
+    angle: f32,
+    k: f32,
+    w_eye: f32,
+    w_dir: f32,
+    valid: bool,
+}
+
+fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> RaySpoke {
+    var s: RaySpoke;
+    let v = dir_clip.xy - dir_clip.w * epipole;
+    s.k = length(v);
+    s.valid = s.k > 1e-12;
+    s.direction = v / max(s.k, 1e-30);
+    s.angle = atan2(s.direction.y, s.direction.x);
+    s.w_eye = eye_clip.w;
+    s.w_dir = dir_clip.w;
+    return s;
+}
+
+fn radial_from_t(s: RaySpoke, t: f32) -> f32 {
+    return s.k * t / (s.w_eye + t * s.w_dir);
+}
+
+fn t_from_radial(s: RaySpoke, r: f32) -> f32 {
+    return r * s.w_eye / (s.k - r * s.w_dir);
+}
+
+// Position of `angle` in the arc [start, start + width] as a fraction; outside clamps to the nearer end.
+fn angular_fraction(start: f32, width: f32, angle: f32) -> f32 {
+    var o = angle - start;
+    o = o - floor(o / TAU) * TAU;
+    if (o >= TAU) {
+        o = 0.0;
+    }
+    if (o <= width) {
+        return o / width;
+    }
+    return select(0.0, 1.0, o - width < TAU - o);
+}
+
+fn spoke_index(start: f32, width: f32, angle: f32, spokes: u32) -> u32 {
+    return min(u32(angular_fraction(start, width, angle) * f32(spokes)), spokes - 1u);
+}
+
+// Texel (column, row) containing NDC point p, with z = 1 when inside the map.
+fn texel_of_ndc(p: vec2<f32>, resolution: u32) -> vec3<i32> {
+    let res = f32(resolution);
+    let u = (p.x * 0.5 + 0.5) * res;
+    let v = (0.5 - p.y * 0.5) * res;
+    let inside = u >= 0.0 && v >= 0.0 && u <= res && v <= res;
+    let last = i32(resolution) - 1;
+    return vec3<i32>(min(i32(max(u, 0.0)), last), min(i32(max(v, 0.0)), last), select(0, 1, inside));
+}
+
+// Unit direction through the film point (x, y) in pixel units.
+fn ray_through(u: FrameUniforms, x: f32, y: f32) -> vec3<f32> {
+    let ndc_x = 2.0 * x / f32(u.width) - 1.0;
+    let ndc_y = 1.0 - 2.0 * y / f32(u.height);
+    let tan_half = u.tan_half_fov_y;
+    return normalize(u.camera_forward + u.camera_right * (ndc_x * tan_half * u.aspect)
+        + u.camera_up * (ndc_y * tan_half));
+}
+
+// A primary ray, clipped to the light frustum and to the surface it hits (twin of geometry::primary_ray).
+struct PrimaryRay {
+    dir: vec3<f32>,
+    dir_clip: vec4<f32>,
+    // (t_c, h): the ray's closest approach to the light
+    light: vec2<f32>,
+    t_min: f32,
+    t_max: f32,
+    // false when no part of the ray is inside the light frustum before the hit
+    valid: bool,
+}
+
+// Unit direction through the centre of a pixel.
+fn pixel_ray(u: FrameUniforms, pixel: vec2<u32>) -> vec3<f32> {
+    return ray_through(u, f32(pixel.x) + 0.5, f32(pixel.y) + 0.5);
+}
+
+fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
+    var r: PrimaryRay;
+    r.dir = dir;
+    r.dir_clip = u.light_clip_from_world * vec4<f32>(r.dir, 0.0);
+    let clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit);
+    r.light = ray_light(u.eye, r.dir, u.light_position);
+    r.t_min = clip.x;
+    r.t_max = clip.y;
+    r.valid = clip.z > 0.0;
+    return r;
+}
+
+fn aces_filmic(x_in: f32) -> f32 {
+    let x = max(x_in, 0.0);
+    return clamp(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
+}
+
+fn encode_srgb(x: f32) -> f32 {
+    if (x <= 0.0031308) {
+        return 12.92 * x;
+    }
+    return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
+}
+
+fn frame_medium(u: FrameUniforms) -> Medium {
+    return Medium(u.sigma_s, u.sigma_a, u.g);
+}

@@ -1,0 +1,77 @@
+//! Traditional in-scatter pass (paper Section 4): per pixel, the frustum- and depth-clipped ray march
+//! against the front-face shadow map (twin of [`crate::traditional::march`]). It owns its counter of
+//! marched rays.
+
+use anyhow::Result;
+
+use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::{Timer, MARCH_WGSL};
+
+const OWNER: &str = "traditional";
+const BINDINGS: &[BindingDecl] = &[
+    decl("frame", Binding::Uniform),
+    decl("front_map", Binding::Texture),
+    decl("t_hit", Binding::Texture),
+    decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
+    decl("stats", Binding::StorageReadWrite),
+];
+
+pub struct TraditionalConfig {
+    pub width: u32,
+    pub height: u32,
+}
+
+pub struct TraditionalInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    pub front_map: &'a wgpu::TextureView,
+    pub t_hit: &'a wgpu::TextureView,
+    /// Receives the in-scattered radiance (Rgba32Float).
+    pub output: &'a wgpu::TextureView,
+}
+
+pub struct TraditionalPass {
+    config: TraditionalConfig,
+    layout: DeclaredLayout,
+    pipeline: wgpu::ComputePipeline,
+    /// `[rays marched]`, cleared by every `encode`.
+    pub stats: wgpu::Buffer,
+}
+
+impl TraditionalPass {
+    pub fn new(device: &wgpu::Device, config: TraditionalConfig) -> Result<Self> {
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let parts = [MARCH_WGSL, include_str!("traditional.wgsl")];
+        let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &[])?;
+        let stats = super::storage_buffer(device, "traditional::stats", 4);
+        Ok(Self { config, layout, pipeline, stats })
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &TraditionalInputs,
+    ) {
+        let tex = wgpu::BindingResource::TextureView;
+        let bind = self.layout.bind(
+            device,
+            &[
+                inputs.frame.as_entire_binding(),
+                tex(inputs.front_map),
+                tex(inputs.t_hit),
+                tex(inputs.output),
+                self.stats.as_entire_binding(),
+            ],
+        );
+        encoder.clear_buffer(&self.stats, 0, None);
+        let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
+        dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
+    }
+
+    /// Rays marched in the last frame (blocking).
+    pub fn read_rays_marched(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<u32> {
+        let bytes = super::read_buffer(device, queue, &self.stats, 4)?;
+        Ok(bytemuck::cast_slice::<u8, u32>(&bytes)[0])
+    }
+}

@@ -1,0 +1,32 @@
+// traditional.wgsl — paper Section 4: per pixel, the frustum- and depth-clipped ray march with
+// `steps` samples against the front-face shadow map (twin of traditional::march).
+
+@group(0) @binding(0) var<uniform> frame: FrameUniforms;
+@group(0) @binding(1) var front_map: texture_2d<f32>;
+@group(0) @binding(2) var t_hit_map: texture_2d<f32>;
+@group(0) @binding(3) var inscatter_out: texture_storage_2d<rgba32float, write>;
+// rays marched (each takes `steps` shadow-map reads)
+@group(0) @binding(4) var<storage, read_write> stats: array<atomic<u32>, 1>;
+
+var<workgroup> group_marched: atomic<u32>;
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
+    if (local == 0u) {
+        atomicStore(&group_marched, 0u);
+    }
+    workgroupBarrier();
+    if (gid.x < frame.width && gid.y < frame.height) {
+        let r = primary_ray(frame, pixel_ray(frame, gid.xy), textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r);
+        var value = 0.0;
+        if (r.valid) {
+            value = march(r.dir_clip, r.light, r.t_min, r.t_max, frame.steps);
+            atomicAdd(&group_marched, 1u);
+        }
+        textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(value * frame.light_intensity, 1.0));
+    }
+    workgroupBarrier();
+    if (local == 0u) {
+        atomicAdd(&stats[0], atomicLoad(&group_marched));
+    }
+}

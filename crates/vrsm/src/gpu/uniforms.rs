@@ -1,0 +1,176 @@
+//! The per-frame uniform block shared by every GPU pass. Its layout has one source of truth, this struct,
+//! mirrored by `FrameUniforms` in `shared.wgsl`; a test compares every member's name and offset through
+//! naga. [`FrameUniforms::build`] is the one function that fills it from the scene and the user's settings.
+//! Every slot has a name: settings that choose a code path (integrator, overflow) are not uniforms but
+//! pipeline-overridable constants of the passes that use them.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::{CameraFrame, LightFrame};
+use crate::medium::Medium;
+use crate::radial::angular_range::AngularRange;
+use crate::settings::RenderSettings;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct FrameUniforms {
+    pub camera_clip_from_world: [[f32; 4]; 4],
+    pub light_clip_from_world: [[f32; 4]; 4],
+    pub world_from_light_clip: [[f32; 4]; 4],
+    pub light_depth_clip_from_world: [[f32; 4]; 4],
+    pub eye: [f32; 3],
+    pub camera_far: f32,
+    pub camera_forward: [f32; 3],
+    pub tan_half_fov_y: f32,
+    pub camera_right: [f32; 3],
+    pub aspect: f32,
+    pub camera_up: [f32; 3],
+    pub light_near: f32,
+    pub light_position: [f32; 3],
+    pub light_far: f32,
+    pub light_forward: [f32; 3],
+    pub tan_half_light_fov: f32,
+    pub light_intensity: [f32; 3],
+    pub sigma_t: f32,
+    pub eye_clip: [f32; 4],
+    pub baseline: [f32; 3],
+    pub sigma_s: f32,
+    pub epipole: [f32; 2],
+    pub angular_start: f32,
+    pub angular_width: f32,
+    pub sigma_a: f32,
+    pub g: f32,
+    pub width: u32,
+    pub height: u32,
+    pub shadow_map: u32,
+    pub steps: u32,
+    pub spokes: u32,
+    pub max_segments: u32,
+}
+
+/// Near plane of the camera's rasterisation projection, as a fraction of its far distance.
+pub const CAMERA_NEAR_FRACTION: f32 = 1e-5;
+
+impl FrameUniforms {
+    /// Fills the uniforms for one frame from the camera, light and medium. `radial` carries the epipolar frame and angular range when the
+    /// radial method runs.
+    pub fn build(
+        medium: &Medium,
+        camera: &CameraFrame,
+        light: &LightFrame,
+        settings: &RenderSettings,
+        radial: Option<(&EpipolarFrame, AngularRange)>,
+    ) -> Self {
+        let view = glam::camera::rh::view::look_at_mat4(camera.position, camera.position + camera.forward, camera.up);
+        let proj = glam::camera::rh::proj::directx::perspective(
+            camera.fov_y,
+            camera.aspect,
+            camera.far * CAMERA_NEAR_FRACTION,
+            camera.far,
+        );
+        let epi_fallback;
+        let (epi, range) = match radial {
+            Some((epi, range)) => (epi, range),
+            None => {
+                epi_fallback = EpipolarFrame::new(camera.position, light);
+                (&epi_fallback, AngularRange::FULL)
+            }
+        };
+        let m = medium;
+        Self {
+            camera_clip_from_world: (proj * view).to_cols_array_2d(),
+            light_clip_from_world: light.light_clip_from_world.to_cols_array_2d(),
+            world_from_light_clip: light.world_from_light_clip.to_cols_array_2d(),
+            light_depth_clip_from_world: light.depth_clip_from_world().to_cols_array_2d(),
+            eye: camera.position.to_array(),
+            camera_far: camera.far,
+            camera_forward: camera.forward.to_array(),
+            tan_half_fov_y: camera.tan_half_fov_y,
+            camera_right: camera.right.to_array(),
+            aspect: camera.aspect,
+            camera_up: camera.up.to_array(),
+            light_near: light.near,
+            light_position: light.position.to_array(),
+            light_far: light.far,
+            light_forward: light.forward.to_array(),
+            tan_half_light_fov: light.tan_half_fov_y(),
+            light_intensity: light.intensity.to_array(),
+            sigma_t: m.sigma_t(),
+            eye_clip: epi.eye_clip.to_array(),
+            baseline: epi.baseline.to_array(),
+            sigma_s: m.sigma_s,
+            epipole: epi.epipole.to_array(),
+            angular_start: range.start,
+            angular_width: range.width,
+            sigma_a: m.sigma_a,
+            g: m.g,
+            width: camera.width,
+            height: camera.height,
+            shadow_map: settings.shadow_map,
+            steps: settings.steps,
+            spokes: settings.spokes,
+            max_segments: settings.max_segments,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every member of the WGSL struct, in order, with the Rust field of the same name at the same offset.
+    #[test]
+    fn layout_matches_wgsl() {
+        let module = naga::front::wgsl::parse_str(include_str!("shared.wgsl")).expect("shared.wgsl parses");
+        let (_, ty) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some("FrameUniforms"))
+            .expect("FrameUniforms in WGSL");
+        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("not a struct") };
+        assert_eq!(*span as usize, std::mem::size_of::<FrameUniforms>(), "struct size");
+        macro_rules! offsets {
+            ($($field:ident),+ $(,)?) => { [$((stringify!($field), std::mem::offset_of!(FrameUniforms, $field))),+] };
+        }
+        let rust = offsets!(
+            camera_clip_from_world,
+            light_clip_from_world,
+            world_from_light_clip,
+            light_depth_clip_from_world,
+            eye,
+            camera_far,
+            camera_forward,
+            tan_half_fov_y,
+            camera_right,
+            aspect,
+            camera_up,
+            light_near,
+            light_position,
+            light_far,
+            light_forward,
+            tan_half_light_fov,
+            light_intensity,
+            sigma_t,
+            eye_clip,
+            baseline,
+            sigma_s,
+            epipole,
+            angular_start,
+            angular_width,
+            sigma_a,
+            g,
+            width,
+            height,
+            shadow_map,
+            steps,
+            spokes,
+            max_segments,
+        );
+        assert_eq!(members.len(), rust.len(), "member count");
+        for (member, (name, offset)) in members.iter().zip(rust) {
+            assert_eq!(member.name.as_deref(), Some(name));
+            assert_eq!(member.offset as usize, offset, "offset of {name}");
+        }
+    }
+}

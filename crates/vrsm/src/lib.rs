@@ -1,0 +1,41 @@
+//! # vrsm — Volumetric Radial Shadow Maps
+//!
+//! Reference implementation of *Volumetric Radial Shadow Maps* (Jakab & Szécsi): single-scattering light
+//! shafts from a frustum-confined point light in a homogeneous medium, rendered three ways that compute the
+//! same physical quantity (see [`medium`] for the model):
+//!
+//! * [`reference`] — ground truth: exact geometric visibility and exact lit intervals per camera ray;
+//! * [`traditional`] — the paper's baseline (Section 4): a frustum-clipped ray march against a shadow map;
+//! * [`radial`] — the paper's method (Sections 3.1–3.5): radial shadow map, shadow segments, segment walk.
+//!
+//! There are two renderers of the same pipeline: [`cpu`] (rayon; the readable twin and the only renderer
+//! of the reference) and [`gpu`] (wgpu 30, including [`gpu::LightShafts`] for embedding in another wgpu
+//! application). Both take the settings of [`settings`] and report the statistics of [`stats`]; the GPU
+//! renderer never imports the CPU renderer.
+//!
+//! The crate is organised along the paper's pipeline. Geometry that several methods need lives once in
+//! [`geometry`] (frames and projection, frustum clipping, the epipolar spoke mapping) and [`medium`]
+//! (phase function, transmittance, the exact interval integral). The design notes are `docs/design.md`.
+//!
+//! The library has no windowing, UI, command-line or progress-bar dependency; the `vrsm` command is the
+//! separate `vrsm-cli` package.
+
+pub mod bvh;
+pub mod cpu;
+pub mod debug_views;
+pub mod geometry;
+pub mod gpu;
+pub mod image_io;
+pub mod medium;
+pub mod metrics;
+pub mod radial;
+pub mod reference;
+pub mod rng;
+pub mod scene;
+pub mod settings;
+pub mod shadow_map;
+pub mod stats;
+pub mod traditional;
+
+pub use settings::{Aov, Choice, Integrator, Method, Overflow, RenderSettings};
+pub use stats::{PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};

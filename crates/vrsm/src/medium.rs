@@ -1,0 +1,206 @@
+//! The physical model shared by every method: Henyey–Greenstein phase function, transmittance, and the
+//! single-scattering in-scatter integral over a lit interval of a camera ray.
+//!
+//! For a camera ray `x(t) = E + t d` the in-scattered radiance is
+//!
+//! ```text
+//!     L_in = ∫ T(t) σ_s p(μ(t)) I V(x(t)) T_L(x(t)) / |x(t) - L|² dt
+//! ```
+//!
+//! with `T(t) = exp(-σ_t t)`, `T_L(x) = exp(-σ_t |x - L|)` and `μ = dot(normalize(x - L), -d)`. Over an interval
+//! where `V = 1` we substitute `t - t_c = h tan φ` (`t_c = dot(L - E, d)`, `h` the distance of the light from
+//! the ray's line): then `dt / |x - L|² = dφ / h`, `μ = -sin φ`, and the remaining integrand is smooth in φ, so
+//! a few Gauss–Legendre points per piece integrate it to near machine precision. With no extinction and an
+//! isotropic phase function the integral is exactly `σ_s I (φ1 - φ0) / (4π h)`.
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+
+/// A homogeneous participating medium.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Medium {
+    /// Scattering coefficient σ_s (1/unit length).
+    pub sigma_s: f32,
+    /// Absorption coefficient σ_a (1/unit length).
+    pub sigma_a: f32,
+    /// Henyey–Greenstein asymmetry g in (-1, 1).
+    pub g: f32,
+}
+
+impl Medium {
+    /// Extinction σ_t = σ_s + σ_a.
+    pub fn sigma_t(&self) -> f32 {
+        self.sigma_s + self.sigma_a
+    }
+}
+
+/// Henyey–Greenstein phase function, normalised over the sphere: `(1 - g²) / (4π (1 + g² - 2gμ)^{3/2})`.
+pub fn phase_hg(cos_theta: f32, g: f32) -> f32 {
+    let denom = 1.0 + g * g - 2.0 * g * cos_theta;
+    (1.0 - g * g) / (4.0 * PI * denom * denom.sqrt())
+}
+
+/// Transmittance `exp(-σ_t s)` over a distance `s`.
+pub fn transmittance(sigma_t: f32, distance: f32) -> f32 {
+    (-sigma_t * distance).exp()
+}
+
+/// A camera ray's relation to the light: the closest-approach parameter `t_c` and distance `h`.
+#[derive(Clone, Copy, Debug)]
+pub struct RayLight {
+    pub t_c: f32,
+    pub h: f32,
+}
+
+/// Below this distance of the light from a ray's line the 1/d² singularity is cut off (a ray through a
+/// point light would see infinite radiance).
+pub const MIN_LIGHT_DISTANCE: f32 = 1e-4;
+
+/// The closest approach of the ray `eye + t dir` (unit `dir`) to the light.
+pub fn ray_light(eye: Vec3, dir: Vec3, light: Vec3) -> RayLight {
+    let to_light = light - eye;
+    let t_c = to_light.dot(dir);
+    let h = (to_light - t_c * dir).length().max(MIN_LIGHT_DISTANCE);
+    RayLight { t_c, h }
+}
+
+impl RayLight {
+    /// Distance `|x(t) - L|`.
+    pub fn light_distance(&self, t: f32) -> f32 {
+        (self.h * self.h + (t - self.t_c) * (t - self.t_c)).sqrt()
+    }
+}
+
+/// The in-scatter integrand per unit intensity at ray parameter `t`, without visibility:
+/// `T(t) σ_s p(μ) T_L / |x - L|²`. The traditional march samples this.
+pub fn inscatter_density(medium: &Medium, ray: &RayLight, t: f32) -> f32 {
+    let dist2 = ray.h * ray.h + (t - ray.t_c) * (t - ray.t_c);
+    let dist = dist2.sqrt();
+    // normalize(x - L) · (-d) = -(t - t_c) / |x - L|
+    let mu = -(t - ray.t_c) / dist;
+    medium.sigma_s * phase_hg(mu, medium.g) * transmittance(medium.sigma_t(), t + dist) / dist2
+}
+
+const GAUSS_LEGENDRE_4: [(f32, f32); 4] = [
+    (-0.861_136_3, 0.347_854_85),
+    (-0.339_981_04, 0.652_145_15),
+    (0.339_981_04, 0.652_145_15),
+    (0.861_136_3, 0.347_854_85),
+];
+
+/// The exact in-scatter integral per unit intensity over a lit interval `[t0, t1]` of the ray
+/// (Gauss–Legendre in the angle φ; see the module docs).
+pub fn inscatter_interval(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> f32 {
+    if !(t1 > t0) {
+        return 0.0;
+    }
+    let phi0 = ((t0 - ray.t_c) / ray.h).atan();
+    let phi1 = ((t1 - ray.t_c) / ray.h).atan();
+    let sigma_t = medium.sigma_t();
+    // Pieces: narrow enough for the phase lobe (width ~ 1 - |g|) and for about one e-fold of extinction each.
+    let piece_width = 1.0 - 0.9 * medium.g.abs();
+    let by_angle = ((phi1 - phi0) / piece_width).ceil();
+    let by_extinction = (2.0 * sigma_t * (t1 - t0)).ceil();
+    let pieces = by_angle.max(by_extinction).clamp(1.0, 64.0) as u32;
+    let step = (phi1 - phi0) / pieces as f32;
+    let mut sum = 0.0f32;
+    for piece in 0..pieces {
+        let mid = phi0 + (piece as f32 + 0.5) * step;
+        for (x, w) in GAUSS_LEGENDRE_4 {
+            let phi = mid + 0.5 * step * x;
+            let t = ray.t_c + ray.h * phi.tan();
+            let dist = ray.light_distance(t);
+            sum += w * phase_hg(-phi.sin(), medium.g) * transmittance(sigma_t, t + dist);
+        }
+    }
+    medium.sigma_s * sum * 0.5 * step / ray.h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute_force(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> f64 {
+        let n = 400_000;
+        let dt = (t1 as f64 - t0 as f64) / n as f64;
+        let (sigma_s, sigma_t, g) = (medium.sigma_s as f64, medium.sigma_t() as f64, medium.g as f64);
+        let (h, t_c) = (ray.h as f64, ray.t_c as f64);
+        (0..n)
+            .map(|i| {
+                let t = t0 as f64 + (i as f64 + 0.5) * dt;
+                let d2 = h * h + (t - t_c) * (t - t_c);
+                let d = d2.sqrt();
+                let mu = -(t - t_c) / d;
+                let denom = 1.0 + g * g - 2.0 * g * mu;
+                let p = (1.0 - g * g) / (4.0 * std::f64::consts::PI * denom * denom.sqrt());
+                sigma_s * p * (-sigma_t * (t + d)).exp() / d2 * dt
+            })
+            .sum()
+    }
+
+    #[test]
+    fn hg_phase_integrates_to_one() {
+        for g in [-0.9f32, -0.3, 0.0, 0.5, 0.9] {
+            let n = 200_000;
+            let sum: f64 = (0..n)
+                .map(|i| {
+                    let mu = -1.0 + (i as f64 + 0.5) * 2.0 / n as f64;
+                    phase_hg(mu as f32, g) as f64 * 2.0 / n as f64
+                })
+                .sum();
+            // ∫ p dΩ = 2π ∫ p dμ
+            let total = sum * std::f64::consts::TAU;
+            assert!((total - 1.0).abs() < 2e-3, "g={g}: ∫p dΩ = {total}");
+        }
+        assert!((phase_hg(0.3, 0.0) - 1.0 / (4.0 * PI)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn transmittance_is_exponential() {
+        assert_eq!(transmittance(0.3, 0.0), 1.0);
+        let a = transmittance(0.2, 1.5) * transmittance(0.2, 2.5);
+        assert!((a - transmittance(0.2, 4.0)).abs() < 1e-6);
+        assert!((transmittance(1.0, 1.0) - (-1.0f32).exp()).abs() < 1e-7);
+    }
+
+    #[test]
+    fn unextinguished_isotropic_interval_has_closed_form() {
+        let medium = Medium { sigma_s: 1e-5, sigma_a: 0.0, g: 0.0 };
+        let ray = ray_light(Vec3::ZERO, Vec3::X, Vec3::new(3.0, 2.0, 0.0));
+        let (t0, t1) = (0.5, 9.0);
+        let phi = |t: f32| ((t - ray.t_c) / ray.h).atan();
+        let closed = medium.sigma_s / (4.0 * PI) * (phi(t1) - phi(t0)) / ray.h;
+        let got = inscatter_interval(&medium, &ray, t0, t1);
+        assert!((got - closed).abs() <= 1e-4 * closed, "{got} vs {closed}");
+    }
+
+    #[test]
+    fn interval_integral_matches_brute_force() {
+        let cases = [
+            (Medium { sigma_s: 0.05, sigma_a: 0.01, g: 0.3 }, Vec3::new(3.0, 2.0, 0.0), 0.0, 20.0),
+            (Medium { sigma_s: 0.2, sigma_a: 0.2, g: -0.5 }, Vec3::new(-1.0, 0.3, 0.2), 0.1, 5.0),
+            (Medium { sigma_s: 0.02, sigma_a: 0.0, g: 0.9 }, Vec3::new(8.0, 0.5, 0.0), 0.0, 30.0),
+            (Medium { sigma_s: 0.1, sigma_a: 0.5, g: 0.6 }, Vec3::new(4.0, 1.0, 0.0), 2.0, 60.0),
+        ];
+        for (medium, light, t0, t1) in cases {
+            let ray = ray_light(Vec3::ZERO, Vec3::X, light);
+            let got = inscatter_interval(&medium, &ray, t0, t1) as f64;
+            let expect = brute_force(&medium, &ray, t0, t1);
+            assert!((got - expect).abs() <= 2e-4 * expect, "{medium:?}: {got} vs {expect}");
+            // The density agrees with the brute-force integrand at a point.
+            let t = 0.5 * (t0 + t1);
+            let dens = inscatter_density(&medium, &ray, t) as f64;
+            let one = brute_force(&medium, &ray, t - 1e-3, t + 1e-3) / 2e-3;
+            assert!((dens - one).abs() <= 1e-3 * one, "density {dens} vs {one}");
+        }
+    }
+
+    #[test]
+    fn empty_or_reversed_interval_is_zero() {
+        let medium = Medium { sigma_s: 0.1, sigma_a: 0.0, g: 0.0 };
+        let ray = ray_light(Vec3::ZERO, Vec3::X, Vec3::Y);
+        assert_eq!(inscatter_interval(&medium, &ray, 2.0, 2.0), 0.0);
+        assert_eq!(inscatter_interval(&medium, &ray, 3.0, 2.0), 0.0);
+    }
+}

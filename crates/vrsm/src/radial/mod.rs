@@ -1,0 +1,105 @@
+//! The radial method (paper Section 3): angular range (3.1), radial ranges (3.2), radial shadow map (3.3),
+//! shadow segments (3.4) and the per-pixel segment walk (3.5).
+//!
+//! [`RadialFrame::prepare`] runs the per-frame passes once; [`RadialFrame::inscatter`] evaluates one pixel.
+
+pub mod angular_range;
+pub mod radial_map;
+pub mod segments;
+pub mod walk;
+
+use crate::geometry::epipolar::{Degeneracy, EpipolarFrame};
+use crate::geometry::{CameraFrame, LightFrame, PrimaryRay};
+use crate::medium::{inscatter_interval, Medium};
+use crate::settings::{Integrator, Overflow, RenderSettings};
+use crate::shadow_map::ShadowMaps;
+use crate::traditional;
+
+use angular_range::angular_range;
+use radial_map::RadialShadowMap;
+use segments::SpokeSegments;
+
+/// Per-frame state of the radial method.
+pub struct RadialFrame {
+    pub epi: EpipolarFrame,
+    pub map: Option<RadialShadowMap>,
+    pub segments: Option<SpokeSegments>,
+    pub settings: RenderSettings,
+}
+
+/// Result of one pixel.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PixelInscatter {
+    /// In-scatter per unit intensity.
+    pub value: f32,
+    /// Segments visited (the radial method's shadow-information reads).
+    pub segments_walked: u32,
+    /// The ray could not use its spoke (it runs along the baseline, its spoke misses the map after
+    /// angular quantisation, or its spoke overflowed) and was marched instead.
+    pub fell_back: bool,
+}
+
+impl RadialFrame {
+    /// Runs Sections 3.1–3.4 for this frame; `Err` when the camera placement makes the spoke
+    /// parametrisation unusable.
+    pub fn prepare(
+        camera: &CameraFrame,
+        light: &LightFrame,
+        maps: &ShadowMaps,
+        settings: &RenderSettings,
+    ) -> Result<Self, Degeneracy> {
+        let epi = EpipolarFrame::new(camera.position, light);
+        if let Some(d) = epi.degeneracy(light) {
+            return Err(d);
+        }
+        let (map, segments) = match angular_range(camera, light, &epi) {
+            Some(range) => {
+                let map = RadialShadowMap::build(light, &epi, maps, range, settings.spokes, settings.steps);
+                let segments = SpokeSegments::build(&map, settings.max_segments);
+                (Some(map), Some(segments))
+            }
+            None => (None, None),
+        };
+        Ok(Self { epi, map, segments, settings: *settings })
+    }
+
+    /// In-scatter per unit intensity along one primary ray (Section 3.5).
+    pub fn inscatter(&self, maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay) -> PixelInscatter {
+        let Some((t_min, t_max)) = ray.interval else { return PixelInscatter::default() };
+        let (Some(map), Some(segments)) = (&self.map, &self.segments) else {
+            return PixelInscatter::default();
+        };
+        let fallback = || PixelInscatter {
+            value: traditional::march(maps, medium, ray, self.settings.steps),
+            segments_walked: 0,
+            fell_back: true,
+        };
+        let Some(spoke) = self.epi.ray_spoke(ray.dir_clip) else { return fallback() };
+        let i = map.angular.spoke_index(spoke.angle, map.spokes);
+        let (r_min, r_max) = map.radial_ranges[i as usize];
+        let span = r_max - r_min;
+        if !(span > 0.0) {
+            return fallback();
+        }
+        let u_of = |t: f32| (spoke.radial_from_t(t) - r_min) / span;
+        let t_of = |u: f32| spoke.t_from_radial(r_min + u * span);
+        let (ua, ub) = (u_of(t_min), u_of(t_max));
+        let (u0, u1) = (ua.min(ub), ua.max(ub));
+        let ray_versine = self.epi.ray_versine(ray.dir);
+        let (spoke_segments, capped) = segments.spoke(i);
+        if capped && self.settings.overflow == Overflow::March {
+            return fallback();
+        }
+        let mut value = 0.0;
+        let walked = walk::walk_segments(spoke_segments, capped, u0, u1, ray_versine, |a, b| {
+            value += match self.settings.integrator {
+                Integrator::Exact => {
+                    let (ta, tb) = (t_of(a).clamp(t_min, t_max), t_of(b).clamp(t_min, t_max));
+                    inscatter_interval(medium, &ray.light, ta.min(tb), ta.max(tb))
+                }
+                Integrator::Paper => medium.sigma_s * (b - a) * span * 2.0,
+            };
+        });
+        PixelInscatter { value, segments_walked: walked, fell_back: false }
+    }
+}

@@ -1,0 +1,591 @@
+//! The scene model: camera, frustum-confined point light, homogeneous medium and solid meshes.
+//!
+//! Scenes come from TOML files (see the README for the format) or from the built-ins in [`builtin`]. A file
+//! is parsed into a [`SceneDesc`], which mirrors the file exactly (so `vrsm scenes --dump` round-trips), then
+//! validated field by field and built into a [`Scene`] of world-space triangles.
+
+pub mod builtin;
+pub mod mesh_io;
+pub mod primitives;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use glam::{EulerRot, Mat4, Quat, Vec3};
+use serde::{Deserialize, Serialize};
+
+use crate::bvh::Triangle;
+pub use crate::medium::Medium;
+
+/// Largest image side and pixel count accepted anywhere (buffers of this size still fit in memory).
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+pub const MAX_IMAGE_PIXELS: u64 = 64 * 1024 * 1024;
+
+/// A pinhole camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    pub position: Vec3,
+    pub target: Vec3,
+    pub up: Vec3,
+    pub fov_y_deg: f32,
+    /// Distance at which rays that hit nothing end.
+    pub far: f32,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// A point light confined to a perspective frustum, with radiant intensity uniform inside it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Light {
+    pub position: Vec3,
+    pub target: Vec3,
+    pub up: Vec3,
+    pub fov_y_deg: f32,
+    pub aspect: f32,
+    pub near: f32,
+    pub far: f32,
+    /// Radiant intensity I (RGB).
+    pub intensity: Vec3,
+}
+
+/// A solid (or open) triangle mesh in world space with a Lambertian albedo.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    pub name: String,
+    pub triangles: Vec<[Vec3; 3]>,
+    pub albedo: Vec3,
+    /// Closed, consistently oriented surface: light rays run inside it between a front and a back face.
+    /// Open meshes give the radial method no slack between front and back depths.
+    pub closed: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    pub camera: Camera,
+    pub light: Light,
+    pub medium: Medium,
+    pub meshes: Vec<Mesh>,
+}
+
+impl Scene {
+    /// All triangles tagged with their mesh index, for the BVH and the shadow-map rasteriser.
+    pub fn triangles(&self) -> Vec<Triangle> {
+        self.meshes
+            .iter()
+            .enumerate()
+            .flat_map(|(m, mesh)| mesh.triangles.iter().map(move |&v| Triangle { v, mesh: m as u32 }))
+            .collect()
+    }
+
+    /// The first closed mesh containing `p` (odd number of crossings along a fixed ray), if any. The
+    /// radial method assumes the camera is outside every solid.
+    pub fn closed_mesh_containing(&self, p: Vec3) -> Option<&Mesh> {
+        let dir = Vec3::new(0.5773, 0.5774, 0.5775).normalize();
+        self.meshes.iter().filter(|m| m.closed).find(|m| {
+            let crossings = m
+                .triangles
+                .iter()
+                .filter(|t| crate::bvh::ray_triangle(p, dir, &Triangle { v: **t, mesh: 0 }).is_some())
+                .count();
+            crossings % 2 == 1
+        })
+    }
+
+    /// Warnings about set-ups outside the methods' premises, for the render summary.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if let Some(m) = self.closed_mesh_containing(self.camera.position) {
+            w.push(format!(
+                "the camera is inside the closed mesh '{}'; the radial method assumes it is outside every solid",
+                m.name
+            ));
+        }
+        w
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The file format.
+
+fn default_up() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn default_camera_far() -> f64 {
+    100.0
+}
+fn default_width() -> u32 {
+    1920
+}
+fn default_height() -> u32 {
+    1080
+}
+fn default_aspect() -> f64 {
+    1.0
+}
+fn default_albedo() -> [f64; 3] {
+    [0.8, 0.8, 0.8]
+}
+fn default_scale() -> [f64; 3] {
+    [1.0, 1.0, 1.0]
+}
+
+/// `[camera]`: pinhole camera and image size.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    pub position: [f64; 3],
+    pub target: [f64; 3],
+    #[serde(default = "default_up")]
+    pub up: [f64; 3],
+    /// Vertical field of view in degrees, in (0, 180).
+    pub fov_y_deg: f64,
+    /// Where rays that hit nothing end (default 100).
+    #[serde(default = "default_camera_far")]
+    pub far: f64,
+    #[serde(default = "default_width")]
+    pub width: u32,
+    #[serde(default = "default_height")]
+    pub height: u32,
+}
+
+/// `[light]`: the frustum-confined point light.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightDesc {
+    pub position: [f64; 3],
+    pub target: [f64; 3],
+    #[serde(default = "default_up")]
+    pub up: [f64; 3],
+    pub fov_y_deg: f64,
+    #[serde(default = "default_aspect")]
+    pub aspect: f64,
+    pub near: f64,
+    pub far: f64,
+    /// Radiant intensity I per RGB channel.
+    pub intensity: [f64; 3],
+}
+
+/// `[medium]`: homogeneous participating medium.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediumDesc {
+    pub sigma_s: f64,
+    #[serde(default)]
+    pub sigma_a: f64,
+    #[serde(default)]
+    pub g: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    /// Axis-aligned box centred at the origin; `size = [x, y, z]` full extents.
+    Box,
+    /// A box with a rectangular hole through it along its local z axis; `size` as for `box`,
+    /// `hole = [x, y]`.
+    BoxWithHole,
+    /// A ground quad in the local xz plane facing +y; `size = [x, z]`.
+    Plane,
+    /// A triangle mesh file (OBJ or PLY, optionally gzipped); `path`, and optionally `fit`.
+    File,
+}
+
+/// `[[mesh]]`: one object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshDesc {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    pub shape: Shape,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hole: Option<[f64; 2]>,
+    /// Mesh file; relative paths are relative to the scene file, `@assets/...` to vrsm's asset folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
+    /// Scale a file mesh uniformly so its largest extent is `fit`, centred on x and z and resting on y = 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<f64>,
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Rotation in degrees, `R = Rx(x) · Ry(y) · Rz(z)`, applied after scaling and before translation.
+    #[serde(default)]
+    pub rotation_deg: [f64; 3],
+    #[serde(default = "default_scale")]
+    pub scale: [f64; 3],
+    #[serde(default = "default_albedo")]
+    pub albedo: [f64; 3],
+    /// Override the closedness detected for the mesh (primitives: box kinds closed, plane open).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closed: Option<bool>,
+}
+
+/// A scene file, field for field.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDesc {
+    pub camera: CameraDesc,
+    pub light: LightDesc,
+    pub medium: MediumDesc,
+    #[serde(default, rename = "mesh")]
+    pub meshes: Vec<MeshDesc>,
+}
+
+/// Where `@assets/` paths point: `$VRSM_ASSETS`, else the `assets` folder at the root of this source tree
+/// (where `scripts/fetch-dragon.sh` puts the dragon), else `./assets`.
+pub fn assets_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("VRSM_ASSETS") {
+        return PathBuf::from(dir);
+    }
+    let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+    if built.is_dir() {
+        built
+    } else {
+        PathBuf::from("assets")
+    }
+}
+
+fn v3(a: [f64; 3]) -> Vec3 {
+    Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+/// Collects the first validation failure with the path of the offending field.
+struct Check<'a> {
+    field: &'a str,
+}
+
+impl Check<'_> {
+    fn finite(&self, name: &str, values: &[f64]) -> Result<()> {
+        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+            bail!("{}.{name}: must be a finite number, got {v}", self.field);
+        }
+        Ok(())
+    }
+
+    fn range(&self, name: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<()> {
+        self.finite(name, &[v])?;
+        if !(v > lo && v < hi) {
+            bail!("{}.{name}: must be {what}, got {v}", self.field);
+        }
+        Ok(())
+    }
+
+    fn view(&self, position: [f64; 3], target: [f64; 3], up: [f64; 3]) -> Result<()> {
+        self.finite("position", &position)?;
+        self.finite("target", &target)?;
+        self.finite("up", &up)?;
+        let (p, t, u) = (v3(position), v3(target), v3(up));
+        let forward = t - p;
+        if forward.length() < 1e-6 {
+            bail!("{}: position and target coincide ({p}); the view direction is undefined", self.field);
+        }
+        if u.length() < 1e-9 {
+            bail!("{}.up: must not be the zero vector", self.field);
+        }
+        if forward.normalize().cross(u.normalize()).length() < 1e-4 {
+            bail!(
+                "{}.up: {u} is parallel to the view direction {}; choose another up vector",
+                self.field,
+                forward.normalize()
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Checks an image size against the global limits.
+pub fn validate_image_size(width: u32, height: u32) -> Result<()> {
+    if width == 0 || height == 0 {
+        bail!("image size {width}x{height}: width and height must be at least 1");
+    }
+    if width > MAX_IMAGE_SIDE || height > MAX_IMAGE_SIDE || (width as u64 * height as u64) > MAX_IMAGE_PIXELS {
+        bail!(
+            "image size {width}x{height} is too large: at most {MAX_IMAGE_SIDE} per side and {} megapixels",
+            MAX_IMAGE_PIXELS / (1024 * 1024)
+        );
+    }
+    Ok(())
+}
+
+impl SceneDesc {
+    /// Parses a scene file's text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: {}", e.to_string().trim_end()))
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("scene descriptions always serialise")
+    }
+
+    /// Checks every value: finite, in range, consistent.
+    pub fn validate(&self) -> Result<()> {
+        let c = &self.camera;
+        let check = Check { field: "camera" };
+        check.view(c.position, c.target, c.up)?;
+        check.range("fov_y_deg", c.fov_y_deg, 0.0, 180.0, "in (0, 180) degrees")?;
+        check.range("far", c.far, 0.0, f64::INFINITY, "positive")?;
+        validate_image_size(c.width, c.height).context("camera.width/height")?;
+
+        let l = &self.light;
+        let check = Check { field: "light" };
+        check.view(l.position, l.target, l.up)?;
+        check.range("fov_y_deg", l.fov_y_deg, 0.0, 180.0, "in (0, 180) degrees")?;
+        check.range("aspect", l.aspect, 0.0, 1000.0, "positive (and at most 1000)")?;
+        check.range("near", l.near, 0.0, f64::INFINITY, "positive")?;
+        check.range("far", l.far, 0.0, f64::INFINITY, "positive")?;
+        if l.far <= l.near * (1.0 + 1e-6) {
+            bail!("light.far ({}) must be greater than light.near ({})", l.far, l.near);
+        }
+        check.finite("intensity", &l.intensity)?;
+        if l.intensity.iter().any(|&i| i < 0.0) {
+            bail!("light.intensity: components must be non-negative, got {:?}", l.intensity);
+        }
+
+        let m = &self.medium;
+        let check = Check { field: "medium" };
+        check.range("sigma_s", m.sigma_s, -f64::MIN_POSITIVE, f64::INFINITY, "non-negative")?;
+        check.range("sigma_a", m.sigma_a, -f64::MIN_POSITIVE, f64::INFINITY, "non-negative")?;
+        check.range("g", m.g, -0.99 - 1e-12, 0.99 + 1e-12, "in [-0.99, 0.99]")?;
+
+        for (i, mesh) in self.meshes.iter().enumerate() {
+            let field = format!("mesh[{i}]{}", mesh.name.as_ref().map(|n| format!(" ({n})")).unwrap_or_default());
+            mesh.validate(&field)?;
+        }
+        Ok(())
+    }
+
+    /// Validates and builds the scene; relative mesh paths resolve against `base_dir`.
+    pub fn build(&self, base_dir: &Path) -> Result<Scene> {
+        self.validate()?;
+        let c = &self.camera;
+        let l = &self.light;
+        let m = &self.medium;
+        let meshes =
+            self.meshes.iter().enumerate().map(|(i, desc)| desc.build(i, base_dir)).collect::<Result<Vec<_>>>()?;
+        Ok(Scene {
+            camera: Camera {
+                position: v3(c.position),
+                target: v3(c.target),
+                up: v3(c.up).normalize(),
+                fov_y_deg: c.fov_y_deg as f32,
+                far: c.far as f32,
+                width: c.width,
+                height: c.height,
+            },
+            light: Light {
+                position: v3(l.position),
+                target: v3(l.target),
+                up: v3(l.up).normalize(),
+                fov_y_deg: l.fov_y_deg as f32,
+                aspect: l.aspect as f32,
+                near: l.near as f32,
+                far: l.far as f32,
+                intensity: v3(l.intensity),
+            },
+            medium: Medium { sigma_s: m.sigma_s as f32, sigma_a: m.sigma_a as f32, g: m.g as f32 },
+            meshes,
+        })
+    }
+
+    /// Reads, validates and builds a scene file.
+    pub fn load(path: &Path) -> Result<(SceneDesc, Scene)> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {}", path.display()))?;
+        let origin = path.display().to_string();
+        let desc = Self::from_toml(&text, &origin)?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let scene = desc.build(base).with_context(|| format!("in scene file {origin}"))?;
+        Ok((desc, scene))
+    }
+}
+
+impl MeshDesc {
+    fn validate(&self, field: &str) -> Result<()> {
+        let check = Check { field };
+        check.finite("position", &self.position)?;
+        check.finite("rotation_deg", &self.rotation_deg)?;
+        check.finite("scale", &self.scale)?;
+        if self.scale.iter().any(|&s| !(s > 0.0)) {
+            bail!("{field}.scale: components must be positive, got {:?}", self.scale);
+        }
+        check.finite("albedo", &self.albedo)?;
+        if self.albedo.iter().any(|&a| !(0.0..=1.0).contains(&a)) {
+            bail!("{field}.albedo: components must be in [0, 1], got {:?}", self.albedo);
+        }
+        let size_len = match self.shape {
+            Shape::Box | Shape::BoxWithHole => Some(3),
+            Shape::Plane => Some(2),
+            Shape::File => None,
+        };
+        match (size_len, &self.size) {
+            (Some(n), Some(size)) => {
+                if size.len() != n {
+                    bail!("{field}.size: a {:?} needs {n} values, got {}", self.shape, size.len());
+                }
+                check.finite("size", size)?;
+                if size.iter().any(|&s| !(s > 0.0)) {
+                    bail!("{field}.size: extents must be positive, got {size:?}");
+                }
+            }
+            (Some(_), None) => bail!("{field}.size: required for shape {:?}", self.shape),
+            (None, Some(_)) => bail!("{field}.size: not used by shape \"file\" (use scale or fit)"),
+            (None, None) => {}
+        }
+        match (self.shape, self.hole) {
+            (Shape::BoxWithHole, Some(hole)) => {
+                check.finite("hole", &hole)?;
+                let size = self.size.as_ref().expect("checked above");
+                if !(hole[0] > 0.0 && hole[1] > 0.0 && hole[0] < size[0] && hole[1] < size[1]) {
+                    bail!("{field}.hole: {hole:?} must be positive and smaller than size[0..2] {:?}", &size[..2]);
+                }
+            }
+            (Shape::BoxWithHole, None) => bail!("{field}.hole: required for shape box_with_hole"),
+            (_, Some(_)) => bail!("{field}.hole: only used by shape box_with_hole"),
+            _ => {}
+        }
+        match (self.shape, &self.path) {
+            (Shape::File, None) => bail!("{field}.path: required for shape \"file\""),
+            (Shape::File, Some(_)) => {}
+            (_, Some(_)) => bail!("{field}.path: only used by shape \"file\""),
+            _ => {}
+        }
+        if let Some(fit) = self.fit {
+            if self.shape != Shape::File {
+                bail!("{field}.fit: only used by shape \"file\"");
+            }
+            check.range("fit", fit, 0.0, f64::INFINITY, "positive")?;
+        }
+        Ok(())
+    }
+
+    fn resolve_path(&self, base_dir: &Path) -> PathBuf {
+        let path = self.path.as_deref().unwrap_or_default();
+        if let Some(rest) = path.strip_prefix("@assets/") {
+            assets_dir().join(rest)
+        } else if Path::new(path).is_absolute() {
+            PathBuf::from(path)
+        } else {
+            base_dir.join(path)
+        }
+    }
+
+    fn build(&self, index: usize, base_dir: &Path) -> Result<Mesh> {
+        let name = self.name.clone().unwrap_or_else(|| format!("mesh[{index}]"));
+        let (local, detected_closed) = match self.shape {
+            Shape::Box => {
+                let s = self.size.as_ref().expect("validated");
+                (primitives::cuboid(Vec3::new(s[0] as f32, s[1] as f32, s[2] as f32)), true)
+            }
+            Shape::BoxWithHole => {
+                let s = self.size.as_ref().expect("validated");
+                let h = self.hole.expect("validated");
+                let size = Vec3::new(s[0] as f32, s[1] as f32, s[2] as f32);
+                (primitives::cuboid_with_hole(size, h[0] as f32, h[1] as f32), true)
+            }
+            Shape::Plane => {
+                let s = self.size.as_ref().expect("validated");
+                (primitives::plane(s[0] as f32, s[1] as f32), false)
+            }
+            Shape::File => {
+                let path = self.resolve_path(base_dir);
+                if !path.exists() && self.path.as_deref() == Some(builtin::DRAGON_MODEL) {
+                    bail!(
+                        "the Stanford dragon model is missing ({}); fetch it with scripts/fetch-dragon.sh",
+                        path.display()
+                    );
+                }
+                let indexed = mesh_io::load_mesh(&path).with_context(|| format!("mesh {name}"))?;
+                let closed = indexed.is_closed();
+                let mut tris = indexed.triangles();
+                if let Some(fit) = self.fit {
+                    primitives::fit_to_ground(&mut tris, fit as f32);
+                }
+                (tris, closed)
+            }
+        };
+        let r = self.rotation_deg;
+        let rotation = Quat::from_euler(
+            EulerRot::XYZ,
+            (r[0] as f32).to_radians(),
+            (r[1] as f32).to_radians(),
+            (r[2] as f32).to_radians(),
+        );
+        let world_from_local = Mat4::from_scale_rotation_translation(v3(self.scale), rotation, v3(self.position));
+        let triangles = local.iter().map(|t| t.map(|v| world_from_local.transform_point3(v))).collect();
+        Ok(Mesh { name, triangles, albedo: v3(self.albedo), closed: self.closed.unwrap_or(detected_closed) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtins_round_trip_through_toml() {
+        for name in builtin::NAMES {
+            let desc = builtin::desc(name).unwrap();
+            let text = desc.to_toml();
+            let back = SceneDesc::from_toml(&text, "dump").unwrap();
+            assert_eq!(desc, back, "{name} does not round-trip:\n{text}");
+        }
+        // The built scene is identical too (the paper scene needs no external files).
+        let desc = builtin::desc("paper").unwrap();
+        let back = SceneDesc::from_toml(&desc.to_toml(), "dump").unwrap();
+        assert_eq!(desc.build(Path::new(".")).unwrap(), back.build(Path::new(".")).unwrap());
+    }
+
+    fn paper_with(edit: impl FnOnce(&mut SceneDesc)) -> Result<Scene> {
+        let mut desc = builtin::desc("paper").unwrap();
+        edit(&mut desc);
+        desc.build(Path::new("."))
+    }
+
+    fn err(r: Result<Scene>) -> String {
+        format!("{:#}", r.expect_err("should be rejected"))
+    }
+
+    #[test]
+    fn invalid_values_name_their_field() {
+        assert!(err(paper_with(|d| d.camera.fov_y_deg = 190.0)).contains("camera.fov_y_deg"));
+        assert!(err(paper_with(|d| d.camera.fov_y_deg = f64::NAN)).contains("camera.fov_y_deg"));
+        assert!(err(paper_with(|d| d.light.far = d.light.near)).contains("light.far"));
+        let up = paper_with(|d| {
+            d.camera.up = [0.0, 1.0, 0.0];
+            d.camera.target = [d.camera.position[0], d.camera.position[1] + 3.0, d.camera.position[2]];
+        });
+        assert!(err(up).contains("camera.up"));
+        assert!(err(paper_with(|d| d.camera.target = d.camera.position)).contains("coincide"));
+        assert!(err(paper_with(|d| d.camera.width = 0)).contains("at least 1"));
+        assert!(err(paper_with(|d| d.medium.g = 1.0)).contains("medium.g"));
+        assert!(err(paper_with(|d| d.medium.sigma_s = -0.1)).contains("medium.sigma_s"));
+        assert!(err(paper_with(|d| d.light.intensity = [1.0, -1.0, 0.0])).contains("light.intensity"));
+        assert!(err(paper_with(|d| d.meshes[0].size = Some(vec![1.0, 0.0]))).contains("size"));
+        assert!(err(paper_with(|d| d.meshes[1].hole = Some([9.0, 0.5]))).contains("hole"));
+        assert!(err(paper_with(|d| d.meshes[2].scale = [1.0, 0.0, 1.0])).contains("scale"));
+    }
+
+    #[test]
+    fn unknown_fields_and_syntax_errors_are_reported() {
+        let mut text = builtin::desc("paper").unwrap().to_toml();
+        text = text.replacen("fov_y_deg", "fov_deg", 1);
+        let e = format!("{:#}", SceneDesc::from_toml(&text, "broken.toml").unwrap_err());
+        assert!(e.contains("broken.toml") && e.contains("fov_deg"), "{e}");
+        let e = format!("{:#}", SceneDesc::from_toml("[camera\nposition = ", "x.toml").unwrap_err());
+        assert!(e.contains("x.toml"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod example_file {
+    use super::*;
+
+    #[test]
+    fn example_scene_file_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/example.toml");
+        let (desc, scene) = SceneDesc::load(&path).expect("scenes/example.toml is valid");
+        assert_eq!(scene.meshes.len(), 4);
+        assert_eq!((desc.camera.width, desc.camera.height), (1280, 720));
+        assert!(!scene.meshes[1].triangles.is_empty() && scene.meshes.iter().all(|m| m.closed));
+    }
+}

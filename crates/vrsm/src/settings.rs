@@ -1,0 +1,231 @@
+//! User settings shared by both renderers, the embedding API and the command line: the method, its
+//! parameters and their limits. The defaults live in one place, [`RenderSettings::DEFAULT`]. The GPU
+//! uniform is built from these settings by one function, [`crate::gpu::uniforms::FrameUniforms::build`].
+
+use anyhow::{bail, Result};
+use serde::Serialize;
+
+/// A setting chosen by name (command line, viewer, bench tables): its names and a line of help each.
+pub trait Choice: Sized + Copy + PartialEq + 'static {
+    /// Every value, in the order a user should see them.
+    const ALL: &'static [Self];
+    /// The name used on the command line and in reports.
+    fn name(self) -> &'static str;
+    /// One line of help.
+    fn help(self) -> &'static str;
+    /// The value of `name`, if there is one.
+    fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|v| v.name() == name)
+    }
+}
+
+/// Implements [`Choice`] from a table of `Variant => ("name", "help")`.
+macro_rules! choice {
+    ($ty:ty { $($variant:ident => ($name:literal, $help:literal)),+ $(,)? }) => {
+        impl Choice for $ty {
+            const ALL: &'static [Self] = &[$(<$ty>::$variant),+];
+            fn name(self) -> &'static str {
+                match self { $(<$ty>::$variant => $name),+ }
+            }
+            fn help(self) -> &'static str {
+                match self { $(<$ty>::$variant => $help),+ }
+            }
+        }
+    };
+}
+pub(crate) use choice;
+
+/// How the in-scattered light is computed. All methods compute the same physical quantity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The paper's method: radial shadow map and shadow segments.
+    #[default]
+    Radial,
+    /// Frustum-clipped ray march against the shadow map.
+    Traditional,
+    /// Ground truth: exact visibility and exact lit intervals (CPU renderer only).
+    Reference,
+}
+
+choice!(Method {
+    Radial => ("radial", "the paper's method: radial shadow map and shadow segments"),
+    Traditional => ("traditional", "frustum-clipped ray march against the shadow map"),
+    Reference => ("reference", "ground truth: exact visibility and exact lit intervals (CPU only)"),
+});
+
+impl Method {
+    /// Fails for a method the GPU renderer does not have (the one place this refusal is worded).
+    pub fn check_gpu(self) -> Result<()> {
+        if self == Method::Reference {
+            bail!("the reference method runs on the CPU renderer only (use --renderer cpu or auto)");
+        }
+        Ok(())
+    }
+}
+
+/// Which image a render writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Aov {
+    /// `T(t_hit) L_surf + L_in`.
+    #[default]
+    Combined,
+    /// The in-scatter integral alone.
+    Inscatter,
+    /// The attenuated surface term `T(t_hit) L_surf`.
+    Surface,
+}
+
+choice!(Aov {
+    Combined => ("combined", "T(t_hit) L_surf + L_in"),
+    Inscatter => ("inscatter", "the in-scattered light L_in alone"),
+    Surface => ("surface", "the attenuated surface light T(t_hit) L_surf alone"),
+});
+
+/// How the radial method turns lit ranges into radiance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// The physical model, integrated exactly over each lit interval (default).
+    #[default]
+    Exact,
+    /// The paper's Algorithm 1 weighting: `σ_s · l · r_diff · 2` per lit segment (`l` its length in texture
+    /// space, `r_diff = r_max - r_min`), for reproducing the paper's images; not physically comparable.
+    Paper,
+}
+
+choice!(Integrator {
+    Exact => ("exact", "the physical model, integrated exactly over each lit interval"),
+    Paper => ("paper", "Algorithm 1's weighting sigma_s * l * r_diff * 2 (not physically comparable)"),
+});
+
+/// What happens to the rays of a spoke that needs more than `max_segments` segments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Overflow {
+    /// March those rays against the shadow map instead (correct; reported in the statistics).
+    #[default]
+    March,
+    /// Keep the first `max_segments` and leave the rest of the spoke dark, as the paper does (its
+    /// Figures 10–11).
+    Drop,
+}
+
+choice!(Overflow {
+    March => ("march", "march the rays of an overflowing spoke against the shadow map (correct)"),
+    Drop => ("drop", "leave an overflowing spoke dark past its last segment, as in the paper"),
+});
+
+/// Render settings (the image size comes from the scene's camera).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub method: Method,
+    /// Traditional: samples per ray. Radial: texels per spoke of the radial shadow map.
+    pub steps: u32,
+    /// Shadow-map resolution (square).
+    pub shadow_map: u32,
+    /// Radial: spokes (rows of the radial shadow map).
+    pub spokes: u32,
+    /// Radial: segment capacity per spoke.
+    pub max_segments: u32,
+    pub integrator: Integrator,
+    /// Radial: treatment of spokes that need more than `max_segments`.
+    pub overflow: Overflow,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+pub const MAX_STEPS: u32 = 65536;
+pub const MAX_SHADOW_MAP: u32 = 16384;
+pub const MAX_SPOKES: u32 = 65536;
+pub const MAX_SEGMENTS: u32 = 4096;
+/// Largest radial shadow map (texels) and segment buffer (segments) accepted.
+pub const MAX_RADIAL_TEXELS: u64 = 1 << 27;
+pub const MAX_SEGMENT_SLOTS: u64 = 1 << 26;
+
+impl RenderSettings {
+    /// The defaults, here and nowhere else (the command line and the viewer read them from here).
+    pub const DEFAULT: RenderSettings = RenderSettings {
+        method: Method::Radial,
+        steps: 256,
+        shadow_map: 1024,
+        spokes: 1024,
+        max_segments: 32,
+        integrator: Integrator::Exact,
+        overflow: Overflow::March,
+    };
+
+    /// Texels of the radial shadow map (`spokes × steps`).
+    pub fn radial_texels(&self) -> u64 {
+        self.spokes as u64 * self.steps as u64
+    }
+
+    /// Slots of the fixed-capacity segment buffer (`spokes × max_segments`).
+    pub fn segment_slots(&self) -> u64 {
+        self.spokes as u64 * self.max_segments as u64
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let check = |name: &str, v: u32, max: u32| {
+            if v == 0 || v > max {
+                bail!("--{name} {v}: must be between 1 and {max}");
+            }
+            Ok(())
+        };
+        check("steps", self.steps, MAX_STEPS)?;
+        check("shadow-map", self.shadow_map, MAX_SHADOW_MAP)?;
+        check("spokes", self.spokes, MAX_SPOKES)?;
+        check("max-segments", self.max_segments, MAX_SEGMENTS)?;
+        if self.method == Method::Radial {
+            let texels = self.radial_texels();
+            if texels > MAX_RADIAL_TEXELS {
+                bail!(
+                    "--spokes {} × --steps {} = {texels} radial texels exceeds the limit of {MAX_RADIAL_TEXELS}",
+                    self.spokes,
+                    self.steps
+                );
+            }
+            let slots = self.segment_slots();
+            if slots > MAX_SEGMENT_SLOTS {
+                bail!(
+                    "--spokes {} × --max-segments {} = {slots} segments exceeds the limit of {MAX_SEGMENT_SLOTS}",
+                    self.spokes,
+                    self.max_segments
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn choices_round_trip_through_their_names() {
+        fn check<T: Choice + std::fmt::Debug>() {
+            for &v in T::ALL {
+                assert_eq!(T::from_name(v.name()), Some(v));
+                assert!(!v.help().is_empty());
+            }
+            assert_eq!(T::from_name("no such name"), None);
+        }
+        check::<Method>();
+        check::<Aov>();
+        check::<Integrator>();
+        check::<Overflow>();
+    }
+
+    #[test]
+    fn limits_are_enforced() {
+        assert!(RenderSettings::DEFAULT.validate().is_ok());
+        let bad = RenderSettings { steps: 0, ..RenderSettings::DEFAULT };
+        assert!(bad.validate().unwrap_err().to_string().contains("--steps 0"));
+        let huge = RenderSettings { spokes: 65536, steps: 65536, ..RenderSettings::DEFAULT };
+        assert!(huge.validate().unwrap_err().to_string().contains("radial texels"));
+        assert!(Method::Reference.check_gpu().is_err() && Method::Radial.check_gpu().is_ok());
+    }
+}

@@ -1,0 +1,169 @@
+//! The light depth pass (paper Section 3.3): front- and back-face shadow maps storing the distance from the
+//! light, rendered on the CPU by casting each texel's centre ray against the triangles that cover it.
+//!
+//! Front faces face the light. The back map holds the nearest back face; open meshes (no inside) are
+//! written to both maps, so the radial method gets no slack across them. Geometry in front of the light's
+//! near plane is ignored, as a rasteriser would clip it. Empty texels hold `+∞`.
+
+use glam::{Vec2, Vec3, Vec4Swizzles};
+use rayon::prelude::*;
+
+use crate::bvh::{ray_triangle, Triangle};
+use crate::geometry::{clip_inside_frustum, LightFrame, TexelGrid};
+use crate::scene::Scene;
+
+pub struct ShadowMaps {
+    pub grid: TexelGrid,
+    /// Distance from the light to the nearest front face, row-major, `+∞` where empty.
+    pub front: Vec<f32>,
+    /// Distance from the light to the nearest back face (or open-mesh face), `+∞` where empty.
+    pub back: Vec<f32>,
+}
+
+/// Rows per rasterisation band (one rayon task each).
+const BAND_ROWS: u32 = 16;
+
+impl ShadowMaps {
+    pub fn render(scene: &Scene, light: &LightFrame, resolution: u32) -> Self {
+        let grid = TexelGrid { resolution };
+        let triangles = scene.triangles();
+        // Screen-space texel bounds of every triangle (clipped to the near plane) and its facing.
+        let binned: Vec<(Triangle, [u32; 4], bool, bool)> = triangles
+            .par_iter()
+            .filter_map(|tri| {
+                let bounds = texel_bounds(light, &grid, tri)?;
+                let to_tri = tri.v[0] - light.position;
+                let front = tri.normal().dot(to_tri) < 0.0;
+                let open = !scene.meshes[tri.mesh as usize].closed;
+                Some((*tri, bounds, front, open))
+            })
+            .collect();
+        let n = (resolution as usize) * (resolution as usize);
+        let mut front = vec![f32::INFINITY; n];
+        let mut back = vec![f32::INFINITY; n];
+        let band_len = (BAND_ROWS * resolution) as usize;
+        front.par_chunks_mut(band_len).zip(back.par_chunks_mut(band_len)).enumerate().for_each(
+            |(band, (front, back))| {
+                let row0 = band as u32 * BAND_ROWS;
+                let row1 = (row0 + BAND_ROWS).min(resolution);
+                for (tri, b, is_front, open) in &binned {
+                    let (r0, r1) = (b[1].max(row0), b[3].min(row1 - 1));
+                    if r0 > r1 {
+                        continue;
+                    }
+                    for row in r0..=r1 {
+                        for column in b[0]..=b[2] {
+                            let dir = light.direction_through_ndc(grid.ndc_of_texel(column, row));
+                            let Some(dist) = ray_triangle(light.position, dir, tri) else { continue };
+                            if dist * dir.dot(light.forward) < light.near {
+                                continue;
+                            }
+                            let i = ((row - row0) * resolution + column) as usize;
+                            if *is_front || *open {
+                                front[i] = front[i].min(dist);
+                            }
+                            if !*is_front || *open {
+                                back[i] = back[i].min(dist);
+                            }
+                        }
+                    }
+                }
+            },
+        );
+        Self { grid, front, back }
+    }
+
+    /// Front and back distances at the texel containing NDC point `ndc` (nearest texel), or `None` outside
+    /// the map.
+    pub fn sample(&self, ndc: Vec2) -> Option<(f32, f32)> {
+        let (column, row) = self.grid.texel_of_ndc(ndc)?;
+        let i = (row * self.grid.resolution + column) as usize;
+        Some((self.front[i], self.back[i]))
+    }
+
+    /// Shadow test for a surface point with cosine `n_dot_l` between its normal and the light direction: a
+    /// slope-scaled bias of about 1.5 texels hides self-shadowing of the lit surface.
+    pub fn lit_surface(&self, light: &LightFrame, point: Vec3, n_dot_l: f32, tan_half_fov: f32) -> bool {
+        let c = light.clip_of_point(point);
+        if !clip_inside_frustum(c) {
+            return false;
+        }
+        let dist = (point - light.position).length();
+        let texel = dist * 2.0 * tan_half_fov / self.grid.resolution as f32;
+        let bias = 1.5 * texel / n_dot_l.max(0.1);
+        match self.sample(c.xy() / c.w) {
+            Some((front, _)) => dist <= front + bias,
+            None => false,
+        }
+    }
+}
+
+/// Inclusive texel rectangle `[col0, row0, col1, row1]` covered by a triangle, after clipping it to the
+/// near plane (z ≥ 0 in clip space); `None` if it is entirely outside the frustum.
+fn texel_bounds(light: &LightFrame, grid: &TexelGrid, tri: &Triangle) -> Option<[u32; 4]> {
+    let clip = tri.v.map(|v| light.clip_of_point(v));
+    // Sutherland–Hodgman against z >= 0 (which also keeps w > 0 for a perspective projection).
+    let mut poly: Vec<glam::Vec4> = Vec::with_capacity(4);
+    for i in 0..3 {
+        let (a, b) = (clip[i], clip[(i + 1) % 3]);
+        if a.z >= 0.0 {
+            poly.push(a);
+        }
+        if (a.z >= 0.0) != (b.z >= 0.0) {
+            let s = a.z / (a.z - b.z);
+            poly.push(a + (b - a) * s);
+        }
+    }
+    let mut lo = Vec2::splat(f32::INFINITY);
+    let mut hi = Vec2::splat(f32::NEG_INFINITY);
+    for p in &poly {
+        if p.w <= 0.0 {
+            // On the near plane at the light itself: unbounded; cover everything.
+            lo = Vec2::splat(-1.0);
+            hi = Vec2::splat(1.0);
+            continue;
+        }
+        let ndc = p.xy() / p.w;
+        lo = lo.min(ndc);
+        hi = hi.max(ndc);
+    }
+    if poly.is_empty() || lo.x > 1.0 || lo.y > 1.0 || hi.x < -1.0 || hi.y < -1.0 {
+        return None;
+    }
+    let res = grid.resolution as f32;
+    let to_col = |x: f32| ((x * 0.5 + 0.5) * res).floor().clamp(0.0, res - 1.0) as u32;
+    let to_row = |y: f32| ((0.5 - y * 0.5) * res).floor().clamp(0.0, res - 1.0) as u32;
+    Some([to_col(lo.x), to_row(hi.y), to_col(hi.x), to_row(lo.y)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bvh::Bvh;
+    use crate::scene::builtin;
+
+    #[test]
+    fn front_map_matches_ray_casting() {
+        let scene = builtin::paper();
+        let light = LightFrame::new(&scene.light);
+        let maps = ShadowMaps::render(&scene, &light, 64);
+        let bvh = Bvh::new(scene.triangles());
+        let mut covered = 0;
+        for row in 0..64 {
+            for column in 0..64 {
+                let dir = light.direction_through_ndc(maps.grid.ndc_of_texel(column, row));
+                let hit = bvh.closest_hit(light.position, dir, 0.0, f32::INFINITY).map(|h| h.t);
+                let stored = maps.front[(row * 64 + column) as usize];
+                match hit {
+                    Some(t) => {
+                        covered += 1;
+                        assert!((stored - t).abs() < 1e-3 * t, "texel {column},{row}: {stored} vs {t}");
+                    }
+                    None => assert!(stored.is_infinite()),
+                }
+                assert!(maps.back[(row * 64 + column) as usize] >= stored - 1e-4);
+            }
+        }
+        assert!(covered > 1000);
+    }
+}

@@ -1,0 +1,171 @@
+//! What a render reports, defined once for both renderers: per-pixel work counts, segment statistics,
+//! pass times and the output images. The CPU renderer counts per pixel; the GPU passes count the same
+//! events with per-workgroup atomics, and a test checks that both report the same figures for one frame.
+
+use glam::Vec3;
+use serde::Serialize;
+
+use crate::image_io::Image;
+use crate::settings::{Aov, Choice, Method};
+
+/// The time one pass (or CPU stage) took.
+#[derive(Clone, Debug, Serialize)]
+pub struct PassTiming {
+    pub name: String,
+    pub ms: f64,
+}
+
+/// The per-pixel work of one frame, summed over its pixels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct PixelCounts {
+    /// Radial: segments visited by the walks.
+    pub segments_walked: u64,
+    /// Rays marched against the shadow map: every ray with a non-empty frustum interval before its hit
+    /// (traditional), or a ray that fell back (radial: no usable spoke, or a capped spoke).
+    pub rays_marched: u64,
+    /// Reference: lit intervals integrated.
+    pub lit_intervals: u64,
+}
+
+impl PixelCounts {
+    /// Shadow-information reads: segments walked, `steps` samples per marched ray, lit intervals.
+    pub fn reads(&self, steps: u32) -> u64 {
+        self.segments_walked + self.rays_marched * steps as u64 + self.lit_intervals
+    }
+
+    pub fn add(&mut self, other: &PixelCounts) {
+        self.segments_walked += other.segments_walked;
+        self.rays_marched += other.rays_marched;
+        self.lit_intervals += other.lit_intervals;
+    }
+}
+
+/// Statistics of the radial method's segment buffer.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct SegmentStats {
+    pub spokes: u32,
+    pub segments_mean: f64,
+    pub segments_max: u32,
+    pub capped_spokes: u32,
+    /// Pixels whose ray was marched instead: no usable spoke, or (with `--overflow march`) a capped one.
+    pub fallback_pixels: u64,
+}
+
+impl SegmentStats {
+    /// Statistics from the `(stored, needed)` segment counts of each spoke; spokes that need none (outside
+    /// the map) are left out of the mean.
+    pub fn from_counts(counts: impl IntoIterator<Item = (u32, u32)>, fallback_pixels: u64) -> Self {
+        let (mut spokes, mut active, mut sum, mut max, mut capped) = (0u32, 0u32, 0u64, 0u32, 0u32);
+        for (stored, needed) in counts {
+            spokes += 1;
+            capped += (needed > stored) as u32;
+            if needed > 0 {
+                active += 1;
+                sum += needed as u64;
+                max = max.max(needed);
+            }
+        }
+        Self {
+            spokes,
+            segments_mean: if active == 0 { 0.0 } else { sum as f64 / active as f64 },
+            segments_max: max,
+            capped_spokes: capped,
+            fallback_pixels,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RenderStats {
+    pub method: Method,
+    /// "cpu, N threads" or "gpu: adapter (backend, type)".
+    pub renderer: String,
+    pub width: u32,
+    pub height: u32,
+    pub seconds: f64,
+    /// Shadow-information reads per pixel ([`PixelCounts::reads`]).
+    pub reads_per_pixel: f64,
+    pub counts: PixelCounts,
+    pub segments: Option<SegmentStats>,
+    /// Set when the whole frame used another method than requested, with the reason.
+    pub fallback: Option<String>,
+    /// Set-ups outside the methods' premises (see [`crate::scene::Scene::warnings`]).
+    pub warnings: Vec<String>,
+    /// Wall-clock time of the CPU renderer's stages (empty for the GPU renderer, which reports its pass
+    /// times separately).
+    pub passes: Vec<PassTiming>,
+}
+
+impl RenderStats {
+    /// Per-pixel reads from `counts` over a `width × height` frame with `steps` march samples.
+    pub fn reads_per_pixel(counts: &PixelCounts, steps: u32, width: u32, height: u32) -> f64 {
+        counts.reads(steps) as f64 / (width as f64 * height as f64)
+    }
+
+    pub fn summary(&self) -> String {
+        let mut s = format!(
+            "{} {}x{} in {:.3} s ({}), {:.1} reads/pixel",
+            self.method.name(),
+            self.width,
+            self.height,
+            self.seconds,
+            self.renderer,
+            self.reads_per_pixel
+        );
+        if let Some(seg) = &self.segments {
+            s += &format!(
+                "; segments per spoke mean {:.2} max {} over {} spokes, {} capped",
+                seg.segments_mean, seg.segments_max, seg.spokes, seg.capped_spokes
+            );
+            if seg.fallback_pixels > 0 {
+                s += &format!(", {} pixels marched instead", seg.fallback_pixels);
+            }
+        }
+        if let Some(f) = &self.fallback {
+            s += &format!("; FALLBACK: {f}");
+        }
+        for w in &self.warnings {
+            s += &format!("; WARNING: {w}");
+        }
+        s
+    }
+}
+
+pub struct RenderOutput {
+    pub width: u32,
+    pub height: u32,
+    pub inscatter: Vec<Vec3>,
+    /// `T(t_hit) L_surf`.
+    pub surface: Vec<Vec3>,
+    /// The composite pass's sum, where a GPU produced it (else `surface + inscatter` is formed here).
+    pub combined: Option<Vec<Vec3>>,
+    pub stats: RenderStats,
+}
+
+impl RenderOutput {
+    pub fn image(&self, aov: Aov) -> Image {
+        let pixels = match aov {
+            Aov::Combined => match &self.combined {
+                Some(c) => c.clone(),
+                None => self.inscatter.iter().zip(&self.surface).map(|(a, b)| *a + *b).collect(),
+            },
+            Aov::Inscatter => self.inscatter.clone(),
+            Aov::Surface => self.surface.clone(),
+        };
+        Image::new(self.width, self.height, pixels)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segment_stats_leave_empty_spokes_out_of_the_mean() {
+        let s = SegmentStats::from_counts([(0, 0), (4, 4), (8, 12), (2, 2)], 7);
+        assert_eq!((s.spokes, s.segments_max, s.capped_spokes, s.fallback_pixels), (4, 12, 1, 7));
+        assert!((s.segments_mean - 6.0).abs() < 1e-12);
+        let c = PixelCounts { segments_walked: 10, rays_marched: 2, lit_intervals: 3 };
+        assert_eq!(c.reads(100), 213);
+    }
+}

@@ -1,0 +1,539 @@
+//! GPU renderer checks (lavapipe in CI): GPU and CPU agree per method (images and statistics), every WGSL
+//! math function matches its CPU twin of the same name, the segment walk matches its twin, the segments
+//! pass reproduces the CPU's segments exactly, and a pass whose shader disagrees with its declared
+//! bindings fails when it is created.
+//!
+//! Without an adapter these tests skip with a message, except when `CI` is set, where they fail.
+
+use glam::{Vec2, Vec3, Vec4};
+use vrsm::cpu::render;
+use vrsm::gpu::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use vrsm::gpu::{GpuContext, Timer};
+use vrsm::image_io::Image;
+use vrsm::metrics::psnr;
+use vrsm::radial::angular_range::AngularRange;
+use vrsm::rng::SplitMix64;
+use vrsm::{Aov, Method, RenderSettings};
+use wgpu::util::DeviceExt;
+
+/// Mean FLIP error of two images as vrsm's PNG output shows them (FLIP is a test-only dependency here).
+fn flip_mean(test: &Image, reference: &Image, exposure: f32) -> Result<f64, String> {
+    if (test.width, test.height) != (reference.width, reference.height) {
+        return Err("size".into());
+    }
+    let to_flip = |img: &Image| nv_flip::FlipImageRgb8::with_data(img.width, img.height, &img.to_srgb8(exposure));
+    let map = nv_flip::flip(to_flip(reference), to_flip(test), nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    Ok(nv_flip::FlipPool::from_image(&map).mean() as f64)
+}
+
+fn gpu() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var_os("CI").is_some() => panic!("CI must provide a GPU adapter (lavapipe): {e:#}"),
+        Err(e) => {
+            eprintln!("skipping GPU test: {e:#}");
+            None
+        }
+    }
+}
+
+#[test]
+fn gpu_and_cpu_agree_for_each_method() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    for method in [Method::Radial, Method::Traditional] {
+        let settings = RenderSettings { method, ..RenderSettings::default() };
+        let cpu = render(&scene, &settings).unwrap();
+        let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+        let (a, b) = (gpu.image(Aov::Inscatter), cpu.image(Aov::Inscatter));
+        let p = psnr(&a, &b).unwrap();
+        let f = flip_mean(&a, &b, 0.0).unwrap();
+        assert!(p >= 40.0 && f <= 0.01, "{method:?}: in-scatter PSNR {p:.1} dB, FLIP {f:.4}");
+        let fc = flip_mean(&gpu.image(Aov::Combined), &cpu.image(Aov::Combined), 0.0).unwrap();
+        assert!(fc <= 0.01, "{method:?}: combined FLIP {fc:.4}");
+        // The composite pass forms surface + in-scatter.
+        let sum: Vec<Vec3> = gpu.surface.iter().zip(&gpu.inscatter).map(|(s, i)| *s + *i).collect();
+        let combined = gpu.combined.as_ref().unwrap();
+        assert!(sum.iter().zip(combined).all(|(x, y)| (*x - *y).abs().max_element() <= 1e-5 * (1.0 + y.max_element())));
+        assert_eq!(gpu.stats.method, cpu.stats.method);
+        if let (Some(g), Some(c)) = (&gpu.stats.segments, &cpu.stats.segments) {
+            // Max and capped counts agree exactly; the mean may differ where ulp-level differences between the
+            // GPU's and CPU's versines flip a near-tie (the segments pass itself is exact, see below).
+            assert_eq!(g.segments_max, c.segments_max);
+            assert_eq!(g.capped_spokes, c.capped_spokes);
+            assert_eq!(g.spokes, c.spokes);
+            assert!((g.segments_mean - c.segments_mean).abs() <= 0.02 * c.segments_mean, "{g:?} vs {c:?}");
+        }
+    }
+}
+
+const TWIN_BINDINGS: &[BindingDecl] = &[
+    decl("inputs", Binding::Storage),
+    decl("outputs", Binding::StorageReadWrite),
+    decl("which", Binding::Uniform),
+    decl("segments", Binding::Storage),
+];
+
+/// Runs the twin harness for function `which` on `cases` (four vec4 each); `segments` feeds the walk.
+fn run_twins_with(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]], segments: &[[f32; 2]]) -> Vec<Vec4> {
+    let device = &ctx.device;
+    let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
+    let parts = [vrsm::gpu::radial_inscatter::WALK_WGSL, include_str!("gpu_twins.wgsl")];
+    let pipeline = compute_pipeline(device, "twins", &[&layout], &parts, &[]).unwrap();
+    let mut segments = segments.to_vec();
+    segments.push([0.0; 2]); // never empty
+    let segment_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("twins::segments"),
+        contents: bytemuck::cast_slice(&segments),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let flat: Vec<[f32; 4]> = cases.iter().flat_map(|c| c.map(|v| v.to_array())).collect();
+    let inputs = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("twins::inputs"),
+        contents: bytemuck::cast_slice(&flat),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let size = (cases.len() * 16) as u64;
+    let outputs = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("twins::outputs"),
+        size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let which_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("twins::which"),
+        contents: bytemuck::cast_slice(&[which, cases.len() as u32, 0, 0]),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let bind = layout.bind(
+        device,
+        &[
+            inputs.as_entire_binding(),
+            outputs.as_entire_binding(),
+            which_buf.as_entire_binding(),
+            segment_buf.as_entire_binding(),
+        ],
+    );
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let groups = Workgroups::Direct([(cases.len() as u32).div_ceil(64), 1, 1]);
+    dispatch(&mut encoder, Timer::NONE, "twins", &pipeline, &[&bind], groups);
+    ctx.queue.submit([encoder.finish()]);
+    let bytes = vrsm::gpu::read_buffer(device, &ctx.queue, &outputs, size).unwrap();
+    bytemuck::cast_slice::<u8, [f32; 4]>(&bytes).iter().map(|v| Vec4::from_array(*v)).collect()
+}
+
+fn run_twins(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]]) -> Vec<Vec4> {
+    run_twins_with(ctx, which, cases, &[])
+}
+
+fn close(a: f32, b: f32, rel: f32) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-30) || (a - b).abs() <= 1e-7
+}
+
+#[test]
+fn wgsl_math_matches_cpu_twins() {
+    let Some(ctx) = gpu() else { return };
+    use vrsm::image_io::{aces_filmic, encode_srgb};
+    use vrsm::medium::{inscatter_density, inscatter_interval, phase_hg, transmittance, Medium, RayLight};
+    let mut rng = SplitMix64::new(2024);
+    let n = 256;
+    let z = Vec4::ZERO;
+    let r4 = |rng: &mut SplitMix64, lo: f32, hi: f32| {
+        Vec4::new(rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi), rng.range(lo, hi))
+    };
+
+    // phase_hg, transmittance
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(-1.0, 1.0), rng.range(-0.95, 0.95), 0.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 0, &cases)) {
+        assert!(
+            close(g.x, phase_hg(c[0].x, c[0].y), 1e-4),
+            "phase_hg{:?}: {} vs {}",
+            c[0],
+            g.x,
+            phase_hg(c[0].x, c[0].y)
+        );
+    }
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(0.0, 1.0), rng.range(0.0, 20.0), 0.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 1, &cases)) {
+        assert!(close(g.x, transmittance(c[0].x, c[0].y), 1e-5));
+    }
+    // inscatter_interval, inscatter_density
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let m = Vec4::new(rng.range(0.0, 0.2), rng.range(0.0, 0.1), rng.range(-0.9, 0.9), 0.0);
+            let t0 = rng.range(0.0, 10.0);
+            [m, Vec4::new(rng.range(-5.0, 15.0), rng.range(0.05, 5.0), t0, t0 + rng.range(0.0, 20.0)), z, z]
+        })
+        .collect();
+    let gpu_int = run_twins(&ctx, 2, &cases);
+    let gpu_den = run_twins(&ctx, 3, &cases);
+    for ((c, gi), gd) in cases.iter().zip(gpu_int).zip(gpu_den) {
+        let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
+        let ray = RayLight { t_c: c[1].x, h: c[1].y };
+        let ci = inscatter_interval(&m, &ray, c[1].z, c[1].w);
+        let cd = inscatter_density(&m, &ray, c[1].z);
+        assert!(close(gi.x, ci, 1e-3), "inscatter_interval {c:?}: {} vs {ci}", gi.x);
+        assert!(close(gd.x, cd, 1e-4), "inscatter_density {c:?}: {} vs {cd}", gd.x);
+    }
+    // clip_ray_to_light_frustum
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| [r4(&mut rng, -2.0, 2.0), r4(&mut rng, -1.0, 1.0), Vec4::new(0.0, rng.range(0.0, 50.0), 0.0, 0.0), z])
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 4, &cases)) {
+        let cpu = vrsm::geometry::clip::clip_ray_to_light_frustum(c[0], c[1], c[2].x, c[2].y);
+        match cpu {
+            None => assert_eq!(g.z, 0.0, "clip {c:?}: gpu {g}"),
+            Some((a, b)) => {
+                assert_eq!(g.z, 1.0, "clip {c:?}: cpu {a},{b}");
+                assert!(close(g.x, a, 1e-5) && close(g.y, b, 1e-5), "clip {c:?}: {g} vs {a},{b}");
+            }
+        }
+    }
+    // versine
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [rng.unit_vector().extend(0.0), rng.unit_vector().extend(0.0), z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 5, &cases)) {
+        let cpu = vrsm::geometry::epipolar::versine(c[0].truncate(), c[1].truncate());
+        assert!(close(g.x, cpu, 1e-5), "versine: {} vs {cpu}", g.x);
+    }
+    // ray_spoke, radial_from_t, t_from_radial
+    let light = vrsm::geometry::LightFrame::new(&vrsm::scene::builtin::paper().light);
+    let eye = Vec3::new(6.0, 2.2, 7.5);
+    let epi = vrsm::geometry::epipolar::EpipolarFrame::new(eye, &light);
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let dc = light.clip_of_direction(rng.unit_vector());
+            [
+                epi.eye_clip,
+                epi.epipole.extend(0.0).extend(0.0),
+                dc,
+                Vec4::new(rng.range(0.0, 5.0), rng.range(0.0, 1.0), 0.0, 0.0),
+            ]
+        })
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 6, &cases)) {
+        let s = epi.ray_spoke(c[2]).unwrap();
+        let (r, t) = (s.radial_from_t(c[3].x), s.t_from_radial(c[3].y));
+        assert!((g.x - s.angle).abs() <= 2e-5 && close(g.y, s.k, 1e-5), "ray_spoke: {g} vs {} {}", s.angle, s.k);
+        assert!(close(g.z, r, 1e-4) && close(g.w, t, 1e-3), "radial mapping: {g} vs {r} {t}");
+    }
+    // angular_fraction and spoke_index
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| [Vec4::new(rng.range(-3.1, 3.1), rng.range(0.1, 6.28), rng.range(-3.14, 3.14), 1024.0), z, z, z])
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 7, &cases)) {
+        let range = AngularRange { start: c[0].x, width: c[0].y };
+        assert!(
+            close(g.x, range.angular_fraction(c[0].z), 1e-4),
+            "fraction {c:?}: {} vs {}",
+            g.x,
+            range.angular_fraction(c[0].z)
+        );
+        let cpu_index = range.spoke_index(c[0].z, 1024) as f32;
+        assert!((g.y - cpu_index).abs() <= 1.0, "spoke_index {c:?}: {} vs {cpu_index}", g.y);
+    }
+    // aces_filmic, encode_srgb
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(0.0, 8.0), rng.range(0.0, 1.0), 0.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 8, &cases)) {
+        assert!(close(g.x, aces_filmic(c[0].x), 1e-5) && close(g.y, encode_srgb(c[0].y), 1e-4));
+    }
+    // texel_of_ndc
+    let grid = vrsm::geometry::TexelGrid { resolution: 512 };
+    let cases: Vec<[Vec4; 4]> =
+        (0..n).map(|_| [Vec4::new(rng.range(-1.1, 1.1), rng.range(-1.1, 1.1), 512.0, 0.0), z, z, z]).collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 9, &cases)) {
+        match grid.texel_of_ndc(Vec2::new(c[0].x, c[0].y)) {
+            None => assert_eq!(g.z, 0.0),
+            Some((col, row)) => assert_eq!((g.x, g.y, g.z), (col as f32, row as f32, 1.0), "{c:?}"),
+        }
+    }
+}
+
+/// The WGSL segment walk against its CPU twin on random spokes and ray ranges: the same lit ranges (their
+/// number and a value that changes when they are split or merged differently) and the same visits.
+#[test]
+fn segment_walk_matches_cpu_twin() {
+    use vrsm::radial::segments::Segment;
+    use vrsm::radial::walk::walk_segments;
+    let Some(ctx) = gpu() else { return };
+    let mut rng = SplitMix64::new(4242);
+    let mut spokes: Vec<(u32, Vec<Segment>)> = Vec::new();
+    let mut flat: Vec<[f32; 2]> = Vec::new();
+    for _ in 0..64 {
+        let n = 1 + (rng.next_u64() % 12) as usize;
+        let mut ends: Vec<f32> = (0..n).map(|_| rng.range(0.0, 1.0)).collect();
+        ends.sort_by(f32::total_cmp);
+        *ends.last_mut().unwrap() = 1.0;
+        let segs: Vec<Segment> = ends
+            .iter()
+            .map(|&end| Segment {
+                end,
+                versine: if rng.next_f32() < 0.4 { f32::INFINITY } else { rng.range(0.0, 0.5) },
+            })
+            .collect();
+        spokes.push((flat.len() as u32, segs.clone()));
+        flat.extend(segs.iter().map(|s| [s.end, if s.versine.is_finite() { s.versine } else { 3.0e38 }]));
+    }
+    let cases: Vec<([Vec4; 4], usize)> = (0..512)
+        .map(|i| {
+            let k = i % spokes.len();
+            let (base, segs) = &spokes[k];
+            let capped = rng.next_f32() < 0.3;
+            let u0 = rng.range(-0.2, 1.1);
+            let u1 = u0 + rng.range(0.0, 0.8);
+            let q = rng.range(0.0, 0.5);
+            let a = Vec4::new(*base as f32, segs.len() as f32, capped as u32 as f32, q);
+            ([a, Vec4::new(u0, u1, 0.0, 0.0), Vec4::ZERO, Vec4::ZERO], k)
+        })
+        .collect();
+    let inputs: Vec<[Vec4; 4]> = cases.iter().map(|c| c.0).collect();
+    for ((c, k), g) in cases.iter().zip(run_twins_with(&ctx, 10, &inputs, &flat)) {
+        let (capped, q, u0, u1) = (c[0].z > 0.5, c[0].w, c[1].x, c[1].y);
+        let (mut value, mut calls) = (0.0f32, 0u32);
+        let visited = walk_segments(&spokes[*k].1, capped, u0, u1, q, |a, b| {
+            value += (b - a) * (b - a) + a;
+            calls += 1;
+        });
+        assert_eq!((g.y, g.z), (visited as f32, calls as f32), "walk {c:?}: visits and lit ranges");
+        assert!(close(g.x, value, 1e-5), "walk {c:?}: {} vs {value}", g.x);
+    }
+}
+
+/// Both renderers report the same statistics for one frame: per-pixel reads within 0.5 %, segment
+/// maxima and capped spokes exactly, the segment mean within 2 % (ulp-level versine differences flip
+/// near-ties, see below) and the marched pixels within 0.5 %.
+#[test]
+fn gpu_and_cpu_report_the_same_statistics() {
+    let Some(ctx) = gpu() else { return };
+    for (name, steps) in [("paper", 256), ("fence", 128)] {
+        let mut scene = vrsm::scene::builtin::desc(name).unwrap().build(std::path::Path::new(".")).unwrap();
+        scene.camera.width = 320;
+        scene.camera.height = 180;
+        for method in [Method::Radial, Method::Traditional] {
+            let settings = RenderSettings { method, steps, ..RenderSettings::default() };
+            let cpu = render(&scene, &settings).unwrap().stats;
+            let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.stats;
+            let near = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * a.abs().max(b.abs()).max(1.0);
+            assert!(
+                near(gpu.reads_per_pixel, cpu.reads_per_pixel, 5e-3),
+                "{name} {method:?}: reads/pixel GPU {} CPU {}",
+                gpu.reads_per_pixel,
+                cpu.reads_per_pixel
+            );
+            let (g, c) = (gpu.counts, cpu.counts);
+            assert!(near(g.rays_marched as f64, c.rays_marched as f64, 5e-3), "{name} {method:?}: {g:?} vs {c:?}");
+            assert!(
+                near(g.segments_walked as f64, c.segments_walked as f64, 5e-3),
+                "{name} {method:?}: {g:?} vs {c:?}"
+            );
+            assert_eq!(gpu.segments.is_some(), cpu.segments.is_some());
+            if let (Some(g), Some(c)) = (&gpu.segments, &cpu.segments) {
+                assert_eq!((g.spokes, g.segments_max, g.capped_spokes), (c.spokes, c.segments_max, c.capped_spokes));
+                assert!((g.segments_mean - c.segments_mean).abs() <= 0.02 * c.segments_mean, "{g:?} vs {c:?}");
+                assert!(near(g.fallback_pixels as f64, c.fallback_pixels as f64, 5e-3), "{g:?} vs {c:?}");
+            }
+        }
+    }
+}
+
+/// A pass whose shader disagrees with its declared bindings fails when it is created, and the error
+/// names the pass and its bindings.
+#[test]
+fn a_shader_that_disagrees_with_its_declared_bindings_fails_at_creation() {
+    let Some(ctx) = gpu() else { return };
+    const WRONG: &[BindingDecl] = &[decl("frame", Binding::Uniform), decl("output", Binding::Storage)];
+    let layout = DeclaredLayout::new(&ctx.device, "mismatch", wgpu::ShaderStages::COMPUTE, WRONG);
+    let shader = "@group(0) @binding(0) var<uniform> frame: FrameUniforms;\n\
+                  @group(0) @binding(1) var<storage, read_write> output: array<f32>;\n\
+                  @compute @workgroup_size(1) fn main() { output[0] = frame.camera_far; }";
+    let e = compute_pipeline(&ctx.device, "mismatch", &[&layout], &[shader], &[]).unwrap_err().to_string();
+    assert!(e.starts_with("mismatch:") && e.contains("1 output"), "{e}");
+    ctx.check_errors().unwrap();
+}
+
+#[test]
+fn segments_pass_matches_cpu_exactly() {
+    let Some(ctx) = gpu() else { return };
+    let device = &ctx.device;
+    let (spokes, steps, max_segments) = (96u32, 128u32, 16u32);
+    let mut rng = SplitMix64::new(77);
+    // Random rows of objects (with and without slack) and lit gaps.
+    let mut rows: Vec<[f32; 2]> = Vec::new();
+    for _ in 0..spokes {
+        let mut j = 0;
+        while j < steps {
+            let len = 1 + (rng.next_u64() % 24) as u32;
+            let object = rng.next_f32() < 0.6;
+            let base = rng.range(0.0, 1.5);
+            for _ in j..(j + len).min(steps) {
+                let f = base + rng.range(0.0, 0.03);
+                rows.push(if object { [f, f + rng.range(0.0, 0.2)] } else { [3.0e38, 3.0e38] });
+            }
+            j += len;
+        }
+    }
+    let table: Vec<[f32; 4]> = (0..spokes).map(|_| [0.0, 1.0, 1.0, 0.0]).collect();
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 8;
+    scene.camera.height = 8;
+    let settings = RenderSettings { steps, spokes, max_segments, ..RenderSettings::default() };
+    let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
+    let light = vrsm::geometry::LightFrame::new(&scene.light);
+    let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene.medium, &camera, &light, &settings, None);
+    let init = |label, contents: &[u8], usage| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+    };
+    let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
+    let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
+    let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
+    let config = vrsm::gpu::segments::SegmentsConfig { spokes, max_segments };
+    let pass = vrsm::gpu::segments::SegmentsPass::new(device, config).unwrap();
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let inputs = vrsm::gpu::segments::SegmentsInputs { frame: &frame, spokes: &table_buf, radial_map: &map_buf };
+    pass.encode(device, &mut encoder, Timer::NONE, &inputs);
+    ctx.queue.submit([encoder.finish()]);
+    let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
+    let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&read(&pass.counts, pass.config.count_bytes())).to_vec();
+    let segs: Vec<[f32; 2]> = bytemuck::cast_slice(&read(&pass.segments, pass.config.segment_bytes())).to_vec();
+    let mut capped = 0;
+    for i in 0..spokes as usize {
+        let row = &rows[i * steps as usize..(i + 1) * steps as usize];
+        let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
+        let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
+        let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
+        let mut cpu = vec![vrsm::radial::segments::Segment { end: 0.0, versine: 0.0 }; max_segments as usize];
+        let (stored, needed) = vrsm::radial::segments::build_spoke_segments(&front, &back, &mut cpu);
+        assert_eq!(counts[i], [stored, needed], "spoke {i}");
+        capped += (needed > stored) as u32;
+        for k in 0..stored as usize {
+            let g = segs[i * max_segments as usize + k];
+            assert_eq!(g[0], cpu[k].end, "spoke {i} segment {k} end");
+            assert_eq!(inf(g[1]), cpu[k].versine, "spoke {i} segment {k} value");
+        }
+    }
+    assert!(capped > 0 && capped < spokes, "the rows should exercise the cap ({capped} capped)");
+}
+
+#[test]
+fn embedding_api_reproduces_the_renderer() {
+    let Some(ctx) = gpu() else { return };
+    let device = &ctx.device;
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    let settings = RenderSettings::default();
+    let full = vrsm::gpu::render_gpu_with(&ctx, &scene, &settings, 0.0, true).unwrap();
+    let t_hit = full.intermediates.unwrap().t_hit;
+    let size = wgpu::Extent3d { width: 160, height: 90, depth_or_array_layers: 1 };
+    let texture = |label, format, usage| vrsm::gpu::texture_2d(device, label, 160, 90, format, usage);
+    let distance = device.create_texture_with_data(
+        &ctx.queue,
+        &wgpu::TextureDescriptor {
+            label: Some("test::distance"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        Default::default(),
+        bytemuck::cast_slice(&t_hit),
+    );
+    let output = texture(
+        "test::output",
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
+    );
+    let buffers = vrsm::gpu::scene_buffers::SceneBuffers::new(device, &scene);
+    let stride = std::mem::size_of::<vrsm::gpu::scene_buffers::SceneVertex>() as u64;
+    let shafts = vrsm::gpu::LightShafts::new(device, &settings, 160, 90, stride).unwrap();
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let distance_view = distance.create_view(&Default::default());
+    let output_view = output.create_view(&Default::default());
+    let frame = vrsm::gpu::ShaftFrame {
+        camera: &scene.camera,
+        light: &scene.light,
+        medium: &scene.medium,
+        casters: buffers.casters(),
+        depth: vrsm::gpu::SceneDepth::Distance(&distance_view),
+        output: &output_view,
+    };
+    let plan = shafts.encode(device, &ctx.queue, &mut encoder, &frame, Timer::NONE).unwrap();
+    assert_eq!(plan.method, Method::Radial);
+    ctx.queue.submit([encoder.finish()]);
+    let got = vrsm::gpu::read_rgba32f(device, &ctx.queue, &output).unwrap();
+    for (g, e) in got.iter().zip(&full.output.inscatter) {
+        assert!(
+            (Vec3::new(g[0], g[1], g[2]) - *e).abs().max_element() <= 1e-6 * (1.0 + e.max_element()),
+            "{g:?} vs {e}"
+        );
+    }
+    // A caller's mismatched size is an error, not a validation panic.
+    let mut wrong = scene.camera.clone();
+    wrong.width = 10;
+    let frame = vrsm::gpu::ShaftFrame { camera: &wrong, ..frame };
+    let mut encoder = device.create_command_encoder(&Default::default());
+    assert!(shafts.encode(device, &ctx.queue, &mut encoder, &frame, Timer::NONE).is_err());
+}
+
+#[path = "common/placements.rs"]
+mod placements;
+
+/// A smaller sample of the placement property test on the GPU renderer: finite, and the GPU radial
+/// in-scatter close to the CPU reference (same relative measure and tolerance as tests/placements.rs).
+#[test]
+fn random_placements_on_the_gpu() {
+    let Some(ctx) = gpu() else { return };
+    let classes = placements::CLASSES;
+    let small = RenderSettings { shadow_map: 512, spokes: 256, steps: 256, ..RenderSettings::default() };
+    let mean = |a: &vrsm::image_io::Image| {
+        a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
+    };
+    let mut worst: f64 = 0.0;
+    for seed in 0..63u64 {
+        let class = classes[(seed % 9) as usize];
+        let scene = placements::placement(seed, class);
+        let out = vrsm::gpu::render_gpu(&ctx, &scene, &small, 0.0).unwrap().output;
+        for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
+            assert!(out.image(aov).pixels.iter().all(|p| p.is_finite()), "seed {seed} ({class:?}): non-finite {aov:?}");
+        }
+        let reference =
+            render(&scene, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter);
+        let mut open = scene.clone();
+        open.meshes.clear();
+        let scale =
+            mean(&render(&open, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter))
+                .max(1e-12);
+        let g = out.image(Aov::Inscatter);
+        let err = g
+            .pixels
+            .iter()
+            .zip(&reference.pixels)
+            .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+            .sum::<f64>()
+            / g.pixels.len() as f64
+            / scale;
+        assert!(err <= 0.03, "seed {seed} ({class:?}): GPU radial relative error {err:.4} ({})", out.stats.summary());
+        worst = worst.max(err);
+    }
+    eprintln!("GPU placements: worst relative error {worst:.4}");
+}
+
+#[test]
+fn sizes_past_the_device_limits_are_refused_before_gpu_work() {
+    let Some(ctx) = gpu() else { return };
+    let max = ctx.device.limits().max_texture_dimension_2d;
+    let e = vrsm::gpu::context::check_device_limits(&ctx.device, max + 1, 8, 64, &[]).unwrap_err();
+    assert!(format!("{e}").contains("largest texture"), "{e}");
+    let e = vrsm::gpu::context::check_device_limits(&ctx.device, 8, 8, 64, &[("the radial shadow map", 1 << 50)])
+        .unwrap_err();
+    assert!(format!("{e}").contains("the radial shadow map needs"), "{e}");
+    assert!(vrsm::gpu::context::check_device_limits(&ctx.device, 64, 64, 64, &[("x", 1024)]).is_ok());
+}

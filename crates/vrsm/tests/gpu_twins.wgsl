@@ -1,0 +1,51 @@
+// Test harness: evaluates one shared.wgsl (or walk.wgsl) function per invocation on four input vec4s.
+@group(0) @binding(0) var<storage, read> inputs: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read_write> outputs: array<vec4<f32>>;
+@group(0) @binding(2) var<uniform> which: vec4<u32>;
+@group(0) @binding(3) var<storage, read> segments: array<vec2<f32>>;
+
+// The walk's hook: a value that changes when lit ranges are split or merged differently, and a count.
+struct LitContext {
+    unused: f32,
+}
+var<private> lit_calls: u32;
+fn lit_range(ctx: LitContext, a: f32, b: f32) -> f32 {
+    lit_calls += 1u;
+    return (b - a) * (b - a) + a;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = which.y;
+    let i = gid.x;
+    if (i >= n) {
+        return;
+    }
+    let a = inputs[4u * i];
+    let b = inputs[4u * i + 1u];
+    let c = inputs[4u * i + 2u];
+    let d = inputs[4u * i + 3u];
+    var out = vec4<f32>(0.0);
+    switch which.x {
+        case 0u: { out.x = phase_hg(a.x, a.y); }
+        case 1u: { out.x = transmittance(a.x, a.y); }
+        case 2u: { out.x = inscatter_interval(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z, b.w); }
+        case 3u: { out.x = inscatter_density(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z); }
+        case 4u: { out = vec4<f32>(clip_ray_to_light_frustum(a, b, c.x, c.y), 0.0); }
+        case 5u: { out.x = versine(normalize(a.xyz), normalize(b.xyz)); }
+        case 6u: {
+            let s = ray_spoke(a, b.xy, c);
+            out = vec4<f32>(s.angle, s.k, radial_from_t(s, d.x), t_from_radial(s, d.y));
+        }
+        case 7u: { out = vec4<f32>(angular_fraction(a.x, a.y, a.z), f32(spoke_index(a.x, a.y, a.z, u32(a.w))), 0.0, 0.0); }
+        case 8u: { out = vec4<f32>(aces_filmic(a.x), encode_srgb(a.y), 0.0, 0.0); }
+        case 9u: { out = vec4<f32>(vec3<f32>(texel_of_ndc(a.xy, u32(a.z))), 0.0); }
+        case 10u: {
+            lit_calls = 0u;
+            let w = walk_segments(u32(a.x), u32(a.y), a.z > 0.5, b.x, b.y, a.w, LitContext(0.0));
+            out = vec4<f32>(w.value, f32(w.visited), f32(lit_calls), 0.0);
+        }
+        default: {}
+    }
+    outputs[i] = out;
+}

@@ -1,0 +1,238 @@
+//! End-to-end checks of the three methods on the CPU renderer.
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+use vrsm::cpu::render;
+use vrsm::geometry::{CameraFrame, LightFrame};
+use vrsm::image_io::Image;
+use vrsm::metrics::psnr;
+use vrsm::scene::{builtin, Scene};
+use vrsm::{Aov, Method, RenderSettings};
+
+fn paper_small() -> Scene {
+    let mut scene = builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    scene
+}
+
+fn inscatter(scene: &Scene, method: Method, steps: u32) -> Image {
+    let settings = RenderSettings { method, steps, ..RenderSettings::default() };
+    render(scene, &settings).expect("render").image(Aov::Inscatter)
+}
+
+fn mse(a: &Image, b: &Image) -> f64 {
+    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum::<f64>()
+        / a.pixels.len() as f64
+}
+
+fn mean(a: &Image) -> f64 {
+    a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
+}
+
+#[test]
+fn radial_matches_reference_and_traditional_converges() {
+    let scene = paper_small();
+    let reference = inscatter(&scene, Method::Reference, 256);
+    assert!(mean(&reference) > 0.0, "the paper scene must show in-scatter");
+    let radial = inscatter(&scene, Method::Radial, 256);
+    let p = psnr(&radial, &reference).unwrap();
+    assert!(p >= 35.0, "radial vs reference PSNR {p:.2} dB");
+    // PSNR against the peak is dominated by the glow near the light; also bound the mean error.
+    let mae = radial
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+        .sum::<f64>()
+        / radial.pixels.len() as f64;
+    assert!(mae <= 0.02 * mean(&reference), "radial MAE {mae} vs mean {}", mean(&reference));
+
+    let errors: Vec<f64> =
+        [64, 256, 1024].iter().map(|&s| mse(&inscatter(&scene, Method::Traditional, s), &reference)).collect();
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "traditional error must shrink with steps: {errors:?}");
+}
+
+/// No occluders, no absorption, isotropic phase, thin medium: the in-scatter of a ray is
+/// `σ_s I (φ1 - φ0) / (4π h)` over the part of the ray inside the light frustum.
+#[test]
+fn unoccluded_ray_matches_closed_form_in_every_method() {
+    let mut scene = paper_small();
+    scene.meshes.clear();
+    scene.medium = vrsm::medium::Medium { sigma_s: 1e-6, sigma_a: 0.0, g: 0.0 };
+    scene.camera.width = 64;
+    scene.camera.height = 36;
+    let camera = CameraFrame::new(&scene.camera);
+    let light = LightFrame::new(&scene.light);
+    let outputs: Vec<(Method, Image)> = [(Method::Reference, 256), (Method::Radial, 256), (Method::Traditional, 4096)]
+        .iter()
+        .map(|&(m, s)| (m, inscatter(&scene, m, s)))
+        .collect();
+    let mut checked = 0;
+    for py in (0..36).step_by(5) {
+        for px in (0..64).step_by(5) {
+            let d = camera.pixel_ray(px, py);
+            // The frustum interval by bisection on membership, independent of the clipping code.
+            let inside = |t: f32| light.contains(camera.position + t * d);
+            let samples: Vec<f32> = (0..20000).map(|i| i as f32 * scene.camera.far / 20000.0).collect();
+            let Some(first) = samples.iter().position(|&t| inside(t)) else { continue };
+            let last = samples.iter().rposition(|&t| inside(t)).unwrap();
+            let refine = |mut lo: f32, mut hi: f32, lo_inside: bool| {
+                for _ in 0..40 {
+                    let mid = 0.5 * (lo + hi);
+                    if inside(mid) == lo_inside {
+                        lo = mid
+                    } else {
+                        hi = mid
+                    }
+                }
+                0.5 * (lo + hi)
+            };
+            let t0 = if first == 0 { 0.0 } else { refine(samples[first - 1], samples[first], false) };
+            let t1 = if last + 1 == samples.len() {
+                scene.camera.far
+            } else {
+                refine(samples[last], samples[last + 1], true)
+            };
+            let to_light = light.position - camera.position;
+            let t_c = to_light.dot(d);
+            let h = (to_light - t_c * d).length();
+            let phi = |t: f32| ((t - t_c) / h).atan();
+            let closed = scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.light.intensity;
+            for (method, image) in &outputs {
+                let got = image.get(px, py);
+                let tol = if *method == Method::Traditional { 2e-2 } else { 1e-3 };
+                assert!(
+                    (got - closed).abs().max_element() <= tol * closed.max_element(),
+                    "{method:?} pixel {px},{py}: {got} vs closed form {closed}"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "the view must cross the light frustum ({checked} pixels checked)");
+}
+
+#[test]
+fn camera_in_the_light_plane_falls_back_and_says_so() {
+    let mut scene = paper_small();
+    let l = &scene.light;
+    let forward = (l.target - l.position).normalize();
+    let side = forward.cross(Vec3::Y).normalize();
+    scene.camera.position = l.position + side * 4.0;
+    scene.camera.target = l.target;
+    let out = render(&scene, &RenderSettings::default()).unwrap();
+    assert_eq!(out.stats.method, Method::Traditional);
+    assert!(out.stats.fallback.as_deref().unwrap_or_default().contains("light's plane"));
+    assert!(out.stats.summary().contains("FALLBACK"));
+    assert!(out.image(Aov::Combined).pixels.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn paper_integrator_and_drop_overflow_render_finite_images() {
+    let scene = paper_small();
+    let settings = RenderSettings {
+        integrator: vrsm::Integrator::Paper,
+        overflow: vrsm::Overflow::Drop,
+        max_segments: 4,
+        ..RenderSettings::default()
+    };
+    let out = render(&scene, &settings).unwrap();
+    let seg = out.stats.segments.clone().unwrap();
+    assert!(seg.capped_spokes > 0 && seg.fallback_pixels == 0, "{seg:?}");
+    let image = out.image(Aov::Inscatter);
+    assert!(image.pixels.iter().all(|p| p.is_finite()) && mean(&image) > 0.0);
+    // With marching on overflow the same cap gives the uncapped answer where the spoke overflowed.
+    let marched = render(&scene, &RenderSettings { max_segments: 4, ..RenderSettings::default() }).unwrap();
+    assert!(marched.stats.segments.unwrap().fallback_pixels > 0);
+}
+
+/// The picket fence needs far more than 32 segments on many spokes; with overflowing spokes marched the
+/// radial image still matches the reference (the paper's Figures 10-11 artifacts do not appear), while
+/// the paper's behaviour (`--overflow drop`) loses light.
+#[test]
+fn fence_overflows_without_artifacts() {
+    let mut scene = builtin::desc("fence").unwrap().build(std::path::Path::new(".")).unwrap();
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    let reference = inscatter(&scene, Method::Reference, 256);
+    let out = render(&scene, &RenderSettings::default()).unwrap();
+    let seg = out.stats.segments.clone().unwrap();
+    assert!(seg.segments_max > 32 && seg.capped_spokes > 0 && seg.fallback_pixels > 0, "{seg:?}");
+    let radial = out.image(Aov::Inscatter);
+    let err = |img: &Image| {
+        img.pixels
+            .iter()
+            .zip(&reference.pixels)
+            .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+            .sum::<f64>()
+            / img.pixels.len() as f64
+            / mean(&reference)
+    };
+    let marched = err(&radial);
+    assert!(marched <= 0.05, "radial with overflow marching: relative error {marched:.4}");
+    let dropped =
+        render(&scene, &RenderSettings { overflow: vrsm::Overflow::Drop, ..RenderSettings::default() }).unwrap();
+    let dropped_err = err(&dropped.image(Aov::Inscatter));
+    assert!(
+        dropped_err > 2.0 * marched,
+        "dropping overflowing segments should visibly lose light: {dropped_err:.4} vs {marched:.4}"
+    );
+}
+
+/// Open meshes have no inside: drawn into both shadow maps, they give no slack, and the radial method
+/// still matches the reference around a free-standing quad in the shaft.
+#[test]
+fn open_mesh_occluder_matches_reference() {
+    let mut desc = builtin::desc("paper").unwrap();
+    desc.meshes.truncate(1);
+    desc.meshes.push(vrsm::scene::MeshDesc {
+        name: Some("sheet".into()),
+        shape: vrsm::scene::Shape::Plane,
+        size: Some(vec![1.5, 1.5]),
+        hole: None,
+        path: None,
+        fit: None,
+        position: [-3.5, 2.8, 0.0],
+        rotation_deg: [0.0, 0.0, -60.0],
+        scale: [1.0, 1.0, 1.0],
+        albedo: [0.8, 0.8, 0.8],
+        closed: None,
+    });
+    let mut scene = desc.build(std::path::Path::new(".")).unwrap();
+    assert!(!scene.meshes[1].closed);
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    let reference = inscatter(&scene, Method::Reference, 256);
+    let radial = inscatter(&scene, Method::Radial, 256);
+    let err = radial
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+        .sum::<f64>()
+        / radial.pixels.len() as f64
+        / mean(&reference);
+    assert!(err <= 0.03, "open sheet: relative error {err:.4}");
+    // The sheet really casts a shadow (the test would be vacuous otherwise).
+    let mut no_sheet = scene.clone();
+    no_sheet.meshes.truncate(1);
+    assert!(mean(&inscatter(&no_sheet, Method::Reference, 256)) > 1.01 * mean(&reference));
+}
+
+#[test]
+fn camera_inside_a_solid_is_reported() {
+    let mut scene = paper_small();
+    let cube = scene.meshes.iter().find(|m| m.name == "cube").unwrap();
+    let centre = cube.triangles.iter().flatten().fold(Vec3::ZERO, |a, v| a + *v) / (cube.triangles.len() * 3) as f32;
+    scene.camera.position = centre;
+    scene.camera.target = centre + Vec3::X;
+    let out = render(&scene, &RenderSettings::default()).unwrap();
+    assert!(
+        out.stats.summary().contains("WARNING: the camera is inside the closed mesh 'cube'"),
+        "{}",
+        out.stats.summary()
+    );
+    assert!(paper_small().warnings().is_empty());
+}

@@ -1,0 +1,101 @@
+//! Property test over random camera placements of every class in the geometry notes: no NaN or Inf
+//! anywhere, and the radial in-scatter close to the traditional march at a high step count and to the
+//! reference. A failing case prints its seed; replay one with `VRSM_SEED=<seed> cargo test --release
+//! --test placements`.
+
+#[path = "common/placements.rs"]
+mod placements;
+
+use placements::{placement, Class, CLASSES};
+use vrsm::cpu::render;
+use vrsm::geometry::epipolar::EpipolarFrame;
+use vrsm::geometry::LightFrame;
+use vrsm::image_io::Image;
+use vrsm::{Aov, Method, RenderSettings};
+
+fn mean_abs(a: &Image, b: &Image) -> f64 {
+    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+        / a.pixels.len() as f64
+}
+
+fn mean(a: &Image) -> f64 {
+    a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
+}
+
+/// Mean absolute error allowed between radial and the others, relative to the mean in-scatter of the same
+/// view with no occluders (so that a view that is almost entirely in shadow is judged by how much light
+/// leaks, not divided by nearly zero). Shadow-map discretisation at 32×18 with small maps causes it.
+const TOLERANCE: f64 = 0.03;
+
+fn check(seed: u64, class: Class) -> Result<f64, String> {
+    let scene = placement(seed, class);
+    let small = RenderSettings { shadow_map: 512, spokes: 256, steps: 256, ..RenderSettings::default() };
+    let radial = render(&scene, &small).map_err(|e| format!("radial failed: {e:#}"))?;
+    let traditional = render(&scene, &RenderSettings { method: Method::Traditional, steps: 2048, ..small })
+        .map_err(|e| format!("traditional failed: {e:#}"))?;
+    let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small })
+        .map_err(|e| format!("reference failed: {e:#}"))?;
+    for (name, out) in [("radial", &radial), ("traditional", &traditional), ("reference", &reference)] {
+        for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
+            if out.image(aov).pixels.iter().any(|p| !p.is_finite()) {
+                return Err(format!("{name} {aov:?} has non-finite pixels"));
+            }
+        }
+    }
+    let (r, t, g) = (radial.image(Aov::Inscatter), traditional.image(Aov::Inscatter), reference.image(Aov::Inscatter));
+    let mut open = scene.clone();
+    open.meshes.clear();
+    let unoccluded =
+        render(&open, &RenderSettings { method: Method::Reference, ..small }).map_err(|e| format!("{e:#}"))?;
+    let scale = mean(&unoccluded.image(Aov::Inscatter)).max(1e-12);
+    let (vs_trad, vs_ref) = (mean_abs(&r, &t) / scale, mean_abs(&r, &g) / scale);
+    if vs_trad > TOLERANCE || vs_ref > TOLERANCE {
+        return Err(format!(
+            "radial error {vs_trad:.3} vs traditional, {vs_ref:.3} vs reference (mean in-scatter {scale:.3e}; {})",
+            radial.stats.summary()
+        ));
+    }
+    Ok(vs_trad.max(vs_ref))
+}
+
+#[test]
+fn random_placements_are_finite_and_agree() {
+    let cases: Vec<(u64, Class)> = match std::env::var("VRSM_SEED").ok().and_then(|s| s.parse::<u64>().ok()) {
+        Some(seed) => vec![(seed, CLASSES[(seed % CLASSES.len() as u64) as usize])],
+        None => (0..1008u64).map(|seed| (seed, CLASSES[(seed % CLASSES.len() as u64) as usize])).collect(),
+    };
+    let mut failures = Vec::new();
+    let mut errors = Vec::new();
+    let mut counts = [0usize; 9];
+    for &(seed, class) in &cases {
+        let scene = placement(seed, class);
+        // Confirm the class really is what it claims where that is checkable.
+        let light = LightFrame::new(&scene.light);
+        let epi = EpipolarFrame::new(scene.camera.position, &light);
+        if class == Class::BehindLightPlane {
+            assert!(epi.eye_clip.w < 0.0, "seed {seed}: not behind the light's plane");
+        }
+        counts[CLASSES.iter().position(|c| *c == class).unwrap()] += 1;
+        match check(seed, class) {
+            Ok(e) => errors.push(e),
+            Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    if let Some(worst) = errors.last() {
+        eprintln!(
+            "radial relative error over {} placements: median {:.4}, 99th percentile {:.4}, max {worst:.4} (tolerance {TOLERANCE})",
+            errors.len(),
+            errors[errors.len() / 2],
+            errors[errors.len() * 99 / 100]
+        );
+    }
+    assert!(counts.iter().all(|&c| c > 0 || cases.len() == 1));
+    assert!(
+        failures.is_empty(),
+        "{} of {} placements failed (replay with VRSM_SEED):\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
+}
