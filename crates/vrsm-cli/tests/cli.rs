@@ -71,9 +71,10 @@ fn compare_prints_json_metrics() {
     let out = vrsm(dir.path(), &["compare", "r.exr", "t.exr", "--json"]);
     assert!(out.status.success(), "{}", text(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
-    for key in ["psnr_db", "mae", "max_abs", "flip_mean"] {
+    for key in ["psnr_db", "mae", "max_abs", "flip_mean", "rel_mean", "rel_p99"] {
         assert!(v[key].is_number(), "{key} missing in {v}");
     }
+    assert!(v["rel_mean"].as_f64().unwrap() > 0.0 && v["rel_p99"].as_f64().unwrap() >= 0.0);
     assert!(v["psnr_db"].as_f64().unwrap() > 20.0);
     let out = vrsm(dir.path(), &["render", "--size", "32x18", "--out", "small.exr"]);
     assert!(out.status.success());
@@ -244,14 +245,26 @@ fn small_bench_writes_every_field() {
     let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 4);
     for row in rows {
-        for key in ["method", "steps", "ms", "ms_min", "ms_max", "passes", "psnr_db", "flip_mean", "reads_per_pixel"] {
+        for key in [
+            "method",
+            "steps",
+            "ms",
+            "ms_min",
+            "ms_max",
+            "passes",
+            "psnr_db",
+            "flip_mean",
+            "rel_mean",
+            "rel_p99",
+            "reads_per_pixel",
+        ] {
             assert!(!row[key].is_null(), "missing {key} in {row}");
         }
         assert!(row["ms_min"].as_f64().unwrap() <= row["ms"].as_f64().unwrap());
         assert!(row["ms"].as_f64().unwrap() <= row["ms_max"].as_f64().unwrap());
         assert!(row["passes"].as_object().is_some_and(|p| !p.is_empty()));
         if row["method"] == "radial" {
-            for key in ["segments_mean", "segments_max", "capped_spokes"] {
+            for key in ["segments_mean", "segments_max", "capped_spokes", "marched_pixels"] {
                 assert!(row[key].is_number(), "missing {key} in {row}");
             }
         }
