@@ -20,6 +20,7 @@
 //! The library has no windowing, UI, command-line or progress-bar dependency; the `vrsm` command is the
 //! separate `vrsm-cli` package.
 
+pub mod airlight;
 pub mod bvh;
 pub mod cpu;
 pub mod debug_views;
