@@ -176,9 +176,11 @@ impl AirlightTable {
             for c in (0..AIRLIGHT_HALF).rev() {
                 let (a, b) = (e0[c], e0[c + 1]);
                 let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-                let span: f64 =
-                    GL8.iter().map(|&(x, w)| w * laplace_f(mid + half * x, g64) * (-u * (half * (1.0 + x))).exp()).sum::<f64>()
-                        * half;
+                let span: f64 = GL8
+                    .iter()
+                    .map(|&(x, w)| w * laplace_f(mid + half * x, g64) * (-u * (half * (1.0 + x))).exp())
+                    .sum::<f64>()
+                    * half;
                 k = span + (-u * (b - a)).exp() * k;
                 row[c] = ((1.0 + u) * k) as f32;
             }
@@ -241,7 +243,7 @@ pub fn inscatter_tail(table: &[f32], medium: &Medium, ray: &RayLight, t: f32) ->
     let sigma_t = medium.sigma_t();
     let s = (t - ray.t_c) / ray.h;
     let root = (1.0 + s * s).sqrt(); // |x − L| / h
-    // s + √(1 + s²) loses precision for s ≪ 0; 1 / (√(1 + s²) − s) does not.
+                                     // s + √(1 + s²) loses precision for s ≪ 0; 1 / (√(1 + s²) − s) does not.
     let e0 = if s > 0.0 { s + root } else { 1.0 / (root - s) };
     let k = airlight_tail(table, sigma_t * ray.h, s, e0);
     medium.sigma_s / ray.h * k * (-sigma_t * (t + ray.h * root)).exp()

@@ -76,7 +76,7 @@ pub fn render_with_progress(
     let mut method = settings.method;
     let mut fallback = None;
     let radial = match (settings.method, &maps) {
-        (Method::Radial, Some(maps)) => match RadialFrame::prepare(&camera, &light, maps, settings) {
+        (Method::Radial, Some(maps)) => match RadialFrame::prepare(&camera, &light, maps, &scene.medium, settings) {
             Ok(frame) => Some(frame),
             Err(degeneracy) => {
                 fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));

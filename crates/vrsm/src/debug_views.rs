@@ -80,7 +80,7 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
         DebugView::BackShadowMap => Ok(grey(&maps.back, res, res)),
         DebugView::RadialMap | DebugView::Segments => {
             let camera = CameraFrame::new(&scene.camera);
-            let frame = RadialFrame::prepare(&camera, &light, &maps, settings)
+            let frame = RadialFrame::prepare(&camera, &light, &maps, &scene.medium, settings)
                 .map_err(|d| anyhow::anyhow!("--view {view:?}: no radial frame: {}", d.describe()))?;
             let (Some(map), Some(segments)) = (&frame.map, &frame.segments) else {
                 bail!("--view {view:?}: no camera ray meets the light frustum, so there are no spokes");

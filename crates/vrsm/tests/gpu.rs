@@ -74,19 +74,35 @@ const TWIN_BINDINGS: &[BindingDecl] = &[
     decl("outputs", Binding::StorageReadWrite),
     decl("which", Binding::Uniform),
     decl("segments", Binding::Storage),
+    decl("airlight", Binding::Storage),
 ];
 
-/// Runs the twin harness for function `which` on `cases` (four vec4 each); `segments` feeds the walk.
-fn run_twins_with(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]], segments: &[[f32; 2]]) -> Vec<Vec4> {
+/// Runs the twin harness for function `which` on `cases` (four vec4 each); `segments` feeds the walk,
+/// `airlight` the tabulated integral.
+fn run_twins_with(
+    ctx: &GpuContext,
+    which: u32,
+    cases: &[[Vec4; 4]],
+    segments: &[[f32; 2]],
+    airlight: &[f32],
+) -> Vec<Vec4> {
     let device = &ctx.device;
     let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
-    let parts = [vrsm::gpu::radial_inscatter::WALK_WGSL, include_str!("gpu_twins.wgsl")];
+    let airlight_wgsl = vrsm::gpu::radial_inscatter::airlight_wgsl();
+    let parts = [airlight_wgsl.as_str(), vrsm::gpu::radial_inscatter::WALK_WGSL, include_str!("gpu_twins.wgsl")];
     let pipeline = compute_pipeline(device, "twins", &[&layout], &parts, &[]).unwrap();
     let mut segments = segments.to_vec();
     segments.push([0.0; 2]); // never empty
     let segment_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("twins::segments"),
         contents: bytemuck::cast_slice(&segments),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let mut airlight = airlight.to_vec();
+    airlight.push(0.0); // never empty
+    let airlight_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("twins::airlight"),
+        contents: bytemuck::cast_slice(&airlight),
         usage: wgpu::BufferUsages::STORAGE,
     });
     let flat: Vec<[f32; 4]> = cases.iter().flat_map(|c| c.map(|v| v.to_array())).collect();
@@ -114,6 +130,7 @@ fn run_twins_with(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]], segments: &
             outputs.as_entire_binding(),
             which_buf.as_entire_binding(),
             segment_buf.as_entire_binding(),
+            airlight_buf.as_entire_binding(),
         ],
     );
     let mut encoder = device.create_command_encoder(&Default::default());
@@ -125,7 +142,7 @@ fn run_twins_with(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]], segments: &
 }
 
 fn run_twins(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]]) -> Vec<Vec4> {
-    run_twins_with(ctx, which, cases, &[])
+    run_twins_with(ctx, which, cases, &[], &[])
 }
 
 fn close(a: f32, b: f32, rel: f32) -> bool {
@@ -136,7 +153,7 @@ fn close(a: f32, b: f32, rel: f32) -> bool {
 fn wgsl_math_matches_cpu_twins() {
     let Some(ctx) = gpu() else { return };
     use vrsm::image_io::{aces_filmic, encode_srgb};
-    use vrsm::medium::{inscatter_density, inscatter_interval, phase_hg, transmittance, Medium, RayLight};
+    use vrsm::medium::{inscatter_density, phase_hg, transmittance, Medium, RayLight};
     let mut rng = SplitMix64::new(2024);
     let n = 256;
     let z = Vec4::ZERO;
@@ -161,7 +178,7 @@ fn wgsl_math_matches_cpu_twins() {
     for (c, g) in cases.iter().zip(run_twins(&ctx, 1, &cases)) {
         assert!(close(g.x, transmittance(c[0].x, c[0].y), 1e-5));
     }
-    // inscatter_interval, inscatter_density
+    // inscatter_density
     let cases: Vec<[Vec4; 4]> = (0..n)
         .map(|_| {
             let m = Vec4::new(rng.range(0.0, 0.2), rng.range(0.0, 0.1), rng.range(-0.9, 0.9), 0.0);
@@ -169,14 +186,10 @@ fn wgsl_math_matches_cpu_twins() {
             [m, Vec4::new(rng.range(-5.0, 15.0), rng.range(0.05, 5.0), t0, t0 + rng.range(0.0, 20.0)), z, z]
         })
         .collect();
-    let gpu_int = run_twins(&ctx, 2, &cases);
-    let gpu_den = run_twins(&ctx, 3, &cases);
-    for ((c, gi), gd) in cases.iter().zip(gpu_int).zip(gpu_den) {
+    for (c, gd) in cases.iter().zip(run_twins(&ctx, 3, &cases)) {
         let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
         let ray = RayLight { t_c: c[1].x, h: c[1].y };
-        let ci = inscatter_interval(&m, &ray, c[1].z, c[1].w);
         let cd = inscatter_density(&m, &ray, c[1].z);
-        assert!(close(gi.x, ci, 1e-3), "inscatter_interval {c:?}: {} vs {ci}", gi.x);
         assert!(close(gd.x, cd, 1e-4), "inscatter_density {c:?}: {} vs {cd}", gd.x);
     }
     // clip_ray_to_light_frustum
@@ -292,21 +305,44 @@ fn segment_walk_matches_cpu_twin() {
         })
         .collect();
     let inputs: Vec<[Vec4; 4]> = cases.iter().map(|c| c.0).collect();
-    for ((c, k), g) in cases.iter().zip(run_twins_with(&ctx, 10, &inputs, &flat)) {
+    for ((c, k), g) in cases.iter().zip(run_twins_with(&ctx, 10, &inputs, &flat, &[])) {
         let (capped, q, u0, u1) = (c[0].z > 0.5, c[0].w, c[1].x, c[1].y);
-        let (mut value, mut calls) = (0.0f32, 0u32);
-        let visited = walk_segments(&spokes[*k].1, capped, u0, u1, q, |a, b| {
-            value += (b - a) * (b - a) + a;
+        let mut calls = 0u32;
+        let w = walk_segments(&spokes[*k].1, capped, u0, u1, q, |u| {
             calls += 1;
+            u * u + 0.3 * u
         });
-        assert_eq!((g.y, g.z), (visited as f32, calls as f32), "walk {c:?}: visits and lit ranges");
-        assert!(close(g.x, value, 1e-5), "walk {c:?}: {} vs {value}", g.x);
+        assert_eq!((g.y, g.z), (w.reads as f32, calls as f32), "walk {c:?}: reads and boundaries");
+        assert!((g.x - w.value).abs() <= 1e-5, "walk {c:?}: {} vs {}", g.x, w.value);
     }
 }
 
-/// Both renderers report the same statistics for one frame: per-pixel reads within 0.5 %, segment
-/// maxima and capped spokes exactly, the segment mean within 2 % (ulp-level versine differences flip
-/// near-ties, see below) and the marched pixels within 0.5 %.
+/// The tabulated tail of the in-scatter (the radial method's interval integral) against its CPU twin.
+#[test]
+fn airlight_tail_matches_cpu_twin() {
+    use vrsm::airlight::{inscatter_tail, AirlightTable};
+    use vrsm::medium::{Medium, RayLight};
+    let Some(ctx) = gpu() else { return };
+    let mut rng = SplitMix64::new(77);
+    let g = 0.35;
+    let table = AirlightTable::build(g);
+    let cases: Vec<[Vec4; 4]> = (0..1024)
+        .map(|_| {
+            let m = Vec4::new(rng.range(0.01, 0.3), rng.range(0.0, 0.2), g, 0.0);
+            let h = 10f32.powf(rng.range(-3.0, 1.5));
+            [m, Vec4::new(rng.range(-20.0, 40.0), h, rng.range(0.0, 60.0), 0.0), Vec4::ZERO, Vec4::ZERO]
+        })
+        .collect();
+    for (c, got) in cases.iter().zip(run_twins_with(&ctx, 11, &cases, &[], &table.values)) {
+        let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g };
+        let cpu = inscatter_tail(&table.values, &m, &RayLight { t_c: c[1].x, h: c[1].y }, c[1].z);
+        assert!(close(got.x, cpu, 1e-4), "inscatter_tail {c:?}: {} vs {cpu}", got.x);
+    }
+}
+
+/// Both renderers report the same statistics for one frame: marched rays within 0.5 %, segment maxima and
+/// capped spokes exactly, and, because ulp-level versine differences flip near-ties between segments (see
+/// below), the segment mean within 2 % and the per-pixel reads within 1.5 %.
 #[test]
 fn gpu_and_cpu_report_the_same_statistics() {
     let Some(ctx) = gpu() else { return };
@@ -320,7 +356,7 @@ fn gpu_and_cpu_report_the_same_statistics() {
             let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.stats;
             let near = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * a.abs().max(b.abs()).max(1.0);
             assert!(
-                near(gpu.reads_per_pixel, cpu.reads_per_pixel, 5e-3),
+                near(gpu.reads_per_pixel, cpu.reads_per_pixel, 1.5e-2),
                 "{name} {method:?}: reads/pixel GPU {} CPU {}",
                 gpu.reads_per_pixel,
                 cpu.reads_per_pixel
@@ -328,7 +364,7 @@ fn gpu_and_cpu_report_the_same_statistics() {
             let (g, c) = (gpu.counts, cpu.counts);
             assert!(near(g.rays_marched as f64, c.rays_marched as f64, 5e-3), "{name} {method:?}: {g:?} vs {c:?}");
             assert!(
-                near(g.segments_walked as f64, c.segments_walked as f64, 5e-3),
+                near(g.segments_walked as f64, c.segments_walked as f64, 1.5e-2),
                 "{name} {method:?}: {g:?} vs {c:?}"
             );
             assert_eq!(gpu.segments.is_some(), cpu.segments.is_some());

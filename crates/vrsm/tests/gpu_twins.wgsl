@@ -3,15 +3,16 @@
 @group(0) @binding(1) var<storage, read_write> outputs: array<vec4<f32>>;
 @group(0) @binding(2) var<uniform> which: vec4<u32>;
 @group(0) @binding(3) var<storage, read> segments: array<vec2<f32>>;
+@group(0) @binding(4) var<storage, read> airlight: array<f32>;
 
-// The walk's hook: a value that changes when lit ranges are split or merged differently, and a count.
-struct LitContext {
+// The walk's hook: a nonlinear value of the boundary, and a count of the calls.
+struct WalkContext {
     unused: f32,
 }
-var<private> lit_calls: u32;
-fn lit_range(ctx: LitContext, a: f32, b: f32) -> f32 {
-    lit_calls += 1u;
-    return (b - a) * (b - a) + a;
+var<private> boundary_calls: u32;
+fn boundary(ctx: WalkContext, u: f32) -> f32 {
+    boundary_calls += 1u;
+    return u * u + 0.3 * u;
 }
 
 @compute @workgroup_size(64)
@@ -29,7 +30,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     switch which.x {
         case 0u: { out.x = phase_hg(a.x, a.y); }
         case 1u: { out.x = transmittance(a.x, a.y); }
-        case 2u: { out.x = inscatter_interval(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z, b.w); }
         case 3u: { out.x = inscatter_density(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z); }
         case 4u: { out = vec4<f32>(clip_ray_to_light_frustum(a, b, c.x, c.y), 0.0); }
         case 5u: { out.x = versine(normalize(a.xyz), normalize(b.xyz)); }
@@ -41,10 +41,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         case 8u: { out = vec4<f32>(aces_filmic(a.x), encode_srgb(a.y), 0.0, 0.0); }
         case 9u: { out = vec4<f32>(vec3<f32>(texel_of_ndc(a.xy, u32(a.z))), 0.0); }
         case 10u: {
-            lit_calls = 0u;
-            let w = walk_segments(u32(a.x), u32(a.y), a.z > 0.5, b.x, b.y, a.w, LitContext(0.0));
-            out = vec4<f32>(w.value, f32(w.visited), f32(lit_calls), 0.0);
+            boundary_calls = 0u;
+            let w = walk_segments(u32(a.x), u32(a.y), a.z > 0.5, b.x, b.y, a.w, WalkContext(0.0));
+            out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
         }
+        case 11u: { out.x = inscatter_tail(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z); }
         default: {}
     }
     outputs[i] = out;

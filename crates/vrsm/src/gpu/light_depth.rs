@@ -136,8 +136,14 @@ impl LightDepthPass {
             [(&self.front, &self.front_pipeline), (&self.back, &self.back_pipeline)].into_iter().enumerate()
         {
             let view = texture.create_view(&Default::default());
-            // Only the first pass carries the timestamp writes, so the scope spans both.
-            let timestamps = if i == 0 { query.as_ref().and_then(|q| q.render_pass_timestamp_writes()) } else { None };
+            // The scope starts with the front pass and ends with the back pass.
+            let timestamps = query.as_ref().and_then(|q| q.render_pass_timestamp_writes()).map(|w| {
+                wgpu::RenderPassTimestampWrites {
+                    query_set: w.query_set,
+                    beginning_of_pass_write_index: if i == 0 { w.beginning_of_pass_write_index } else { None },
+                    end_of_pass_write_index: if i == 1 { w.end_of_pass_write_index } else { None },
+                }
+            });
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some(if i == 0 { "light_depth::front_pass" } else { "light_depth::back_pass" }),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {

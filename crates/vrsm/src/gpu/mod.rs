@@ -9,7 +9,8 @@
 //! | angular and radial ranges | CPU, [`crate::radial::angular_range`] | 3.1, 3.2 |
 //! | radial shadow map | [`radial_map`] | 3.3 |
 //! | shadow segments | [`segments`] | 3.4 |
-//! | radial in-scatter (segment walk) | [`radial_inscatter`] | 3.5 |
+//! | radial in-scatter (segment walk, tabulated integral) | [`radial_inscatter`] | 3.5 |
+//! | radial fallback march (listed rays, indirect dispatch) | [`radial_march`] | — |
 //! | traditional in-scatter (ray march) | [`traditional`] | 4 |
 //! | composite | [`composite`] | — |
 //!
@@ -28,6 +29,7 @@ pub mod light_depth;
 pub mod pass;
 pub mod radial_inscatter;
 pub mod radial_map;
+pub mod radial_march;
 pub mod readback;
 pub mod renderer;
 pub mod scene_buffers;

@@ -132,8 +132,8 @@ pub fn checked<T>(
     Ok(made)
 }
 
-/// A compute pipeline for `owner` from the shared WGSL and `parts`, with the declared `layouts` (group 0,
-/// 1, ...) and pipeline-overridable `constants`.
+/// A compute pipeline for `owner` from the shared WGSL and `parts`, entry point `main`, with the declared
+/// `layouts` (group 0, 1, ...) and pipeline-overridable `constants`.
 pub fn compute_pipeline(
     device: &wgpu::Device,
     owner: &'static str,
@@ -141,22 +141,36 @@ pub fn compute_pipeline(
     parts: &[&str],
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline> {
-    checked(device, owner, layouts, || {
+    let groups: Vec<Option<&DeclaredLayout>> = layouts.iter().map(|l| Some(*l)).collect();
+    compute_pipeline_at(device, owner, "main", &groups, parts, constants)
+}
+
+/// [`compute_pipeline`] for entry point `entry`, with groups that may be left out (`None`).
+pub fn compute_pipeline_at(
+    device: &wgpu::Device,
+    owner: &'static str,
+    entry: &str,
+    layouts: &[Option<&DeclaredLayout>],
+    parts: &[&str],
+    constants: &[(&str, f64)],
+) -> Result<wgpu::ComputePipeline> {
+    let declared: Vec<&DeclaredLayout> = layouts.iter().flatten().copied().collect();
+    checked(device, owner, &declared, || {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(&format!("{owner}::shader")),
             source: wgpu::ShaderSource::Wgsl(super::shader_source(parts).into()),
         });
-        let groups: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| Some(&l.layout)).collect();
+        let groups: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| l.map(|l| &l.layout)).collect();
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(&format!("{owner}::pipeline_layout")),
             bind_group_layouts: &groups,
             immediate_size: 0,
         });
         device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(&format!("{owner}::pipeline")),
+            label: Some(&format!("{owner}::{entry}")),
             layout: Some(&layout),
             module: &module,
-            entry_point: Some("main"),
+            entry_point: Some(entry),
             compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
             cache: None,
         })
@@ -206,19 +220,39 @@ pub fn dispatch(
     bind_groups: &[&wgpu::BindGroup],
     workgroups: Workgroups,
 ) {
+    let groups: Vec<(u32, &wgpu::BindGroup)> = bind_groups.iter().enumerate().map(|(i, g)| (i as u32, *g)).collect();
+    dispatch_steps(encoder, timer, owner, &[(pipeline, &groups, workgroups)]);
+}
+
+/// One dispatch of a multi-step pass: its pipeline, its bind groups by group index, its workgroups.
+pub type DispatchStep<'a> = (&'a wgpu::ComputePipeline, &'a [(u32, &'a wgpu::BindGroup)], Workgroups<'a>);
+
+/// Runs several dispatches as one pass `owner`: each in its own compute pass (so that one may read what
+/// the one before wrote, e.g. its indirect arguments), all inside one debug group and timer scope.
+pub fn dispatch_steps(encoder: &mut wgpu::CommandEncoder, timer: Timer, owner: &str, steps: &[DispatchStep]) {
     let query = timer.begin(owner, encoder);
-    {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(owner),
-            timestamp_writes: query.as_ref().and_then(|q| q.compute_pass_timestamp_writes()),
+    // The scope starts with the first compute pass and ends with the last.
+    let writes = query.as_ref().and_then(|q| q.compute_pass_timestamp_writes());
+    let last = steps.len().saturating_sub(1);
+    for (n, (pipeline, groups, workgroups)) in steps.iter().enumerate() {
+        let timestamp_writes = writes.as_ref().and_then(|w| {
+            let begin = if n == 0 { w.beginning_of_pass_write_index } else { None };
+            let end = if n == last { w.end_of_pass_write_index } else { None };
+            (begin.is_some() || end.is_some()).then_some(wgpu::ComputePassTimestampWrites {
+                query_set: w.query_set,
+                beginning_of_pass_write_index: begin,
+                end_of_pass_write_index: end,
+            })
         });
+        let mut pass =
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(owner), timestamp_writes });
         pass.set_pipeline(pipeline);
-        for (i, group) in bind_groups.iter().enumerate() {
-            pass.set_bind_group(i as u32, *group, &[]);
+        for (i, group) in groups.iter() {
+            pass.set_bind_group(*i, *group, &[]);
         }
         match workgroups {
-            Workgroups::Direct([x, y, z]) => pass.dispatch_workgroups(x, y, z),
-            Workgroups::Indirect { buffer, offset } => pass.dispatch_workgroups_indirect(buffer, offset),
+            Workgroups::Direct([x, y, z]) => pass.dispatch_workgroups(*x, *y, *z),
+            Workgroups::Indirect { buffer, offset } => pass.dispatch_workgroups_indirect(buffer, *offset),
         }
     }
     timer.end(encoder, query);

@@ -1,29 +1,43 @@
 //! Radial in-scatter pass (paper Section 3.5, Algorithm 1): per pixel, the segment walk with the far-clip
-//! and depth constraints and the exact interval integral (twin of
-//! [`crate::radial::RadialFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
-//! [`crate::radial::walk::walk_segments`]). The integrator and the overflow treatment are compiled in as
-//! pipeline-overridable constants. It owns its statistics counters.
+//! and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
+//! of [`crate::radial::RadialFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
+//! [`crate::radial::walk::walk_segments`]). Rays that must be marched go to the list of the
+//! [`super::radial_march`] pass. The integrator and the overflow treatment are compiled in as
+//! pipeline-overridable constants. It owns its statistics counter and the airlight table.
 
 use anyhow::Result;
 
+use std::sync::Mutex;
+
 use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
-use super::{Timer, MARCH_WGSL};
+use super::Timer;
+use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_ROWS};
 use crate::settings::{Integrator, Overflow};
 
 const OWNER: &str = "radial_inscatter";
 const BINDINGS: &[BindingDecl] = &[
     decl("frame", Binding::Uniform),
-    decl("front_map", Binding::Texture),
     decl("t_hit", Binding::Texture),
     decl("spokes", Binding::Storage),
     decl("segments", Binding::Storage),
     decl("counts", Binding::Storage),
+    decl("airlight", Binding::Storage),
     decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
     decl("stats", Binding::StorageReadWrite),
+    decl("march_list", Binding::StorageReadWrite),
 ];
 
 /// The walk's WGSL (included by the pass and by the twin tests).
 pub const WALK_WGSL: &str = include_str!("walk.wgsl");
+
+/// The airlight lookup's WGSL with the table's dimensions from [`crate::airlight`] (included by the pass
+/// and by the twin tests).
+pub fn airlight_wgsl() -> String {
+    format!(
+        "const AIRLIGHT_HALF: u32 = {AIRLIGHT_HALF}u;\nconst AIRLIGHT_COLUMNS: u32 = {AIRLIGHT_COLUMNS}u;\nconst AIRLIGHT_ROWS: u32 = {AIRLIGHT_ROWS}u;\n{}",
+        include_str!("airlight.wgsl")
+    )
+}
 
 pub struct RadialInscatterConfig {
     pub width: u32,
@@ -34,28 +48,25 @@ pub struct RadialInscatterConfig {
 
 pub struct RadialInscatterInputs<'a> {
     pub frame: &'a wgpu::Buffer,
-    pub front_map: &'a wgpu::TextureView,
     pub t_hit: &'a wgpu::TextureView,
     pub spokes: &'a wgpu::Buffer,
     pub segments: &'a wgpu::Buffer,
     pub counts: &'a wgpu::Buffer,
-    /// Receives the in-scattered radiance (Rgba32Float).
+    /// Receives the in-scattered radiance (Rgba32Float) of the rays walked.
     pub output: &'a wgpu::TextureView,
-}
-
-/// The pass's counters, read back after a frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RadialInscatterStats {
-    pub segments_walked: u32,
-    pub rays_marched: u32,
+    /// Receives the rays to be marched (the radial march pass's list; cleared here).
+    pub march_list: &'a wgpu::Buffer,
 }
 
 pub struct RadialInscatterPass {
     config: RadialInscatterConfig,
     layout: DeclaredLayout,
     pipeline: wgpu::ComputePipeline,
-    /// `[segments walked, rays marched instead]`, cleared by every `encode`.
+    /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
+    /// The [`AirlightTable`] of the phase asymmetry `table_g`.
+    airlight: wgpu::Buffer,
+    table_g: Mutex<Option<u32>>,
 }
 
 impl RadialInscatterPass {
@@ -65,10 +76,22 @@ impl RadialInscatterPass {
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
             ("DROP_OVERFLOW", (config.overflow == Overflow::Drop) as u32 as f64),
         ];
-        let parts = [MARCH_WGSL, WALK_WGSL, include_str!("radial_inscatter.wgsl")];
+        let airlight_source = airlight_wgsl();
+        let parts = [airlight_source.as_str(), WALK_WGSL, include_str!("radial_inscatter.wgsl")];
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
-        let stats = super::storage_buffer(device, "radial_inscatter::stats", 8);
-        Ok(Self { config, layout, pipeline, stats })
+        let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
+        let airlight =
+            super::storage_buffer(device, "radial_inscatter::airlight", (AIRLIGHT_COLUMNS * AIRLIGHT_ROWS * 4) as u64);
+        Ok(Self { config, layout, pipeline, stats, airlight, table_g: Mutex::new(None) })
+    }
+
+    /// Writes the airlight table of phase asymmetry `g` unless it is there already.
+    pub fn set_phase(&self, queue: &wgpu::Queue, g: f32) {
+        let mut current = self.table_g.lock().unwrap_or_else(|p| p.into_inner());
+        if *current != Some(g.to_bits()) {
+            queue.write_buffer(&self.airlight, 0, AirlightTable::shared(g).bytes());
+            *current = Some(g.to_bits());
+        }
     }
 
     pub fn encode(
@@ -83,24 +106,25 @@ impl RadialInscatterPass {
             device,
             &[
                 inputs.frame.as_entire_binding(),
-                tex(inputs.front_map),
                 tex(inputs.t_hit),
                 inputs.spokes.as_entire_binding(),
                 inputs.segments.as_entire_binding(),
                 inputs.counts.as_entire_binding(),
+                self.airlight.as_entire_binding(),
                 tex(inputs.output),
                 self.stats.as_entire_binding(),
+                inputs.march_list.as_entire_binding(),
             ],
         );
         encoder.clear_buffer(&self.stats, 0, None);
+        encoder.clear_buffer(inputs.march_list, 0, Some(4));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 
-    /// The counters of the last frame (blocking).
-    pub fn read_stats(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<RadialInscatterStats> {
-        let bytes = super::read_buffer(device, queue, &self.stats, 8)?;
-        let v: &[u32] = bytemuck::cast_slice(&bytes);
-        Ok(RadialInscatterStats { segments_walked: v[0], rays_marched: v[1] })
+    /// The segments read by the walks of the last frame (blocking).
+    pub fn read_segment_reads(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<u32> {
+        let bytes = super::read_buffer(device, queue, &self.stats, 4)?;
+        Ok(bytemuck::cast_slice::<u8, u32>(&bytes)[0])
     }
 }

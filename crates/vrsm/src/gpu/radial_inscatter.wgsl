@@ -1,7 +1,8 @@
-// radial_inscatter.wgsl — paper Section 3.5, Algorithm 1: per pixel, find the ray's spoke and versine, walk
-// the spoke's segments over the ray's frustum- and depth-clipped range, and integrate every lit range
-// exactly (twin of RadialFrame::inscatter). Rays without a usable spoke, and rays of overflowing spokes
-// unless DROP_OVERFLOW, are marched against the shadow map instead.
+// radial_inscatter.wgsl — paper Section 3.5, Algorithm 1: per pixel, find the ray's spoke and versine and
+// walk the spoke's segments over the ray's frustum- and depth-clipped range; each lit range is the
+// difference of two tabulated tails (twin of RadialFrame::inscatter). Rays that must be marched (no usable
+// spoke, or a capped spoke unless DROP_OVERFLOW) are appended to `march_list` and marched by the
+// radial_march pass, so that no lane group waits for one lane's march.
 
 // Algorithm 1's weighting sigma_s * l * r_diff * 2 instead of the exact integral (--integrator paper).
 override PAPER_INTEGRATOR: bool = false;
@@ -9,99 +10,105 @@ override PAPER_INTEGRATOR: bool = false;
 override DROP_OVERFLOW: bool = false;
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
-@group(0) @binding(1) var front_map: texture_2d<f32>;
-@group(0) @binding(2) var t_hit_map: texture_2d<f32>;
+@group(0) @binding(1) var t_hit_map: texture_2d<f32>;
 // per spoke: r_min, r_max, direction (unit, NDC)
-@group(0) @binding(3) var<storage, read> spokes: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> spokes: array<vec4<f32>>;
 // per segment: end (fraction of the radial range), versine (NO_OCCLUDER: lit)
-@group(0) @binding(4) var<storage, read> segments: array<vec2<f32>>;
+@group(0) @binding(3) var<storage, read> segments: array<vec2<f32>>;
 // per spoke: stored, needed
-@group(0) @binding(5) var<storage, read> counts: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> counts: array<vec2<u32>>;
+@group(0) @binding(5) var<storage, read> airlight: array<f32>;
 @group(0) @binding(6) var inscatter_out: texture_storage_2d<rgba32float, write>;
-// segments walked, rays marched instead
-@group(0) @binding(7) var<storage, read_write> stats: array<atomic<u32>, 2>;
+// segments read by the walks
+@group(0) @binding(7) var<storage, read_write> stats: array<atomic<u32>, 1>;
+@group(0) @binding(8) var<storage, read_write> march_list: MarchList;
 
-struct LitContext {
+struct MarchList {
+    count: atomic<u32>,
+    // x | y << 16
+    pixels: array<u32>,
+}
+
+struct WalkContext {
     spoke: RaySpoke,
     light: vec2<f32>,
-    // r_min, r_max, direction of the spoke
-    range: vec4<f32>,
+    // r_min, span of the spoke's radial range
+    r_min: f32,
+    span: f32,
     t_min: f32,
     t_max: f32,
 }
 
-// In-scatter over the lit fractions [a, b] of the spoke's radial range.
-fn lit_range(ctx: LitContext, a: f32, b: f32) -> f32 {
-    let span = ctx.range.y - ctx.range.x;
+// The tail of the in-scatter from fraction u of the radial range on (or the paper's weighting).
+fn boundary(ctx: WalkContext, u: f32) -> f32 {
     if (PAPER_INTEGRATOR) {
-        return frame.sigma_s * (b - a) * span * 2.0;
+        return -frame.sigma_s * 2.0 * ctx.span * u;
     }
-    let ta = clamp(t_from_radial(ctx.spoke, ctx.range.x + a * span), ctx.t_min, ctx.t_max);
-    let tb = clamp(t_from_radial(ctx.spoke, ctx.range.x + b * span), ctx.t_min, ctx.t_max);
-    return inscatter_interval(frame_medium(frame), ctx.light, min(ta, tb), max(ta, tb));
+    let t = clamp(t_from_radial(ctx.spoke, ctx.r_min + u * ctx.span), ctx.t_min, ctx.t_max);
+    return inscatter_tail(frame_medium(frame), ctx.light, t);
 }
 
-// Per-workgroup statistics, added to the global counters once per workgroup (not once per pixel).
-var<workgroup> group_walked: atomic<u32>;
-var<workgroup> group_marched: atomic<u32>;
+// Per-workgroup statistics, added to the global counter once per workgroup (not once per pixel).
+var<workgroup> group_reads: atomic<u32>;
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
     if (local == 0u) {
-        atomicStore(&group_walked, 0u);
-        atomicStore(&group_marched, 0u);
+        atomicStore(&group_reads, 0u);
     }
     workgroupBarrier();
     if (gid.x < frame.width && gid.y < frame.height) {
         let r = primary_ray(frame, pixel_ray(frame, gid.xy), textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r);
         let p = inscatter(r);
-        textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(p.value * frame.light_intensity, 1.0));
-        atomicAdd(&group_walked, p.walked);
-        atomicAdd(&group_marched, select(0u, 1u, p.fell_back));
+        if (p.fell_back) {
+            let slot = atomicAdd(&march_list.count, 1u);
+            march_list.pixels[slot] = gid.x | (gid.y << 16u);
+        } else {
+            textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(p.value * frame.light_intensity, 1.0));
+        }
+        atomicAdd(&group_reads, p.reads);
     }
     workgroupBarrier();
     if (local == 0u) {
-        atomicAdd(&stats[0], atomicLoad(&group_walked));
-        atomicAdd(&stats[1], atomicLoad(&group_marched));
+        atomicAdd(&stats[0], atomicLoad(&group_reads));
     }
 }
 
 // Twin of PixelInscatter.
 struct PixelInscatter {
     value: f32,
-    walked: u32,
+    reads: u32,
     fell_back: bool,
 }
 
-// In-scatter per unit intensity along one primary ray (twin of RadialFrame::inscatter).
+// In-scatter per unit intensity along one primary ray (twin of RadialFrame::inscatter); rays to be
+// marched come back with fell_back set.
 fn inscatter(r: PrimaryRay) -> PixelInscatter {
     var p = PixelInscatter(0.0, 0u, false);
     if (!r.valid) {
         return p;
     }
     let s = ray_spoke(frame.eye_clip, frame.epipole, r.dir_clip);
-    var fallback = !s.valid;
-    if (!fallback) {
-        let i = spoke_index(frame.angular_start, frame.angular_width, s.angle, frame.spokes);
-        let range = spokes[i];
-        let span = range.y - range.x;
-        let count = counts[i];
-        let capped = count.y > count.x;
-        if (!(span > 0.0) || (capped && !DROP_OVERFLOW)) {
-            fallback = true;
-        } else {
-            let ua = (radial_from_t(s, r.t_min) - range.x) / span;
-            let ub = (radial_from_t(s, r.t_max) - range.x) / span;
-            let ctx = LitContext(s, r.light, range, r.t_min, r.t_max);
-            let w = walk_segments(
-                i * frame.max_segments, count.x, capped, min(ua, ub), max(ua, ub), versine(frame.baseline, r.dir), ctx);
-            p.value = w.value;
-            p.walked = w.visited;
-        }
-    }
-    if (fallback) {
-        p.value = march(r.dir_clip, r.light, r.t_min, r.t_max, frame.steps);
+    if (!s.valid) {
         p.fell_back = true;
+        return p;
     }
+    let i = spoke_index(frame.angular_start, frame.angular_width, s.angle, frame.spokes);
+    let range = spokes[i];
+    let span = range.y - range.x;
+    let count = counts[i];
+    let capped = count.y > count.x;
+    if (!(span > 0.0) || (capped && !DROP_OVERFLOW)) {
+        p.fell_back = true;
+        return p;
+    }
+    let ua = (radial_from_t(s, r.t_min) - range.x) / span;
+    let ub = (radial_from_t(s, r.t_max) - range.x) / span;
+    let ctx = WalkContext(s, r.light, range.x, span, r.t_min, r.t_max);
+    let q = versine(frame.baseline, r.dir);
+    let w = walk_segments(i * frame.max_segments, count.x, capped, min(ua, ub), max(ua, ub), q, ctx);
+    // Where t decreases with u (camera behind the light's plane) the tail differences change sign.
+    p.value = select(w.value, -w.value, s.w_eye < 0.0 && !PAPER_INTEGRATOR);
+    p.reads = w.reads;
     return p;
 }

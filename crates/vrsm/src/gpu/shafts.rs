@@ -22,6 +22,7 @@ use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, Dep
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
 use super::radial_inscatter::{RadialInscatterConfig, RadialInscatterInputs, RadialInscatterPass};
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
+use super::radial_march::{RadialMarchConfig, RadialMarchInputs, RadialMarchPass};
 use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
@@ -66,6 +67,7 @@ pub struct RadialPasses {
     pub map: RadialMapPass,
     pub segments: SegmentsPass,
     pub inscatter: RadialInscatterPass,
+    pub march: RadialMarchPass,
 }
 
 pub struct LightShafts {
@@ -126,6 +128,7 @@ impl LightShafts {
                         overflow: settings.overflow,
                     },
                 )?,
+                march: RadialMarchPass::new(device, RadialMarchConfig { width, height })?,
             })
         } else {
             None
@@ -163,6 +166,9 @@ impl LightShafts {
         queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&uniforms));
         let table = crate::radial::radial_map::spoke_table(&epi, &range, self.settings.spokes);
         queue.write_buffer(&self.spokes, 0, bytemuck::cast_slice(&table));
+        if let Some(radial) = &self.radial {
+            radial.inscatter.set_phase(queue, medium.g);
+        }
         plan
     }
 
@@ -199,14 +205,16 @@ impl LightShafts {
                 radial.segments.encode(device, encoder, timer, &segment_inputs);
                 let inscatter_inputs = RadialInscatterInputs {
                     frame,
-                    front_map: &front_map,
                     t_hit,
                     spokes: &self.spokes,
                     segments: &radial.segments.segments,
                     counts: &radial.segments.counts,
                     output,
+                    march_list: &radial.march.march_list,
                 };
                 radial.inscatter.encode(device, encoder, timer, &inscatter_inputs);
+                let march_inputs = RadialMarchInputs { frame, front_map: &front_map, t_hit, output };
+                radial.march.encode(device, encoder, timer, &march_inputs);
             }
             _ => {
                 let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output };
@@ -267,13 +275,11 @@ impl LightShafts {
     ) -> Result<(PixelCounts, Option<SegmentStats>)> {
         match (&self.radial, plan.method) {
             (Some(radial), Method::Radial) => {
-                let stats = radial.inscatter.read_stats(device, queue)?;
+                let reads = radial.inscatter.read_segment_reads(device, queue)?;
+                let marched = radial.march.read_rays_marched(device, queue)?;
                 let counts = self.read_segment_counts(device, queue)?;
-                let pixel = PixelCounts {
-                    segments_walked: stats.segments_walked as u64,
-                    rays_marched: stats.rays_marched as u64,
-                    lit_intervals: 0,
-                };
+                let pixel =
+                    PixelCounts { segments_walked: reads as u64, rays_marched: marched as u64, lit_intervals: 0 };
                 let segments = SegmentStats::from_counts(counts.iter().map(|c| (c[0], c[1])), pixel.rays_marched);
                 Ok((pixel, Some(segments)))
             }

@@ -87,43 +87,6 @@ fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
     return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
 }
 
-// The integrand in phi (without the 1/h factor) at one quadrature node.
-fn gl_node(m: Medium, ray: vec2<f32>, sigma_t: f32, phi: f32) -> f32 {
-    let t = ray.x + ray.y * tan(phi);
-    return phase_hg(-sin(phi), m.g) * transmittance(sigma_t, t + light_distance(ray, t));
-}
-
-// Exact in-scatter over [t0, t1]: Gauss-Legendre in phi with t - t_c = h tan(phi).
-fn inscatter_interval(m: Medium, ray: vec2<f32>, t0: f32, t1: f32) -> f32 {
-    if (!(t1 > t0)) {
-        return 0.0;
-    }
-    let phi0 = atan((t0 - ray.x) / ray.y);
-    let phi1 = atan((t1 - ray.x) / ray.y);
-    let sigma_t = m.sigma_s + m.sigma_a;
-    let piece_width = 1.0 - 0.9 * abs(m.g);
-    let by_angle = ceil((phi1 - phi0) / piece_width);
-    let by_extinction = ceil(2.0 * sigma_t * (t1 - t0));
-    let pieces = u32(clamp(max(by_angle, by_extinction), 1.0, 64.0));
-    let step = (phi1 - phi0) / f32(pieces);
-    // Gauss-Legendre nodes and weights, written out (a private array indexed in a loop is slow on some
-    // drivers).
-    let x0 = 0.33998104;
-    let x1 = 0.8611363;
-    let w0 = 0.65214515;
-    let w1 = 0.34785485;
-    var sum = 0.0;
-    for (var piece = 0u; piece < pieces; piece++) {
-        let mid = phi0 + (f32(piece) + 0.5) * step;
-        let half = 0.5 * step;
-        sum += w1 * gl_node(m, ray, sigma_t, mid - half * x1);
-        sum += w0 * gl_node(m, ray, sigma_t, mid - half * x0);
-        sum += w0 * gl_node(m, ray, sigma_t, mid + half * x0);
-        sum += w1 * gl_node(m, ray, sigma_t, mid + half * x1);
-    }
-    return m.sigma_s * sum * 0.5 * step / ray.y;
-}
-
 // Liang-Barsky clip of eye_clip + t dir_clip to the light frustum within [t_lo, t_hi]:
 // (t_min, t_max, 1) or (_, _, 0) when empty.
 fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32) -> vec3<f32> {

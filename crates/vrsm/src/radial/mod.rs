@@ -10,7 +10,10 @@ pub mod walk;
 
 use crate::geometry::epipolar::{Degeneracy, EpipolarFrame};
 use crate::geometry::{CameraFrame, LightFrame, PrimaryRay};
-use crate::medium::{inscatter_interval, Medium};
+use std::sync::Arc;
+
+use crate::airlight::{inscatter_tail, AirlightTable};
+use crate::medium::Medium;
 use crate::settings::{Integrator, Overflow, RenderSettings};
 use crate::shadow_map::ShadowMaps;
 use crate::traditional;
@@ -25,6 +28,8 @@ pub struct RadialFrame {
     pub map: Option<RadialShadowMap>,
     pub segments: Option<SpokeSegments>,
     pub settings: RenderSettings,
+    /// The tabulated interval integral for the medium's phase function.
+    pub airlight: Arc<AirlightTable>,
 }
 
 /// Result of one pixel.
@@ -32,7 +37,7 @@ pub struct RadialFrame {
 pub struct PixelInscatter {
     /// In-scatter per unit intensity.
     pub value: f32,
-    /// Segments visited (the radial method's shadow-information reads).
+    /// Segments read by the walk (the radial method's shadow-information reads).
     pub segments_walked: u32,
     /// The ray could not use its spoke (it runs along the baseline, its spoke misses the map after
     /// angular quantisation, or its spoke overflowed) and was marched instead.
@@ -46,6 +51,7 @@ impl RadialFrame {
         camera: &CameraFrame,
         light: &LightFrame,
         maps: &ShadowMaps,
+        medium: &Medium,
         settings: &RenderSettings,
     ) -> Result<Self, Degeneracy> {
         let epi = EpipolarFrame::new(camera.position, light);
@@ -60,7 +66,8 @@ impl RadialFrame {
             }
             None => (None, None),
         };
-        Ok(Self { epi, map, segments, settings: *settings })
+        let airlight = AirlightTable::shared(medium.g);
+        Ok(Self { epi, map, segments, settings: *settings, airlight })
     }
 
     /// In-scatter per unit intensity along one primary ray (Section 3.5).
@@ -90,16 +97,22 @@ impl RadialFrame {
         if capped && self.settings.overflow == Overflow::March {
             return fallback();
         }
-        let mut value = 0.0;
-        let walked = walk::walk_segments(spoke_segments, capped, u0, u1, ray_versine, |a, b| {
-            value += match self.settings.integrator {
-                Integrator::Exact => {
-                    let (ta, tb) = (t_of(a).clamp(t_min, t_max), t_of(b).clamp(t_min, t_max));
-                    inscatter_interval(medium, &ray.light, ta.min(tb), ta.max(tb))
-                }
-                Integrator::Paper => medium.sigma_s * (b - a) * span * 2.0,
-            };
-        });
-        PixelInscatter { value, segments_walked: walked, fell_back: false }
+        // A lit range [a, b] is boundary(a) − boundary(b): the tail of the in-scatter from t(a) on. Where t
+        // decreases with u (camera behind the light's plane) the difference has the other sign.
+        let walk = match self.settings.integrator {
+            Integrator::Exact => {
+                let table = &self.airlight.values;
+                let sign = if spoke.w_eye >= 0.0 { 1.0 } else { -1.0 };
+                let w = walk::walk_segments(spoke_segments, capped, u0, u1, ray_versine, |u| {
+                    inscatter_tail(table, medium, &ray.light, t_of(u).clamp(t_min, t_max))
+                });
+                walk::Walk { value: sign * w.value, ..w }
+            }
+            Integrator::Paper => {
+                let weight = medium.sigma_s * span * 2.0;
+                walk::walk_segments(spoke_segments, capped, u0, u1, ray_versine, |u| -weight * u)
+            }
+        };
+        PixelInscatter { value: walk.value, segments_walked: walk.reads, fell_back: false }
     }
 }

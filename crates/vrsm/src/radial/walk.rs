@@ -1,69 +1,102 @@
 //! The per-pixel segment walk (paper Section 3.5, Algorithm 1).
 //!
 //! A camera ray covers the fractions `[u0, u1]` of its spoke's radial range (already limited by the light
-//! frustum — the far-clip constraint — and by the depth of the surface it hits — the depth constraint). The
-//! walk visits the segments overlapping that range in order and reports the maximal lit sub-ranges: a
-//! segment lights the ray where the ray's versine β does not exceed the segment's. Unlike Algorithm 1 we do
-//! not assume the ray starts at the epipole (`u0` may be anywhere, e.g. for a camera behind the light's
-//! plane), and lit ranges are reported for exact integration rather than weighted by their length.
+//! frustum, the far-clip constraint, and by the depth of the surface it hits, the depth constraint). A
+//! segment lights the ray where the ray's versine β does not exceed the segment's. The walk finds the
+//! first segment overlapping the range by a binary search on the segment ends, then visits the segments
+//! in order. Every lit range `[a, b]` contributes `boundary(a) − boundary(b)`, where `boundary` is the
+//! tail of the in-scatter from that point on (or the paper's weighting). The walk therefore evaluates
+//! `boundary` at one place only: at each point where the ray changes between lit and shadowed, including
+//! the two ends of its range. Unlike Algorithm 1 it does not assume that the ray starts at the epipole:
+//! `u0` may be anywhere, for example for a camera behind the light's plane.
 
 use super::segments::Segment;
 
-/// Calls `lit(a, b)` for each maximal lit range `[a, b]` within `[u0, u1]` (`u0 <= u1`) and returns the
-/// number of segments visited. The first segment extends below 0 and, unless the spoke was capped, the
-/// last above 1, so rays reaching slightly past the sampled range (spoke quantisation) stay covered; a
-/// capped spoke's uncovered tail is dark.
+/// What one walk found.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Walk {
+    /// The sum of `boundary(a) − boundary(b)` over the maximal lit ranges `[a, b]`.
+    pub value: f32,
+    /// Segments read: the binary search's probes plus the segments visited.
+    pub reads: u32,
+}
+
+/// Walks `segments` over `[u0, u1]` (`u0 <= u1`) for a ray of versine `ray_versine`. The first segment
+/// extends below 0 and, unless the spoke was capped, the last above 1, so rays reaching slightly past the
+/// sampled range (spoke quantisation) stay covered. A capped spoke's uncovered tail is dark.
 pub fn walk_segments(
     segments: &[Segment],
     capped: bool,
     u0: f32,
     u1: f32,
     ray_versine: f32,
-    mut lit: impl FnMut(f32, f32),
-) -> u32 {
-    let mut visited = 0;
-    let mut start = f32::NEG_INFINITY;
-    let mut open: Option<(f32, f32)> = None;
-    let last = segments.len().wrapping_sub(1);
-    for (k, s) in segments.iter().enumerate() {
-        let end = if k == last && !capped { f32::INFINITY } else { s.end };
-        if end <= u0 {
-            start = end;
-            continue;
+    mut boundary: impl FnMut(f32) -> f32,
+) -> Walk {
+    let n = segments.len();
+    let end = |k: usize| if k + 1 == n && !capped { f32::INFINITY } else { segments[k].end };
+    // The first segment whose end lies beyond u0.
+    let (mut lo, mut hi, mut reads) = (0usize, n, 0u32);
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        reads += 1;
+        if end(mid) <= u0 {
+            lo = mid + 1;
+        } else {
+            hi = mid;
         }
-        if start >= u1 {
+    }
+    let mut k = lo;
+    if k == n {
+        return Walk { value: 0.0, reads };
+    }
+    reads += 1;
+    // Events: at `p` the ray becomes lit or shadowed (`now`); the last event closes the range at u1.
+    let (mut value, mut lit, mut done) = (0.0f32, false, false);
+    let mut now = ray_versine <= segments[k].versine;
+    let mut p = u0;
+    let mut b = end(k);
+    loop {
+        if now != lit {
+            let g = boundary(p);
+            value += if now { g } else { -g };
+        }
+        lit = now;
+        if done {
             break;
         }
-        visited += 1;
-        let (a, b) = (start.max(u0), end.min(u1));
-        if ray_versine <= s.versine {
-            open = match open {
-                Some((o, e)) if e >= a => Some((o, b)),
-                Some((o, e)) => {
-                    lit(o, e);
-                    Some((a, b))
-                }
-                None => Some((a, b)),
-            };
-        } else if let Some((o, e)) = open.take() {
-            lit(o, e);
+        if b < u1 {
+            p = b;
+            k += 1;
+            if k < n {
+                reads += 1;
+                now = ray_versine <= segments[k].versine;
+                b = end(k);
+            } else {
+                now = false; // past a capped spoke's last segment
+                b = f32::INFINITY;
+            }
+        } else {
+            p = u1;
+            now = false;
+            done = true;
         }
-        start = end;
     }
-    if let Some((o, e)) = open {
-        lit(o, e);
-    }
-    visited
+    Walk { value, reads }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// The lit ranges, recovered from the boundary calls (entering and leaving alternate).
     fn collect(segs: &[Segment], capped: bool, u0: f32, u1: f32, q: f32) -> Vec<(f32, f32)> {
-        let mut out = Vec::new();
-        walk_segments(segs, capped, u0, u1, q, |a, b| out.push((a, b)));
-        out
+        let mut points = Vec::new();
+        walk_segments(segs, capped, u0, u1, q, |p| {
+            points.push(p);
+            0.0
+        });
+        assert!(points.len() % 2 == 0, "every lit range is closed: {points:?}");
+        points.chunks(2).map(|c| (c[0], c[1])).collect()
     }
 
     #[test]
@@ -84,5 +117,50 @@ mod tests {
         assert_eq!(collect(&segs, false, -0.1, 1.2, 0.5), vec![(-0.1, 0.25), (0.75, 1.2)]);
         assert_eq!(collect(&segs, true, 0.8, 1.2, 0.5), vec![(0.8, 1.0)]);
         assert!(collect(&segs[..2], true, 0.6, 0.9, 0.0).is_empty());
+        // An empty range gives nothing; the value is the boundary difference.
+        assert!(collect(&segs, false, 0.3, 0.3, 0.5).is_empty());
+        assert_eq!(collect(&segs, false, 0.3, 0.3, 0.2), vec![(0.3, 0.3)]);
+        let w = walk_segments(&segs, false, 0.0, 1.0, 0.2, |p| -p);
+        assert!((w.value - 0.75).abs() < 1e-6, "{w:?}"); // (0.5 - 0) + (1 - 0.75)
+        assert!(w.reads >= 4);
+    }
+
+    /// The walk against a per-point brute force on random spokes: the lit length it reports equals the
+    /// measure of the points of [u0, u1] whose segment lights the ray.
+    #[test]
+    fn walk_matches_brute_force() {
+        let mut rng = crate::rng::SplitMix64::new(5);
+        for _ in 0..500 {
+            let n = 1 + (rng.next_u64() % 10) as usize;
+            let mut ends: Vec<f32> = (0..n).map(|_| rng.range(0.0, 1.0)).collect();
+            ends.sort_by(f32::total_cmp);
+            *ends.last_mut().unwrap() = 1.0;
+            let segs: Vec<Segment> = ends
+                .iter()
+                .map(|&end| Segment {
+                    end,
+                    versine: if rng.next_f32() < 0.4 { f32::INFINITY } else { rng.range(0.0, 0.5) },
+                })
+                .collect();
+            let capped = rng.next_f32() < 0.3;
+            let u0 = rng.range(-0.2, 1.1);
+            let u1 = u0 + rng.range(0.0, 0.6);
+            let q = rng.range(0.0, 0.5);
+            let w = walk_segments(&segs, capped, u0, u1, q, |p| -p);
+            let m = 20000;
+            let lit: f64 = (0..m)
+                .map(|i| {
+                    let u = u0 + (i as f32 + 0.5) / m as f32 * (u1 - u0);
+                    let seg = segs.iter().enumerate().find(|(k, s)| u < s.end || (*k + 1 == n && !capped));
+                    seg.map_or(0.0, |(_, s)| (q <= s.versine) as u32 as f64)
+                })
+                .sum::<f64>()
+                / m as f64
+                * (u1 - u0) as f64;
+            assert!(
+                (w.value as f64 - lit).abs() <= 2e-3 * (u1 - u0) as f64 + 1e-6,
+                "{segs:?} {u0} {u1} {q}: {w:?} vs {lit}"
+            );
+        }
     }
 }

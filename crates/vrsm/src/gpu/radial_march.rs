@@ -1,0 +1,109 @@
+//! Radial fallback march: the rays the radial in-scatter pass could not walk (no usable spoke, or a
+//! capped spoke with `--overflow march`) are listed by that pass and marched here against the shadow map
+//! (twin of the CPU's fallback to [`crate::traditional::march`]). The dispatch is sized on the GPU from the
+//! list's length (indirect), so a march never holds up a lane group of walks. It owns the list and the
+//! indirect arguments.
+
+use anyhow::Result;
+
+use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::{Timer, MARCH_WGSL};
+
+const OWNER: &str = "radial_march";
+/// Group 0 of `main`: the march.
+const MARCH_BINDINGS: &[BindingDecl] = &[
+    decl("frame", Binding::Uniform),
+    decl("front_map", Binding::Texture),
+    decl("t_hit", Binding::Texture),
+    decl("march_list", Binding::Storage),
+    decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
+];
+/// Group 1 of `dispatch_size`: the list's length to workgroups.
+const SIZE_BINDINGS: &[BindingDecl] =
+    &[decl("size_list", Binding::Storage), decl("dispatch", Binding::StorageReadWrite)];
+
+pub struct RadialMarchConfig {
+    pub width: u32,
+    pub height: u32,
+}
+
+impl RadialMarchConfig {
+    /// Bytes of the list: its length, then one packed pixel per entry (every pixel at most once).
+    pub fn list_bytes(&self) -> u64 {
+        4 + 4 * self.width as u64 * self.height as u64
+    }
+}
+
+pub struct RadialMarchInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    pub front_map: &'a wgpu::TextureView,
+    pub t_hit: &'a wgpu::TextureView,
+    /// Receives the marched rays' in-scatter (the same image the walk writes the others into).
+    pub output: &'a wgpu::TextureView,
+}
+
+pub struct RadialMarchPass {
+    march_layout: DeclaredLayout,
+    size_layout: DeclaredLayout,
+    march_pipeline: wgpu::ComputePipeline,
+    size_pipeline: wgpu::ComputePipeline,
+    /// `[length, pixel (x | y << 16), ...]`: filled by the radial in-scatter pass, cleared by it too.
+    pub march_list: wgpu::Buffer,
+    dispatch: wgpu::Buffer,
+}
+
+impl RadialMarchPass {
+    pub fn new(device: &wgpu::Device, config: RadialMarchConfig) -> Result<Self> {
+        let march_layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, MARCH_BINDINGS);
+        let size_layout = DeclaredLayout::new(device, "radial_march::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
+        let parts = [MARCH_WGSL, include_str!("radial_march.wgsl")];
+        let march_pipeline = compute_pipeline_at(device, OWNER, "main", &[Some(&march_layout)], &parts, &[])?;
+        let size_pipeline =
+            compute_pipeline_at(device, OWNER, "dispatch_size", &[None, Some(&size_layout)], &parts, &[])?;
+        let march_list = super::storage_buffer(device, "radial_march::list", config.list_bytes());
+        let dispatch = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("radial_march::dispatch"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+            mapped_at_creation: false,
+        });
+        Ok(Self { march_layout, size_layout, march_pipeline, size_pipeline, march_list, dispatch })
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &RadialMarchInputs,
+    ) {
+        let tex = wgpu::BindingResource::TextureView;
+        let march = self.march_layout.bind(
+            device,
+            &[
+                inputs.frame.as_entire_binding(),
+                tex(inputs.front_map),
+                tex(inputs.t_hit),
+                self.march_list.as_entire_binding(),
+                tex(inputs.output),
+            ],
+        );
+        let size =
+            self.size_layout.bind(device, &[self.march_list.as_entire_binding(), self.dispatch.as_entire_binding()]);
+        dispatch_steps(
+            encoder,
+            timer,
+            OWNER,
+            &[
+                (&self.size_pipeline, &[(1, &size)], Workgroups::Direct([1, 1, 1])),
+                (&self.march_pipeline, &[(0, &march)], Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
+            ],
+        );
+    }
+
+    /// The number of rays marched in the last frame (blocking).
+    pub fn read_rays_marched(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<u32> {
+        let bytes = super::read_buffer(device, queue, &self.march_list, 4)?;
+        Ok(bytemuck::cast_slice::<u8, u32>(&bytes)[0])
+    }
+}
