@@ -208,45 +208,82 @@ impl AirlightTable {
     }
 }
 
-/// One bilinear lookup of the table at fractional column `fc` (kept within columns `lo..=hi`) and row
-/// variable `rv` (`u` or `z`).
-fn lookup(table: &[f32], fc: f32, lo: usize, hi: usize, rv: f32) -> f32 {
-    let sr = rv.sqrt();
-    let fr = (sr / (1.0 + sr) * (AIRLIGHT_ROWS - 1) as f32).clamp(0.0, (AIRLIGHT_ROWS - 1) as f32);
-    let fc = fc.clamp(lo as f32, hi as f32);
-    let (i, j) = ((fc as usize).clamp(lo, hi - 1), (fr as usize).min(AIRLIGHT_ROWS - 2));
-    let (ac, ar) = (fc - i as f32, fr - j as f32);
-    let at = |jj: usize, ii: usize| table[jj * AIRLIGHT_COLUMNS + ii];
-    let a = at(j, i) + ac * (at(j, i + 1) - at(j, i));
-    let b = at(j + 1, i) + ac * (at(j + 1, i + 1) - at(j + 1, i));
-    a + ar * (b - a)
+/// A row position of the table: the row below and the fraction towards the next.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableRow {
+    pub row: u32,
+    pub frac: f32,
 }
 
-/// `K(u, φ)` at `s = tan φ` (twin of WGSL `airlight_tail`); `e0 = s + √(1 + s²)` is passed in because the
-/// caller has `√(1 + s²)` already.
-pub fn airlight_tail(table: &[f32], u: f32, s: f32, e0: f32) -> f32 {
-    let u = u.max(0.0);
-    let half = AIRLIGHT_HALF as f32;
-    if s <= 0.0 {
-        let x = s / (1.0 - s);
-        lookup(table, (1.0 + x) * half, 0, AIRLIGHT_HALF, u) / (1.0 + u)
-    } else {
-        let xi = 1.0 - 1.0 / e0.sqrt();
-        let z = u * e0;
-        lookup(table, half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1, z) / (e0 * (1.0 + z))
+/// The row of row variable `rv` (`u` or `z`), at `√rv / (1 + √rv)`.
+pub fn airlight_row(rv: f32) -> TableRow {
+    let sr = rv.max(0.0).sqrt();
+    let last = (AIRLIGHT_ROWS - 1) as f32;
+    let fr = (sr / (1.0 + sr) * last).clamp(0.0, last);
+    let row = (fr as u32).min(AIRLIGHT_ROWS as u32 - 2);
+    TableRow { row, frac: fr - row as f32 }
+}
+
+/// One bilinear lookup at fractional column `fc`, kept within columns `lo..=hi`.
+fn airlight_lookup(table: &[f32], fc: f32, lo: usize, hi: usize, r: TableRow) -> f32 {
+    let fc = fc.clamp(lo as f32, hi as f32);
+    let i = (fc as usize).clamp(lo, hi - 1);
+    let ac = fc - i as f32;
+    let r0 = r.row as usize * AIRLIGHT_COLUMNS + i;
+    let r1 = r0 + AIRLIGHT_COLUMNS;
+    let a = table[r0] + ac * (table[r0 + 1] - table[r0]);
+    let b = table[r1] + ac * (table[r1 + 1] - table[r1]);
+    a + r.frac * (b - a)
+}
+
+/// What [`inscatter_tail`] needs of one ray, computed once per ray (twin of WGSL `TailRay`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TailRay {
+    pub t_c: f32,
+    pub h: f32,
+    pub inv_h: f32,
+    pub sigma_t: f32,
+    /// `σ_s / h`.
+    pub scale: f32,
+    /// `u = σ_t h`.
+    pub u: f32,
+    /// The first half's row (of `u`) and `1 / (1 + u)`.
+    pub row: TableRow,
+    pub inv_1pu: f32,
+}
+
+/// The per-ray constants of [`inscatter_tail`] (twin of WGSL `tail_ray`).
+pub fn tail_ray(medium: &Medium, ray: &RayLight) -> TailRay {
+    let sigma_t = medium.sigma_t();
+    let u = (sigma_t * ray.h).max(0.0);
+    TailRay {
+        t_c: ray.t_c,
+        h: ray.h,
+        inv_h: 1.0 / ray.h,
+        sigma_t,
+        scale: medium.sigma_s / ray.h,
+        u,
+        row: airlight_row(u),
+        inv_1pu: 1.0 / (1.0 + u),
     }
 }
 
 /// `G(t)`: the unoccluded in-scatter per unit intensity from ray distance `t` to infinity (twin of WGSL
 /// `inscatter_tail`). A lit interval `[t0, t1]` is `G(t0) − G(t1)`.
-pub fn inscatter_tail(table: &[f32], medium: &Medium, ray: &RayLight, t: f32) -> f32 {
-    let sigma_t = medium.sigma_t();
-    let s = (t - ray.t_c) / ray.h;
+pub fn inscatter_tail(table: &[f32], ray: &TailRay, t: f32) -> f32 {
+    let s = (t - ray.t_c) * ray.inv_h;
     let root = (1.0 + s * s).sqrt(); // |x − L| / h
-                                     // s + √(1 + s²) loses precision for s ≪ 0; 1 / (√(1 + s²) − s) does not.
-    let e0 = if s > 0.0 { s + root } else { 1.0 / (root - s) };
-    let k = airlight_tail(table, sigma_t * ray.h, s, e0);
-    medium.sigma_s / ray.h * k * (-sigma_t * (t + ray.h * root)).exp()
+    let half = AIRLIGHT_HALF as f32;
+    let k = if s <= 0.0 {
+        let x = s / (1.0 - s);
+        airlight_lookup(table, (1.0 + x) * half, 0, AIRLIGHT_HALF, ray.row) * ray.inv_1pu
+    } else {
+        let e0 = s + root;
+        let z = ray.u * e0;
+        let xi = 1.0 - 1.0 / e0.sqrt();
+        airlight_lookup(table, half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1, airlight_row(z)) / (e0 * (1.0 + z))
+    };
+    ray.scale * k * (-ray.sigma_t * (t + ray.h * root)).exp()
 }
 
 #[cfg(test)]
@@ -323,8 +360,8 @@ mod tests {
                 let ray = ray_light(Vec3::ZERO, Vec3::X, Vec3::new(rng.range(-30.0, 60.0), h, 0.0));
                 let t0 = rng.range(0.0, 60.0);
                 let t1 = t0 + 10f32.powf(rng.range(-3.0, 2.0));
-                let got = inscatter_tail(&table.values, &medium, &ray, t0) as f64
-                    - inscatter_tail(&table.values, &medium, &ray, t1) as f64;
+                let tr = tail_ray(&medium, &ray);
+                let got = inscatter_tail(&table.values, &tr, t0) as f64 - inscatter_tail(&table.values, &tr, t1) as f64;
                 let exact = exact64(&medium, &ray, t0, t1);
                 let total = exact64(&medium, &ray, 0.0, f32::INFINITY);
                 let err = (got - exact).abs();
@@ -345,7 +382,7 @@ mod tests {
         let medium = Medium { sigma_s: 0.5, sigma_a: 0.5, g: 0.5 };
         // t_c = -2000: e^{-σ_t t_c} alone would be e^{2000}.
         let ray = RayLight { t_c: -2000.0, h: 3.0 };
-        let g = inscatter_tail(&table.values, &medium, &ray, 0.0);
+        let g = inscatter_tail(&table.values, &tail_ray(&medium, &ray), 0.0);
         assert!(g.is_finite() && g >= 0.0, "{g}");
         let shared = AirlightTable::shared(0.5);
         assert_eq!(*shared, table);

@@ -320,7 +320,7 @@ fn segment_walk_matches_cpu_twin() {
 /// The tabulated tail of the in-scatter (the radial method's interval integral) against its CPU twin.
 #[test]
 fn airlight_tail_matches_cpu_twin() {
-    use vrsm::airlight::{inscatter_tail, AirlightTable};
+    use vrsm::airlight::{inscatter_tail, tail_ray, AirlightTable};
     use vrsm::medium::{Medium, RayLight};
     let Some(ctx) = gpu() else { return };
     let mut rng = SplitMix64::new(77);
@@ -335,7 +335,7 @@ fn airlight_tail_matches_cpu_twin() {
         .collect();
     for (c, got) in cases.iter().zip(run_twins_with(&ctx, 11, &cases, &[], &table.values)) {
         let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g };
-        let cpu = inscatter_tail(&table.values, &m, &RayLight { t_c: c[1].x, h: c[1].y }, c[1].z);
+        let cpu = inscatter_tail(&table.values, &tail_ray(&m, &RayLight { t_c: c[1].x, h: c[1].y }), c[1].z);
         assert!(close(got.x, cpu, 1e-4), "inscatter_tail {c:?}: {} vs {cpu}", got.x);
     }
 }

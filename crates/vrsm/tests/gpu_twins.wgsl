@@ -45,7 +45,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let w = walk_segments(u32(a.x), u32(a.y), a.z > 0.5, b.x, b.y, a.w, WalkContext(0.0));
             out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
         }
-        case 11u: { out.x = inscatter_tail(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z); }
+        case 11u: { out.x = inscatter_tail(tail_ray(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y)), b.z); }
         default: {}
     }
     outputs[i] = out;

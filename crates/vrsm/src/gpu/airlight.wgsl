@@ -2,42 +2,66 @@
 // The including shader declares `airlight: array<f32>`, AIRLIGHT_ROWS rows of AIRLIGHT_COLUMNS values
 // written from AirlightTable; the AIRLIGHT_* constants are prepended from the Rust constants.
 
-// One bilinear lookup at fractional column fc (kept within columns lo..=hi) and row variable rv (u or z).
-fn airlight_lookup(fc_in: f32, lo: u32, hi: u32, rv: f32) -> f32 {
-    let sr = sqrt(rv);
-    let last_row = f32(AIRLIGHT_ROWS - 1u);
-    let fr = clamp(sr / (1.0 + sr) * last_row, 0.0, last_row);
+struct TableRow {
+    row: u32,
+    frac: f32,
+}
+
+// The row of row variable rv (u or z), at sqrt(rv) / (1 + sqrt(rv)).
+fn airlight_row(rv: f32) -> TableRow {
+    let sr = sqrt(max(rv, 0.0));
+    let last = f32(AIRLIGHT_ROWS - 1u);
+    let fr = clamp(sr / (1.0 + sr) * last, 0.0, last);
+    let row = min(u32(fr), AIRLIGHT_ROWS - 2u);
+    return TableRow(row, fr - f32(row));
+}
+
+// One bilinear lookup at fractional column fc, kept within columns lo..=hi.
+fn airlight_lookup(fc_in: f32, lo: u32, hi: u32, r: TableRow) -> f32 {
     let fc = clamp(fc_in, f32(lo), f32(hi));
     let i = clamp(u32(fc), lo, hi - 1u);
-    let j = min(u32(fr), AIRLIGHT_ROWS - 2u);
     let ac = fc - f32(i);
-    let ar = fr - f32(j);
-    let r0 = j * AIRLIGHT_COLUMNS + i;
+    let r0 = r.row * AIRLIGHT_COLUMNS + i;
     let r1 = r0 + AIRLIGHT_COLUMNS;
     let a = airlight[r0] + ac * (airlight[r0 + 1u] - airlight[r0]);
     let b = airlight[r1] + ac * (airlight[r1 + 1u] - airlight[r1]);
-    return a + ar * (b - a);
+    return a + r.frac * (b - a);
 }
 
-// K(u, phi) at s = tan(phi); e0 = s + sqrt(1 + s^2).
-fn airlight_tail(u_in: f32, s: f32, e0: f32) -> f32 {
-    let u = max(u_in, 0.0);
+// The per-ray constants of inscatter_tail (twin of TailRay).
+struct TailRay {
+    t_c: f32,
+    h: f32,
+    inv_h: f32,
+    sigma_t: f32,
+    // sigma_s / h
+    scale: f32,
+    // sigma_t h
+    u: f32,
+    row: TableRow,
+    inv_1pu: f32,
+}
+
+fn tail_ray(m: Medium, ray: vec2<f32>) -> TailRay {
+    let sigma_t = m.sigma_s + m.sigma_a;
+    let u = max(sigma_t * ray.y, 0.0);
+    return TailRay(ray.x, ray.y, 1.0 / ray.y, sigma_t, m.sigma_s / ray.y, u, airlight_row(u), 1.0 / (1.0 + u));
+}
+
+// G(t): the unoccluded in-scatter per unit intensity from ray distance t on.
+fn inscatter_tail(ray: TailRay, t: f32) -> f32 {
+    let s = (t - ray.t_c) * ray.inv_h;
+    let root = sqrt(1.0 + s * s);
     let half = f32(AIRLIGHT_HALF);
+    var k: f32;
     if (s <= 0.0) {
         let x = s / (1.0 - s);
-        return airlight_lookup((1.0 + x) * half, 0u, AIRLIGHT_HALF, u) / (1.0 + u);
+        k = airlight_lookup((1.0 + x) * half, 0u, AIRLIGHT_HALF, ray.row) * ray.inv_1pu;
+    } else {
+        let e0 = s + root;
+        let z = ray.u * e0;
+        let xi = 1.0 - 1.0 / sqrt(e0);
+        k = airlight_lookup(half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1u, airlight_row(z)) / (e0 * (1.0 + z));
     }
-    let xi = 1.0 - 1.0 / sqrt(e0);
-    let z = u * e0;
-    return airlight_lookup(half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1u, z) / (e0 * (1.0 + z));
-}
-
-// G(t): the unoccluded in-scatter per unit intensity from ray distance t on; ray = (t_c, h).
-fn inscatter_tail(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
-    let sigma_t = m.sigma_s + m.sigma_a;
-    let s = (t - ray.x) / ray.y;
-    let root = sqrt(1.0 + s * s);
-    let e0 = select(1.0 / (root - s), s + root, s > 0.0);
-    let k = airlight_tail(sigma_t * ray.y, s, e0);
-    return m.sigma_s / ray.y * k * exp(-sigma_t * (t + ray.y * root));
+    return ray.scale * k * exp(-ray.sigma_t * (t + ray.h * root));
 }

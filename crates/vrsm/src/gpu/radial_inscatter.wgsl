@@ -31,7 +31,7 @@ struct MarchList {
 
 struct WalkContext {
     spoke: RaySpoke,
-    light: vec2<f32>,
+    tail: TailRay,
     // r_min, span of the spoke's radial range
     r_min: f32,
     span: f32,
@@ -45,7 +45,7 @@ fn boundary(ctx: WalkContext, u: f32) -> f32 {
         return -frame.sigma_s * 2.0 * ctx.span * u;
     }
     let t = clamp(t_from_radial(ctx.spoke, ctx.r_min + u * ctx.span), ctx.t_min, ctx.t_max);
-    return inscatter_tail(frame_medium(frame), ctx.light, t);
+    return inscatter_tail(ctx.tail, t);
 }
 
 // Per-workgroup statistics, added to the global counter once per workgroup (not once per pixel).
@@ -104,7 +104,7 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     }
     let ua = (radial_from_t(s, r.t_min) - range.x) / span;
     let ub = (radial_from_t(s, r.t_max) - range.x) / span;
-    let ctx = WalkContext(s, r.light, range.x, span, r.t_min, r.t_max);
+    let ctx = WalkContext(s, tail_ray(frame_medium(frame), r.light), range.x, span, r.t_min, r.t_max);
     let q = versine(frame.baseline, r.dir);
     let w = walk_segments(i * frame.max_segments, count.x, capped, min(ua, ub), max(ua, ub), q, ctx);
     // Where t decreases with u (camera behind the light's plane) the tail differences change sign.

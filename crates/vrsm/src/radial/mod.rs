@@ -12,7 +12,7 @@ use crate::geometry::epipolar::{Degeneracy, EpipolarFrame};
 use crate::geometry::{CameraFrame, LightFrame, PrimaryRay};
 use std::sync::Arc;
 
-use crate::airlight::{inscatter_tail, AirlightTable};
+use crate::airlight::{inscatter_tail, tail_ray, AirlightTable};
 use crate::medium::Medium;
 use crate::settings::{Integrator, Overflow, RenderSettings};
 use crate::shadow_map::ShadowMaps;
@@ -103,8 +103,9 @@ impl RadialFrame {
             Integrator::Exact => {
                 let table = &self.airlight.values;
                 let sign = if spoke.w_eye >= 0.0 { 1.0 } else { -1.0 };
+                let tail = tail_ray(medium, &ray.light);
                 let w = walk::walk_segments(spoke_segments, capped, u0, u1, ray_versine, |u| {
-                    inscatter_tail(table, medium, &ray.light, t_of(u).clamp(t_min, t_max))
+                    inscatter_tail(table, &tail, t_of(u).clamp(t_min, t_max))
                 });
                 walk::Walk { value: sign * w.value, ..w }
             }
