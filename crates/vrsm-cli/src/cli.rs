@@ -54,9 +54,10 @@ pub struct RenderArgs {
     /// Shadow-map resolution N (N×N).
     #[arg(long = "shadow-map", default_value_t = DEFAULTS.shadow_map)]
     pub shadow_map: u32,
-    /// Radial: number of spokes.
-    #[arg(long, default_value_t = DEFAULTS.spokes)]
-    pub spokes: u32,
+    /// Radial: number of spokes, or `auto`: chosen from the image so that neighbouring spokes are about a
+    /// pixel apart where they leave the screen.
+    #[arg(long, default_value = "auto", value_parser = parse_spokes)]
+    pub spokes: Spokes,
     /// Radial: segment capacity per spoke.
     #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
     pub max_segments: u32,
@@ -112,8 +113,9 @@ pub struct BenchArgs {
     pub renderer: Renderer,
     #[arg(long = "shadow-map", default_value_t = DEFAULTS.shadow_map)]
     pub shadow_map: u32,
-    #[arg(long, default_value_t = DEFAULTS.spokes)]
-    pub spokes: u32,
+    /// Number of spokes, or `auto` (from the bench's image size).
+    #[arg(long, default_value = "auto", value_parser = parse_spokes)]
+    pub spokes: Spokes,
     #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
     pub max_segments: u32,
     /// Size WIDTHxHEIGHT at which fidelity against the reference is measured (default: the bench size).
@@ -184,6 +186,30 @@ pub enum Command {
     },
 }
 
+/// `--spokes`: a count, or chosen from the view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Spokes {
+    Auto,
+    Count(u32),
+}
+
+impl Spokes {
+    /// `settings` with this spoke count (`auto`: from `scene`'s view).
+    pub fn apply(self, settings: RenderSettings, scene: &Scene) -> RenderSettings {
+        match self {
+            Spokes::Auto => settings.with_view_spokes(scene),
+            Spokes::Count(spokes) => RenderSettings { spokes, ..settings },
+        }
+    }
+}
+
+fn parse_spokes(s: &str) -> Result<Spokes, String> {
+    if s == "auto" {
+        return Ok(Spokes::Auto);
+    }
+    s.parse::<u32>().map(Spokes::Count).map_err(|_| format!("'{s}' is not a whole number or `auto`"))
+}
+
 /// Parses `WIDTHxHEIGHT`.
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     let (w, h) =
@@ -224,7 +250,10 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         method: args.method,
         steps: args.steps,
         shadow_map: args.shadow_map,
-        spokes: args.spokes,
+        spokes: match args.spokes {
+            Spokes::Count(n) => n,
+            Spokes::Auto => DEFAULTS.spokes,
+        },
         max_segments: args.max_segments,
         integrator: args.integrator,
         overflow: args.overflow,
@@ -239,6 +268,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         scene.camera.width = w;
         scene.camera.height = h;
     }
+    let settings = args.spokes.apply(settings, &scene);
+    settings.validate()?;
     // Claim the output before rendering, so an unwritable path fails fast and nothing partial remains.
     let out = OutputFile::create(&args.out)?;
     if let Some(view) = args.view {
@@ -336,7 +367,7 @@ fn run_view(args: &ViewArgs) -> Result<()> {
     let mut scene = scene_or_mesh(&args.scene, args.mesh.as_deref())?;
     scene.camera.width = w;
     scene.camera.height = h;
-    let settings = RenderSettings { method: args.method, ..RenderSettings::default() };
+    let settings = RenderSettings { method: args.method, ..RenderSettings::default() }.with_view_spokes(&scene);
     crate::viewer::run(crate::viewer::ViewOptions {
         scene,
         settings,
@@ -377,12 +408,12 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
         Some(s) => parse_size(s).context("--fidelity-size")?,
         None => (scene.camera.width, scene.camera.height),
     };
-    let base = RenderSettings {
-        shadow_map: args.shadow_map,
-        spokes: args.spokes,
-        max_segments: args.max_segments,
-        ..RenderSettings::default()
-    };
+    let base =
+        RenderSettings { shadow_map: args.shadow_map, max_segments: args.max_segments, ..RenderSettings::default() };
+    if let Spokes::Count(spokes) = args.spokes {
+        RenderSettings { spokes, ..base }.validate()?;
+    }
+    let base = args.spokes.apply(base, &scene);
     for &steps in &args.steps {
         RenderSettings { steps, ..base }.validate()?;
     }

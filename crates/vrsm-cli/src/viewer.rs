@@ -566,7 +566,7 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
         }
     });
     ui.add(egui::Slider::new(&mut settings.steps, 16..=2048).logarithmic(true).text("steps"));
-    ui.add(egui::Slider::new(&mut settings.spokes, 64..=4096).logarithmic(true).text("spokes"));
+    ui.add(egui::Slider::new(&mut settings.spokes, 64..=16384).logarithmic(true).text("spokes"));
     ui.add(egui::Slider::new(&mut settings.max_segments, 4..=256).logarithmic(true).text("max segments"));
     ui.add(egui::Slider::new(&mut settings.shadow_map, 128..=4096).logarithmic(true).text("shadow map"));
     ui.separator();

@@ -39,6 +39,14 @@ fn default_render_writes_vrsm_png_with_summary() {
     let msg = text(&out);
     assert!(out.status.success(), "{msg}");
     assert!(msg.contains("radial 1920x1080") && msg.contains("segments per spoke"), "{msg}");
+    // The spoke count comes from the image: thousands at 1080p, not the fixed 1024.
+    let spokes: u32 = msg
+        .split(" spokes")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .expect("spoke count in the summary");
+    assert!(spokes > 4096 && spokes % 64 == 0, "{msg}");
     let png = image::open(dir.path().join("vrsm.png")).expect("vrsm.png").to_rgb8();
     assert_eq!(png.dimensions(), (1920, 1080));
     let distinct: std::collections::HashSet<_> = png.pixels().map(|p| p.0).collect();
@@ -104,6 +112,7 @@ fn bad_command_line_values_are_rejected() {
         (r(&["--steps", "0"]), "--steps"),
         (r(&["--steps", "9999999"]), "--steps"),
         (r(&["--spokes", "0"]), "--spokes"),
+        (r(&["--spokes", "many"]), "`auto`"),
         (r(&["--shadow-map", "100000"]), "--shadow-map"),
         (r(&["--max-segments", "0"]), "--max-segments"),
         (r(&["--steps=-4"]), "--steps"),

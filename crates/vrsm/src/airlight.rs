@@ -281,7 +281,8 @@ pub fn inscatter_tail(table: &[f32], ray: &TailRay, t: f32) -> f32 {
         let e0 = s + root;
         let z = ray.u * e0;
         let xi = 1.0 - 1.0 / e0.sqrt();
-        airlight_lookup(table, half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1, airlight_row(z)) / (e0 * (1.0 + z))
+        airlight_lookup(table, half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1, airlight_row(z))
+            / (e0 * (1.0 + z))
     };
     ray.scale * k * (-ray.sigma_t * (t + ray.h * root)).exp()
 }

@@ -122,7 +122,8 @@ pub struct RenderSettings {
     pub steps: u32,
     /// Shadow-map resolution (square).
     pub shadow_map: u32,
-    /// Radial: spokes (rows of the radial shadow map).
+    /// Radial: spokes (rows of the radial shadow map). [`RenderSettings::with_view_spokes`] chooses it from
+    /// the image (what `vrsm` does by default); the fixed default is for callers without a view.
     pub spokes: u32,
     /// Radial: segment capacity per spoke.
     pub max_segments: u32,
@@ -156,6 +157,18 @@ impl RenderSettings {
         integrator: Integrator::Exact,
         overflow: Overflow::March,
     };
+
+    /// These settings with the spoke count chosen from `scene`'s view
+    /// ([`crate::radial::angular_range::view_spokes`]: neighbouring spokes about a pixel apart where they
+    /// leave the screen); the count stays as it is for a placement without usable spokes.
+    pub fn with_view_spokes(self, scene: &crate::scene::Scene) -> Self {
+        let camera = crate::geometry::CameraFrame::new(&scene.camera);
+        let light = crate::geometry::LightFrame::new(&scene.light);
+        match crate::radial::angular_range::view_spokes(&camera, &light) {
+            Some(spokes) => RenderSettings { spokes, ..self },
+            None => self,
+        }
+    }
 
     /// Texels of the radial shadow map (`spokes × steps`).
     pub fn radial_texels(&self) -> u64 {

@@ -139,6 +139,52 @@ pub fn angular_range(camera: &CameraFrame, light: &LightFrame, epi: &EpipolarFra
     camera_arc.intersect(&map_arc)
 }
 
+/// Fewest and most spokes [`view_spokes`] chooses.
+pub const VIEW_SPOKES_MIN: u32 = 256;
+pub const VIEW_SPOKES_MAX: u32 = 16384;
+
+/// The spoke count for this view: enough that neighbouring spokes are about a pixel apart where they
+/// leave the screen, over the angular range actually used (the radial method's remaining error is the
+/// angle between a pixel's ray and its nearest spoke). Walking the image border one pixel at a time, the
+/// spoke angle of consecutive border pixels changes by `|Δα|`; the median of those steps inside the range
+/// is the spacing, and the count is the range's width over it, rounded up to a multiple of 64 and kept in
+/// `[VIEW_SPOKES_MIN, VIEW_SPOKES_MAX]`. `None` when the placement has no usable spokes.
+pub fn view_spokes(camera: &CameraFrame, light: &LightFrame) -> Option<u32> {
+    let epi = EpipolarFrame::new(camera.position, light);
+    if epi.degeneracy(light).is_some() {
+        return None;
+    }
+    let range = angular_range(camera, light, &epi)?;
+    let (w, h) = (camera.width as f32, camera.height as f32);
+    // The border at pixel centres, clockwise from the top-left corner.
+    let mut border = Vec::with_capacity(2 * (camera.width + camera.height) as usize);
+    border.extend((0..camera.width).map(|x| (x as f32 + 0.5, 0.5)));
+    border.extend((0..camera.height).map(|y| (w - 0.5, y as f32 + 0.5)));
+    border.extend((0..camera.width).rev().map(|x| (x as f32 + 0.5, h - 0.5)));
+    border.extend((0..camera.height).rev().map(|y| (0.5, y as f32 + 0.5)));
+    let angles: Vec<Option<f32>> = border
+        .iter()
+        .map(|&(x, y)| epi.ray_spoke(light.clip_of_direction(camera.ray_through(x, y))).map(|s| s.angle))
+        .collect();
+    let inside = |a: f32| {
+        let f = range.angular_fraction(a);
+        f > 0.0 && f < 1.0
+    };
+    let mut steps: Vec<f32> = (0..angles.len())
+        .filter_map(|i| match (angles[i], angles[(i + 1) % angles.len()]) {
+            (Some(a), Some(b)) if inside(a) && inside(b) => Some(wrap(b - a).abs()).filter(|d| *d > 0.0),
+            _ => None,
+        })
+        .collect();
+    if steps.is_empty() {
+        return None;
+    }
+    steps.sort_by(f32::total_cmp);
+    let median = steps[steps.len() / 2];
+    let count = (range.width / median).ceil().max(1.0) as u32;
+    Some(count.div_ceil(64).saturating_mul(64).clamp(VIEW_SPOKES_MIN, VIEW_SPOKES_MAX))
+}
+
 /// The part `[r_min, r_max]` of the spoke from `epipole` along unit `direction` that lies inside the
 /// shadow map's [-1, 1]² square (Section 3.2), or `None` if the spoke misses it.
 pub fn radial_range(epipole: Vec2, direction: Vec2) -> Option<(f32, f32)> {
@@ -171,6 +217,23 @@ mod tests {
         let camera = CameraFrame::new(&Camera { position: eye, target, fov_y_deg: fov, ..scene.camera });
         let epi = EpipolarFrame::new(eye, &light);
         (camera, light, epi)
+    }
+
+    /// The view's spoke count grows with the image and stays in its bounds; the paper scene at 1080p needs
+    /// several thousand.
+    #[test]
+    fn view_spokes_follow_the_image() {
+        let scene = builtin::paper();
+        let light = LightFrame::new(&scene.light);
+        let at = |w: u32, h: u32| {
+            let camera = CameraFrame::new(&Camera { width: w, height: h, ..scene.camera.clone() });
+            view_spokes(&camera, &light).expect("the paper view has spokes")
+        };
+        let (small, full) = (at(320, 180), at(1920, 1080));
+        eprintln!("view spokes: {small} at 320x180, {} at 960x540, {full} at 1920x1080", at(960, 540));
+        assert!(small < full, "{small} vs {full}");
+        assert!(full % 64 == 0 && (2048..=VIEW_SPOKES_MAX).contains(&full), "{full}");
+        assert!(small >= VIEW_SPOKES_MIN);
     }
 
     /// Every pixel ray whose spoke exists falls inside the computed range.
