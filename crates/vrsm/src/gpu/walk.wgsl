@@ -22,6 +22,10 @@ fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_vers
     var w = Walk(0.0, 0u);
     var lo = 0u;
     var hi = count;
+    // Most rays start in the spoke's first segment (a camera inside the light frustum): test it first.
+    if (count > 0u && segment_end(base, 0u, count, capped) > u0) {
+        hi = 0u;
+    }
     while (lo < hi) {
         let mid = (lo + hi) / 2u;
         w.reads += 1u;

@@ -36,6 +36,10 @@ pub fn walk_segments(
     let end = |k: usize| if k + 1 == n && !capped { f32::INFINITY } else { segments[k].end };
     // The first segment whose end lies beyond u0.
     let (mut lo, mut hi, mut reads) = (0usize, n, 0u32);
+    // Most rays start in the spoke's first segment (a camera inside the light frustum): test it first.
+    if n > 0 && end(0) > u0 {
+        hi = 0;
+    }
     while lo < hi {
         let mid = (lo + hi) / 2;
         reads += 1;
