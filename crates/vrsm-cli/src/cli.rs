@@ -51,16 +51,8 @@ pub struct RenderArgs {
     /// Traditional: samples per ray; radial: texels per spoke.
     #[arg(long, default_value_t = DEFAULTS.steps)]
     pub steps: u32,
-    /// Shadow-map resolution N (N×N).
-    #[arg(long = "shadow-map", default_value_t = DEFAULTS.shadow_map)]
-    pub shadow_map: u32,
-    /// Radial: number of spokes, or `auto`: chosen from the image so that neighbouring spokes are about a
-    /// pixel apart where they leave the screen.
-    #[arg(long, default_value = "auto", value_parser = parse_spokes)]
-    pub spokes: Spokes,
-    /// Radial: segment capacity per spoke.
-    #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
-    pub max_segments: u32,
+    #[command(flatten)]
+    pub maps: MapArgs,
     /// Radial: how lit segments become radiance.
     #[arg(long, value_parser = choice::<Integrator>(), default_value = DEFAULTS.integrator.name())]
     pub integrator: Integrator,
@@ -89,6 +81,21 @@ pub struct RenderArgs {
     pub view: Option<DebugView>,
 }
 
+/// The shadow-map, spoke and segment settings that `render` and `bench` share.
+#[derive(clap::Args, Debug)]
+pub struct MapArgs {
+    /// Shadow-map resolution N (N×N).
+    #[arg(long = "shadow-map", default_value_t = DEFAULTS.shadow_map)]
+    pub shadow_map: u32,
+    /// Radial: number of spokes, or `auto`: chosen from the image so that neighbouring spokes are about a
+    /// pixel apart where they leave the screen.
+    #[arg(long, default_value = "auto", value_parser = parse_spokes)]
+    pub spokes: Spokes,
+    /// Radial: segment capacity per spoke.
+    #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
+    pub max_segments: u32,
+}
+
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
     /// Built-in scene name or a scene TOML file.
@@ -111,13 +118,8 @@ pub struct BenchArgs {
     pub warmup: u32,
     #[arg(long, value_enum, default_value_t = Renderer::Gpu)]
     pub renderer: Renderer,
-    #[arg(long = "shadow-map", default_value_t = DEFAULTS.shadow_map)]
-    pub shadow_map: u32,
-    /// Number of spokes, or `auto` (from the bench's image size).
-    #[arg(long, default_value = "auto", value_parser = parse_spokes)]
-    pub spokes: Spokes,
-    #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
-    pub max_segments: u32,
+    #[command(flatten)]
+    pub maps: MapArgs,
     /// Size WIDTHxHEIGHT at which fidelity against the reference is measured (default: the bench size).
     #[arg(long = "fidelity-size")]
     pub fidelity_size: Option<String>,
@@ -249,12 +251,12 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     let settings = RenderSettings {
         method: args.method,
         steps: args.steps,
-        shadow_map: args.shadow_map,
-        spokes: match args.spokes {
+        shadow_map: args.maps.shadow_map,
+        spokes: match args.maps.spokes {
             Spokes::Count(n) => n,
             Spokes::Auto => DEFAULTS.spokes,
         },
-        max_segments: args.max_segments,
+        max_segments: args.maps.max_segments,
         integrator: args.integrator,
         overflow: args.overflow,
     };
@@ -268,7 +270,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         scene.camera.width = w;
         scene.camera.height = h;
     }
-    let settings = args.spokes.apply(settings, &scene);
+    let settings = args.maps.spokes.apply(settings, &scene);
     settings.validate()?;
     // Claim the output before rendering, so an unwritable path fails fast and nothing partial remains.
     let out = OutputFile::create(&args.out)?;
@@ -408,12 +410,15 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
         Some(s) => parse_size(s).context("--fidelity-size")?,
         None => (scene.camera.width, scene.camera.height),
     };
-    let base =
-        RenderSettings { shadow_map: args.shadow_map, max_segments: args.max_segments, ..RenderSettings::default() };
-    if let Spokes::Count(spokes) = args.spokes {
+    let base = RenderSettings {
+        shadow_map: args.maps.shadow_map,
+        max_segments: args.maps.max_segments,
+        ..RenderSettings::default()
+    };
+    if let Spokes::Count(spokes) = args.maps.spokes {
         RenderSettings { spokes, ..base }.validate()?;
     }
-    let base = args.spokes.apply(base, &scene);
+    let base = args.maps.spokes.apply(base, &scene);
     for &steps in &args.steps {
         RenderSettings { steps, ..base }.validate()?;
     }

@@ -6,7 +6,7 @@
 use anyhow::Result;
 
 use super::light_depth::DISTANCE_FORMAT;
-use super::pass::{checked, decl, Binding, BindingDecl, DeclaredLayout};
+use super::pass::{checked, decl, pipeline_layout, shader_module, Binding, BindingDecl, DeclaredLayout};
 use super::scene_buffers::SceneBuffers;
 use super::Timer;
 
@@ -43,15 +43,8 @@ impl CameraPass {
     pub fn new(device: &wgpu::Device, config: &CameraConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, BINDINGS);
         let pipeline = checked(device, OWNER, &[&layout], || {
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("camera::shader"),
-                source: wgpu::ShaderSource::Wgsl(super::shader_source(&[include_str!("camera.wgsl")]).into()),
-            });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("camera::pipeline_layout"),
-                bind_group_layouts: &[Some(&layout.layout)],
-                immediate_size: 0,
-            });
+            let module = shader_module(device, OWNER, &[include_str!("camera.wgsl")]);
+            let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&layout)]);
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("camera::pipeline"),
                 layout: Some(&pipeline_layout),

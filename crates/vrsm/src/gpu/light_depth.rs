@@ -7,7 +7,7 @@ use std::ops::Range;
 
 use anyhow::Result;
 
-use super::pass::{checked, decl, Binding, BindingDecl, DeclaredLayout};
+use super::pass::{checked, decl, pipeline_layout, shader_module, Binding, BindingDecl, DeclaredLayout};
 use super::Timer;
 
 const OWNER: &str = "light_depth";
@@ -58,15 +58,8 @@ impl LightDepthPass {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, BINDINGS);
         let stride = config.caster_stride;
         let (front_pipeline, back_pipeline, open_pipeline) = checked(device, OWNER, &[&layout], || {
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("light_depth::shader"),
-                source: wgpu::ShaderSource::Wgsl(super::shader_source(&[include_str!("light_depth.wgsl")]).into()),
-            });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("light_depth::pipeline_layout"),
-                bind_group_layouts: &[Some(&layout.layout)],
-                immediate_size: 0,
-            });
+            let module = shader_module(device, OWNER, &[include_str!("light_depth.wgsl")]);
+            let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&layout)]);
             let pipeline = |label: &str, cull: Option<wgpu::Face>| {
                 device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                     label: Some(label),

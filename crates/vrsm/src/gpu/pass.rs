@@ -132,6 +132,28 @@ pub fn checked<T>(
     Ok(made)
 }
 
+/// The shader module of `owner`: the shared WGSL followed by `parts`.
+pub fn shader_module(device: &wgpu::Device, owner: &str, parts: &[&str]) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(&format!("{owner}::shader")),
+        source: wgpu::ShaderSource::Wgsl(super::shader_source(parts).into()),
+    })
+}
+
+/// The pipeline layout of `owner` from its declared layouts (group 0, 1, ...; `None` leaves a group out).
+pub fn pipeline_layout(
+    device: &wgpu::Device,
+    owner: &str,
+    layouts: &[Option<&DeclaredLayout>],
+) -> wgpu::PipelineLayout {
+    let groups: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| l.map(|l| &l.layout)).collect();
+    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(&format!("{owner}::pipeline_layout")),
+        bind_group_layouts: &groups,
+        immediate_size: 0,
+    })
+}
+
 /// A compute pipeline for `owner` from the shared WGSL and `parts`, entry point `main`, with the declared
 /// `layouts` (group 0, 1, ...) and pipeline-overridable `constants`.
 pub fn compute_pipeline(
@@ -156,16 +178,8 @@ pub fn compute_pipeline_at(
 ) -> Result<wgpu::ComputePipeline> {
     let declared: Vec<&DeclaredLayout> = layouts.iter().flatten().copied().collect();
     checked(device, owner, &declared, || {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(&format!("{owner}::shader")),
-            source: wgpu::ShaderSource::Wgsl(super::shader_source(parts).into()),
-        });
-        let groups: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| l.map(|l| &l.layout)).collect();
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some(&format!("{owner}::pipeline_layout")),
-            bind_group_layouts: &groups,
-            immediate_size: 0,
-        });
+        let module = shader_module(device, owner, parts);
+        let layout = pipeline_layout(device, owner, layouts);
         device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&format!("{owner}::{entry}")),
             layout: Some(&layout),
