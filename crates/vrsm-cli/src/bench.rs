@@ -86,7 +86,10 @@ pub struct BenchReport {
     pub fidelity_height: u32,
     pub shadow_map: u32,
     pub spokes: u32,
+    /// `adaptive` or `fixed`.
+    pub segment_storage: &'static str,
     pub max_segments: u32,
+    pub segment_budget_mib: u32,
     pub frames: u32,
     pub rows: Vec<BenchRow>,
 }
@@ -280,7 +283,9 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         fidelity_height: fh,
         shadow_map: opts.base.shadow_map,
         spokes: opts.base.spokes,
+        segment_storage: opts.base.segment_storage.name(),
         max_segments: opts.base.max_segments,
+        segment_budget_mib: opts.base.segment_budget_mib,
         frames: opts.frames,
         rows,
     })
@@ -293,13 +298,17 @@ fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
 /// The report as a table laid out like the paper's Table 1, with ratio and error columns added.
 pub fn table(report: &BenchReport) -> String {
     let mut s = format!(
-        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes, max {} segments, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
+        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
         report.scene,
         report.width,
         report.height,
         report.shadow_map,
         report.spokes,
-        report.max_segments,
+        if report.segment_storage == "fixed" {
+            format!("max {} segments per spoke", report.max_segments)
+        } else {
+            format!("adaptive segments within {} MiB", report.segment_budget_mib)
+        },
         report.frames,
         report.adapter,
         report.backend,

@@ -12,7 +12,7 @@ use vrsm::cpu::render_with_progress;
 use vrsm::debug_views::DebugView;
 use vrsm::image_io::{read_linear, OutputFile};
 use vrsm::scene::{builtin, validate_image_size, Scene, SceneDesc};
-use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings};
+use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentStorage};
 
 /// The library's defaults (the one place they are set).
 const DEFAULTS: RenderSettings = RenderSettings::DEFAULT;
@@ -91,9 +91,33 @@ pub struct MapArgs {
     /// pixel apart where they leave the screen.
     #[arg(long, default_value = "auto", value_parser = parse_spokes)]
     pub spokes: Spokes,
-    /// Radial: segment capacity per spoke.
+    /// Radial: how segments are stored: every spoke all it needs (`adaptive`), or at most --max-segments
+    /// per spoke as in the paper (`fixed`).
+    #[arg(long = "segment-storage", value_parser = choice::<SegmentStorage>(), default_value = DEFAULTS.segment_storage.name())]
+    pub segment_storage: SegmentStorage,
+    /// Radial, fixed storage: segment capacity per spoke.
     #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
     pub max_segments: u32,
+    /// Radial, adaptive storage: the most memory the segments may take, in MiB.
+    #[arg(long = "segment-budget", default_value_t = DEFAULTS.segment_budget_mib)]
+    pub segment_budget: u32,
+}
+
+impl MapArgs {
+    /// `settings` with these shadow-map and segment settings (the spokes apart: see [`Spokes::apply`]).
+    fn apply(&self, settings: RenderSettings) -> RenderSettings {
+        RenderSettings {
+            shadow_map: self.shadow_map,
+            segment_storage: self.segment_storage,
+            max_segments: self.max_segments,
+            segment_budget_mib: self.segment_budget,
+            spokes: match self.spokes {
+                Spokes::Count(n) => n,
+                Spokes::Auto => settings.spokes,
+            },
+            ..settings
+        }
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -248,18 +272,13 @@ pub fn load_scene(name: &str) -> Result<Scene> {
 }
 
 fn run_render(args: &RenderArgs) -> Result<()> {
-    let settings = RenderSettings {
+    let settings = args.maps.apply(RenderSettings {
         method: args.method,
         steps: args.steps,
-        shadow_map: args.maps.shadow_map,
-        spokes: match args.maps.spokes {
-            Spokes::Count(n) => n,
-            Spokes::Auto => DEFAULTS.spokes,
-        },
-        max_segments: args.maps.max_segments,
         integrator: args.integrator,
         overflow: args.overflow,
-    };
+        ..DEFAULTS
+    });
     settings.validate()?;
     if !args.exposure.is_finite() {
         bail!("--exposure {}: must be a finite number", args.exposure);
@@ -410,14 +429,8 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
         Some(s) => parse_size(s).context("--fidelity-size")?,
         None => (scene.camera.width, scene.camera.height),
     };
-    let base = RenderSettings {
-        shadow_map: args.maps.shadow_map,
-        max_segments: args.maps.max_segments,
-        ..RenderSettings::default()
-    };
-    if let Spokes::Count(spokes) = args.maps.spokes {
-        RenderSettings { spokes, ..base }.validate()?;
-    }
+    let base = args.maps.apply(DEFAULTS);
+    base.validate()?;
     let base = args.maps.spokes.apply(base, &scene);
     for &steps in &args.steps {
         RenderSettings { steps, ..base }.validate()?;

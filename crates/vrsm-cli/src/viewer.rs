@@ -19,7 +19,7 @@ use vrsm::debug_views::{render_view, DebugView};
 use vrsm::gpu::{GpuContext, GpuSceneRenderer};
 use vrsm::image_io::rgb8_to_rgba8;
 use vrsm::scene::Scene;
-use vrsm::{Choice, Method, RenderSettings};
+use vrsm::{Choice, Method, RenderSettings, SegmentStorage};
 
 /// The controls, shown in the help overlay.
 pub const CONTROLS: &[(&str, &str)] = &[
@@ -51,6 +51,7 @@ struct PipelineKey {
     steps: u32,
     spokes: u32,
     max_segments: u32,
+    segment_storage: SegmentStorage,
     shadow_map: u32,
     width: u32,
     height: u32,
@@ -174,6 +175,7 @@ impl Viewer {
             steps: s.steps,
             spokes: s.spokes,
             max_segments: s.max_segments,
+            segment_storage: s.segment_storage,
             shadow_map: s.shadow_map,
             width: self.opts.scene.camera.width,
             height: self.opts.scene.camera.height,
@@ -567,7 +569,15 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     });
     ui.add(egui::Slider::new(&mut settings.steps, 16..=2048).logarithmic(true).text("steps"));
     ui.add(egui::Slider::new(&mut settings.spokes, 64..=16384).logarithmic(true).text("spokes"));
-    ui.add(egui::Slider::new(&mut settings.max_segments, 4..=256).logarithmic(true).text("max segments"));
+    ui.horizontal(|ui| {
+        ui.label("segments");
+        for storage in SegmentStorage::ALL {
+            ui.selectable_value(&mut settings.segment_storage, *storage, storage.name());
+        }
+    });
+    if settings.segment_storage == SegmentStorage::Fixed {
+        ui.add(egui::Slider::new(&mut settings.max_segments, 4..=256).logarithmic(true).text("max segments"));
+    }
     ui.add(egui::Slider::new(&mut settings.shadow_map, 128..=4096).logarithmic(true).text("shadow map"));
     ui.separator();
     ui.label("medium");

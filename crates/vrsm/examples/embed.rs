@@ -153,7 +153,7 @@ fn main() -> anyhow::Result<()> {
     let output_view = output.create_view(&Default::default());
 
     // vrsm: create once, encode every frame.
-    let shafts = LightShafts::new(&device, &RenderSettings::default(), width, height, 12)?;
+    let mut shafts = LightShafts::new(&device, &queue, &RenderSettings::default(), width, height, 12)?;
     let mut encoder = device.create_command_encoder(&Default::default());
     {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -189,6 +189,11 @@ fn main() -> anyhow::Result<()> {
     )?;
     queue.submit([encoder.finish()]);
     println!("method: {:?}{}", plan.method, plan.fallback.map(|f| format!(" ({f})")).unwrap_or_default());
+    // Between frames: the adaptive segment buffer grows to what the view needs (an application calls this
+    // once a frame has completed; a frame that needed more marched the spokes that did not fit).
+    if shafts.grow_segments_if_needed(&device, &queue)? {
+        println!("the segment buffer grew for the next frame");
+    }
 
     let pixels = vrsm::gpu::read_rgba32f(&device, &queue, &output)?;
     let image = vrsm::image_io::Image::new(width, height, pixels.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect());

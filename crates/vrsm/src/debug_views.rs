@@ -152,7 +152,12 @@ mod tests {
         let fence = crate::scene::builtin::desc("fence").unwrap().build(std::path::Path::new(".")).unwrap();
         let seg = render_view(
             &fence,
-            &RenderSettings { shadow_map: 512, spokes: 256, ..RenderSettings::default() },
+            &RenderSettings {
+                shadow_map: 512,
+                spokes: 256,
+                segment_storage: crate::settings::SegmentStorage::Fixed,
+                ..RenderSettings::default()
+            },
             DebugView::Segments,
         )
         .unwrap();

@@ -114,6 +114,22 @@ choice!(Overflow {
     Drop => ("drop", "leave an overflowing spoke dark past its last segment, as in the paper"),
 });
 
+/// How the radial method stores each spoke's segments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SegmentStorage {
+    /// Every spoke stores all the segments it needs, in one buffer laid out by a prefix sum over the
+    /// counts, within `segment_budget_mib` (default).
+    #[default]
+    Adaptive,
+    /// At most `max_segments` per spoke, as in the paper (its Figures 10–11).
+    Fixed,
+}
+
+choice!(SegmentStorage {
+    Adaptive => ("adaptive", "every spoke stores all its segments, within --segment-budget"),
+    Fixed => ("fixed", "at most --max-segments per spoke, as in the paper"),
+});
+
 /// Render settings (the image size comes from the scene's camera).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -125,10 +141,16 @@ pub struct RenderSettings {
     /// Radial: spokes (rows of the radial shadow map). [`RenderSettings::with_view_spokes`] chooses it from
     /// the image (what `vrsm` does by default); the fixed default is for callers without a view.
     pub spokes: u32,
-    /// Radial: segment capacity per spoke.
+    /// Radial: how segments are stored.
+    pub segment_storage: SegmentStorage,
+    /// Radial, fixed storage: segment capacity per spoke.
     pub max_segments: u32,
+    /// Radial, adaptive storage: the most memory the segments may take (MiB, 8 bytes a segment). Spokes
+    /// beyond it fall back to the march, and the statistics count them.
+    pub segment_budget_mib: u32,
     pub integrator: Integrator,
-    /// Radial: treatment of spokes that need more than `max_segments`.
+    /// Radial: treatment of spokes whose segments do not fit (fixed: more than `max_segments`; adaptive:
+    /// beyond the budget).
     pub overflow: Overflow,
 }
 
@@ -145,6 +167,8 @@ pub const MAX_SEGMENTS: u32 = 4096;
 /// Largest radial shadow map (texels) and segment buffer (segments) accepted.
 pub const MAX_RADIAL_TEXELS: u64 = 1 << 27;
 pub const MAX_SEGMENT_SLOTS: u64 = 1 << 26;
+/// Largest segment budget accepted (MiB): `MAX_SEGMENT_SLOTS` segments of 8 bytes.
+pub const MAX_SEGMENT_BUDGET_MIB: u32 = (MAX_SEGMENT_SLOTS * 8 >> 20) as u32;
 
 impl RenderSettings {
     /// The defaults, here and nowhere else (the command line and the viewer read them from here).
@@ -153,7 +177,9 @@ impl RenderSettings {
         steps: 256,
         shadow_map: 1024,
         spokes: 1024,
+        segment_storage: SegmentStorage::Adaptive,
         max_segments: 32,
+        segment_budget_mib: 128,
         integrator: Integrator::Exact,
         overflow: Overflow::March,
     };
@@ -175,9 +201,13 @@ impl RenderSettings {
         self.spokes as u64 * self.steps as u64
     }
 
-    /// Slots of the fixed-capacity segment buffer (`spokes × max_segments`).
+    /// The most segments the segment buffer holds: `spokes × max_segments` (fixed), or the budget's
+    /// worth (adaptive).
     pub fn segment_slots(&self) -> u64 {
-        self.spokes as u64 * self.max_segments as u64
+        match self.segment_storage {
+            SegmentStorage::Fixed => self.spokes as u64 * self.max_segments as u64,
+            SegmentStorage::Adaptive => ((self.segment_budget_mib as u64) << 20) / 8,
+        }
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -191,6 +221,7 @@ impl RenderSettings {
         check("shadow-map", self.shadow_map, MAX_SHADOW_MAP)?;
         check("spokes", self.spokes, MAX_SPOKES)?;
         check("max-segments", self.max_segments, MAX_SEGMENTS)?;
+        check("segment-budget", self.segment_budget_mib, MAX_SEGMENT_BUDGET_MIB)?;
         if self.method == Method::Radial {
             let texels = self.radial_texels();
             if texels > MAX_RADIAL_TEXELS {
@@ -201,7 +232,7 @@ impl RenderSettings {
                 );
             }
             let slots = self.segment_slots();
-            if slots > MAX_SEGMENT_SLOTS {
+            if self.segment_storage == SegmentStorage::Fixed && slots > MAX_SEGMENT_SLOTS {
                 bail!(
                     "--spokes {} × --max-segments {} = {slots} segments exceeds the limit of {MAX_SEGMENT_SLOTS}",
                     self.spokes,
@@ -230,6 +261,7 @@ mod tests {
         check::<Aov>();
         check::<Integrator>();
         check::<Overflow>();
+        check::<SegmentStorage>();
     }
 
     #[test]

@@ -46,9 +46,13 @@ pub struct SegmentStats {
     pub spokes: u32,
     pub segments_mean: f64,
     pub segments_max: u32,
+    /// Spokes whose segments did not all fit (fixed: more than `max_segments`; adaptive: beyond the
+    /// budget).
     pub capped_spokes: u32,
     /// Pixels whose ray was marched instead: no usable spoke, or (with `--overflow march`) a capped one.
     pub fallback_pixels: u64,
+    /// Bytes of the segments stored (8 a segment).
+    pub bytes: u64,
 }
 
 impl SegmentStats {
@@ -56,8 +60,10 @@ impl SegmentStats {
     /// the map) are left out of the mean.
     pub fn from_counts(counts: impl IntoIterator<Item = (u32, u32)>, fallback_pixels: u64) -> Self {
         let (mut spokes, mut active, mut sum, mut max, mut capped) = (0u32, 0u32, 0u64, 0u32, 0u32);
+        let mut stored_total = 0u64;
         for (stored, needed) in counts {
             spokes += 1;
+            stored_total += stored as u64;
             capped += (needed > stored) as u32;
             if needed > 0 {
                 active += 1;
@@ -71,6 +77,7 @@ impl SegmentStats {
             segments_max: max,
             capped_spokes: capped,
             fallback_pixels,
+            bytes: stored_total * 8,
         }
     }
 }
@@ -114,8 +121,12 @@ impl RenderStats {
         );
         if let Some(seg) = &self.segments {
             s += &format!(
-                "; segments per spoke mean {:.2} max {} over {} spokes, {} capped",
-                seg.segments_mean, seg.segments_max, seg.spokes, seg.capped_spokes
+                "; segments per spoke mean {:.2} max {} over {} spokes ({:.2} MiB), {} capped",
+                seg.segments_mean,
+                seg.segments_max,
+                seg.spokes,
+                seg.bytes as f64 / (1 << 20) as f64,
+                seg.capped_spokes
             );
             if seg.fallback_pixels > 0 {
                 s += &format!(", {} pixels marched instead", seg.fallback_pixels);
@@ -164,6 +175,7 @@ mod tests {
     fn segment_stats_leave_empty_spokes_out_of_the_mean() {
         let s = SegmentStats::from_counts([(0, 0), (4, 4), (8, 12), (2, 2)], 7);
         assert_eq!((s.spokes, s.segments_max, s.capped_spokes, s.fallback_pixels), (4, 12, 1, 7));
+        assert_eq!(s.bytes, (4 + 8 + 2) * 8);
         assert!((s.segments_mean - 6.0).abs() < 1e-12);
         let c = PixelCounts { segments_walked: 10, rays_marched: 2, lit_intervals: 3 };
         assert_eq!(c.reads(100), 213);

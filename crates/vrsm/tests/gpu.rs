@@ -427,32 +427,70 @@ fn segments_pass_matches_cpu_exactly() {
     let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
     let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
     let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
-    let config = vrsm::gpu::segments::SegmentsConfig { spokes, max_segments };
-    let pass = vrsm::gpu::segments::SegmentsPass::new(device, config).unwrap();
-    let mut encoder = device.create_command_encoder(&Default::default());
-    let inputs = vrsm::gpu::segments::SegmentsInputs { frame: &frame, spokes: &table_buf, radial_map: &map_buf };
-    pass.encode(device, &mut encoder, Timer::NONE, &inputs);
-    ctx.queue.submit([encoder.finish()]);
-    let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
-    let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&read(&pass.counts, pass.config.count_bytes())).to_vec();
-    let segs: Vec<[f32; 2]> = bytemuck::cast_slice(&read(&pass.segments, pass.config.segment_bytes())).to_vec();
-    let mut capped = 0;
-    for i in 0..spokes as usize {
-        let row = &rows[i * steps as usize..(i + 1) * steps as usize];
-        let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
-        let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
-        let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
-        let mut cpu = vec![vrsm::radial::segments::Segment { end: 0.0, versine: 0.0 }; max_segments as usize];
-        let (stored, needed) = vrsm::radial::segments::build_spoke_segments(&front, &back, &mut cpu);
-        assert_eq!(counts[i], [stored, needed], "spoke {i}");
-        capped += (needed > stored) as u32;
-        for k in 0..stored as usize {
-            let g = segs[i * max_segments as usize + k];
-            assert_eq!(g[0], cpu[k].end, "spoke {i} segment {k} end");
-            assert_eq!(inf(g[1]), cpu[k].versine, "spoke {i} segment {k} value");
+    use vrsm::radial::segments::{adaptive_layout, build_spoke_segments, Segment, SegmentCapacity};
+    let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
+    // The unbounded CPU segments of every spoke.
+    let cpu: Vec<Vec<Segment>> = (0..spokes as usize)
+        .map(|i| {
+            let row = &rows[i * steps as usize..(i + 1) * steps as usize];
+            let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
+            let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
+            let mut out = vec![Segment { end: 0.0, versine: 0.0 }; steps as usize];
+            let (stored, _) = build_spoke_segments(&front, &back, &mut out);
+            out.truncate(stored as usize);
+            out
+        })
+        .collect();
+    let needed: Vec<u32> = cpu.iter().map(|s| s.len() as u32).collect();
+    let total: u64 = needed.iter().map(|&n| n as u64).sum();
+    // Fixed (the paper's cap), adaptive with room for all, adaptive with half the room.
+    for capacity in
+        [SegmentCapacity::Fixed(max_segments), SegmentCapacity::Adaptive(1 << 20), SegmentCapacity::Adaptive(total / 2)]
+    {
+        let config = vrsm::gpu::segments::SegmentsConfig { spokes, steps, capacity };
+        let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let inputs = vrsm::gpu::segments::SegmentsInputs { frame: &frame, spokes: &table_buf, radial_map: &map_buf };
+        pass.encode(device, &mut encoder, Timer::NONE, &inputs);
+        ctx.queue.submit([encoder.finish()]);
+        let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
+        let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&read(&pass.counts, pass.config.count_bytes())).to_vec();
+        let offsets: Vec<u32> = bytemuck::cast_slice(&read(&pass.offsets, pass.config.offset_bytes())).to_vec();
+        let segs: Vec<[f32; 2]> = bytemuck::cast_slice(&read(&pass.segments, pass.capacity * 8)).to_vec();
+        let (expect_offsets, expect_stored) = match capacity {
+            SegmentCapacity::Fixed(max) => {
+                ((0..spokes).map(|i| i * max).collect(), needed.iter().map(|&n| n.min(max)).collect())
+            }
+            SegmentCapacity::Adaptive(slots) => {
+                let (offsets, stored) = adaptive_layout(&needed, slots);
+                assert_eq!(offsets_total(&offsets, &needed), total);
+                (offsets, stored)
+            }
+        };
+        let mut capped = 0;
+        for i in 0..spokes as usize {
+            assert_eq!(counts[i], [expect_stored[i], needed[i]], "{capacity:?} spoke {i}");
+            assert_eq!(offsets[i], expect_offsets[i], "{capacity:?} spoke {i} offset");
+            capped += (needed[i] > expect_stored[i]) as u32;
+            for k in 0..expect_stored[i] as usize {
+                let g = segs[offsets[i] as usize + k];
+                assert_eq!(g[0], cpu[i][k].end, "{capacity:?} spoke {i} segment {k} end");
+                assert_eq!(inf(g[1]), cpu[i][k].versine, "{capacity:?} spoke {i} segment {k} value");
+            }
+        }
+        match capacity {
+            SegmentCapacity::Adaptive(slots) if slots >= total => {
+                assert_eq!(capped, 0);
+                assert_eq!(offsets[spokes as usize] as u64, total, "the total the spokes need");
+            }
+            _ => assert!(capped > 0 && capped < spokes, "{capacity:?} should exercise the cap ({capped} capped)"),
         }
     }
-    assert!(capped > 0 && capped < spokes, "the rows should exercise the cap ({capped} capped)");
+}
+
+/// The total the layout covers: the last offset plus the last count.
+fn offsets_total(offsets: &[u32], needed: &[u32]) -> u64 {
+    offsets.last().map_or(0, |&o| o as u64 + *needed.last().unwrap() as u64)
 }
 
 #[test]
@@ -489,7 +527,7 @@ fn embedding_api_reproduces_the_renderer() {
     );
     let buffers = vrsm::gpu::scene_buffers::SceneBuffers::new(device, &scene);
     let stride = std::mem::size_of::<vrsm::gpu::scene_buffers::SceneVertex>() as u64;
-    let shafts = vrsm::gpu::LightShafts::new(device, &settings, 160, 90, stride).unwrap();
+    let shafts = vrsm::gpu::LightShafts::new(device, &ctx.queue, &settings, 160, 90, stride).unwrap();
     let mut encoder = device.create_command_encoder(&Default::default());
     let distance_view = distance.create_view(&Default::default());
     let output_view = output.create_view(&Default::default());

@@ -8,7 +8,7 @@ use vrsm::geometry::{CameraFrame, LightFrame};
 use vrsm::image_io::Image;
 use vrsm::metrics::psnr;
 use vrsm::scene::{builtin, Scene};
-use vrsm::{Aov, Method, RenderSettings};
+use vrsm::{Aov, Method, RenderSettings, SegmentStorage};
 
 fn paper_small() -> Scene {
     let mut scene = builtin::paper();
@@ -135,6 +135,7 @@ fn paper_integrator_and_drop_overflow_render_finite_images() {
     let settings = RenderSettings {
         integrator: vrsm::Integrator::Paper,
         overflow: vrsm::Overflow::Drop,
+        segment_storage: SegmentStorage::Fixed,
         max_segments: 4,
         ..RenderSettings::default()
     };
@@ -144,23 +145,21 @@ fn paper_integrator_and_drop_overflow_render_finite_images() {
     let image = out.image(Aov::Inscatter);
     assert!(image.pixels.iter().all(|p| p.is_finite()) && mean(&image) > 0.0);
     // With marching on overflow the same cap gives the uncapped answer where the spoke overflowed.
-    let marched = render(&scene, &RenderSettings { max_segments: 4, ..RenderSettings::default() }).unwrap();
+    let fixed = RenderSettings { segment_storage: SegmentStorage::Fixed, max_segments: 4, ..RenderSettings::default() };
+    let marched = render(&scene, &fixed).unwrap();
     assert!(marched.stats.segments.unwrap().fallback_pixels > 0);
 }
 
-/// The picket fence needs far more than 32 segments on many spokes; with overflowing spokes marched the
-/// radial image still matches the reference (the paper's Figures 10-11 artifacts do not appear), while
-/// the paper's behaviour (`--overflow drop`) loses light.
+/// The picket fence needs far more than 32 segments on many spokes. With adaptive storage (the default)
+/// every spoke stores them all: no spoke is capped, no pixel is marched, and the radial in-scatter is
+/// within 2 % mean error of the reference. In the paper's fixed storage (32 per spoke) the overflowing
+/// spokes are marched, so the image still matches, while the paper's `--overflow drop` loses light.
 #[test]
 fn fence_overflows_without_artifacts() {
     let mut scene = builtin::desc("fence").unwrap().build(std::path::Path::new(".")).unwrap();
     scene.camera.width = 160;
     scene.camera.height = 90;
     let reference = inscatter(&scene, Method::Reference, 256);
-    let out = render(&scene, &RenderSettings::default()).unwrap();
-    let seg = out.stats.segments.clone().unwrap();
-    assert!(seg.segments_max > 32 && seg.capped_spokes > 0 && seg.fallback_pixels > 0, "{seg:?}");
-    let radial = out.image(Aov::Inscatter);
     let err = |img: &Image| {
         img.pixels
             .iter()
@@ -170,15 +169,44 @@ fn fence_overflows_without_artifacts() {
             / img.pixels.len() as f64
             / mean(&reference)
     };
-    let marched = err(&radial);
+    let adaptive = render(&scene, &RenderSettings::default()).unwrap();
+    let seg = adaptive.stats.segments.clone().unwrap();
+    assert!(seg.segments_max > 32 && seg.capped_spokes == 0 && seg.fallback_pixels == 0, "{seg:?}");
+    let adaptive_err = err(&adaptive.image(Aov::Inscatter));
+    assert!(adaptive_err <= 0.02, "adaptive radial: relative error {adaptive_err:.4}");
+
+    let fixed = RenderSettings { segment_storage: SegmentStorage::Fixed, ..RenderSettings::default() };
+    let out = render(&scene, &fixed).unwrap();
+    let seg = out.stats.segments.clone().unwrap();
+    assert!(seg.segments_max > 32 && seg.capped_spokes > 0 && seg.fallback_pixels > 0, "{seg:?}");
+    let marched = err(&out.image(Aov::Inscatter));
     assert!(marched <= 0.05, "radial with overflow marching: relative error {marched:.4}");
-    let dropped =
-        render(&scene, &RenderSettings { overflow: vrsm::Overflow::Drop, ..RenderSettings::default() }).unwrap();
+    let dropped = render(&scene, &RenderSettings { overflow: vrsm::Overflow::Drop, ..fixed }).unwrap();
     let dropped_err = err(&dropped.image(Aov::Inscatter));
     assert!(
         dropped_err > 2.0 * marched,
         "dropping overflowing segments should visibly lose light: {dropped_err:.4} vs {marched:.4}"
     );
+}
+
+/// A segment budget smaller than the view needs: the spokes beyond it fall back to the march (so the image
+/// stays right) and the statistics say how many spokes and pixels.
+#[test]
+fn spokes_beyond_the_segment_budget_fall_back_and_are_counted() {
+    let mut scene = builtin::desc("fence").unwrap().build(std::path::Path::new(".")).unwrap();
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    // 1 MiB = 131072 segments; 8192 spokes × 1024 steps of the fence need more.
+    let tight = RenderSettings { steps: 1024, spokes: 8192, segment_budget_mib: 1, ..RenderSettings::default() };
+    let out = render(&scene, &tight).unwrap();
+    let seg = out.stats.segments.clone().unwrap();
+    let all = render(&scene, &RenderSettings { segment_budget_mib: 128, ..tight }).unwrap();
+    let all_seg = all.stats.segments.clone().unwrap();
+    assert!(all_seg.bytes > 1 << 20 && all_seg.capped_spokes == 0, "{all_seg:?}");
+    assert!(seg.capped_spokes > 0 && seg.fallback_pixels > 0 && seg.bytes <= 1 << 20, "{seg:?}");
+    assert!(out.stats.summary().contains("capped"), "{}", out.stats.summary());
+    let (a, b) = (out.image(Aov::Inscatter), all.image(Aov::Inscatter));
+    assert!((mean(&a) - mean(&b)).abs() <= 0.03 * mean(&b), "{} vs {}", mean(&a), mean(&b));
 }
 
 /// Open meshes have no inside: drawn into both shadow maps, they give no slack, and the radial method

@@ -29,7 +29,10 @@ const TOLERANCE: f64 = 0.03;
 
 fn check(seed: u64, class: Class) -> Result<f64, String> {
     let scene = placement(seed, class);
-    let small = RenderSettings { shadow_map: 512, spokes: 256, steps: 256, ..RenderSettings::default() };
+    // 512 texels per spoke: with adaptive segment storage every spoke is walked, also the dense ones of a
+    // camera next to the light (about one segment per texel), where a radial map coarser than the 512²
+    // shadow map would be the error's limit (at 256 texels three such placements of 1008 reach 3.3–4 %).
+    let small = RenderSettings { shadow_map: 512, spokes: 256, steps: 512, ..RenderSettings::default() };
     let radial = render(&scene, &small).map_err(|e| format!("radial failed: {e:#}"))?;
     let traditional = render(&scene, &RenderSettings { method: Method::Traditional, steps: 2048, ..small })
         .map_err(|e| format!("traditional failed: {e:#}"))?;

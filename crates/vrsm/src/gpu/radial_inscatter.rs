@@ -21,6 +21,7 @@ const BINDINGS: &[BindingDecl] = &[
     decl("spokes", Binding::Storage),
     decl("segments", Binding::Storage),
     decl("counts", Binding::Storage),
+    decl("offsets", Binding::Storage),
     decl("airlight", Binding::Storage),
     decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
     decl("stats", Binding::StorageReadWrite),
@@ -52,6 +53,7 @@ pub struct RadialInscatterInputs<'a> {
     pub spokes: &'a wgpu::Buffer,
     pub segments: &'a wgpu::Buffer,
     pub counts: &'a wgpu::Buffer,
+    pub offsets: &'a wgpu::Buffer,
     /// Receives the in-scattered radiance (Rgba32Float) of the rays walked.
     pub output: &'a wgpu::TextureView,
     /// Receives the rays to be marched (the radial march pass's list; cleared here).
@@ -110,6 +112,7 @@ impl RadialInscatterPass {
                 inputs.spokes.as_entire_binding(),
                 inputs.segments.as_entire_binding(),
                 inputs.counts.as_entire_binding(),
+                inputs.offsets.as_entire_binding(),
                 self.airlight.as_entire_binding(),
                 tex(inputs.output),
                 self.stats.as_entire_binding(),

@@ -17,11 +17,13 @@ override DROP_OVERFLOW: bool = false;
 @group(0) @binding(3) var<storage, read> segments: array<vec2<f32>>;
 // per spoke: stored, needed
 @group(0) @binding(4) var<storage, read> counts: array<vec2<u32>>;
-@group(0) @binding(5) var<storage, read> airlight: array<f32>;
-@group(0) @binding(6) var inscatter_out: texture_storage_2d<rgba32float, write>;
+// per spoke: first segment
+@group(0) @binding(5) var<storage, read> offsets: array<u32>;
+@group(0) @binding(6) var<storage, read> airlight: array<f32>;
+@group(0) @binding(7) var inscatter_out: texture_storage_2d<rgba32float, write>;
 // segments read by the walks
-@group(0) @binding(7) var<storage, read_write> stats: array<atomic<u32>, 1>;
-@group(0) @binding(8) var<storage, read_write> march_list: MarchList;
+@group(0) @binding(8) var<storage, read_write> stats: array<atomic<u32>, 1>;
+@group(0) @binding(9) var<storage, read_write> march_list: MarchList;
 
 struct MarchList {
     count: atomic<u32>,
@@ -106,7 +108,7 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     let ub = (radial_from_t(s, r.t_max) - range.x) / span;
     let ctx = WalkContext(s, tail_ray(frame_medium(frame), r.light), range.x, span, r.t_min, r.t_max);
     let q = versine(frame.baseline, r.dir);
-    let w = walk_segments(i * frame.max_segments, count.x, capped, min(ua, ub), max(ua, ub), q, ctx);
+    let w = walk_segments(offsets[i], count.x, capped, min(ua, ub), max(ua, ub), q, ctx);
     // Where t decreases with u (camera behind the light's plane) the tail differences change sign.
     p.value = select(w.value, -w.value, s.w_eye < 0.0 && !PAPER_INTEGRATOR);
     p.reads = w.reads;

@@ -26,9 +26,11 @@ pub struct GpuIntermediates {
     pub t_hit: Vec<f32>,
     /// Radial shadow map texels `(front, back)` versine (radial method only).
     pub radial_map: Vec<[f32; 2]>,
-    /// Per spoke `(stored, needed)` and the segments (`end`, versine) of every spoke slot.
+    /// Per spoke `(stored, needed)`, the segments (`end`, versine) of the buffer, and where each spoke's
+    /// segments start (then the total needed).
     pub counts: Vec<[u32; 2]>,
     pub segments: Vec<[f32; 2]>,
+    pub offsets: Vec<u32>,
 }
 
 pub struct GpuRender {
@@ -54,7 +56,11 @@ pub fn render_gpu_with(
 ) -> Result<GpuRender> {
     let start = Instant::now();
     let mut renderer = GpuSceneRenderer::new(ctx, scene, settings, exposure)?;
-    let timing = renderer.frame(!ctx.timestamps)?;
+    let mut timing = renderer.frame(!ctx.timestamps)?;
+    if renderer.grew_segments {
+        // The first frame needed more segments than the buffer held; render again with all of them.
+        timing = renderer.frame(!ctx.timestamps)?;
+    }
     let output = renderer.output(start.elapsed().as_secs_f64())?;
     let intermediates = if keep_intermediates { Some(renderer.intermediates()?) } else { None };
     Ok(GpuRender { output, intermediates, timings: timing.passes, timing_source: timing.source })
@@ -84,6 +90,8 @@ pub struct GpuSceneRenderer<'c> {
     inscatter: wgpu::Texture,
     composite: CompositePass,
     profiler: Option<wgpu_profiler::GpuProfiler>,
+    /// The last frame grew the adaptive segment buffer (its overflowing spokes were marched).
+    pub grew_segments: bool,
 }
 
 impl<'c> GpuSceneRenderer<'c> {
@@ -93,7 +101,7 @@ impl<'c> GpuSceneRenderer<'c> {
         let device = &ctx.device;
         let stride = std::mem::size_of::<super::scene_buffers::SceneVertex>() as u64;
         let in_adapter = |e: anyhow::Error| anyhow::anyhow!("{e:#} (adapter {})", ctx.info.name);
-        let shafts = LightShafts::new(device, settings, width, height, stride).map_err(in_adapter)?;
+        let shafts = LightShafts::new(device, &ctx.queue, settings, width, height, stride).map_err(in_adapter)?;
         let camera = CameraPass::new(device, &CameraConfig { width, height }).map_err(in_adapter)?;
         let composite = CompositePass::new(device, CompositeConfig { width, height }).map_err(in_adapter)?;
         ctx.check_errors()?;
@@ -122,6 +130,7 @@ impl<'c> GpuSceneRenderer<'c> {
             inscatter,
             composite,
             profiler,
+            grew_segments: false,
         })
     }
 
@@ -224,6 +233,7 @@ impl<'c> GpuSceneRenderer<'c> {
         }
         drop(passes);
         ctx.check_errors()?;
+        self.grew_segments = self.shafts.grow_segments_if_needed(device, &ctx.queue)?;
         let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
         if let (false, Some(profiler)) = (per_pass_wall_clock, self.profiler.as_mut()) {
             profiler.end_frame().map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?;
@@ -284,9 +294,9 @@ impl<'c> GpuSceneRenderer<'c> {
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
             i.radial_map = bytemuck::cast_slice(&read(&radial.map.radial_map, radial.map.config.bytes())?).to_vec();
             i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
-            i.segments =
-                bytemuck::cast_slice(&read(&radial.segments.segments, radial.segments.config.segment_bytes())?)
-                    .to_vec();
+            i.segments = bytemuck::cast_slice(&read(&radial.segments.segments, radial.segments.capacity * 8)?).to_vec();
+            i.offsets =
+                bytemuck::cast_slice(&read(&radial.segments.offsets, radial.segments.config.offset_bytes())?).to_vec();
         }
         Ok(i)
     }

@@ -1,11 +1,16 @@
 //! Shadow segments pass (paper Section 3.4): one invocation per spoke, as in the paper, encodes the spoke
-//! into at most `max_segments` segments and records how many it needed (twin of
-//! [`crate::radial::segments::build_spoke_segments`]). It owns the segment and count buffers.
+//! into segments (twin of [`crate::radial::segments::SpokeSegments::build`]). Adaptive storage (the
+//! default) counts each spoke's segments, lays them out by an exclusive prefix sum over the counts (a
+//! parallel scan in one workgroup) and writes every spoke's segments at its offset, within a capacity that
+//! starts small and grows, up to the memory budget, when a frame needed more
+//! ([`SegmentsPass::grow_if_needed`]). Fixed storage keeps the paper's `max_segments` per spoke. It owns
+//! the segment, count and offset buffers.
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
+use crate::radial::segments::SegmentCapacity;
 
 const OWNER: &str = "segments";
 const BINDINGS: &[BindingDecl] = &[
@@ -14,22 +19,48 @@ const BINDINGS: &[BindingDecl] = &[
     decl("radial_map", Binding::Storage),
     decl("segments", Binding::StorageReadWrite),
     decl("counts", Binding::StorageReadWrite),
+    decl("offsets", Binding::StorageReadWrite),
+    decl("params", Binding::Uniform),
 ];
+
+/// Segments an adaptive buffer starts with per spoke (it grows when a frame needs more).
+const INITIAL_SEGMENTS_PER_SPOKE: u64 = 64;
 
 pub struct SegmentsConfig {
     pub spokes: u32,
-    pub max_segments: u32,
+    pub steps: u32,
+    pub capacity: SegmentCapacity,
 }
 
 impl SegmentsConfig {
-    /// Bytes of the segment buffer: `(end, versine)` per slot, `max_segments` slots per spoke.
-    pub fn segment_bytes(&self) -> u64 {
-        self.spokes as u64 * self.max_segments as u64 * 8
+    /// Segments the buffer holds at first: `spokes × max_segments` (fixed), or a start that grows up to
+    /// the budget (adaptive; never more than one per texel).
+    pub fn initial_slots(&self) -> u64 {
+        let spokes = self.spokes as u64;
+        match self.capacity {
+            SegmentCapacity::Fixed(max) => spokes * max as u64,
+            SegmentCapacity::Adaptive(budget) => {
+                budget.min(spokes * INITIAL_SEGMENTS_PER_SPOKE).min(spokes * self.steps as u64).max(1)
+            }
+        }
+    }
+
+    /// The most segments the buffer may ever hold.
+    pub fn max_slots(&self) -> u64 {
+        match self.capacity {
+            SegmentCapacity::Fixed(max) => self.spokes as u64 * max as u64,
+            SegmentCapacity::Adaptive(budget) => budget.min(self.spokes as u64 * self.steps as u64).max(1),
+        }
     }
 
     /// Bytes of the count buffer: `(stored, needed)` per spoke.
     pub fn count_bytes(&self) -> u64 {
         self.spokes as u64 * 8
+    }
+
+    /// Bytes of the offset buffer: one per spoke and the total.
+    pub fn offset_bytes(&self) -> u64 {
+        (self.spokes as u64 + 1) * 4
     }
 }
 
@@ -42,20 +73,49 @@ pub struct SegmentsInputs<'a> {
 pub struct SegmentsPass {
     pub config: SegmentsConfig,
     layout: DeclaredLayout,
-    pipeline: wgpu::ComputePipeline,
-    /// `(end, versine)` per segment; spoke `i` uses slots `i × max_segments ..`.
+    count_pipeline: wgpu::ComputePipeline,
+    scan_pipeline: wgpu::ComputePipeline,
+    write_pipeline: wgpu::ComputePipeline,
+    /// `(end, versine)` per segment; spoke `i` stores `counts[i].0` of them from `offsets[i]` on.
     pub segments: wgpu::Buffer,
+    /// Segments `segments` holds.
+    pub capacity: u64,
     /// `(stored, needed)` per spoke.
     pub counts: wgpu::Buffer,
+    /// First segment per spoke, then the segments all spokes needed.
+    pub offsets: wgpu::Buffer,
+    params: wgpu::Buffer,
+}
+
+fn segment_buffer(device: &wgpu::Device, slots: u64) -> wgpu::Buffer {
+    super::storage_buffer(device, "segments::segments", slots * 8)
 }
 
 impl SegmentsPass {
-    pub fn new(device: &wgpu::Device, config: SegmentsConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: SegmentsConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("segments.wgsl")], &[])?;
-        let segments = super::storage_buffer(device, "segments::segments", config.segment_bytes());
-        let counts = super::storage_buffer(device, "segments::counts", config.count_bytes());
-        Ok(Self { config, layout, pipeline, segments, counts })
+        let adaptive = matches!(config.capacity, SegmentCapacity::Adaptive(_));
+        let constants = [("ADAPTIVE", adaptive as u32 as f64)];
+        let parts = [include_str!("segments.wgsl")];
+        let groups = [Some(&layout)];
+        let count_pipeline = compute_pipeline_at(device, OWNER, "count", &groups, &parts, &constants)?;
+        let scan_pipeline = compute_pipeline_at(device, OWNER, "scan", &groups, &parts, &constants)?;
+        let write_pipeline = compute_pipeline_at(device, OWNER, "main", &groups, &parts, &constants)?;
+        let capacity = config.initial_slots();
+        let params = super::uniform_buffer(device, "segments::params", 16);
+        queue.write_buffer(&params, 0, bytemuck::cast_slice(&[capacity as u32, 0, 0, 0]));
+        Ok(Self {
+            segments: segment_buffer(device, capacity),
+            capacity,
+            counts: super::storage_buffer(device, "segments::counts", config.count_bytes()),
+            offsets: super::storage_buffer(device, "segments::offsets", config.offset_bytes()),
+            params,
+            config,
+            layout,
+            count_pipeline,
+            scan_pipeline,
+            write_pipeline,
+        })
     }
 
     pub fn encode(
@@ -73,9 +133,46 @@ impl SegmentsPass {
                 inputs.radial_map.as_entire_binding(),
                 self.segments.as_entire_binding(),
                 self.counts.as_entire_binding(),
+                self.offsets.as_entire_binding(),
+                self.params.as_entire_binding(),
             ],
         );
-        let workgroups = [groups(self.config.spokes, 64), 1, 1];
-        dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
+        let per_spoke = Workgroups::Direct([groups(self.config.spokes, 64), 1, 1]);
+        let group: &[(u32, &wgpu::BindGroup)] = &[(0, &bind)];
+        match self.config.capacity {
+            SegmentCapacity::Fixed(_) => {
+                dispatch_steps(encoder, timer, OWNER, &[(&self.write_pipeline, group, per_spoke)]);
+            }
+            SegmentCapacity::Adaptive(_) => dispatch_steps(
+                encoder,
+                timer,
+                OWNER,
+                &[
+                    (&self.count_pipeline, group, Workgroups::Direct([groups(self.config.spokes, 64), 1, 1])),
+                    (&self.scan_pipeline, group, Workgroups::Direct([1, 1, 1])),
+                    (&self.write_pipeline, group, per_spoke),
+                ],
+            ),
+        }
+    }
+
+    /// Adaptive storage: after a frame has completed, grows the buffer when that frame's spokes needed
+    /// more segments than it holds (up to the budget; the frame itself marched the spokes that did not
+    /// fit). Returns whether it grew. The buffer is never shrunk, so a steady view reallocates nothing.
+    pub fn grow_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
+        if matches!(self.config.capacity, SegmentCapacity::Fixed(_)) || self.capacity >= self.config.max_slots() {
+            return Ok(false);
+        }
+        let spokes = self.config.spokes as u64;
+        let bytes = super::read_buffer(device, queue, &self.offsets, self.config.offset_bytes())?;
+        let total = bytemuck::cast_slice::<u8, u32>(&bytes)[spokes as usize] as u64;
+        if total <= self.capacity {
+            return Ok(false);
+        }
+        // A quarter more than needed, so that a view that changes a little does not grow every frame.
+        self.capacity = (total + total / 4).min(self.config.max_slots());
+        self.segments = segment_buffer(device, self.capacity);
+        queue.write_buffer(&self.params, 0, bytemuck::cast_slice(&[self.capacity as u32, 0, 0, 0]));
+        Ok(true)
     }
 }

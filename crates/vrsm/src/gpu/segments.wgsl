@@ -1,6 +1,18 @@
 // segments.wgsl — paper Section 3.4: each spoke of the radial shadow map run-length encoded into shadow
-// segments of constant versine. One invocation per spoke, as in the paper (twin of
-// radial::segments::build_spoke_segments).
+// segments of constant versine, one invocation per spoke as in the paper (twin of
+// radial::segments::build_spoke_segments). Adaptive storage runs three entry points: `count` (segments
+// each spoke needs), `scan` (an exclusive prefix sum over the counts in one workgroup: every spoke's
+// offset, and whether it ends within the capacity; twin of radial::segments::adaptive_layout) and `main`
+// (every spoke that fits writes its segments at its offset). Fixed storage (the paper's) runs `main` only,
+// with at most max_segments per spoke.
+
+// Adaptive storage (count, scan, main) instead of max_segments slots per spoke (main alone).
+override ADAPTIVE: bool = true;
+
+struct SegmentParams {
+    // segments the buffer holds
+    capacity: u32,
+}
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 @group(0) @binding(1) var<storage, read> spokes: array<vec4<f32>>;
@@ -9,29 +21,25 @@
 @group(0) @binding(3) var<storage, read_write> segments: array<vec2<f32>>;
 // per spoke: stored, needed
 @group(0) @binding(4) var<storage, read_write> counts: array<vec2<u32>>;
+// per spoke: first segment; [spokes]: the segments all spokes need
+@group(0) @binding(5) var<storage, read_write> offsets: array<u32>;
+@group(0) @binding(6) var<uniform> params: SegmentParams;
 
 var<private> spoke_base: u32;
+var<private> limit: u32;
 var<private> stored: u32;
 var<private> needed: u32;
 
 fn push_segment(end_texel: u32, value: f32) {
-    if (stored < frame.max_segments) {
+    if (stored < limit) {
         segments[spoke_base + stored] = vec2<f32>(f32(end_texel) / f32(frame.steps), value);
         stored += 1u;
     }
     needed += 1u;
 }
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    if (gid.x < frame.spokes) {
-        build_spoke_segments(gid.x);
-    }
-}
-
-// Encodes spoke i into at most max_segments segments and records how many it needed.
+// Encodes spoke i into at most `limit` segments from `spoke_base` on; counts what it needed.
 fn build_spoke_segments(i: u32) {
-    spoke_base = i * frame.max_segments;
     stored = 0u;
     needed = 0u;
     let spoke = spokes[i];
@@ -65,5 +73,71 @@ fn build_spoke_segments(i: u32) {
         }
         push_segment(steps, select(0.5 * (lo + hi), NO_OCCLUDER, lit));
     }
-    counts[i] = vec2<u32>(stored, needed);
+}
+
+@compute @workgroup_size(64)
+fn count(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i < frame.spokes) {
+        spoke_base = 0u;
+        limit = 0u;
+        build_spoke_segments(i);
+        counts[i] = vec2<u32>(0u, needed);
+    }
+}
+
+const SCAN_THREADS: u32 = 256u;
+var<workgroup> partial: array<u32, 256>;
+
+@compute @workgroup_size(256)
+fn scan(@builtin(local_invocation_index) t: u32) {
+    let n = frame.spokes;
+    let per = (n + SCAN_THREADS - 1u) / SCAN_THREADS;
+    let begin = min(t * per, n);
+    let end = min(begin + per, n);
+    var sum = 0u;
+    for (var i = begin; i < end; i++) {
+        sum += counts[i].y;
+    }
+    partial[t] = sum;
+    workgroupBarrier();
+    // Hillis–Steele inclusive scan of the 256 partial sums.
+    for (var d = 1u; d < SCAN_THREADS; d *= 2u) {
+        let v = select(0u, partial[max(t, d) - d], t >= d);
+        workgroupBarrier();
+        partial[t] += v;
+        workgroupBarrier();
+    }
+    var offset = partial[t] - sum;
+    for (var i = begin; i < end; i++) {
+        let need = counts[i].y;
+        offsets[i] = offset;
+        counts[i].x = select(0u, need, offset + need <= params.capacity);
+        offset += need;
+    }
+    if (t == SCAN_THREADS - 1u) {
+        offsets[n] = partial[t];
+    }
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= frame.spokes) {
+        return;
+    }
+    if (ADAPTIVE) {
+        let fits = counts[i].x;
+        if (fits > 0u) {
+            spoke_base = offsets[i];
+            limit = fits;
+            build_spoke_segments(i);
+        }
+    } else {
+        spoke_base = i * frame.max_segments;
+        limit = frame.max_segments;
+        build_spoke_segments(i);
+        counts[i] = vec2<u32>(stored, needed);
+        offsets[i] = spoke_base;
+    }
 }

@@ -5,7 +5,7 @@
 //! application's command encoder, and writes the in-scattered radiance into a texture the application owns.
 //!
 //! ```ignore
-//! let shafts = LightShafts::new(&device, &RenderSettings::default(), width, height, 12)?;
+//! let mut shafts = LightShafts::new(&device, &queue, &RenderSettings::default(), width, height, 12)?;
 //! // every frame:
 //! shafts.encode(&device, &queue, &mut encoder, &ShaftFrame {
 //!     camera: &camera, light: &light, medium: &medium,
@@ -13,6 +13,8 @@
 //!     depth: SceneDepth::Depth { view: &depth_view, world_from_camera_clip },
 //!     output: &inscatter_view, // Rgba32Float, STORAGE_BINDING
 //! }, Timer::NONE)?;
+//! // after the frame has completed (adaptive segment storage grows to what the view needs):
+//! shafts.grow_segments_if_needed(&device, &queue)?;
 //! ```
 
 use anyhow::{bail, Result};
@@ -90,6 +92,7 @@ impl LightShafts {
     /// `caster_stride` bytes per vertex; checks the sizes against the device's limits first.
     pub fn new(
         device: &wgpu::Device,
+        queue: &wgpu::Queue,
         settings: &RenderSettings,
         width: u32,
         height: u32,
@@ -100,7 +103,11 @@ impl LightShafts {
         settings.method.check_gpu()?;
         let radial = settings.method == Method::Radial;
         let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
-        let segments_config = SegmentsConfig { spokes: settings.spokes, max_segments: settings.max_segments };
+        let segments_config = SegmentsConfig {
+            spokes: settings.spokes,
+            steps: settings.steps,
+            capacity: crate::radial::segments::SegmentCapacity::of(settings),
+        };
         if radial {
             super::context::check_device_limits(
                 device,
@@ -109,7 +116,7 @@ impl LightShafts {
                 settings.shadow_map,
                 &[
                     ("the radial shadow map", map_config.bytes()),
-                    ("the segment buffer", segments_config.segment_bytes()),
+                    ("the segment buffer", segments_config.max_slots() * 8),
                 ],
             )?;
         } else {
@@ -118,7 +125,7 @@ impl LightShafts {
         let radial = if radial {
             Some(RadialPasses {
                 map: RadialMapPass::new(device, map_config)?,
-                segments: SegmentsPass::new(device, segments_config)?,
+                segments: SegmentsPass::new(device, queue, segments_config)?,
                 inscatter: RadialInscatterPass::new(
                     device,
                     RadialInscatterConfig {
@@ -209,6 +216,7 @@ impl LightShafts {
                     spokes: &self.spokes,
                     segments: &radial.segments.segments,
                     counts: &radial.segments.counts,
+                    offsets: &radial.segments.offsets,
                     output,
                     march_list: &radial.march.march_list,
                 };
@@ -287,6 +295,16 @@ impl LightShafts {
                 let marched = self.traditional.read_rays_marched(device, queue)?;
                 Ok((PixelCounts { rays_marched: marched as u64, ..Default::default() }, None))
             }
+        }
+    }
+
+    /// After a frame has completed: grows the adaptive segment buffer when that frame needed more than it
+    /// holds (the frame marched the spokes that did not fit; see [`SegmentsPass::grow_if_needed`]). Call
+    /// it between frames; it returns whether the buffer grew.
+    pub fn grow_segments_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
+        match &mut self.radial {
+            Some(radial) => radial.segments.grow_if_needed(device, queue),
+            None => Ok(false),
         }
     }
 

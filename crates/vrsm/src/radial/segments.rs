@@ -8,8 +8,11 @@
 //! `lo > hi` (the paper's "minimum and maximum would cross") or when the run switches between object and lit
 //! state. A lit segment stores `+∞` (never shadowed).
 //!
-//! Each spoke holds at most `max_segments`; a spoke needing more is *capped*: its tail is not covered and
-//! receives no light (the paper's Figures 10–11). The number of segments each spoke needed is kept for
+//! Storage is adaptive by default: each spoke's segments are counted, an exclusive prefix sum over the
+//! counts gives every spoke its offset in one buffer, and each spoke then writes all its segments there.
+//! Only spokes that would end beyond the memory budget are *capped* (they store none and fall back). The
+//! paper's fixed capacity (`max_segments` per spoke, its Figures 10–11) remains: a spoke that needs more
+//! stores the first `max_segments` and is capped. The number of segments each spoke needed is kept for
 //! statistics.
 
 use rayon::prelude::*;
@@ -25,44 +28,103 @@ pub struct Segment {
     pub versine: f32,
 }
 
+/// How many segments may be stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SegmentCapacity {
+    /// At most this many per spoke (the paper's mode).
+    Fixed(u32),
+    /// All a spoke needs, as long as the buffer stays within this many segments in all.
+    Adaptive(u64),
+}
+
+impl SegmentCapacity {
+    pub fn of(settings: &crate::settings::RenderSettings) -> Self {
+        match settings.segment_storage {
+            crate::settings::SegmentStorage::Fixed => SegmentCapacity::Fixed(settings.max_segments),
+            crate::settings::SegmentStorage::Adaptive => SegmentCapacity::Adaptive(settings.segment_slots()),
+        }
+    }
+}
+
 pub struct SpokeSegments {
-    pub max_segments: u32,
-    /// `spokes × max_segments` segments; spoke `i` uses the first `stored[i]`.
+    /// Spoke `i` stores `stored[i]` segments from `offsets[i]` on.
     pub segments: Vec<Segment>,
+    pub offsets: Vec<u32>,
     pub stored: Vec<u32>,
     /// How many segments each spoke needed (more than `stored` when capped).
     pub needed: Vec<u32>,
 }
 
+/// The adaptive layout of spokes that need `needed` segments each within `capacity` segments: the
+/// exclusive prefix sum of the counts, and what each spoke may store (all it needs if it ends within the
+/// capacity, else nothing). Twin of the GPU's scan (`segments.wgsl`).
+pub fn adaptive_layout(needed: &[u32], capacity: u64) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = Vec::with_capacity(needed.len());
+    let mut stored = Vec::with_capacity(needed.len());
+    let mut sum = 0u64;
+    for &n in needed {
+        offsets.push(sum.min(u32::MAX as u64) as u32);
+        stored.push(if sum + n as u64 <= capacity { n } else { 0 });
+        sum += n as u64;
+    }
+    (offsets, stored)
+}
+
 impl SpokeSegments {
-    pub fn build(map: &RadialShadowMap, max_segments: u32) -> Self {
+    pub fn build(map: &RadialShadowMap, capacity: SegmentCapacity) -> Self {
         let spokes = map.spokes as usize;
-        let mut segments = vec![Segment { end: 0.0, versine: 0.0 }; spokes * max_segments as usize];
-        let counts: Vec<(u32, u32)> = segments
-            .par_chunks_mut(max_segments as usize)
-            .enumerate()
-            .map(|(i, out)| {
-                let (r_min, r_max) = map.radial_ranges[i];
-                if r_max <= r_min {
-                    return (0, 0);
+        let row = |i: usize| {
+            let (r_min, r_max) = map.radial_ranges[i];
+            (r_max > r_min).then(|| map.row(i as u32))
+        };
+        match capacity {
+            SegmentCapacity::Fixed(max_segments) => {
+                let mut segments = vec![Segment { end: 0.0, versine: 0.0 }; spokes * max_segments as usize];
+                let counts: Vec<(u32, u32)> = segments
+                    .par_chunks_mut(max_segments as usize)
+                    .enumerate()
+                    .map(|(i, out)| row(i).map_or((0, 0), |(front, back)| build_spoke_segments(front, back, out)))
+                    .collect();
+                Self {
+                    segments,
+                    offsets: (0..spokes as u32).map(|i| i * max_segments).collect(),
+                    stored: counts.iter().map(|c| c.0).collect(),
+                    needed: counts.iter().map(|c| c.1).collect(),
                 }
-                let (front, back) = map.row(i as u32);
-                build_spoke_segments(front, back, out)
-            })
-            .collect();
-        Self {
-            max_segments,
-            segments,
-            stored: counts.iter().map(|c| c.0).collect(),
-            needed: counts.iter().map(|c| c.1).collect(),
+            }
+            SegmentCapacity::Adaptive(capacity) => {
+                // Count, lay out by a prefix sum, then write every spoke that fits at its offset.
+                let needed: Vec<u32> = (0..spokes)
+                    .into_par_iter()
+                    .map(|i| row(i).map_or(0, |(front, back)| build_spoke_segments(front, back, &mut []).1))
+                    .collect();
+                let (offsets, stored) = adaptive_layout(&needed, capacity);
+                let total: usize = stored.iter().map(|&n| n as usize).sum();
+                let mut segments = vec![Segment { end: 0.0, versine: 0.0 }; total];
+                let mut rest: &mut [Segment] = &mut segments;
+                let mut chunks = Vec::with_capacity(spokes);
+                for (i, &n) in stored.iter().enumerate() {
+                    let (chunk, tail) = std::mem::take(&mut rest).split_at_mut(n as usize);
+                    chunks.push((i, chunk));
+                    rest = tail;
+                }
+                chunks.into_par_iter().for_each(|(i, out)| {
+                    if let (false, Some((front, back))) = (out.is_empty(), row(i)) {
+                        build_spoke_segments(front, back, out);
+                    }
+                });
+                // Stored spokes are packed in order, so their offsets are those of the prefix sum.
+                Self { segments, offsets, stored, needed }
+            }
         }
     }
 
     /// The stored segments of a spoke and whether it was capped.
     pub fn spoke(&self, i: u32) -> (&[Segment], bool) {
-        let s = i as usize * self.max_segments as usize;
-        let stored = self.stored[i as usize];
-        (&self.segments[s..s + stored as usize], self.needed[i as usize] > stored)
+        let (i, s) = (i as usize, self.offsets[i as usize] as usize);
+        let stored = self.stored[i] as usize;
+        let segments = if stored == 0 { &[][..] } else { &self.segments[s..s + stored] };
+        (segments, self.needed[i] > self.stored[i])
     }
 
     pub fn capped_spokes(&self) -> u32 {
@@ -184,6 +246,59 @@ mod tests {
         assert!(out[0].versine >= 0.15 && out[0].versine <= 0.3);
         assert_eq!(out[1].versine, f32::INFINITY);
         assert_eq!(out[3].end, 1.0);
+    }
+
+    /// Adaptive storage stores exactly the segments of the unbounded sequential build, spoke by spoke,
+    /// at the offsets of the prefix sum; a budget below the total caps the spokes beyond it.
+    #[test]
+    fn adaptive_build_stores_the_unbounded_segments() {
+        let mut rng = SplitMix64::new(123);
+        for trial in 0..20 {
+            let (spokes, steps) = (1 + (rng.next_u64() % 40) as u32, 1 + (rng.next_u64() % 120) as u32);
+            let mut front = vec![f32::INFINITY; (spokes * steps) as usize];
+            let mut back = front.clone();
+            for i in 0..front.len() {
+                if rng.next_f32() < 0.5 {
+                    front[i] = rng.range(0.0, 0.5);
+                    back[i] = front[i] + rng.range(0.0, 0.2);
+                }
+            }
+            let map = RadialShadowMap {
+                spokes,
+                steps,
+                angular: crate::radial::angular_range::AngularRange::FULL,
+                radial_ranges: (0..spokes).map(|i| if i % 7 == 3 { (0.0, 0.0) } else { (0.0, 1.0) }).collect(),
+                front,
+                back,
+            };
+            let built = SpokeSegments::build(&map, SegmentCapacity::Adaptive(1 << 30));
+            let mut total = 0u64;
+            for i in 0..spokes {
+                let (segs, capped) = built.spoke(i);
+                let mut unbounded = vec![Segment { end: 0.0, versine: 0.0 }; steps as usize];
+                let expect = if map.radial_ranges[i as usize].1 > 0.0 {
+                    let (f, b) = map.row(i);
+                    let (stored, _) = build_spoke_segments(f, b, &mut unbounded);
+                    &unbounded[..stored as usize]
+                } else {
+                    &unbounded[..0]
+                };
+                assert!(!capped, "trial {trial} spoke {i}");
+                assert_eq!(segs, expect, "trial {trial} spoke {i}");
+                assert_eq!(built.offsets[i as usize] as u64, total);
+                total += segs.len() as u64;
+            }
+            // Half the total: the spokes that end beyond it store nothing and are capped.
+            let budget = total / 2;
+            let tight = SpokeSegments::build(&map, SegmentCapacity::Adaptive(budget));
+            let stored: u64 = tight.stored.iter().map(|&n| n as u64).sum();
+            assert!(stored <= budget);
+            for i in 0..spokes as usize {
+                let fits = tight.offsets[i] as u64 + built.needed[i] as u64 <= budget;
+                assert_eq!(tight.stored[i], if fits { built.needed[i] } else { 0 });
+                assert_eq!(tight.spoke(i as u32).1, !fits && built.needed[i] > 0);
+            }
+        }
     }
 
     #[test]
