@@ -317,8 +317,8 @@ pub fn table(report: &BenchReport) -> String {
         report.fidelity_width,
         report.fidelity_height
     );
-    s += "Step resolution | Traditional ms (min-max)  | Radial ms (min-max)       | Trad/Radial | PSNR trad/radial dB | FLIP trad/radial | rel_mean trad/radial | rel_p99 trad/radial | reads/px trad/radial | segments mean/max, capped, marched px\n";
-    s += "----------------|---------------------------|---------------------------|-------------|---------------------|------------------|----------------------|---------------------|----------------------|--------------------------------------\n";
+    s += "Step resolution | Traditional ms (min-max)  | Radial ms (min-max)       | Trad/Radial | wall ms trad/radial | wall ratio | PSNR trad/radial dB | FLIP trad/radial | rel_mean trad/radial | rel_p99 trad/radial | reads/px trad/radial | segments mean/max, capped, marched px\n";
+    s += "----------------|---------------------------|---------------------------|-------------|---------------------|------------|---------------------|------------------|----------------------|---------------------|----------------------|--------------------------------------\n";
     let mut steps: Vec<u32> = report.rows.iter().map(|r| r.steps).collect();
     steps.sort();
     steps.dedup();
@@ -330,6 +330,10 @@ pub fn table(report: &BenchReport) -> String {
             (Some(t), Some(r)) => format!("{:.2}x", t.ms / r.ms),
             _ => "-".into(),
         };
+        let wall_ratio = match (t, r) {
+            (Some(t), Some(r)) => format!("{:.2}x", t.ms_wall / r.ms_wall),
+            _ => "-".into(),
+        };
         let pair =
             |f: &dyn Fn(&BenchRow) -> String| format!("{} / {}", t.map_or("-".into(), f), r.map_or("-".into(), f));
         let seg = r.map_or("-".into(), |r| match (r.segments_mean, r.segments_max, r.capped_spokes) {
@@ -337,9 +341,10 @@ pub fn table(report: &BenchReport) -> String {
             _ => r.fallback.clone().unwrap_or("-".into()),
         });
         s += &format!(
-            "{st:15} | {:25} | {:25} | {ratio:>11} | {:>19} | {:>16} | {:>20} | {:>19} | {:>20} | {seg}\n",
+            "{st:15} | {:25} | {:25} | {ratio:>11} | {:>19} | {wall_ratio:>10} | {:>19} | {:>16} | {:>20} | {:>19} | {:>20} | {seg}\n",
             fmt_t(t),
             fmt_t(r),
+            pair(&|x| format!("{:.1}", x.ms_wall)),
             pair(&|x| format!("{:.1}", x.psnr_db)),
             pair(&|x| format!("{:.4}", x.flip_mean)),
             pair(&|x| format!("{:.2e}", x.rel_mean)),
