@@ -107,6 +107,9 @@ pub struct BenchOptions<'a> {
     pub gpu: Option<&'a GpuContext>,
     pub cache_dir: PathBuf,
     pub progress: bool,
+    /// Time each GPU pass by the clock, submitting and waiting for it on its own, even where the adapter has
+    /// timestamp queries (lavapipe's timestamps miss some passes).
+    pub pass_wall_clock: bool,
 }
 
 /// A stable 64-bit FNV-1a hash.
@@ -193,8 +196,9 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
             let output = match opts.gpu {
                 Some(ctx) => {
                     let mut r = GpuSceneRenderer::new(ctx, &opts.scene, &settings, 0.0)?;
+                    let per_pass_wall_clock = opts.pass_wall_clock || !ctx.timestamps;
                     for frame in 0..opts.warmup + opts.frames {
-                        let t = r.frame(false)?;
+                        let t = r.frame(per_pass_wall_clock)?;
                         progress.inc(1);
                         if frame < opts.warmup {
                             continue;
@@ -210,8 +214,12 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
                             passes.entry(p.name).or_default().push(p.ms);
                         }
                     }
-                    if timing.starts_with("wall") || timing.starts_with("none") {
-                        timing = "wall clock (no timestamp queries on this adapter)".into();
+                    if per_pass_wall_clock {
+                        timing = if ctx.timestamps {
+                            "wall clock per pass (each submitted and waited for on its own; --timing wall)".into()
+                        } else {
+                            "wall clock per pass (no timestamp queries on this adapter)".into()
+                        };
                     }
                     r.output(0.0)?
                 }

@@ -38,6 +38,13 @@ pub enum Renderer {
     Gpu,
 }
 
+/// How `vrsm bench` times GPU passes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Timing {
+    Timestamps,
+    Wall,
+}
+
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
     /// Built-in scene name (see `vrsm scenes`) or a scene TOML file.
@@ -142,6 +149,10 @@ pub struct BenchArgs {
     pub warmup: u32,
     #[arg(long, value_enum, default_value_t = Renderer::Gpu)]
     pub renderer: Renderer,
+    /// GPU pass times: `timestamps` (where the adapter has them) or `wall`, each pass submitted and waited
+    /// for on its own and timed by the clock (lavapipe's timestamps miss some passes).
+    #[arg(long, value_enum, default_value_t = Timing::Timestamps)]
+    pub timing: Timing,
     #[command(flatten)]
     pub maps: MapArgs,
     /// Size WIDTHxHEIGHT at which fidelity against the reference is measured (default: the bench size).
@@ -453,6 +464,7 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
         gpu: gpu.as_ref(),
         cache_dir,
         progress: std::io::stderr().is_terminal(),
+        pass_wall_clock: args.timing == Timing::Wall,
     };
     let report = crate::bench::run(&opts)?;
     print!("{}", crate::bench::table(&report));

@@ -300,6 +300,8 @@ fn small_bench_writes_every_field() {
             "0",
             "--renderer",
             "auto",
+            "--timing",
+            "wall",
             "--cache-dir",
             "cache",
         ],

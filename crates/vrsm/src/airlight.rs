@@ -46,6 +46,8 @@
 
 use std::sync::{Arc, Mutex};
 
+use rayon::prelude::*;
+
 use crate::medium::{Medium, RayLight};
 
 /// Columns per half: `x` over `[−1, 0]` before the closest approach, `ξ` over `[0, 1]` beyond it.
@@ -128,7 +130,7 @@ impl AirlightTable {
         let e0: Vec<f64> = (0..AIRLIGHT_COLUMNS).map(column_e0).collect();
         let mut values = vec![0.0f32; AIRLIGHT_COLUMNS * AIRLIGHT_ROWS];
         let back = 2.0 * phase_hg64(1.0, g64); // lim f(E) E² as E → ∞
-        for (j, row) in values.chunks_mut(AIRLIGHT_COLUMNS).enumerate() {
+        values.par_chunks_mut(AIRLIGHT_COLUMNS).enumerate().for_each(|(j, row)| {
             let rv = row_value(j);
             // Second half: K E0 (1 + z) with z = rv.
             for c in AIRLIGHT_HALF..AIRLIGHT_COLUMNS {
@@ -170,7 +172,7 @@ impl AirlightTable {
                 for c in 0..AIRLIGHT_HALF {
                     row[c] = laplace_f(e0[c], g64) as f32;
                 }
-                continue;
+                return;
             }
             let mut k = row[AIRLIGHT_HALF] as f64 / (1.0 + u);
             for c in (0..AIRLIGHT_HALF).rev() {
@@ -184,7 +186,7 @@ impl AirlightTable {
                 k = span + (-u * (b - a)).exp() * k;
                 row[c] = ((1.0 + u) * k) as f32;
             }
-        }
+        });
         Self { g, values }
     }
 

@@ -182,23 +182,27 @@ impl<'c> GpuSceneRenderer<'c> {
         };
         let composite_inputs = CompositeInputs { frame: &shafts.frame, surface: &surface, inscatter: &inscatter };
         type Encode<'a> = Box<dyn Fn(&mut wgpu::CommandEncoder, Timer) + 'a>;
-        let passes: Vec<(&str, Encode)> = vec![
+        let mut passes: Vec<(&str, Encode)> = vec![
             (
                 "light_depth",
                 Box::new(|e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(device, e, t, &casters)),
             ),
             ("camera", Box::new(|e: &mut wgpu::CommandEncoder, t| camera.encode(device, e, t, &camera_inputs))),
-            (
-                "inscatter",
-                Box::new(|e: &mut wgpu::CommandEncoder, t| {
-                    shafts.encode_inscatter(device, e, t, plan, &t_hit, &inscatter)
-                }),
-            ),
-            (
-                "composite",
-                Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(device, e, t, &composite_inputs)),
-            ),
         ];
+        // Each in-scatter pass on its own, so that per-pass wall-clock timing separates them too.
+        let (t_hit, inscatter) = (&t_hit, &inscatter);
+        for &step in shafts.inscatter_steps(plan) {
+            passes.push((
+                step.name(),
+                Box::new(move |e: &mut wgpu::CommandEncoder, t| {
+                    shafts.encode_step(device, e, t, step, t_hit, inscatter)
+                }),
+            ));
+        }
+        passes.push((
+            "composite",
+            Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(device, e, t, &composite_inputs)),
+        ));
         let wait = || {
             device
                 .poll(wgpu::PollType::wait_indefinitely())

@@ -64,6 +64,29 @@ pub struct FramePlan {
     pub fallback: Option<String>,
 }
 
+/// One in-scatter pass, so that a caller may submit (and time) them one by one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InscatterStep {
+    RadialMap,
+    Segments,
+    Walk,
+    March,
+    Traditional,
+}
+
+impl InscatterStep {
+    /// The pass's name, as its timer scope is labelled.
+    pub fn name(self) -> &'static str {
+        match self {
+            InscatterStep::RadialMap => "radial_map",
+            InscatterStep::Segments => "segments",
+            InscatterStep::Walk => "radial_inscatter",
+            InscatterStep::March => "radial_march",
+            InscatterStep::Traditional => "traditional",
+        }
+    }
+}
+
 /// The radial method's passes (made only when the settings ask for it).
 pub struct RadialPasses {
     pub map: RadialMapPass,
@@ -200,17 +223,54 @@ impl LightShafts {
         t_hit: &wgpu::TextureView,
         output: &wgpu::TextureView,
     ) {
+        for &step in self.inscatter_steps(plan) {
+            self.encode_step(device, encoder, timer, step, t_hit, output);
+        }
+    }
+
+    /// The in-scatter passes `plan` runs, in order.
+    pub fn inscatter_steps(&self, plan: &FramePlan) -> &'static [InscatterStep] {
+        match (&self.radial, plan.method) {
+            (Some(_), Method::Radial) => {
+                &[InscatterStep::RadialMap, InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March]
+            }
+            _ => &[InscatterStep::Traditional],
+        }
+    }
+
+    /// Encodes one in-scatter pass (see [`LightShafts::inscatter_steps`]); a radial step does nothing
+    /// without the radial passes.
+    pub fn encode_step(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        step: InscatterStep,
+        t_hit: &wgpu::TextureView,
+        output: &wgpu::TextureView,
+    ) {
         let front_map = self.light_depth.front.create_view(&Default::default());
         let frame = &self.frame;
-        match (&self.radial, plan.method) {
-            (Some(radial), Method::Radial) => {
+        let Some(radial) = &self.radial else {
+            if step == InscatterStep::Traditional {
+                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output };
+                self.traditional.encode(device, encoder, timer, &inputs);
+            }
+            return;
+        };
+        match step {
+            InscatterStep::RadialMap => {
                 let back_map = self.light_depth.back.create_view(&Default::default());
-                let map_inputs =
+                let inputs =
                     RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
-                radial.map.encode(device, encoder, timer, &map_inputs);
-                let segment_inputs = SegmentsInputs { frame, spokes: &self.spokes, radial_map: &radial.map.radial_map };
-                radial.segments.encode(device, encoder, timer, &segment_inputs);
-                let inscatter_inputs = RadialInscatterInputs {
+                radial.map.encode(device, encoder, timer, &inputs);
+            }
+            InscatterStep::Segments => {
+                let inputs = SegmentsInputs { frame, spokes: &self.spokes, radial_map: &radial.map.radial_map };
+                radial.segments.encode(device, encoder, timer, &inputs);
+            }
+            InscatterStep::Walk => {
+                let inputs = RadialInscatterInputs {
                     frame,
                     t_hit,
                     spokes: &self.spokes,
@@ -220,11 +280,13 @@ impl LightShafts {
                     output,
                     march_list: &radial.march.march_list,
                 };
-                radial.inscatter.encode(device, encoder, timer, &inscatter_inputs);
-                let march_inputs = RadialMarchInputs { frame, front_map: &front_map, t_hit, output };
-                radial.march.encode(device, encoder, timer, &march_inputs);
+                radial.inscatter.encode(device, encoder, timer, &inputs);
             }
-            _ => {
+            InscatterStep::March => {
+                let inputs = RadialMarchInputs { frame, front_map: &front_map, t_hit, output };
+                radial.march.encode(device, encoder, timer, &inputs);
+            }
+            InscatterStep::Traditional => {
                 let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
