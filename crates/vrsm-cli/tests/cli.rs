@@ -46,7 +46,7 @@ fn default_render_writes_vrsm_png_with_summary() {
         .and_then(|s| s.rsplit(' ').next())
         .and_then(|n| n.parse().ok())
         .expect("spoke count in the summary");
-    assert!(spokes > 4096 && spokes % 64 == 0, "{msg}");
+    assert!(spokes > 4096 && spokes.is_multiple_of(64), "{msg}");
     let png = image::open(dir.path().join("vrsm.png")).expect("vrsm.png").to_rgb8();
     assert_eq!(png.dimensions(), (1920, 1080));
     let distinct: std::collections::HashSet<_> = png.pixels().map(|p| p.0).collect();

@@ -11,7 +11,8 @@
 //! where `V = 1` we substitute `t - t_c = h tan φ` (`t_c = dot(L - E, d)`, `h` the distance of the light from
 //! the ray's line): then `dt / |x - L|² = dφ / h`, `μ = -sin φ`, and the remaining integrand is smooth in φ, so
 //! a few Gauss–Legendre points per piece integrate it to near machine precision. With no extinction and an
-//! isotropic phase function the integral is exactly `σ_s I (φ1 - φ0) / (4π h)`.
+//! isotropic phase function the integral is exactly `σ_s I (φ1 - φ0) / (4π h)`. The reference integrates it so
+//! ([`inscatter_interval`]); the radial method looks it up in a table ([`crate::airlight`]).
 
 use std::f32::consts::PI;
 

@@ -168,7 +168,7 @@ pub const MAX_SEGMENTS: u32 = 4096;
 pub const MAX_RADIAL_TEXELS: u64 = 1 << 27;
 pub const MAX_SEGMENT_SLOTS: u64 = 1 << 26;
 /// Largest segment budget accepted (MiB): `MAX_SEGMENT_SLOTS` segments of 8 bytes.
-pub const MAX_SEGMENT_BUDGET_MIB: u32 = (MAX_SEGMENT_SLOTS * 8 >> 20) as u32;
+pub const MAX_SEGMENT_BUDGET_MIB: u32 = ((MAX_SEGMENT_SLOTS * 8) >> 20) as u32;
 
 impl RenderSettings {
     /// The defaults, here and nowhere else (the command line and the viewer read them from here).

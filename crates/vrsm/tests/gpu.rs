@@ -319,7 +319,7 @@ fn segment_walk_matches_cpu_twin() {
 
 /// The tabulated tail of the in-scatter (the radial method's interval integral) against its CPU twin.
 #[test]
-fn airlight_tail_matches_cpu_twin() {
+fn inscatter_tail_matches_cpu_twin() {
     use vrsm::airlight::{inscatter_tail, tail_ray, AirlightTable};
     use vrsm::medium::{Medium, RayLight};
     let Some(ctx) = gpu() else { return };

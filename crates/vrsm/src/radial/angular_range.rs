@@ -232,7 +232,7 @@ mod tests {
         let (small, full) = (at(320, 180), at(1920, 1080));
         eprintln!("view spokes: {small} at 320x180, {} at 960x540, {full} at 1920x1080", at(960, 540));
         assert!(small < full, "{small} vs {full}");
-        assert!(full % 64 == 0 && (2048..=VIEW_SPOKES_MAX).contains(&full), "{full}");
+        assert!(full.is_multiple_of(64) && (2048..=VIEW_SPOKES_MAX).contains(&full), "{full}");
         assert!(small >= VIEW_SPOKES_MIN);
     }
 
