@@ -200,7 +200,7 @@ impl Viewer {
             if let Some((_, _, id)) = gfx.pipeline.take() {
                 gfx.egui_renderer.free_texture(&id);
             }
-            let r = GpuSceneRenderer::new(ctx, &self.opts.scene, &self.opts.settings, self.opts.exposure)?;
+            let r = GpuSceneRenderer::for_display(ctx, &self.opts.scene, &self.opts.settings, self.opts.exposure)?;
             let view = r.display_texture().create_view(&Default::default());
             let id = gfx.egui_renderer.register_native_texture(&ctx.device, &view, wgpu::FilterMode::Linear);
             gfx.pipeline = Some((key, r, id));

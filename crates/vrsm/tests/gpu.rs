@@ -527,7 +527,8 @@ fn embedding_api_reproduces_the_renderer() {
     );
     let buffers = vrsm::gpu::scene_buffers::SceneBuffers::new(device, &scene);
     let stride = std::mem::size_of::<vrsm::gpu::scene_buffers::SceneVertex>() as u64;
-    let shafts = vrsm::gpu::LightShafts::new(device, &ctx.queue, &settings, 160, 90, stride).unwrap();
+    // Without statistics (compiled out of the passes): the same image, and no counters to read.
+    let shafts = vrsm::gpu::LightShafts::without_statistics(device, &ctx.queue, &settings, 160, 90, stride).unwrap();
     let mut encoder = device.create_command_encoder(&Default::default());
     let distance_view = distance.create_view(&Default::default());
     let output_view = output.create_view(&Default::default());
@@ -543,6 +544,7 @@ fn embedding_api_reproduces_the_renderer() {
     assert_eq!(plan.method, Method::Radial);
     ctx.queue.submit([encoder.finish()]);
     let got = vrsm::gpu::read_rgba32f(device, &ctx.queue, &output).unwrap();
+    assert!(shafts.read_stats(device, &ctx.queue, &plan).is_err(), "statistics were compiled out");
     for (g, e) in got.iter().zip(&full.output.inscatter) {
         assert!(
             (Vec3::new(g[0], g[1], g[2]) - *e).abs().max_element() <= 1e-6 * (1.0 + e.max_element()),

@@ -45,6 +45,8 @@ pub struct RadialInscatterConfig {
     pub height: u32,
     pub integrator: Integrator,
     pub overflow: Overflow,
+    /// Count the segments read ([`RadialInscatterPass::read_segment_reads`]); compiled out when false.
+    pub statistics: bool,
 }
 
 pub struct RadialInscatterInputs<'a> {
@@ -77,6 +79,7 @@ impl RadialInscatterPass {
         let constants = [
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
             ("DROP_OVERFLOW", (config.overflow == Overflow::Drop) as u32 as f64),
+            ("COUNT_STATS", config.statistics as u32 as f64),
         ];
         let airlight_source = airlight_wgsl();
         let parts = [airlight_source.as_str(), WALK_WGSL, include_str!("radial_inscatter.wgsl")];

@@ -8,6 +8,8 @@
 override PAPER_INTEGRATOR: bool = false;
 // Leave an overflowing spoke dark past its last segment instead of marching its rays (--overflow drop).
 override DROP_OVERFLOW: bool = false;
+// Count the segments read (the statistics); off where nobody reads them (the viewer).
+override COUNT_STATS: bool = true;
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 @group(0) @binding(1) var t_hit_map: texture_2d<f32>;
@@ -68,10 +70,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
         } else {
             textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(p.value * frame.light_intensity, 1.0));
         }
-        atomicAdd(&group_reads, p.reads);
+        if (COUNT_STATS) {
+            atomicAdd(&group_reads, p.reads);
+        }
     }
     workgroupBarrier();
-    if (local == 0u) {
+    if (COUNT_STATS && local == 0u) {
         atomicAdd(&stats[0], atomicLoad(&group_reads));
     }
 }

@@ -96,12 +96,33 @@ pub struct GpuSceneRenderer<'c> {
 
 impl<'c> GpuSceneRenderer<'c> {
     pub fn new(ctx: &'c GpuContext, scene: &Scene, settings: &RenderSettings, exposure: f32) -> Result<Self> {
+        Self::create(ctx, scene, settings, exposure, true)
+    }
+
+    /// [`GpuSceneRenderer::new`] for showing frames only: the statistics counters are compiled out, and
+    /// [`GpuSceneRenderer::output`] fails.
+    pub fn for_display(ctx: &'c GpuContext, scene: &Scene, settings: &RenderSettings, exposure: f32) -> Result<Self> {
+        Self::create(ctx, scene, settings, exposure, false)
+    }
+
+    fn create(
+        ctx: &'c GpuContext,
+        scene: &Scene,
+        settings: &RenderSettings,
+        exposure: f32,
+        statistics: bool,
+    ) -> Result<Self> {
         settings.method.check_gpu()?;
         let (width, height) = (scene.camera.width, scene.camera.height);
         let device = &ctx.device;
         let stride = std::mem::size_of::<super::scene_buffers::SceneVertex>() as u64;
         let in_adapter = |e: anyhow::Error| anyhow::anyhow!("{e:#} (adapter {})", ctx.info.name);
-        let shafts = LightShafts::new(device, &ctx.queue, settings, width, height, stride).map_err(in_adapter)?;
+        let shafts = if statistics {
+            LightShafts::new(device, &ctx.queue, settings, width, height, stride)
+        } else {
+            LightShafts::without_statistics(device, &ctx.queue, settings, width, height, stride)
+        }
+        .map_err(in_adapter)?;
         let camera = CameraPass::new(device, &CameraConfig { width, height }).map_err(in_adapter)?;
         let composite = CompositePass::new(device, CompositeConfig { width, height }).map_err(in_adapter)?;
         ctx.check_errors()?;

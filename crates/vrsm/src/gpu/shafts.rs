@@ -108,11 +108,15 @@ pub struct LightShafts {
     pub radial: Option<RadialPasses>,
     /// Also the radial method's whole-frame fallback.
     pub traditional: TraditionalPass,
+    /// The passes count their statistics.
+    pub statistics: bool,
 }
 
 impl LightShafts {
     /// Creates the passes and their buffers for images of `width × height` and shadow casters with
-    /// `caster_stride` bytes per vertex; checks the sizes against the device's limits first.
+    /// `caster_stride` bytes per vertex; checks the sizes against the device's limits first. The passes
+    /// count their statistics ([`LightShafts::read_stats`]); [`LightShafts::without_statistics`] compiles
+    /// the counting out.
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
@@ -120,6 +124,31 @@ impl LightShafts {
         width: u32,
         height: u32,
         caster_stride: u64,
+    ) -> Result<Self> {
+        Self::create(device, queue, settings, width, height, caster_stride, true)
+    }
+
+    /// [`LightShafts::new`] with the statistics counters compiled out of the in-scatter passes, for an
+    /// application that never reads them; [`LightShafts::read_stats`] then fails.
+    pub fn without_statistics(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        settings: &RenderSettings,
+        width: u32,
+        height: u32,
+        caster_stride: u64,
+    ) -> Result<Self> {
+        Self::create(device, queue, settings, width, height, caster_stride, false)
+    }
+
+    fn create(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        settings: &RenderSettings,
+        width: u32,
+        height: u32,
+        caster_stride: u64,
+        statistics: bool,
     ) -> Result<Self> {
         settings.validate()?;
         crate::scene::validate_image_size(width, height)?;
@@ -156,6 +185,7 @@ impl LightShafts {
                         height,
                         integrator: settings.integrator,
                         overflow: settings.overflow,
+                        statistics,
                     },
                 )?,
                 march: RadialMarchPass::new(device, RadialMarchConfig { width, height })?,
@@ -175,7 +205,8 @@ impl LightShafts {
             )?,
             depth_to_distance: DepthToDistancePass::new(device, DepthToDistanceConfig { width, height })?,
             radial,
-            traditional: TraditionalPass::new(device, TraditionalConfig { width, height })?,
+            traditional: TraditionalPass::new(device, TraditionalConfig { width, height, statistics })?,
+            statistics,
         })
     }
 
@@ -343,6 +374,9 @@ impl LightShafts {
         queue: &wgpu::Queue,
         plan: &FramePlan,
     ) -> Result<(PixelCounts, Option<SegmentStats>)> {
+        if !self.statistics {
+            bail!("the statistics were compiled out of these passes (LightShafts::without_statistics)");
+        }
         match (&self.radial, plan.method) {
             (Some(radial), Method::Radial) => {
                 let reads = radial.inscatter.read_segment_reads(device, queue)?;

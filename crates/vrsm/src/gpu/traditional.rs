@@ -19,6 +19,8 @@ const BINDINGS: &[BindingDecl] = &[
 pub struct TraditionalConfig {
     pub width: u32,
     pub height: u32,
+    /// Count the rays marched ([`TraditionalPass::read_rays_marched`]); compiled out when false.
+    pub statistics: bool,
 }
 
 pub struct TraditionalInputs<'a> {
@@ -41,7 +43,8 @@ impl TraditionalPass {
     pub fn new(device: &wgpu::Device, config: TraditionalConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
         let parts = [MARCH_WGSL, include_str!("traditional.wgsl")];
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &[])?;
+        let constants = [("COUNT_STATS", config.statistics as u32 as f64)];
+        let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
         Ok(Self { config, layout, pipeline, stats })
     }

@@ -5,6 +5,9 @@
 @group(0) @binding(1) var front_map: texture_2d<f32>;
 @group(0) @binding(2) var t_hit_map: texture_2d<f32>;
 @group(0) @binding(3) var inscatter_out: texture_storage_2d<rgba32float, write>;
+// Count the rays marched (the statistics); off where nobody reads them (the viewer).
+override COUNT_STATS: bool = true;
+
 // rays marched (each takes `steps` shadow-map reads)
 @group(0) @binding(4) var<storage, read_write> stats: array<atomic<u32>, 1>;
 
@@ -21,12 +24,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
         var value = 0.0;
         if (r.valid) {
             value = march(r.dir_clip, r.light, r.t_min, r.t_max, frame.steps);
-            atomicAdd(&group_marched, 1u);
+            if (COUNT_STATS) {
+                atomicAdd(&group_marched, 1u);
+            }
         }
         textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(value * frame.light_intensity, 1.0));
     }
     workgroupBarrier();
-    if (local == 0u) {
+    if (COUNT_STATS && local == 0u) {
         atomicAdd(&stats[0], atomicLoad(&group_marched));
     }
 }
