@@ -12,7 +12,7 @@ use vrsm::cpu::render_with_progress;
 use vrsm::debug_views::DebugView;
 use vrsm::image_io::{read_linear, OutputFile};
 use vrsm::scene::{builtin, validate_image_size, Scene, SceneDesc};
-use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentStorage};
+use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentSource, SegmentStorage};
 
 /// The library's defaults (the one place they are set).
 const DEFAULTS: RenderSettings = RenderSettings::DEFAULT;
@@ -102,6 +102,10 @@ pub struct MapArgs {
     /// per spoke as in the paper (`fixed`).
     #[arg(long = "segment-storage", value_parser = choice::<SegmentStorage>(), default_value = DEFAULTS.segment_storage.name())]
     pub segment_storage: SegmentStorage,
+    /// Radial, GPU: build segments straight from the shadow maps (`shadow-maps`) or from an explicit radial
+    /// shadow map built first (`radial-map`, the paper's pipeline).
+    #[arg(long = "segments-from", value_parser = choice::<SegmentSource>(), default_value = DEFAULTS.segment_source.name())]
+    pub segment_source: SegmentSource,
     /// Radial, fixed storage: segment capacity per spoke.
     #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
     pub max_segments: u32,
@@ -116,6 +120,7 @@ impl MapArgs {
         RenderSettings {
             shadow_map: self.shadow_map,
             segment_storage: self.segment_storage,
+            segment_source: self.segment_source,
             max_segments: self.max_segments,
             segment_budget_mib: self.segment_budget,
             spokes: match self.spokes {

@@ -130,6 +130,21 @@ choice!(SegmentStorage {
     Fixed => ("fixed", "at most --max-segments per spoke, as in the paper"),
 });
 
+/// Where the segments pass reads the spokes' texels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SegmentSource {
+    /// Straight from the front and back shadow maps, sampling each spoke on the fly (no radial map pass).
+    #[default]
+    ShadowMaps,
+    /// From the explicit radial shadow map, built by its own pass first (the paper's pipeline).
+    RadialMap,
+}
+
+choice!(SegmentSource {
+    ShadowMaps => ("shadow-maps", "sample each spoke straight from the shadow maps (no radial map pass)"),
+    RadialMap => ("radial-map", "build the radial shadow map first, as in the paper"),
+});
+
 /// Render settings (the image size comes from the scene's camera).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -143,6 +158,9 @@ pub struct RenderSettings {
     pub spokes: u32,
     /// Radial: how segments are stored.
     pub segment_storage: SegmentStorage,
+    /// Radial, GPU renderer: where the segments pass reads the spokes' texels. (The CPU renderer keeps the
+    /// explicit radial map, which the debug views show; both read the same texels.)
+    pub segment_source: SegmentSource,
     /// Radial, fixed storage: segment capacity per spoke.
     pub max_segments: u32,
     /// Radial, adaptive storage: the most memory the segments may take (MiB, 8 bytes a segment). Spokes
@@ -178,6 +196,7 @@ impl RenderSettings {
         shadow_map: 1024,
         spokes: 1024,
         segment_storage: SegmentStorage::Adaptive,
+        segment_source: SegmentSource::ShadowMaps,
         max_segments: 32,
         segment_budget_mib: 128,
         integrator: Integrator::Exact,
@@ -262,6 +281,7 @@ mod tests {
         check::<Integrator>();
         check::<Overflow>();
         check::<SegmentStorage>();
+        check::<SegmentSource>();
     }
 
     #[test]

@@ -427,6 +427,16 @@ fn segments_pass_matches_cpu_exactly() {
     let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
     let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
     let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
+    // The pass reads the radial map here; its shadow-map bindings get a texel each.
+    let unused_map = vrsm::gpu::texture_2d(
+        device,
+        "test::unused_map",
+        1,
+        1,
+        wgpu::TextureFormat::R32Float,
+        wgpu::TextureUsages::TEXTURE_BINDING,
+    )
+    .create_view(&Default::default());
     use vrsm::radial::segments::{adaptive_layout, build_spoke_segments, Segment, SegmentCapacity};
     let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
     // The unbounded CPU segments of every spoke.
@@ -447,10 +457,16 @@ fn segments_pass_matches_cpu_exactly() {
     for capacity in
         [SegmentCapacity::Fixed(max_segments), SegmentCapacity::Adaptive(1 << 20), SegmentCapacity::Adaptive(total / 2)]
     {
-        let config = vrsm::gpu::segments::SegmentsConfig { spokes, steps, capacity };
+        let config = vrsm::gpu::segments::SegmentsConfig { spokes, steps, capacity, from_shadow_maps: false };
         let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
         let mut encoder = device.create_command_encoder(&Default::default());
-        let inputs = vrsm::gpu::segments::SegmentsInputs { frame: &frame, spokes: &table_buf, radial_map: &map_buf };
+        let inputs = vrsm::gpu::segments::SegmentsInputs {
+            frame: &frame,
+            spokes: &table_buf,
+            radial_map: Some(&map_buf),
+            front_map: &unused_map,
+            back_map: &unused_map,
+        };
         pass.encode(device, &mut encoder, Timer::NONE, &inputs);
         ctx.queue.submit([encoder.finish()]);
         let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
@@ -491,6 +507,31 @@ fn segments_pass_matches_cpu_exactly() {
 /// The total the layout covers: the last offset plus the last count.
 fn offsets_total(offsets: &[u32], needed: &[u32]) -> u64 {
     offsets.last().map_or(0, |&o| o as u64 + *needed.last().unwrap() as u64)
+}
+
+/// Segments built straight from the shadow maps equal those built from the explicit radial map, bit for
+/// bit, and so do the images (both read the same texels through the same WGSL).
+#[test]
+fn segments_from_the_shadow_maps_equal_those_from_the_radial_map() {
+    let Some(ctx) = gpu() else { return };
+    for name in ["paper", "fence"] {
+        let mut scene = vrsm::scene::builtin::desc(name).unwrap().build(std::path::Path::new(".")).unwrap();
+        scene.camera.width = 160;
+        scene.camera.height = 90;
+        let render_with = |segment_source| {
+            let settings = RenderSettings { segment_source, ..RenderSettings::default() }.with_view_spokes(&scene);
+            vrsm::gpu::render_gpu_with(&ctx, &scene, &settings, 0.0, true).unwrap()
+        };
+        let (fused, explicit) =
+            (render_with(vrsm::SegmentSource::ShadowMaps), render_with(vrsm::SegmentSource::RadialMap));
+        let (fi, ei) = (fused.intermediates.unwrap(), explicit.intermediates.unwrap());
+        assert!(fi.radial_map.is_empty() && !ei.radial_map.is_empty(), "{name}: the fused frame builds no radial map");
+        assert_eq!(fi.counts, ei.counts, "{name}: segment counts");
+        assert_eq!(fi.offsets, ei.offsets, "{name}: offsets");
+        let stored: usize = fi.counts.iter().map(|c| c[0] as usize).sum();
+        assert_eq!(fi.segments[..stored], ei.segments[..stored], "{name}: segments");
+        assert_eq!(fused.output.inscatter, explicit.output.inscatter, "{name}: in-scatter");
+    }
 }
 
 #[test]

@@ -8,6 +8,8 @@ use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, Declar
 use super::{groups, Timer};
 
 const OWNER: &str = "radial_map";
+/// One radial texel from the shadow maps (included here and by the segments pass built from the maps).
+pub const RADIAL_TEXEL_WGSL: &str = include_str!("radial_texel.wgsl");
 const BINDINGS: &[BindingDecl] = &[
     decl("frame", Binding::Uniform),
     decl("front_map", Binding::Texture),
@@ -46,7 +48,8 @@ pub struct RadialMapPass {
 impl RadialMapPass {
     pub fn new(device: &wgpu::Device, config: RadialMapConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("radial_map.wgsl")], &[])?;
+        let parts = [RADIAL_TEXEL_WGSL, include_str!("radial_map.wgsl")];
+        let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &[])?;
         let radial_map = super::storage_buffer(device, "radial_map::texels", config.bytes());
         Ok(Self { config, layout, pipeline, radial_map })
     }

@@ -24,7 +24,7 @@ pub struct GpuIntermediates {
     pub back: Vec<f32>,
     /// Per pixel distance to the nearest surface.
     pub t_hit: Vec<f32>,
-    /// Radial shadow map texels `(front, back)` versine (radial method only).
+    /// Radial shadow map texels `(front, back)` versine (radial method with an explicit radial map only).
     pub radial_map: Vec<[f32; 2]>,
     /// Per spoke `(stored, needed)`, the segments (`end`, versine) of the buffer, and where each spoke's
     /// segments start (then the total needed).
@@ -182,8 +182,9 @@ impl<'c> GpuSceneRenderer<'c> {
         self.plan.method
     }
 
-    /// Runs one frame. With `per_pass_wall_clock` (used when there are no timestamp queries) each pass is
-    /// submitted and waited for on its own, so that its wall-clock time can be taken.
+    /// Runs one frame. With `per_pass_wall_clock` (where there are no timestamp queries, or with `vrsm bench
+    /// --timing wall`) each pass is submitted and waited for on its own, so that its wall-clock time can be
+    /// taken. Afterwards an adaptive segment buffer grows if the frame needed more (`grew_segments`).
     pub fn frame(&mut self, per_pass_wall_clock: bool) -> Result<FrameTiming> {
         let t0 = Instant::now();
         let ctx = self.ctx;
@@ -317,7 +318,9 @@ impl<'c> GpuSceneRenderer<'c> {
         };
         if let (Some(radial), Method::Radial) = (&self.shafts.radial, self.plan.method) {
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
-            i.radial_map = bytemuck::cast_slice(&read(&radial.map.radial_map, radial.map.config.bytes())?).to_vec();
+            if let Some(map) = &radial.map {
+                i.radial_map = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();
+            }
             i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
             i.segments = bytemuck::cast_slice(&read(&radial.segments.segments, radial.segments.capacity * 8)?).to_vec();
             i.offsets =

@@ -3,8 +3,9 @@
 //! default) counts each spoke's segments, lays them out by an exclusive prefix sum over the counts (a
 //! parallel scan in one workgroup) and writes every spoke's segments at its offset, within a capacity that
 //! starts small and grows, up to the memory budget, when a frame needed more
-//! ([`SegmentsPass::grow_if_needed`]). Fixed storage keeps the paper's `max_segments` per spoke. It owns
-//! the segment, count and offset buffers.
+//! ([`SegmentsPass::grow_if_needed`]). Fixed storage keeps the paper's `max_segments` per spoke. By default
+//! it samples each spoke straight from the shadow maps (the paper's third future-work item); it can read
+//! the explicit radial map instead. It owns the segment, count and offset buffers.
 
 use anyhow::Result;
 
@@ -21,6 +22,8 @@ const BINDINGS: &[BindingDecl] = &[
     decl("counts", Binding::StorageReadWrite),
     decl("offsets", Binding::StorageReadWrite),
     decl("params", Binding::Uniform),
+    decl("front_map", Binding::Texture),
+    decl("back_map", Binding::Texture),
 ];
 
 /// Segments an adaptive buffer starts with per spoke (it grows when a frame needs more).
@@ -30,6 +33,8 @@ pub struct SegmentsConfig {
     pub spokes: u32,
     pub steps: u32,
     pub capacity: SegmentCapacity,
+    /// Sample the spokes straight from the shadow maps instead of reading the radial map.
+    pub from_shadow_maps: bool,
 }
 
 impl SegmentsConfig {
@@ -67,7 +72,10 @@ impl SegmentsConfig {
 pub struct SegmentsInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub spokes: &'a wgpu::Buffer,
-    pub radial_map: &'a wgpu::Buffer,
+    /// The radial map; `None` when the pass samples the shadow maps.
+    pub radial_map: Option<&'a wgpu::Buffer>,
+    pub front_map: &'a wgpu::TextureView,
+    pub back_map: &'a wgpu::TextureView,
 }
 
 pub struct SegmentsPass {
@@ -85,6 +93,8 @@ pub struct SegmentsPass {
     /// First segment per spoke, then the segments all spokes needed.
     pub offsets: wgpu::Buffer,
     params: wgpu::Buffer,
+    /// Bound in place of the radial map when the pass samples the shadow maps.
+    no_radial_map: wgpu::Buffer,
 }
 
 fn segment_buffer(device: &wgpu::Device, slots: u64) -> wgpu::Buffer {
@@ -95,8 +105,9 @@ impl SegmentsPass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: SegmentsConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
         let adaptive = matches!(config.capacity, SegmentCapacity::Adaptive(_));
-        let constants = [("ADAPTIVE", adaptive as u32 as f64)];
-        let parts = [include_str!("segments.wgsl")];
+        let constants =
+            [("ADAPTIVE", adaptive as u32 as f64), ("FROM_SHADOW_MAPS", config.from_shadow_maps as u32 as f64)];
+        let parts = [super::radial_map::RADIAL_TEXEL_WGSL, include_str!("segments.wgsl")];
         let groups = [Some(&layout)];
         let count_pipeline = compute_pipeline_at(device, OWNER, "count", &groups, &parts, &constants)?;
         let scan_pipeline = compute_pipeline_at(device, OWNER, "scan", &groups, &parts, &constants)?;
@@ -110,6 +121,7 @@ impl SegmentsPass {
             counts: super::storage_buffer(device, "segments::counts", config.count_bytes()),
             offsets: super::storage_buffer(device, "segments::offsets", config.offset_bytes()),
             params,
+            no_radial_map: super::storage_buffer(device, "segments::no_radial_map", 16),
             config,
             layout,
             count_pipeline,
@@ -130,11 +142,13 @@ impl SegmentsPass {
             &[
                 inputs.frame.as_entire_binding(),
                 inputs.spokes.as_entire_binding(),
-                inputs.radial_map.as_entire_binding(),
+                inputs.radial_map.unwrap_or(&self.no_radial_map).as_entire_binding(),
                 self.segments.as_entire_binding(),
                 self.counts.as_entire_binding(),
                 self.offsets.as_entire_binding(),
                 self.params.as_entire_binding(),
+                wgpu::BindingResource::TextureView(inputs.front_map),
+                wgpu::BindingResource::TextureView(inputs.back_map),
             ],
         );
         let per_spoke = Workgroups::Direct([groups(self.config.spokes, 64), 1, 1]);

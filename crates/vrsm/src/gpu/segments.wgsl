@@ -4,10 +4,14 @@
 // each spoke needs), `scan` (an exclusive prefix sum over the counts in one workgroup: every spoke's
 // offset, and whether it ends within the capacity; twin of radial::segments::adaptive_layout) and `main`
 // (every spoke that fits writes its segments at its offset). Fixed storage (the paper's) runs `main` only,
-// with at most max_segments per spoke.
+// with at most max_segments per spoke. With FROM_SHADOW_MAPS (the default) each texel is sampled straight
+// from the shadow maps (radial_texel.wgsl) instead of being read from the radial map, which the frame then
+// does not build.
 
 // Adaptive storage (count, scan, main) instead of max_segments slots per spoke (main alone).
 override ADAPTIVE: bool = true;
+// Sample each spoke straight from the shadow maps instead of reading the radial map.
+override FROM_SHADOW_MAPS: bool = true;
 
 struct SegmentParams {
     // segments the buffer holds
@@ -24,6 +28,8 @@ struct SegmentParams {
 // per spoke: first segment; [spokes]: the segments all spokes need
 @group(0) @binding(5) var<storage, read_write> offsets: array<u32>;
 @group(0) @binding(6) var<uniform> params: SegmentParams;
+@group(0) @binding(7) var front_map: texture_2d<f32>;
+@group(0) @binding(8) var back_map: texture_2d<f32>;
 
 var<private> spoke_base: u32;
 var<private> limit: u32;
@@ -50,7 +56,12 @@ fn build_spoke_segments(i: u32) {
         var lo = 0.0;
         var hi = 0.0;
         for (var j = 0u; j < steps; j++) {
-            let t = radial_map[row + j];
+            var t: vec2<f32>;
+            if (FROM_SHADOW_MAPS) {
+                t = spoke_texel(spoke, j);
+            } else {
+                t = radial_map[row + j];
+            }
             let object = t.x < 1e38;
             if (j == 0u) {
                 lit = !object;

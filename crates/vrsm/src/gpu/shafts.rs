@@ -34,7 +34,7 @@ use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
 use crate::radial::angular_range::{angular_range, AngularRange};
 use crate::scene::{Camera, Light};
-use crate::settings::{Method, RenderSettings};
+use crate::settings::{Method, RenderSettings, SegmentSource};
 use crate::stats::{PixelCounts, SegmentStats};
 
 /// The application's scene depth.
@@ -89,7 +89,8 @@ impl InscatterStep {
 
 /// The radial method's passes (made only when the settings ask for it).
 pub struct RadialPasses {
-    pub map: RadialMapPass,
+    /// The explicit radial map (`SegmentSource::RadialMap` only).
+    pub map: Option<RadialMapPass>,
     pub segments: SegmentsPass,
     pub inscatter: RadialInscatterPass,
     pub march: RadialMarchPass,
@@ -155,10 +156,12 @@ impl LightShafts {
         settings.method.check_gpu()?;
         let radial = settings.method == Method::Radial;
         let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
+        let explicit_map = settings.segment_source == SegmentSource::RadialMap;
         let segments_config = SegmentsConfig {
             spokes: settings.spokes,
             steps: settings.steps,
             capacity: crate::radial::segments::SegmentCapacity::of(settings),
+            from_shadow_maps: !explicit_map,
         };
         if radial {
             super::context::check_device_limits(
@@ -167,7 +170,7 @@ impl LightShafts {
                 height,
                 settings.shadow_map,
                 &[
-                    ("the radial shadow map", map_config.bytes()),
+                    ("the radial shadow map", if explicit_map { map_config.bytes() } else { 0 }),
                     ("the segment buffer", segments_config.max_slots() * 8),
                 ],
             )?;
@@ -176,7 +179,7 @@ impl LightShafts {
         }
         let radial = if radial {
             Some(RadialPasses {
-                map: RadialMapPass::new(device, map_config)?,
+                map: if explicit_map { Some(RadialMapPass::new(device, map_config)?) } else { None },
                 segments: SegmentsPass::new(device, queue, segments_config)?,
                 inscatter: RadialInscatterPass::new(
                     device,
@@ -262,9 +265,10 @@ impl LightShafts {
     /// The in-scatter passes `plan` runs, in order.
     pub fn inscatter_steps(&self, plan: &FramePlan) -> &'static [InscatterStep] {
         match (&self.radial, plan.method) {
-            (Some(_), Method::Radial) => {
+            (Some(RadialPasses { map: Some(_), .. }), Method::Radial) => {
                 &[InscatterStep::RadialMap, InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March]
             }
+            (Some(_), Method::Radial) => &[InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March],
             _ => &[InscatterStep::Traditional],
         }
     }
@@ -291,13 +295,22 @@ impl LightShafts {
         };
         match step {
             InscatterStep::RadialMap => {
-                let back_map = self.light_depth.back.create_view(&Default::default());
-                let inputs =
-                    RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
-                radial.map.encode(device, encoder, timer, &inputs);
+                if let Some(map) = &radial.map {
+                    let back_map = self.light_depth.back.create_view(&Default::default());
+                    let inputs =
+                        RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
+                    map.encode(device, encoder, timer, &inputs);
+                }
             }
             InscatterStep::Segments => {
-                let inputs = SegmentsInputs { frame, spokes: &self.spokes, radial_map: &radial.map.radial_map };
+                let back_map = self.light_depth.back.create_view(&Default::default());
+                let inputs = SegmentsInputs {
+                    frame,
+                    spokes: &self.spokes,
+                    radial_map: radial.map.as_ref().map(|m| &m.radial_map),
+                    front_map: &front_map,
+                    back_map: &back_map,
+                };
                 radial.segments.encode(device, encoder, timer, &inputs);
             }
             InscatterStep::Walk => {
