@@ -504,6 +504,77 @@ fn segments_pass_matches_cpu_exactly() {
     }
 }
 
+/// An adaptive segment buffer that is too small for a frame grows for the next one: the first frame caps
+/// the spokes past its capacity, `grow_if_needed` enlarges it to what they needed, the next frame stores
+/// every segment, and a steady view grows no more.
+#[test]
+fn adaptive_segment_buffer_grows_between_frames() {
+    use vrsm::radial::segments::SegmentCapacity;
+    let Some(ctx) = gpu() else { return };
+    let device = &ctx.device;
+    let (spokes, steps) = (32u32, 256u32);
+    // Every other texel occupied at alternating depths: about one segment per texel, four times the 64 per
+    // spoke the buffer starts with.
+    let rows: Vec<[f32; 2]> = (0..spokes * steps)
+        .map(|k| if k % 2 == 0 { [0.1 + 0.3 * ((k / 2) % 2) as f32; 2] } else { [3.0e38, 3.0e38] })
+        .collect();
+    let table: Vec<[f32; 4]> = (0..spokes).map(|_| [0.0, 1.0, 1.0, 0.0]).collect();
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 8;
+    scene.camera.height = 8;
+    let settings = RenderSettings { steps, spokes, ..RenderSettings::default() };
+    let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
+    let light = vrsm::geometry::LightFrame::new(&scene.light);
+    let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene.medium, &camera, &light, &settings, None);
+    let init = |label, contents: &[u8], usage| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+    };
+    let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
+    let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
+    let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
+    let unused_map = vrsm::gpu::texture_2d(
+        device,
+        "test::unused_map",
+        1,
+        1,
+        wgpu::TextureFormat::R32Float,
+        wgpu::TextureUsages::TEXTURE_BINDING,
+    )
+    .create_view(&Default::default());
+    let config = vrsm::gpu::segments::SegmentsConfig {
+        spokes,
+        steps,
+        capacity: SegmentCapacity::Adaptive(1 << 20),
+        from_shadow_maps: false,
+    };
+    let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
+    let initial = pass.capacity;
+    assert_eq!(initial, spokes as u64 * 64);
+    let run = |pass: &vrsm::gpu::segments::SegmentsPass| {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let inputs = vrsm::gpu::segments::SegmentsInputs {
+            frame: &frame,
+            spokes: &table_buf,
+            radial_map: Some(&map_buf),
+            front_map: &unused_map,
+            back_map: &unused_map,
+        };
+        pass.encode(device, &mut encoder, Timer::NONE, &inputs);
+        ctx.queue.submit([encoder.finish()]);
+        let bytes = vrsm::gpu::read_buffer(device, &ctx.queue, &pass.counts, pass.config.count_bytes()).unwrap();
+        bytemuck::cast_slice::<u8, [u32; 2]>(&bytes).to_vec()
+    };
+    let first = run(&pass);
+    let needed: u64 = first.iter().map(|c| c[1] as u64).sum();
+    assert!(needed > initial, "the rows need {needed} segments, more than the initial {initial}");
+    assert!(first.iter().any(|c| c[0] < c[1]), "the first frame caps some spokes");
+    assert!(pass.grow_if_needed(device, &ctx.queue).unwrap(), "the buffer grows");
+    assert!(pass.capacity >= needed, "{} < {needed}", pass.capacity);
+    let second = run(&pass);
+    assert!(second.iter().all(|c| c[0] == c[1]), "every spoke stores all its segments");
+    assert!(!pass.grow_if_needed(device, &ctx.queue).unwrap(), "a steady view does not grow again");
+}
+
 /// The total the layout covers: the last offset plus the last count.
 fn offsets_total(offsets: &[u32], needed: &[u32]) -> u64 {
     offsets.last().map_or(0, |&o| o as u64 + *needed.last().unwrap() as u64)

@@ -2,8 +2,19 @@
 
 use anyhow::Result;
 
-/// Reads a buffer back (blocking).
+/// Reads the first `size` bytes of a buffer back (blocking).
 pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, source: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+    read_buffer_at(device, queue, source, 0, size)
+}
+
+/// Reads `size` bytes of a buffer from `offset` on (both multiples of 4) back (blocking).
+pub fn read_buffer_at(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    source: &wgpu::Buffer,
+    offset: u64,
+    size: u64,
+) -> Result<Vec<u8>> {
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback::staging"),
         size,
@@ -12,7 +23,7 @@ pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, source: &wgpu::Bu
     });
     let mut encoder =
         device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback::encoder") });
-    encoder.copy_buffer_to_buffer(source, 0, &staging, 0, size);
+    encoder.copy_buffer_to_buffer(source, offset, &staging, 0, size);
     queue.submit([encoder.finish()]);
     map_and_read(device, &staging, size)
 }

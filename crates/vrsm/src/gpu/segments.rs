@@ -177,9 +177,10 @@ impl SegmentsPass {
         if matches!(self.config.capacity, SegmentCapacity::Fixed(_)) || self.capacity >= self.config.max_slots() {
             return Ok(false);
         }
-        let spokes = self.config.spokes as u64;
-        let bytes = super::read_buffer(device, queue, &self.offsets, self.config.offset_bytes())?;
-        let total = bytemuck::cast_slice::<u8, u32>(&bytes)[spokes as usize] as u64;
+        // Only the total, the offset buffer's last entry.
+        let at = self.config.spokes as u64 * 4;
+        let bytes = super::readback::read_buffer_at(device, queue, &self.offsets, at, 4)?;
+        let total = bytemuck::cast_slice::<u8, u32>(&bytes)[0] as u64;
         if total <= self.capacity {
             return Ok(false);
         }
