@@ -413,30 +413,7 @@ fn segments_pass_matches_cpu_exactly() {
             j += len;
         }
     }
-    let table: Vec<[f32; 4]> = (0..spokes).map(|_| [0.0, 1.0, 1.0, 0.0]).collect();
-    let mut scene = vrsm::scene::builtin::paper();
-    scene.camera.width = 8;
-    scene.camera.height = 8;
-    let settings = RenderSettings { steps, spokes, max_segments, ..RenderSettings::default() };
-    let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
-    let light = vrsm::geometry::LightFrame::new(&scene.light);
-    let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene.medium, &camera, &light, &settings, None);
-    let init = |label, contents: &[u8], usage| {
-        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
-    };
-    let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
-    let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
-    let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
-    // The pass reads the radial map here; its shadow-map bindings get a texel each.
-    let unused_map = vrsm::gpu::texture_2d(
-        device,
-        "test::unused_map",
-        1,
-        1,
-        wgpu::TextureFormat::R32Float,
-        wgpu::TextureUsages::TEXTURE_BINDING,
-    )
-    .create_view(&Default::default());
+    let fixture = SegmentsFixture::new(&ctx, spokes, steps, max_segments, &rows);
     use vrsm::radial::segments::{adaptive_layout, build_spoke_segments, Segment, SegmentCapacity};
     let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
     // The unbounded CPU segments of every spoke.
@@ -459,18 +436,8 @@ fn segments_pass_matches_cpu_exactly() {
     {
         let config = vrsm::gpu::segments::SegmentsConfig { spokes, steps, capacity, from_shadow_maps: false };
         let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
-        let mut encoder = device.create_command_encoder(&Default::default());
-        let inputs = vrsm::gpu::segments::SegmentsInputs {
-            frame: &frame,
-            spokes: &table_buf,
-            radial_map: Some(&map_buf),
-            front_map: &unused_map,
-            back_map: &unused_map,
-        };
-        pass.encode(device, &mut encoder, Timer::NONE, &inputs);
-        ctx.queue.submit([encoder.finish()]);
+        let counts = fixture.run(&pass);
         let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
-        let counts: Vec<[u32; 2]> = bytemuck::cast_slice(&read(&pass.counts, pass.config.count_bytes())).to_vec();
         let offsets: Vec<u32> = bytemuck::cast_slice(&read(&pass.offsets, pass.config.offset_bytes())).to_vec();
         let segs: Vec<[f32; 2]> = bytemuck::cast_slice(&read(&pass.segments, pass.capacity * 8)).to_vec();
         let (expect_offsets, expect_stored) = match capacity {
@@ -518,29 +485,7 @@ fn adaptive_segment_buffer_grows_between_frames() {
     let rows: Vec<[f32; 2]> = (0..spokes * steps)
         .map(|k| if k % 2 == 0 { [0.1 + 0.3 * ((k / 2) % 2) as f32; 2] } else { [3.0e38, 3.0e38] })
         .collect();
-    let table: Vec<[f32; 4]> = (0..spokes).map(|_| [0.0, 1.0, 1.0, 0.0]).collect();
-    let mut scene = vrsm::scene::builtin::paper();
-    scene.camera.width = 8;
-    scene.camera.height = 8;
-    let settings = RenderSettings { steps, spokes, ..RenderSettings::default() };
-    let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
-    let light = vrsm::geometry::LightFrame::new(&scene.light);
-    let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene.medium, &camera, &light, &settings, None);
-    let init = |label, contents: &[u8], usage| {
-        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
-    };
-    let frame = init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM);
-    let table_buf = init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE);
-    let map_buf = init("test::map", bytemuck::cast_slice(&rows), wgpu::BufferUsages::STORAGE);
-    let unused_map = vrsm::gpu::texture_2d(
-        device,
-        "test::unused_map",
-        1,
-        1,
-        wgpu::TextureFormat::R32Float,
-        wgpu::TextureUsages::TEXTURE_BINDING,
-    )
-    .create_view(&Default::default());
+    let fixture = SegmentsFixture::new(&ctx, spokes, steps, 32, &rows);
     let config = vrsm::gpu::segments::SegmentsConfig {
         spokes,
         steps,
@@ -550,29 +495,73 @@ fn adaptive_segment_buffer_grows_between_frames() {
     let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
     let initial = pass.capacity;
     assert_eq!(initial, spokes as u64 * 64);
-    let run = |pass: &vrsm::gpu::segments::SegmentsPass| {
-        let mut encoder = device.create_command_encoder(&Default::default());
-        let inputs = vrsm::gpu::segments::SegmentsInputs {
-            frame: &frame,
-            spokes: &table_buf,
-            radial_map: Some(&map_buf),
-            front_map: &unused_map,
-            back_map: &unused_map,
-        };
-        pass.encode(device, &mut encoder, Timer::NONE, &inputs);
-        ctx.queue.submit([encoder.finish()]);
-        let bytes = vrsm::gpu::read_buffer(device, &ctx.queue, &pass.counts, pass.config.count_bytes()).unwrap();
-        bytemuck::cast_slice::<u8, [u32; 2]>(&bytes).to_vec()
-    };
-    let first = run(&pass);
+    let first = fixture.run(&pass);
     let needed: u64 = first.iter().map(|c| c[1] as u64).sum();
     assert!(needed > initial, "the rows need {needed} segments, more than the initial {initial}");
     assert!(first.iter().any(|c| c[0] < c[1]), "the first frame caps some spokes");
     assert!(pass.grow_if_needed(device, &ctx.queue).unwrap(), "the buffer grows");
     assert!(pass.capacity >= needed, "{} < {needed}", pass.capacity);
-    let second = run(&pass);
+    let second = fixture.run(&pass);
     assert!(second.iter().all(|c| c[0] == c[1]), "every spoke stores all its segments");
     assert!(!pass.grow_if_needed(device, &ctx.queue).unwrap(), "a steady view does not grow again");
+}
+
+/// The inputs of a segments pass run on given radial-map rows (one texel of each shadow map bound unused).
+struct SegmentsFixture<'c> {
+    ctx: &'c GpuContext,
+    frame: wgpu::Buffer,
+    table: wgpu::Buffer,
+    map: wgpu::Buffer,
+    unused_map: wgpu::TextureView,
+}
+
+impl<'c> SegmentsFixture<'c> {
+    fn new(ctx: &'c GpuContext, spokes: u32, steps: u32, max_segments: u32, rows: &[[f32; 2]]) -> Self {
+        let device = &ctx.device;
+        // Every spoke spans the whole radial range.
+        let table: Vec<[f32; 4]> = (0..spokes).map(|_| [0.0, 1.0, 1.0, 0.0]).collect();
+        let scene = vrsm::scene::builtin::paper();
+        let settings = RenderSettings { steps, spokes, max_segments, ..RenderSettings::default() };
+        let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
+        let light = vrsm::geometry::LightFrame::new(&scene.light);
+        let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene.medium, &camera, &light, &settings, None);
+        let init = |label, contents: &[u8], usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+        };
+        let unused_map = vrsm::gpu::texture_2d(
+            device,
+            "test::unused_map",
+            1,
+            1,
+            wgpu::TextureFormat::R32Float,
+            wgpu::TextureUsages::TEXTURE_BINDING,
+        )
+        .create_view(&Default::default());
+        Self {
+            ctx,
+            frame: init("test::frame", bytemuck::bytes_of(&uniforms), wgpu::BufferUsages::UNIFORM),
+            table: init("test::table", bytemuck::cast_slice(&table), wgpu::BufferUsages::STORAGE),
+            map: init("test::map", bytemuck::cast_slice(rows), wgpu::BufferUsages::STORAGE),
+            unused_map,
+        }
+    }
+
+    /// Runs `pass` on the rows; returns `(stored, needed)` per spoke.
+    fn run(&self, pass: &vrsm::gpu::segments::SegmentsPass) -> Vec<[u32; 2]> {
+        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let inputs = vrsm::gpu::segments::SegmentsInputs {
+            frame: &self.frame,
+            spokes: &self.table,
+            radial_map: Some(&self.map),
+            front_map: &self.unused_map,
+            back_map: &self.unused_map,
+        };
+        pass.encode(device, &mut encoder, Timer::NONE, &inputs);
+        queue.submit([encoder.finish()]);
+        let bytes = vrsm::gpu::read_buffer(device, queue, &pass.counts, pass.config.count_bytes()).unwrap();
+        bytemuck::cast_slice::<u8, [u32; 2]>(&bytes).to_vec()
+    }
 }
 
 /// The total the layout covers: the last offset plus the last count.
