@@ -86,6 +86,8 @@ pub struct BenchReport {
     pub fidelity_height: u32,
     pub shadow_map: u32,
     pub spokes: u32,
+    /// `constant` or `two-angle`.
+    pub segment_shape: &'static str,
     /// `adaptive` or `fixed`.
     pub segment_storage: &'static str,
     pub max_segments: u32,
@@ -291,6 +293,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         fidelity_height: fh,
         shadow_map: opts.base.shadow_map,
         spokes: opts.base.spokes,
+        segment_shape: opts.base.segment_shape.name(),
         segment_storage: opts.base.segment_storage.name(),
         max_segments: opts.base.max_segments,
         segment_budget_mib: opts.base.segment_budget_mib,
@@ -306,12 +309,13 @@ fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
 /// The report as a table laid out like the paper's Table 1, with ratio and error columns added.
 pub fn table(report: &BenchReport) -> String {
     let mut s = format!(
-        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
+        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes, {} segments, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
         report.scene,
         report.width,
         report.height,
         report.shadow_map,
         report.spokes,
+        report.segment_shape,
         if report.segment_storage == "fixed" {
             format!("max {} segments per spoke", report.max_segments)
         } else {

@@ -12,7 +12,7 @@ use vrsm::cpu::render_with_progress;
 use vrsm::debug_views::DebugView;
 use vrsm::image_io::{read_linear, OutputFile};
 use vrsm::scene::{builtin, validate_image_size, Scene, SceneDesc};
-use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentSource, SegmentStorage};
+use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentShape, SegmentSource, SegmentStorage};
 
 /// The library's defaults (the one place they are set).
 const DEFAULTS: RenderSettings = RenderSettings::DEFAULT;
@@ -98,6 +98,10 @@ pub struct MapArgs {
     /// pixel apart where they leave the screen.
     #[arg(long, default_value = "auto", value_parser = parse_spokes)]
     pub spokes: Spokes,
+    /// Radial: what a segment stores: one versine (`constant`, the paper's), or a versine at both ends
+    /// interpolated linearly (`two-angle`).
+    #[arg(long = "segment-shape", value_parser = choice::<SegmentShape>(), default_value = DEFAULTS.segment_shape.name())]
+    pub segment_shape: SegmentShape,
     /// Radial: how segments are stored: every spoke all it needs (`adaptive`), or at most --max-segments
     /// per spoke as in the paper (`fixed`).
     #[arg(long = "segment-storage", value_parser = choice::<SegmentStorage>(), default_value = DEFAULTS.segment_storage.name())]
@@ -119,6 +123,7 @@ impl MapArgs {
     fn apply(&self, settings: RenderSettings) -> RenderSettings {
         RenderSettings {
             shadow_map: self.shadow_map,
+            segment_shape: self.segment_shape,
             segment_storage: self.segment_storage,
             segment_source: self.segment_source,
             max_segments: self.max_segments,

@@ -19,7 +19,7 @@ use vrsm::debug_views::{render_view, DebugView};
 use vrsm::gpu::{GpuContext, GpuSceneRenderer};
 use vrsm::image_io::rgb8_to_rgba8;
 use vrsm::scene::Scene;
-use vrsm::{Choice, Method, RenderSettings, SegmentStorage};
+use vrsm::{Choice, Method, RenderSettings, SegmentShape, SegmentStorage};
 
 /// The controls, shown in the help overlay.
 pub const CONTROLS: &[(&str, &str)] = &[
@@ -51,6 +51,7 @@ struct PipelineKey {
     steps: u32,
     spokes: u32,
     max_segments: u32,
+    segment_shape: SegmentShape,
     segment_storage: SegmentStorage,
     shadow_map: u32,
     width: u32,
@@ -175,6 +176,7 @@ impl Viewer {
             steps: s.steps,
             spokes: s.spokes,
             max_segments: s.max_segments,
+            segment_shape: s.segment_shape,
             segment_storage: s.segment_storage,
             shadow_map: s.shadow_map,
             width: self.opts.scene.camera.width,
@@ -571,6 +573,12 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     ui.add(egui::Slider::new(&mut settings.spokes, 64..=16384).logarithmic(true).text("spokes"));
     ui.horizontal(|ui| {
         ui.label("segments");
+        for shape in SegmentShape::ALL {
+            ui.selectable_value(&mut settings.segment_shape, *shape, shape.name());
+        }
+    });
+    ui.horizontal(|ui| {
+        ui.label("storage");
         for storage in SegmentStorage::ALL {
             ui.selectable_value(&mut settings.segment_storage, *storage, storage.name());
         }

@@ -175,7 +175,7 @@ pub fn render_with_progress(
     let segments = radial.as_ref().and_then(|frame| {
         let seg = frame.segments.as_ref()?;
         let per_spoke = seg.stored.iter().copied().zip(seg.needed.iter().copied());
-        Some(SegmentStats::from_counts(per_spoke, counts.rays_marched))
+        Some(SegmentStats::from_counts(per_spoke, frame.settings.segment_shape.segment_bytes(), counts.rays_marched))
     });
     let stats = RenderStats {
         method,

@@ -38,5 +38,7 @@ pub mod shadow_map;
 pub mod stats;
 pub mod traditional;
 
-pub use settings::{Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentSource, SegmentStorage};
+pub use settings::{
+    Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentShape, SegmentSource, SegmentStorage,
+};
 pub use stats::{PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};

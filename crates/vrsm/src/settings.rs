@@ -145,6 +145,32 @@ choice!(SegmentSource {
     RadialMap => ("radial-map", "build the radial shadow map first, as in the paper"),
 });
 
+/// What a shadow segment stores (paper Section 3.4 and its first future-work item).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SegmentShape {
+    /// One versine per segment, as in the paper.
+    Constant,
+    /// The versine at both ends, interpolated linearly along the segment (the paper's "two angles"), so
+    /// that a run whose front value changes smoothly is one segment instead of a staircase.
+    #[default]
+    TwoAngle,
+}
+
+choice!(SegmentShape {
+    Constant => ("constant", "one versine per segment, as in the paper"),
+    TwoAngle => ("two-angle", "a versine at both ends, interpolated linearly along the segment"),
+});
+
+impl SegmentShape {
+    /// Bytes one stored segment takes: end and versine, plus the slope for two-angle segments.
+    pub const fn segment_bytes(self) -> u64 {
+        match self {
+            SegmentShape::Constant => 8,
+            SegmentShape::TwoAngle => 12,
+        }
+    }
+}
+
 /// Render settings (the image size comes from the scene's camera).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -156,6 +182,8 @@ pub struct RenderSettings {
     /// Radial: spokes (rows of the radial shadow map). [`RenderSettings::with_view_spokes`] chooses it from
     /// the image (what `vrsm` does by default); the fixed default is for callers without a view.
     pub spokes: u32,
+    /// Radial: what each segment stores.
+    pub segment_shape: SegmentShape,
     /// Radial: how segments are stored.
     pub segment_storage: SegmentStorage,
     /// Radial, GPU renderer: where the segments pass reads the spokes' texels. (The CPU renderer keeps the
@@ -163,7 +191,8 @@ pub struct RenderSettings {
     pub segment_source: SegmentSource,
     /// Radial, fixed storage: segment capacity per spoke.
     pub max_segments: u32,
-    /// Radial, adaptive storage: the most memory the segments may take (MiB, 8 bytes a segment). Spokes
+    /// Radial, adaptive storage: the most memory the segments may take (MiB; a segment takes
+    /// [`SegmentShape::segment_bytes`]). Spokes
     /// beyond it fall back to the march, and the statistics count them.
     pub segment_budget_mib: u32,
     pub integrator: Integrator,
@@ -185,8 +214,8 @@ pub const MAX_SEGMENTS: u32 = 4096;
 /// Largest radial shadow map (texels) and segment buffer (segments) accepted.
 pub const MAX_RADIAL_TEXELS: u64 = 1 << 27;
 pub const MAX_SEGMENT_SLOTS: u64 = 1 << 26;
-/// Largest segment budget accepted (MiB): `MAX_SEGMENT_SLOTS` segments of 8 bytes.
-pub const MAX_SEGMENT_BUDGET_MIB: u32 = ((MAX_SEGMENT_SLOTS * 8) >> 20) as u32;
+/// Largest segment budget accepted (MiB): `MAX_SEGMENT_SLOTS` constant segments.
+pub const MAX_SEGMENT_BUDGET_MIB: u32 = ((MAX_SEGMENT_SLOTS * SegmentShape::Constant.segment_bytes()) >> 20) as u32;
 
 impl RenderSettings {
     /// The defaults, here and nowhere else (the command line and the viewer read them from here).
@@ -195,6 +224,7 @@ impl RenderSettings {
         steps: 256,
         shadow_map: 1024,
         spokes: 1024,
+        segment_shape: SegmentShape::TwoAngle,
         segment_storage: SegmentStorage::Adaptive,
         segment_source: SegmentSource::ShadowMaps,
         max_segments: 32,
@@ -225,7 +255,7 @@ impl RenderSettings {
     pub fn segment_slots(&self) -> u64 {
         match self.segment_storage {
             SegmentStorage::Fixed => self.spokes as u64 * self.max_segments as u64,
-            SegmentStorage::Adaptive => ((self.segment_budget_mib as u64) << 20) / 8,
+            SegmentStorage::Adaptive => ((self.segment_budget_mib as u64) << 20) / self.segment_shape.segment_bytes(),
         }
     }
 
@@ -282,6 +312,7 @@ mod tests {
         check::<Overflow>();
         check::<SegmentStorage>();
         check::<SegmentSource>();
+        check::<SegmentShape>();
     }
 
     #[test]

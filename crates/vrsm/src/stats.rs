@@ -58,7 +58,7 @@ pub struct SegmentStats {
 impl SegmentStats {
     /// Statistics from the `(stored, needed)` segment counts of each spoke; spokes that need none (outside
     /// the map) are left out of the mean.
-    pub fn from_counts(counts: impl IntoIterator<Item = (u32, u32)>, fallback_pixels: u64) -> Self {
+    pub fn from_counts(counts: impl IntoIterator<Item = (u32, u32)>, segment_bytes: u64, fallback_pixels: u64) -> Self {
         let (mut spokes, mut active, mut sum, mut max, mut capped) = (0u32, 0u32, 0u64, 0u32, 0u32);
         let mut stored_total = 0u64;
         for (stored, needed) in counts {
@@ -77,7 +77,7 @@ impl SegmentStats {
             segments_max: max,
             capped_spokes: capped,
             fallback_pixels,
-            bytes: stored_total * 8,
+            bytes: stored_total * segment_bytes,
         }
     }
 }
@@ -173,9 +173,9 @@ mod tests {
 
     #[test]
     fn segment_stats_leave_empty_spokes_out_of_the_mean() {
-        let s = SegmentStats::from_counts([(0, 0), (4, 4), (8, 12), (2, 2)], 7);
+        let s = SegmentStats::from_counts([(0, 0), (4, 4), (8, 12), (2, 2)], 12, 7);
         assert_eq!((s.spokes, s.segments_max, s.capped_spokes, s.fallback_pixels), (4, 12, 1, 7));
-        assert_eq!(s.bytes, (4 + 8 + 2) * 8);
+        assert_eq!(s.bytes, (4 + 8 + 2) * 12);
         assert!((s.segments_mean - 6.0).abs() < 1e-12);
         let c = PixelCounts { segments_walked: 10, rays_marched: 2, lit_intervals: 3 };
         assert_eq!(c.reads(100), 213);

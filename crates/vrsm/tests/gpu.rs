@@ -77,22 +77,28 @@ const TWIN_BINDINGS: &[BindingDecl] = &[
     decl("airlight", Binding::Storage),
 ];
 
-/// Runs the twin harness for function `which` on `cases` (four vec4 each); `segments` feeds the walk,
-/// `airlight` the tabulated integral.
+/// Runs the twin harness for function `which` on `cases` (four vec4 each); `segments` (words of
+/// segment.wgsl, with `TWO_ANGLE` as `two_angle`) feeds the walk, `airlight` the tabulated integral.
 fn run_twins_with(
     ctx: &GpuContext,
     which: u32,
     cases: &[[Vec4; 4]],
-    segments: &[[f32; 2]],
+    (segments, two_angle): (&[f32], bool),
     airlight: &[f32],
 ) -> Vec<Vec4> {
     let device = &ctx.device;
     let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
     let airlight_wgsl = vrsm::gpu::radial_inscatter::airlight_wgsl();
-    let parts = [airlight_wgsl.as_str(), vrsm::gpu::radial_inscatter::WALK_WGSL, include_str!("gpu_twins.wgsl")];
-    let pipeline = compute_pipeline(device, "twins", &[&layout], &parts, &[]).unwrap();
+    let parts = [
+        airlight_wgsl.as_str(),
+        vrsm::gpu::segments::SEGMENT_WGSL,
+        vrsm::gpu::radial_inscatter::WALK_WGSL,
+        include_str!("gpu_twins.wgsl"),
+    ];
+    let constants = [("TWO_ANGLE", two_angle as u32 as f64)];
+    let pipeline = compute_pipeline(device, "twins", &[&layout], &parts, &constants).unwrap();
     let mut segments = segments.to_vec();
-    segments.push([0.0; 2]); // never empty
+    segments.push(0.0); // never empty
     let segment_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("twins::segments"),
         contents: bytemuck::cast_slice(&segments),
@@ -142,7 +148,7 @@ fn run_twins_with(
 }
 
 fn run_twins(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]]) -> Vec<Vec4> {
-    run_twins_with(ctx, which, cases, &[], &[])
+    run_twins_with(ctx, which, cases, (&[], false), &[])
 }
 
 fn close(a: f32, b: f32, rel: f32) -> bool {
@@ -267,53 +273,71 @@ fn wgsl_math_matches_cpu_twins() {
     }
 }
 
-/// The WGSL segment walk against its CPU twin on random spokes and ray ranges: the same lit ranges (their
-/// number and a value that changes when they are split or merged differently) and the same visits.
+/// The WGSL segment walk against its CPU twin on random spokes and ray ranges, with constant and with
+/// two-angle segments: the same lit ranges (their number and a value that changes when they are split or
+/// merged differently) and the same visits.
 #[test]
 fn segment_walk_matches_cpu_twin() {
     use vrsm::radial::segments::Segment;
     use vrsm::radial::walk::walk_segments;
     let Some(ctx) = gpu() else { return };
     let mut rng = SplitMix64::new(4242);
-    let mut spokes: Vec<(u32, Vec<Segment>)> = Vec::new();
-    let mut flat: Vec<[f32; 2]> = Vec::new();
-    for _ in 0..64 {
-        let n = 1 + (rng.next_u64() % 12) as usize;
-        let mut ends: Vec<f32> = (0..n).map(|_| rng.range(0.0, 1.0)).collect();
-        ends.sort_by(f32::total_cmp);
-        *ends.last_mut().unwrap() = 1.0;
-        let segs: Vec<Segment> = ends
-            .iter()
-            .map(|&end| Segment {
-                end,
-                versine: if rng.next_f32() < 0.4 { f32::INFINITY } else { rng.range(0.0, 0.5) },
+    for two_angle in [false, true] {
+        let mut spokes: Vec<(u32, Vec<Segment>)> = Vec::new();
+        let mut words: Vec<f32> = Vec::new();
+        let mut count = 0u32;
+        for _ in 0..64 {
+            let n = 1 + (rng.next_u64() % 12) as usize;
+            let mut ends: Vec<f32> = (0..n).map(|_| rng.range(0.0, 1.0)).collect();
+            ends.sort_by(f32::total_cmp);
+            *ends.last_mut().unwrap() = 1.0;
+            let segs: Vec<Segment> = ends
+                .iter()
+                .map(|&end| {
+                    if rng.next_f32() < 0.4 {
+                        Segment { end, versine: f32::INFINITY, slope: 0.0 }
+                    } else {
+                        let slope = if two_angle && rng.next_f32() < 0.7 { rng.range(-2.0, 2.0) } else { 0.0 };
+                        Segment { end, versine: rng.range(0.0, 0.5), slope }
+                    }
+                })
+                .collect();
+            spokes.push((count, segs.clone()));
+            count += segs.len() as u32;
+            for s in &segs {
+                words.extend([s.end, if s.versine.is_finite() { s.versine } else { 3.0e38 }]);
+                if two_angle {
+                    words.push(s.slope);
+                }
+            }
+        }
+        let cases: Vec<([Vec4; 4], usize)> = (0..512)
+            .map(|i| {
+                let k = i % spokes.len();
+                let (base, segs) = &spokes[k];
+                let capped = rng.next_f32() < 0.3;
+                let u0 = rng.range(-0.2, 1.1);
+                let u1 = u0 + rng.range(0.0, 0.8);
+                let q = rng.range(0.0, 0.5);
+                let a = Vec4::new(*base as f32, segs.len() as f32, capped as u32 as f32, q);
+                ([a, Vec4::new(u0, u1, 0.0, 0.0), Vec4::ZERO, Vec4::ZERO], k)
             })
             .collect();
-        spokes.push((flat.len() as u32, segs.clone()));
-        flat.extend(segs.iter().map(|s| [s.end, if s.versine.is_finite() { s.versine } else { 3.0e38 }]));
-    }
-    let cases: Vec<([Vec4; 4], usize)> = (0..512)
-        .map(|i| {
-            let k = i % spokes.len();
-            let (base, segs) = &spokes[k];
-            let capped = rng.next_f32() < 0.3;
-            let u0 = rng.range(-0.2, 1.1);
-            let u1 = u0 + rng.range(0.0, 0.8);
-            let q = rng.range(0.0, 0.5);
-            let a = Vec4::new(*base as f32, segs.len() as f32, capped as u32 as f32, q);
-            ([a, Vec4::new(u0, u1, 0.0, 0.0), Vec4::ZERO, Vec4::ZERO], k)
-        })
-        .collect();
-    let inputs: Vec<[Vec4; 4]> = cases.iter().map(|c| c.0).collect();
-    for ((c, k), g) in cases.iter().zip(run_twins_with(&ctx, 10, &inputs, &flat, &[])) {
-        let (capped, q, u0, u1) = (c[0].z > 0.5, c[0].w, c[1].x, c[1].y);
-        let mut calls = 0u32;
-        let w = walk_segments(&spokes[*k].1, capped, u0, u1, q, |u| {
-            calls += 1;
-            u * u + 0.3 * u
-        });
-        assert_eq!((g.y, g.z), (w.reads as f32, calls as f32), "walk {c:?}: reads and boundaries");
-        assert!((g.x - w.value).abs() <= 1e-5, "walk {c:?}: {} vs {}", g.x, w.value);
+        let inputs: Vec<[Vec4; 4]> = cases.iter().map(|c| c.0).collect();
+        for ((c, k), g) in cases.iter().zip(run_twins_with(&ctx, 10, &inputs, (&words, two_angle), &[])) {
+            let (capped, q, u0, u1) = (c[0].z > 0.5, c[0].w, c[1].x, c[1].y);
+            let mut calls = 0u32;
+            let w = walk_segments(&spokes[*k].1, capped, u0, u1, q, |u| {
+                calls += 1;
+                u * u + 0.3 * u
+            });
+            assert_eq!(
+                (g.y, g.z),
+                (w.reads as f32, calls as f32),
+                "walk {c:?} (two-angle {two_angle}): reads, boundaries"
+            );
+            assert!((g.x - w.value).abs() <= 1e-5, "walk {c:?} (two-angle {two_angle}): {} vs {}", g.x, w.value);
+        }
     }
 }
 
@@ -333,7 +357,7 @@ fn inscatter_tail_matches_cpu_twin() {
             [m, Vec4::new(rng.range(-20.0, 40.0), h, rng.range(0.0, 60.0), 0.0), Vec4::ZERO, Vec4::ZERO]
         })
         .collect();
-    for (c, got) in cases.iter().zip(run_twins_with(&ctx, 11, &cases, &[], &table.values)) {
+    for (c, got) in cases.iter().zip(run_twins_with(&ctx, 11, &cases, (&[], false), &table.values)) {
         let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g };
         let cpu = inscatter_tail(&table.values, &tail_ray(&m, &RayLight { t_c: c[1].x, h: c[1].y }), c[1].z);
         assert!(close(got.x, cpu, 1e-4), "inscatter_tail {c:?}: {} vs {cpu}", got.x);
@@ -392,13 +416,16 @@ fn a_shader_that_disagrees_with_its_declared_bindings_fails_at_creation() {
     ctx.check_errors().unwrap();
 }
 
+/// The segments pass against the CPU build, for both shapes and every storage: the same counts, offsets
+/// and segment ends, the same constant values, and two-angle values within rounding (the GPU may fuse a
+/// multiply-add that the CPU rounds twice).
 #[test]
-fn segments_pass_matches_cpu_exactly() {
+fn segments_pass_matches_cpu() {
     let Some(ctx) = gpu() else { return };
     let device = &ctx.device;
     let (spokes, steps, max_segments) = (96u32, 128u32, 16u32);
     let mut rng = SplitMix64::new(77);
-    // Random rows of objects (with and without slack) and lit gaps.
+    // Random rows of objects (flat or sloped, with and without slack) and lit gaps.
     let mut rows: Vec<[f32; 2]> = Vec::new();
     for _ in 0..spokes {
         let mut j = 0;
@@ -406,8 +433,9 @@ fn segments_pass_matches_cpu_exactly() {
             let len = 1 + (rng.next_u64() % 24) as u32;
             let object = rng.next_f32() < 0.6;
             let base = rng.range(0.0, 1.5);
-            for _ in j..(j + len).min(steps) {
-                let f = base + rng.range(0.0, 0.03);
+            let slope = if rng.next_f32() < 0.5 { rng.range(-0.01, 0.01) } else { 0.0 };
+            for k in j..(j + len).min(steps) {
+                let f = base + slope * (k - j) as f32 + rng.range(0.0, 0.03);
                 rows.push(if object { [f, f + rng.range(0.0, 0.2)] } else { [3.0e38, 3.0e38] });
             }
             j += len;
@@ -415,58 +443,73 @@ fn segments_pass_matches_cpu_exactly() {
     }
     let fixture = SegmentsFixture::new(&ctx, spokes, steps, max_segments, &rows);
     use vrsm::radial::segments::{adaptive_layout, build_spoke_segments, Segment, SegmentCapacity};
+    use vrsm::SegmentShape;
     let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
-    // The unbounded CPU segments of every spoke.
-    let cpu: Vec<Vec<Segment>> = (0..spokes as usize)
-        .map(|i| {
-            let row = &rows[i * steps as usize..(i + 1) * steps as usize];
-            let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
-            let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
-            let mut out = vec![Segment { end: 0.0, versine: 0.0 }; steps as usize];
-            let (stored, _) = build_spoke_segments(&front, &back, &mut out);
-            out.truncate(stored as usize);
-            out
-        })
-        .collect();
-    let needed: Vec<u32> = cpu.iter().map(|s| s.len() as u32).collect();
-    let total: u64 = needed.iter().map(|&n| n as u64).sum();
-    // Fixed (the paper's cap), adaptive with room for all, adaptive with half the room.
-    for capacity in
-        [SegmentCapacity::Fixed(max_segments), SegmentCapacity::Adaptive(1 << 20), SegmentCapacity::Adaptive(total / 2)]
-    {
-        let config = vrsm::gpu::segments::SegmentsConfig { spokes, steps, capacity, from_shadow_maps: false };
-        let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
-        let counts = fixture.run(&pass);
-        let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
-        let offsets: Vec<u32> = bytemuck::cast_slice(&read(&pass.offsets, pass.config.offset_bytes())).to_vec();
-        let segs: Vec<[f32; 2]> = bytemuck::cast_slice(&read(&pass.segments, pass.capacity * 8)).to_vec();
-        let (expect_offsets, expect_stored) = match capacity {
-            SegmentCapacity::Fixed(max) => {
-                ((0..spokes).map(|i| i * max).collect(), needed.iter().map(|&n| n.min(max)).collect())
-            }
-            SegmentCapacity::Adaptive(slots) => {
-                let (offsets, stored) = adaptive_layout(&needed, slots);
-                assert_eq!(offsets_total(&offsets, &needed), total);
-                (offsets, stored)
-            }
-        };
-        let mut capped = 0;
-        for i in 0..spokes as usize {
-            assert_eq!(counts[i], [expect_stored[i], needed[i]], "{capacity:?} spoke {i}");
-            assert_eq!(offsets[i], expect_offsets[i], "{capacity:?} spoke {i} offset");
-            capped += (needed[i] > expect_stored[i]) as u32;
-            for k in 0..expect_stored[i] as usize {
-                let g = segs[offsets[i] as usize + k];
-                assert_eq!(g[0], cpu[i][k].end, "{capacity:?} spoke {i} segment {k} end");
-                assert_eq!(inf(g[1]), cpu[i][k].versine, "{capacity:?} spoke {i} segment {k} value");
-            }
+    for shape in [SegmentShape::Constant, SegmentShape::TwoAngle] {
+        // The unbounded CPU segments of every spoke.
+        let cpu: Vec<Vec<Segment>> = (0..spokes as usize)
+            .map(|i| {
+                let row = &rows[i * steps as usize..(i + 1) * steps as usize];
+                let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
+                let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
+                let mut out = vec![Segment::EMPTY; steps as usize];
+                let (stored, _) = build_spoke_segments(&front, &back, shape, &mut out);
+                out.truncate(stored as usize);
+                out
+            })
+            .collect();
+        let needed: Vec<u32> = cpu.iter().map(|s| s.len() as u32).collect();
+        let total: u64 = needed.iter().map(|&n| n as u64).sum();
+        if shape == SegmentShape::TwoAngle {
+            assert!(cpu.iter().flatten().any(|s| s.slope != 0.0), "the rows exercise sloped segments");
         }
-        match capacity {
-            SegmentCapacity::Adaptive(slots) if slots >= total => {
-                assert_eq!(capped, 0);
-                assert_eq!(offsets[spokes as usize] as u64, total, "the total the spokes need");
+        // Fixed (the paper's cap), adaptive with room for all, adaptive with half the room.
+        for capacity in [
+            SegmentCapacity::Fixed(max_segments),
+            SegmentCapacity::Adaptive(1 << 20),
+            SegmentCapacity::Adaptive(total / 2),
+        ] {
+            let config =
+                vrsm::gpu::segments::SegmentsConfig { spokes, steps, shape, capacity, from_shadow_maps: false };
+            let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
+            let counts = fixture.run(&pass);
+            let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
+            let offsets: Vec<u32> = bytemuck::cast_slice(&read(&pass.offsets, pass.config.offset_bytes())).to_vec();
+            let segs = pass.read_segments(device, &ctx.queue).unwrap();
+            let (expect_offsets, expect_stored) = match capacity {
+                SegmentCapacity::Fixed(max) => {
+                    ((0..spokes).map(|i| i * max).collect(), needed.iter().map(|&n| n.min(max)).collect())
+                }
+                SegmentCapacity::Adaptive(slots) => {
+                    let (offsets, stored) = adaptive_layout(&needed, slots);
+                    assert_eq!(offsets_total(&offsets, &needed), total);
+                    (offsets, stored)
+                }
+            };
+            let what = format!("{shape:?} {capacity:?}");
+            let mut capped = 0;
+            for i in 0..spokes as usize {
+                assert_eq!(counts[i], [expect_stored[i], needed[i]], "{what} spoke {i}");
+                assert_eq!(offsets[i], expect_offsets[i], "{what} spoke {i} offset");
+                capped += (needed[i] > expect_stored[i]) as u32;
+                for k in 0..expect_stored[i] as usize {
+                    let (g, c) = (segs[offsets[i] as usize + k], cpu[i][k]);
+                    assert_eq!(g.end, c.end, "{what} spoke {i} segment {k} end");
+                    if c.slope == 0.0 {
+                        assert_eq!((inf(g.versine), g.slope), (c.versine, 0.0), "{what} spoke {i} segment {k}");
+                    } else {
+                        assert!((g.versine - c.versine).abs() <= 1e-6, "{what} spoke {i} segment {k}: {g:?} {c:?}");
+                        assert!((g.slope - c.slope).abs() <= 1e-6 * c.slope.abs().max(1.0), "{what} {g:?} {c:?}");
+                    }
+                }
             }
-            _ => assert!(capped > 0 && capped < spokes, "{capacity:?} should exercise the cap ({capped} capped)"),
+            match capacity {
+                SegmentCapacity::Adaptive(slots) if slots >= total => {
+                    assert_eq!(capped, 0);
+                    assert_eq!(offsets[spokes as usize] as u64, total, "the total the spokes need");
+                }
+                _ => assert!(capped > 0 && capped < spokes, "{what} should exercise the cap ({capped} capped)"),
+            }
         }
     }
 }
@@ -489,6 +532,7 @@ fn adaptive_segment_buffer_grows_between_frames() {
     let config = vrsm::gpu::segments::SegmentsConfig {
         spokes,
         steps,
+        shape: vrsm::SegmentShape::TwoAngle,
         capacity: SegmentCapacity::Adaptive(1 << 20),
         from_shadow_maps: false,
     };

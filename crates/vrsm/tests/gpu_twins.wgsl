@@ -2,7 +2,7 @@
 @group(0) @binding(0) var<storage, read> inputs: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read_write> outputs: array<vec4<f32>>;
 @group(0) @binding(2) var<uniform> which: vec4<u32>;
-@group(0) @binding(3) var<storage, read> segments: array<vec2<f32>>;
+@group(0) @binding(3) var<storage, read> segments: array<f32>;
 @group(0) @binding(4) var<storage, read> airlight: array<f32>;
 
 // The walk's hook: a nonlinear value of the boundary, and a count of the calls.

@@ -8,7 +8,7 @@ use vrsm::geometry::{CameraFrame, LightFrame};
 use vrsm::image_io::Image;
 use vrsm::metrics::psnr;
 use vrsm::scene::{builtin, Scene};
-use vrsm::{Aov, Method, RenderSettings, SegmentStorage};
+use vrsm::{Aov, Method, RenderSettings, SegmentShape, SegmentStorage};
 
 fn paper_small() -> Scene {
     let mut scene = builtin::paper();
@@ -175,7 +175,12 @@ fn fence_overflows_without_artifacts() {
     let adaptive_err = err(&adaptive.image(Aov::Inscatter));
     assert!(adaptive_err <= 0.02, "adaptive radial: relative error {adaptive_err:.4}");
 
-    let fixed = RenderSettings { segment_storage: SegmentStorage::Fixed, ..RenderSettings::default() };
+    // The paper's mode: constant segments, at most 32 per spoke.
+    let fixed = RenderSettings {
+        segment_shape: SegmentShape::Constant,
+        segment_storage: SegmentStorage::Fixed,
+        ..RenderSettings::default()
+    };
     let out = render(&scene, &fixed).unwrap();
     let seg = out.stats.segments.clone().unwrap();
     assert!(seg.segments_max > 32 && seg.capped_spokes > 0 && seg.fallback_pixels > 0, "{seg:?}");
@@ -196,11 +201,26 @@ fn spokes_beyond_the_segment_budget_fall_back_and_are_counted() {
     let mut scene = builtin::desc("fence").unwrap().build(std::path::Path::new(".")).unwrap();
     scene.camera.width = 160;
     scene.camera.height = 90;
-    // 1 MiB = 131072 segments; 8192 spokes × 1024 steps of the fence need more.
-    let tight = RenderSettings { steps: 1024, spokes: 8192, segment_budget_mib: 1, ..RenderSettings::default() };
-    let out = render(&scene, &tight).unwrap();
+    // 1 MiB = 131072 constant segments; 8192 spokes × 1024 steps of the fence need more (and 87381
+    // two-angle segments are not enough either at 16384 spokes).
+    for (shape, spokes) in [(SegmentShape::Constant, 8192), (SegmentShape::TwoAngle, 16384)] {
+        budget_overflow(
+            &scene,
+            RenderSettings {
+                steps: 1024,
+                spokes,
+                segment_shape: shape,
+                segment_budget_mib: 1,
+                ..RenderSettings::default()
+            },
+        );
+    }
+}
+
+fn budget_overflow(scene: &Scene, tight: RenderSettings) {
+    let out = render(scene, &tight).unwrap();
     let seg = out.stats.segments.clone().unwrap();
-    let all = render(&scene, &RenderSettings { segment_budget_mib: 128, ..tight }).unwrap();
+    let all = render(scene, &RenderSettings { segment_budget_mib: 128, ..tight }).unwrap();
     let all_seg = all.stats.segments.clone().unwrap();
     assert!(all_seg.bytes > 1 << 20 && all_seg.capped_spokes == 0, "{all_seg:?}");
     assert!(seg.capped_spokes > 0 && seg.fallback_pixels > 0 && seg.bytes <= 1 << 20, "{seg:?}");

@@ -11,7 +11,7 @@ use vrsm::cpu::render;
 use vrsm::geometry::epipolar::EpipolarFrame;
 use vrsm::geometry::LightFrame;
 use vrsm::image_io::Image;
-use vrsm::{Aov, Method, RenderSettings};
+use vrsm::{Aov, Method, RenderSettings, SegmentShape};
 
 fn mean_abs(a: &Image, b: &Image) -> f64 {
     a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
@@ -61,6 +61,63 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
     Ok(vs_trad.max(vs_ref))
 }
 
+/// On the radial shadow map of a random placement (random meshes, random camera), both segment shapes
+/// answer the shadow test of every visible point at every texel centre as the texel does: shadowed iff
+/// β > front, for every β outside the texel's solid `(front, back)`.
+fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
+    use vrsm::radial::radial_map::RadialShadowMap;
+    use vrsm::radial::segments::{SegmentCapacity, SpokeSegments};
+    let scene = placement(seed, class);
+    let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
+    let light = LightFrame::new(&scene.light);
+    let epi = EpipolarFrame::new(camera.position, &light);
+    if epi.degeneracy(&light).is_some() {
+        return Ok(());
+    }
+    let Some(range) = vrsm::radial::angular_range::angular_range(&camera, &light, &epi) else { return Ok(()) };
+    let maps = vrsm::shadow_map::ShadowMaps::render(&scene, &light, 512);
+    let map = RadialShadowMap::build(&light, &epi, &maps, range, 256, 512);
+    let mut rng = vrsm::rng::SplitMix64::new(seed);
+    for shape in [SegmentShape::Constant, SegmentShape::TwoAngle] {
+        let built = SpokeSegments::build(&map, shape, SegmentCapacity::Adaptive(1 << 30));
+        for i in 0..map.spokes {
+            let (segments, _) = built.spoke(i);
+            let (front, back) = map.row(i);
+            let mut k = 0;
+            for j in 0..map.steps as usize {
+                let u = (j as f32 + 0.5) / map.steps as f32;
+                while k + 1 < segments.len() && segments[k].end <= u {
+                    k += 1;
+                }
+                let Some(segment) = segments.get(k) else { break };
+                // β at the texel's front and back (the boundaries), and random β in the light.
+                let mut probes = vec![rng.range(0.0, 2.0), rng.range(0.0, 2.0)];
+                if front[j].is_finite() {
+                    probes.extend([front[j], back[j], rng.range(0.0, front[j])]);
+                }
+                for q in probes {
+                    if front[j].is_finite() && q > front[j] && q < back[j] {
+                        continue; // inside the solid: the camera cannot see it
+                    }
+                    let texel = front[j].is_finite() && q > front[j];
+                    let segment_says = q > segment.versine_at(u);
+                    // At a texel's front or back the line may round either way: within the rounding of
+                    // `versine + slope · (u − end)`.
+                    let terms = q.abs() + segment.versine.abs() + (segment.slope * (u - segment.end)).abs();
+                    let tie = (q - segment.versine_at(u)).abs() <= 4.0 * f32::EPSILON * terms;
+                    if texel != segment_says && !tie {
+                        return Err(format!(
+                            "{shape:?} spoke {i} texel {j}: beta {q} front {} back {} segment {segment:?}",
+                            front[j], back[j]
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 #[test]
 fn random_placements_are_finite_and_agree() {
     let cases: Vec<(u64, Class)> = match std::env::var("VRSM_SEED").ok().and_then(|s| s.parse::<u64>().ok()) {
@@ -82,6 +139,12 @@ fn random_placements_are_finite_and_agree() {
         match check(seed, class) {
             Ok(e) => errors.push(e),
             Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),
+        }
+        // Every fourth placement (every class, as 4 and 9 are coprime): the segments against the texels.
+        if seed % 4 == 0 || cases.len() == 1 {
+            if let Err(e) = segments_answer_like_texels(seed, class) {
+                failures.push(format!("seed {seed} ({class:?}) segments: {e}"));
+            }
         }
     }
     errors.sort_by(f64::total_cmp);

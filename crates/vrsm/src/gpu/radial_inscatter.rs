@@ -12,7 +12,7 @@ use std::sync::Mutex;
 use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_ROWS};
-use crate::settings::{Integrator, Overflow};
+use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "radial_inscatter";
 const BINDINGS: &[BindingDecl] = &[
@@ -45,6 +45,8 @@ pub struct RadialInscatterConfig {
     pub height: u32,
     pub integrator: Integrator,
     pub overflow: Overflow,
+    /// The segments' layout (segment.wgsl).
+    pub shape: SegmentShape,
     /// Count the segments read ([`RadialInscatterPass::read_segment_reads`]); compiled out when false.
     pub statistics: bool,
 }
@@ -80,9 +82,11 @@ impl RadialInscatterPass {
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
             ("DROP_OVERFLOW", (config.overflow == Overflow::Drop) as u32 as f64),
             ("COUNT_STATS", config.statistics as u32 as f64),
+            ("TWO_ANGLE", (config.shape == SegmentShape::TwoAngle) as u32 as f64),
         ];
         let airlight_source = airlight_wgsl();
-        let parts = [airlight_source.as_str(), WALK_WGSL, include_str!("radial_inscatter.wgsl")];
+        let parts =
+            [airlight_source.as_str(), super::segments::SEGMENT_WGSL, WALK_WGSL, include_str!("radial_inscatter.wgsl")];
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
         let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
         let airlight =

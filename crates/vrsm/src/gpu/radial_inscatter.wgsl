@@ -15,8 +15,8 @@ override COUNT_STATS: bool = true;
 @group(0) @binding(1) var t_hit_map: texture_2d<f32>;
 // per spoke: r_min, r_max, direction (unit, NDC)
 @group(0) @binding(2) var<storage, read> spokes: array<vec4<f32>>;
-// per segment: end (fraction of the radial range), versine (NO_OCCLUDER: lit)
-@group(0) @binding(3) var<storage, read> segments: array<vec2<f32>>;
+// the segments (segment.wgsl)
+@group(0) @binding(3) var<storage, read> segments: array<f32>;
 // per spoke: stored, needed
 @group(0) @binding(4) var<storage, read> counts: array<vec2<u32>>;
 // per spoke: first segment

@@ -12,6 +12,7 @@ use super::composite::{CompositeConfig, CompositeInputs, CompositePass};
 use super::scene_buffers::SceneBuffers;
 use super::shafts::{FramePlan, LightShafts};
 use super::{GpuContext, Timer};
+use crate::radial::segments::Segment;
 use crate::scene::Scene;
 use crate::settings::{Method, RenderSettings};
 use crate::stats::{PassTiming, RenderOutput, RenderStats};
@@ -26,10 +27,10 @@ pub struct GpuIntermediates {
     pub t_hit: Vec<f32>,
     /// Radial shadow map texels `(front, back)` versine (radial method with an explicit radial map only).
     pub radial_map: Vec<[f32; 2]>,
-    /// Per spoke `(stored, needed)`, the segments (`end`, versine) of the buffer, and where each spoke's
-    /// segments start (then the total needed).
+    /// Per spoke `(stored, needed)`, the segments of the buffer (lit ones with versine `NO_OCCLUDER`),
+    /// and where each spoke's segments start (then the total needed).
     pub counts: Vec<[u32; 2]>,
-    pub segments: Vec<[f32; 2]>,
+    pub segments: Vec<Segment>,
     pub offsets: Vec<u32>,
 }
 
@@ -322,7 +323,7 @@ impl<'c> GpuSceneRenderer<'c> {
                 i.radial_map = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();
             }
             i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
-            i.segments = bytemuck::cast_slice(&read(&radial.segments.segments, radial.segments.capacity * 8)?).to_vec();
+            i.segments = radial.segments.read_segments(device, &ctx.queue)?;
             i.offsets =
                 bytemuck::cast_slice(&read(&radial.segments.offsets, radial.segments.config.offset_bytes())?).to_vec();
         }

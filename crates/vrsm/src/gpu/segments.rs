@@ -11,7 +11,8 @@ use anyhow::Result;
 
 use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
-use crate::radial::segments::SegmentCapacity;
+use crate::radial::segments::{Segment, SegmentCapacity};
+use crate::settings::SegmentShape;
 
 const OWNER: &str = "segments";
 const BINDINGS: &[BindingDecl] = &[
@@ -26,12 +27,16 @@ const BINDINGS: &[BindingDecl] = &[
     decl("back_map", Binding::Texture),
 ];
 
+/// The segment buffer's layout, shared with the walk.
+pub const SEGMENT_WGSL: &str = include_str!("segment.wgsl");
+
 /// Segments an adaptive buffer starts with per spoke (it grows when a frame needs more).
 const INITIAL_SEGMENTS_PER_SPOKE: u64 = 64;
 
 pub struct SegmentsConfig {
     pub spokes: u32,
     pub steps: u32,
+    pub shape: SegmentShape,
     pub capacity: SegmentCapacity,
     /// Sample the spokes straight from the shadow maps instead of reading the radial map.
     pub from_shadow_maps: bool,
@@ -56,6 +61,16 @@ impl SegmentsConfig {
             SegmentCapacity::Fixed(max) => self.spokes as u64 * max as u64,
             SegmentCapacity::Adaptive(budget) => budget.min(self.spokes as u64 * self.steps as u64).max(1),
         }
+    }
+
+    /// Bytes of the segment buffer at its largest.
+    pub fn max_bytes(&self) -> u64 {
+        self.max_slots() * self.shape.segment_bytes()
+    }
+
+    /// Bytes of `slots` segments.
+    pub fn segment_bytes(&self, slots: u64) -> u64 {
+        slots * self.shape.segment_bytes()
     }
 
     /// Bytes of the count buffer: `(stored, needed)` per spoke.
@@ -84,7 +99,7 @@ pub struct SegmentsPass {
     count_pipeline: wgpu::ComputePipeline,
     scan_pipeline: wgpu::ComputePipeline,
     write_pipeline: wgpu::ComputePipeline,
-    /// `(end, versine)` per segment; spoke `i` stores `counts[i].0` of them from `offsets[i]` on.
+    /// `(end, versine)` per segment, and the slope after them for two-angle segments; spoke `i` stores `counts[i].0` of them from `offsets[i]` on.
     pub segments: wgpu::Buffer,
     /// Segments `segments` holds.
     pub capacity: u64,
@@ -97,17 +112,16 @@ pub struct SegmentsPass {
     no_radial_map: wgpu::Buffer,
 }
 
-fn segment_buffer(device: &wgpu::Device, slots: u64) -> wgpu::Buffer {
-    super::storage_buffer(device, "segments::segments", slots * 8)
-}
-
 impl SegmentsPass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: SegmentsConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
         let adaptive = matches!(config.capacity, SegmentCapacity::Adaptive(_));
-        let constants =
-            [("ADAPTIVE", adaptive as u32 as f64), ("FROM_SHADOW_MAPS", config.from_shadow_maps as u32 as f64)];
-        let parts = [super::radial_map::RADIAL_TEXEL_WGSL, include_str!("segments.wgsl")];
+        let constants = [
+            ("ADAPTIVE", adaptive as u32 as f64),
+            ("FROM_SHADOW_MAPS", config.from_shadow_maps as u32 as f64),
+            ("TWO_ANGLE", (config.shape == SegmentShape::TwoAngle) as u32 as f64),
+        ];
+        let parts = [super::radial_map::RADIAL_TEXEL_WGSL, SEGMENT_WGSL, include_str!("segments.wgsl")];
         let groups = [Some(&layout)];
         let count_pipeline = compute_pipeline_at(device, OWNER, "count", &groups, &parts, &constants)?;
         let scan_pipeline = compute_pipeline_at(device, OWNER, "scan", &groups, &parts, &constants)?;
@@ -116,7 +130,7 @@ impl SegmentsPass {
         let params = super::uniform_buffer(device, "segments::params", 16);
         queue.write_buffer(&params, 0, bytemuck::cast_slice(&[capacity as u32, 0, 0, 0]));
         Ok(Self {
-            segments: segment_buffer(device, capacity),
+            segments: super::storage_buffer(device, "segments::segments", config.segment_bytes(capacity)),
             capacity,
             counts: super::storage_buffer(device, "segments::counts", config.count_bytes()),
             offsets: super::storage_buffer(device, "segments::offsets", config.offset_bytes()),
@@ -186,8 +200,23 @@ impl SegmentsPass {
         }
         // A quarter more than needed, so that a view that changes a little does not grow every frame.
         self.capacity = (total + total / 4).min(self.config.max_slots());
-        self.segments = segment_buffer(device, self.capacity);
+        self.segments = super::storage_buffer(device, "segments::segments", self.config.segment_bytes(self.capacity));
         queue.write_buffer(&self.params, 0, bytemuck::cast_slice(&[self.capacity as u32, 0, 0, 0]));
         Ok(true)
+    }
+
+    /// The whole segment buffer (blocking; for tests and debugging). Lit segments read back with versine
+    /// `NO_OCCLUDER`.
+    pub fn read_segments(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<Segment>> {
+        let bytes = super::read_buffer(device, queue, &self.segments, self.config.segment_bytes(self.capacity))?;
+        let words: &[f32] = bytemuck::cast_slice(&bytes);
+        Ok(match self.config.shape {
+            SegmentShape::Constant => {
+                words.chunks_exact(2).map(|w| Segment { end: w[0], versine: w[1], slope: 0.0 }).collect()
+            }
+            SegmentShape::TwoAngle => {
+                words.chunks_exact(3).map(|w| Segment { end: w[0], versine: w[1], slope: w[2] }).collect()
+            }
+        })
     }
 }

@@ -1,6 +1,6 @@
 // segments.wgsl — paper Section 3.4: each spoke of the radial shadow map run-length encoded into shadow
-// segments of constant versine, one invocation per spoke as in the paper (twin of
-// radial::segments::build_spoke_segments). Adaptive storage runs three entry points: `count` (segments
+// segments of constant versine, or two-angle segments (TWO_ANGLE, segment.wgsl), one invocation per spoke
+// as in the paper (twin of radial::segments::build_spoke_segments). Adaptive storage runs three entry points: `count` (segments
 // each spoke needs), `scan` (an exclusive prefix sum over the counts in one workgroup: every spoke's
 // offset, and whether it ends within the capacity; twin of radial::segments::adaptive_layout) and `main`
 // (every spoke that fits writes its segments at its offset). Fixed storage (the paper's) runs `main` only,
@@ -22,7 +22,7 @@ struct SegmentParams {
 @group(0) @binding(1) var<storage, read> spokes: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> radial_map: array<vec2<f32>>;
 // per segment: end (fraction of the radial range), versine (NO_OCCLUDER: lit)
-@group(0) @binding(3) var<storage, read_write> segments: array<vec2<f32>>;
+@group(0) @binding(3) var<storage, read_write> segments: array<f32>;
 // per spoke: stored, needed
 @group(0) @binding(4) var<storage, read_write> counts: array<vec2<u32>>;
 // per spoke: first segment; [spokes]: the segments all spokes need
@@ -36,9 +36,78 @@ var<private> limit: u32;
 var<private> stored: u32;
 var<private> needed: u32;
 
-fn push_segment(end_texel: u32, value: f32) {
+// The run a segment is being built from (twin of radial::segments::Run): lit texels, or texels with an
+// occluder that some constant in [flat_lo, flat_hi] fits (flat_ok) or, for two-angle segments, that the
+// line through line_pivot at the centre of texel line_first with any slope in [slope_lo, slope_hi] fits
+// (line_ok).
+struct Run {
+    lit: bool,
+    flat_ok: bool,
+    flat_lo: f32,
+    flat_hi: f32,
+    line_ok: bool,
+    line_first: u32,
+    line_pivot: f32,
+    slope_lo: f32,
+    slope_hi: f32,
+}
+
+// Stands for an unbounded slope (CPU: ±∞); every real bound is far smaller.
+const UNBOUNDED: f32 = 3.0e38;
+
+fn start_run(j: u32, t: vec2<f32>) -> Run {
+    let lit = !(t.x < 1e38);
+    return Run(lit, !lit, t.x, t.y, TWO_ANGLE && !lit, j, 0.5 * (t.x + t.y), -UNBOUNDED, UNBOUNDED);
+}
+
+// Extends the run by texel j; false (and the run unchanged) when the texel needs a new segment.
+fn extend_run(run: ptr<function, Run>, j: u32, t: vec2<f32>) -> bool {
+    let object = t.x < 1e38;
+    if ((*run).lit || !object) {
+        return (*run).lit && !object;
+    }
+    var next = *run;
+    next.flat_lo = max(next.flat_lo, t.x);
+    next.flat_hi = min(next.flat_hi, t.y);
+    next.flat_ok = next.flat_ok && next.flat_lo <= next.flat_hi;
+    if (next.line_ok) {
+        let d = f32(j - next.line_first);
+        next.slope_lo = max(next.slope_lo, (t.x - next.line_pivot) / d);
+        next.slope_hi = min(next.slope_hi, (t.y - next.line_pivot) / d);
+        next.line_ok = next.slope_lo <= next.slope_hi;
+    }
+    if (!next.flat_ok && !next.line_ok) {
+        return false;
+    }
+    *run = next;
+    return true;
+}
+
+// The slope kept for a finished two-angle run: the flattest admissible one (twin of two_angle_slope).
+fn two_angle_slope(lo: f32, hi: f32) -> f32 {
+    return clamp(0.0, lo, hi);
+}
+
+// Writes the segment `run` ends as at texel boundary end_texel (constant where a constant fits).
+fn push_segment(end_texel: u32, run: Run) {
     if (stored < limit) {
-        segments[spoke_base + stored] = vec2<f32>(f32(end_texel) / f32(frame.steps), value);
+        var s = Segment(f32(end_texel) / f32(frame.steps), NO_OCCLUDER, 0.0);
+        if (!run.lit) {
+            if (run.flat_ok) {
+                s.versine = 0.5 * (run.flat_lo + run.flat_hi);
+            } else {
+                let slope = two_angle_slope(run.slope_lo, run.slope_hi);
+                let last = f32(end_texel - 1u - run.line_first);
+                s.versine = run.line_pivot + slope * last + 0.5 * slope;
+                s.slope = slope * f32(frame.steps);
+            }
+        }
+        let at = (spoke_base + stored) * segment_words();
+        segments[at] = s.end;
+        segments[at + 1u] = s.versine;
+        if (TWO_ANGLE) {
+            segments[at + 2u] = s.slope;
+        }
         stored += 1u;
     }
     needed += 1u;
@@ -52,9 +121,7 @@ fn build_spoke_segments(i: u32) {
     if (spoke.y > spoke.x) {
         let steps = frame.steps;
         let row = i * steps;
-        var lit = true;
-        var lo = 0.0;
-        var hi = 0.0;
+        var run: Run;
         for (var j = 0u; j < steps; j++) {
             var t: vec2<f32>;
             if (FROM_SHADOW_MAPS) {
@@ -62,27 +129,14 @@ fn build_spoke_segments(i: u32) {
             } else {
                 t = radial_map[row + j];
             }
-            let object = t.x < 1e38;
             if (j == 0u) {
-                lit = !object;
-                lo = t.x;
-                hi = t.y;
-                continue;
+                run = start_run(j, t);
+            } else if (!extend_run(&run, j, t)) {
+                push_segment(j, run);
+                run = start_run(j, t);
             }
-            if (lit && !object) {
-                continue;
-            }
-            if (!lit && object && max(lo, t.x) <= min(hi, t.y)) {
-                lo = max(lo, t.x);
-                hi = min(hi, t.y);
-                continue;
-            }
-            push_segment(j, select(0.5 * (lo + hi), NO_OCCLUDER, lit));
-            lit = !object;
-            lo = t.x;
-            hi = t.y;
         }
-        push_segment(steps, select(0.5 * (lo + hi), NO_OCCLUDER, lit));
+        push_segment(steps, run);
     }
 }
 

@@ -160,6 +160,7 @@ impl LightShafts {
         let segments_config = SegmentsConfig {
             spokes: settings.spokes,
             steps: settings.steps,
+            shape: settings.segment_shape,
             capacity: crate::radial::segments::SegmentCapacity::of(settings),
             from_shadow_maps: !explicit_map,
         };
@@ -171,7 +172,7 @@ impl LightShafts {
                 settings.shadow_map,
                 &[
                     ("the radial shadow map", if explicit_map { map_config.bytes() } else { 0 }),
-                    ("the segment buffer", segments_config.max_slots() * 8),
+                    ("the segment buffer", segments_config.max_bytes()),
                 ],
             )?;
         } else {
@@ -188,6 +189,7 @@ impl LightShafts {
                         height,
                         integrator: settings.integrator,
                         overflow: settings.overflow,
+                        shape: settings.segment_shape,
                         statistics,
                     },
                 )?,
@@ -397,7 +399,9 @@ impl LightShafts {
                 let counts = self.read_segment_counts(device, queue)?;
                 let pixel =
                     PixelCounts { segments_walked: reads as u64, rays_marched: marched as u64, lit_intervals: 0 };
-                let segments = SegmentStats::from_counts(counts.iter().map(|c| (c[0], c[1])), pixel.rays_marched);
+                let bytes = radial.segments.config.shape.segment_bytes();
+                let segments =
+                    SegmentStats::from_counts(counts.iter().map(|c| (c[0], c[1])), bytes, pixel.rays_marched);
                 Ok((pixel, Some(segments)))
             }
             _ => {

@@ -3,8 +3,9 @@
 // binary search on the segment ends finds the first segment overlapping it; the walk then visits the
 // segments in order and, at every point where the ray changes between lit and shadowed (the two ends
 // included), adds or subtracts `boundary(ctx, u)`, the tail of the in-scatter from u on. That is the one
-// place the integral is evaluated. The including shader defines `boundary`, `WalkContext` and the
-// `segments` buffer.
+// place the integral is evaluated. Within a two-angle segment the ray changes at most once, where the
+// segment's line meets the ray's versine. The including shader defines `boundary`, `WalkContext` and the
+// `segments` buffer (segment.wgsl).
 
 struct Walk {
     // the sum of boundary(a) - boundary(b) over the lit ranges [a, b]
@@ -15,7 +16,26 @@ struct Walk {
 
 // The end of segment k of count (the last one extends to infinity unless the spoke was capped).
 fn segment_end(base: u32, k: u32, count: u32, capped: bool) -> f32 {
-    return select(segments[base + k].x, NO_OCCLUDER, k + 1u == count && !capped);
+    return select(segment_end_at(base + k), NO_OCCLUDER, k + 1u == count && !capped);
+}
+
+// Where the line of a segment meets the ray's versine, within [a, b] (twin of radial::walk::crossing).
+fn crossing(end: f32, versine: f32, slope: f32, ray_versine: f32, a: f32, b: f32) -> f32 {
+    return clamp(end + (ray_versine - versine) / slope, a, b);
+}
+
+// Accumulates boundary(ctx, p) with the sign of the change when the ray's lit state changes at p.
+struct WalkState {
+    value: f32,
+    lit: bool,
+}
+
+fn set_lit(state: ptr<function, WalkState>, p: f32, now: bool, ctx: WalkContext) {
+    if (now != (*state).lit) {
+        let g = boundary(ctx, p);
+        (*state).value += select(-g, g, now);
+        (*state).lit = now;
+    }
 }
 
 fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_versine: f32, ctx: WalkContext) -> Walk {
@@ -39,37 +59,33 @@ fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_vers
     if (k == count) {
         return w;
     }
-    w.reads += 1u;
-    var lit = false;
-    var done = false;
-    var now = ray_versine <= segments[base + k].y;
-    var p = u0;
-    var b = segment_end(base, k, count, capped);
+    var state = WalkState(0.0, false);
+    var a = u0;
     loop {
-        if (now != lit) {
-            let g = boundary(ctx, p);
-            w.value += select(-g, g, now);
+        w.reads += 1u;
+        let s = load_segment(base + k);
+        let end = segment_end(base, k, count, capped);
+        let b = min(end, u1);
+        let lit_a = ray_versine <= segment_versine(s.end, s.versine, s.slope, a);
+        set_lit(&state, a, lit_a, ctx);
+        // A two-angle segment lights the ray on one side of the point where its line meets the ray's versine.
+        if (TWO_ANGLE && s.slope != 0.0) {
+            let lit_b = ray_versine <= segment_versine(s.end, s.versine, s.slope, b);
+            if (lit_b != lit_a) {
+                set_lit(&state, crossing(s.end, s.versine, s.slope, ray_versine, a, b), lit_b, ctx);
+            }
         }
-        lit = now;
-        if (done) {
+        if (end >= u1) {
+            a = u1;
             break;
         }
-        if (b < u1) {
-            p = b;
-            k += 1u;
-            if (k < count) {
-                w.reads += 1u;
-                now = ray_versine <= segments[base + k].y;
-                b = segment_end(base, k, count, capped);
-            } else {
-                now = false;
-                b = NO_OCCLUDER;
-            }
-        } else {
-            p = u1;
-            now = false;
-            done = true;
+        a = end;
+        k += 1u;
+        if (k == count) {
+            break; // past a capped spoke's last segment: dark
         }
     }
+    set_lit(&state, a, false, ctx);
+    w.value = state.value;
     return w;
 }

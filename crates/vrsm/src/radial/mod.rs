@@ -61,7 +61,8 @@ impl RadialFrame {
         let (map, segments) = match angular_range(camera, light, &epi) {
             Some(range) => {
                 let map = RadialShadowMap::build(light, &epi, maps, range, settings.spokes, settings.steps);
-                let segments = SpokeSegments::build(&map, segments::SegmentCapacity::of(settings));
+                let segments =
+                    SpokeSegments::build(&map, settings.segment_shape, segments::SegmentCapacity::of(settings));
                 (Some(map), Some(segments))
             }
             None => (None, None),

@@ -18,14 +18,36 @@
 use rayon::prelude::*;
 
 use super::radial_map::RadialShadowMap;
+use crate::settings::SegmentShape;
 
 /// One segment: it ends at `end` (fraction of the spoke's radial range, in `(0, 1]`) and starts where the
 /// previous one ends (or at 0).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
     pub end: f32,
-    /// versine β of the segment; `+∞` for a lit segment.
+    /// versine β of the segment at `end`; `+∞` for a lit segment.
     pub versine: f32,
+    /// Change of β per unit of `u` along the segment (0 for constant and lit segments).
+    pub slope: f32,
+}
+
+impl Segment {
+    pub const EMPTY: Segment = Segment { end: 0.0, versine: 0.0, slope: 0.0 };
+
+    /// β at fraction `u` of the radial range, held constant beyond the spoke's ends (`u < 0` in the first
+    /// segment, `u > end` in an uncapped last one). Twin of `segment_versine` in walk.wgsl.
+    pub fn versine_at(&self, u: f32) -> f32 {
+        segment_versine(self.end, self.versine, self.slope, u)
+    }
+}
+
+/// β of a segment ending at `end` with `versine` there and `slope`, at `u` (clamped to `[0, end]`).
+pub fn segment_versine(end: f32, versine: f32, slope: f32, u: f32) -> f32 {
+    if slope == 0.0 {
+        versine
+    } else {
+        versine + slope * (u.clamp(0.0, end) - end)
+    }
 }
 
 /// How many segments may be stored.
@@ -71,7 +93,7 @@ pub fn adaptive_layout(needed: &[u32], capacity: u64) -> (Vec<u32>, Vec<u32>) {
 }
 
 impl SpokeSegments {
-    pub fn build(map: &RadialShadowMap, capacity: SegmentCapacity) -> Self {
+    pub fn build(map: &RadialShadowMap, shape: SegmentShape, capacity: SegmentCapacity) -> Self {
         let spokes = map.spokes as usize;
         let row = |i: usize| {
             let (r_min, r_max) = map.radial_ranges[i];
@@ -79,11 +101,13 @@ impl SpokeSegments {
         };
         match capacity {
             SegmentCapacity::Fixed(max_segments) => {
-                let mut segments = vec![Segment { end: 0.0, versine: 0.0 }; spokes * max_segments as usize];
+                let mut segments = vec![Segment::EMPTY; spokes * max_segments as usize];
                 let counts: Vec<(u32, u32)> = segments
                     .par_chunks_mut(max_segments as usize)
                     .enumerate()
-                    .map(|(i, out)| row(i).map_or((0, 0), |(front, back)| build_spoke_segments(front, back, out)))
+                    .map(|(i, out)| {
+                        row(i).map_or((0, 0), |(front, back)| build_spoke_segments(front, back, shape, out))
+                    })
                     .collect();
                 Self {
                     segments,
@@ -96,11 +120,11 @@ impl SpokeSegments {
                 // Count, lay out by a prefix sum, then write every spoke that fits at its offset.
                 let needed: Vec<u32> = (0..spokes)
                     .into_par_iter()
-                    .map(|i| row(i).map_or(0, |(front, back)| build_spoke_segments(front, back, &mut []).1))
+                    .map(|i| row(i).map_or(0, |(front, back)| build_spoke_segments(front, back, shape, &mut []).1))
                     .collect();
                 let (offsets, stored) = adaptive_layout(&needed, capacity);
                 let total: usize = stored.iter().map(|&n| n as usize).sum();
-                let mut segments = vec![Segment { end: 0.0, versine: 0.0 }; total];
+                let mut segments = vec![Segment::EMPTY; total];
                 let mut rest: &mut [Segment] = &mut segments;
                 let mut chunks = Vec::with_capacity(spokes);
                 for (i, &n) in stored.iter().enumerate() {
@@ -110,7 +134,7 @@ impl SpokeSegments {
                 }
                 chunks.into_par_iter().for_each(|(i, out)| {
                     if let (false, Some((front, back))) = (out.is_empty(), row(i)) {
-                        build_spoke_segments(front, back, out);
+                        build_spoke_segments(front, back, shape, out);
                     }
                 });
                 // Stored spokes are packed in order, so their offsets are those of the prefix sum.
@@ -132,50 +156,146 @@ impl SpokeSegments {
     }
 }
 
-/// Encodes one spoke (`front`, `back` versine rows) into `out`; returns `(stored, needed)`.
-pub fn build_spoke_segments(front: &[f32], back: &[f32], out: &mut [Segment]) -> (u32, u32) {
+/// Encodes one spoke (`front`, `back` versine rows) into `out` as segments of `shape`; returns
+/// `(stored, needed)`. One pass, greedy: each segment is extended while some value (constant) or some line
+/// through the run's pivot (two-angle) stays within `[front, back]` at every texel centre of the run.
+pub fn build_spoke_segments(front: &[f32], back: &[f32], shape: SegmentShape, out: &mut [Segment]) -> (u32, u32) {
     let steps = front.len();
     let mut stored = 0usize;
     let mut needed = 0u32;
-    let mut push = |end_texel: usize, versine: f32| {
+    let mut push = |end_texel: usize, run: &Run| {
         if stored < out.len() {
-            out[stored] = Segment { end: end_texel as f32 / steps as f32, versine };
+            out[stored] = run.segment(end_texel, steps);
             stored += 1;
         }
         needed += 1;
     };
-    // Current run: None before the first texel; Some(None) lit; Some(Some((lo, hi))) object.
-    let mut run: Option<Option<(f32, f32)>> = None;
+    let mut run: Option<Run> = None;
     for j in 0..steps {
         let texel = front[j].is_finite().then(|| (front[j], back[j]));
-        run = match (run, texel) {
-            (None, t) => Some(t),
-            (Some(None), None) => Some(None),
-            (Some(Some((lo, hi))), Some((f, b))) if lo.max(f) <= hi.min(b) => Some(Some((lo.max(f), hi.min(b)))),
-            (Some(current), t) => {
-                push(j, segment_value(current));
-                Some(t)
+        run = Some(match run {
+            None => Run::start(j, texel, shape),
+            Some(mut current) => {
+                if current.extend(j, texel) {
+                    current
+                } else {
+                    push(j, &current);
+                    Run::start(j, texel, shape)
+                }
             }
-        };
+        });
     }
     if let Some(current) = run {
-        push(steps, segment_value(current));
+        push(steps, &current);
     }
     (stored as u32, needed)
 }
 
-/// The constant stored for a run: the middle of its admissible interval, `+∞` for a lit run.
-fn segment_value(run: Option<(f32, f32)>) -> f32 {
-    match run {
-        None => f32::INFINITY,
-        Some((lo, hi)) => 0.5 * (lo + hi),
+/// The run a segment is being built from.
+#[derive(Clone, Copy, Debug)]
+enum Run {
+    /// Texels without an occluder.
+    Lit,
+    /// Texels with an occluder: `flat` while some constant fits them all, `line` while some line through
+    /// the pivot does (two-angle runs only). The run ends when neither does.
+    Object { flat: Option<Flat>, line: Option<Line> },
+}
+
+/// Every value in `[lo, hi]` lies within every texel's `[front, back]`.
+#[derive(Clone, Copy, Debug)]
+struct Flat {
+    lo: f32,
+    hi: f32,
+}
+
+/// The line through `pivot` at the centre of texel `first`, with any slope (β per texel) in
+/// `[slope_lo, slope_hi]`, lies within every texel's `[front, back]` at its centre (the swing door).
+#[derive(Clone, Copy, Debug)]
+struct Line {
+    first: usize,
+    pivot: f32,
+    slope_lo: f32,
+    slope_hi: f32,
+}
+
+impl Run {
+    fn start(j: usize, texel: Option<(f32, f32)>, shape: SegmentShape) -> Run {
+        let Some((f, b)) = texel else { return Run::Lit };
+        let line = (shape == SegmentShape::TwoAngle).then(|| Line {
+            first: j,
+            pivot: two_angle_pivot(f, b),
+            slope_lo: f32::NEG_INFINITY,
+            slope_hi: f32::INFINITY,
+        });
+        Run::Object { flat: Some(Flat { lo: f, hi: b }), line }
     }
+
+    /// Extends the run by texel `j`; false (and the run unchanged) when the texel needs a new segment.
+    fn extend(&mut self, j: usize, texel: Option<(f32, f32)>) -> bool {
+        match (*self, texel) {
+            (Run::Lit, None) => true,
+            (Run::Object { flat, line }, Some((f, b))) => {
+                let flat = flat.map(|c| Flat { lo: c.lo.max(f), hi: c.hi.min(b) }).filter(|c| c.lo <= c.hi);
+                let line = line
+                    .map(|l| {
+                        let d = (j - l.first) as f32;
+                        Line {
+                            slope_lo: l.slope_lo.max((f - l.pivot) / d),
+                            slope_hi: l.slope_hi.min((b - l.pivot) / d),
+                            ..l
+                        }
+                    })
+                    .filter(|l| l.slope_lo <= l.slope_hi);
+                if flat.is_none() && line.is_none() {
+                    return false;
+                }
+                *self = Run::Object { flat, line };
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The segment this run ends as at texel boundary `end_texel`: constant where a constant fits (no
+    /// crossing for the walk to solve), else the line.
+    fn segment(&self, end_texel: usize, steps: usize) -> Segment {
+        let end = end_texel as f32 / steps as f32;
+        match *self {
+            Run::Lit => Segment { end, versine: f32::INFINITY, slope: 0.0 },
+            Run::Object { flat: Some(Flat { lo, hi }), .. } => Segment { end, versine: 0.5 * (lo + hi), slope: 0.0 },
+            Run::Object { flat: None, line: Some(Line { first, pivot, slope_lo, slope_hi }) } => {
+                let slope = two_angle_slope(slope_lo, slope_hi);
+                // The line at the run's last texel centre, extended half a texel to the segment's end.
+                let last = (end_texel - 1 - first) as f32;
+                Segment { end, versine: pivot + slope * last + 0.5 * slope, slope: slope * steps as f32 }
+            }
+            Run::Object { flat: None, line: None } => unreachable!("a run ends before it fits neither"),
+        }
+    }
+}
+
+/// Where a two-angle run's line passes its first texel: the middle of its `[front, back]`, which leaves
+/// room to rise and to fall (on the paper scene, the dragon and the fence this stores 9–18% fewer
+/// segments than a pivot on the front).
+fn two_angle_pivot(front: f32, back: f32) -> f32 {
+    0.5 * (front + back)
+}
+
+/// The slope kept for a finished two-angle run: the flattest admissible one. (Which one does not change
+/// the segmentation, only the values: the flattest keeps the line's values, and so its rounding, as small
+/// as the run's own; the middle slope can overshoot to β ≈ 3 beside texels whose `[front, back]` is
+/// 1e-9 wide, where the rounding of `versine + slope · (u − end)` then decides the shadow test.) A run
+/// stored as a line spans at least two texels, so both bounds are finite.
+fn two_angle_slope(lo: f32, hi: f32) -> f32 {
+    debug_assert!(lo.is_finite() && hi.is_finite() && lo <= hi, "a line run has finite admissible slopes");
+    0.0f32.clamp(lo, hi)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
+    use crate::settings::Choice;
 
     /// Per-texel answer of the original maps: shadowed iff an occluder's front lies before `q`.
     fn texel_shadowed(front: f32, q: f32) -> bool {
@@ -185,13 +305,15 @@ mod tests {
     fn segment_shadowed(segs: &[Segment], texel: usize, steps: usize, q: f32) -> bool {
         let u = (texel as f32 + 0.5) / steps as f32;
         let s = segs.iter().find(|s| u < s.end).expect("segments cover the spoke");
-        q > s.versine
+        q > s.versine_at(u)
     }
 
+    /// Both shapes answer every visible texel's shadow test (at its centre) as the texel does.
     #[test]
     fn segments_answer_like_texels_outside_solids() {
         let mut rng = SplitMix64::new(99);
-        for trial in 0..300 {
+        for trial in 0..600 {
+            let shape = SegmentShape::ALL[trial % 2];
             let steps = 1 + (rng.next_u64() % 200) as usize;
             // Random rows with runs of objects of random depth and thickness, and lit gaps.
             let mut front = vec![f32::INFINITY; steps];
@@ -201,16 +323,18 @@ mod tests {
                 let len = 1 + (rng.next_u64() % 20) as usize;
                 let object = rng.next_f32() < 0.6;
                 let base = rng.range(0.0, 0.5);
+                // Some runs are sloped surfaces, on which two-angle segments merge texels.
+                let slope = if trial % 4 >= 2 { rng.range(-0.02, 0.02) } else { 0.0 };
                 for k in j..(j + len).min(steps) {
                     if object {
-                        front[k] = base + rng.range(0.0, 0.05) * (trial % 3) as f32;
+                        front[k] = base + slope * (k - j) as f32 + rng.range(0.0, 0.05) * (trial % 3) as f32;
                         back[k] = front[k] + if trial % 5 == 0 { 0.0 } else { rng.range(0.0, 0.3) };
                     }
                 }
                 j += len;
             }
-            let mut out = vec![Segment { end: 0.0, versine: 0.0 }; steps];
-            let (stored, needed) = build_spoke_segments(&front, &back, &mut out);
+            let mut out = vec![Segment::EMPTY; steps];
+            let (stored, needed) = build_spoke_segments(&front, &back, shape, &mut out);
             assert_eq!(stored, needed);
             let segs = &out[..stored as usize];
             assert!((segs.last().unwrap().end - 1.0).abs() < 1e-6);
@@ -225,7 +349,7 @@ mod tests {
                     assert_eq!(
                         segment_shadowed(segs, texel, steps, q),
                         texel_shadowed(front[texel], q),
-                        "trial {trial} texel {texel} q {q}: front {} back {}",
+                        "trial {trial} ({shape:?}) texel {texel} q {q}: front {} back {}",
                         front[texel],
                         back[texel]
                     );
@@ -239,8 +363,8 @@ mod tests {
         // Two overlapping thick texels merge; a lit gap splits; crossing intervals split.
         let front = [0.1, 0.15, f32::INFINITY, 0.5, 0.1];
         let back = [0.3, 0.35, f32::INFINITY, 0.6, 0.2];
-        let mut out = [Segment { end: 0.0, versine: 0.0 }; 8];
-        let (stored, _) = build_spoke_segments(&front, &back, &mut out);
+        let mut out = [Segment::EMPTY; 8];
+        let (stored, _) = build_spoke_segments(&front, &back, SegmentShape::Constant, &mut out);
         assert_eq!(stored, 4);
         assert_eq!(out[0].end, 0.4);
         assert!(out[0].versine >= 0.15 && out[0].versine <= 0.3);
@@ -271,14 +395,15 @@ mod tests {
                 front,
                 back,
             };
-            let built = SpokeSegments::build(&map, SegmentCapacity::Adaptive(1 << 30));
+            let shape = SegmentShape::ALL[trial % 2];
+            let built = SpokeSegments::build(&map, shape, SegmentCapacity::Adaptive(1 << 30));
             let mut total = 0u64;
             for i in 0..spokes {
                 let (segs, capped) = built.spoke(i);
-                let mut unbounded = vec![Segment { end: 0.0, versine: 0.0 }; steps as usize];
+                let mut unbounded = vec![Segment::EMPTY; steps as usize];
                 let expect = if map.radial_ranges[i as usize].1 > 0.0 {
                     let (f, b) = map.row(i);
-                    let (stored, _) = build_spoke_segments(f, b, &mut unbounded);
+                    let (stored, _) = build_spoke_segments(f, b, shape, &mut unbounded);
                     &unbounded[..stored as usize]
                 } else {
                     &unbounded[..0]
@@ -290,7 +415,7 @@ mod tests {
             }
             // Half the total: the spokes that end beyond it store nothing and are capped.
             let budget = total / 2;
-            let tight = SpokeSegments::build(&map, SegmentCapacity::Adaptive(budget));
+            let tight = SpokeSegments::build(&map, shape, SegmentCapacity::Adaptive(budget));
             let stored: u64 = tight.stored.iter().map(|&n| n as u64).sum();
             assert!(stored <= budget);
             for i in 0..spokes as usize {
@@ -305,8 +430,8 @@ mod tests {
     fn capped_spokes_count_what_they_needed() {
         let front: Vec<f32> = (0..64).map(|j| if j % 2 == 0 { 0.1 } else { f32::INFINITY }).collect();
         let back = front.clone();
-        let mut out = [Segment { end: 0.0, versine: 0.0 }; 8];
-        let (stored, needed) = build_spoke_segments(&front, &back, &mut out);
+        let mut out = [Segment::EMPTY; 8];
+        let (stored, needed) = build_spoke_segments(&front, &back, SegmentShape::TwoAngle, &mut out);
         assert_eq!((stored, needed), (8, 64));
     }
 }

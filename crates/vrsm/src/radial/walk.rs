@@ -7,7 +7,8 @@
 //! in order. Every lit range `[a, b]` contributes `boundary(a) − boundary(b)`, where `boundary` is the
 //! tail of the in-scatter from that point on (or the paper's weighting). The walk therefore evaluates
 //! `boundary` at one place only: at each point where the ray changes between lit and shadowed, including
-//! the two ends of its range. Unlike Algorithm 1 it does not assume that the ray starts at the epipole:
+//! the two ends of its range. A ray's β is constant, so within a two-angle segment, whose β is linear in
+//! `u`, the ray changes at most once, where the line crosses the ray's β: the walk solves for that point. Unlike Algorithm 1 it does not assume that the ray starts at the epipole:
 //! `u0` may be anywhere, for example for a camera behind the light's plane.
 
 use super::segments::Segment;
@@ -53,39 +54,47 @@ pub fn walk_segments(
     if k == n {
         return Walk { value: 0.0, reads };
     }
-    reads += 1;
-    // Events: at `p` the ray becomes lit or shadowed (`now`); the last event closes the range at u1.
-    let (mut value, mut lit, mut done) = (0.0f32, false, false);
-    let mut now = ray_versine <= segments[k].versine;
-    let mut p = u0;
-    let mut b = end(k);
-    loop {
+    // Visit the segments over [u0, u1]; at every change between lit and shadowed add ±boundary.
+    let (mut value, mut lit) = (0.0f32, false);
+    let mut set_lit = |p: f32, now: bool| {
         if now != lit {
             let g = boundary(p);
             value += if now { g } else { -g };
+            lit = now;
         }
-        lit = now;
-        if done {
+    };
+    let mut a = u0;
+    loop {
+        reads += 1;
+        let segment = &segments[k];
+        let b = end(k).min(u1);
+        let lit_a = ray_versine <= segment.versine_at(a);
+        set_lit(a, lit_a);
+        // A two-angle segment lights the ray on one side of the point where its line meets the ray's β.
+        if segment.slope != 0.0 {
+            let lit_b = ray_versine <= segment.versine_at(b);
+            if lit_b != lit_a {
+                set_lit(crossing(segment.end, segment.versine, segment.slope, ray_versine, a, b), lit_b);
+            }
+        }
+        if end(k) >= u1 {
+            a = u1;
             break;
         }
-        if b < u1 {
-            p = b;
-            k += 1;
-            if k < n {
-                reads += 1;
-                now = ray_versine <= segments[k].versine;
-                b = end(k);
-            } else {
-                now = false; // past a capped spoke's last segment
-                b = f32::INFINITY;
-            }
-        } else {
-            p = u1;
-            now = false;
-            done = true;
+        a = end(k);
+        k += 1;
+        if k == n {
+            break; // past a capped spoke's last segment: dark
         }
     }
+    set_lit(a, false);
     Walk { value, reads }
+}
+
+/// Where the line of a segment (ending at `end` with `versine` there and `slope`) meets β = `ray_versine`,
+/// within `[a, b]`. Twin of `crossing` in walk.wgsl.
+pub fn crossing(end: f32, versine: f32, slope: f32, ray_versine: f32, a: f32, b: f32) -> f32 {
+    (end + (ray_versine - versine) / slope).clamp(a, b)
 }
 
 #[cfg(test)]
@@ -106,10 +115,10 @@ mod tests {
     #[test]
     fn walk_reports_merged_lit_ranges() {
         let segs = [
-            Segment { end: 0.25, versine: f32::INFINITY },
-            Segment { end: 0.5, versine: 0.3 },
-            Segment { end: 0.75, versine: 0.1 },
-            Segment { end: 1.0, versine: f32::INFINITY },
+            Segment { end: 0.25, versine: f32::INFINITY, slope: 0.0 },
+            Segment { end: 0.5, versine: 0.3, slope: 0.0 },
+            Segment { end: 0.75, versine: 0.1, slope: 0.0 },
+            Segment { end: 1.0, versine: f32::INFINITY, slope: 0.0 },
         ];
         // q = 0.2: lit, lit (0.2 <= 0.3), shadowed (0.2 > 0.1), lit.
         assert_eq!(collect(&segs, false, 0.0, 1.0, 0.2), vec![(0.0, 0.5), (0.75, 1.0)]);
@@ -129,21 +138,41 @@ mod tests {
         assert!(w.reads >= 4);
     }
 
-    /// The walk against a per-point brute force on random spokes: the lit length it reports equals the
-    /// measure of the points of [u0, u1] whose segment lights the ray.
+    #[test]
+    fn a_two_angle_segment_changes_the_ray_once_where_its_line_meets_the_ray() {
+        // β rises from 0.1 at u = 0 to 0.5 at u = 1: a ray of β 0.3 is shadowed up to u = 0.5, lit after.
+        let rising = [Segment { end: 1.0, versine: 0.5, slope: 0.4 }];
+        let ranges = collect(&rising, false, 0.0, 1.0, 0.3);
+        assert_eq!(ranges.len(), 1);
+        assert!((ranges[0].0 - 0.5).abs() < 1e-6 && ranges[0].1 == 1.0, "{ranges:?}");
+        // Falling: lit up to the crossing; beyond the spoke's ends the end values hold.
+        let falling = [Segment { end: 1.0, versine: 0.1, slope: -0.4 }];
+        let ranges = collect(&falling, false, -0.5, 1.5, 0.3);
+        assert!(ranges[0].0 == -0.5 && (ranges[0].1 - 0.5).abs() < 1e-6, "{ranges:?}");
+        assert_eq!(collect(&falling, false, -0.5, 1.5, 0.05), vec![(-0.5, 1.5)]);
+        assert!(collect(&falling, false, -0.5, 1.5, 0.6).is_empty());
+    }
+
+    /// The walk against a per-point brute force on random spokes of constant and two-angle segments: the
+    /// lit length it reports equals the measure of the points of [u0, u1] whose segment lights the ray.
     #[test]
     fn walk_matches_brute_force() {
         let mut rng = crate::rng::SplitMix64::new(5);
-        for _ in 0..500 {
+        for trial in 0..1000 {
+            let two_angle = trial % 2 == 1;
             let n = 1 + (rng.next_u64() % 10) as usize;
             let mut ends: Vec<f32> = (0..n).map(|_| rng.range(0.0, 1.0)).collect();
             ends.sort_by(f32::total_cmp);
             *ends.last_mut().unwrap() = 1.0;
             let segs: Vec<Segment> = ends
                 .iter()
-                .map(|&end| Segment {
-                    end,
-                    versine: if rng.next_f32() < 0.4 { f32::INFINITY } else { rng.range(0.0, 0.5) },
+                .map(|&end| {
+                    if rng.next_f32() < 0.4 {
+                        Segment { end, versine: f32::INFINITY, slope: 0.0 }
+                    } else {
+                        let slope = if two_angle { rng.range(-2.0, 2.0) } else { 0.0 };
+                        Segment { end, versine: rng.range(0.0, 0.5), slope }
+                    }
                 })
                 .collect();
             let capped = rng.next_f32() < 0.3;
@@ -156,7 +185,7 @@ mod tests {
                 .map(|i| {
                     let u = u0 + (i as f32 + 0.5) / m as f32 * (u1 - u0);
                     let seg = segs.iter().enumerate().find(|(k, s)| u < s.end || (*k + 1 == n && !capped));
-                    seg.map_or(0.0, |(_, s)| (q <= s.versine) as u32 as f64)
+                    seg.map_or(0.0, |(_, s)| (q <= s.versine_at(u)) as u32 as f64)
                 })
                 .sum::<f64>()
                 / m as f64
