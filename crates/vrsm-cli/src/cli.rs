@@ -12,7 +12,10 @@ use vrsm::cpu::render_with_progress;
 use vrsm::debug_views::DebugView;
 use vrsm::image_io::{read_linear, OutputFile};
 use vrsm::scene::{builtin, validate_image_size, Scene, SceneDesc};
-use vrsm::{Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentShape, SegmentSource, SegmentStorage};
+use vrsm::{
+    Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentBuild, SegmentShape, SegmentSource,
+    SegmentStorage,
+};
 
 /// The library's defaults (the one place they are set).
 const DEFAULTS: RenderSettings = RenderSettings::DEFAULT;
@@ -110,6 +113,10 @@ pub struct MapArgs {
     /// shadow map built first (`radial-map`, the paper's pipeline).
     #[arg(long = "segments-from", value_parser = choice::<SegmentSource>(), default_value = DEFAULTS.segment_source.name())]
     pub segment_source: SegmentSource,
+    /// Radial, GPU: build each spoke with one invocation (`invocation`, the paper's) or with a workgroup
+    /// that samples its texels in parallel (`workgroup`). Both give the same segments.
+    #[arg(long = "segment-build", value_parser = choice::<SegmentBuild>(), default_value = DEFAULTS.segment_build.name())]
+    pub segment_build: SegmentBuild,
     /// Radial, fixed storage: segment capacity per spoke.
     #[arg(long = "max-segments", default_value_t = DEFAULTS.max_segments)]
     pub max_segments: u32,
@@ -126,6 +133,7 @@ impl MapArgs {
             segment_shape: self.segment_shape,
             segment_storage: self.segment_storage,
             segment_source: self.segment_source,
+            segment_build: self.segment_build,
             max_segments: self.max_segments,
             segment_budget_mib: self.segment_budget,
             spokes: match self.spokes {

@@ -39,6 +39,7 @@ pub mod stats;
 pub mod traditional;
 
 pub use settings::{
-    Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentShape, SegmentSource, SegmentStorage,
+    Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentBuild, SegmentShape, SegmentSource,
+    SegmentStorage,
 };
 pub use stats::{PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};

@@ -145,6 +145,26 @@ choice!(SegmentSource {
     RadialMap => ("radial-map", "build the radial shadow map first, as in the paper"),
 });
 
+/// How the GPU's segments pass spreads a spoke's build (the paper's second future-work item). Both give
+/// the same segments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SegmentBuild {
+    /// One invocation per spoke, sampling and scanning every texel in sequence, as in the paper (default:
+    /// 4.6 times faster than `Workgroup` on lavapipe, whose SIMD lanes already sample 8 spokes at once
+    /// and whose barriers are costly; docs/bench.md).
+    #[default]
+    Invocation,
+    /// One workgroup per spoke: its 64 invocations sample the spoke's texels in parallel, 64 at a time,
+    /// and one of them runs the greedy scan over them. Meant for GPUs, on which one invocation per spoke
+    /// occupies a few thousand lanes; not yet timed on one.
+    Workgroup,
+}
+
+choice!(SegmentBuild {
+    Invocation => ("invocation", "one invocation per spoke, as in the paper"),
+    Workgroup => ("workgroup", "one workgroup per spoke samples its texels in parallel"),
+});
+
 /// What a shadow segment stores (paper Section 3.4 and its first future-work item).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SegmentShape {
@@ -186,6 +206,9 @@ pub struct RenderSettings {
     pub segment_shape: SegmentShape,
     /// Radial: how segments are stored.
     pub segment_storage: SegmentStorage,
+    /// Radial, GPU renderer: how the segments pass spreads a spoke's build over invocations. (The CPU
+    /// renderer builds each spoke on one thread; both give the same segments.)
+    pub segment_build: SegmentBuild,
     /// Radial, GPU renderer: where the segments pass reads the spokes' texels. (The CPU renderer keeps the
     /// explicit radial map, which the debug views show; both read the same texels.)
     pub segment_source: SegmentSource,
@@ -227,6 +250,7 @@ impl RenderSettings {
         segment_shape: SegmentShape::TwoAngle,
         segment_storage: SegmentStorage::Adaptive,
         segment_source: SegmentSource::ShadowMaps,
+        segment_build: SegmentBuild::Invocation,
         max_segments: 32,
         segment_budget_mib: 128,
         integrator: Integrator::Exact,
@@ -313,6 +337,7 @@ mod tests {
         check::<SegmentStorage>();
         check::<SegmentSource>();
         check::<SegmentShape>();
+        check::<SegmentBuild>();
     }
 
     #[test]

@@ -13,6 +13,7 @@ use vrsm::image_io::Image;
 use vrsm::metrics::psnr;
 use vrsm::radial::angular_range::AngularRange;
 use vrsm::rng::SplitMix64;
+use vrsm::Choice as _;
 use vrsm::{Aov, Method, RenderSettings};
 use wgpu::util::DeviceExt;
 
@@ -464,13 +465,14 @@ fn segments_pass_matches_cpu() {
             assert!(cpu.iter().flatten().any(|s| s.slope != 0.0), "the rows exercise sloped segments");
         }
         // Fixed (the paper's cap), adaptive with room for all, adaptive with half the room.
-        for capacity in [
+        let capacities = [
             SegmentCapacity::Fixed(max_segments),
             SegmentCapacity::Adaptive(1 << 20),
             SegmentCapacity::Adaptive(total / 2),
-        ] {
+        ];
+        for (capacity, &build) in capacities.iter().flat_map(|c| vrsm::SegmentBuild::ALL.iter().map(move |b| (*c, b))) {
             let config =
-                vrsm::gpu::segments::SegmentsConfig { spokes, steps, shape, capacity, from_shadow_maps: false };
+                vrsm::gpu::segments::SegmentsConfig { spokes, steps, shape, capacity, from_shadow_maps: false, build };
             let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
             let counts = fixture.run(&pass);
             let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
@@ -486,7 +488,7 @@ fn segments_pass_matches_cpu() {
                     (offsets, stored)
                 }
             };
-            let what = format!("{shape:?} {capacity:?}");
+            let what = format!("{shape:?} {capacity:?} {build:?}");
             let mut capped = 0;
             for i in 0..spokes as usize {
                 assert_eq!(counts[i], [expect_stored[i], needed[i]], "{what} spoke {i}");
@@ -535,6 +537,7 @@ fn adaptive_segment_buffer_grows_between_frames() {
         shape: vrsm::SegmentShape::TwoAngle,
         capacity: SegmentCapacity::Adaptive(1 << 20),
         from_shadow_maps: false,
+        build: vrsm::SegmentBuild::Workgroup,
     };
     let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
     let initial = pass.capacity;
@@ -548,6 +551,42 @@ fn adaptive_segment_buffer_grows_between_frames() {
     let second = fixture.run(&pass);
     assert!(second.iter().all(|c| c[0] == c[1]), "every spoke stores all its segments");
     assert!(!pass.grow_if_needed(device, &ctx.queue).unwrap(), "a steady view does not grow again");
+}
+
+/// One workgroup per spoke covers more spokes than one row of its dispatch grid (32768): every spoke's
+/// count equals the one-invocation build's.
+#[test]
+fn workgroup_build_covers_every_spoke_of_a_large_map() {
+    use vrsm::radial::segments::SegmentCapacity;
+    let Some(ctx) = gpu() else { return };
+    let (spokes, steps) = (33000u32, 8u32);
+    // Spoke i holds i % 5 + 1 segments: lit and occupied texels alternate after a varying lead.
+    let rows: Vec<[f32; 2]> = (0..spokes * steps)
+        .map(|k| {
+            let (i, j) = (k / steps, k % steps);
+            if j < (i % 5) && j % 2 == 0 {
+                [0.2; 2]
+            } else {
+                [3.0e38; 2]
+            }
+        })
+        .collect();
+    let fixture = SegmentsFixture::new(&ctx, spokes, steps, 8, &rows);
+    let counts = |build| {
+        let config = vrsm::gpu::segments::SegmentsConfig {
+            spokes,
+            steps,
+            shape: vrsm::SegmentShape::TwoAngle,
+            capacity: SegmentCapacity::Fixed(8),
+            from_shadow_maps: false,
+            build,
+        };
+        fixture.run(&vrsm::gpu::segments::SegmentsPass::new(&ctx.device, &ctx.queue, config).unwrap())
+    };
+    let (wide, narrow) = (counts(vrsm::SegmentBuild::Workgroup), counts(vrsm::SegmentBuild::Invocation));
+    assert_eq!(wide.len(), spokes as usize);
+    assert!(narrow[32768..].iter().any(|c| c[1] > 1), "the spokes past the first row have segments");
+    assert_eq!(wide, narrow);
 }
 
 /// The inputs of a segments pass run on given radial-map rows (one texel of each shadow map bound unused).

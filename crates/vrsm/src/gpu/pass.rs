@@ -215,6 +215,7 @@ impl Timer<'_> {
 }
 
 /// What a compute pass dispatches.
+#[derive(Clone, Copy)]
 pub enum Workgroups<'a> {
     Direct([u32; 3]),
     /// Sized on the GPU: three `u32` at `offset` of `buffer`.

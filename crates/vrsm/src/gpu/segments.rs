@@ -12,7 +12,7 @@ use anyhow::Result;
 use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
 use crate::radial::segments::{Segment, SegmentCapacity};
-use crate::settings::SegmentShape;
+use crate::settings::{SegmentBuild, SegmentShape};
 
 const OWNER: &str = "segments";
 const BINDINGS: &[BindingDecl] = &[
@@ -30,6 +30,9 @@ const BINDINGS: &[BindingDecl] = &[
 /// The segment buffer's layout, shared with the walk.
 pub const SEGMENT_WGSL: &str = include_str!("segment.wgsl");
 
+/// Workgroups per row of the grid of one workgroup per spoke (`SPOKE_GRID_X` in segments.wgsl).
+const SPOKE_GRID_X: u32 = 32768;
+
 /// Segments an adaptive buffer starts with per spoke (it grows when a frame needs more).
 const INITIAL_SEGMENTS_PER_SPOKE: u64 = 64;
 
@@ -40,6 +43,7 @@ pub struct SegmentsConfig {
     pub capacity: SegmentCapacity,
     /// Sample the spokes straight from the shadow maps instead of reading the radial map.
     pub from_shadow_maps: bool,
+    pub build: SegmentBuild,
 }
 
 impl SegmentsConfig {
@@ -123,9 +127,13 @@ impl SegmentsPass {
         ];
         let parts = [super::radial_map::RADIAL_TEXEL_WGSL, SEGMENT_WGSL, include_str!("segments.wgsl")];
         let groups = [Some(&layout)];
-        let count_pipeline = compute_pipeline_at(device, OWNER, "count", &groups, &parts, &constants)?;
+        let (count, write) = match config.build {
+            SegmentBuild::Workgroup => ("count_wide", "main_wide"),
+            SegmentBuild::Invocation => ("count", "main"),
+        };
+        let count_pipeline = compute_pipeline_at(device, OWNER, count, &groups, &parts, &constants)?;
         let scan_pipeline = compute_pipeline_at(device, OWNER, "scan", &groups, &parts, &constants)?;
-        let write_pipeline = compute_pipeline_at(device, OWNER, "main", &groups, &parts, &constants)?;
+        let write_pipeline = compute_pipeline_at(device, OWNER, write, &groups, &parts, &constants)?;
         let capacity = config.initial_slots();
         let params = super::uniform_buffer(device, "segments::params", 16);
         queue.write_buffer(&params, 0, bytemuck::cast_slice(&[capacity as u32, 0, 0, 0]));
@@ -165,7 +173,12 @@ impl SegmentsPass {
                 wgpu::BindingResource::TextureView(inputs.back_map),
             ],
         );
-        let per_spoke = Workgroups::Direct([groups(self.config.spokes, 64), 1, 1]);
+        let spokes = self.config.spokes;
+        let per_spoke = match self.config.build {
+            // A grid of SPOKE_GRID_X workgroups per row (segments.wgsl).
+            SegmentBuild::Workgroup => Workgroups::Direct([spokes.min(SPOKE_GRID_X), spokes.div_ceil(SPOKE_GRID_X), 1]),
+            SegmentBuild::Invocation => Workgroups::Direct([groups(spokes, 64), 1, 1]),
+        };
         let group: &[(u32, &wgpu::BindGroup)] = &[(0, &bind)];
         match self.config.capacity {
             SegmentCapacity::Fixed(_) => {
@@ -176,7 +189,7 @@ impl SegmentsPass {
                 timer,
                 OWNER,
                 &[
-                    (&self.count_pipeline, group, Workgroups::Direct([groups(self.config.spokes, 64), 1, 1])),
+                    (&self.count_pipeline, group, per_spoke),
                     (&self.scan_pipeline, group, Workgroups::Direct([1, 1, 1])),
                     (&self.write_pipeline, group, per_spoke),
                 ],

@@ -1,6 +1,7 @@
 // segments.wgsl — paper Section 3.4: each spoke of the radial shadow map run-length encoded into shadow
-// segments of constant versine, or two-angle segments (TWO_ANGLE, segment.wgsl), one invocation per spoke
-// as in the paper (twin of radial::segments::build_spoke_segments). Adaptive storage runs three entry points: `count` (segments
+// segments of constant versine, or two-angle segments (TWO_ANGLE, segment.wgsl), by one invocation per spoke
+// as in the paper or by one workgroup per spoke (the `_wide` entry points; twin of
+// radial::segments::build_spoke_segments). Adaptive storage runs three entry points: `count` (segments
 // each spoke needs), `scan` (an exclusive prefix sum over the counts in one workgroup: every spoke's
 // offset, and whether it ends within the capacity; twin of radial::segments::adaptive_layout) and `main`
 // (every spoke that fits writes its segments at its offset). Fixed storage (the paper's) runs `main` only,
@@ -113,32 +114,73 @@ fn push_segment(end_texel: u32, run: Run) {
     needed += 1u;
 }
 
-// Encodes spoke i into at most `limit` segments from `spoke_base` on; counts what it needed.
+// Texel j of spoke i (row = i * steps).
+fn spoke_texel_of(spoke: vec4<f32>, row: u32, j: u32) -> vec2<f32> {
+    if (FROM_SHADOW_MAPS) {
+        return spoke_texel(spoke, j);
+    }
+    return radial_map[row + j];
+}
+
+// Adds texel j to the run, writing the segment it closes.
+fn scan_texel(run: ptr<function, Run>, j: u32, t: vec2<f32>) {
+    if (j == 0u) {
+        *run = start_run(j, t);
+    } else if (!extend_run(run, j, t)) {
+        push_segment(j, *run);
+        *run = start_run(j, t);
+    }
+}
+
+// One invocation per spoke, as in the paper: encodes spoke i into at most `limit` segments from
+// `spoke_base` on and counts what it needed.
 fn build_spoke_segments(i: u32) {
     stored = 0u;
     needed = 0u;
     let spoke = spokes[i];
     if (spoke.y > spoke.x) {
-        let steps = frame.steps;
-        let row = i * steps;
         var run: Run;
-        for (var j = 0u; j < steps; j++) {
-            var t: vec2<f32>;
-            if (FROM_SHADOW_MAPS) {
-                t = spoke_texel(spoke, j);
-            } else {
-                t = radial_map[row + j];
-            }
-            if (j == 0u) {
-                run = start_run(j, t);
-            } else if (!extend_run(&run, j, t)) {
-                push_segment(j, run);
-                run = start_run(j, t);
+        for (var j = 0u; j < frame.steps; j++) {
+            scan_texel(&run, j, spoke_texel_of(spoke, i * frame.steps, j));
+        }
+        push_segment(frame.steps, run);
+    }
+}
+
+// One workgroup per spoke (count_wide, main_wide): the workgroup samples the spoke 64 texels at a time into
+// workgroup memory, the costly part, and invocation 0 runs the same greedy scan over them, so the
+// segments are those of build_spoke_segments. Call in uniform control flow; only invocation 0's
+// stored/needed are meaningful.
+const SPOKE_CHUNK: u32 = 64u;
+var<workgroup> chunk: array<vec2<f32>, 64>;
+
+fn build_spoke_segments_wide(i: u32, local: u32) {
+    stored = 0u;
+    needed = 0u;
+    let spoke = spokes[i];
+    let occupied = spoke.y > spoke.x;
+    let steps = frame.steps;
+    var run: Run;
+    for (var first = 0u; first < steps; first += SPOKE_CHUNK) {
+        let j = first + local;
+        if (occupied && j < steps) {
+            chunk[local] = spoke_texel_of(spoke, i * steps, j);
+        }
+        workgroupBarrier();
+        if (occupied && local == 0u) {
+            for (var k = 0u; k < min(SPOKE_CHUNK, steps - first); k++) {
+                scan_texel(&run, first + k, chunk[k]);
             }
         }
+        workgroupBarrier();
+    }
+    if (occupied && local == 0u) {
         push_segment(steps, run);
     }
 }
+
+// Workgroups per row of the grid of count_wide and main_wide (wgpu allows 65535 per dimension).
+const SPOKE_GRID_X: u32 = 32768u;
 
 @compute @workgroup_size(64)
 fn count(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -148,6 +190,19 @@ fn count(@builtin(global_invocation_id) gid: vec3<u32>) {
         limit = 0u;
         build_spoke_segments(i);
         counts[i] = vec2<u32>(0u, needed);
+    }
+}
+
+@compute @workgroup_size(64)
+fn count_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
+    let i = wid.x + wid.y * SPOKE_GRID_X;
+    if (i < frame.spokes) {
+        spoke_base = 0u;
+        limit = 0u;
+        build_spoke_segments_wide(i, local);
+        if (local == 0u) {
+            counts[i] = vec2<u32>(0u, needed);
+        }
     }
 }
 
@@ -204,5 +259,35 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         build_spoke_segments(i);
         counts[i] = vec2<u32>(stored, needed);
         offsets[i] = spoke_base;
+    }
+}
+
+// Whether spoke i fits, broadcast to the workgroup so that its build stays in uniform control flow.
+var<workgroup> spoke_fits: u32;
+
+@compute @workgroup_size(64)
+fn main_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
+    let i = wid.x + wid.y * SPOKE_GRID_X;
+    if (i >= frame.spokes) {
+        return;
+    }
+    if (ADAPTIVE) {
+        if (local == 0u) {
+            spoke_fits = counts[i].x;
+        }
+        let fits = workgroupUniformLoad(&spoke_fits);
+        if (fits > 0u) {
+            spoke_base = offsets[i];
+            limit = fits;
+            build_spoke_segments_wide(i, local);
+        }
+    } else {
+        spoke_base = i * frame.max_segments;
+        limit = frame.max_segments;
+        build_spoke_segments_wide(i, local);
+        if (local == 0u) {
+            counts[i] = vec2<u32>(stored, needed);
+            offsets[i] = spoke_base;
+        }
     }
 }

@@ -163,6 +163,7 @@ impl LightShafts {
             shape: settings.segment_shape,
             capacity: crate::radial::segments::SegmentCapacity::of(settings),
             from_shadow_maps: !explicit_map,
+            build: settings.segment_build,
         };
         if radial {
             super::context::check_device_limits(

@@ -1,5 +1,6 @@
 //! Shadow segments (paper Section 3.4): every spoke of the radial shadow map run-length encoded into
-//! segments of constant secondary value.
+//! segments of constant secondary value, or (by default) two-angle segments whose value is linear along
+//! them (the paper's first future-work item).
 //!
 //! A camera-ray point on light ray `j` is in shadow iff its versine β exceeds the front value `f_j`. Between
 //! `f_j` and the back value `b_j` the light ray runs inside a solid, which the camera cannot see, so any
@@ -7,6 +8,11 @@
 //! visible point. Scanning a spoke we keep `lo = max f_j` and `hi = min b_j` and start a new segment when
 //! `lo > hi` (the paper's "minimum and maximum would cross") or when the run switches between object and lit
 //! state. A lit segment stores `+∞` (never shadowed).
+//!
+//! Two-angle segments apply the same argument at every texel centre to a line: a run may also go on while
+//! some line through a pivot at its first texel stays within every texel's `[f_j, b_j]` (the swing door,
+//! O(1) per texel). A run is stored as a constant when one fits, else as the flattest such line, so the
+//! build never stores more segments than the constant one (docs/design.md).
 //!
 //! Storage is adaptive by default: each spoke's segments are counted, an exclusive prefix sum over the
 //! counts gives every spoke its offset in one buffer, and each spoke then writes all its segments there.
