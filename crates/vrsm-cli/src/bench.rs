@@ -67,6 +67,8 @@ pub struct BenchRow {
     pub segments_mean: Option<f64>,
     pub segments_max: Option<u32>,
     pub capped_spokes: Option<u32>,
+    /// Memory the stored segments take (MiB).
+    pub segment_mib: Option<f64>,
     /// Pixels whose ray was marched instead of walked (radial).
     pub marched_pixels: Option<u64>,
     /// Set when the frame fell back to another method.
@@ -271,6 +273,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
                 segments_mean: seg.as_ref().map(|s| s.segments_mean),
                 segments_max: seg.as_ref().map(|s| s.segments_max),
                 capped_spokes: seg.as_ref().map(|s| s.capped_spokes),
+                segment_mib: seg.as_ref().map(|s| s.bytes as f64 / (1u64 << 20) as f64),
                 marched_pixels: seg.as_ref().map(|s| s.fallback_pixels),
                 fallback: output.stats.fallback.clone(),
             });
@@ -329,8 +332,8 @@ pub fn table(report: &BenchReport) -> String {
         report.fidelity_width,
         report.fidelity_height
     );
-    s += "Step resolution | Traditional ms (min-max)  | Radial ms (min-max)       | Trad/Radial | wall ms trad/radial | wall ratio | PSNR trad/radial dB | FLIP trad/radial | rel_mean trad/radial | rel_p99 trad/radial | reads/px trad/radial | segments mean/max, capped, marched px\n";
-    s += "----------------|---------------------------|---------------------------|-------------|---------------------|------------|---------------------|------------------|----------------------|---------------------|----------------------|--------------------------------------\n";
+    s += "Step resolution | Traditional ms (min-max)  | Radial ms (min-max)       | Trad/Radial | wall ms trad/radial | wall ratio | PSNR trad/radial dB | FLIP trad/radial | rel_mean trad/radial | rel_p99 trad/radial | reads/px trad/radial | segments mean/max, MiB, capped, marched px\n";
+    s += "----------------|---------------------------|---------------------------|-------------|---------------------|------------|---------------------|------------------|----------------------|---------------------|----------------------|-------------------------------------------\n";
     let mut steps: Vec<u32> = report.rows.iter().map(|r| r.steps).collect();
     steps.sort();
     steps.dedup();
@@ -349,7 +352,9 @@ pub fn table(report: &BenchReport) -> String {
         let pair =
             |f: &dyn Fn(&BenchRow) -> String| format!("{} / {}", t.map_or("-".into(), f), r.map_or("-".into(), f));
         let seg = r.map_or("-".into(), |r| match (r.segments_mean, r.segments_max, r.capped_spokes) {
-            (Some(m), Some(x), Some(c)) => format!("{m:.2}/{x}, {c}, {}", r.marched_pixels.unwrap_or(0)),
+            (Some(m), Some(x), Some(c)) => {
+                format!("{m:.2}/{x}, {:.2}, {c}, {}", r.segment_mib.unwrap_or(0.0), r.marched_pixels.unwrap_or(0))
+            }
             _ => r.fallback.clone().unwrap_or("-".into()),
         });
         s += &format!(
@@ -380,11 +385,11 @@ pub fn table(report: &BenchReport) -> String {
 
 /// One CSV line per row.
 pub fn csv(report: &BenchReport) -> String {
-    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,capped_spokes,marched_pixels\n");
+    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels\n");
     let opt = |v: Option<String>| v.unwrap_or_default();
     for r in &report.rows {
         s += &format!(
-            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{}\n",
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{}\n",
             r.method.name(),
             r.steps,
             r.ms,
@@ -398,6 +403,7 @@ pub fn csv(report: &BenchReport) -> String {
             r.reads_per_pixel,
             opt(r.segments_mean.map(|v| format!("{v:.3}"))),
             opt(r.segments_max.map(|v| v.to_string())),
+            opt(r.segment_mib.map(|v| format!("{v:.4}"))),
             opt(r.capped_spokes.map(|v| v.to_string())),
             opt(r.marched_pixels.map(|v| v.to_string())),
         );

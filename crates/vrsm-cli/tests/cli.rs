@@ -276,7 +276,7 @@ fn small_bench_writes_every_field() {
         assert!(row["ms"].as_f64().unwrap() <= row["ms_max"].as_f64().unwrap());
         assert!(row["passes"].as_object().is_some_and(|p| !p.is_empty()));
         if row["method"] == "radial" {
-            for key in ["segments_mean", "segments_max", "capped_spokes", "marched_pixels"] {
+            for key in ["segments_mean", "segments_max", "segment_mib", "capped_spokes", "marched_pixels"] {
                 assert!(row[key].is_number(), "missing {key} in {row}");
             }
         }

@@ -38,6 +38,9 @@ fn gpu() -> Option<GpuContext> {
     }
 }
 
+/// How far the GPU's mean segments per spoke may stray from the CPU's (see below).
+const SEGMENT_MEAN_TOLERANCE: f64 = 0.04;
+
 #[test]
 fn gpu_and_cpu_agree_for_each_method() {
     let Some(ctx) = gpu() else { return };
@@ -61,11 +64,16 @@ fn gpu_and_cpu_agree_for_each_method() {
         assert_eq!(gpu.stats.method, cpu.stats.method);
         if let (Some(g), Some(c)) = (&gpu.stats.segments, &cpu.stats.segments) {
             // Max and capped counts agree exactly; the mean may differ where ulp-level differences between the
-            // GPU's and CPU's versines flip a near-tie (the segments pass itself is exact, see below).
+            // GPU's and CPU's versines flip a near-tie (the segments pass itself is exact, see below). A
+            // two-angle run ends where its slope interval empties, which such differences move more often
+            // than the constant corridor: up to 3 % here.
             assert_eq!(g.segments_max, c.segments_max);
             assert_eq!(g.capped_spokes, c.capped_spokes);
             assert_eq!(g.spokes, c.spokes);
-            assert!((g.segments_mean - c.segments_mean).abs() <= 0.02 * c.segments_mean, "{g:?} vs {c:?}");
+            assert!(
+                (g.segments_mean - c.segments_mean).abs() <= SEGMENT_MEAN_TOLERANCE * c.segments_mean,
+                "{g:?} vs {c:?}"
+            );
         }
     }
 }
@@ -395,7 +403,8 @@ fn gpu_and_cpu_report_the_same_statistics() {
             assert_eq!(gpu.segments.is_some(), cpu.segments.is_some());
             if let (Some(g), Some(c)) = (&gpu.segments, &cpu.segments) {
                 assert_eq!((g.spokes, g.segments_max, g.capped_spokes), (c.spokes, c.segments_max, c.capped_spokes));
-                assert!((g.segments_mean - c.segments_mean).abs() <= 0.02 * c.segments_mean, "{g:?} vs {c:?}");
+                let tolerance = SEGMENT_MEAN_TOLERANCE * c.segments_mean;
+                assert!((g.segments_mean - c.segments_mean).abs() <= tolerance, "{g:?} vs {c:?}");
                 assert!(near(g.fallback_pixels as f64, c.fallback_pixels as f64, 5e-3), "{g:?} vs {c:?}");
             }
         }

@@ -61,12 +61,13 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
     Ok(vs_trad.max(vs_ref))
 }
 
-/// On the radial shadow map of a random placement (random meshes, random camera), both segment shapes
-/// answer the shadow test of every visible point at every texel centre as the texel does: shadowed iff
-/// β > front, for every β outside the texel's solid `(front, back)`.
+/// On the radial shadow map of a random placement (random meshes, random camera), for both segment
+/// shapes: the adaptive build stores exactly the segments of the unbounded sequential build, spoke by
+/// spoke, and they answer the shadow test of every visible point anywhere in a texel as the texel does
+/// (shadowed iff β > front, for every β outside the texel's solid `(front, back)`).
 fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
     use vrsm::radial::radial_map::RadialShadowMap;
-    use vrsm::radial::segments::{SegmentCapacity, SpokeSegments};
+    use vrsm::radial::segments::{build_spoke_segments, Segment, SegmentCapacity, SpokeSegments};
     let scene = placement(seed, class);
     let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
     let light = LightFrame::new(&scene.light);
@@ -81,8 +82,14 @@ fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
     for shape in [SegmentShape::Constant, SegmentShape::TwoAngle] {
         let built = SpokeSegments::build(&map, shape, SegmentCapacity::Adaptive(1 << 30));
         for i in 0..map.spokes {
-            let (segments, _) = built.spoke(i);
+            let (segments, capped) = built.spoke(i);
             let (front, back) = map.row(i);
+            let (r_min, r_max) = map.radial_ranges[i as usize];
+            let mut unbounded = vec![Segment::EMPTY; map.steps as usize];
+            let stored = if r_max > r_min { build_spoke_segments(front, back, shape, &mut unbounded).0 } else { 0 };
+            if capped || segments != &unbounded[..stored as usize] {
+                return Err(format!("{shape:?} spoke {i}: the adaptive build differs from the sequential one"));
+            }
             let mut k = 0;
             for j in 0..map.steps as usize {
                 let u = (j as f32 + 0.5) / map.steps as f32;
@@ -96,6 +103,8 @@ fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
                     probes.extend([front[j], back[j], rng.range(0.0, front[j])]);
                 }
                 for q in probes {
+                    // Anywhere in the texel (segment ends lie on texel edges, so still in `segment`).
+                    let u = (j as f32 + 0.5 + rng.range(-0.499, 0.499)) / map.steps as f32;
                     if front[j].is_finite() && q > front[j] && q < back[j] {
                         continue; // inside the solid: the camera cannot see it
                     }

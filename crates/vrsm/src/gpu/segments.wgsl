@@ -40,7 +40,7 @@ var<private> needed: u32;
 // The run a segment is being built from (twin of radial::segments::Run): lit texels, or texels with an
 // occluder that some constant in [flat_lo, flat_hi] fits (flat_ok) or, for two-angle segments, that the
 // line through line_pivot at the centre of texel line_first with any slope in [slope_lo, slope_hi] fits
-// (line_ok).
+// over every texel's footprint (line_ok).
 struct Run {
     lit: bool,
     flat_ok: bool,
@@ -56,9 +56,32 @@ struct Run {
 // Stands for an unbounded slope (CPU: ±∞); every real bound is far smaller.
 const UNBOUNDED: f32 = 3.0e38;
 
+// pivot + s·x within [front, back] (x ≠ 0) narrows the slopes s to this.
+fn fit_offset(lo: f32, hi: f32, pivot: f32, x: f32, t: vec2<f32>) -> vec2<f32> {
+    let a = (t.x - pivot) / x;
+    let b = (t.y - pivot) / x;
+    if (x > 0.0) {
+        return vec2<f32>(max(lo, a), min(hi, b));
+    }
+    return vec2<f32>(max(lo, b), min(hi, a));
+}
+
+// Keeps the run's line within texel t over its whole footprint, d texels after the pivot: at both edges
+// (twin of Line::fit_texel).
+fn fit_texel(run: ptr<function, Run>, d: f32, t: vec2<f32>) {
+    let near = fit_offset((*run).slope_lo, (*run).slope_hi, (*run).line_pivot, d - 0.5, t);
+    let far = fit_offset(near.x, near.y, (*run).line_pivot, d + 0.5, t);
+    (*run).slope_lo = far.x;
+    (*run).slope_hi = far.y;
+}
+
 fn start_run(j: u32, t: vec2<f32>) -> Run {
     let lit = !(t.x < 1e38);
-    return Run(lit, !lit, t.x, t.y, TWO_ANGLE && !lit, j, 0.5 * (t.x + t.y), -UNBOUNDED, UNBOUNDED);
+    var run = Run(lit, !lit, t.x, t.y, TWO_ANGLE && !lit, j, 0.5 * (t.x + t.y), -UNBOUNDED, UNBOUNDED);
+    if (run.line_ok) {
+        fit_texel(&run, 0.0, t);
+    }
+    return run;
 }
 
 // Extends the run by texel j; false (and the run unchanged) when the texel needs a new segment.
@@ -72,9 +95,7 @@ fn extend_run(run: ptr<function, Run>, j: u32, t: vec2<f32>) -> bool {
     next.flat_hi = min(next.flat_hi, t.y);
     next.flat_ok = next.flat_ok && next.flat_lo <= next.flat_hi;
     if (next.line_ok) {
-        let d = f32(j - next.line_first);
-        next.slope_lo = max(next.slope_lo, (t.x - next.line_pivot) / d);
-        next.slope_hi = min(next.slope_hi, (t.y - next.line_pivot) / d);
+        fit_texel(&next, f32(j - next.line_first), t);
         next.line_ok = next.slope_lo <= next.slope_hi;
     }
     if (!next.flat_ok && !next.line_ok) {

@@ -9,9 +9,9 @@
 //! `lo > hi` (the paper's "minimum and maximum would cross") or when the run switches between object and lit
 //! state. A lit segment stores `+∞` (never shadowed).
 //!
-//! Two-angle segments apply the same argument at every texel centre to a line: a run may also go on while
-//! some line through a pivot at its first texel stays within every texel's `[f_j, b_j]` (the swing door,
-//! O(1) per texel). A run is stored as a constant when one fits, else as the flattest such line, so the
+//! Two-angle segments apply the same argument to a line: a run may also go on while some line through a
+//! pivot at its first texel stays within every texel's `[f_j, b_j]` over the texel's whole footprint (the
+//! swing door, O(1) per texel), so it answers every visible point as the texels do, like a constant. A run is stored as a constant when one fits, else as the flattest such line, so the
 //! build never stores more segments than the constant one (docs/design.md).
 //!
 //! Storage is adaptive by default: each spoke's segments are counted, an exclusive prefix sum over the
@@ -215,7 +215,8 @@ struct Flat {
 }
 
 /// The line through `pivot` at the centre of texel `first`, with any slope (β per texel) in
-/// `[slope_lo, slope_hi]`, lies within every texel's `[front, back]` at its centre (the swing door).
+/// `[slope_lo, slope_hi]`, lies within every texel's `[front, back]` over the texel's whole footprint
+/// (the swing door).
 #[derive(Clone, Copy, Debug)]
 struct Line {
     first: usize,
@@ -224,14 +225,32 @@ struct Line {
     slope_hi: f32,
 }
 
+impl Line {
+    /// The slopes that keep the line within `[front, back]` over the whole footprint of the texel `d`
+    /// texels after the pivot: at both its edges, `d ∓ ½` (a line's extremes over an interval are at its
+    /// ends). Twin of `fit_texel` in segments.wgsl.
+    fn fit_texel(self, d: f32, front: f32, back: f32) -> Line {
+        let fit = |(lo, hi): (f32, f32), x: f32| {
+            // pivot + s·x within [front, back], for x ≠ 0.
+            let (a, b) = ((front - self.pivot) / x, (back - self.pivot) / x);
+            if x > 0.0 {
+                (lo.max(a), hi.min(b))
+            } else {
+                (lo.max(b), hi.min(a))
+            }
+        };
+        let (slope_lo, slope_hi) = fit(fit((self.slope_lo, self.slope_hi), d - 0.5), d + 0.5);
+        Line { slope_lo, slope_hi, ..self }
+    }
+}
+
 impl Run {
     fn start(j: usize, texel: Option<(f32, f32)>, shape: SegmentShape) -> Run {
         let Some((f, b)) = texel else { return Run::Lit };
-        let line = (shape == SegmentShape::TwoAngle).then(|| Line {
-            first: j,
-            pivot: two_angle_pivot(f, b),
-            slope_lo: f32::NEG_INFINITY,
-            slope_hi: f32::INFINITY,
+        let line = (shape == SegmentShape::TwoAngle).then(|| {
+            let unbounded =
+                Line { first: j, pivot: two_angle_pivot(f, b), slope_lo: f32::NEG_INFINITY, slope_hi: f32::INFINITY };
+            unbounded.fit_texel(0.0, f, b)
         });
         Run::Object { flat: Some(Flat { lo: f, hi: b }), line }
     }
@@ -242,16 +261,7 @@ impl Run {
             (Run::Lit, None) => true,
             (Run::Object { flat, line }, Some((f, b))) => {
                 let flat = flat.map(|c| Flat { lo: c.lo.max(f), hi: c.hi.min(b) }).filter(|c| c.lo <= c.hi);
-                let line = line
-                    .map(|l| {
-                        let d = (j - l.first) as f32;
-                        Line {
-                            slope_lo: l.slope_lo.max((f - l.pivot) / d),
-                            slope_hi: l.slope_hi.min((b - l.pivot) / d),
-                            ..l
-                        }
-                    })
-                    .filter(|l| l.slope_lo <= l.slope_hi);
+                let line = line.map(|l| l.fit_texel((j - l.first) as f32, f, b)).filter(|l| l.slope_lo <= l.slope_hi);
                 if flat.is_none() && line.is_none() {
                     return false;
                 }
@@ -308,13 +318,15 @@ mod tests {
         front.is_finite() && q > front
     }
 
-    fn segment_shadowed(segs: &[Segment], texel: usize, steps: usize, q: f32) -> bool {
-        let u = (texel as f32 + 0.5) / steps as f32;
+    /// The segments' answer at `u` (a point of texel `texel`, `offset` from its centre in `(-½, ½)`).
+    fn segment_shadowed(segs: &[Segment], texel: usize, offset: f32, steps: usize, q: f32) -> bool {
+        let u = (texel as f32 + 0.5 + offset) / steps as f32;
         let s = segs.iter().find(|s| u < s.end).expect("segments cover the spoke");
         q > s.versine_at(u)
     }
 
-    /// Both shapes answer every visible texel's shadow test (at its centre) as the texel does.
+    /// Both shapes answer the shadow test of every visible point, anywhere on the spoke, as the texel it
+    /// lies in does.
     #[test]
     fn segments_answer_like_texels_outside_solids() {
         let mut rng = SplitMix64::new(99);
@@ -352,8 +364,10 @@ mod tests {
                     if inside_solid {
                         continue;
                     }
+                    // Anywhere in the texel (short of its edges, where the neighbour's answer may apply).
+                    let offset = rng.range(-0.499, 0.499);
                     assert_eq!(
-                        segment_shadowed(segs, texel, steps, q),
+                        segment_shadowed(segs, texel, offset, steps, q),
                         texel_shadowed(front[texel], q),
                         "trial {trial} ({shape:?}) texel {texel} q {q}: front {} back {}",
                         front[texel],
