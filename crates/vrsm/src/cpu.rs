@@ -76,18 +76,20 @@ pub fn render_with_progress(
     let mut method = settings.method;
     let mut fallback = None;
     let radial = match (settings.method, &maps) {
-        (Method::Radial, Some(maps)) => match RadialFrame::prepare(&camera, &light, maps, &scene.medium, settings) {
-            Ok(frame) => Some(frame),
-            Err(degeneracy) => {
-                fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
-                method = Method::Traditional;
-                None
+        (Method::Radial | Method::MinMax, Some(maps)) => {
+            match RadialFrame::prepare(&camera, &light, maps, &scene.medium, settings) {
+                Ok(frame) => Some(frame),
+                Err(degeneracy) => {
+                    fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
+                    method = Method::Traditional;
+                    None
+                }
             }
-        },
+        }
         _ => None,
     };
     if radial.is_some() {
-        lap("radial_map+segments", &mut passes);
+        lap(if method == Method::MinMax { "radial_map+trees" } else { "radial_map+segments" }, &mut passes);
     }
     let visibility = match &maps {
         Some(m) => Visibility::ShadowMap(m),
@@ -138,9 +140,12 @@ pub fn render_with_progress(
                 surface.push(radiance * transmittance(sigma_t, t_hit));
 
                 let value = match (method, &maps, &radial) {
-                    (Method::Radial, Some(m), Some(frame)) => {
+                    (Method::Radial | Method::MinMax, Some(m), Some(frame)) => {
                         let p = frame.inscatter(m, &scene.medium, &ray);
-                        counts.segments_walked += p.segments_walked as u64;
+                        match method {
+                            Method::MinMax => counts.tree_nodes += p.reads as u64,
+                            _ => counts.segments_walked += p.reads as u64,
+                        }
                         counts.rays_marched += p.fell_back as u64;
                         p.value
                     }

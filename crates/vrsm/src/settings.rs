@@ -44,6 +44,10 @@ pub enum Method {
     Radial,
     /// Frustum-clipped ray march against the shadow map.
     Traditional,
+    /// The strongest rival on the same radial map: each ray descends a 1D min-max tree of its spoke (Chen
+    /// et al. 2011) instead of walking segments.
+    #[serde(rename = "minmax")]
+    MinMax,
     /// Ground truth: exact visibility and exact lit intervals (CPU renderer only).
     Reference,
 }
@@ -51,14 +55,24 @@ pub enum Method {
 choice!(Method {
     Radial => ("radial", "the paper's method: radial shadow map and shadow segments"),
     Traditional => ("traditional", "frustum-clipped ray march against the shadow map"),
+    MinMax => ("minmax", "1D min-max trees over the radial map's spokes (Chen et al. 2011)"),
     Reference => ("reference", "ground truth: exact visibility and exact lit intervals (CPU only)"),
 });
 
 impl Method {
+    /// Whether the method walks the spokes of the radial shadow map (radial and min-max: Sections 3.1–3.3
+    /// and the per-pixel set-up are theirs in common).
+    pub fn uses_spokes(self) -> bool {
+        matches!(self, Method::Radial | Method::MinMax)
+    }
+
     /// Fails for a method the GPU renderer does not have (the one place this refusal is worded).
     pub fn check_gpu(self) -> Result<()> {
         if self == Method::Reference {
             bail!("the reference method runs on the CPU renderer only (use --renderer cpu or auto)");
+        }
+        if self == Method::MinMax {
+            bail!("the minmax method runs on the CPU renderer only for now (use --renderer cpu)");
         }
         Ok(())
     }
@@ -295,7 +309,7 @@ impl RenderSettings {
         check("spokes", self.spokes, MAX_SPOKES)?;
         check("max-segments", self.max_segments, MAX_SEGMENTS)?;
         check("segment-budget", self.segment_budget_mib, MAX_SEGMENT_BUDGET_MIB)?;
-        if self.method == Method::Radial {
+        if self.method.uses_spokes() {
             let texels = self.radial_texels();
             if texels > MAX_RADIAL_TEXELS {
                 bail!(

@@ -20,6 +20,8 @@ pub struct PassTiming {
 pub struct PixelCounts {
     /// Radial: segments visited by the walks.
     pub segments_walked: u64,
+    /// Min-max: tree nodes visited by the descents (leaves included).
+    pub tree_nodes: u64,
     /// Rays marched against the shadow map: every ray with a non-empty frustum interval before its hit
     /// (traditional), or a ray that fell back (radial: no usable spoke, or a capped spoke).
     pub rays_marched: u64,
@@ -28,13 +30,15 @@ pub struct PixelCounts {
 }
 
 impl PixelCounts {
-    /// Shadow-information reads: segments walked, `steps` samples per marched ray, lit intervals.
+    /// Shadow-information reads: segments walked, tree nodes visited, `steps` samples per marched ray, lit
+    /// intervals.
     pub fn reads(&self, steps: u32) -> u64 {
-        self.segments_walked + self.rays_marched * steps as u64 + self.lit_intervals
+        self.segments_walked + self.tree_nodes + self.rays_marched * steps as u64 + self.lit_intervals
     }
 
     pub fn add(&mut self, other: &PixelCounts) {
         self.segments_walked += other.segments_walked;
+        self.tree_nodes += other.tree_nodes;
         self.rays_marched += other.rays_marched;
         self.lit_intervals += other.lit_intervals;
     }
@@ -51,7 +55,7 @@ pub struct SegmentStats {
     pub capped_spokes: u32,
     /// Pixels whose ray was marched instead: no usable spoke, or (with `--overflow march`) a capped one.
     pub fallback_pixels: u64,
-    /// Bytes of the segments stored (8 a segment).
+    /// Bytes of the segments stored.
     pub bytes: u64,
 }
 
@@ -177,7 +181,7 @@ mod tests {
         assert_eq!((s.spokes, s.segments_max, s.capped_spokes, s.fallback_pixels), (4, 12, 1, 7));
         assert_eq!(s.bytes, (4 + 8 + 2) * 12);
         assert!((s.segments_mean - 6.0).abs() < 1e-12);
-        let c = PixelCounts { segments_walked: 10, rays_marched: 2, lit_intervals: 3 };
-        assert_eq!(c.reads(100), 213);
+        let c = PixelCounts { segments_walked: 10, tree_nodes: 5, rays_marched: 2, lit_intervals: 3 };
+        assert_eq!(c.reads(100), 218);
     }
 }

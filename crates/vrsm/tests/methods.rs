@@ -54,6 +54,45 @@ fn radial_matches_reference_and_traditional_converges() {
     assert!(errors[0] > errors[1] && errors[1] > errors[2], "traditional error must shrink with steps: {errors:?}");
 }
 
+/// The min-max trees against the reference on the paper scene, the fence and (when its model has been
+/// fetched) the dragon; and against the radial method with constant segments, which answers every visible
+/// point as the same texels do and changes state at the same texel edges, so the two agree to rounding.
+#[test]
+fn minmax_matches_reference_and_radial() {
+    let dragon = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/stanford-dragon");
+    let mut names = vec!["paper", "fence"];
+    if dragon.join("dragon.ply.gz").exists() || dragon.join("dragon.ply").exists() {
+        names.push("dragon");
+    } else {
+        eprintln!(
+            "minmax_matches_reference_and_radial: no dragon model (scripts/fetch-dragon.sh), paper and fence only"
+        );
+    }
+    for name in names {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut scene = builtin::desc(name).unwrap().build(&root).unwrap();
+        scene.camera.width = 160;
+        scene.camera.height = 90;
+        let reference = inscatter(&scene, Method::Reference, 256);
+        let rel = |img: &Image, to: &Image| {
+            img.pixels.iter().zip(&to.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+                / img.pixels.len() as f64
+                / mean(to)
+        };
+        let settings = RenderSettings { method: Method::MinMax, steps: 512, ..RenderSettings::default() };
+        let out = render(&scene, &settings).unwrap();
+        let minmax = out.image(Aov::Inscatter);
+        assert!(out.stats.counts.tree_nodes > 0 && out.stats.counts.segments_walked == 0, "{:?}", out.stats.counts);
+        assert!(out.stats.summary().contains("minmax"), "{}", out.stats.summary());
+        let vs_reference = rel(&minmax, &reference);
+        assert!(vs_reference <= 0.02, "{name}: minmax vs reference {vs_reference:.4}");
+        let constant = RenderSettings { method: Method::Radial, segment_shape: SegmentShape::Constant, ..settings };
+        let radial = render(&scene, &constant).unwrap().image(Aov::Inscatter);
+        let vs_radial = rel(&minmax, &radial);
+        assert!(vs_radial <= 1e-4, "{name}: minmax vs radial {vs_radial:.2e}");
+    }
+}
+
 /// No occluders, no absorption, isotropic phase, thin medium: the in-scatter of a ray is
 /// `σ_s I (φ1 - φ0) / (4π h)` over the part of the ray inside the light frustum.
 #[test]
@@ -65,10 +104,11 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     scene.camera.height = 36;
     let camera = CameraFrame::new(&scene.camera);
     let light = LightFrame::new(&scene.light);
-    let outputs: Vec<(Method, Image)> = [(Method::Reference, 256), (Method::Radial, 256), (Method::Traditional, 4096)]
-        .iter()
-        .map(|&(m, s)| (m, inscatter(&scene, m, s)))
-        .collect();
+    let outputs: Vec<(Method, Image)> =
+        [(Method::Reference, 256), (Method::Radial, 256), (Method::MinMax, 256), (Method::Traditional, 4096)]
+            .iter()
+            .map(|&(m, s)| (m, inscatter(&scene, m, s)))
+            .collect();
     let mut checked = 0;
     for py in (0..36).step_by(5) {
         for px in (0..64).step_by(5) {

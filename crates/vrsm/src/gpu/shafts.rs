@@ -399,7 +399,7 @@ impl LightShafts {
                 let marched = radial.march.read_rays_marched(device, queue)?;
                 let counts = self.read_segment_counts(device, queue)?;
                 let pixel =
-                    PixelCounts { segments_walked: reads as u64, rays_marched: marched as u64, lit_intervals: 0 };
+                    PixelCounts { segments_walked: reads as u64, rays_marched: marched as u64, ..Default::default() };
                 let bytes = radial.segments.config.shape.segment_bytes();
                 let segments =
                     SegmentStats::from_counts(counts.iter().map(|c| (c[0], c[1])), bytes, pixel.rays_marched);

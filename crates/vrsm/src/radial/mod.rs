@@ -1,9 +1,12 @@
 //! The radial method (paper Section 3): angular range (3.1), radial ranges (3.2), radial shadow map (3.3),
-//! shadow segments (3.4) and the per-pixel segment walk (3.5).
+//! shadow segments (3.4) and the per-pixel segment walk (3.5); and its rival `minmax`, which descends a
+//! min-max tree of each spoke instead of walking segments ([`minmax`]).
 //!
-//! [`RadialFrame::prepare`] runs the per-frame passes once; [`RadialFrame::inscatter`] evaluates one pixel.
+//! [`RadialFrame::prepare`] runs the per-frame passes once; [`RadialFrame::inscatter`] evaluates one pixel:
+//! the set-up shared by both methods (spoke, radial range, clipped range, versine, tail), then the walk.
 
 pub mod angular_range;
+pub mod minmax;
 pub mod radial_map;
 pub mod segments;
 pub mod walk;
@@ -14,11 +17,12 @@ use std::sync::Arc;
 
 use crate::airlight::{inscatter_tail, tail_ray, AirlightTable};
 use crate::medium::Medium;
-use crate::settings::{Integrator, Overflow, RenderSettings};
+use crate::settings::{Integrator, Method, Overflow, RenderSettings};
 use crate::shadow_map::ShadowMaps;
 use crate::traditional;
 
 use angular_range::angular_range;
+use minmax::MinMaxTrees;
 use radial_map::RadialShadowMap;
 use segments::SpokeSegments;
 
@@ -26,7 +30,10 @@ use segments::SpokeSegments;
 pub struct RadialFrame {
     pub epi: EpipolarFrame,
     pub map: Option<RadialShadowMap>,
+    /// Radial method only.
     pub segments: Option<SpokeSegments>,
+    /// Min-max method only.
+    pub trees: Option<MinMaxTrees>,
     pub settings: RenderSettings,
     /// The tabulated interval integral for the medium's phase function.
     pub airlight: Arc<AirlightTable>,
@@ -37,15 +44,16 @@ pub struct RadialFrame {
 pub struct PixelInscatter {
     /// In-scatter per unit intensity.
     pub value: f32,
-    /// Segments read by the walk (the radial method's shadow-information reads).
-    pub segments_walked: u32,
+    /// Segments read by the walk (the radial method's shadow-information reads), or tree nodes visited by
+    /// the descent (min-max).
+    pub reads: u32,
     /// The ray could not use its spoke (it runs along the baseline, its spoke misses the map after
     /// angular quantisation, or its spoke overflowed) and was marched instead.
     pub fell_back: bool,
 }
 
 impl RadialFrame {
-    /// Runs Sections 3.1–3.4 for this frame; `Err` when the camera placement makes the spoke
+    /// Runs Sections 3.1–3.4 for this frame (the trees instead of the segments for min-max); `Err` when the camera placement makes the spoke
     /// parametrisation unusable.
     pub fn prepare(
         camera: &CameraFrame,
@@ -58,28 +66,28 @@ impl RadialFrame {
         if let Some(d) = epi.degeneracy(light) {
             return Err(d);
         }
-        let (map, segments) = match angular_range(camera, light, &epi) {
-            Some(range) => {
-                let map = RadialShadowMap::build(light, &epi, maps, range, settings.spokes, settings.steps);
-                let segments =
-                    SpokeSegments::build(&map, settings.segment_shape, segments::SegmentCapacity::of(settings));
-                (Some(map), Some(segments))
+        let (mut segments, mut trees) = (None, None);
+        let map = angular_range(camera, light, &epi).map(|range| {
+            let map = RadialShadowMap::build(light, &epi, maps, range, settings.spokes, settings.steps);
+            if settings.method == Method::MinMax {
+                trees = Some(MinMaxTrees::build(&map));
+            } else {
+                let capacity = segments::SegmentCapacity::of(settings);
+                segments = Some(SpokeSegments::build(&map, settings.segment_shape, capacity));
             }
-            None => (None, None),
-        };
+            map
+        });
         let airlight = AirlightTable::shared(medium.g);
-        Ok(Self { epi, map, segments, settings: *settings, airlight })
+        Ok(Self { epi, map, segments, trees, settings: *settings, airlight })
     }
 
     /// In-scatter per unit intensity along one primary ray (Section 3.5).
     pub fn inscatter(&self, maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay) -> PixelInscatter {
         let Some((t_min, t_max)) = ray.interval else { return PixelInscatter::default() };
-        let (Some(map), Some(segments)) = (&self.map, &self.segments) else {
-            return PixelInscatter::default();
-        };
+        let Some(map) = &self.map else { return PixelInscatter::default() };
         let fallback = || PixelInscatter {
             value: traditional::march(maps, medium, ray, self.settings.steps),
-            segments_walked: 0,
+            reads: 0,
             fell_back: true,
         };
         let Some(spoke) = self.epi.ray_spoke(ray.dir_clip) else { return fallback() };
@@ -93,28 +101,37 @@ impl RadialFrame {
         let t_of = |u: f32| spoke.t_from_radial(r_min + u * span);
         let (ua, ub) = (u_of(t_min), u_of(t_max));
         let (u0, u1) = (ua.min(ub), ua.max(ub));
-        let ray_versine = self.epi.ray_versine(ray.dir);
-        let (spoke_segments, capped) = segments.spoke(i);
-        if capped && self.settings.overflow == Overflow::March {
-            return fallback();
-        }
+        let q = self.epi.ray_versine(ray.dir);
+        // The walk over the spoke's segments or its tree, with `boundary(u)` at every lit/shadow change.
+        let walk = |boundary: &mut dyn FnMut(f32) -> f32| -> Option<walk::Walk> {
+            if let Some(trees) = &self.trees {
+                let (front, back) = map.row(i);
+                return Some(minmax::walk_tree(front, back, trees.tree(i), trees.leaves, u0, u1, q, boundary));
+            }
+            let (spoke_segments, capped) = self.segments.as_ref()?.spoke(i);
+            if capped && self.settings.overflow == Overflow::March {
+                return None;
+            }
+            Some(walk::walk_segments(spoke_segments, capped, u0, u1, q, boundary))
+        };
         // A lit range [a, b] is boundary(a) − boundary(b): the tail of the in-scatter from t(a) on. Where t
         // decreases with u (camera behind the light's plane) the difference has the other sign.
-        let walk = match self.settings.integrator {
+        let walked = match self.settings.integrator {
             Integrator::Exact => {
                 let table = &self.airlight.values;
                 let sign = if spoke.w_eye >= 0.0 { 1.0 } else { -1.0 };
                 let tail = tail_ray(medium, &ray.light);
-                let w = walk::walk_segments(spoke_segments, capped, u0, u1, ray_versine, |u| {
-                    inscatter_tail(table, &tail, t_of(u).clamp(t_min, t_max))
-                });
-                walk::Walk { value: sign * w.value, ..w }
+                walk(&mut |u| inscatter_tail(table, &tail, t_of(u).clamp(t_min, t_max)))
+                    .map(|w| walk::Walk { value: sign * w.value, ..w })
             }
             Integrator::Paper => {
                 let weight = medium.sigma_s * span * 2.0;
-                walk::walk_segments(spoke_segments, capped, u0, u1, ray_versine, |u| -weight * u)
+                walk(&mut |u| -weight * u)
             }
         };
-        PixelInscatter { value: walk.value, segments_walked: walk.reads, fell_back: false }
+        match walked {
+            Some(w) => PixelInscatter { value: w.value, reads: w.reads, fell_back: false },
+            None => fallback(),
+        }
     }
 }

@@ -55,14 +55,8 @@ pub fn walk_segments(
         return Walk { value: 0.0, reads };
     }
     // Visit the segments over [u0, u1]; at every change between lit and shadowed add ±boundary.
-    let (mut value, mut lit) = (0.0f32, false);
-    let mut set_lit = |p: f32, now: bool| {
-        if now != lit {
-            let g = boundary(p);
-            value += if now { g } else { -g };
-            lit = now;
-        }
-    };
+    let mut ranges = LitRanges::new(&mut boundary);
+    let mut set_lit = |p: f32, now: bool| ranges.set(p, now);
     let mut a = u0;
     loop {
         reads += 1;
@@ -88,7 +82,31 @@ pub fn walk_segments(
         }
     }
     set_lit(a, false);
-    Walk { value, reads }
+    Walk { value: ranges.value, reads }
+}
+
+/// The sum over a ray's lit ranges `[a, b]` of `boundary(a) − boundary(b)`, fed with the points where the
+/// ray changes between lit and shadowed: the one place a walk evaluates `boundary`. Shared by the segment
+/// walk and the min-max tree descent. Twin of `WalkState` and `set_lit` in lit_ranges.wgsl.
+pub struct LitRanges<'b, B: FnMut(f32) -> f32> {
+    pub value: f32,
+    pub lit: bool,
+    boundary: &'b mut B,
+}
+
+impl<'b, B: FnMut(f32) -> f32> LitRanges<'b, B> {
+    pub fn new(boundary: &'b mut B) -> Self {
+        Self { value: 0.0, lit: false, boundary }
+    }
+
+    /// From `p` on the ray is lit (`now`) or shadowed.
+    pub fn set(&mut self, p: f32, now: bool) {
+        if now != self.lit {
+            let g = (self.boundary)(p);
+            self.value += if now { g } else { -g };
+            self.lit = now;
+        }
+    }
 }
 
 /// Where the line of a segment (ending at `end` with `versine` there and `slope`) meets β = `ray_versine`,
