@@ -369,6 +369,9 @@ pub fn table(report: &BenchReport) -> String {
             pair(&|x| format!("{:.1}", x.reads_per_pixel)),
         );
     }
+    if report.rows.iter().any(|r| r.method == Method::MinMax) {
+        s += &methods_table(report);
+    }
     let mut names: Vec<&String> = report.rows.iter().flat_map(|r| r.passes.keys()).collect();
     names.sort();
     names.dedup();
@@ -379,6 +382,34 @@ pub fn table(report: &BenchReport) -> String {
                 names.iter().filter_map(|n| r.passes.get(*n).map(|v| format!("{n} {v:.2}"))).collect();
             s += &format!("  {:11} {:5}: {}\n", r.method.name(), r.steps, parts.join(", "));
         }
+    }
+    s
+}
+
+/// Every measured method side by side, one line per method and step count, with its ratio to the
+/// traditional march at the same steps (wall clock) and its shadow reads per pixel (segments walked, tree
+/// nodes visited, or march samples).
+fn methods_table(report: &BenchReport) -> String {
+    let mut s = String::from("\nall methods (wall ms; ratio = traditional / method at the same steps):\n");
+    s += "method      | steps | wall ms  | ratio   | rel_mean | rel_p99  | FLIP   | reads/px\n";
+    s += "------------|-------|----------|---------|----------|----------|--------|---------\n";
+    let mut rows: Vec<&BenchRow> = report.rows.iter().collect();
+    let order = [Method::Traditional, Method::MinMax, Method::Radial];
+    rows.sort_by_key(|r| (r.steps, order.iter().position(|m| *m == r.method)));
+    for r in rows {
+        let ratio =
+            find(report, Method::Traditional, r.steps).map_or("-".into(), |t| format!("{:.2}x", t.ms_wall / r.ms_wall));
+        s += &format!(
+            "{:11} | {:5} | {:8.1} | {:>7} | {:8.2e} | {:8.2e} | {:.4} | {:.1}\n",
+            r.method.name(),
+            r.steps,
+            r.ms_wall,
+            ratio,
+            r.rel_mean,
+            r.rel_p99,
+            r.flip_mean,
+            r.reads_per_pixel
+        );
     }
     s
 }
@@ -420,12 +451,16 @@ pub fn write_text(path: &Path, text: &str) -> Result<()> {
     std::fs::rename(&temp, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Time against steps for both methods, and error (PSNR) against time, side by side.
+/// Time against steps for each method, and error (PSNR) against time, side by side.
 pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
     use crate::plot::{Canvas, Chart, Series};
     let mut canvas = Canvas::new(1200, 480);
-    let colours = |m: Method| if m == Method::Radial { [214, 96, 40] } else { [40, 110, 200] };
-    let methods = [Method::Traditional, Method::Radial];
+    let colours = |m: Method| match m {
+        Method::Radial => [214, 96, 40],
+        Method::MinMax => [60, 160, 90],
+        _ => [40, 110, 200],
+    };
+    let methods = [Method::Traditional, Method::MinMax, Method::Radial];
     let by_steps: Vec<Series> = methods
         .iter()
         .map(|&m| Series {

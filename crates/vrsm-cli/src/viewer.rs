@@ -565,7 +565,7 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     ui.label(&info.summary);
     ui.separator();
     ui.horizontal(|ui| {
-        for method in [Method::Radial, Method::Traditional] {
+        for method in [Method::Radial, Method::MinMax, Method::Traditional] {
             ui.selectable_value(&mut settings.method, method, method.name());
         }
     });

@@ -71,9 +71,6 @@ impl Method {
         if self == Method::Reference {
             bail!("the reference method runs on the CPU renderer only (use --renderer cpu or auto)");
         }
-        if self == Method::MinMax {
-            bail!("the minmax method runs on the CPU renderer only for now (use --renderer cpu)");
-        }
         Ok(())
     }
 }

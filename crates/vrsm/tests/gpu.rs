@@ -47,7 +47,7 @@ fn gpu_and_cpu_agree_for_each_method() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    for method in [Method::Radial, Method::Traditional] {
+    for method in [Method::Radial, Method::MinMax, Method::Traditional] {
         let settings = RenderSettings { method, ..RenderSettings::default() };
         let cpu = render(&scene, &settings).unwrap();
         let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
@@ -100,6 +100,7 @@ fn run_twins_with(
     let airlight_wgsl = vrsm::gpu::radial_inscatter::airlight_wgsl();
     let parts = [
         airlight_wgsl.as_str(),
+        vrsm::gpu::radial_inscatter::LIT_RANGES_WGSL,
         vrsm::gpu::segments::SEGMENT_WGSL,
         vrsm::gpu::radial_inscatter::WALK_WGSL,
         include_str!("gpu_twins.wgsl"),
@@ -383,7 +384,7 @@ fn gpu_and_cpu_report_the_same_statistics() {
         let mut scene = vrsm::scene::builtin::desc(name).unwrap().build(std::path::Path::new(".")).unwrap();
         scene.camera.width = 320;
         scene.camera.height = 180;
-        for method in [Method::Radial, Method::Traditional] {
+        for method in [Method::Radial, Method::MinMax, Method::Traditional] {
             let settings = RenderSettings { method, steps, ..RenderSettings::default() };
             let cpu = render(&scene, &settings).unwrap().stats;
             let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.stats;
@@ -396,6 +397,8 @@ fn gpu_and_cpu_report_the_same_statistics() {
             );
             let (g, c) = (gpu.counts, cpu.counts);
             assert!(near(g.rays_marched as f64, c.rays_marched as f64, 5e-3), "{name} {method:?}: {g:?} vs {c:?}");
+            assert!(near(g.tree_nodes as f64, c.tree_nodes as f64, 1.5e-2), "{name} {method:?}: {g:?} vs {c:?}");
+            assert_eq!(g.tree_nodes > 0, method == Method::MinMax, "{name} {method:?}: {g:?}");
             assert!(
                 near(g.segments_walked as f64, c.segments_walked as f64, 1.5e-2),
                 "{name} {method:?}: {g:?} vs {c:?}"
@@ -596,6 +599,63 @@ fn workgroup_build_covers_every_spoke_of_a_large_map() {
     assert_eq!(wide.len(), spokes as usize);
     assert!(narrow[32768..].iter().any(|c| c[1] > 1), "the spokes past the first row have segments");
     assert_eq!(wide, narrow);
+}
+
+/// The min-max tree pass builds exactly the CPU's trees (maxima and minima are exact) from random rows,
+/// for a step count that is not a power of two (padded leaves) and one below a block of 64.
+#[test]
+fn minmax_tree_pass_matches_cpu() {
+    use vrsm::gpu::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
+    use vrsm::radial::minmax::build_tree;
+    let Some(ctx) = gpu() else { return };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let mut rng = SplitMix64::new(31);
+    for (spokes, steps) in [(40u32, 300u32), (7, 37), (3, 1024)] {
+        let rows: Vec<[f32; 2]> = (0..spokes * steps)
+            .map(|_| {
+                let f = rng.range(0.0, 1.0);
+                if rng.next_f32() < 0.3 {
+                    [3.0e38; 2]
+                } else {
+                    [f, f + rng.range(0.0, 0.2)]
+                }
+            })
+            .collect();
+        let fixture = SegmentsFixture::new(&ctx, spokes, steps, 8, &rows);
+        let pass = MinMaxTreePass::new(device, queue, MinMaxTreeConfig { spokes, steps }).unwrap();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        pass.encode(
+            device,
+            &mut encoder,
+            Timer::NONE,
+            &MinMaxTreeInputs { frame: &fixture.frame, radial_map: &fixture.map },
+        );
+        queue.submit([encoder.finish()]);
+        let bytes = vrsm::gpu::read_buffer(device, queue, &pass.tree, pass.config.bytes()).unwrap();
+        let gpu_nodes: &[[f32; 2]] = bytemuck::cast_slice(&bytes);
+        let leaves = steps.next_power_of_two();
+        // The GPU's "no occluder" (3e38) and padding (±3.4e38) are the CPU's ±∞.
+        let inf = |v: f32| {
+            if v >= 1e38 {
+                f32::INFINITY
+            } else if v <= -1e38 {
+                f32::NEG_INFINITY
+            } else {
+                v
+            }
+        };
+        for i in 0..spokes as usize {
+            let row = &rows[i * steps as usize..(i + 1) * steps as usize];
+            let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
+            let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
+            let mut cpu = vec![[0.0f32; 2]; (leaves - 1) as usize];
+            build_tree(&front, &back, leaves, &mut cpu);
+            let gpu_tree = &gpu_nodes[i * (leaves - 1) as usize..(i + 1) * (leaves - 1) as usize];
+            for (k, (g, c)) in gpu_tree.iter().zip(&cpu).enumerate() {
+                assert_eq!([inf(g[0]), inf(g[1])], *c, "spokes {spokes} steps {steps}: spoke {i} node {k}");
+            }
+        }
+    }
 }
 
 /// The inputs of a segments pass run on given radial-map rows (one texel of each shadow map bound unused).

@@ -26,6 +26,7 @@ pub mod composite;
 pub mod context;
 pub mod depth_to_distance;
 pub mod light_depth;
+pub mod minmax_tree;
 pub mod pass;
 pub mod radial_inscatter;
 pub mod radial_map;

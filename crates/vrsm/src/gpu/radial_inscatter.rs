@@ -1,5 +1,5 @@
-//! Radial in-scatter pass (paper Section 3.5, Algorithm 1): per pixel, the segment walk with the far-clip
-//! and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
+//! Radial in-scatter pass (paper Section 3.5, Algorithm 1): per pixel, the segment walk (or, for the
+//! rival `minmax`, the descent of the spoke's min-max tree) with the far-clip and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
 //! of [`crate::radial::RadialFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
 //! [`crate::radial::walk::walk_segments`]). Rays that must be marched go to the list of the
 //! [`super::radial_march`] pass. The integrator and the overflow treatment are compiled in as
@@ -15,7 +15,8 @@ use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_R
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "radial_inscatter";
-const BINDINGS: &[BindingDecl] = &[
+/// The bindings with the radial method's segments (spoke_segments.wgsl).
+const SEGMENT_BINDINGS: &[BindingDecl] = &[
     decl("frame", Binding::Uniform),
     decl("t_hit", Binding::Texture),
     decl("spokes", Binding::Storage),
@@ -27,9 +28,39 @@ const BINDINGS: &[BindingDecl] = &[
     decl("stats", Binding::StorageReadWrite),
     decl("march_list", Binding::StorageReadWrite),
 ];
+/// The bindings with the min-max method's trees (spoke_tree.wgsl).
+const TREE_BINDINGS: &[BindingDecl] = &[
+    decl("frame", Binding::Uniform),
+    decl("t_hit", Binding::Texture),
+    decl("spokes", Binding::Storage),
+    decl("radial_map", Binding::Storage),
+    decl("tree", Binding::Storage),
+    decl("tree_params", Binding::Uniform),
+    decl("airlight", Binding::Storage),
+    decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
+    decl("stats", Binding::StorageReadWrite),
+    decl("march_list", Binding::StorageReadWrite),
+];
 
-/// The walk's WGSL (included by the pass and by the twin tests).
+/// What a walk accumulates (included by the pass and by the twin tests).
+pub const LIT_RANGES_WGSL: &str = include_str!("lit_ranges.wgsl");
+/// The segment walk's WGSL (included by the pass and by the twin tests).
 pub const WALK_WGSL: &str = include_str!("walk.wgsl");
+
+/// What each ray walks along its spoke.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpokeWalker {
+    /// The radial method: the spoke's segments of `shape`; `overflow` treats capped spokes.
+    Segments { shape: SegmentShape, overflow: Overflow },
+    /// The min-max method: the radial map's texels and the trees above them.
+    Tree,
+}
+
+/// The buffers a [`SpokeWalker`] reads.
+pub enum SpokeShadow<'a> {
+    Segments { segments: &'a wgpu::Buffer, counts: &'a wgpu::Buffer, offsets: &'a wgpu::Buffer },
+    Tree { radial_map: &'a wgpu::Buffer, tree: &'a wgpu::Buffer, params: &'a wgpu::Buffer },
+}
 
 /// The airlight lookup's WGSL with the table's dimensions from [`crate::airlight`] (included by the pass
 /// and by the twin tests).
@@ -44,9 +75,7 @@ pub struct RadialInscatterConfig {
     pub width: u32,
     pub height: u32,
     pub integrator: Integrator,
-    pub overflow: Overflow,
-    /// The segments' layout (segment.wgsl).
-    pub shape: SegmentShape,
+    pub walker: SpokeWalker,
     /// Count the segments read ([`RadialInscatterPass::read_segment_reads`]); compiled out when false.
     pub statistics: bool,
 }
@@ -55,9 +84,8 @@ pub struct RadialInscatterInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub t_hit: &'a wgpu::TextureView,
     pub spokes: &'a wgpu::Buffer,
-    pub segments: &'a wgpu::Buffer,
-    pub counts: &'a wgpu::Buffer,
-    pub offsets: &'a wgpu::Buffer,
+    /// What the walker reads; must match the config's [`SpokeWalker`].
+    pub shadow: SpokeShadow<'a>,
     /// Receives the in-scattered radiance (Rgba32Float) of the rays walked.
     pub output: &'a wgpu::TextureView,
     /// Receives the rays to be marched (the radial march pass's list; cleared here).
@@ -77,16 +105,30 @@ pub struct RadialInscatterPass {
 
 impl RadialInscatterPass {
     pub fn new(device: &wgpu::Device, config: RadialInscatterConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
-        let constants = [
+        let bindings = match config.walker {
+            SpokeWalker::Segments { .. } => SEGMENT_BINDINGS,
+            SpokeWalker::Tree => TREE_BINDINGS,
+        };
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, bindings);
+        let mut constants = vec![
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
-            ("DROP_OVERFLOW", (config.overflow == Overflow::Drop) as u32 as f64),
             ("COUNT_STATS", config.statistics as u32 as f64),
-            ("TWO_ANGLE", (config.shape == SegmentShape::TwoAngle) as u32 as f64),
         ];
         let airlight_source = airlight_wgsl();
-        let parts =
-            [airlight_source.as_str(), super::segments::SEGMENT_WGSL, WALK_WGSL, include_str!("radial_inscatter.wgsl")];
+        let mut parts = vec![airlight_source.as_str(), LIT_RANGES_WGSL];
+        match config.walker {
+            SpokeWalker::Segments { shape, overflow } => {
+                constants.push(("DROP_OVERFLOW", (overflow == Overflow::Drop) as u32 as f64));
+                constants.push(("TWO_ANGLE", (shape == SegmentShape::TwoAngle) as u32 as f64));
+                parts.extend([super::segments::SEGMENT_WGSL, WALK_WGSL, include_str!("spoke_segments.wgsl")]);
+            }
+            SpokeWalker::Tree => parts.extend([
+                super::minmax_tree::TREE_LAYOUT_WGSL,
+                include_str!("tree_walk.wgsl"),
+                include_str!("spoke_tree.wgsl"),
+            ]),
+        }
+        parts.push(include_str!("radial_inscatter.wgsl"));
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
         let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
         let airlight =
@@ -111,15 +153,22 @@ impl RadialInscatterPass {
         inputs: &RadialInscatterInputs,
     ) {
         let tex = wgpu::BindingResource::TextureView;
+        let shadow = match (&inputs.shadow, self.config.walker) {
+            (SpokeShadow::Segments { segments, counts, offsets }, SpokeWalker::Segments { .. }) => {
+                [*segments, *counts, *offsets]
+            }
+            (SpokeShadow::Tree { radial_map, tree, params }, SpokeWalker::Tree) => [*radial_map, *tree, *params],
+            _ => panic!("radial_inscatter: the inputs' shadow data does not match the pass's walker"),
+        };
         let bind = self.layout.bind(
             device,
             &[
                 inputs.frame.as_entire_binding(),
                 tex(inputs.t_hit),
                 inputs.spokes.as_entire_binding(),
-                inputs.segments.as_entire_binding(),
-                inputs.counts.as_entire_binding(),
-                inputs.offsets.as_entire_binding(),
+                shadow[0].as_entire_binding(),
+                shadow[1].as_entire_binding(),
+                shadow[2].as_entire_binding(),
                 self.airlight.as_entire_binding(),
                 tex(inputs.output),
                 self.stats.as_entire_binding(),

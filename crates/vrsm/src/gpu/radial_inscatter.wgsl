@@ -1,13 +1,12 @@
 // radial_inscatter.wgsl — paper Section 3.5, Algorithm 1: per pixel, find the ray's spoke and versine and
-// walk the spoke's segments over the ray's frustum- and depth-clipped range; each lit range is the
-// difference of two tabulated tails (twin of RadialFrame::inscatter). Rays that must be marched (no usable
+// walk the spoke's segments (spoke_segments.wgsl) or descend its min-max tree (spoke_tree.wgsl) over the
+// ray's frustum- and depth-clipped range; each lit range is the difference of two tabulated tails (twin of
+// RadialFrame::inscatter). Rays that must be marched (no usable
 // spoke, or a capped spoke unless DROP_OVERFLOW) are appended to `march_list` and marched by the
 // radial_march pass, so that no lane group waits for one lane's march.
 
 // Algorithm 1's weighting sigma_s * l * r_diff * 2 instead of the exact integral (--integrator paper).
 override PAPER_INTEGRATOR: bool = false;
-// Leave an overflowing spoke dark past its last segment instead of marching its rays (--overflow drop).
-override DROP_OVERFLOW: bool = false;
 // Count the segments read (the statistics); off where nobody reads them (the viewer).
 override COUNT_STATS: bool = true;
 
@@ -15,15 +14,10 @@ override COUNT_STATS: bool = true;
 @group(0) @binding(1) var t_hit_map: texture_2d<f32>;
 // per spoke: r_min, r_max, direction (unit, NDC)
 @group(0) @binding(2) var<storage, read> spokes: array<vec4<f32>>;
-// the segments (segment.wgsl)
-@group(0) @binding(3) var<storage, read> segments: array<f32>;
-// per spoke: stored, needed
-@group(0) @binding(4) var<storage, read> counts: array<vec2<u32>>;
-// per spoke: first segment
-@group(0) @binding(5) var<storage, read> offsets: array<u32>;
+// bindings 3-5: the spoke's shadow data (spoke_segments.wgsl or spoke_tree.wgsl)
 @group(0) @binding(6) var<storage, read> airlight: array<f32>;
 @group(0) @binding(7) var inscatter_out: texture_storage_2d<rgba32float, write>;
-// segments read by the walks
+// shadow reads of the walks (segments or tree nodes)
 @group(0) @binding(8) var<storage, read_write> stats: array<atomic<u32>, 1>;
 @group(0) @binding(9) var<storage, read_write> march_list: MarchList;
 
@@ -102,9 +96,7 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     let i = spoke_index(frame.angular_start, frame.angular_width, s.angle, frame.spokes);
     let range = spokes[i];
     let span = range.y - range.x;
-    let count = counts[i];
-    let capped = count.y > count.x;
-    if (!(span > 0.0) || (capped && !DROP_OVERFLOW)) {
+    if (!(span > 0.0) || !spoke_walkable(i)) {
         p.fell_back = true;
         return p;
     }
@@ -112,7 +104,7 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     let ub = (radial_from_t(s, r.t_max) - range.x) / span;
     let ctx = WalkContext(s, tail_ray(frame_medium(frame), r.light), range.x, span, r.t_min, r.t_max);
     let q = versine(frame.baseline, r.dir);
-    let w = walk_segments(offsets[i], count.x, capped, min(ua, ub), max(ua, ub), q, ctx);
+    let w = walk_spoke(i, min(ua, ub), max(ua, ub), q, ctx);
     // Where t decreases with u (camera behind the light's plane) the tail differences change sign.
     p.value = select(w.value, -w.value, s.w_eye < 0.0 && !PAPER_INTEGRATOR);
     p.reads = w.reads;

@@ -317,15 +317,16 @@ impl<'c> GpuSceneRenderer<'c> {
             t_hit: red(&self.camera.t_hit)?,
             ..Default::default()
         };
-        if let (Some(radial), Method::Radial) = (&self.shafts.radial, self.plan.method) {
+        if let (Some(radial), true) = (&self.shafts.radial, self.plan.method.uses_spokes()) {
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
             if let Some(map) = &radial.map {
                 i.radial_map = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();
             }
-            i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
-            i.segments = radial.segments.read_segments(device, &ctx.queue)?;
-            i.offsets =
-                bytemuck::cast_slice(&read(&radial.segments.offsets, radial.segments.config.offset_bytes())?).to_vec();
+            if let Some(segments) = &radial.segments {
+                i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
+                i.segments = segments.read_segments(device, &ctx.queue)?;
+                i.offsets = bytemuck::cast_slice(&read(&segments.offsets, segments.config.offset_bytes())?).to_vec();
+            }
         }
         Ok(i)
     }

@@ -22,7 +22,10 @@ use glam::Mat4;
 
 use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, DepthToDistancePass};
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
-use super::radial_inscatter::{RadialInscatterConfig, RadialInscatterInputs, RadialInscatterPass};
+use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
+use super::radial_inscatter::{
+    RadialInscatterConfig, RadialInscatterInputs, RadialInscatterPass, SpokeShadow, SpokeWalker,
+};
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
 use super::radial_march::{RadialMarchConfig, RadialMarchInputs, RadialMarchPass};
 use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
@@ -69,6 +72,8 @@ pub struct FramePlan {
 pub enum InscatterStep {
     RadialMap,
     Segments,
+    /// The min-max trees (method `minmax`).
+    Tree,
     Walk,
     March,
     Traditional,
@@ -80,6 +85,7 @@ impl InscatterStep {
         match self {
             InscatterStep::RadialMap => "radial_map",
             InscatterStep::Segments => "segments",
+            InscatterStep::Tree => "minmax_tree",
             InscatterStep::Walk => "radial_inscatter",
             InscatterStep::March => "radial_march",
             InscatterStep::Traditional => "traditional",
@@ -87,11 +93,15 @@ impl InscatterStep {
     }
 }
 
-/// The radial method's passes (made only when the settings ask for it).
+/// The passes of the methods that walk spokes (made only when the settings ask for one): the radial
+/// method's segments, or the min-max method's trees over the explicit radial map.
 pub struct RadialPasses {
-    /// The explicit radial map (`SegmentSource::RadialMap` only).
+    /// The explicit radial map (`SegmentSource::RadialMap`, and always for min-max).
     pub map: Option<RadialMapPass>,
-    pub segments: SegmentsPass,
+    /// Radial only.
+    pub segments: Option<SegmentsPass>,
+    /// Min-max only.
+    pub tree: Option<MinMaxTreePass>,
     pub inscatter: RadialInscatterPass,
     pub march: RadialMarchPass,
 }
@@ -154,9 +164,11 @@ impl LightShafts {
         settings.validate()?;
         crate::scene::validate_image_size(width, height)?;
         settings.method.check_gpu()?;
-        let radial = settings.method == Method::Radial;
+        let radial = settings.method.uses_spokes();
+        let minmax = settings.method == Method::MinMax;
         let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
-        let explicit_map = settings.segment_source == SegmentSource::RadialMap;
+        let tree_config = MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps };
+        let explicit_map = minmax || settings.segment_source == SegmentSource::RadialMap;
         let segments_config = SegmentsConfig {
             spokes: settings.spokes,
             steps: settings.steps,
@@ -173,7 +185,8 @@ impl LightShafts {
                 settings.shadow_map,
                 &[
                     ("the radial shadow map", if explicit_map { map_config.bytes() } else { 0 }),
-                    ("the segment buffer", segments_config.max_bytes()),
+                    ("the segment buffer", if minmax { 0 } else { segments_config.max_bytes() }),
+                    ("the min-max trees", if minmax { tree_config.bytes() } else { 0 }),
                 ],
             )?;
         } else {
@@ -182,15 +195,19 @@ impl LightShafts {
         let radial = if radial {
             Some(RadialPasses {
                 map: if explicit_map { Some(RadialMapPass::new(device, map_config)?) } else { None },
-                segments: SegmentsPass::new(device, queue, segments_config)?,
+                segments: if minmax { None } else { Some(SegmentsPass::new(device, queue, segments_config)?) },
+                tree: if minmax { Some(MinMaxTreePass::new(device, queue, tree_config)?) } else { None },
                 inscatter: RadialInscatterPass::new(
                     device,
                     RadialInscatterConfig {
                         width,
                         height,
                         integrator: settings.integrator,
-                        overflow: settings.overflow,
-                        shape: settings.segment_shape,
+                        walker: if minmax {
+                            SpokeWalker::Tree
+                        } else {
+                            SpokeWalker::Segments { shape: settings.segment_shape, overflow: settings.overflow }
+                        },
                         statistics,
                     },
                 )?,
@@ -222,7 +239,7 @@ impl LightShafts {
         let light = LightFrame::new(light);
         let epi = EpipolarFrame::new(camera.position, &light);
         let mut plan = FramePlan { method: self.settings.method, fallback: None };
-        if plan.method == Method::Radial {
+        if plan.method.uses_spokes() {
             if let Some(d) = epi.degeneracy(&light) {
                 plan.fallback = Some(format!("{}: rendered with the traditional march", d.describe()));
                 plan.method = Method::Traditional;
@@ -268,6 +285,9 @@ impl LightShafts {
     /// The in-scatter passes `plan` runs, in order.
     pub fn inscatter_steps(&self, plan: &FramePlan) -> &'static [InscatterStep] {
         match (&self.radial, plan.method) {
+            (Some(_), Method::MinMax) => {
+                &[InscatterStep::RadialMap, InscatterStep::Tree, InscatterStep::Walk, InscatterStep::March]
+            }
             (Some(RadialPasses { map: Some(_), .. }), Method::Radial) => {
                 &[InscatterStep::RadialMap, InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March]
             }
@@ -306,24 +326,38 @@ impl LightShafts {
                 }
             }
             InscatterStep::Segments => {
-                let back_map = self.light_depth.back.create_view(&Default::default());
-                let inputs = SegmentsInputs {
-                    frame,
-                    spokes: &self.spokes,
-                    radial_map: radial.map.as_ref().map(|m| &m.radial_map),
-                    front_map: &front_map,
-                    back_map: &back_map,
-                };
-                radial.segments.encode(device, encoder, timer, &inputs);
+                if let Some(segments) = &radial.segments {
+                    let back_map = self.light_depth.back.create_view(&Default::default());
+                    let inputs = SegmentsInputs {
+                        frame,
+                        spokes: &self.spokes,
+                        radial_map: radial.map.as_ref().map(|m| &m.radial_map),
+                        front_map: &front_map,
+                        back_map: &back_map,
+                    };
+                    segments.encode(device, encoder, timer, &inputs);
+                }
+            }
+            InscatterStep::Tree => {
+                if let (Some(tree), Some(map)) = (&radial.tree, &radial.map) {
+                    tree.encode(device, encoder, timer, &MinMaxTreeInputs { frame, radial_map: &map.radial_map });
+                }
             }
             InscatterStep::Walk => {
+                let shadow = match (&radial.segments, &radial.tree, &radial.map) {
+                    (Some(s), _, _) => {
+                        SpokeShadow::Segments { segments: &s.segments, counts: &s.counts, offsets: &s.offsets }
+                    }
+                    (None, Some(tree), Some(map)) => {
+                        SpokeShadow::Tree { radial_map: &map.radial_map, tree: &tree.tree, params: &tree.params }
+                    }
+                    _ => unreachable!("the radial passes hold segments, or a tree and its radial map"),
+                };
                 let inputs = RadialInscatterInputs {
                     frame,
                     t_hit,
                     spokes: &self.spokes,
-                    segments: &radial.segments.segments,
-                    counts: &radial.segments.counts,
-                    offsets: &radial.segments.offsets,
+                    shadow,
                     output,
                     march_list: &radial.march.march_list,
                 };
@@ -394,13 +428,20 @@ impl LightShafts {
             bail!("the statistics were compiled out of these passes (LightShafts::without_statistics)");
         }
         match (&self.radial, plan.method) {
+            (Some(radial), Method::MinMax) => {
+                let nodes = radial.inscatter.read_segment_reads(device, queue)?;
+                let marched = radial.march.read_rays_marched(device, queue)?;
+                let pixel =
+                    PixelCounts { tree_nodes: nodes as u64, rays_marched: marched as u64, ..Default::default() };
+                Ok((pixel, None))
+            }
             (Some(radial), Method::Radial) => {
                 let reads = radial.inscatter.read_segment_reads(device, queue)?;
                 let marched = radial.march.read_rays_marched(device, queue)?;
                 let counts = self.read_segment_counts(device, queue)?;
                 let pixel =
                     PixelCounts { segments_walked: reads as u64, rays_marched: marched as u64, ..Default::default() };
-                let bytes = radial.segments.config.shape.segment_bytes();
+                let bytes = radial.segments.as_ref().map_or(0, |s| s.config.shape.segment_bytes());
                 let segments =
                     SegmentStats::from_counts(counts.iter().map(|c| (c[0], c[1])), bytes, pixel.rays_marched);
                 Ok((pixel, Some(segments)))
@@ -417,15 +458,15 @@ impl LightShafts {
     /// it between frames; it returns whether the buffer grew.
     pub fn grow_segments_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
         match &mut self.radial {
-            Some(radial) => radial.segments.grow_if_needed(device, queue),
-            None => Ok(false),
+            Some(RadialPasses { segments: Some(segments), .. }) => segments.grow_if_needed(device, queue),
+            _ => Ok(false),
         }
     }
 
     /// `(stored, needed)` per spoke of the last radial frame (blocking; empty without the radial passes).
     pub fn read_segment_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<[u32; 2]>> {
-        let Some(radial) = &self.radial else { return Ok(Vec::new()) };
-        let bytes = radial.segments.config.count_bytes();
-        Ok(bytemuck::cast_slice(&super::read_buffer(device, queue, &radial.segments.counts, bytes)?).to_vec())
+        let Some(RadialPasses { segments: Some(segments), .. }) = &self.radial else { return Ok(Vec::new()) };
+        let bytes = segments.config.count_bytes();
+        Ok(bytemuck::cast_slice(&super::read_buffer(device, queue, &segments.counts, bytes)?).to_vec())
     }
 }

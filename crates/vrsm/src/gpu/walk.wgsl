@@ -5,14 +5,7 @@
 // included), adds or subtracts `boundary(ctx, u)`, the tail of the in-scatter from u on. That is the one
 // place the integral is evaluated. Within a two-angle segment the ray changes at most once, where the
 // segment's line meets the ray's versine. The including shader defines `boundary`, `WalkContext` and the
-// `segments` buffer (segment.wgsl).
-
-struct Walk {
-    // the sum of boundary(a) - boundary(b) over the lit ranges [a, b]
-    value: f32,
-    // segments read: binary-search probes plus segments visited
-    reads: u32,
-}
+// `segments` buffer (segment.wgsl); lit_ranges.wgsl comes first.
 
 // The end of segment k of count (the last one extends to infinity unless the spoke was capped).
 fn segment_end(base: u32, k: u32, count: u32, capped: bool) -> f32 {
@@ -22,20 +15,6 @@ fn segment_end(base: u32, k: u32, count: u32, capped: bool) -> f32 {
 // Where the line of a segment meets the ray's versine, within [a, b] (twin of radial::walk::crossing).
 fn crossing(end: f32, versine: f32, slope: f32, ray_versine: f32, a: f32, b: f32) -> f32 {
     return clamp(end + (ray_versine - versine) / slope, a, b);
-}
-
-// Accumulates boundary(ctx, p) with the sign of the change when the ray's lit state changes at p.
-struct WalkState {
-    value: f32,
-    lit: bool,
-}
-
-fn set_lit(state: ptr<function, WalkState>, p: f32, now: bool, ctx: WalkContext) {
-    if (now != (*state).lit) {
-        let g = boundary(ctx, p);
-        (*state).value += select(-g, g, now);
-        (*state).lit = now;
-    }
 }
 
 fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_versine: f32, ctx: WalkContext) -> Walk {

@@ -1,0 +1,98 @@
+//! Min-max tree pass of the rival method `minmax` (Chen et al. 2011): the 1D min-max trees over the
+//! spokes of the explicit radial map (twin of [`crate::radial::minmax::MinMaxTrees::build`]). One
+//! invocation per block of 64 leaves builds the six levels inside its block, then one invocation per
+//! spoke the levels above. It owns the tree buffer.
+
+use anyhow::Result;
+
+use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::{groups, Timer};
+
+const OWNER: &str = "minmax_tree";
+/// The trees' layout, shared with the descent.
+pub const TREE_LAYOUT_WGSL: &str = include_str!("tree_layout.wgsl");
+const BINDINGS: &[BindingDecl] = &[
+    decl("frame", Binding::Uniform),
+    decl("radial_map", Binding::Storage),
+    decl("tree", Binding::StorageReadWrite),
+    decl("params", Binding::Uniform),
+];
+/// Leaves per block of the first step (`BLOCK` in minmax_tree.wgsl).
+const BLOCK: u32 = 64;
+
+pub struct MinMaxTreeConfig {
+    pub spokes: u32,
+    pub steps: u32,
+}
+
+impl MinMaxTreeConfig {
+    /// Leaves per tree: `steps` rounded up to a power of two.
+    pub fn leaves(&self) -> u32 {
+        self.steps.next_power_of_two()
+    }
+
+    /// Bytes of the tree buffer: `leaves − 1` nodes of two `f32` per spoke.
+    pub fn bytes(&self) -> u64 {
+        self.spokes as u64 * (self.leaves() as u64 - 1) * 8
+    }
+}
+
+pub struct MinMaxTreeInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    pub radial_map: &'a wgpu::Buffer,
+}
+
+pub struct MinMaxTreePass {
+    pub config: MinMaxTreeConfig,
+    layout: DeclaredLayout,
+    blocks_pipeline: wgpu::ComputePipeline,
+    top_pipeline: wgpu::ComputePipeline,
+    /// `(max front, min back)` per node; spoke `i`'s levels from `i · (leaves − 1)` on.
+    pub tree: wgpu::Buffer,
+    /// `[leaves, 0, 0, 0]`, bound by the descent too.
+    pub params: wgpu::Buffer,
+}
+
+impl MinMaxTreePass {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: MinMaxTreeConfig) -> Result<Self> {
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let parts = [TREE_LAYOUT_WGSL, include_str!("minmax_tree.wgsl")];
+        let groups = [Some(&layout)];
+        let blocks_pipeline = compute_pipeline_at(device, OWNER, "blocks", &groups, &parts, &[])?;
+        let top_pipeline = compute_pipeline_at(device, OWNER, "top", &groups, &parts, &[])?;
+        let tree = super::storage_buffer(device, "minmax_tree::tree", config.bytes());
+        let params = super::uniform_buffer(device, "minmax_tree::params", 16);
+        queue.write_buffer(&params, 0, bytemuck::cast_slice(&[config.leaves(), 0, 0, 0]));
+        Ok(Self { config, layout, blocks_pipeline, top_pipeline, tree, params })
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &MinMaxTreeInputs,
+    ) {
+        let bind = self.layout.bind(
+            device,
+            &[
+                inputs.frame.as_entire_binding(),
+                inputs.radial_map.as_entire_binding(),
+                self.tree.as_entire_binding(),
+                self.params.as_entire_binding(),
+            ],
+        );
+        let group: &[(u32, &wgpu::BindGroup)] = &[(0, &bind)];
+        let blocks = self.config.leaves().div_ceil(BLOCK);
+        let spokes = self.config.spokes;
+        dispatch_steps(
+            encoder,
+            timer,
+            OWNER,
+            &[
+                (&self.blocks_pipeline, group, Workgroups::Direct([groups(blocks, 64), spokes, 1])),
+                (&self.top_pipeline, group, Workgroups::Direct([groups(spokes, 64), 1, 1])),
+            ],
+        );
+    }
+}
