@@ -40,19 +40,35 @@ fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_vers
     }
     var state = WalkState(0.0, false);
     var a = u0;
+    // One set_lit site in the loop: an iteration takes a segment's start, or the crossing it left pending
+    // (lanes that diverge between two sites would each run the costly boundary twice).
+    var pending = false;
+    var cross_at = 0.0;
+    var cross_lit = false;
+    var end = 0.0;
     loop {
-        w.reads += 1u;
-        let s = load_segment(base + k);
-        let end = segment_end(base, k, count, capped);
-        let b = min(end, u1);
-        let lit_a = ray_versine <= segment_versine(s.end, s.versine, s.slope, a);
-        set_lit(&state, a, lit_a, ctx);
-        // A two-angle segment lights the ray on one side of the point where its line meets the ray's versine.
-        if (TWO_ANGLE && s.slope != 0.0) {
-            let lit_b = ray_versine <= segment_versine(s.end, s.versine, s.slope, b);
-            if (lit_b != lit_a) {
-                set_lit(&state, crossing(s.end, s.versine, s.slope, ray_versine, a, b), lit_b, ctx);
+        var p = cross_at;
+        var now = cross_lit;
+        if (pending) {
+            pending = false;
+        } else {
+            w.reads += 1u;
+            let s = load_segment(base + k);
+            end = segment_end(base, k, count, capped);
+            let b = min(end, u1);
+            p = a;
+            now = ray_versine <= segment_versine(s.end, s.versine, s.slope, a);
+            // A two-angle segment lights the ray on one side of the point where its line meets the ray's
+            // versine.
+            if (TWO_ANGLE && s.slope != 0.0) {
+                cross_lit = ray_versine <= segment_versine(s.end, s.versine, s.slope, b);
+                pending = cross_lit != now;
+                cross_at = crossing(s.end, s.versine, s.slope, ray_versine, a, b);
             }
+        }
+        set_lit(&state, p, now, ctx);
+        if (pending) {
+            continue;
         }
         if (end >= u1) {
             a = u1;

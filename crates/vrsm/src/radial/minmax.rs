@@ -175,6 +175,14 @@ mod tests {
         (front, back)
     }
 
+    /// The tree of one row: its leaf count and stored nodes.
+    fn tree_of(front: &[f32], back: &[f32]) -> (u32, Vec<[f32; 2]>) {
+        let leaves = (front.len() as u32).next_power_of_two();
+        let mut tree = vec![[0.0; 2]; (leaves - 1) as usize];
+        build_tree(front, back, leaves, &mut tree);
+        (leaves, tree)
+    }
+
     #[test]
     fn nodes_hold_the_extremes_of_their_texels() {
         let mut rng = SplitMix64::new(3);
@@ -204,9 +212,7 @@ mod tests {
         for trial in 0..400 {
             let steps = 1 + (rng.next_u64() % 300) as usize;
             let (front, back) = random_row(&mut rng, steps, 0.0);
-            let leaves = (steps as u32).next_power_of_two();
-            let mut tree = vec![[0.0; 2]; (leaves - 1) as usize];
-            build_tree(&front, &back, leaves, &mut tree);
+            let (leaves, tree) = tree_of(&front, &back);
             let mut segments = vec![Segment::EMPTY; steps];
             let (n, _) = build_spoke_segments(&front, &back, SegmentShape::Constant, &mut segments);
             let segments = &segments[..n as usize];
@@ -232,9 +238,7 @@ mod tests {
         for trial in 0..400 {
             let steps = 1 + (rng.next_u64() % 300) as usize;
             let (front, back) = random_row(&mut rng, steps, 0.2);
-            let leaves = (steps as u32).next_power_of_two();
-            let mut tree = vec![[0.0; 2]; (leaves - 1) as usize];
-            build_tree(&front, &back, leaves, &mut tree);
+            let (leaves, tree) = tree_of(&front, &back);
             let (u0, u1) = (0.0, 1.0);
             let q = rng.range(0.0, 0.6);
             let lit = walk_tree(&front, &back, &tree, leaves, u0, u1, q, |u| -u).value;
