@@ -122,7 +122,7 @@ fn bad_command_line_values_are_rejected() {
         (r(&["--exposure", "NaN"]), "--exposure"),
         (r(&["--scene", "nosuch"]), "no built-in scene or file"),
         (r(&["--mesh", "missing.obj"]), "missing.obj"),
-        (r(&["--spokes", "65536", "--steps", "65536"]), "radial texels"),
+        (r(&["--spokes", "65535", "--steps", "65536"]), "radial texels"),
     ];
     for (args, needle) in cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -243,7 +243,8 @@ impl Default for RenderSettings {
 
 pub const MAX_STEPS: u32 = 65536;
 pub const MAX_SHADOW_MAP: u32 = 16384;
-pub const MAX_SPOKES: u32 = 65536;
+/// One GPU dispatch row per spoke (the radial map and min-max tree passes): wgpu allows 65535.
+pub const MAX_SPOKES: u32 = 65535;
 pub const MAX_SEGMENTS: u32 = 4096;
 /// Largest radial shadow map (texels) and segment buffer (segments) accepted.
 pub const MAX_RADIAL_TEXELS: u64 = 1 << 27;
@@ -356,7 +357,7 @@ mod tests {
         assert!(RenderSettings::DEFAULT.validate().is_ok());
         let bad = RenderSettings { steps: 0, ..RenderSettings::DEFAULT };
         assert!(bad.validate().unwrap_err().to_string().contains("--steps 0"));
-        let huge = RenderSettings { spokes: 65536, steps: 65536, ..RenderSettings::DEFAULT };
+        let huge = RenderSettings { spokes: 65535, steps: 65536, ..RenderSettings::DEFAULT };
         assert!(huge.validate().unwrap_err().to_string().contains("radial texels"));
         assert!(Method::Reference.check_gpu().is_err() && Method::Radial.check_gpu().is_ok());
     }

@@ -84,17 +84,25 @@ const TWIN_BINDINGS: &[BindingDecl] = &[
     decl("which", Binding::Uniform),
     decl("segments", Binding::Storage),
     decl("airlight", Binding::Storage),
+    decl("radial_map", Binding::Storage),
+    decl("tree", Binding::Storage),
 ];
 
-/// Runs the twin harness for function `which` on `cases` (four vec4 each); `segments` (words of
-/// segment.wgsl, with `TWO_ANGLE` as `two_angle`) feeds the walk, `airlight` the tabulated integral.
-fn run_twins_with(
-    ctx: &GpuContext,
-    which: u32,
-    cases: &[[Vec4; 4]],
-    (segments, two_angle): (&[f32], bool),
-    airlight: &[f32],
-) -> Vec<Vec4> {
+/// The buffers the twin harness binds: `segments` (words of segment.wgsl, with `TWO_ANGLE` as
+/// `two_angle`) feed the segment walk, `airlight` the tabulated integral, `leaves` and `nodes` the tree
+/// descent.
+#[derive(Default)]
+struct TwinData<'a> {
+    segments: &'a [f32],
+    two_angle: bool,
+    airlight: &'a [f32],
+    leaves: &'a [[f32; 2]],
+    nodes: &'a [[f32; 2]],
+}
+
+/// Runs the twin harness for function `which` on `cases` (four vec4 each) with `data` bound.
+fn run_twins_with(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]], data: &TwinData) -> Vec<Vec4> {
+    let TwinData { segments, two_angle, airlight, leaves, nodes } = *data;
     let device = &ctx.device;
     let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
     let airlight_wgsl = vrsm::gpu::radial_inscatter::airlight_wgsl();
@@ -103,6 +111,8 @@ fn run_twins_with(
         vrsm::gpu::radial_inscatter::LIT_RANGES_WGSL,
         vrsm::gpu::segments::SEGMENT_WGSL,
         vrsm::gpu::radial_inscatter::WALK_WGSL,
+        vrsm::gpu::minmax_tree::TREE_LAYOUT_WGSL,
+        vrsm::gpu::radial_inscatter::TREE_WALK_WGSL,
         include_str!("gpu_twins.wgsl"),
     ];
     let constants = [("TWO_ANGLE", two_angle as u32 as f64)];
@@ -114,6 +124,16 @@ fn run_twins_with(
         contents: bytemuck::cast_slice(&segments),
         usage: wgpu::BufferUsages::STORAGE,
     });
+    let pairs = |label: &str, values: &[[f32; 2]]| {
+        let mut values = values.to_vec();
+        values.push([0.0; 2]); // never empty
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytemuck::cast_slice(&values),
+            usage: wgpu::BufferUsages::STORAGE,
+        })
+    };
+    let (leaf_buf, node_buf) = (pairs("twins::leaves", leaves), pairs("twins::nodes", nodes));
     let mut airlight = airlight.to_vec();
     airlight.push(0.0); // never empty
     let airlight_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -147,6 +167,8 @@ fn run_twins_with(
             which_buf.as_entire_binding(),
             segment_buf.as_entire_binding(),
             airlight_buf.as_entire_binding(),
+            leaf_buf.as_entire_binding(),
+            node_buf.as_entire_binding(),
         ],
     );
     let mut encoder = device.create_command_encoder(&Default::default());
@@ -158,7 +180,7 @@ fn run_twins_with(
 }
 
 fn run_twins(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]]) -> Vec<Vec4> {
-    run_twins_with(ctx, which, cases, (&[], false), &[])
+    run_twins_with(ctx, which, cases, &TwinData::default())
 }
 
 fn close(a: f32, b: f32, rel: f32) -> bool {
@@ -334,7 +356,12 @@ fn segment_walk_matches_cpu_twin() {
             })
             .collect();
         let inputs: Vec<[Vec4; 4]> = cases.iter().map(|c| c.0).collect();
-        for ((c, k), g) in cases.iter().zip(run_twins_with(&ctx, 10, &inputs, (&words, two_angle), &[])) {
+        for ((c, k), g) in cases.iter().zip(run_twins_with(
+            &ctx,
+            10,
+            &inputs,
+            &TwinData { segments: &words, two_angle, ..Default::default() },
+        )) {
             let (capped, q, u0, u1) = (c[0].z > 0.5, c[0].w, c[1].x, c[1].y);
             let mut calls = 0u32;
             let w = walk_segments(&spokes[*k].1, capped, u0, u1, q, |u| {
@@ -348,6 +375,56 @@ fn segment_walk_matches_cpu_twin() {
             );
             assert!((g.x - w.value).abs() <= 1e-5, "walk {c:?} (two-angle {two_angle}): {} vs {}", g.x, w.value);
         }
+    }
+}
+
+/// The WGSL min-max tree descent against its CPU twin on random spokes (with slack, lit gaps and a
+/// padded tree) and ray ranges: the same value (which changes when lit ranges split or merge
+/// differently), the same nodes visited and the same boundary evaluations.
+#[test]
+fn tree_walk_matches_cpu_twin() {
+    use vrsm::radial::minmax::{build_tree, walk_tree};
+    let Some(ctx) = gpu() else { return };
+    let mut rng = SplitMix64::new(808);
+    let (spokes, steps) = (24u32, 200u32);
+    let leaves = steps.next_power_of_two();
+    let mut rows: Vec<[f32; 2]> = Vec::new();
+    for _ in 0..spokes * steps {
+        let f = rng.range(0.0, 0.5);
+        rows.push(if rng.next_f32() < 0.4 { [3.0e38; 2] } else { [f, f + rng.range(0.0, 0.1)] });
+    }
+    let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
+    let mut nodes: Vec<[f32; 2]> = Vec::new();
+    let mut cpu_rows = Vec::new();
+    for i in 0..spokes as usize {
+        let row = &rows[i * steps as usize..(i + 1) * steps as usize];
+        let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
+        let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
+        let mut tree = vec![[0.0f32; 2]; (leaves - 1) as usize];
+        build_tree(&front, &back, leaves, &mut tree);
+        // The GPU's "no occluder" and padding values stand for the CPU's ±∞.
+        nodes.extend(tree.iter().map(|n| n.map(|v| v.clamp(-3.4e38, 3.0e38))));
+        cpu_rows.push((front, back, tree));
+    }
+    let cases: Vec<[Vec4; 4]> = (0..512)
+        .map(|k| {
+            let i = (k % spokes as usize) as f32;
+            let u0 = rng.range(-0.2, 1.1);
+            let u1 = u0 + rng.range(0.0, 0.7);
+            let q = rng.range(0.0, 0.6);
+            [Vec4::new(i, steps as f32, leaves as f32, q), Vec4::new(u0, u1, 0.0, 0.0), Vec4::ZERO, Vec4::ZERO]
+        })
+        .collect();
+    let data = TwinData { leaves: &rows, nodes: &nodes, ..Default::default() };
+    for (c, g) in cases.iter().zip(run_twins_with(&ctx, 12, &cases, &data)) {
+        let (front, back, tree) = &cpu_rows[c[0].x as usize];
+        let mut calls = 0u32;
+        let w = walk_tree(front, back, tree, leaves, c[1].x, c[1].y, c[0].w, |u| {
+            calls += 1;
+            u * u + 0.3 * u
+        });
+        assert_eq!((g.y, g.z), (w.reads as f32, calls as f32), "descent {c:?}: nodes and boundaries");
+        assert!((g.x - w.value).abs() <= 1e-5, "descent {c:?}: {} vs {}", g.x, w.value);
     }
 }
 
@@ -367,7 +444,9 @@ fn inscatter_tail_matches_cpu_twin() {
             [m, Vec4::new(rng.range(-20.0, 40.0), h, rng.range(0.0, 60.0), 0.0), Vec4::ZERO, Vec4::ZERO]
         })
         .collect();
-    for (c, got) in cases.iter().zip(run_twins_with(&ctx, 11, &cases, (&[], false), &table.values)) {
+    for (c, got) in
+        cases.iter().zip(run_twins_with(&ctx, 11, &cases, &TwinData { airlight: &table.values, ..Default::default() }))
+    {
         let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g };
         let cpu = inscatter_tail(&table.values, &tail_ray(&m, &RayLight { t_c: c[1].x, h: c[1].y }), c[1].z);
         assert!(close(got.x, cpu, 1e-4), "inscatter_tail {c:?}: {} vs {cpu}", got.x);

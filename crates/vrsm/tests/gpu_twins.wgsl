@@ -4,6 +4,9 @@
 @group(0) @binding(2) var<uniform> which: vec4<u32>;
 @group(0) @binding(3) var<storage, read> segments: array<f32>;
 @group(0) @binding(4) var<storage, read> airlight: array<f32>;
+// the leaves and nodes of the min-max trees fed to walk_tree
+@group(0) @binding(5) var<storage, read> radial_map: array<vec2<f32>>;
+@group(0) @binding(6) var<storage, read> tree: array<vec2<f32>>;
 
 // The walk's hook: a nonlinear value of the boundary, and a count of the calls.
 struct WalkContext {
@@ -46,6 +49,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
         }
         case 11u: { out.x = inscatter_tail(tail_ray(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y)), b.z); }
+        case 12u: {
+            boundary_calls = 0u;
+            let w = walk_tree(u32(a.x), u32(a.y), u32(a.z), b.x, b.y, a.w, WalkContext(0.0));
+            out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
+        }
         default: {}
     }
     outputs[i] = out;

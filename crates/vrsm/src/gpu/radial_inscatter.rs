@@ -46,6 +46,8 @@ const TREE_BINDINGS: &[BindingDecl] = &[
 pub const LIT_RANGES_WGSL: &str = include_str!("lit_ranges.wgsl");
 /// The segment walk's WGSL (included by the pass and by the twin tests).
 pub const WALK_WGSL: &str = include_str!("walk.wgsl");
+/// The min-max tree descent's WGSL (included by the pass and by the twin tests).
+pub const TREE_WALK_WGSL: &str = include_str!("tree_walk.wgsl");
 
 /// What each ray walks along its spoke.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -122,11 +124,9 @@ impl RadialInscatterPass {
                 constants.push(("TWO_ANGLE", (shape == SegmentShape::TwoAngle) as u32 as f64));
                 parts.extend([super::segments::SEGMENT_WGSL, WALK_WGSL, include_str!("spoke_segments.wgsl")]);
             }
-            SpokeWalker::Tree => parts.extend([
-                super::minmax_tree::TREE_LAYOUT_WGSL,
-                include_str!("tree_walk.wgsl"),
-                include_str!("spoke_tree.wgsl"),
-            ]),
+            SpokeWalker::Tree => {
+                parts.extend([super::minmax_tree::TREE_LAYOUT_WGSL, TREE_WALK_WGSL, include_str!("spoke_tree.wgsl")])
+            }
         }
         parts.push(include_str!("radial_inscatter.wgsl"));
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
