@@ -2,9 +2,11 @@
 //!
 //! Every loader returns an [`IndexedMesh`] that has been checked: finite coordinates, indices in range, at
 //! least one non-degenerate triangle. Malformed input of any kind is an error naming the file, never a panic.
+//! A PLY file is streamed (gzip included) and read no further than its header declares: an ASCII entry
+//! longer than its element's properties can be fails at once, naming the element and the entry.
 
 use std::collections::HashMap;
-use std::io::{BufReader, Cursor, Read};
+use std::io::{BufRead, BufReader, Cursor, Read};
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
@@ -76,9 +78,21 @@ impl IndexedMesh {
 /// Loads an OBJ or PLY mesh, gzipped or not (chosen by extension: `.obj`, `.ply`, optionally `.gz`).
 pub fn load_mesh(path: &Path) -> Result<IndexedMesh> {
     let origin = path.display().to_string();
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read mesh file {origin}"))?;
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_ascii_lowercase();
     let stem = name.strip_suffix(".gz").unwrap_or(&name);
+    if stem.ends_with(".ply") {
+        // Streamed, so that the parser reads no more than the header declares (see `LineLimit`).
+        let mut file =
+            BufReader::new(std::fs::File::open(path).with_context(|| format!("cannot read mesh file {origin}"))?);
+        let gzipped =
+            file.fill_buf().with_context(|| format!("cannot read mesh file {origin}"))?.starts_with(&[0x1f, 0x8b]);
+        return if gzipped {
+            parse_ply_from(BufReader::new(flate2::bufread::GzDecoder::new(file)), &origin)
+        } else {
+            parse_ply_from(file, &origin)
+        };
+    }
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read mesh file {origin}"))?;
     let data = if bytes.starts_with(&[0x1f, 0x8b]) {
         let mut out = Vec::new();
         flate2::read::GzDecoder::new(&bytes[..])
@@ -90,8 +104,6 @@ pub fn load_mesh(path: &Path) -> Result<IndexedMesh> {
     };
     if stem.ends_with(".obj") {
         parse_obj(&data, &origin)
-    } else if stem.ends_with(".ply") {
-        parse_ply(&data, &origin)
     } else {
         bail!("{origin}: unknown mesh format (expected .obj, .ply, .obj.gz or .ply.gz)")
     }
@@ -167,16 +179,21 @@ impl PropertyAccess for PlyFace {
 }
 
 pub fn parse_ply(data: &[u8], origin: &str) -> Result<IndexedMesh> {
+    parse_ply_from(Cursor::new(data), origin)
+}
+
+/// Parses a PLY stream, reading no more of it than its header declares.
+pub fn parse_ply_from<R: BufRead>(reader: R, origin: &str) -> Result<IndexedMesh> {
     // ply-rs panics on some malformed payloads; turn that into an error.
-    let parsed = std::panic::catch_unwind(|| parse_ply_inner(data, origin));
+    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| parse_ply_inner(reader, origin)));
     match parsed {
         Ok(result) => result,
         Err(_) => bail!("{origin}: malformed PLY (the parser rejected the data)"),
     }
 }
 
-fn parse_ply_inner(data: &[u8], origin: &str) -> Result<IndexedMesh> {
-    let mut reader = BufReader::new(Cursor::new(data));
+fn parse_ply_inner<R: BufRead>(reader: R, origin: &str) -> Result<IndexedMesh> {
+    let mut reader = LineLimit::new(reader);
     let vertex_parser = Parser::<PlyVertex>::new();
     let face_parser = Parser::<PlyFace>::new();
     let other_parser = Parser::<DefaultElement>::new();
@@ -187,6 +204,13 @@ fn parse_ply_inner(data: &[u8], origin: &str) -> Result<IndexedMesh> {
         if element.count > MAX_ELEMENTS {
             bail!("{origin}: PLY element '{}' declares {} entries (limit {MAX_ELEMENTS})", element.name, element.count);
         }
+    }
+    if header.encoding == ply_rs::ply::Encoding::Ascii {
+        reader.start_body(header.elements.values().map(EntryBound::of).collect());
+    } else {
+        reader.start_body(Vec::new());
+    }
+    for (_, element) in &header.elements {
         let err = |e: std::io::Error| anyhow!("{origin}: malformed PLY data in element '{}': {e}", element.name);
         match element.name.as_str() {
             "vertex" => {
@@ -212,6 +236,142 @@ fn parse_ply_inner(data: &[u8], origin: &str) -> Result<IndexedMesh> {
         }
     }
     mesh.check(origin)
+}
+
+/// Widest ASCII number accepted in a PLY entry, separator included.
+const MAX_ASCII_VALUE: usize = 64;
+/// Most values accepted in one ASCII PLY list (a face of this many vertices is already absurd).
+const MAX_LIST_VALUES: usize = 4096;
+/// Longest header line accepted.
+const MAX_HEADER_LINE: usize = 4096;
+
+/// How many entries of one element a body holds, and the longest line an ASCII one can take.
+struct EntryBound {
+    count: usize,
+    properties: usize,
+    bytes: usize,
+}
+
+impl EntryBound {
+    fn of(element: &ply_rs::ply::ElementDef) -> Self {
+        let values: usize = element
+            .properties
+            .values()
+            .map(|p| match p.data_type {
+                ply_rs::ply::PropertyType::Scalar(_) => 1,
+                ply_rs::ply::PropertyType::List(..) => 1 + MAX_LIST_VALUES,
+            })
+            .sum();
+        EntryBound {
+            count: element.count,
+            properties: element.properties.len(),
+            bytes: (values.max(1)) * MAX_ASCII_VALUE + 2,
+        }
+    }
+}
+
+/// Caps the lines a PLY parser reads: header lines at [`MAX_HEADER_LINE`], and each ASCII entry at what its
+/// element's properties can take. A file that holds more than its header declares (a vertex line of 200
+/// million numbers) therefore fails at its first overlong line, naming the element, instead of being read
+/// into memory whole. Binary payloads are read exactly as declared and are not capped here.
+struct LineLimit<R> {
+    inner: R,
+    /// Lines read so far, and the bytes of the current one.
+    line: usize,
+    current: usize,
+    /// `None` while reading the header; then the line the body starts at and its elements (empty for a
+    /// binary body).
+    body: Option<(usize, Vec<EntryBound>)>,
+}
+
+impl<R: BufRead> LineLimit<R> {
+    fn new(inner: R) -> Self {
+        Self { inner, line: 0, current: 0, body: None }
+    }
+
+    fn start_body(&mut self, elements: Vec<EntryBound>) {
+        self.body = Some((self.line, elements));
+    }
+
+    /// The element entry the current body line is, with its bound.
+    fn entry(&self) -> Option<(usize, &EntryBound)> {
+        let (start, elements) = self.body.as_ref()?;
+        let mut entry = self.line - start;
+        for e in elements {
+            if entry < e.count {
+                return Some((entry, e));
+            }
+            entry -= e.count;
+        }
+        None
+    }
+
+    /// The longest the current line may be (`None`: not capped).
+    fn bound(&self) -> Option<usize> {
+        match &self.body {
+            None => Some(MAX_HEADER_LINE),
+            Some(_) => self.entry().map(|(_, e)| e.bytes),
+        }
+    }
+
+    /// What to say of an overlong current line.
+    fn overlong(&self) -> String {
+        match self.entry() {
+            None => format!("header line {} is longer than {MAX_HEADER_LINE} bytes", self.line + 1),
+            Some((entry, e)) => format!(
+                "entry {} of {} holds more than its {} properties can ({} bytes): the file holds more data \
+                 than its header declares",
+                entry + 1,
+                e.count,
+                e.properties,
+                e.bytes
+            ),
+        }
+    }
+}
+
+impl<R: BufRead> std::io::Read for LineLimit<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let available = self.fill_buf()?;
+        let n = available.len().min(buf.len());
+        buf[..n].copy_from_slice(&available[..n]);
+        self.consume(n);
+        Ok(n)
+    }
+}
+
+impl<R: BufRead> BufRead for LineLimit<R> {
+    fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
+        let bound = self.bound();
+        if bound.is_some_and(|bytes| self.current > bytes) {
+            return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, self.overlong()));
+        }
+        let available = self.inner.fill_buf()?;
+        match bound {
+            None => Ok(available),
+            Some(bytes) => {
+                // No more than one byte past the bound at a time, so a reader that takes whole buffers
+                // (a line from an in-memory file) comes back here before the line is over.
+                Ok(&available[..available.len().min(bytes - self.current + 1)])
+            }
+        }
+    }
+
+    fn consume(&mut self, amount: usize) {
+        if self.bound().is_some() {
+            // The bytes being consumed are those fill_buf handed out (BufRead's contract).
+            let consumed = self.inner.fill_buf().map(|b| &b[..amount.min(b.len())]).unwrap_or(&[]);
+            for &byte in consumed {
+                if byte == b'\n' {
+                    self.line += 1;
+                    self.current = 0;
+                } else {
+                    self.current += 1;
+                }
+            }
+        }
+        self.inner.consume(amount);
+    }
 }
 
 #[cfg(test)]
@@ -301,5 +461,35 @@ element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0
         assert!(format!("{e:#}").contains("cannot read mesh file"));
         std::fs::write(dir.path().join("x.stl"), b"solid").unwrap();
         assert!(format!("{:#}", load_mesh(&dir.path().join("x.stl")).unwrap_err()).contains("unknown mesh format"));
+    }
+
+    /// A file that holds far more than its header declares fails at its first overlong entry, naming the
+    /// element, without reading the rest: a gzipped PLY whose one vertex line holds 20 million numbers
+    /// (40 MB unpacked, 40 KB packed) is refused after a few hundred bytes of its body.
+    #[test]
+    fn ply_bodies_are_bounded_by_their_headers() {
+        use std::io::Write;
+        let header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+                      element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bomb.ply.gz");
+        let mut gz = flate2::write::GzEncoder::new(std::fs::File::create(&path).unwrap(), flate2::Compression::fast());
+        gz.write_all(header.as_bytes()).unwrap();
+        let chunk = "1 ".repeat(1 << 20);
+        for _ in 0..20 {
+            gz.write_all(chunk.as_bytes()).unwrap();
+        }
+        gz.write_all(b"\n0 1 0\n0 0 1\n3 0 1 2\n").unwrap();
+        gz.finish().unwrap();
+        let e = format!("{:#}", load_mesh(&path).unwrap_err());
+        assert!(e.contains("element 'vertex'") && e.contains("entry 1 of 3"), "{e}");
+        assert!(e.contains("more data than its header declares"), "{e}");
+        // The same in memory, and an overlong face line; well-formed files are untouched.
+        let face = format!("{header}0 0 0\n1 0 0\n0 1 0\n3 0 1 2{}\n", " 1".repeat(300_000));
+        let e = format!("{:#}", parse_ply(face.as_bytes(), "face.ply").unwrap_err());
+        assert!(e.contains("element 'face'") && e.contains("entry 1 of 1"), "{e}");
+        let long_comment = format!("ply\ncomment {}\n", "x".repeat(10_000));
+        assert!(format!("{:#}", parse_ply(long_comment.as_bytes(), "c.ply").unwrap_err()).contains("header line 2"));
+        assert!(parse_ply(TETRA_PLY.as_bytes(), "t.ply").is_ok());
     }
 }
