@@ -291,8 +291,8 @@ impl Run {
 }
 
 /// Where a two-angle run's line passes its first texel: the middle of its `[front, back]`, which leaves
-/// room to rise and to fall (on the paper scene, the dragon and the fence this stores 9–18% fewer
-/// segments than a pivot on the front).
+/// room to rise and to fall (on the paper scene, the dragon and the fence, when lines were still fitted at
+/// texel centres only, it stored 9–18% fewer segments than a pivot on the front).
 fn two_angle_pivot(front: f32, back: f32) -> f32 {
     0.5 * (front + back)
 }
