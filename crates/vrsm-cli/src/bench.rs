@@ -488,12 +488,17 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
         .map(|&m| Series {
             label: m.name(),
             color: colours(m),
-            points: report
-                .rows
-                .iter()
-                .filter(|r| r.method == m && r.psnr_db.is_finite())
-                .map(|r| (r.ms, r.psnr_db))
-                .collect(),
+            points: {
+                // Joined in time order, so that a line never doubles back.
+                let mut points: Vec<(f64, f64)> = report
+                    .rows
+                    .iter()
+                    .filter(|r| r.method == m && r.psnr_db.is_finite())
+                    .map(|r| (r.ms, r.psnr_db))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                points
+            },
         })
         .collect();
     canvas.chart(
