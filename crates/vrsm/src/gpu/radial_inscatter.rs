@@ -78,7 +78,7 @@ pub struct RadialInscatterConfig {
     pub height: u32,
     pub integrator: Integrator,
     pub walker: SpokeWalker,
-    /// Count the segments read ([`RadialInscatterPass::read_segment_reads`]); compiled out when false.
+    /// Count the shadow reads, segments or tree nodes ([`RadialInscatterPass::read_shadow_reads`]); compiled out when false.
     pub statistics: bool,
 }
 
@@ -181,8 +181,8 @@ impl RadialInscatterPass {
         dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 
-    /// The segments read by the walks of the last frame (blocking).
-    pub fn read_segment_reads(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<u32> {
+    /// The shadow reads (segments or tree nodes) of the walks of the last frame (blocking).
+    pub fn read_shadow_reads(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<u32> {
         let bytes = super::read_buffer(device, queue, &self.stats, 4)?;
         Ok(bytemuck::cast_slice::<u8, u32>(&bytes)[0])
     }

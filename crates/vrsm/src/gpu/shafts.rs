@@ -428,23 +428,21 @@ impl LightShafts {
             bail!("the statistics were compiled out of these passes (LightShafts::without_statistics)");
         }
         match (&self.radial, plan.method) {
-            (Some(radial), Method::MinMax) => {
-                let nodes = radial.inscatter.read_segment_reads(device, queue)?;
-                let marched = radial.march.read_rays_marched(device, queue)?;
-                let pixel =
-                    PixelCounts { tree_nodes: nodes as u64, rays_marched: marched as u64, ..Default::default() };
-                Ok((pixel, None))
-            }
-            (Some(radial), Method::Radial) => {
-                let reads = radial.inscatter.read_segment_reads(device, queue)?;
-                let marched = radial.march.read_rays_marched(device, queue)?;
+            (Some(radial), method) if method.uses_spokes() => {
+                // The walks' shadow reads: segments (radial) or tree nodes (min-max).
+                let reads = radial.inscatter.read_shadow_reads(device, queue)? as u64;
+                let marched = radial.march.read_rays_marched(device, queue)? as u64;
+                let Some(segments) = &radial.segments else {
+                    return Ok((PixelCounts { tree_nodes: reads, rays_marched: marched, ..Default::default() }, None));
+                };
+                let pixel = PixelCounts { segments_walked: reads, rays_marched: marched, ..Default::default() };
                 let counts = self.read_segment_counts(device, queue)?;
-                let pixel =
-                    PixelCounts { segments_walked: reads as u64, rays_marched: marched as u64, ..Default::default() };
-                let bytes = radial.segments.as_ref().map_or(0, |s| s.config.shape.segment_bytes());
-                let segments =
-                    SegmentStats::from_counts(counts.iter().map(|c| (c[0], c[1])), bytes, pixel.rays_marched);
-                Ok((pixel, Some(segments)))
+                let stats = SegmentStats::from_counts(
+                    counts.iter().map(|c| (c[0], c[1])),
+                    segments.config.shape.segment_bytes(),
+                    marched,
+                );
+                Ok((pixel, Some(stats)))
             }
             _ => {
                 let marched = self.traditional.read_rays_marched(device, queue)?;
