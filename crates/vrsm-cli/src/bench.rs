@@ -73,6 +73,9 @@ pub struct BenchRow {
     pub marched_pixels: Option<u64>,
     /// Set when the frame fell back to another method.
     pub fallback: Option<String>,
+    /// Rays walked (or marched, or integrated) per pixel: 1 for the per-pixel methods; for epipolar, its
+    /// walked samples and directly walked pixels over the pixels.
+    pub walks_per_pixel: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -88,6 +91,8 @@ pub struct BenchReport {
     pub fidelity_height: u32,
     pub shadow_map: u32,
     pub spokes: u32,
+    /// The spokes (slices) of the epipolar rows.
+    pub epipolar_spokes: u32,
     /// `constant` or `two-angle`.
     pub segment_shape: &'static str,
     /// `adaptive` or `fixed`.
@@ -106,6 +111,8 @@ pub struct BenchOptions<'a> {
     pub frames: u32,
     pub warmup: u32,
     pub base: RenderSettings,
+    /// The spoke count of the epipolar rows (`--spokes auto` chooses fewer for them).
+    pub epipolar_spokes: u32,
     /// Size at which fidelity is measured (the bench size by default).
     pub fidelity_size: (u32, u32),
     pub gpu: Option<&'a GpuContext>,
@@ -192,7 +199,8 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     let mut timing = String::from("wall clock (CPU renderer)");
     for &method in &opts.methods {
         for &steps in &opts.steps {
-            let settings = RenderSettings { method, steps, ..opts.base };
+            let spokes = if method == Method::Epipolar { opts.epipolar_spokes } else { opts.base.spokes };
+            let settings = RenderSettings { method, steps, spokes, ..opts.base };
             settings.validate()?;
             let mut pipeline = Vec::new();
             let mut wall = Vec::new();
@@ -276,6 +284,12 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
                 segment_mib: seg.as_ref().map(|s| s.bytes as f64 / (1u64 << 20) as f64),
                 marched_pixels: seg.as_ref().map(|s| s.fallback_pixels),
                 fallback: output.stats.fallback.clone(),
+                walks_per_pixel: if output.stats.method == Method::Epipolar {
+                    let c = &output.stats.counts;
+                    (c.epipolar_sources + c.direct_pixels) as f64 / (output.width as f64 * output.height as f64)
+                } else {
+                    1.0
+                },
             });
         }
     }
@@ -296,6 +310,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         fidelity_height: fh,
         shadow_map: opts.base.shadow_map,
         spokes: opts.base.spokes,
+        epipolar_spokes: opts.epipolar_spokes,
         segment_shape: opts.base.segment_shape.name(),
         segment_storage: opts.base.segment_storage.name(),
         max_segments: opts.base.max_segments,
@@ -312,12 +327,17 @@ fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
 /// The report as a table laid out like the paper's Table 1, with ratio and error columns added.
 pub fn table(report: &BenchReport) -> String {
     let mut s = format!(
-        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes, {} segments, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
+        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes{}, {} segments, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
         report.scene,
         report.width,
         report.height,
         report.shadow_map,
         report.spokes,
+        if report.rows.iter().any(|r| r.method == Method::Epipolar) {
+            format!(" ({} slices for epipolar)", report.epipolar_spokes)
+        } else {
+            String::new()
+        },
         report.segment_shape,
         if report.segment_storage == "fixed" {
             format!("max {} segments per spoke", report.max_segments)
@@ -369,7 +389,7 @@ pub fn table(report: &BenchReport) -> String {
             pair(&|x| format!("{:.1}", x.reads_per_pixel)),
         );
     }
-    if report.rows.iter().any(|r| r.method == Method::MinMax) {
+    if report.rows.iter().any(|r| !matches!(r.method, Method::Traditional | Method::Radial)) {
         s += &methods_table(report);
     }
     let mut names: Vec<&String> = report.rows.iter().flat_map(|r| r.passes.keys()).collect();
@@ -391,16 +411,16 @@ pub fn table(report: &BenchReport) -> String {
 /// nodes visited, or march samples).
 fn methods_table(report: &BenchReport) -> String {
     let mut s = String::from("\nall methods (wall ms; ratio = traditional / method at the same steps):\n");
-    s += "method      | steps | wall ms  | ratio   | rel_mean | rel_p99  | FLIP   | reads/px\n";
-    s += "------------|-------|----------|---------|----------|----------|--------|---------\n";
+    s += "method      | steps | wall ms  | ratio   | rel_mean | rel_p99  | FLIP   | reads/px | walks/px\n";
+    s += "------------|-------|----------|---------|----------|----------|--------|----------|---------\n";
     let mut rows: Vec<&BenchRow> = report.rows.iter().collect();
-    let order = [Method::Traditional, Method::MinMax, Method::Radial];
+    let order = [Method::Traditional, Method::MinMax, Method::Radial, Method::Epipolar, Method::Reference];
     rows.sort_by_key(|r| (r.steps, order.iter().position(|m| *m == r.method)));
     for r in rows {
         let ratio =
             find(report, Method::Traditional, r.steps).map_or("-".into(), |t| format!("{:.2}x", t.ms_wall / r.ms_wall));
         s += &format!(
-            "{:11} | {:5} | {:8.1} | {:>7} | {:8.2e} | {:8.2e} | {:.4} | {:.1}\n",
+            "{:11} | {:5} | {:8.1} | {:>7} | {:8.2e} | {:8.2e} | {:.4} | {:8.1} | {:.3}\n",
             r.method.name(),
             r.steps,
             r.ms_wall,
@@ -408,7 +428,8 @@ fn methods_table(report: &BenchReport) -> String {
             r.rel_mean,
             r.rel_p99,
             r.flip_mean,
-            r.reads_per_pixel
+            r.reads_per_pixel,
+            r.walks_per_pixel
         );
     }
     s
@@ -458,9 +479,10 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
     let colours = |m: Method| match m {
         Method::Radial => [214, 96, 40],
         Method::MinMax => [60, 160, 90],
+        Method::Epipolar => [150, 60, 180],
         _ => [40, 110, 200],
     };
-    let methods = [Method::Traditional, Method::MinMax, Method::Radial];
+    let methods = [Method::Traditional, Method::MinMax, Method::Radial, Method::Epipolar];
     let by_steps: Vec<Series> = methods
         .iter()
         .map(|&m| Series {

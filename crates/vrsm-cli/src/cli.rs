@@ -123,6 +123,19 @@ pub struct MapArgs {
     /// Radial, adaptive storage: the most memory the segments may take, in MiB.
     #[arg(long = "segment-budget", default_value_t = DEFAULTS.segment_budget_mib)]
     pub segment_budget: u32,
+    /// Epipolar: sample slots per slice line (a shorter line gets about one sample per pixel).
+    #[arg(long = "epipolar-samples", default_value_t = DEFAULTS.epipolar_samples)]
+    pub epipolar_samples: u32,
+    /// Epipolar: every this many samples along a line is walked; the others interpolate.
+    #[arg(long = "epipolar-step", default_value_t = DEFAULTS.epipolar_step)]
+    pub epipolar_step: u32,
+    /// Epipolar: relative camera-depth difference that separates two surfaces.
+    #[arg(long = "epipolar-depth-threshold", default_value_t = DEFAULTS.epipolar_depth_threshold)]
+    pub epipolar_depth_threshold: f32,
+    /// Epipolar: walk a sample where the unshadowed in-scatter departs from its neighbours' mean by more
+    /// than this fraction.
+    #[arg(long = "epipolar-bend-threshold", default_value_t = DEFAULTS.epipolar_bend_threshold)]
+    pub epipolar_bend_threshold: f32,
 }
 
 impl MapArgs {
@@ -136,6 +149,10 @@ impl MapArgs {
             segment_build: self.segment_build,
             max_segments: self.max_segments,
             segment_budget_mib: self.segment_budget,
+            epipolar_samples: self.epipolar_samples,
+            epipolar_step: self.epipolar_step,
+            epipolar_depth_threshold: self.epipolar_depth_threshold,
+            epipolar_bend_threshold: self.epipolar_bend_threshold,
             spokes: match self.spokes {
                 Spokes::Count(n) => n,
                 Spokes::Auto => settings.spokes,
@@ -460,6 +477,7 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     };
     let base = args.maps.apply(DEFAULTS);
     base.validate()?;
+    let epipolar_spokes = args.maps.spokes.apply(RenderSettings { method: Method::Epipolar, ..base }, &scene).spokes;
     let base = args.maps.spokes.apply(base, &scene);
     for &steps in &args.steps {
         RenderSettings { steps, ..base }.validate()?;
@@ -478,6 +496,7 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
         frames: args.frames,
         warmup: args.warmup,
         base,
+        epipolar_spokes,
         fidelity_size,
         gpu: gpu.as_ref(),
         cache_dir,

@@ -5,10 +5,11 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::bvh::Bvh;
+use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
 use crate::medium::transmittance;
 use crate::radial::RadialFrame;
@@ -76,7 +77,7 @@ pub fn render_with_progress(
     let mut method = settings.method;
     let mut fallback = None;
     let radial = match (settings.method, &maps) {
-        (Method::Radial | Method::MinMax, Some(maps)) => {
+        (Method::Radial | Method::MinMax | Method::Epipolar, Some(maps)) => {
             match RadialFrame::prepare(&camera, &light, maps, &scene.medium, settings) {
                 Ok(frame) => Some(frame),
                 Err(degeneracy) => {
@@ -99,18 +100,18 @@ pub fn render_with_progress(
     let eye_clip = light.clip_of_point(camera.position);
     let tan_half_light_fov = light.tan_half_fov_y();
     let sigma_t = scene.medium.sigma_t();
-    progress.start(&format!("{} {width}x{height}", method.name()), height as u64);
-    let rows: Vec<(Vec<Vec3>, Vec<Vec3>, PixelCounts)> = (0..height)
+    progress.start(&format!("{} {width}x{height}", method.name()), 2 * height as u64);
+    // The camera pass: each pixel's nearest surface and its attenuated direct light.
+    let camera_rows: Vec<(Vec<f32>, Vec<Vec3>)> = (0..height)
         .into_par_iter()
         .map(|py| {
-            let mut inscatter = Vec::with_capacity(width as usize);
+            let mut t_hits = Vec::with_capacity(width as usize);
             let mut surface = Vec::with_capacity(width as usize);
-            let mut counts = PixelCounts::default();
             for px in 0..width {
                 let dir = camera.pixel_ray(px, py);
                 let hit = bvh.closest_hit(camera.position, dir, 0.0, camera.far);
                 let t_hit = hit.map_or(camera.far, |h| h.t);
-                let ray = primary_ray(&light, camera.position, eye_clip, dir, t_hit);
+                t_hits.push(t_hit);
 
                 // Surface: albedo/π · I · V · T_L · max(0, n·l) / |x - L|², seen through T(t_hit).
                 let mut radiance = Vec3::ZERO;
@@ -121,7 +122,7 @@ pub fn render_with_progress(
                     if n.dot(dir) > 0.0 {
                         n = -n;
                     }
-                    let x = ray.at(t_hit);
+                    let x = camera.position + t_hit * dir;
                     let to_light = light.position - x;
                     let dist = to_light.length();
                     let n_dot_l = n.dot(to_light / dist);
@@ -138,16 +139,66 @@ pub fn render_with_progress(
                     }
                 }
                 surface.push(radiance * transmittance(sigma_t, t_hit));
+            }
+            progress.advance(1);
+            (t_hits, surface)
+        })
+        .collect();
+    let pixels = width as usize * height as usize;
+    let mut t_hit = Vec::with_capacity(pixels);
+    let mut surface = Vec::with_capacity(pixels);
+    for (t, s) in camera_rows {
+        t_hit.extend(t);
+        surface.extend(s);
+    }
+    lap("camera", &mut passes);
 
+    // Epipolar sampling: the samples along the slices, walked and interpolated, before the pixels.
+    let samples = match (method, &maps, &radial) {
+        (Method::Epipolar, Some(m), Some(frame)) => {
+            let samples = EpipolarSamples::build(&camera, &light, frame, m, &scene.medium, &t_hit, settings);
+            lap("epipolar_samples", &mut passes);
+            Some(samples)
+        }
+        _ => None,
+    };
+
+    // The in-scatter pass.
+    let rows: Vec<(Vec<Vec3>, PixelCounts, Vec<u32>)> = (0..height)
+        .into_par_iter()
+        .map(|py| {
+            let mut inscatter = Vec::with_capacity(width as usize);
+            let mut counts = PixelCounts::default();
+            let mut direct = Vec::new();
+            for px in 0..width {
+                let dir = camera.pixel_ray(px, py);
+                let t_hit = t_hit[(py * width + px) as usize];
+                let ray = primary_ray(&light, camera.position, eye_clip, dir, t_hit);
                 let value = match (method, &maps, &radial) {
-                    (Method::Radial | Method::MinMax, Some(m), Some(frame)) => {
-                        let p = frame.inscatter(m, &scene.medium, &ray);
-                        match method {
-                            Method::MinMax => counts.tree_nodes += p.reads as u64,
-                            _ => counts.segments_walked += p.reads as u64,
+                    (Method::Radial | Method::MinMax | Method::Epipolar, Some(m), Some(frame)) => {
+                        let pixel = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
+                        let threshold = settings.epipolar_depth_threshold;
+                        let interpolated = match (&samples, ray.interval) {
+                            (Some(s), Some(_)) => s.unwarp(frame, threshold, light.near, pixel, &ray, t_hit),
+                            (Some(_), None) => Some(0.0),
+                            (None, _) => None,
+                        };
+                        match interpolated {
+                            Some(v) => v,
+                            None => {
+                                let p = frame.inscatter(m, &scene.medium, &ray);
+                                match method {
+                                    Method::MinMax => counts.tree_nodes += p.reads as u64,
+                                    _ => counts.segments_walked += p.reads as u64,
+                                }
+                                if method == Method::Epipolar {
+                                    counts.direct_pixels += 1;
+                                    direct.push(py * width + px);
+                                }
+                                counts.rays_marched += p.fell_back as u64;
+                                p.value
+                            }
                         }
-                        counts.rays_marched += p.fell_back as u64;
-                        p.value
                     }
                     (Method::Traditional, Some(m), _) => {
                         counts.rays_marched += ray.interval.is_some() as u64;
@@ -162,20 +213,23 @@ pub fn render_with_progress(
                 inscatter.push(light.intensity * value);
             }
             progress.advance(1);
-            (inscatter, surface, counts)
+            (inscatter, counts, direct)
         })
         .collect();
     progress.finish();
     lap("pixels", &mut passes);
 
-    let pixels = width as usize * height as usize;
     let mut inscatter = Vec::with_capacity(pixels);
-    let mut surface = Vec::with_capacity(pixels);
     let mut counts = PixelCounts::default();
-    for (a, b, c) in rows {
+    let mut direct = Vec::new();
+    for (a, c, d) in rows {
         inscatter.extend(a);
-        surface.extend(b);
         counts.add(&c);
+        direct.extend(d);
+    }
+    if let Some(s) = &samples {
+        counts.epipolar_sources += s.sources;
+        counts.segments_walked += s.source_segments;
     }
     let segments = radial.as_ref().and_then(|frame| {
         let seg = frame.segments.as_ref()?;
@@ -195,5 +249,6 @@ pub fn render_with_progress(
         warnings: scene.warnings(),
         passes,
     };
-    Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats })
+    let epipolar = samples.map(|samples| Box::new(EpipolarFrameSamples { samples, direct }));
+    Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats, epipolar })
 }

@@ -26,6 +26,9 @@ pub enum DebugView {
     Segments,
     /// The camera view with the in-scatter only.
     Inscatter,
+    /// Epipolar sampling over the dimmed image: some slices' lines (grey), the samples walked at a
+    /// fixed step (green) and at breaks (yellow), and the pixels walked directly (red).
+    EpipolarSamples,
 }
 
 choice!(DebugView {
@@ -34,6 +37,7 @@ choice!(DebugView {
     RadialMap => ("radial-map", "radial shadow map, spokes x steps (Figure 5)"),
     Segments => ("segments", "segments per spoke over the light's view, capped spokes red (Figure 10)"),
     Inscatter => ("inscatter", "the camera view with the in-scatter only"),
+    EpipolarSamples => ("epipolar-samples", "epipolar slices, walked samples and directly walked pixels over the image"),
 });
 
 /// Largest side of a debug image drawn from a shadow map.
@@ -68,6 +72,9 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
     settings.validate()?;
     if view == DebugView::Inscatter {
         return Ok(render(scene, settings)?.image(Aov::Inscatter));
+    }
+    if view == DebugView::EpipolarSamples {
+        return epipolar_samples_view(scene, settings);
     }
     if settings.shadow_map > MAX_VIEW_SIDE && view != DebugView::RadialMap {
         bail!("--view {view:?}: shadow maps above {MAX_VIEW_SIDE} are not drawn (use --shadow-map {MAX_VIEW_SIDE} or less)");
@@ -120,8 +127,64 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
             }
             Ok(image)
         }
-        DebugView::Inscatter => unreachable!("handled above"),
+        DebugView::Inscatter | DebugView::EpipolarSamples => unreachable!("handled above"),
     }
+}
+
+/// Colours of [`DebugView::EpipolarSamples`].
+pub const SLICE_COLOUR: Vec3 = Vec3::new(0.35, 0.35, 0.35);
+pub const STEP_SOURCE_COLOUR: Vec3 = Vec3::new(0.1, 0.9, 0.2);
+pub const BREAK_SOURCE_COLOUR: Vec3 = Vec3::new(1.0, 0.9, 0.1);
+pub const DIRECT_PIXEL_COLOUR: Vec3 = Vec3::new(1.0, 0.1, 0.1);
+
+/// [`DebugView::EpipolarSamples`]: an epipolar render, dimmed, with every 32nd slice, the sources of every
+/// 8th slice, and every pixel walked directly.
+fn epipolar_samples_view(scene: &Scene, settings: &RenderSettings) -> Result<Image> {
+    let settings = RenderSettings { method: crate::settings::Method::Epipolar, ..*settings };
+    let output = render(scene, &settings)?;
+    let mut image = output.image(Aov::Combined);
+    for p in &mut image.pixels {
+        *p = (*p / (*p + Vec3::ONE)) * 0.6;
+    }
+    let Some(epipolar) = &output.epipolar else {
+        bail!(
+            "--view epipolar-samples: the frame has no epipolar samples ({})",
+            output.stats.fallback.as_deref().unwrap_or("no camera ray meets the light frustum")
+        );
+    };
+    let (w, h) = (image.width, image.height);
+    let mut plot = |p: Vec2, colour: Vec3| {
+        if p.x >= 0.0 && p.y >= 0.0 && (p.x as u32) < w && (p.y as u32) < h {
+            image.pixels[(p.y as u32 * w + p.x as u32) as usize] = colour;
+        }
+    };
+    let samples = &epipolar.samples;
+    let step = settings.epipolar_step;
+    for (i, line) in samples.lines.iter().enumerate() {
+        if line.samples < 2 {
+            continue;
+        }
+        if i % 32 == 0 {
+            let (a, b) = (Vec2::from(line.start), Vec2::from(line.end));
+            let n = (b - a).length().ceil() as u32 + 1;
+            for k in 0..=n {
+                plot(a + (b - a) * (k as f32 / n as f32), SLICE_COLOUR);
+            }
+        }
+        if i % 8 == 0 {
+            let base = i * samples.samples_per_slice as usize;
+            for j in 0..line.samples {
+                if samples.flags[base + j as usize] & crate::epipolar_sampling::FLAG_SOURCE != 0 {
+                    let colour = if j % step == 0 || j + 1 == line.samples { STEP_SOURCE_COLOUR } else { BREAK_SOURCE_COLOUR };
+                    plot(line.sample_position(j), colour);
+                }
+            }
+        }
+    }
+    for &i in &epipolar.direct {
+        image.pixels[i as usize] = DIRECT_PIXEL_COLOUR;
+    }
+    Ok(image)
 }
 
 #[cfg(test)]

@@ -24,6 +24,7 @@ pub mod airlight;
 pub mod bvh;
 pub mod cpu;
 pub mod debug_views;
+pub mod epipolar_sampling;
 pub mod geometry;
 pub mod gpu;
 pub mod image_io;

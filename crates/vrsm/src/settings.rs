@@ -48,6 +48,10 @@ pub enum Method {
     /// et al. 2011) instead of walking segments.
     #[serde(rename = "minmax")]
     MinMax,
+    /// The radial walk at a few samples along each spoke's screen line (epipolar sampling, Engelhardt &
+    /// Dachsbacher 2010), interpolated to the pixels with depth-aware weights; pixels without a valid
+    /// sample walk their spoke themselves.
+    Epipolar,
     /// Ground truth: exact visibility and exact lit intervals (CPU renderer only).
     Reference,
 }
@@ -56,14 +60,20 @@ choice!(Method {
     Radial => ("radial", "the paper's method: radial shadow map and shadow segments"),
     Traditional => ("traditional", "frustum-clipped ray march against the shadow map"),
     MinMax => ("minmax", "1D min-max trees over the radial map's spokes (Chen et al. 2011)"),
+    Epipolar => ("epipolar", "the radial walk at epipolar samples along each spoke's screen line, interpolated"),
     Reference => ("reference", "ground truth: exact visibility and exact lit intervals (CPU only)"),
 });
 
 impl Method {
-    /// Whether the method walks the spokes of the radial shadow map (radial and min-max: Sections 3.1–3.3
-    /// and the per-pixel set-up are theirs in common).
+    /// Whether the method walks the spokes of the radial shadow map (radial, min-max and epipolar:
+    /// Sections 3.1–3.3 and the per-ray set-up are theirs in common).
     pub fn uses_spokes(self) -> bool {
-        matches!(self, Method::Radial | Method::MinMax)
+        matches!(self, Method::Radial | Method::MinMax | Method::Epipolar)
+    }
+
+    /// Whether the method walks shadow segments (radial, and epipolar at its samples).
+    pub fn uses_segments(self) -> bool {
+        matches!(self, Method::Radial | Method::Epipolar)
     }
 
     /// Fails for a method the GPU renderer does not have (the one place this refusal is worded).
@@ -233,6 +243,18 @@ pub struct RenderSettings {
     /// Radial: treatment of spokes whose segments do not fit (fixed: more than `max_segments`; adaptive:
     /// beyond the budget).
     pub overflow: Overflow,
+    /// Epipolar: sample slots per slice (spoke) line; a shorter line gets about one sample per pixel.
+    pub epipolar_samples: u32,
+    /// Epipolar: every this many samples along a line is evaluated by the walk (besides the samples at
+    /// depth breaks and line ends); the others interpolate.
+    pub epipolar_step: u32,
+    /// Epipolar: two camera depths belong to different surfaces when they differ by more than this
+    /// fraction of the nearer one (depth breaks along a line, and the pixels' bilateral weights).
+    pub epipolar_depth_threshold: f32,
+    /// Epipolar: a sample between two others a level up is walked too when the unshadowed in-scatter there
+    /// departs from their mean by more than this fraction (bisection where the glow and the frustum bend
+    /// the in-scatter).
+    pub epipolar_bend_threshold: f32,
 }
 
 impl Default for RenderSettings {
@@ -246,6 +268,14 @@ pub const MAX_SHADOW_MAP: u32 = 16384;
 /// One GPU dispatch row per spoke (the radial map and min-max tree passes): wgpu allows 65535.
 pub const MAX_SPOKES: u32 = 65535;
 pub const MAX_SEGMENTS: u32 = 4096;
+/// How many pixels apart `epipolar`'s slices leave the screen when the spoke count is chosen from the
+/// view: at 1080p on the paper scene, 4 gives the error of 1 (`rel_mean` 0.14 %) with a quarter of the
+/// walked samples (docs/bench.md).
+pub const EPIPOLAR_SLICE_SPACING: u32 = 4;
+/// Most sample slots per epipolar slice.
+pub const MAX_EPIPOLAR_SAMPLES: u32 = 8192;
+/// Largest epipolar sample array (slices × samples) accepted.
+pub const MAX_EPIPOLAR_SLOTS: u64 = 1 << 26;
 /// Largest radial shadow map (texels) and segment buffer (segments) accepted.
 pub const MAX_RADIAL_TEXELS: u64 = 1 << 27;
 pub const MAX_SEGMENT_SLOTS: u64 = 1 << 26;
@@ -267,15 +297,24 @@ impl RenderSettings {
         segment_budget_mib: 128,
         integrator: Integrator::Exact,
         overflow: Overflow::March,
+        epipolar_samples: 1024,
+        epipolar_step: 32,
+        epipolar_depth_threshold: 0.02,
+        epipolar_bend_threshold: 0.01,
     };
 
     /// These settings with the spoke count chosen from `scene`'s view
     /// ([`crate::radial::angular_range::view_spokes`]: neighbouring spokes about a pixel apart where they
-    /// leave the screen); the count stays as it is for a placement without usable spokes.
+    /// leave the screen; for `epipolar`, whose pixels interpolate between slices, [`EPIPOLAR_SLICE_SPACING`]
+    /// pixels apart); the count stays as it is for a placement without usable spokes.
     pub fn with_view_spokes(self, scene: &crate::scene::Scene) -> Self {
         let camera = crate::geometry::CameraFrame::new(&scene.camera);
         let light = crate::geometry::LightFrame::new(&scene.light);
         match crate::radial::angular_range::view_spokes(&camera, &light) {
+            Some(spokes) if self.method == Method::Epipolar => {
+                let min = crate::radial::angular_range::VIEW_SPOKES_MIN;
+                RenderSettings { spokes: (spokes / EPIPOLAR_SLICE_SPACING).div_ceil(64).saturating_mul(64).max(min), ..self }
+            }
             Some(spokes) => RenderSettings { spokes, ..self },
             None => self,
         }
@@ -307,6 +346,29 @@ impl RenderSettings {
         check("spokes", self.spokes, MAX_SPOKES)?;
         check("max-segments", self.max_segments, MAX_SEGMENTS)?;
         check("segment-budget", self.segment_budget_mib, MAX_SEGMENT_BUDGET_MIB)?;
+        check("epipolar-samples", self.epipolar_samples, MAX_EPIPOLAR_SAMPLES)?;
+        check("epipolar-step", self.epipolar_step, self.epipolar_samples)?;
+        if self.epipolar_samples < 2 {
+            bail!("--epipolar-samples {}: a line needs at least 2 samples", self.epipolar_samples);
+        }
+        let t = self.epipolar_depth_threshold;
+        if !(t.is_finite() && t > 0.0 && t <= 1.0) {
+            bail!("--epipolar-depth-threshold {t}: must be a number in (0, 1]");
+        }
+        let b = self.epipolar_bend_threshold;
+        if !(b.is_finite() && b > 0.0) {
+            bail!("--epipolar-bend-threshold {b}: must be a positive number");
+        }
+        if self.method == Method::Epipolar {
+            let slots = self.spokes as u64 * self.epipolar_samples as u64;
+            if slots > MAX_EPIPOLAR_SLOTS {
+                bail!(
+                    "--spokes {} × --epipolar-samples {} = {slots} samples exceeds the limit of {MAX_EPIPOLAR_SLOTS}",
+                    self.spokes,
+                    self.epipolar_samples
+                );
+            }
+        }
         if self.method.uses_spokes() {
             let texels = self.radial_texels();
             if texels > MAX_RADIAL_TEXELS {
@@ -357,6 +419,10 @@ mod tests {
         assert!(RenderSettings::DEFAULT.validate().is_ok());
         let bad = RenderSettings { steps: 0, ..RenderSettings::DEFAULT };
         assert!(bad.validate().unwrap_err().to_string().contains("--steps 0"));
+        let step = RenderSettings { epipolar_step: 2000, epipolar_samples: 1000, ..RenderSettings::DEFAULT };
+        assert!(step.validate().unwrap_err().to_string().contains("--epipolar-step 2000"));
+        let nan = RenderSettings { epipolar_depth_threshold: f32::NAN, ..RenderSettings::DEFAULT };
+        assert!(nan.validate().unwrap_err().to_string().contains("--epipolar-depth-threshold NaN"));
         let huge = RenderSettings { spokes: 65535, steps: 65536, ..RenderSettings::DEFAULT };
         assert!(huge.validate().unwrap_err().to_string().contains("radial texels"));
         assert!(Method::Reference.check_gpu().is_err() && Method::Radial.check_gpu().is_ok());

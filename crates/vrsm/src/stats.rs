@@ -27,6 +27,10 @@ pub struct PixelCounts {
     pub rays_marched: u64,
     /// Reference: lit intervals integrated.
     pub lit_intervals: u64,
+    /// Epipolar: samples evaluated by the walk (their segments are in `segments_walked`).
+    pub epipolar_sources: u64,
+    /// Epipolar: pixels without a valid sample, evaluated by the walk themselves.
+    pub direct_pixels: u64,
 }
 
 impl PixelCounts {
@@ -41,6 +45,8 @@ impl PixelCounts {
         self.tree_nodes += other.tree_nodes;
         self.rays_marched += other.rays_marched;
         self.lit_intervals += other.lit_intervals;
+        self.epipolar_sources += other.epipolar_sources;
+        self.direct_pixels += other.direct_pixels;
     }
 }
 
@@ -136,6 +142,16 @@ impl RenderStats {
                 s += &format!(", {} pixels marched instead", seg.fallback_pixels);
             }
         }
+        if self.method == Method::Epipolar {
+            let pixels = self.width as f64 * self.height as f64;
+            s += &format!(
+                "; {} epipolar samples walked ({:.2} per 100 pixels), {} pixels walked directly ({:.2} %)",
+                self.counts.epipolar_sources,
+                100.0 * self.counts.epipolar_sources as f64 / pixels,
+                self.counts.direct_pixels,
+                100.0 * self.counts.direct_pixels as f64 / pixels
+            );
+        }
         if let Some(f) = &self.fallback {
             s += &format!("; FALLBACK: {f}");
         }
@@ -155,6 +171,9 @@ pub struct RenderOutput {
     /// The composite pass's sum, where a GPU produced it (else `surface + inscatter` is formed here).
     pub combined: Option<Vec<Vec3>>,
     pub stats: RenderStats,
+    /// The CPU renderer's epipolar samples and the pixels it walked directly (method `epipolar`), for the
+    /// `epipolar-samples` debug view.
+    pub epipolar: Option<Box<crate::epipolar_sampling::EpipolarFrameSamples>>,
 }
 
 impl RenderOutput {
@@ -181,7 +200,7 @@ mod tests {
         assert_eq!((s.spokes, s.segments_max, s.capped_spokes, s.fallback_pixels), (4, 12, 1, 7));
         assert_eq!(s.bytes, (4 + 8 + 2) * 12);
         assert!((s.segments_mean - 6.0).abs() < 1e-12);
-        let c = PixelCounts { segments_walked: 10, tree_nodes: 5, rays_marched: 2, lit_intervals: 3 };
+        let c = PixelCounts { segments_walked: 10, tree_nodes: 5, rays_marched: 2, lit_intervals: 3, ..Default::default() };
         assert_eq!(c.reads(100), 218);
     }
 }

@@ -304,7 +304,7 @@ impl<'c> GpuSceneRenderer<'c> {
             warnings: self.scene.warnings(),
             passes: Vec::new(),
         };
-        Ok(RenderOutput { width, height, inscatter, surface, combined: Some(combined), stats })
+        Ok(RenderOutput { width, height, inscatter, surface, combined: Some(combined), stats, epipolar: None })
     }
 
     /// Reads the intermediate maps and buffers of the last frame.

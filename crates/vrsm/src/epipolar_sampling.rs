@@ -1,0 +1,441 @@
+//! Epipolar sampling on radial segments (method `epipolar`): the radial walk evaluated at a few samples
+//! along each spoke's screen line instead of at every pixel, then interpolated to the pixels.
+//!
+//! The paper (Section 2) notes that epipolar sampling (Engelhardt & Dachsbacher 2010) reduces the number of
+//! rays evaluated while radial shadow maps make each evaluation cheap, and that the two are orthogonal. The
+//! screen's epipolar lines and the shadow map's spokes are the same epipolar planes seen from the camera and
+//! from the light, so a **slice is a spoke**: slice `i` is the screen image of spoke `i`'s half-plane, and each
+//! of its samples walks spoke `i`'s segments with the radial method's own function
+//! ([`RadialFrame::inscatter`]). The stages, each a GPU pass (`gpu/epipolar_sampling.rs`):
+//!
+//! 1. [`slice_lines`] (CPU, per frame): the line of each slice, clipped to the screen.
+//! 2. *Sources*: the camera depth at every sample marks depth breaks ([`depth_break`]), and the state of the
+//!    ray's end ([`end_state`]: lit, shadowed, cut by the frustum) marks where the in-scatter bends; a sample
+//!    is a source, evaluated by the walk, every `epipolar_step` samples, at a line's end, and on both sides
+//!    of every break ([`is_source`]), so no interpolation crosses a depth edge.
+//! 3. *Interpolation along the line*: every other sample interpolates linearly between its nearest sources.
+//! 4. *Unwarp* ([`unwarp_taps`]): a pixel interpolates between the two nearest slices and the two bracketing
+//!    samples of each, with bilateral weights that drop samples of another depth; a pixel left without a
+//!    valid sample evaluates the walk itself, and the statistics count it.
+//!
+//! The design notes (docs/design.md, "Epipolar sampling") give the geometry of step 1.
+
+use glam::{DVec2, DVec3, Vec2, Vec4Swizzles};
+use rayon::prelude::*;
+
+use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::{primary_ray, CameraFrame, LightFrame, PrimaryRay};
+use crate::airlight::{inscatter_tail, tail_ray};
+use crate::medium::Medium;
+use crate::radial::angular_range::AngularRange;
+use crate::radial::RadialFrame;
+use crate::settings::RenderSettings;
+use crate::shadow_map::ShadowMaps;
+
+/// One slice's screen line: samples `j = 0..samples` at `start + j/(samples − 1) · (end − start)`, in pixel
+/// units (pixel centres at `i + ½`). `samples == 0` marks a slice whose line misses the screen. Laid out for
+/// the GPU (`SliceLine` in `epipolar_sampling.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct SliceLine {
+    pub start: [f32; 2],
+    pub end: [f32; 2],
+    pub samples: u32,
+    pub _pad: [u32; 3],
+}
+
+impl SliceLine {
+    pub const EMPTY: SliceLine = SliceLine { start: [0.0; 2], end: [0.0; 2], samples: 0, _pad: [0; 3] };
+
+    /// Screen position of sample `j`.
+    pub fn sample_position(&self, j: u32) -> Vec2 {
+        let (a, b) = (Vec2::from(self.start), Vec2::from(self.end));
+        a + (b - a) * (j as f32 / (self.samples - 1).max(1) as f32)
+    }
+}
+
+/// The screen lines of the `spokes` slices: slice `i` is spoke `i`'s epipolar half-plane (its centre angle
+/// in `range`), seen by the camera and clipped to the image; `max_samples` samples at most per line, about a
+/// pixel apart on shorter lines.
+///
+/// The spoke vector of a world direction `d` is linear in it, `v(d) = M d` (rows of `light_clip_from_world`
+/// less the epipole times its `w` row). With `a = (cos α, sin α)` and `b = (−sin α, cos α)`, the directions
+/// whose spoke has angle α are those with `(Mᵀb)·d = 0` and `(Mᵀa)·d > 0`. A pixel's ray is affine in the
+/// pixel position, so the first condition is a screen line and the second a half-plane whose border
+/// passes through the screen epipole (or the anti-epipole). The line runs away from that border.
+pub fn slice_lines(
+    camera: &CameraFrame,
+    light: &LightFrame,
+    epi: &EpipolarFrame,
+    range: &AngularRange,
+    spokes: u32,
+    max_samples: u32,
+) -> Vec<SliceLine> {
+    let m = light.light_clip_from_world.as_dmat4();
+    let row = |r: usize| DVec3::new(m.col(0)[r], m.col(1)[r], m.col(2)[r]);
+    let e = epi.epipole.as_dvec2();
+    let (mx, my) = (row(0) - e.x * row(3), row(1) - e.y * row(3));
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    let th = camera.tan_half_fov_y as f64;
+    let (f, r, u) = (camera.forward.as_dvec3(), camera.right.as_dvec3(), camera.up.as_dvec3());
+    let asp = camera.aspect as f64;
+    // n·D(x, y) for the unnormalised pixel ray D = F + R (2x/W − 1) th asp + U (1 − 2y/H) th, as
+    // (coefficient of x, of y, constant).
+    let affine = |n: DVec3| {
+        let (nr, nu) = (n.dot(r) * th * asp, n.dot(u) * th);
+        (DVec2::new(2.0 * nr / w, -2.0 * nu / h), n.dot(f) - nr + nu)
+    };
+    (0..spokes)
+        .map(|i| {
+            let alpha = range.spoke_angle(i, spokes) as f64;
+            let (a, b) = (DVec2::new(alpha.cos(), alpha.sin()), DVec2::new(-alpha.sin(), alpha.cos()));
+            let (line_n, line_c) = affine(b.x * mx + b.y * my);
+            let (side_n, side_c) = affine(a.x * mx + a.y * my);
+            clip_line(line_n, line_c, side_n, side_c, w, h, max_samples)
+        })
+        .collect()
+}
+
+/// The part of the line `n·p + c = 0` inside `[0, w] × [0, h]` and the half-plane `side_n·p + side_c ≥ 0`,
+/// directed along increasing `side_n·p`.
+fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_samples: u32) -> SliceLine {
+    let norm2 = n.length_squared();
+    if !(norm2 > 1e-24) {
+        return SliceLine::EMPTY;
+    }
+    let centre = DVec2::new(0.5 * w, 0.5 * h);
+    let origin = centre - (n.dot(centre) + c) / norm2 * n;
+    let mut dir = DVec2::new(-n.y, n.x) / norm2.sqrt();
+    if side_n.dot(dir) < 0.0 {
+        dir = -dir;
+    }
+    let (mut s0, mut s1) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut starts_at_epipole = false;
+    // Each constraint is `a + s·b ≥ 0`; the last is the half-plane, whose border holds the epipole.
+    let constraints = [
+        (origin.x, dir.x),
+        (w - origin.x, -dir.x),
+        (origin.y, dir.y),
+        (h - origin.y, -dir.y),
+        (side_n.dot(origin) + side_c, side_n.dot(dir)),
+    ];
+    for (k, (a, b)) in constraints.into_iter().enumerate() {
+        if b.abs() < 1e-15 {
+            if a < 0.0 {
+                return SliceLine::EMPTY;
+            }
+        } else if b > 0.0 {
+            if -a / b > s0 {
+                s0 = -a / b;
+                starts_at_epipole = k == 4;
+            }
+        } else {
+            s1 = s1.min(-a / b);
+        }
+    }
+    if starts_at_epipole {
+        // The ray through the epipole runs along the baseline and has no spoke.
+        s0 += EPIPOLE_GAP as f64;
+    }
+    if !(s1 > s0) || !s0.is_finite() || !s1.is_finite() {
+        return SliceLine::EMPTY;
+    }
+    let (start, end) = (origin + s0 * dir, origin + s1 * dir);
+    let samples = ((s1 - s0).ceil() as u32 + 1).clamp(2, max_samples.max(2));
+    SliceLine { start: start.as_vec2().to_array(), end: end.as_vec2().to_array(), samples, _pad: [0; 3] }
+}
+
+/// What the samples interpolate is the in-scatter times `√(h² + near²)`, `h` the ray's distance from the
+/// light. Near the light a ray's in-scatter grows as `1/h`, the glow, and linear interpolation between
+/// samples would overestimate that convex curve, while `L·h` is the integral over the lit angle and varies
+/// slowly. The light's near plane cuts the medium off within `near` of the light, so there the in-scatter
+/// stays bounded and `L` itself is smooth: `√(h² + near²)` is `h` far from the light and `near` close to it.
+pub fn glow_scale(h: f32, near: f32) -> f32 {
+    (h * h + near * near).sqrt()
+}
+
+/// How far (pixels) a line that starts at the screen epipole starts from it.
+pub const EPIPOLE_GAP: f32 = 0.5;
+
+/// Whether two camera depths belong to different surfaces: they differ by more than `threshold` times
+/// the nearer one.
+pub fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
+    (t_a - t_b).abs() > threshold * t_a.min(t_b)
+}
+
+/// What a sample's ray ends in, for finding where the in-scatter along a line bends: 0 when no part of
+/// the ray is inside the light frustum before its hit; otherwise 1, plus 2 when the end point is lit by
+/// the front shadow map, plus 4 when the frustum (not the surface) ends the ray. Where it changes between
+/// neighbouring samples the ray's end crosses a shadow or frustum boundary.
+pub fn end_state(maps: &ShadowMaps, ray: &PrimaryRay, t_hit: f32) -> u32 {
+    let Some((t_min, t_max)) = ray.interval else { return 0 };
+    // Just inside the interval, so that an end on the frustum's border samples the map inside it.
+    let t_end = t_max - END_INSET * (t_max - t_min);
+    let c = ray.origin_clip + t_end * ray.dir_clip;
+    let lit = match maps.sample(c.xy() / c.w) {
+        Some((front, _)) => ray.light.light_distance(t_end) <= front * (1.0 + END_LIT_BIAS),
+        None => false,
+    };
+    1 + 2 * lit as u32 + 4 * (t_max < t_hit * (1.0 - 1e-4)) as u32
+}
+
+/// Relative bias of [`end_state`]'s shadow test, so that the lit surface a ray ends on counts as lit.
+pub const END_LIT_BIAS: f32 = 0.01;
+/// Where [`end_state`] tests the end: this fraction of the frustum interval before its end.
+pub const END_INSET: f32 = 1e-3;
+
+/// A sample's key for source selection: its camera depth, [`end_state`], and its unshadowed in-scatter
+/// ([`unshadowed`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SampleKey {
+    pub t: f32,
+    pub state: u32,
+    pub unshadowed: f32,
+}
+
+/// The in-scatter of the sample's ray as if nothing cast shadows, frustum-clipped (two tabulated tails),
+/// times [`glow_scale`]: it carries the glow and the frustum's cut-offs, the parts of the in-scatter that
+/// bend along a line without any break in depth or shadow.
+pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay, near: f32) -> f32 {
+    let Some((t_min, t_max)) = ray.interval else { return 0.0 };
+    let tail = tail_ray(medium, &ray.light);
+    (inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max)) * glow_scale(ray.light.h, near)
+}
+
+/// Whether the unshadowed in-scatter at `mid` departs from the line between its neighbours a level up by
+/// more than `threshold` of its value: linear interpolation there would miss a bend.
+pub fn bends(before: f32, mid: f32, after: f32, threshold: f32) -> bool {
+    (mid - 0.5 * (before + after)).abs() > threshold * mid.abs()
+}
+
+/// Whether the in-scatter may bend or jump between two neighbouring samples: a depth break or a change of
+/// end state.
+pub fn sample_break(a: SampleKey, b: SampleKey, threshold: f32) -> bool {
+    a.state != b.state || depth_break(a.t, b.t, threshold)
+}
+
+/// The half-width of sample `j`'s refinement interval: its largest power-of-two divisor below `step`
+/// (samples `j ± refine_half(j)` are its neighbours a level up), or 0 for samples on the step grid.
+pub fn refine_half(j: u32, step: u32) -> u32 {
+    if j % step == 0 {
+        return 0;
+    }
+    1 << j.trailing_zeros()
+}
+
+/// The settings that choose the sources.
+#[derive(Clone, Copy, Debug)]
+pub struct SourceRule {
+    pub step: u32,
+    pub depth_threshold: f32,
+    pub bend_threshold: f32,
+}
+
+/// Whether sample `j` of `samples` is a source (evaluated by the walk): every `step`-th sample, the last,
+/// the samples on both sides of a break ([`sample_break`]), and a sample where the unshadowed in-scatter
+/// [`bends`] between its neighbours a level up (`before`/`after`, at `j ∓ refine_half(j)`, the latter
+/// clamped to the last sample), so that the sources thicken by bisection where the glow or the frustum
+/// bends the in-scatter. `prev`/`next` are the adjacent samples' keys (ignored at the ends).
+pub fn is_source(j: u32, samples: u32, rule: &SourceRule, neighbours: [SampleKey; 5]) -> bool {
+    let [before, prev, key, next, after] = neighbours;
+    j % rule.step == 0
+        || j + 1 == samples
+        || (j > 0 && sample_break(prev, key, rule.depth_threshold))
+        || (j + 1 < samples && sample_break(key, next, rule.depth_threshold))
+        || bends(before.unshadowed, key.unshadowed, after.unshadowed, rule.bend_threshold)
+}
+
+/// Sample flags.
+pub const FLAG_SOURCE: u32 = 1;
+/// The sample's value is unusable: its walk fell back (no usable spoke, a capped spoke), or it interpolates
+/// from such a source.
+pub const FLAG_INVALID: u32 = 2;
+
+/// A sample a pixel reads: its index in the sample arrays and its bilinear weight.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tap {
+    pub index: u32,
+    pub weight: f32,
+}
+
+/// The four samples pixel position `pixel` interpolates from (weight 0 where a slice or sample does not
+/// exist): the two slices nearest to its spoke angle fraction `fraction` (in `[0, 1]` of the angular
+/// range), and on each the two samples bracketing the pixel's projection onto the slice's line. A pixel
+/// more than one sample beyond a line's end gets nothing from that slice. `full` wraps the last slice
+/// round to the first.
+pub fn unwarp_taps(lines: &[SliceLine], samples_per_slice: u32, fraction: f32, full: bool, pixel: Vec2) -> [Tap; 4] {
+    let spokes = lines.len() as i32;
+    let f = fraction * spokes as f32 - 0.5;
+    let i0 = f.floor();
+    let phi = f - i0;
+    let mut taps = [Tap::default(); 4];
+    for (k, (slice, slice_weight)) in [(i0 as i32, 1.0 - phi), (i0 as i32 + 1, phi)].into_iter().enumerate() {
+        let slice = if full { slice.rem_euclid(spokes) } else { slice };
+        if slice < 0 || slice >= spokes {
+            continue;
+        }
+        let line = &lines[slice as usize];
+        if line.samples < 2 {
+            continue;
+        }
+        let (a, b) = (Vec2::from(line.start), Vec2::from(line.end));
+        let ab = b - a;
+        let last = (line.samples - 1) as f32;
+        let s = (pixel - a).dot(ab) / ab.length_squared().max(1e-12) * last;
+        if !(s >= -1.0 && s <= last + 1.0) {
+            continue;
+        }
+        let s = s.clamp(0.0, last);
+        let j0 = (s.floor() as u32).min(line.samples - 2);
+        let psi = s - j0 as f32;
+        let base = slice as u32 * samples_per_slice + j0;
+        taps[2 * k] = Tap { index: base, weight: slice_weight * (1.0 - psi) };
+        taps[2 * k + 1] = Tap { index: base + 1, weight: slice_weight * psi };
+    }
+    taps
+}
+
+/// Below this total weight of valid samples a pixel evaluates the walk itself.
+pub const MIN_UNWARP_WEIGHT: f32 = 1e-3;
+
+/// The samples of one frame: every slice's samples, their depths, flags and in-scatter.
+pub struct EpipolarSamples {
+    pub lines: Vec<SliceLine>,
+    /// Slots per slice (the `epipolar_samples` setting); slice `i`'s samples are at `i · samples_per_slice`.
+    pub samples_per_slice: u32,
+    pub depth: Vec<f32>,
+    pub flags: Vec<u32>,
+    /// In-scatter per unit intensity times [`glow_scale`] of the ray. A pixel divides by its own.
+    pub value: Vec<f32>,
+    /// Sources evaluated, and the segments their walks read.
+    pub sources: u64,
+    pub source_segments: u64,
+    pub angular: AngularRange,
+}
+
+impl EpipolarSamples {
+    /// Stages 1–3 for one frame: lines, sources, their walks and the interpolation along the lines.
+    /// `t_hit` is the camera's depth per pixel (row-major, `camera.width × camera.height`).
+    pub fn build(
+        camera: &CameraFrame,
+        light: &LightFrame,
+        frame: &RadialFrame,
+        maps: &ShadowMaps,
+        medium: &Medium,
+        t_hit: &[f32],
+        settings: &RenderSettings,
+    ) -> Self {
+        let angular = frame.map.as_ref().map_or(AngularRange::FULL, |m| m.angular);
+        let per = settings.epipolar_samples;
+        let lines = slice_lines(camera, light, &frame.epi, &angular, settings.spokes, per);
+        let rule = SourceRule {
+            step: settings.epipolar_step,
+            depth_threshold: settings.epipolar_depth_threshold,
+            bend_threshold: settings.epipolar_bend_threshold,
+        };
+        let table = &frame.airlight.values;
+        let eye_clip = light.clip_of_point(camera.position);
+        let n = lines.len() * per as usize;
+        let (mut depth, mut flags, mut value) = (vec![0.0f32; n], vec![0u32; n], vec![0.0f32; n]);
+        let counts: Vec<(u64, u64)> = depth
+            .par_chunks_mut(per as usize)
+            .zip(flags.par_chunks_mut(per as usize))
+            .zip(value.par_chunks_mut(per as usize))
+            .zip(lines.par_iter())
+            .map(|(((depth, flags), value), line)| {
+                let samples = line.samples;
+                let ray_of = |j: u32| {
+                    let p = line.sample_position(j);
+                    let t = sample_depth(t_hit, camera.width, camera.height, p);
+                    (primary_ray(light, camera.position, eye_clip, camera.ray_through(p.x, p.y), t), t)
+                };
+                let keys: Vec<SampleKey> = (0..samples)
+                    .map(|j| {
+                        let (ray, t) = ray_of(j);
+                        SampleKey {
+                            t,
+                            state: end_state(maps, &ray, t),
+                            unshadowed: unshadowed(table, medium, &ray, light.near),
+                        }
+                    })
+                    .collect();
+                let (mut sources, mut segments) = (0u64, 0u64);
+                for j in 0..samples as usize {
+                    depth[j] = keys[j].t;
+                    let last = samples as usize - 1;
+                    let half = refine_half(j as u32, rule.step) as usize;
+                    let (before, after) = if half == 0 { (keys[j], keys[j]) } else { (keys[j - half], keys[(j + half).min(last)]) };
+                    let neighbours = [before, keys[j.saturating_sub(1)], keys[j], keys[(j + 1).min(last)], after];
+                    if !is_source(j as u32, samples, &rule, neighbours) {
+                        continue;
+                    }
+                    let (ray, _) = ray_of(j as u32);
+                    let walked = frame.inscatter(maps, medium, &ray);
+                    value[j] = walked.value * glow_scale(ray.light.h, light.near);
+                    flags[j] = FLAG_SOURCE | if walked.fell_back { FLAG_INVALID } else { 0 };
+                    sources += 1;
+                    segments += walked.reads as u64;
+                }
+                for j in 0..samples as usize {
+                    if flags[j] & FLAG_SOURCE == 0 {
+                        let (v, f) = interpolate_along_line(value, flags, j);
+                        value[j] = v;
+                        flags[j] = f;
+                    }
+                }
+                (sources, segments)
+            })
+            .collect();
+        let (sources, source_segments) = counts.iter().fold((0, 0), |(a, b), (c, d)| (a + c, b + d));
+        Self { lines, samples_per_slice: per, depth, flags, value, sources, source_segments, angular }
+    }
+
+    /// Stage 4 for one pixel: the in-scatter interpolated from the samples, or `None` when no valid
+    /// sample of its depth lies near it (the pixel is then evaluated directly).
+    pub fn unwarp(
+        &self,
+        frame: &RadialFrame,
+        threshold: f32,
+        frame_near: f32,
+        pixel: Vec2,
+        ray: &PrimaryRay,
+        t_pixel: f32,
+    ) -> Option<f32> {
+        let spoke = frame.epi.ray_spoke(ray.dir_clip)?;
+        let fraction = self.angular.angular_fraction(spoke.angle);
+        let taps = unwarp_taps(&self.lines, self.samples_per_slice, fraction, self.angular.is_full(), pixel);
+        let (mut sum, mut total) = (0.0f32, 0.0f32);
+        for tap in taps {
+            let i = tap.index as usize;
+            if tap.weight > 0.0 && self.flags[i] & FLAG_INVALID == 0 && !depth_break(self.depth[i], t_pixel, threshold) {
+                sum += tap.weight * self.value[i];
+                total += tap.weight;
+            }
+        }
+        (total >= MIN_UNWARP_WEIGHT).then(|| sum / (total * glow_scale(ray.light.h, frame_near)))
+    }
+}
+
+/// What the epipolar debug view draws: a frame's samples and the pixels walked directly.
+pub struct EpipolarFrameSamples {
+    pub samples: EpipolarSamples,
+    /// Row-major indices of the pixels that had no valid sample.
+    pub direct: Vec<u32>,
+}
+
+/// The camera depth a sample at screen position `p` sees: that of the pixel containing it.
+pub fn sample_depth(t_hit: &[f32], width: u32, height: u32, p: Vec2) -> f32 {
+    let x = (p.x.max(0.0) as u32).min(width - 1);
+    let y = (p.y.max(0.0) as u32).min(height - 1);
+    t_hit[(y * width + x) as usize]
+}
+
+/// Value and flags of non-source sample `j` of one slice: linear between its nearest sources on either
+/// side (no depth break lies between them, since both sides of every break are sources).
+pub fn interpolate_along_line(value: &[f32], flags: &[u32], j: usize) -> (f32, u32) {
+    let left = (0..j).rev().find(|&i| flags[i] & FLAG_SOURCE != 0).expect("sample 0 is a source");
+    let right = (j + 1..flags.len()).find(|&i| flags[i] & FLAG_SOURCE != 0).expect("the last sample is a source");
+    let w = (j - left) as f32 / (right - left) as f32;
+    let invalid = (flags[left] | flags[right]) & FLAG_INVALID;
+    (value[left] + w * (value[right] - value[left]), invalid)
+}
