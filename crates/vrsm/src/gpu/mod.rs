@@ -25,6 +25,7 @@ pub mod camera;
 pub mod composite;
 pub mod context;
 pub mod depth_to_distance;
+pub mod epipolar_sampling;
 pub mod light_depth;
 pub mod minmax_tree;
 pub mod pass;

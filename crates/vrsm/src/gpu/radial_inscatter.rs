@@ -15,8 +15,9 @@ use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_R
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "radial_inscatter";
-/// The bindings with the radial method's segments (spoke_segments.wgsl).
-const SEGMENT_BINDINGS: &[BindingDecl] = &[
+/// The bindings with the radial method's segments (spoke_segments.wgsl); also group 0 of the epipolar
+/// sampling pass, which calls the same `inscatter()`.
+pub(crate) const SEGMENT_BINDINGS: &[BindingDecl] = &[
     decl("frame", Binding::Uniform),
     decl("t_hit", Binding::Texture),
     decl("spokes", Binding::Storage),
@@ -94,15 +95,35 @@ pub struct RadialInscatterInputs<'a> {
     pub march_list: &'a wgpu::Buffer,
 }
 
+/// The [`AirlightTable`] of one phase asymmetry on the GPU, rewritten only when the asymmetry changes.
+pub struct AirlightBuffer {
+    pub buffer: wgpu::Buffer,
+    table_g: Mutex<Option<u32>>,
+}
+
+impl AirlightBuffer {
+    pub fn new(device: &wgpu::Device, owner: &str) -> Self {
+        let bytes = (AIRLIGHT_COLUMNS * AIRLIGHT_ROWS * 4) as u64;
+        Self { buffer: super::storage_buffer(device, &format!("{owner}::airlight"), bytes), table_g: Mutex::new(None) }
+    }
+
+    /// Writes the table of phase asymmetry `g` unless it is there already.
+    pub fn set_phase(&self, queue: &wgpu::Queue, g: f32) {
+        let mut current = self.table_g.lock().unwrap_or_else(|p| p.into_inner());
+        if *current != Some(g.to_bits()) {
+            queue.write_buffer(&self.buffer, 0, AirlightTable::shared(g).bytes());
+            *current = Some(g.to_bits());
+        }
+    }
+}
+
 pub struct RadialInscatterPass {
     config: RadialInscatterConfig,
     layout: DeclaredLayout,
     pipeline: wgpu::ComputePipeline,
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
-    /// The [`AirlightTable`] of the phase asymmetry `table_g`.
-    airlight: wgpu::Buffer,
-    table_g: Mutex<Option<u32>>,
+    airlight: AirlightBuffer,
 }
 
 impl RadialInscatterPass {
@@ -131,18 +152,12 @@ impl RadialInscatterPass {
         parts.push(include_str!("radial_inscatter.wgsl"));
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
         let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
-        let airlight =
-            super::storage_buffer(device, "radial_inscatter::airlight", (AIRLIGHT_COLUMNS * AIRLIGHT_ROWS * 4) as u64);
-        Ok(Self { config, layout, pipeline, stats, airlight, table_g: Mutex::new(None) })
+        Ok(Self { config, layout, pipeline, stats, airlight: AirlightBuffer::new(device, OWNER) })
     }
 
     /// Writes the airlight table of phase asymmetry `g` unless it is there already.
     pub fn set_phase(&self, queue: &wgpu::Queue, g: f32) {
-        let mut current = self.table_g.lock().unwrap_or_else(|p| p.into_inner());
-        if *current != Some(g.to_bits()) {
-            queue.write_buffer(&self.airlight, 0, AirlightTable::shared(g).bytes());
-            *current = Some(g.to_bits());
-        }
+        self.airlight.set_phase(queue, g);
     }
 
     pub fn encode(
@@ -169,7 +184,7 @@ impl RadialInscatterPass {
                 shadow[0].as_entire_binding(),
                 shadow[1].as_entire_binding(),
                 shadow[2].as_entire_binding(),
-                self.airlight.as_entire_binding(),
+                self.airlight.buffer.as_entire_binding(),
                 tex(inputs.output),
                 self.stats.as_entire_binding(),
                 inputs.march_list.as_entire_binding(),

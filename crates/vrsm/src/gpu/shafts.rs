@@ -21,6 +21,7 @@ use anyhow::{bail, Result};
 use glam::Mat4;
 
 use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, DepthToDistancePass};
+use super::epipolar_sampling::{EpipolarSamplingConfig, EpipolarSamplingInputs, EpipolarSamplingPass};
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
 use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
 use super::radial_inscatter::{
@@ -32,6 +33,7 @@ use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
 use super::Timer;
+use crate::epipolar_sampling::slice_lines;
 use crate::geometry::epipolar::EpipolarFrame;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
@@ -75,6 +77,8 @@ pub enum InscatterStep {
     /// The min-max trees (method `minmax`).
     Tree,
     Walk,
+    /// The epipolar samples, their walks and the unwarp to pixels (method `epipolar`).
+    Epipolar,
     March,
     Traditional,
 }
@@ -87,6 +91,7 @@ impl InscatterStep {
             InscatterStep::Segments => "segments",
             InscatterStep::Tree => "minmax_tree",
             InscatterStep::Walk => "radial_inscatter",
+            InscatterStep::Epipolar => "epipolar_sampling",
             InscatterStep::March => "radial_march",
             InscatterStep::Traditional => "traditional",
         }
@@ -98,11 +103,14 @@ impl InscatterStep {
 pub struct RadialPasses {
     /// The explicit radial map (`SegmentSource::RadialMap`, and always for min-max).
     pub map: Option<RadialMapPass>,
-    /// Radial only.
+    /// Radial and epipolar.
     pub segments: Option<SegmentsPass>,
     /// Min-max only.
     pub tree: Option<MinMaxTreePass>,
-    pub inscatter: RadialInscatterPass,
+    /// Radial and min-max: the walk at every pixel.
+    pub inscatter: Option<RadialInscatterPass>,
+    /// Epipolar only: the walk at the samples, and the unwarp.
+    pub epipolar: Option<EpipolarSamplingPass>,
     pub march: RadialMarchPass,
 }
 
@@ -166,6 +174,20 @@ impl LightShafts {
         settings.method.check_gpu()?;
         let radial = settings.method.uses_spokes();
         let minmax = settings.method == Method::MinMax;
+        let epipolar = settings.method == Method::Epipolar;
+        let epipolar_config = EpipolarSamplingConfig {
+            width,
+            height,
+            slices: settings.spokes,
+            samples_per_slice: settings.epipolar_samples,
+            step: settings.epipolar_step,
+            depth_threshold: settings.epipolar_depth_threshold,
+            bend_threshold: settings.epipolar_bend_threshold,
+            integrator: settings.integrator,
+            shape: settings.segment_shape,
+            overflow: settings.overflow,
+            statistics,
+        };
         let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
         let tree_config = MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps };
         let explicit_map = minmax || settings.segment_source == SegmentSource::RadialMap;
@@ -187,6 +209,7 @@ impl LightShafts {
                     ("the radial shadow map", if explicit_map { map_config.bytes() } else { 0 }),
                     ("the segment buffer", if minmax { 0 } else { segments_config.max_bytes() }),
                     ("the min-max trees", if minmax { tree_config.bytes() } else { 0 }),
+                    ("the epipolar samples", if epipolar { epipolar_config.bytes() } else { 0 }),
                 ],
             )?;
         } else {
@@ -197,20 +220,25 @@ impl LightShafts {
                 map: if explicit_map { Some(RadialMapPass::new(device, map_config)?) } else { None },
                 segments: if minmax { None } else { Some(SegmentsPass::new(device, queue, segments_config)?) },
                 tree: if minmax { Some(MinMaxTreePass::new(device, queue, tree_config)?) } else { None },
-                inscatter: RadialInscatterPass::new(
-                    device,
-                    RadialInscatterConfig {
-                        width,
-                        height,
-                        integrator: settings.integrator,
-                        walker: if minmax {
-                            SpokeWalker::Tree
-                        } else {
-                            SpokeWalker::Segments { shape: settings.segment_shape, overflow: settings.overflow }
+                inscatter: if epipolar {
+                    None
+                } else {
+                    Some(RadialInscatterPass::new(
+                        device,
+                        RadialInscatterConfig {
+                            width,
+                            height,
+                            integrator: settings.integrator,
+                            walker: if minmax {
+                                SpokeWalker::Tree
+                            } else {
+                                SpokeWalker::Segments { shape: settings.segment_shape, overflow: settings.overflow }
+                            },
+                            statistics,
                         },
-                        statistics,
-                    },
-                )?,
+                    )?)
+                },
+                epipolar: if epipolar { Some(EpipolarSamplingPass::new(device, queue, epipolar_config)?) } else { None },
                 march: RadialMarchPass::new(device, RadialMarchConfig { width, height })?,
             })
         } else {
@@ -251,7 +279,14 @@ impl LightShafts {
         let table = crate::radial::radial_map::spoke_table(&epi, &range, self.settings.spokes);
         queue.write_buffer(&self.spokes, 0, bytemuck::cast_slice(&table));
         if let Some(radial) = &self.radial {
-            radial.inscatter.set_phase(queue, medium.g);
+            if let Some(inscatter) = &radial.inscatter {
+                inscatter.set_phase(queue, medium.g);
+            }
+            if let Some(epipolar) = &radial.epipolar {
+                epipolar.airlight.set_phase(queue, medium.g);
+                let lines = slice_lines(&camera, &light, &epi, &range, self.settings.spokes, self.settings.epipolar_samples);
+                epipolar.set_lines(queue, &lines);
+            }
         }
         plan
     }
@@ -292,6 +327,10 @@ impl LightShafts {
                 &[InscatterStep::RadialMap, InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March]
             }
             (Some(_), Method::Radial) => &[InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March],
+            (Some(RadialPasses { map: Some(_), .. }), Method::Epipolar) => {
+                &[InscatterStep::RadialMap, InscatterStep::Segments, InscatterStep::Epipolar, InscatterStep::March]
+            }
+            (Some(_), Method::Epipolar) => &[InscatterStep::Segments, InscatterStep::Epipolar, InscatterStep::March],
             _ => &[InscatterStep::Traditional],
         }
     }
@@ -361,7 +400,25 @@ impl LightShafts {
                     output,
                     march_list: &radial.march.march_list,
                 };
-                radial.inscatter.encode(device, encoder, timer, &inputs);
+                if let Some(inscatter) = &radial.inscatter {
+                    inscatter.encode(device, encoder, timer, &inputs);
+                }
+            }
+            InscatterStep::Epipolar => {
+                if let (Some(epipolar), Some(s)) = (&radial.epipolar, &radial.segments) {
+                    let inputs = EpipolarSamplingInputs {
+                        frame,
+                        t_hit,
+                        front_map: &front_map,
+                        spokes: &self.spokes,
+                        segments: &s.segments,
+                        counts: &s.counts,
+                        offsets: &s.offsets,
+                        output,
+                        march_list: &radial.march.march_list,
+                    };
+                    epipolar.encode(device, encoder, timer, &inputs);
+                }
             }
             InscatterStep::March => {
                 let inputs = RadialMarchInputs { frame, front_map: &front_map, t_hit, output };
@@ -429,13 +486,30 @@ impl LightShafts {
         }
         match (&self.radial, plan.method) {
             (Some(radial), method) if method.uses_spokes() => {
-                // The walks' shadow reads: segments (radial) or tree nodes (min-max).
-                let reads = radial.inscatter.read_shadow_reads(device, queue)? as u64;
                 let marched = radial.march.read_rays_marched(device, queue)? as u64;
-                let Some(segments) = &radial.segments else {
-                    return Ok((PixelCounts { tree_nodes: reads, rays_marched: marched, ..Default::default() }, None));
+                let pixel = match (&radial.inscatter, &radial.epipolar) {
+                    (_, Some(epipolar)) => {
+                        let c = epipolar.read_counts(device, queue)?;
+                        PixelCounts {
+                            segments_walked: c.source_segments + c.direct_segments,
+                            rays_marched: marched,
+                            epipolar_sources: c.sources,
+                            direct_pixels: c.direct_pixels,
+                            ..Default::default()
+                        }
+                    }
+                    (Some(inscatter), None) => {
+                        // The walks' shadow reads: segments (radial) or tree nodes (min-max).
+                        let reads = inscatter.read_shadow_reads(device, queue)? as u64;
+                        if radial.segments.is_none() {
+                            let counts = PixelCounts { tree_nodes: reads, rays_marched: marched, ..Default::default() };
+                            return Ok((counts, None));
+                        }
+                        PixelCounts { segments_walked: reads, rays_marched: marched, ..Default::default() }
+                    }
+                    (None, None) => unreachable!("the radial passes walk per pixel or at epipolar samples"),
                 };
-                let pixel = PixelCounts { segments_walked: reads, rays_marched: marched, ..Default::default() };
+                let Some(segments) = &radial.segments else { unreachable!("min-max returned above") };
                 let counts = self.read_segment_counts(device, queue)?;
                 let stats = SegmentStats::from_counts(
                     counts.iter().map(|c| (c[0], c[1])),

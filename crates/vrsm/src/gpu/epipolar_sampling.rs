@@ -1,0 +1,313 @@
+//! Epipolar sampling pass (method `epipolar`; twin of [`crate::epipolar_sampling`]): the radial walk at a
+//! few samples along each slice's screen line, interpolated along the lines and then to the pixels with
+//! bilateral weights (Engelhardt & Dachsbacher 2010 on the paper's radial segments). Six dispatches in one
+//! timer scope: `keys`, `find_sources` (appends the walked samples to a list), `source_groups` (sizes the
+//! walk's indirect dispatch from it), `walk_sources`, `interpolate` and `unwarp`. Pixels without a valid
+//! sample walk their spoke in `unwarp`, and those that must be marched go to the radial march's list. It
+//! owns the slice lines, the sample arrays, the source list, its statistics and an airlight table; group 0 is
+//! the radial in-scatter pass's layout, so that `inscatter()` is the radial method's own function.
+
+use anyhow::Result;
+use bytemuck::{Pod, Zeroable};
+
+use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::radial_inscatter::{airlight_wgsl, AirlightBuffer, LIT_RANGES_WGSL, SEGMENT_BINDINGS, WALK_WGSL};
+use super::Timer;
+use crate::epipolar_sampling::SliceLine;
+use crate::settings::{Integrator, Overflow, SegmentShape};
+
+const OWNER: &str = "epipolar_sampling";
+/// Group 1: the samples.
+const SAMPLE_BINDINGS: &[BindingDecl] = &[
+    decl("params", Binding::Uniform),
+    decl("lines", Binding::Storage),
+    decl("front_map", Binding::Texture),
+    decl("sample_depth", Binding::StorageReadWrite),
+    decl("sample_flags", Binding::StorageReadWrite),
+    decl("sample_unshadowed", Binding::StorageReadWrite),
+    decl("sample_inscatter", Binding::StorageReadWrite),
+    decl("sources", Binding::StorageReadWrite),
+    decl("epi_stats", Binding::StorageReadWrite),
+];
+/// Group 2 of `source_groups`: the list's length to workgroups.
+const SIZE_BINDINGS: &[BindingDecl] =
+    &[decl("source_count", Binding::Storage), decl("source_workgroups", Binding::StorageReadWrite)];
+
+/// The pass's uniform block (`EpipolarParams` in the WGSL; its layout is tested against it).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct EpipolarParams {
+    pub samples_per_slice: u32,
+    pub step: u32,
+    pub depth_threshold: f32,
+    pub bend_threshold: f32,
+    pub slices: u32,
+    pub slots: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+pub struct EpipolarSamplingConfig {
+    pub width: u32,
+    pub height: u32,
+    /// Slices: the spokes of the frame.
+    pub slices: u32,
+    pub samples_per_slice: u32,
+    pub step: u32,
+    pub depth_threshold: f32,
+    pub bend_threshold: f32,
+    pub integrator: Integrator,
+    pub shape: SegmentShape,
+    pub overflow: Overflow,
+    /// Count sources, direct pixels and their segments; compiled out when false.
+    pub statistics: bool,
+}
+
+impl EpipolarSamplingConfig {
+    /// Sample slots: `slices × samples_per_slice`.
+    pub fn slots(&self) -> u64 {
+        self.slices as u64 * self.samples_per_slice as u64
+    }
+
+    /// Bytes of the sample arrays and the source list together.
+    pub fn bytes(&self) -> u64 {
+        self.slots() * 4 * 5 + 4
+    }
+}
+
+pub struct EpipolarSamplingInputs<'a> {
+    pub frame: &'a wgpu::Buffer,
+    pub t_hit: &'a wgpu::TextureView,
+    pub front_map: &'a wgpu::TextureView,
+    pub spokes: &'a wgpu::Buffer,
+    pub segments: &'a wgpu::Buffer,
+    pub counts: &'a wgpu::Buffer,
+    pub offsets: &'a wgpu::Buffer,
+    /// Receives the in-scattered radiance (Rgba32Float) of the pixels not marched.
+    pub output: &'a wgpu::TextureView,
+    /// Receives the pixels to be marched (the radial march pass's list; cleared here).
+    pub march_list: &'a wgpu::Buffer,
+}
+
+/// What the last frame's statistics counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EpipolarCounts {
+    pub sources: u64,
+    pub source_segments: u64,
+    pub direct_pixels: u64,
+    pub direct_segments: u64,
+}
+
+pub struct EpipolarSamplingPass {
+    pub config: EpipolarSamplingConfig,
+    radial_layout: DeclaredLayout,
+    sample_layout: DeclaredLayout,
+    size_layout: DeclaredLayout,
+    pipelines: [wgpu::ComputePipeline; 6],
+    params: wgpu::Buffer,
+    /// The slice lines, written by [`EpipolarSamplingPass::set_lines`].
+    pub lines: wgpu::Buffer,
+    pub sample_depth: wgpu::Buffer,
+    pub sample_flags: wgpu::Buffer,
+    sample_unshadowed: wgpu::Buffer,
+    /// In-scatter times `glow_scale` per sample (`-1e30` where unusable).
+    pub sample_inscatter: wgpu::Buffer,
+    /// `[count, sample index, ...]`.
+    pub sources: wgpu::Buffer,
+    dispatch: wgpu::Buffer,
+    /// `[sources' segments, direct pixels, direct pixels' segments]`.
+    stats: wgpu::Buffer,
+    /// The walks' segment count of group 0 (`radial_inscatter`'s `stats` binding; unused by these entry points).
+    radial_stats: wgpu::Buffer,
+    pub airlight: AirlightBuffer,
+}
+
+impl EpipolarSamplingPass {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: EpipolarSamplingConfig) -> Result<Self> {
+        let radial_layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, SEGMENT_BINDINGS);
+        let sample_layout =
+            DeclaredLayout::new(device, "epipolar_sampling::samples", wgpu::ShaderStages::COMPUTE, SAMPLE_BINDINGS);
+        let size_layout =
+            DeclaredLayout::new(device, "epipolar_sampling::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
+        let airlight_source = airlight_wgsl();
+        let parts = [
+            airlight_source.as_str(),
+            LIT_RANGES_WGSL,
+            super::segments::SEGMENT_WGSL,
+            WALK_WGSL,
+            include_str!("spoke_segments.wgsl"),
+            include_str!("radial_inscatter.wgsl"),
+            include_str!("epipolar_sampling.wgsl"),
+        ];
+        let constants = [
+            ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
+            ("COUNT_STATS", 0.0),
+            ("DROP_OVERFLOW", (config.overflow == Overflow::Drop) as u32 as f64),
+            ("TWO_ANGLE", (config.shape == SegmentShape::TwoAngle) as u32 as f64),
+            ("EPIPOLAR_STATS", config.statistics as u32 as f64),
+        ];
+        let samples = [Some(&radial_layout), Some(&sample_layout)];
+        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| {
+            compute_pipeline_at(device, OWNER, entry, groups, &parts, &constants)
+        };
+        let pipelines = [
+            pipeline("keys", &samples)?,
+            pipeline("find_sources", &samples)?,
+            pipeline("source_groups", &[None, None, Some(&size_layout)])?,
+            pipeline("walk_sources", &samples)?,
+            pipeline("interpolate", &samples)?,
+            pipeline("unwarp", &samples)?,
+        ];
+        let slots = config.slots();
+        let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
+        let params = super::uniform_buffer(device, "epipolar_sampling::params", std::mem::size_of::<EpipolarParams>() as u64);
+        let uniform = EpipolarParams {
+            samples_per_slice: config.samples_per_slice,
+            step: config.step,
+            depth_threshold: config.depth_threshold,
+            bend_threshold: config.bend_threshold,
+            slices: config.slices,
+            slots: slots as u32,
+            _pad0: 0,
+            _pad1: 0,
+        };
+        queue.write_buffer(&params, 0, bytemuck::bytes_of(&uniform));
+        let dispatch = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("epipolar_sampling::dispatch"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+            mapped_at_creation: false,
+        });
+        Ok(Self {
+            lines: buffer("lines", config.slices as u64 * std::mem::size_of::<SliceLine>() as u64),
+            sample_depth: buffer("sample_depth", slots * 4),
+            sample_flags: buffer("sample_flags", slots * 4),
+            sample_unshadowed: buffer("sample_unshadowed", slots * 4),
+            sample_inscatter: buffer("sample_inscatter", slots * 4),
+            sources: buffer("sources", 4 + slots * 4),
+            stats: buffer("stats", 12),
+            radial_stats: buffer("radial_stats", 4),
+            airlight: AirlightBuffer::new(device, OWNER),
+            config,
+            radial_layout,
+            sample_layout,
+            size_layout,
+            pipelines,
+            params,
+            dispatch,
+        })
+    }
+
+    /// Writes this frame's slice lines ([`crate::epipolar_sampling::slice_lines`]).
+    pub fn set_lines(&self, queue: &wgpu::Queue, lines: &[SliceLine]) {
+        debug_assert_eq!(lines.len(), self.config.slices as usize, "one line per slice");
+        queue.write_buffer(&self.lines, 0, bytemuck::cast_slice(lines));
+    }
+
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &EpipolarSamplingInputs,
+    ) {
+        let tex = wgpu::BindingResource::TextureView;
+        let radial = self.radial_layout.bind(
+            device,
+            &[
+                inputs.frame.as_entire_binding(),
+                tex(inputs.t_hit),
+                inputs.spokes.as_entire_binding(),
+                inputs.segments.as_entire_binding(),
+                inputs.counts.as_entire_binding(),
+                inputs.offsets.as_entire_binding(),
+                self.airlight.buffer.as_entire_binding(),
+                tex(inputs.output),
+                self.radial_stats.as_entire_binding(),
+                inputs.march_list.as_entire_binding(),
+            ],
+        );
+        let samples = self.sample_layout.bind(
+            device,
+            &[
+                self.params.as_entire_binding(),
+                self.lines.as_entire_binding(),
+                tex(inputs.front_map),
+                self.sample_depth.as_entire_binding(),
+                self.sample_flags.as_entire_binding(),
+                self.sample_unshadowed.as_entire_binding(),
+                self.sample_inscatter.as_entire_binding(),
+                self.sources.as_entire_binding(),
+                self.stats.as_entire_binding(),
+            ],
+        );
+        let size = self.size_layout.bind(device, &[self.sources.as_entire_binding(), self.dispatch.as_entire_binding()]);
+        encoder.clear_buffer(&self.stats, 0, None);
+        encoder.clear_buffer(&self.sources, 0, Some(4));
+        encoder.clear_buffer(inputs.march_list, 0, Some(4));
+        let groups = super::groups(self.config.slots() as u32, 64);
+        let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
+        let both: &[(u32, &wgpu::BindGroup)] = &[(0, &radial), (1, &samples)];
+        let p = &self.pipelines;
+        dispatch_steps(
+            encoder,
+            timer,
+            OWNER,
+            &[
+                (&p[0], both, per_sample),
+                (&p[1], both, per_sample),
+                (&p[2], &[(2, &size)], Workgroups::Direct([1, 1, 1])),
+                (&p[3], both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
+                (&p[4], both, per_sample),
+                (&p[5], both, Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height))),
+            ],
+        );
+    }
+
+    /// The last frame's statistics (blocking).
+    pub fn read_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<EpipolarCounts> {
+        let stats = super::read_buffer(device, queue, &self.stats, 12)?;
+        let stats: &[u32] = bytemuck::cast_slice(&stats);
+        let sources = super::read_buffer(device, queue, &self.sources, 4)?;
+        Ok(EpipolarCounts {
+            sources: bytemuck::cast_slice::<u8, u32>(&sources)[0] as u64,
+            source_segments: stats[0] as u64,
+            direct_pixels: stats[1] as u64,
+            direct_segments: stats[2] as u64,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The uniform block's members in the WGSL, in order, at the Rust fields' offsets.
+    #[test]
+    fn params_layout_matches_wgsl() {
+        // The pass's WGSL needs the shared parts; each struct parses alone.
+        let source = include_str!("epipolar_sampling.wgsl");
+        let start = source.find("struct EpipolarParams").expect("EpipolarParams in WGSL");
+        let end = start + source[start..].find('}').expect("struct ends") + 1;
+        let module = naga::front::wgsl::parse_str(&source[start..end]).expect("the struct parses");
+        let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("EpipolarParams")).expect("struct");
+        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("not a struct") };
+        assert_eq!(*span as usize, std::mem::size_of::<EpipolarParams>());
+        macro_rules! offsets {
+            ($($field:ident),+ $(,)?) => { [$((stringify!($field), std::mem::offset_of!(EpipolarParams, $field))),+] };
+        }
+        let rust = offsets!(samples_per_slice, step, depth_threshold, bend_threshold, slices, slots, _pad0, _pad1);
+        assert_eq!(members.len(), rust.len());
+        for (member, (name, offset)) in members.iter().zip(rust) {
+            assert_eq!(member.name.as_deref(), Some(name));
+            assert_eq!(member.offset as usize, offset, "offset of {name}");
+        }
+        // SliceLine: 32 bytes in both.
+        let start = source.find("struct SliceLine").expect("SliceLine in WGSL");
+        let end = start + source[start..].find('}').expect("struct ends") + 1;
+        let module = naga::front::wgsl::parse_str(&source[start..end]).expect("the struct parses");
+        let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("SliceLine")).expect("struct");
+        let naga::TypeInner::Struct { span, .. } = &ty.inner else { panic!("not a struct") };
+        assert_eq!(*span as usize, std::mem::size_of::<SliceLine>());
+    }
+}
