@@ -272,6 +272,8 @@ pub const MAX_SEGMENTS: u32 = 4096;
 /// view: at 1080p on the paper scene, 4 gives the error of 1 (`rel_mean` 0.14 %) with a quarter of the
 /// walked samples (docs/bench.md).
 pub const EPIPOLAR_SLICE_SPACING: u32 = 4;
+/// Largest `epipolar_step`: the GPU keeps a 32-bit mask of the sources of each step interval.
+pub const MAX_EPIPOLAR_STEP: u32 = 32;
 /// Most sample slots per epipolar slice.
 pub const MAX_EPIPOLAR_SAMPLES: u32 = 8192;
 /// Largest epipolar sample array (slices × samples) accepted.
@@ -347,7 +349,7 @@ impl RenderSettings {
         check("max-segments", self.max_segments, MAX_SEGMENTS)?;
         check("segment-budget", self.segment_budget_mib, MAX_SEGMENT_BUDGET_MIB)?;
         check("epipolar-samples", self.epipolar_samples, MAX_EPIPOLAR_SAMPLES)?;
-        check("epipolar-step", self.epipolar_step, self.epipolar_samples)?;
+        check("epipolar-step", self.epipolar_step, MAX_EPIPOLAR_STEP.min(self.epipolar_samples))?;
         if self.epipolar_samples < 2 {
             bail!("--epipolar-samples {}: a line needs at least 2 samples", self.epipolar_samples);
         }
@@ -419,8 +421,8 @@ mod tests {
         assert!(RenderSettings::DEFAULT.validate().is_ok());
         let bad = RenderSettings { steps: 0, ..RenderSettings::DEFAULT };
         assert!(bad.validate().unwrap_err().to_string().contains("--steps 0"));
-        let step = RenderSettings { epipolar_step: 2000, epipolar_samples: 1000, ..RenderSettings::DEFAULT };
-        assert!(step.validate().unwrap_err().to_string().contains("--epipolar-step 2000"));
+        let step = RenderSettings { epipolar_step: 64, ..RenderSettings::DEFAULT };
+        assert!(step.validate().unwrap_err().to_string().contains("--epipolar-step 64: must be between 1 and 32"));
         let nan = RenderSettings { epipolar_depth_threshold: f32::NAN, ..RenderSettings::DEFAULT };
         assert!(nan.validate().unwrap_err().to_string().contains("--epipolar-depth-threshold NaN"));
         let huge = RenderSettings { spokes: 65535, steps: 65536, ..RenderSettings::DEFAULT };

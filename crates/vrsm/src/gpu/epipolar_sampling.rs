@@ -28,6 +28,8 @@ const SAMPLE_BINDINGS: &[BindingDecl] = &[
     decl("sample_inscatter", Binding::StorageReadWrite),
     decl("sources", Binding::StorageReadWrite),
     decl("epi_stats", Binding::StorageReadWrite),
+    decl("source_masks", Binding::StorageReadWrite),
+    decl("direct_list", Binding::StorageReadWrite),
 ];
 /// Group 2 of `source_groups`: the list's length to workgroups.
 const SIZE_BINDINGS: &[BindingDecl] =
@@ -43,7 +45,8 @@ pub struct EpipolarParams {
     pub bend_threshold: f32,
     pub slices: u32,
     pub slots: u32,
-    pub _pad0: u32,
+    /// Step intervals per slice: `ceil(samples_per_slice / step)`.
+    pub intervals: u32,
     pub _pad1: u32,
 }
 
@@ -69,9 +72,19 @@ impl EpipolarSamplingConfig {
         self.slices as u64 * self.samples_per_slice as u64
     }
 
-    /// Bytes of the sample arrays and the source list together.
+    /// Step intervals per slice.
+    pub fn intervals(&self) -> u32 {
+        self.samples_per_slice.div_ceil(self.step)
+    }
+
+    /// Bytes of the source masks (one `u32` per slice and step interval).
+    pub fn mask_bytes(&self) -> u64 {
+        self.slices as u64 * self.intervals() as u64 * 4
+    }
+
+    /// Bytes of the sample arrays, the source list and the masks together.
     pub fn bytes(&self) -> u64 {
-        self.slots() * 4 * 5 + 4
+        self.slots() * 4 * 5 + 4 + self.mask_bytes()
     }
 }
 
@@ -103,7 +116,10 @@ pub struct EpipolarSamplingPass {
     radial_layout: DeclaredLayout,
     sample_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
-    pipelines: [wgpu::ComputePipeline; 6],
+    pipelines: [wgpu::ComputePipeline; 8],
+    /// `[count, pixel (x | y << 16), ...]`: the pixels without a valid sample.
+    direct_list: wgpu::Buffer,
+    direct_dispatch: wgpu::Buffer,
     params: wgpu::Buffer,
     /// The slice lines, written by [`EpipolarSamplingPass::set_lines`].
     pub lines: wgpu::Buffer,
@@ -114,6 +130,8 @@ pub struct EpipolarSamplingPass {
     pub sample_inscatter: wgpu::Buffer,
     /// `[count, sample index, ...]`.
     pub sources: wgpu::Buffer,
+    /// Per slice and step interval, a bit per source.
+    source_masks: wgpu::Buffer,
     dispatch: wgpu::Buffer,
     /// `[sources' segments, direct pixels, direct pixels' segments]`.
     stats: wgpu::Buffer,
@@ -157,6 +175,8 @@ impl EpipolarSamplingPass {
             pipeline("walk_sources", &samples)?,
             pipeline("interpolate", &samples)?,
             pipeline("unwarp", &samples)?,
+            pipeline("direct_groups", &[None, None, Some(&size_layout)])?,
+            pipeline("walk_direct", &samples)?,
         ];
         let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
@@ -168,16 +188,20 @@ impl EpipolarSamplingPass {
             bend_threshold: config.bend_threshold,
             slices: config.slices,
             slots: slots as u32,
-            _pad0: 0,
+            intervals: config.intervals(),
             _pad1: 0,
         };
         queue.write_buffer(&params, 0, bytemuck::bytes_of(&uniform));
-        let dispatch = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("epipolar_sampling::dispatch"),
-            size: 16,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
-            mapped_at_creation: false,
-        });
+        let indirect = |label: &str| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: 16,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+                mapped_at_creation: false,
+            })
+        };
+        let dispatch = indirect("epipolar_sampling::dispatch");
+        let direct_dispatch = indirect("epipolar_sampling::direct_dispatch");
         Ok(Self {
             lines: buffer("lines", config.slices as u64 * std::mem::size_of::<SliceLine>() as u64),
             sample_depth: buffer("sample_depth", slots * 4),
@@ -185,6 +209,9 @@ impl EpipolarSamplingPass {
             sample_unshadowed: buffer("sample_unshadowed", slots * 4),
             sample_inscatter: buffer("sample_inscatter", slots * 4),
             sources: buffer("sources", 4 + slots * 4),
+            source_masks: buffer("source_masks", config.mask_bytes()),
+            direct_list: buffer("direct_list", 4 + 4 * config.width as u64 * config.height as u64),
+            direct_dispatch,
             stats: buffer("stats", 12),
             radial_stats: buffer("radial_stats", 4),
             airlight: AirlightBuffer::new(device, OWNER),
@@ -239,27 +266,44 @@ impl EpipolarSamplingPass {
                 self.sample_inscatter.as_entire_binding(),
                 self.sources.as_entire_binding(),
                 self.stats.as_entire_binding(),
+                self.source_masks.as_entire_binding(),
+                self.direct_list.as_entire_binding(),
             ],
         );
         let size = self.size_layout.bind(device, &[self.sources.as_entire_binding(), self.dispatch.as_entire_binding()]);
+        let direct_size =
+            self.size_layout.bind(device, &[self.direct_list.as_entire_binding(), self.direct_dispatch.as_entire_binding()]);
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(&self.sources, 0, Some(4));
+        encoder.clear_buffer(&self.source_masks, 0, None);
+        encoder.clear_buffer(&self.direct_list, 0, Some(4));
         encoder.clear_buffer(inputs.march_list, 0, Some(4));
         let groups = super::groups(self.config.slots() as u32, 64);
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
         let both: &[(u32, &wgpu::BindGroup)] = &[(0, &radial), (1, &samples)];
         let p = &self.pipelines;
+        // One timer scope per stage, so that the bench shows where the time goes.
+        let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
+        dispatch_steps(encoder, timer, "epipolar_keys", &[(&p[0], both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_sources", &[(&p[1], both, per_sample)]);
         dispatch_steps(
             encoder,
             timer,
-            OWNER,
+            "epipolar_walk",
             &[
-                (&p[0], both, per_sample),
-                (&p[1], both, per_sample),
                 (&p[2], &[(2, &size)], Workgroups::Direct([1, 1, 1])),
                 (&p[3], both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
-                (&p[4], both, per_sample),
-                (&p[5], both, Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height))),
+            ],
+        );
+        dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&p[4], both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_unwarp", &[(&p[5], both, pixels)]);
+        dispatch_steps(
+            encoder,
+            timer,
+            "epipolar_direct",
+            &[
+                (&p[6], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
+                (&p[7], both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
             ],
         );
     }
@@ -296,7 +340,7 @@ mod tests {
         macro_rules! offsets {
             ($($field:ident),+ $(,)?) => { [$((stringify!($field), std::mem::offset_of!(EpipolarParams, $field))),+] };
         }
-        let rust = offsets!(samples_per_slice, step, depth_threshold, bend_threshold, slices, slots, _pad0, _pad1);
+        let rust = offsets!(samples_per_slice, step, depth_threshold, bend_threshold, slices, slots, intervals, _pad1);
         assert_eq!(members.len(), rust.len());
         for (member, (name, offset)) in members.iter().zip(rust) {
             assert_eq!(member.name.as_deref(), Some(name));

@@ -6,7 +6,9 @@
 //   source_groups one invocation: the walk's indirect dispatch from the list's length
 //   walk_sources  per listed source: the radial walk, scaled by glow_scale
 //   interpolate   per other sample: linear between its nearest sources
-//   unwarp        per pixel: bilateral taps of the two nearest slices, else the walk itself
+//   unwarp        per pixel: bilateral taps of the two nearest slices, else onto the direct list
+//   direct_groups one invocation: the direct walk's indirect dispatch
+//   walk_direct   per listed pixel: the radial walk
 // Group 0 is the radial in-scatter pass's (radial_inscatter.wgsl).
 
 // Count the sources, direct pixels and their segments (the statistics).
@@ -19,7 +21,8 @@ struct EpipolarParams {
     bend_threshold: f32,
     slices: u32,
     slots: u32,
-    _pad0: u32,
+    // step intervals per slice: ceil(samples_per_slice / step)
+    intervals: u32,
     _pad1: u32,
 }
 
@@ -47,7 +50,7 @@ struct SourceCount {
 @group(1) @binding(1) var<storage, read> lines: array<SliceLine>;
 @group(1) @binding(2) var front_map: texture_2d<f32>;
 @group(1) @binding(3) var<storage, read_write> sample_depth: array<f32>;
-// end_state << 2, | FLAG_SOURCE once walked
+// end_state
 @group(1) @binding(4) var<storage, read_write> sample_flags: array<u32>;
 @group(1) @binding(5) var<storage, read_write> sample_unshadowed: array<f32>;
 // in-scatter times glow_scale; INVALID where unusable
@@ -55,11 +58,15 @@ struct SourceCount {
 @group(1) @binding(7) var<storage, read_write> sources: SourceList;
 // sources' segments, direct pixels, direct pixels' segments
 @group(1) @binding(8) var<storage, read_write> epi_stats: array<atomic<u32>, 3>;
-// source_groups' own group (the workgroups are the walk's indirect argument, which it may not bind)
+// per slice and step interval (j / step): bit j % step set for each source
+@group(1) @binding(9) var<storage, read_write> source_masks: array<atomic<u32>>;
+// pixels (x | y << 16) without a valid sample
+@group(1) @binding(10) var<storage, read_write> direct_list: SourceList;
+// source_groups' and direct_groups' own group (the workgroups are the walk's indirect argument, which it
+// may not bind): the source list or the direct list
 @group(2) @binding(0) var<storage, read> source_count: SourceCount;
 @group(2) @binding(1) var<storage, read_write> source_workgroups: array<u32, 3>;
 
-const FLAG_SOURCE: u32 = 1u;
 const INVALID: f32 = -1e30;
 const END_LIT_BIAS: f32 = 0.01;
 const END_INSET: f32 = 1e-3;
@@ -161,12 +168,12 @@ fn keys(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     let t = depth_at(sample_position(line, j));
     let r = sample_ray(line, j, t);
     sample_depth[index] = t;
-    sample_flags[index] = end_state(r, t) << 2u;
+    sample_flags[index] = end_state(r, t);
     sample_unshadowed[index] = unshadowed(r);
 }
 
 fn key_at(index: u32) -> SampleKey {
-    return SampleKey(sample_depth[index], sample_flags[index] >> 2u, sample_unshadowed[index]);
+    return SampleKey(sample_depth[index], sample_flags[index], sample_unshadowed[index]);
 }
 
 @compute @workgroup_size(64)
@@ -195,6 +202,8 @@ fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     if (is_source(j, line.samples, before, prev, key, next, after)) {
         let slot = atomicAdd(&sources.count, 1u);
         sources.items[slot] = index;
+        let slice = index / epi.samples_per_slice;
+        atomicOr(&source_masks[slice * epi.intervals + j / epi.step], 1u << (j % epi.step));
     }
 }
 
@@ -222,7 +231,6 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         let r = sample_ray(line, index % epi.samples_per_slice, sample_depth[index]);
         let p = inscatter(r);
         sample_inscatter[index] = select(p.value * glow_scale(r.light.y, frame.light_near), INVALID, p.fell_back);
-        sample_flags[index] |= FLAG_SOURCE;
         if (EPIPOLAR_STATS) {
             atomicAdd(&group_source_reads, p.reads);
         }
@@ -233,31 +241,30 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     }
 }
 
-fn is_walked(index: u32) -> bool {
-    return (sample_flags[index] & FLAG_SOURCE) != 0u;
-}
-
-// Twin of interpolate_along_line: between the nearest sources on either side (a step-grid sample and the
-// last sample are always sources, so neither scan passes them).
+// Twin of interpolate_along_line: between the nearest sources on either side, found in the sample's step
+// interval's source mask (its first sample, on the step grid, is always a source; past the interval's last
+// source the next is the next interval's first sample, or the line's last).
 @compute @workgroup_size(64)
 fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
     let index = slot_index(wg, local);
     if (index >= epi.slots) {
         return;
     }
-    let line = lines[index / epi.samples_per_slice];
+    let slice = index / epi.samples_per_slice;
+    let line = lines[slice];
     let j = index % epi.samples_per_slice;
-    if (j >= line.samples || is_walked(index)) {
+    let bit = j % epi.step;
+    let mask = atomicLoad(&source_masks[slice * epi.intervals + j / epi.step]);
+    if (j >= line.samples || ((mask >> bit) & 1u) != 0u) {
         return;
     }
     let base = index - j;
-    var left = j - 1u;
-    while (!is_walked(base + left)) {
-        left -= 1u;
-    }
-    var right = j + 1u;
-    while (!is_walked(base + right)) {
-        right += 1u;
+    let first = j - bit;
+    let left = first + 31u - countLeadingZeros(mask & ((1u << bit) - 1u));
+    let above = (mask >> bit) >> 1u;
+    var right = min(first + epi.step, line.samples - 1u);
+    if (above != 0u) {
+        right = j + 1u + countTrailingZeros(above);
     }
     let a = sample_inscatter[base + left];
     let b = sample_inscatter[base + right];
@@ -265,46 +272,51 @@ fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     sample_inscatter[index] = select(a + w * (b - a), INVALID, a == INVALID || b == INVALID);
 }
 
-struct Tap {
+// The two taps of one slice (twin of half of unwarp_taps): the samples bracketing the pixel's projection
+// onto the slice's line, with weights slice_weight (1 - psi) and slice_weight psi; weight 0 where there are
+// none. Written without arrays: a private array indexed in a loop is slow on some drivers.
+struct SliceTaps {
     index: u32,
-    weight: f32,
+    w0: f32,
+    w1: f32,
 }
 
-// Twin of unwarp_taps: the two slices nearest to angular fraction `fraction`, and on each the two samples
-// bracketing the pixel's projection onto its line (weight 0 where there is none).
-fn unwarp_taps(fraction: f32, full: bool, pixel: vec2<f32>) -> array<Tap, 4> {
-    var taps = array<Tap, 4>(Tap(0u, 0.0), Tap(0u, 0.0), Tap(0u, 0.0), Tap(0u, 0.0));
+fn slice_taps(slice_in: i32, slice_weight: f32, full: bool, pixel: vec2<f32>) -> SliceTaps {
+    let none = SliceTaps(0u, 0.0, 0.0);
     let spokes = i32(epi.slices);
-    let f = fraction * f32(spokes) - 0.5;
-    let i0 = floor(f);
-    let phi = f - i0;
-    for (var k = 0; k < 2; k++) {
-        var slice = i32(i0) + k;
-        let slice_weight = select(1.0 - phi, phi, k == 1);
-        if (full) {
-            slice = ((slice % spokes) + spokes) % spokes;
-        }
-        if (slice < 0 || slice >= spokes) {
-            continue;
-        }
-        let line = lines[slice];
-        if (line.samples < 2u) {
-            continue;
-        }
-        let ab = line.end - line.start;
-        let last = f32(line.samples - 1u);
-        let s = dot(pixel - line.start, ab) / max(dot(ab, ab), 1e-12) * last;
-        if (!(s >= -1.0 && s <= last + 1.0)) {
-            continue;
-        }
-        let sc = clamp(s, 0.0, last);
-        let j0 = min(u32(floor(sc)), line.samples - 2u);
-        let psi = sc - f32(j0);
-        let base = u32(slice) * epi.samples_per_slice + j0;
-        taps[2 * k] = Tap(base, slice_weight * (1.0 - psi));
-        taps[2 * k + 1] = Tap(base + 1u, slice_weight * psi);
+    var slice = slice_in;
+    if (full) {
+        slice = ((slice % spokes) + spokes) % spokes;
     }
-    return taps;
+    if (slice < 0 || slice >= spokes) {
+        return none;
+    }
+    let line = lines[slice];
+    if (line.samples < 2u) {
+        return none;
+    }
+    let ab = line.end - line.start;
+    let last = f32(line.samples - 1u);
+    let s = dot(pixel - line.start, ab) / max(dot(ab, ab), 1e-12) * last;
+    if (!(s >= -1.0 && s <= last + 1.0)) {
+        return none;
+    }
+    let sc = clamp(s, 0.0, last);
+    let j0 = min(u32(floor(sc)), line.samples - 2u);
+    let psi = sc - f32(j0);
+    return SliceTaps(u32(slice) * epi.samples_per_slice + j0, slice_weight * (1.0 - psi), slice_weight * psi);
+}
+
+// One tap's contribution to (sum, total) if its sample is valid and of the pixel's depth.
+fn add_tap(acc: vec2<f32>, index: u32, weight: f32, t_pixel: f32) -> vec2<f32> {
+    if (!(weight > 0.0)) {
+        return acc;
+    }
+    let v = sample_inscatter[index];
+    if (v == INVALID || depth_break(sample_depth[index], t_pixel, epi.depth_threshold)) {
+        return acc;
+    }
+    return acc + vec2<f32>(weight * v, weight);
 }
 
 struct Unwarped {
@@ -319,30 +331,27 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
         return Unwarped(0.0, false);
     }
     let fraction = angular_fraction(frame.angular_start, frame.angular_width, s.angle);
-    let taps = unwarp_taps(fraction, frame.angular_width >= TAU, pixel);
-    var sum = 0.0;
-    var total = 0.0;
-    for (var k = 0; k < 4; k++) {
-        let tap = taps[k];
-        if (tap.weight > 0.0) {
-            let v = sample_inscatter[tap.index];
-            if (v != INVALID && !depth_break(sample_depth[tap.index], t_pixel, epi.depth_threshold)) {
-                sum += tap.weight * v;
-                total += tap.weight;
-            }
-        }
-    }
-    return Unwarped(sum / (max(total, 1e-30) * glow_scale(r.light.y, frame.light_near)), total >= MIN_UNWARP_WEIGHT);
+    let full = frame.angular_width >= TAU;
+    let f = fraction * f32(epi.slices) - 0.5;
+    let i0 = floor(f);
+    let phi = f - i0;
+    let a = slice_taps(i32(i0), 1.0 - phi, full, pixel);
+    let b = slice_taps(i32(i0) + 1, phi, full, pixel);
+    var acc = vec2<f32>(0.0);
+    acc = add_tap(acc, a.index, a.w0, t_pixel);
+    acc = add_tap(acc, a.index + 1u, a.w1, t_pixel);
+    acc = add_tap(acc, b.index, b.w0, t_pixel);
+    acc = add_tap(acc, b.index + 1u, b.w1, t_pixel);
+    return Unwarped(acc.x / (max(acc.y, 1e-30) * glow_scale(r.light.y, frame.light_near)), acc.y >= MIN_UNWARP_WEIGHT);
 }
 
 var<workgroup> group_direct: atomic<u32>;
-var<workgroup> group_direct_reads: atomic<u32>;
 
+// The pixels interpolate; those without a valid sample go to the direct list, walked by walk_direct.
 @compute @workgroup_size(8, 8)
 fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
     if (local == 0u) {
         atomicStore(&group_direct, 0u);
-        atomicStore(&group_direct_reads, 0u);
     }
     workgroupBarrier();
     if (gid.x < frame.width && gid.y < frame.height) {
@@ -355,22 +364,56 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
         if (u.valid) {
             textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(u.value * frame.light_intensity, 1.0));
         } else {
-            let p = inscatter(r);
-            if (p.fell_back) {
-                let slot = atomicAdd(&march_list.count, 1u);
-                march_list.pixels[slot] = gid.x | (gid.y << 16u);
-            } else {
-                textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(p.value * frame.light_intensity, 1.0));
-            }
+            let slot = atomicAdd(&direct_list.count, 1u);
+            direct_list.items[slot] = gid.x | (gid.y << 16u);
             if (EPIPOLAR_STATS) {
                 atomicAdd(&group_direct, 1u);
-                atomicAdd(&group_direct_reads, p.reads);
             }
         }
     }
     workgroupBarrier();
     if (EPIPOLAR_STATS && local == 0u) {
         atomicAdd(&epi_stats[1], atomicLoad(&group_direct));
+    }
+}
+
+// One invocation: the direct walk's workgroups for the direct list.
+@compute @workgroup_size(1)
+fn direct_groups() {
+    let groups = (source_count.count + GROUP - 1u) / GROUP;
+    source_workgroups[0] = min(groups, MAX_GROUPS_X);
+    source_workgroups[1] = (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X;
+    source_workgroups[2] = 1u;
+}
+
+var<workgroup> group_direct_reads: atomic<u32>;
+
+// The pixels of the direct list walk their own spoke (the radial method's inscatter()); those that must be
+// marched go on to the radial march's list.
+@compute @workgroup_size(64)
+fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
+    if (local == 0u) {
+        atomicStore(&group_direct_reads, 0u);
+    }
+    workgroupBarrier();
+    let n = slot_index(wg, local);
+    if (n < atomicLoad(&direct_list.count)) {
+        let packed = direct_list.items[n];
+        let pixel = vec2<u32>(packed & 0xffffu, packed >> 16u);
+        let r = primary_ray(frame, pixel_ray(frame, pixel), textureLoad(t_hit_map, vec2<i32>(pixel), 0).r);
+        let p = inscatter(r);
+        if (p.fell_back) {
+            let slot = atomicAdd(&march_list.count, 1u);
+            march_list.pixels[slot] = packed;
+        } else {
+            textureStore(inscatter_out, vec2<i32>(pixel), vec4<f32>(p.value * frame.light_intensity, 1.0));
+        }
+        if (EPIPOLAR_STATS) {
+            atomicAdd(&group_direct_reads, p.reads);
+        }
+    }
+    workgroupBarrier();
+    if (EPIPOLAR_STATS && local == 0u) {
         atomicAdd(&epi_stats[2], atomicLoad(&group_direct_reads));
     }
 }
