@@ -299,8 +299,8 @@ impl RenderSettings {
         segment_budget_mib: 128,
         integrator: Integrator::Exact,
         overflow: Overflow::March,
-        epipolar_samples: 1024,
-        epipolar_step: 32,
+        epipolar_samples: 512,
+        epipolar_step: 16,
         epipolar_depth_threshold: 0.02,
         epipolar_bend_threshold: 0.01,
     };
