@@ -439,3 +439,116 @@ pub fn interpolate_along_line(value: &[f32], flags: &[u32], j: usize) -> (f32, u
     let invalid = (flags[left] | flags[right]) & FLAG_INVALID;
     (value[left] + w * (value[right] - value[left]), invalid)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::radial::angular_range::angular_range;
+    use crate::rng::SplitMix64;
+    use crate::scene::builtin;
+
+    fn paper_frames(width: u32, height: u32) -> (CameraFrame, LightFrame, EpipolarFrame, AngularRange) {
+        let mut scene = builtin::paper();
+        scene.camera.width = width;
+        scene.camera.height = height;
+        let camera = CameraFrame::new(&scene.camera);
+        let light = LightFrame::new(&scene.light);
+        let epi = EpipolarFrame::new(camera.position, &light);
+        let range = angular_range(&camera, &light, &epi).expect("the paper view meets the frustum");
+        (camera, light, epi, range)
+    }
+
+    /// Every point of slice `i`'s line is a pixel position whose ray has spoke angle `i + ½` of the range
+    /// (the slice is the spoke seen by the camera), and the line lies on the screen.
+    #[test]
+    fn slice_lines_are_the_spokes_seen_on_screen() {
+        for (width, height) in [(320, 180), (1920, 1080)] {
+            let (camera, light, epi, range) = paper_frames(width, height);
+            let spokes = 512;
+            let lines = slice_lines(&camera, &light, &epi, &range, spokes, 512);
+            let mut checked = 0;
+            for (i, line) in lines.iter().enumerate() {
+                if line.samples == 0 {
+                    continue;
+                }
+                assert!(line.samples >= 2 && line.samples <= 512);
+                for j in [0, line.samples / 3, line.samples - 1] {
+                    let p = line.sample_position(j);
+                    let slack = 1e-2 * width as f32;
+                    assert!(p.x >= -slack && p.y >= -slack && p.x <= width as f32 + slack && p.y <= height as f32 + slack);
+                    let spoke = epi.ray_spoke(light.clip_of_direction(camera.ray_through(p.x, p.y))).expect("a spoke");
+                    let f = range.angular_fraction(spoke.angle) * spokes as f32;
+                    // Half a pixel from the epipole (sample 0 of a line that starts there) the pixel ray is
+                    // nearly the baseline, and f32 rounding moves its angle a little more.
+                    let tolerance = if j == 0 { 0.05 } else { 0.02 };
+                    assert!((f - (i as f32 + 0.5)).abs() < tolerance, "{width}x{height} slice {i} sample {j}: {f}");
+                    checked += 1;
+                }
+            }
+            assert!(checked > 300, "{checked} points checked");
+        }
+    }
+
+    /// Random depth profiles: every interpolated sample lies between sources with no break between them,
+    /// and no further from them than a step.
+    #[test]
+    fn no_interpolation_crosses_a_break() {
+        let mut rng = SplitMix64::new(12);
+        for _ in 0..200 {
+            let samples = 2 + (rng.next_u64() % 300) as u32;
+            let step = [1, 2, 8, 16, 32][(rng.next_u64() % 5) as usize];
+            let rule = SourceRule { step, depth_threshold: 0.02, bend_threshold: 0.01 };
+            let mut t = 5.0f32;
+            let keys: Vec<SampleKey> = (0..samples)
+                .map(|_| {
+                    t = if rng.next_f32() < 0.05 { rng.range(1.0, 20.0) } else { t * rng.range(0.995, 1.005) };
+                    SampleKey { t, state: (rng.next_f32() < 0.02) as u32, unshadowed: rng.range(0.9, 1.0) }
+                })
+                .collect();
+            let last = samples as usize - 1;
+            let flags: Vec<u32> = (0..samples as usize)
+                .map(|j| {
+                    let half = refine_half(j as u32, step) as usize;
+                    let (before, after) = if half == 0 { (keys[j], keys[j]) } else { (keys[j - half], keys[(j + half).min(last)]) };
+                    let n = [before, keys[j.saturating_sub(1)], keys[j], keys[(j + 1).min(last)], after];
+                    if is_source(j as u32, samples, &rule, n) { FLAG_SOURCE } else { 0 }
+                })
+                .collect();
+            let value: Vec<f32> = (0..samples).map(|j| j as f32).collect();
+            for j in 0..samples as usize {
+                if flags[j] & FLAG_SOURCE != 0 {
+                    continue;
+                }
+                let left = (0..j).rev().find(|&i| flags[i] & FLAG_SOURCE != 0).unwrap();
+                let right = (j + 1..samples as usize).find(|&i| flags[i] & FLAG_SOURCE != 0).unwrap();
+                assert!(right - left <= step as usize, "sources {left}..{right} further apart than step {step}");
+                for k in left..right {
+                    assert!(!sample_break(keys[k], keys[k + 1], 0.02), "a break between {k} and {} inside {left}..{right}", k + 1);
+                }
+                // Linear values interpolate exactly.
+                let (v, f) = interpolate_along_line(&value, &flags, j);
+                assert!((v - j as f32).abs() < 1e-4 && f == 0, "sample {j}: {v}");
+            }
+        }
+    }
+
+    /// A pixel on a slice's line, at one of its samples, reads that sample alone; one between two slices
+    /// reads both, and the weights sum to one.
+    #[test]
+    fn taps_read_the_nearest_slices_and_samples() {
+        let (camera, light, epi, range) = paper_frames(320, 180);
+        let spokes = 256;
+        let per = 128;
+        let lines = slice_lines(&camera, &light, &epi, &range, spokes, per);
+        let (i, line) = lines.iter().enumerate().find(|(_, l)| l.samples > 10).expect("a line");
+        let j = line.samples / 2;
+        let fraction = (i as f32 + 0.5) / spokes as f32;
+        let taps = unwarp_taps(&lines, per, fraction, range.is_full(), line.sample_position(j));
+        let k = i as u32 * per + j;
+        let on = taps.iter().filter(|t| t.index == k).map(|t| t.weight).sum::<f32>();
+        assert!(on > 0.999, "{taps:?}");
+        let between = unwarp_taps(&lines, per, (i as f32 + 1.0) / spokes as f32, range.is_full(), line.sample_position(j));
+        let total: f32 = between.iter().map(|t| t.weight).sum();
+        assert!((total - 1.0).abs() < 1e-5 && between.iter().filter(|t| t.weight > 0.2).count() >= 2, "{between:?}");
+    }
+}

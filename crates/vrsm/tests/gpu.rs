@@ -47,8 +47,8 @@ fn gpu_and_cpu_agree_for_each_method() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    for method in [Method::Radial, Method::MinMax, Method::Traditional] {
-        let settings = RenderSettings { method, ..RenderSettings::default() };
+    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+        let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene);
         let cpu = render(&scene, &settings).unwrap();
         let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
         let (a, b) = (gpu.image(Aov::Inscatter), cpu.image(Aov::Inscatter));
@@ -113,6 +113,7 @@ fn run_twins_with(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]], data: &Twin
         vrsm::gpu::radial_inscatter::WALK_WGSL,
         vrsm::gpu::minmax_tree::TREE_LAYOUT_WGSL,
         vrsm::gpu::radial_inscatter::TREE_WALK_WGSL,
+        vrsm::gpu::epipolar_sampling::EPIPOLAR_MATH_WGSL,
         include_str!("gpu_twins.wgsl"),
     ];
     let constants = [("TWO_ANGLE", two_angle as u32 as f64)];
@@ -293,6 +294,41 @@ fn wgsl_math_matches_cpu_twins() {
     for (c, g) in cases.iter().zip(run_twins(&ctx, 8, &cases)) {
         assert!(close(g.x, aces_filmic(c[0].x), 1e-5) && close(g.y, encode_srgb(c[0].y), 1e-4));
     }
+    // glow_scale, depth_break, bends, refine_half
+    use vrsm::epipolar_sampling as es;
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let t = rng.range(0.1, 50.0);
+            let mid = rng.range(0.0, 1.0);
+            [
+                Vec4::new(rng.range(0.0, 3.0), rng.range(0.0, 1.0), t, t * rng.range(0.9, 1.1)),
+                Vec4::new(0.02, rng.range(0.0, 1.0), mid, rng.range(0.0, 1.0)),
+                Vec4::new(rng.range(0.001, 0.5), (rng.next_f32() * 600.0).floor(), [1.0, 4.0, 16.0, 32.0][(rng.next_u64() % 4) as usize], 0.0),
+                z,
+            ]
+        })
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 13, &cases)) {
+        assert!(close(g.x, es::glow_scale(c[0].x, c[0].y), 1e-6), "glow_scale {c:?}: {g}");
+        assert_eq!(g.y == 1.0, es::depth_break(c[0].z, c[0].w, c[1].x), "depth_break {c:?}");
+        assert_eq!(g.z == 1.0, es::bends(c[1].y, c[1].z, c[1].w, c[2].x), "bends {c:?}");
+        assert_eq!(g.w as u32, es::refine_half(c[2].y as u32, c[2].z as u32), "refine_half {c:?}");
+    }
+    // sample_break, spoke_angle
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let t = rng.range(0.1, 50.0);
+            let states = [(rng.next_f32() * 8.0).floor(), (rng.next_f32() * 8.0).floor()];
+            let a = rng.range(-3.14159, 3.14159);
+            [Vec4::new(t, states[0], t * rng.range(0.95, 1.05), states[1]), Vec4::new(0.02, 0.0, 0.0, 0.0), Vec4::new(a.cos(), a.sin(), 0.0, 0.0), z]
+        })
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 14, &cases)) {
+        let key = |t: f32, state: f32| es::SampleKey { t, state: state as u32, unshadowed: 0.0 };
+        assert_eq!(g.x == 1.0, es::sample_break(key(c[0].x, c[0].y), key(c[0].z, c[0].w), c[1].x), "sample_break {c:?}");
+        let cpu = vrsm::geometry::epipolar::spoke_angle(Vec2::new(c[2].x, c[2].y).normalize());
+        assert!((g.y - cpu).abs() <= 2e-6, "spoke_angle {c:?}: {} vs {cpu}", g.y);
+    }
     // texel_of_ndc
     let grid = vrsm::geometry::TexelGrid { resolution: 512 };
     let cases: Vec<[Vec4; 4]> =
@@ -463,7 +499,7 @@ fn gpu_and_cpu_report_the_same_statistics() {
         let mut scene = vrsm::scene::builtin::desc(name).unwrap().build(std::path::Path::new(".")).unwrap();
         scene.camera.width = 320;
         scene.camera.height = 180;
-        for method in [Method::Radial, Method::MinMax, Method::Traditional] {
+        for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
             let settings = RenderSettings { method, steps, ..RenderSettings::default() };
             let cpu = render(&scene, &settings).unwrap().stats;
             let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.stats;
@@ -478,6 +514,11 @@ fn gpu_and_cpu_report_the_same_statistics() {
             assert!(near(g.rays_marched as f64, c.rays_marched as f64, 5e-3), "{name} {method:?}: {g:?} vs {c:?}");
             assert!(near(g.tree_nodes as f64, c.tree_nodes as f64, 1.5e-2), "{name} {method:?}: {g:?} vs {c:?}");
             assert_eq!(g.tree_nodes > 0, method == Method::MinMax, "{name} {method:?}: {g:?}");
+            assert_eq!(g.epipolar_sources > 0, method == Method::Epipolar, "{name} {method:?}: {g:?}");
+            assert!(near(g.epipolar_sources as f64, c.epipolar_sources as f64, 5e-3), "{name} {method:?}: {g:?} vs {c:?}");
+            // Direct pixels are few, so allow a few pixels either way besides 5 %.
+            let direct = (g.direct_pixels as f64 - c.direct_pixels as f64).abs();
+            assert!(direct <= 8.0 + 0.05 * c.direct_pixels as f64, "{name} {method:?}: {g:?} vs {c:?}");
             assert!(
                 near(g.segments_walked as f64, c.segments_walked as f64, 1.5e-2),
                 "{name} {method:?}: {g:?} vs {c:?}"
@@ -825,6 +866,42 @@ fn segments_from_the_shadow_maps_equal_those_from_the_radial_map() {
     }
 }
 
+/// The epipolar pass's samples against the CPU twin's, slot by slot: the same depths, and the same
+/// in-scatter (walked or interpolated along the line) where both are valid; invalid in the same slots.
+#[test]
+fn epipolar_samples_match_cpu() {
+    let Some(ctx) = gpu() else { return };
+    for name in ["paper", "fence"] {
+        let mut scene = vrsm::scene::builtin::desc(name).unwrap().build(std::path::Path::new(".")).unwrap();
+        scene.camera.width = 320;
+        scene.camera.height = 180;
+        let settings = RenderSettings { method: Method::Epipolar, steps: 256, ..RenderSettings::default() }
+            .with_view_spokes(&scene);
+        let cpu = render(&scene, &settings).unwrap();
+        let cpu_samples = &cpu.epipolar.as_ref().expect("the CPU frame has samples").samples;
+        let gpu = vrsm::gpu::render_gpu_with(&ctx, &scene, &settings, 0.0, true).unwrap();
+        let i = gpu.intermediates.unwrap();
+        let (mut compared, mut differing) = (0usize, 0usize);
+        for (slice, line) in cpu_samples.lines.iter().enumerate() {
+            for j in 0..line.samples as usize {
+                let k = slice * settings.epipolar_samples as usize + j;
+                assert_eq!(i.epipolar_depth[k], cpu_samples.depth[k], "{name}: depth of slice {slice} sample {j}");
+                let invalid_cpu = cpu_samples.flags[k] & vrsm::epipolar_sampling::FLAG_INVALID != 0;
+                let g = i.epipolar_inscatter[k];
+                assert_eq!(g <= -1e29, invalid_cpu, "{name}: validity of slice {slice} sample {j}");
+                if !invalid_cpu {
+                    compared += 1;
+                    let c = cpu_samples.value[k];
+                    // A source chosen on one side only (a near-tie of a threshold) moves the interpolation.
+                    differing += ((g - c).abs() > 1e-4 * c.abs().max(1e-6)) as usize;
+                }
+            }
+        }
+        assert!(compared > 10_000, "{name}: {compared} samples compared");
+        assert!(differing * 500 <= compared, "{name}: {differing} of {compared} samples differ");
+    }
+}
+
 #[test]
 fn embedding_api_reproduces_the_renderer() {
     let Some(ctx) = gpu() else { return };
@@ -908,7 +985,8 @@ fn random_placements_on_the_gpu() {
     for seed in 0..63u64 {
         let class = classes[(seed % 9) as usize];
         let scene = placements::placement(seed, class);
-        let out = vrsm::gpu::render_gpu(&ctx, &scene, &small, 0.0).unwrap().output;
+        let method = if seed % 2 == 0 { Method::Radial } else { Method::Epipolar };
+        let out = vrsm::gpu::render_gpu(&ctx, &scene, &RenderSettings { method, ..small }, 0.0).unwrap().output;
         for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
             assert!(out.image(aov).pixels.iter().all(|p| p.is_finite()), "seed {seed} ({class:?}): non-finite {aov:?}");
         }
@@ -928,7 +1006,7 @@ fn random_placements_on_the_gpu() {
             .sum::<f64>()
             / g.pixels.len() as f64
             / scale;
-        assert!(err <= 0.03, "seed {seed} ({class:?}): GPU radial relative error {err:.4} ({})", out.stats.summary());
+        assert!(err <= 0.03, "seed {seed} ({class:?}): GPU {method:?} relative error {err:.4} ({})", out.stats.summary());
         worst = worst.max(err);
     }
     eprintln!("GPU placements: worst relative error {worst:.4}");

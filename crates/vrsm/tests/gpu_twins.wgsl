@@ -54,6 +54,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let w = walk_tree(u32(a.x), u32(a.y), u32(a.z), b.x, b.y, a.w, WalkContext(0.0));
             out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
         }
+        case 13u: {
+            out = vec4<f32>(glow_scale(a.x, a.y), select(0.0, 1.0, depth_break(a.z, a.w, b.x)),
+                select(0.0, 1.0, bends(b.y, b.z, b.w, c.x)), f32(refine_half(u32(c.y), u32(c.z))));
+        }
+        case 14u: {
+            out.x = select(0.0, 1.0, sample_break(SampleKey(a.x, u32(a.y), 0.0), SampleKey(a.z, u32(a.w), 0.0), b.x));
+            out.y = spoke_angle(normalize(c.xy));
+        }
         default: {}
     }
     outputs[i] = out;

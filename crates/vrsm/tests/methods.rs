@@ -93,6 +93,45 @@ fn minmax_matches_reference_and_radial() {
     }
 }
 
+/// Epipolar sampling within 2 % of the reference and close to the radial method it samples, on the paper
+/// scene, the fence and (when fetched) the dragon, at 1024 steps and the image's own spoke count.
+#[test]
+fn epipolar_matches_reference_and_radial() {
+    let dragon = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/stanford-dragon");
+    let mut names = vec!["paper", "fence"];
+    if dragon.join("dragon.ply.gz").exists() || dragon.join("dragon.ply").exists() {
+        names.push("dragon");
+    }
+    for name in names {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut scene = builtin::desc(name).unwrap().build(&root).unwrap();
+        scene.camera.width = 480;
+        scene.camera.height = 270;
+        let reference = inscatter(&scene, Method::Reference, 256);
+        let rel = |img: &Image, to: &Image| {
+            img.pixels.iter().zip(&to.pixels).map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+                / img.pixels.len() as f64
+                / mean(to)
+        };
+        let settings =
+            RenderSettings { method: Method::Epipolar, steps: 1024, ..RenderSettings::default() }.with_view_spokes(&scene);
+        let out = render(&scene, &settings).unwrap();
+        let c = out.stats.counts;
+        let pixels = (scene.camera.width * scene.camera.height) as u64;
+        // Far fewer walks than pixels: that is the method.
+        assert!(c.epipolar_sources > 0 && c.epipolar_sources + c.direct_pixels < pixels / 4, "{name}: {c:?}");
+        assert!(out.stats.summary().contains("epipolar samples walked"), "{}", out.stats.summary());
+        let epipolar = out.image(Aov::Inscatter);
+        assert!(epipolar.pixels.iter().all(|p| p.is_finite()), "{name}: non-finite pixels");
+        let vs_reference = rel(&epipolar, &reference);
+        assert!(vs_reference <= 0.02, "{name}: epipolar vs reference {vs_reference:.4}");
+        let radial = inscatter(&scene, Method::Radial, 1024);
+        let vs_radial = rel(&epipolar, &radial);
+        eprintln!("{name}: epipolar vs reference {vs_reference:.2e}, vs radial {vs_radial:.2e}, {c:?}");
+        assert!(vs_radial <= 0.01, "{name}: epipolar vs radial {vs_radial:.4}");
+    }
+}
+
 /// No occluders, no absorption, isotropic phase, thin medium: the in-scatter of a ray is
 /// `σ_s I (φ1 - φ0) / (4π h)` over the part of the ray inside the light frustum.
 #[test]
@@ -105,7 +144,7 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     let camera = CameraFrame::new(&scene.camera);
     let light = LightFrame::new(&scene.light);
     let outputs: Vec<(Method, Image)> =
-        [(Method::Reference, 256), (Method::Radial, 256), (Method::MinMax, 256), (Method::Traditional, 4096)]
+        [(Method::Reference, 256), (Method::Radial, 256), (Method::MinMax, 256), (Method::Epipolar, 256), (Method::Traditional, 4096)]
             .iter()
             .map(|&(m, s)| (m, inscatter(&scene, m, s)))
             .collect();
@@ -142,7 +181,12 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
             let closed = scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.light.intensity;
             for (method, image) in &outputs {
                 let got = image.get(px, py);
-                let tol = if *method == Method::Traditional { 2e-2 } else { 1e-3 };
+                // The march's steps, and epipolar's interpolation between samples (bend threshold 1 %).
+                let tol = match method {
+                    Method::Traditional => 2e-2,
+                    Method::Epipolar => 1e-2,
+                    _ => 1e-3,
+                };
                 assert!(
                     (got - closed).abs().max_element() <= tol * closed.max_element(),
                     "{method:?} pixel {px},{py}: {got} vs closed form {closed}"

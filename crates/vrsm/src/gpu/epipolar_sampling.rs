@@ -17,6 +17,8 @@ use crate::epipolar_sampling::SliceLine;
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "epipolar_sampling";
+/// The pure functions of the pass (included by it and by the twin tests).
+pub const EPIPOLAR_MATH_WGSL: &str = include_str!("epipolar_math.wgsl");
 /// Group 1: the samples.
 const SAMPLE_BINDINGS: &[BindingDecl] = &[
     decl("params", Binding::Uniform),
@@ -155,6 +157,7 @@ impl EpipolarSamplingPass {
             WALK_WGSL,
             include_str!("spoke_segments.wgsl"),
             include_str!("radial_inscatter.wgsl"),
+            EPIPOLAR_MATH_WGSL,
             include_str!("epipolar_sampling.wgsl"),
         ];
         let constants = [

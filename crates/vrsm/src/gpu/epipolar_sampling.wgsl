@@ -85,14 +85,6 @@ fn depth_at(p: vec2<f32>) -> f32 {
     return textureLoad(t_hit_map, vec2<i32>(i32(x), i32(y)), 0).r;
 }
 
-fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
-    return abs(t_a - t_b) > threshold * min(t_a, t_b);
-}
-
-fn glow_scale(h: f32, near: f32) -> f32 {
-    return sqrt(h * h + near * near);
-}
-
 fn end_state(r: PrimaryRay, t_hit: f32) -> u32 {
     if (!r.valid) {
         return 0u;
@@ -113,27 +105,6 @@ fn unshadowed(r: PrimaryRay) -> f32 {
     }
     let tail = tail_ray(frame_medium(frame), r.light);
     return (inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max)) * glow_scale(r.light.y, frame.light_near);
-}
-
-fn bends(before: f32, mid: f32, after: f32, threshold: f32) -> bool {
-    return abs(mid - 0.5 * (before + after)) > threshold * abs(mid);
-}
-
-struct SampleKey {
-    t: f32,
-    state: u32,
-    unshadowed: f32,
-}
-
-fn sample_break(a: SampleKey, b: SampleKey, threshold: f32) -> bool {
-    return a.state != b.state || depth_break(a.t, b.t, threshold);
-}
-
-fn refine_half(j: u32, step: u32) -> u32 {
-    if (j % step == 0u) {
-        return 0u;
-    }
-    return 1u << countTrailingZeros(j);
 }
 
 fn is_source(j: u32, samples: u32, before: SampleKey, prev: SampleKey, key: SampleKey, next: SampleKey, after: SampleKey) -> bool {

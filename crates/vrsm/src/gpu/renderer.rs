@@ -32,6 +32,10 @@ pub struct GpuIntermediates {
     pub counts: Vec<[u32; 2]>,
     pub segments: Vec<Segment>,
     pub offsets: Vec<u32>,
+    /// Epipolar only: per sample slot, the camera depth and the in-scatter times `glow_scale` (`-1e30`
+    /// where unusable; slots past a line's samples hold stale values).
+    pub epipolar_depth: Vec<f32>,
+    pub epipolar_inscatter: Vec<f32>,
 }
 
 pub struct GpuRender {
@@ -326,6 +330,11 @@ impl<'c> GpuSceneRenderer<'c> {
                 i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
                 i.segments = segments.read_segments(device, &ctx.queue)?;
                 i.offsets = bytemuck::cast_slice(&read(&segments.offsets, segments.config.offset_bytes())?).to_vec();
+            }
+            if let Some(epipolar) = &radial.epipolar {
+                let bytes = epipolar.config.slots() * 4;
+                i.epipolar_depth = bytemuck::cast_slice(&read(&epipolar.sample_depth, bytes)?).to_vec();
+                i.epipolar_inscatter = bytemuck::cast_slice(&read(&epipolar.sample_inscatter, bytes)?).to_vec();
             }
         }
         Ok(i)

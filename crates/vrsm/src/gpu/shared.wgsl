@@ -128,13 +128,38 @@ struct RaySpoke {
     valid: bool,
 }
 
+// atan2(d.y, d.x) as a polynomial (twin of geometry::epipolar::spoke_angle): llvmpipe lowers atan2 to a
+// scalar library call per lane, which cost more than the walk.
+fn spoke_angle(d: vec2<f32>) -> f32 {
+    let ax = abs(d.x);
+    let ay = abs(d.y);
+    let x = min(ax, ay) / max(max(ax, ay), 1.17549435e-38);
+    let x2 = x * x;
+    var p = 0.0028662257;
+    p = p * x2 - 0.016165737;
+    p = p * x2 + 0.04290961;
+    p = p * x2 - 0.07528964;
+    p = p * x2 + 0.10656264;
+    p = p * x2 - 0.14208899;
+    p = p * x2 + 0.19993551;
+    p = p * x2 - 0.33333145;
+    var a = x + x * x2 * p;
+    if (ay > ax) {
+        a = 1.5707963 - a;
+    }
+    if (d.x < 0.0) {
+        a = PI - a;
+    }
+    return select(a, -a, d.y < 0.0);
+}
+
 fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> RaySpoke {
     var s: RaySpoke;
     let v = dir_clip.xy - dir_clip.w * epipole;
     s.k = length(v);
     s.valid = s.k > 1e-12;
     s.direction = v / max(s.k, 1e-30);
-    s.angle = atan2(s.direction.y, s.direction.x);
+    s.angle = spoke_angle(s.direction);
     s.w_eye = eye_clip.w;
     s.w_dir = dir_clip.w;
     return s;

@@ -1,0 +1,31 @@
+// epipolar_math.wgsl — the epipolar sampling's pure functions (twins in crate::epipolar_sampling), apart
+// from the pass's bindings so that the twin tests can call them.
+
+fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
+    return abs(t_a - t_b) > threshold * min(t_a, t_b);
+}
+
+fn glow_scale(h: f32, near: f32) -> f32 {
+    return sqrt(h * h + near * near);
+}
+
+fn bends(before: f32, mid: f32, after: f32, threshold: f32) -> bool {
+    return abs(mid - 0.5 * (before + after)) > threshold * abs(mid);
+}
+
+struct SampleKey {
+    t: f32,
+    state: u32,
+    unshadowed: f32,
+}
+
+fn sample_break(a: SampleKey, b: SampleKey, threshold: f32) -> bool {
+    return a.state != b.state || depth_break(a.t, b.t, threshold);
+}
+
+fn refine_half(j: u32, step: u32) -> u32 {
+    if (j % step == 0u) {
+        return 0u;
+    }
+    return 1u << countTrailingZeros(j);
+}
