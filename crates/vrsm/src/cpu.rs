@@ -179,7 +179,7 @@ pub fn render_with_progress(
                         let pixel = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
                         let threshold = settings.epipolar_depth_threshold;
                         let interpolated = match (&samples, ray.interval) {
-                            (Some(s), Some(_)) => s.unwarp(frame, threshold, light.near, pixel, &ray, t_hit),
+                            (Some(s), Some(_)) => s.unwarp(frame, threshold, light.near, pixel, &ray, t_hit, m),
                             (Some(_), None) => Some(0.0),
                             (None, _) => None,
                         };

@@ -16,7 +16,8 @@
 //! 3. *Interpolation along the line*: every other sample interpolates linearly between its nearest sources.
 //! 4. *Unwarp* ([`unwarp_taps`]): a pixel interpolates between the two nearest slices and the two bracketing
 //!    samples of each, with bilateral weights that drop samples of another depth; a pixel left without a
-//!    valid sample evaluates the walk itself, and the statistics count it.
+//!    valid sample, or within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole, evaluates the walk itself,
+//!    and the statistics count it.
 //!
 //! The design notes (docs/design.md, "Epipolar sampling") give the geometry of step 1.
 
@@ -33,7 +34,7 @@ use crate::settings::RenderSettings;
 use crate::shadow_map::ShadowMaps;
 
 /// One slice's screen line: samples `j = 0..samples` at `start + j/(samples − 1) · (end − start)`, in pixel
-/// units (pixel centres at `i + ½`). `samples == 0` marks a slice whose line misses the screen. Laid out for
+/// units (pixel centres at `i + ½`), within the rectangle of the pixel centres. `samples == 0` marks a slice whose line misses the screen. Laid out for
 /// the GPU (`SliceLine` in `epipolar_sampling.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
@@ -96,7 +97,7 @@ pub fn slice_lines(
         .collect()
 }
 
-/// The part of the line `n·p + c = 0` inside `[0, w] × [0, h]` and the half-plane `side_n·p + side_c ≥ 0`,
+/// The part of the line `n·p + c = 0` inside `[½, w − ½] × [½, h − ½]` (the pixel centres) and the half-plane `side_n·p + side_c ≥ 0`,
 /// directed along increasing `side_n·p`.
 fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_samples: u32) -> SliceLine {
     let norm2 = n.length_squared();
@@ -112,11 +113,12 @@ fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_s
     let (mut s0, mut s1) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut starts_at_epipole = false;
     // Each constraint is `a + s·b ≥ 0`; the last is the half-plane, whose border holds the epipole.
+    // The rectangle of pixel centres, so that a line's end samples are where the border pixels are.
     let constraints = [
-        (origin.x, dir.x),
-        (w - origin.x, -dir.x),
-        (origin.y, dir.y),
-        (h - origin.y, -dir.y),
+        (origin.x - 0.5, dir.x),
+        (w - 0.5 - origin.x, -dir.x),
+        (origin.y - 0.5, dir.y),
+        (h - 0.5 - origin.y, -dir.y),
         (side_n.dot(origin) + side_c, side_n.dot(dir)),
     ];
     for (k, (a, b)) in constraints.into_iter().enumerate() {
@@ -250,6 +252,8 @@ pub const FLAG_SOURCE: u32 = 1;
 /// The sample's value is unusable: its walk fell back (no usable spoke, a capped spoke), or it interpolates
 /// from such a source.
 pub const FLAG_INVALID: u32 = 2;
+/// The sample's [`end_state`] is stored in the flags' bits from here on.
+pub const STATE_SHIFT: u32 = 2;
 
 /// A sample a pixel reads: its index in the sample arrays and its bilinear weight.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -295,6 +299,29 @@ pub fn unwarp_taps(lines: &[SliceLine], samples_per_slice: u32, fraction: f32, f
     taps
 }
 
+/// Pixels nearer than this (pixels) to the screen epipole walk their spoke themselves: the slices meet
+/// there, and the glow around a light in view can change by several times from one pixel to the next,
+/// faster than samples half a pixel away on two slices can follow.
+pub const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
+
+/// Where the slices meet on screen (pixel units): the light's image if it lies in front of the camera,
+/// else the image of the point opposite it (the anti-epipole), else nowhere (parallel slices). Far
+/// off-screen positions are returned as they are.
+pub fn screen_epipole(camera: &CameraFrame, light: &LightFrame) -> Option<Vec2> {
+    let to_light = light.position - camera.position;
+    camera.pixel_of_direction(to_light).or_else(|| camera.pixel_of_direction(-to_light)).filter(|p| p.is_finite())
+}
+
+/// A pixel whose usable samples differ by more than this fraction of the largest walks its spoke itself:
+/// the in-scatter changes faster there than the samples resolve (a shaft's edge between two slices, the
+/// glow of a light in view).
+pub const MAX_TAP_SPREAD: f32 = 0.25;
+
+/// Whether samples ranging over `[lo, hi]` are too far apart to interpolate ([`MAX_TAP_SPREAD`]).
+pub fn spread_too_far(lo: f32, hi: f32) -> bool {
+    hi - lo > MAX_TAP_SPREAD * hi
+}
+
 /// Below this total weight of valid samples a pixel evaluates the walk itself.
 pub const MIN_UNWARP_WEIGHT: f32 = 1e-3;
 
@@ -311,6 +338,8 @@ pub struct EpipolarSamples {
     pub sources: u64,
     pub source_segments: u64,
     pub angular: AngularRange,
+    /// [`screen_epipole`].
+    pub screen_epipole: Option<Vec2>,
 }
 
 impl EpipolarSamples {
@@ -362,6 +391,7 @@ impl EpipolarSamples {
                 let (mut sources, mut segments) = (0u64, 0u64);
                 for j in 0..samples as usize {
                     depth[j] = keys[j].t;
+                    flags[j] = keys[j].state << STATE_SHIFT;
                     let last = samples as usize - 1;
                     let half = refine_half(j as u32, rule.step) as usize;
                     let (before, after) = if half == 0 { (keys[j], keys[j]) } else { (keys[j - half], keys[(j + half).min(last)]) };
@@ -372,22 +402,23 @@ impl EpipolarSamples {
                     let (ray, _) = ray_of(j as u32);
                     let walked = frame.inscatter(maps, medium, &ray);
                     value[j] = walked.value * glow_scale(ray.light.h, light.near);
-                    flags[j] = FLAG_SOURCE | if walked.fell_back { FLAG_INVALID } else { 0 };
+                    flags[j] |= FLAG_SOURCE | if walked.fell_back { FLAG_INVALID } else { 0 };
                     sources += 1;
                     segments += walked.reads as u64;
                 }
                 for j in 0..samples as usize {
                     if flags[j] & FLAG_SOURCE == 0 {
-                        let (v, f) = interpolate_along_line(value, flags, j);
+                        let (v, invalid) = interpolate_along_line(value, flags, j);
                         value[j] = v;
-                        flags[j] = f;
+                        flags[j] |= invalid;
                     }
                 }
                 (sources, segments)
             })
             .collect();
         let (sources, source_segments) = counts.iter().fold((0, 0), |(a, b), (c, d)| (a + c, b + d));
-        Self { lines, samples_per_slice: per, depth, flags, value, sources, source_segments, angular }
+        let screen_epipole = screen_epipole(camera, light);
+        Self { lines, samples_per_slice: per, depth, flags, value, sources, source_segments, angular, screen_epipole }
     }
 
     /// Stage 4 for one pixel: the in-scatter interpolated from the samples, or `None` when no valid
@@ -400,19 +431,31 @@ impl EpipolarSamples {
         pixel: Vec2,
         ray: &PrimaryRay,
         t_pixel: f32,
+        maps: &ShadowMaps,
     ) -> Option<f32> {
+        if self.screen_epipole.is_some_and(|e| (pixel - e).length_squared() < EPIPOLE_DIRECT_RADIUS * EPIPOLE_DIRECT_RADIUS) {
+            return None;
+        }
         let spoke = frame.epi.ray_spoke(ray.dir_clip)?;
         let fraction = self.angular.angular_fraction(spoke.angle);
         let taps = unwarp_taps(&self.lines, self.samples_per_slice, fraction, self.angular.is_full(), pixel);
+        // A sample counts if it is valid, sees the pixel's surface, and its ray ends as the pixel's does: a
+        // jump of the in-scatter that no depth shows (the frustum's side seen edge-on) changes the end state.
+        let state = end_state(maps, ray, t_pixel);
         let (mut sum, mut total) = (0.0f32, 0.0f32);
+        let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
         for tap in taps {
             let i = tap.index as usize;
-            if tap.weight > 0.0 && self.flags[i] & FLAG_INVALID == 0 && !depth_break(self.depth[i], t_pixel, threshold) {
+            let flags = self.flags[i];
+            let usable = flags & FLAG_INVALID == 0 && flags >> STATE_SHIFT == state;
+            if tap.weight > 0.0 && usable && !depth_break(self.depth[i], t_pixel, threshold) {
                 sum += tap.weight * self.value[i];
                 total += tap.weight;
+                lo = lo.min(self.value[i]);
+                hi = hi.max(self.value[i]);
             }
         }
-        (total >= MIN_UNWARP_WEIGHT).then(|| sum / (total * glow_scale(ray.light.h, frame_near)))
+        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi)).then(|| sum / (total * glow_scale(ray.light.h, frame_near)))
     }
 }
 

@@ -1,6 +1,6 @@
 //! Property test over random camera placements of every class in the geometry notes: no NaN or Inf
 //! anywhere, and the radial in-scatter close to the traditional march at a high step count and to the
-//! reference. A failing case prints its seed; replay one with `VRSM_SEED=<seed> cargo test --release
+//! reference; epipolar sampling close to the reference on every fourth placement. A failing case prints its seed; replay one with `VRSM_SEED=<seed> cargo test --release
 //! --test placements`.
 
 #[path = "common/placements.rs"]
@@ -59,6 +59,35 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
         ));
     }
     Ok(vs_trad.max(vs_ref))
+}
+
+/// Epipolar sampling on a random placement at 128×72 with the view's slices: no NaN or Inf, and within
+/// [`TOLERANCE`] of the reference. Interpolating needs pixels finer than the in-scatter's features: at
+/// 32×18 the glow of a light in view, or the frustum's side seen edge-on from the light, changes several
+/// times over from one pixel to the next, and placements of those classes reach 5–10 %.
+fn check_epipolar(seed: u64, class: Class) -> Result<f64, String> {
+    let mut scene = placement(seed, class);
+    scene.camera.width = 128;
+    scene.camera.height = 72;
+    let settings = RenderSettings { method: Method::Epipolar, shadow_map: 512, steps: 512, ..RenderSettings::default() }
+        .with_view_spokes(&scene);
+    let epipolar = render(&scene, &settings).map_err(|e| format!("epipolar failed: {e:#}"))?;
+    for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
+        if epipolar.image(aov).pixels.iter().any(|p| !p.is_finite()) {
+            return Err(format!("epipolar {aov:?} has non-finite pixels"));
+        }
+    }
+    let reference_settings = RenderSettings { method: Method::Reference, ..settings };
+    let reference = render(&scene, &reference_settings).map_err(|e| format!("reference failed: {e:#}"))?;
+    let mut open = scene.clone();
+    open.meshes.clear();
+    let unoccluded = render(&open, &reference_settings).map_err(|e| format!("{e:#}"))?;
+    let scale = mean(&unoccluded.image(Aov::Inscatter)).max(1e-12);
+    let error = mean_abs(&epipolar.image(Aov::Inscatter), &reference.image(Aov::Inscatter)) / scale;
+    if error > TOLERANCE {
+        return Err(format!("epipolar error {error:.3} vs reference ({})", epipolar.stats.summary()));
+    }
+    Ok(error)
 }
 
 /// On the radial shadow map of a random placement (random meshes, random camera), for both segment
@@ -135,6 +164,7 @@ fn random_placements_are_finite_and_agree() {
     };
     let mut failures = Vec::new();
     let mut errors = Vec::new();
+    let mut epipolar_errors = Vec::new();
     let mut counts = [0usize; 9];
     for &(seed, class) in &cases {
         let scene = placement(seed, class);
@@ -149,10 +179,17 @@ fn random_placements_are_finite_and_agree() {
             Ok(e) => errors.push(e),
             Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),
         }
-        // Every fourth placement (every class, as 4 and 9 are coprime): the segments against the texels.
+        // Every fourth placement (every class, as 4 and 9 are coprime): the segments against the texels,
+        // and epipolar sampling.
         if seed % 4 == 0 || cases.len() == 1 {
             if let Err(e) = segments_answer_like_texels(seed, class) {
                 failures.push(format!("seed {seed} ({class:?}) segments: {e}"));
+            }
+        }
+        if seed % 4 == 1 || cases.len() == 1 {
+            match check_epipolar(seed, class) {
+                Ok(e) => epipolar_errors.push(e),
+                Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),
             }
         }
     }
@@ -165,6 +202,14 @@ fn random_placements_are_finite_and_agree() {
             errors[errors.len() * 99 / 100]
         );
     }
+    epipolar_errors.sort_by(f64::total_cmp);
+    if let Some(worst) = epipolar_errors.last() {
+        eprintln!(
+            "epipolar relative error over {} placements at 128x72: median {:.4}, max {worst:.4}",
+            epipolar_errors.len(),
+            epipolar_errors[epipolar_errors.len() / 2]
+        );
+    }
     assert!(counts.iter().all(|&c| c > 0 || cases.len() == 1));
     assert!(
         failures.is_empty(),
@@ -174,3 +219,4 @@ fn random_placements_are_finite_and_agree() {
         failures.join("\n")
     );
 }
+

@@ -96,6 +96,17 @@ impl CameraFrame {
         self.ray_through(px as f32 + 0.5, py as f32 + 0.5)
     }
 
+    /// The film point (pixel units) that direction `d` projects to, if it points in front of the camera.
+    pub fn pixel_of_direction(&self, d: Vec3) -> Option<Vec2> {
+        let depth = d.dot(self.forward);
+        if !(depth > 1e-12 * d.length()) {
+            return None;
+        }
+        let ndc_x = d.dot(self.right) / depth / (self.tan_half_fov_y * self.aspect);
+        let ndc_y = d.dot(self.up) / depth / self.tan_half_fov_y;
+        Some(Vec2::new((ndc_x + 1.0) * 0.5 * self.width as f32, (1.0 - ndc_y) * 0.5 * self.height as f32))
+    }
+
     /// The four edge directions of the view frustum (its corner rays), which generate the whole cone of
     /// primary-ray directions.
     pub fn corner_rays(&self) -> [Vec3; 4] {
@@ -241,6 +252,16 @@ mod tests {
         }
         assert!(light.contains(light.position + light.forward * (light.near + 1.0)));
         assert!(!light.contains(light.position - light.forward));
+    }
+
+    #[test]
+    fn pixel_of_direction_inverts_ray_through() {
+        let cam = CameraFrame::new(&builtin::paper().camera);
+        for (x, y) in [(0.0, 0.0), (960.5, 540.5), (1919.0, 3.0), (-200.0, 1500.0)] {
+            let p = cam.pixel_of_direction(cam.ray_through(x, y)).unwrap();
+            assert!((p - Vec2::new(x, y)).length() < 1e-2, "{x},{y} -> {p}");
+        }
+        assert!(cam.pixel_of_direction(-cam.forward).is_none());
     }
 
     #[test]

@@ -29,3 +29,9 @@ fn refine_half(j: u32, step: u32) -> u32 {
     }
     return 1u << countTrailingZeros(j);
 }
+
+const MAX_TAP_SPREAD: f32 = 0.25;
+
+fn spread_too_far(lo: f32, hi: f32) -> bool {
+    return hi - lo > MAX_TAP_SPREAD * hi;
+}

@@ -50,6 +50,9 @@ pub struct EpipolarParams {
     /// Step intervals per slice: `ceil(samples_per_slice / step)`.
     pub intervals: u32,
     pub _pad1: u32,
+    /// [`crate::epipolar_sampling::screen_epipole`], or `1e30` where there is none.
+    pub screen_epipole: [f32; 2],
+    pub _pad2: [f32; 2],
 }
 
 pub struct EpipolarSamplingConfig {
@@ -143,7 +146,7 @@ pub struct EpipolarSamplingPass {
 }
 
 impl EpipolarSamplingPass {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: EpipolarSamplingConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, config: EpipolarSamplingConfig) -> Result<Self> {
         let radial_layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, SEGMENT_BINDINGS);
         let sample_layout =
             DeclaredLayout::new(device, "epipolar_sampling::samples", wgpu::ShaderStages::COMPUTE, SAMPLE_BINDINGS);
@@ -184,17 +187,6 @@ impl EpipolarSamplingPass {
         let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
         let params = super::uniform_buffer(device, "epipolar_sampling::params", std::mem::size_of::<EpipolarParams>() as u64);
-        let uniform = EpipolarParams {
-            samples_per_slice: config.samples_per_slice,
-            step: config.step,
-            depth_threshold: config.depth_threshold,
-            bend_threshold: config.bend_threshold,
-            slices: config.slices,
-            slots: slots as u32,
-            intervals: config.intervals(),
-            _pad1: 0,
-        };
-        queue.write_buffer(&params, 0, bytemuck::bytes_of(&uniform));
         let indirect = |label: &str| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -228,10 +220,28 @@ impl EpipolarSamplingPass {
         })
     }
 
-    /// Writes this frame's slice lines ([`crate::epipolar_sampling::slice_lines`]).
-    pub fn set_lines(&self, queue: &wgpu::Queue, lines: &[SliceLine]) {
+    /// The uniform block of a frame whose slices meet at `screen_epipole`.
+    pub fn params(&self, screen_epipole: Option<glam::Vec2>) -> EpipolarParams {
+        let c = &self.config;
+        EpipolarParams {
+            samples_per_slice: c.samples_per_slice,
+            step: c.step,
+            depth_threshold: c.depth_threshold,
+            bend_threshold: c.bend_threshold,
+            slices: c.slices,
+            slots: c.slots() as u32,
+            intervals: c.intervals(),
+            _pad1: 0,
+            screen_epipole: screen_epipole.map_or([1e30; 2], |e| e.to_array()),
+            _pad2: [0.0; 2],
+        }
+    }
+
+    /// Writes this frame's slice lines ([`crate::epipolar_sampling::slice_lines`]) and uniforms.
+    pub fn set_frame(&self, queue: &wgpu::Queue, lines: &[SliceLine], screen_epipole: Option<glam::Vec2>) {
         debug_assert_eq!(lines.len(), self.config.slices as usize, "one line per slice");
         queue.write_buffer(&self.lines, 0, bytemuck::cast_slice(lines));
+        queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params(screen_epipole)));
     }
 
     pub fn encode(
@@ -343,7 +353,18 @@ mod tests {
         macro_rules! offsets {
             ($($field:ident),+ $(,)?) => { [$((stringify!($field), std::mem::offset_of!(EpipolarParams, $field))),+] };
         }
-        let rust = offsets!(samples_per_slice, step, depth_threshold, bend_threshold, slices, slots, intervals, _pad1);
+        let rust = offsets!(
+            samples_per_slice,
+            step,
+            depth_threshold,
+            bend_threshold,
+            slices,
+            slots,
+            intervals,
+            _pad1,
+            screen_epipole,
+            _pad2
+        );
         assert_eq!(members.len(), rust.len());
         for (member, (name, offset)) in members.iter().zip(rust) {
             assert_eq!(member.name.as_deref(), Some(name));

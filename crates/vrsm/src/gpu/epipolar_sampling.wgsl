@@ -23,7 +23,10 @@ struct EpipolarParams {
     slots: u32,
     // step intervals per slice: ceil(samples_per_slice / step)
     intervals: u32,
+    // pixels within EPIPOLE_DIRECT_RADIUS of screen_epipole walk themselves (1e30 when there is none)
     _pad1: u32,
+    screen_epipole: vec2<f32>,
+    _pad2: vec2<f32>,
 }
 
 // Twin of SliceLine.
@@ -71,6 +74,7 @@ const INVALID: f32 = -1e30;
 const END_LIT_BIAS: f32 = 0.01;
 const END_INSET: f32 = 1e-3;
 const MIN_UNWARP_WEIGHT: f32 = 1e-3;
+const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
 const GROUP: u32 = 64u;
 const MAX_GROUPS_X: u32 = 65535u;
 
@@ -278,16 +282,17 @@ fn slice_taps(slice_in: i32, slice_weight: f32, full: bool, pixel: vec2<f32>) ->
     return SliceTaps(u32(slice) * epi.samples_per_slice + j0, slice_weight * (1.0 - psi), slice_weight * psi);
 }
 
-// One tap's contribution to (sum, total) if its sample is valid and of the pixel's depth.
-fn add_tap(acc: vec2<f32>, index: u32, weight: f32, t_pixel: f32) -> vec2<f32> {
+// One tap's contribution to (sum, total, lo, hi) if its sample is valid, of the pixel's depth, and its ray
+// ends as the pixel's does (end state `state`).
+fn add_tap(acc: vec4<f32>, index: u32, weight: f32, t_pixel: f32, state: u32) -> vec4<f32> {
     if (!(weight > 0.0)) {
         return acc;
     }
     let v = sample_inscatter[index];
-    if (v == INVALID || depth_break(sample_depth[index], t_pixel, epi.depth_threshold)) {
+    if (v == INVALID || sample_flags[index] != state || depth_break(sample_depth[index], t_pixel, epi.depth_threshold)) {
         return acc;
     }
-    return acc + vec2<f32>(weight * v, weight);
+    return vec4<f32>(acc.x + weight * v, acc.y + weight, min(acc.z, v), max(acc.w, v));
 }
 
 struct Unwarped {
@@ -297,6 +302,10 @@ struct Unwarped {
 
 // Twin of EpipolarSamples::unwarp.
 fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
+    let to_epipole = pixel - epi.screen_epipole;
+    if (dot(to_epipole, to_epipole) < EPIPOLE_DIRECT_RADIUS * EPIPOLE_DIRECT_RADIUS) {
+        return Unwarped(0.0, false);
+    }
     let s = ray_spoke(frame.eye_clip, frame.epipole, r.dir_clip);
     if (!s.valid) {
         return Unwarped(0.0, false);
@@ -308,12 +317,14 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     let phi = f - i0;
     let a = slice_taps(i32(i0), 1.0 - phi, full, pixel);
     let b = slice_taps(i32(i0) + 1, phi, full, pixel);
-    var acc = vec2<f32>(0.0);
-    acc = add_tap(acc, a.index, a.w0, t_pixel);
-    acc = add_tap(acc, a.index + 1u, a.w1, t_pixel);
-    acc = add_tap(acc, b.index, b.w0, t_pixel);
-    acc = add_tap(acc, b.index + 1u, b.w1, t_pixel);
-    return Unwarped(acc.x / (max(acc.y, 1e-30) * glow_scale(r.light.y, frame.light_near)), acc.y >= MIN_UNWARP_WEIGHT);
+    let state = end_state(r, t_pixel);
+    var acc = vec4<f32>(0.0, 0.0, 3.4e38, 0.0);
+    acc = add_tap(acc, a.index, a.w0, t_pixel, state);
+    acc = add_tap(acc, a.index + 1u, a.w1, t_pixel, state);
+    acc = add_tap(acc, b.index, b.w0, t_pixel, state);
+    acc = add_tap(acc, b.index + 1u, b.w1, t_pixel, state);
+    let valid = acc.y >= MIN_UNWARP_WEIGHT && !spread_too_far(acc.z, acc.w);
+    return Unwarped(acc.x / (max(acc.y, 1e-30) * glow_scale(r.light.y, frame.light_near)), valid);
 }
 
 var<workgroup> group_direct: atomic<u32>;

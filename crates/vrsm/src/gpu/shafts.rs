@@ -33,7 +33,7 @@ use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
 use super::Timer;
-use crate::epipolar_sampling::slice_lines;
+use crate::epipolar_sampling::{screen_epipole, slice_lines};
 use crate::geometry::epipolar::EpipolarFrame;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
@@ -238,7 +238,7 @@ impl LightShafts {
                         },
                     )?)
                 },
-                epipolar: if epipolar { Some(EpipolarSamplingPass::new(device, queue, epipolar_config)?) } else { None },
+                epipolar: if epipolar { Some(EpipolarSamplingPass::new(device, epipolar_config)?) } else { None },
                 march: RadialMarchPass::new(device, RadialMarchConfig { width, height })?,
             })
         } else {
@@ -285,7 +285,7 @@ impl LightShafts {
             if let Some(epipolar) = &radial.epipolar {
                 epipolar.airlight.set_phase(queue, medium.g);
                 let lines = slice_lines(&camera, &light, &epi, &range, self.settings.spokes, self.settings.epipolar_samples);
-                epipolar.set_lines(queue, &lines);
+                epipolar.set_frame(queue, &lines, screen_epipole(&camera, &light));
             }
         }
         plan
