@@ -56,6 +56,8 @@ struct PipelineKey {
     shadow_map: u32,
     width: u32,
     height: u32,
+    /// Epipolar: samples, step, depth and bend thresholds (the pass is built for them).
+    epipolar: (u32, u32, f32, f32),
 }
 
 struct Gfx {
@@ -181,6 +183,7 @@ impl Viewer {
             shadow_map: s.shadow_map,
             width: self.opts.scene.camera.width,
             height: self.opts.scene.camera.height,
+            epipolar: (s.epipolar_samples, s.epipolar_step, s.epipolar_depth_threshold, s.epipolar_bend_threshold),
         }
     }
 
@@ -565,10 +568,20 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     ui.label(&info.summary);
     ui.separator();
     ui.horizontal(|ui| {
-        for method in [Method::Radial, Method::MinMax, Method::Traditional] {
+        for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
             ui.selectable_value(&mut settings.method, method, method.name());
         }
     });
+    if settings.method == Method::Epipolar {
+        let max_step = vrsm::settings::MAX_EPIPOLAR_STEP;
+        ui.add(egui::Slider::new(&mut settings.epipolar_samples, 16..=4096).logarithmic(true).text("samples per line"));
+        ui.add(egui::Slider::new(&mut settings.epipolar_step, 1..=max_step).text("walk every"));
+        ui.add(
+            egui::Slider::new(&mut settings.epipolar_depth_threshold, 0.001..=0.5).logarithmic(true).text("depth break"),
+        );
+        ui.add(egui::Slider::new(&mut settings.epipolar_bend_threshold, 0.001..=0.5).logarithmic(true).text("bend"));
+        settings.epipolar_step = settings.epipolar_step.min(settings.epipolar_samples);
+    }
     ui.add(egui::Slider::new(&mut settings.steps, 16..=2048).logarithmic(true).text("steps"));
     ui.add(egui::Slider::new(&mut settings.spokes, 64..=16384).logarithmic(true).text("spokes"));
     ui.horizontal(|ui| {
