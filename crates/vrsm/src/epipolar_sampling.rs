@@ -441,14 +441,20 @@ impl EpipolarSamples {
         let taps = unwarp_taps(&self.lines, self.samples_per_slice, fraction, self.angular.is_full(), pixel);
         // A sample counts if it is valid, sees the pixel's surface, and its ray ends as the pixel's does: a
         // jump of the in-scatter that no depth shows (the frustum's side seen edge-on) changes the end state.
-        let state = end_state(maps, ray, t_pixel);
+        // The pixel's own end state costs a shadow-map lookup, so it is found only where the samples'
+        // states differ; where they agree, the pixel between them shares it.
+        let usable = |i: usize| self.flags[i] & FLAG_INVALID == 0 && !depth_break(self.depth[i], t_pixel, threshold);
+        let states = taps.iter().filter(|t| t.weight > 0.0 && usable(t.index as usize));
+        let (first, mixed) = states.fold((None, false), |(first, mixed), t| {
+            let state = self.flags[t.index as usize] >> STATE_SHIFT;
+            (first.or(Some(state)), mixed || first.is_some_and(|f| f != state))
+        });
+        let state = if mixed { end_state(maps, ray, t_pixel) } else { first.unwrap_or(0) };
         let (mut sum, mut total) = (0.0f32, 0.0f32);
         let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
         for tap in taps {
             let i = tap.index as usize;
-            let flags = self.flags[i];
-            let usable = flags & FLAG_INVALID == 0 && flags >> STATE_SHIFT == state;
-            if tap.weight > 0.0 && usable && !depth_break(self.depth[i], t_pixel, threshold) {
+            if tap.weight > 0.0 && usable(i) && self.flags[i] >> STATE_SHIFT == state {
                 sum += tap.weight * self.value[i];
                 total += tap.weight;
                 lo = lo.min(self.value[i]);

@@ -24,10 +24,7 @@ const SAMPLE_BINDINGS: &[BindingDecl] = &[
     decl("params", Binding::Uniform),
     decl("lines", Binding::Storage),
     decl("front_map", Binding::Texture),
-    decl("sample_depth", Binding::StorageReadWrite),
-    decl("sample_flags", Binding::StorageReadWrite),
-    decl("sample_unshadowed", Binding::StorageReadWrite),
-    decl("sample_inscatter", Binding::StorageReadWrite),
+    decl("samples", Binding::StorageReadWrite),
     decl("sources", Binding::StorageReadWrite),
     decl("epi_stats", Binding::StorageReadWrite),
     decl("source_masks", Binding::StorageReadWrite),
@@ -87,9 +84,9 @@ impl EpipolarSamplingConfig {
         self.slices as u64 * self.intervals() as u64 * 4
     }
 
-    /// Bytes of the sample arrays, the source list and the masks together.
+    /// Bytes of the sample records, the source list and the masks together.
     pub fn bytes(&self) -> u64 {
-        self.slots() * 4 * 5 + 4 + self.mask_bytes()
+        self.slots() * (16 + 4) + 4 + self.mask_bytes()
     }
 }
 
@@ -128,11 +125,8 @@ pub struct EpipolarSamplingPass {
     params: wgpu::Buffer,
     /// The slice lines, written by [`EpipolarSamplingPass::set_lines`].
     pub lines: wgpu::Buffer,
-    pub sample_depth: wgpu::Buffer,
-    pub sample_flags: wgpu::Buffer,
-    sample_unshadowed: wgpu::Buffer,
-    /// In-scatter times `glow_scale` per sample (`-1e30` where unusable).
-    pub sample_inscatter: wgpu::Buffer,
+    /// Per sample `[depth, in-scatter × glow_scale (-1e30 where unusable), end state (bits), unshadowed]`.
+    pub samples: wgpu::Buffer,
     /// `[count, sample index, ...]`.
     pub sources: wgpu::Buffer,
     /// Per slice and step interval, a bit per source.
@@ -199,10 +193,7 @@ impl EpipolarSamplingPass {
         let direct_dispatch = indirect("epipolar_sampling::direct_dispatch");
         Ok(Self {
             lines: buffer("lines", config.slices as u64 * std::mem::size_of::<SliceLine>() as u64),
-            sample_depth: buffer("sample_depth", slots * 4),
-            sample_flags: buffer("sample_flags", slots * 4),
-            sample_unshadowed: buffer("sample_unshadowed", slots * 4),
-            sample_inscatter: buffer("sample_inscatter", slots * 4),
+            samples: buffer("samples", slots * 16),
             sources: buffer("sources", 4 + slots * 4),
             source_masks: buffer("source_masks", config.mask_bytes()),
             direct_list: buffer("direct_list", 4 + 4 * config.width as u64 * config.height as u64),
@@ -273,10 +264,7 @@ impl EpipolarSamplingPass {
                 self.params.as_entire_binding(),
                 self.lines.as_entire_binding(),
                 tex(inputs.front_map),
-                self.sample_depth.as_entire_binding(),
-                self.sample_flags.as_entire_binding(),
-                self.sample_unshadowed.as_entire_binding(),
-                self.sample_inscatter.as_entire_binding(),
+                self.samples.as_entire_binding(),
                 self.sources.as_entire_binding(),
                 self.stats.as_entire_binding(),
                 self.source_masks.as_entire_binding(),

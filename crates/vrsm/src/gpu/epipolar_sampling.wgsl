@@ -52,19 +52,16 @@ struct SourceCount {
 @group(1) @binding(0) var<uniform> epi: EpipolarParams;
 @group(1) @binding(1) var<storage, read> lines: array<SliceLine>;
 @group(1) @binding(2) var front_map: texture_2d<f32>;
-@group(1) @binding(3) var<storage, read_write> sample_depth: array<f32>;
-// end_state
-@group(1) @binding(4) var<storage, read_write> sample_flags: array<u32>;
-@group(1) @binding(5) var<storage, read_write> sample_unshadowed: array<f32>;
-// in-scatter times glow_scale; INVALID where unusable
-@group(1) @binding(6) var<storage, read_write> sample_inscatter: array<f32>;
-@group(1) @binding(7) var<storage, read_write> sources: SourceList;
+// per sample: camera depth, in-scatter times glow_scale (INVALID where unusable), end state (as bits),
+// unshadowed in-scatter; one record, so that a pixel's tap is one read
+@group(1) @binding(3) var<storage, read_write> samples: array<vec4<f32>>;
+@group(1) @binding(4) var<storage, read_write> sources: SourceList;
 // sources' segments, direct pixels, direct pixels' segments
-@group(1) @binding(8) var<storage, read_write> epi_stats: array<atomic<u32>, 3>;
+@group(1) @binding(5) var<storage, read_write> epi_stats: array<atomic<u32>, 3>;
 // per slice and step interval (j / step): bit j % step set for each source
-@group(1) @binding(9) var<storage, read_write> source_masks: array<atomic<u32>>;
+@group(1) @binding(6) var<storage, read_write> source_masks: array<atomic<u32>>;
 // pixels (x | y << 16) without a valid sample
-@group(1) @binding(10) var<storage, read_write> direct_list: SourceList;
+@group(1) @binding(7) var<storage, read_write> direct_list: SourceList;
 // source_groups' and direct_groups' own group (the workgroups are the walk's indirect argument, which it
 // may not bind): the source list or the direct list
 @group(2) @binding(0) var<storage, read> source_count: SourceCount;
@@ -142,13 +139,12 @@ fn keys(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     }
     let t = depth_at(sample_position(line, j));
     let r = sample_ray(line, j, t);
-    sample_depth[index] = t;
-    sample_flags[index] = end_state(r, t);
-    sample_unshadowed[index] = unshadowed(r);
+    samples[index] = vec4<f32>(t, 0.0, bitcast<f32>(end_state(r, t)), unshadowed(r));
 }
 
 fn key_at(index: u32) -> SampleKey {
-    return SampleKey(sample_depth[index], sample_flags[index], sample_unshadowed[index]);
+    let record = samples[index];
+    return SampleKey(record.x, bitcast<u32>(record.z), record.w);
 }
 
 @compute @workgroup_size(64)
@@ -203,9 +199,9 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     if (n < atomicLoad(&sources.count)) {
         let index = sources.items[n];
         let line = lines[index / epi.samples_per_slice];
-        let r = sample_ray(line, index % epi.samples_per_slice, sample_depth[index]);
+        let r = sample_ray(line, index % epi.samples_per_slice, samples[index].x);
         let p = inscatter(r);
-        sample_inscatter[index] = select(p.value * glow_scale(r.light.y, frame.light_near), INVALID, p.fell_back);
+        samples[index].y = select(p.value * glow_scale(r.light.y, frame.light_near), INVALID, p.fell_back);
         if (EPIPOLAR_STATS) {
             atomicAdd(&group_source_reads, p.reads);
         }
@@ -241,10 +237,10 @@ fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     if (above != 0u) {
         right = j + 1u + countTrailingZeros(above);
     }
-    let a = sample_inscatter[base + left];
-    let b = sample_inscatter[base + right];
+    let a = samples[base + left].y;
+    let b = samples[base + right].y;
     let w = f32(j - left) / f32(right - left);
-    sample_inscatter[index] = select(a + w * (b - a), INVALID, a == INVALID || b == INVALID);
+    samples[index].y = select(a + w * (b - a), INVALID, a == INVALID || b == INVALID);
 }
 
 // The two taps of one slice (twin of half of unwarp_taps): the samples bracketing the pixel's projection
@@ -282,16 +278,34 @@ fn slice_taps(slice_in: i32, slice_weight: f32, full: bool, pixel: vec2<f32>) ->
     return SliceTaps(u32(slice) * epi.samples_per_slice + j0, slice_weight * (1.0 - psi), slice_weight * psi);
 }
 
-// One tap's contribution to (sum, total, lo, hi) if its sample is valid, of the pixel's depth, and its ray
-// ends as the pixel's does (end state `state`).
-fn add_tap(acc: vec4<f32>, index: u32, weight: f32, t_pixel: f32, state: u32) -> vec4<f32> {
-    if (!(weight > 0.0)) {
+// A tap's sample record, or an unusable one where the tap has no weight.
+fn load_tap(index: u32, weight: f32) -> vec4<f32> {
+    if (weight > 0.0) {
+        return samples[index];
+    }
+    return vec4<f32>(0.0, INVALID, 0.0, 0.0);
+}
+
+// Whether a tap's sample is valid and sees the pixel's surface.
+fn tap_usable(record: vec4<f32>, t_pixel: f32) -> bool {
+    return record.y != INVALID && !depth_break(record.x, t_pixel, epi.depth_threshold);
+}
+
+// The lowest and highest end state (x, y) of the usable taps so far.
+fn tap_states(acc: vec2<u32>, record: vec4<f32>, t_pixel: f32) -> vec2<u32> {
+    if (!tap_usable(record, t_pixel)) {
         return acc;
     }
-    let v = sample_inscatter[index];
-    if (v == INVALID || sample_flags[index] != state || depth_break(sample_depth[index], t_pixel, epi.depth_threshold)) {
+    let state = bitcast<u32>(record.z);
+    return vec2<u32>(min(acc.x, state), max(acc.y, state));
+}
+
+// One tap's contribution to (sum, total, lo, hi) if it is usable and its ray ends in `state`.
+fn add_tap(acc: vec4<f32>, record: vec4<f32>, weight: f32, t_pixel: f32, state: u32) -> vec4<f32> {
+    if (!tap_usable(record, t_pixel) || bitcast<u32>(record.z) != state) {
         return acc;
     }
+    let v = record.y;
     return vec4<f32>(acc.x + weight * v, acc.y + weight, min(acc.z, v), max(acc.w, v));
 }
 
@@ -317,12 +331,25 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     let phi = f - i0;
     let a = slice_taps(i32(i0), 1.0 - phi, full, pixel);
     let b = slice_taps(i32(i0) + 1, phi, full, pixel);
-    let state = end_state(r, t_pixel);
+    let ra = load_tap(a.index, a.w0);
+    let rb = load_tap(a.index + 1u, a.w1);
+    let rc = load_tap(b.index, b.w0);
+    let rd = load_tap(b.index + 1u, b.w1);
+    // The pixel's own end state only where the samples' states differ (twin of EpipolarSamples::unwarp).
+    var states = vec2<u32>(0xffffffffu, 0u);
+    states = tap_states(states, ra, t_pixel);
+    states = tap_states(states, rb, t_pixel);
+    states = tap_states(states, rc, t_pixel);
+    states = tap_states(states, rd, t_pixel);
+    var state = states.x;
+    if (states.x != states.y && states.x != 0xffffffffu) {
+        state = end_state(r, t_pixel);
+    }
     var acc = vec4<f32>(0.0, 0.0, 3.4e38, 0.0);
-    acc = add_tap(acc, a.index, a.w0, t_pixel, state);
-    acc = add_tap(acc, a.index + 1u, a.w1, t_pixel, state);
-    acc = add_tap(acc, b.index, b.w0, t_pixel, state);
-    acc = add_tap(acc, b.index + 1u, b.w1, t_pixel, state);
+    acc = add_tap(acc, ra, a.w0, t_pixel, state);
+    acc = add_tap(acc, rb, a.w1, t_pixel, state);
+    acc = add_tap(acc, rc, b.w0, t_pixel, state);
+    acc = add_tap(acc, rd, b.w1, t_pixel, state);
     let valid = acc.y >= MIN_UNWARP_WEIGHT && !spread_too_far(acc.z, acc.w);
     return Unwarped(acc.x / (max(acc.y, 1e-30) * glow_scale(r.light.y, frame.light_near)), valid);
 }

@@ -332,9 +332,10 @@ impl<'c> GpuSceneRenderer<'c> {
                 i.offsets = bytemuck::cast_slice(&read(&segments.offsets, segments.config.offset_bytes())?).to_vec();
             }
             if let Some(epipolar) = &radial.epipolar {
-                let bytes = epipolar.config.slots() * 4;
-                i.epipolar_depth = bytemuck::cast_slice(&read(&epipolar.sample_depth, bytes)?).to_vec();
-                i.epipolar_inscatter = bytemuck::cast_slice(&read(&epipolar.sample_inscatter, bytes)?).to_vec();
+                let bytes = read(&epipolar.samples, epipolar.config.slots() * 16)?;
+                let records: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+                i.epipolar_depth = records.iter().map(|r| r[0]).collect();
+                i.epipolar_inscatter = records.iter().map(|r| r[1]).collect();
             }
         }
         Ok(i)
