@@ -302,7 +302,7 @@ impl RenderSettings {
         epipolar_samples: 512,
         epipolar_step: 16,
         epipolar_depth_threshold: 0.02,
-        epipolar_bend_threshold: 0.01,
+        epipolar_bend_threshold: 0.005,
     };
 
     /// These settings with the spoke count chosen from `scene`'s view
