@@ -577,7 +577,9 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
         ui.add(egui::Slider::new(&mut settings.epipolar_samples, 16..=4096).logarithmic(true).text("samples per line"));
         ui.add(egui::Slider::new(&mut settings.epipolar_step, 1..=max_step).text("walk every"));
         ui.add(
-            egui::Slider::new(&mut settings.epipolar_depth_threshold, 0.001..=0.5).logarithmic(true).text("depth break"),
+            egui::Slider::new(&mut settings.epipolar_depth_threshold, 0.001..=0.5)
+                .logarithmic(true)
+                .text("depth break"),
         );
         ui.add(egui::Slider::new(&mut settings.epipolar_bend_threshold, 0.001..=0.5).logarithmic(true).text("bend"));
         settings.epipolar_step = settings.epipolar_step.min(settings.epipolar_samples);

@@ -123,6 +123,12 @@ fn bad_command_line_values_are_rejected() {
         (r(&["--scene", "nosuch"]), "no built-in scene or file"),
         (r(&["--mesh", "missing.obj"]), "missing.obj"),
         (r(&["--spokes", "65535", "--steps", "65536"]), "radial texels"),
+        (r(&["--epipolar-step", "0"]), "--epipolar-step"),
+        (r(&["--epipolar-step", "64"]), "between 1 and 32"),
+        (r(&["--epipolar-samples", "1"]), "at least 2 samples"),
+        (r(&["--epipolar-depth-threshold", "NaN"]), "--epipolar-depth-threshold"),
+        (r(&["--epipolar-bend-threshold", "-1"]), "--epipolar-bend-threshold"),
+        (r(&["--method", "epipolar", "--spokes", "65535", "--epipolar-samples", "8192"]), "samples exceeds"),
     ];
     for (args, needle) in cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -327,7 +333,7 @@ fn bench_rejects_bad_options() {
 #[test]
 fn headless_debug_views_are_written() {
     let dir = tmp();
-    for view in ["shadow-map", "back-shadow-map", "radial-map", "segments", "inscatter"] {
+    for view in ["shadow-map", "back-shadow-map", "radial-map", "segments", "inscatter", "epipolar-samples"] {
         let name = format!("{view}.png");
         let out = vrsm(
             dir.path(),
@@ -354,8 +360,30 @@ fn headless_debug_views_are_written() {
         dir.path(),
         &["render", "--view", "segments", "--shadow-map", "4096", "--out", "big.png"],
         "not drawn",
-        &["shadow-map.png", "back-shadow-map.png", "radial-map.png", "segments.png", "inscatter.png"],
+        &[
+            "shadow-map.png",
+            "back-shadow-map.png",
+            "radial-map.png",
+            "segments.png",
+            "inscatter.png",
+            "epipolar-samples.png",
+        ],
     );
+}
+
+#[test]
+fn epipolar_render_reports_its_samples() {
+    let dir = tmp();
+    for renderer in ["cpu", "auto"] {
+        let out = vrsm(
+            dir.path(),
+            &["render", "--method", "epipolar", "--renderer", renderer, "--size", "96x54", "--out", "e.png"],
+        );
+        let msg = text(&out);
+        assert!(out.status.success(), "{renderer}: {msg}");
+        assert!(msg.contains("epipolar 96x54") && msg.contains("epipolar samples walked"), "{renderer}: {msg}");
+        assert!(image::open(dir.path().join("e.png")).is_ok());
+    }
 }
 
 #[test]

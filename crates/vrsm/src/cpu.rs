@@ -177,9 +177,8 @@ pub fn render_with_progress(
                 let value = match (method, &maps, &radial) {
                     (Method::Radial | Method::MinMax | Method::Epipolar, Some(m), Some(frame)) => {
                         let pixel = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
-                        let threshold = settings.epipolar_depth_threshold;
                         let interpolated = match (&samples, ray.interval) {
-                            (Some(s), Some(_)) => s.unwarp(frame, threshold, light.near, pixel, &ray, t_hit, m),
+                            (Some(s), Some(_)) => s.unwarp(frame, m, pixel, &ray, t_hit),
                             (Some(_), None) => Some(0.0),
                             (None, _) => None,
                         };

@@ -175,7 +175,8 @@ fn epipolar_samples_view(scene: &Scene, settings: &RenderSettings) -> Result<Ima
             let base = i * samples.samples_per_slice as usize;
             for j in 0..line.samples {
                 if samples.flags[base + j as usize] & crate::epipolar_sampling::FLAG_SOURCE != 0 {
-                    let colour = if j % step == 0 || j + 1 == line.samples { STEP_SOURCE_COLOUR } else { BREAK_SOURCE_COLOUR };
+                    let colour =
+                        if j % step == 0 || j + 1 == line.samples { STEP_SOURCE_COLOUR } else { BREAK_SOURCE_COLOUR };
                     plot(line.sample_position(j), colour);
                 }
             }
@@ -203,6 +204,7 @@ mod tests {
             DebugView::RadialMap,
             DebugView::Segments,
             DebugView::Inscatter,
+            DebugView::EpipolarSamples,
         ] {
             let image = render_view(&scene, &settings, view).unwrap();
             let distinct: std::collections::HashSet<[u32; 3]> =

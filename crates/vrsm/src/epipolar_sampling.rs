@@ -24,9 +24,9 @@
 use glam::{DVec2, DVec3, Vec2, Vec4Swizzles};
 use rayon::prelude::*;
 
+use crate::airlight::{inscatter_tail, tail_ray};
 use crate::geometry::epipolar::EpipolarFrame;
 use crate::geometry::{primary_ray, CameraFrame, LightFrame, PrimaryRay};
-use crate::airlight::{inscatter_tail, tail_ray};
 use crate::medium::Medium;
 use crate::radial::angular_range::AngularRange;
 use crate::radial::RadialFrame;
@@ -340,6 +340,9 @@ pub struct EpipolarSamples {
     pub angular: AngularRange,
     /// [`screen_epipole`].
     pub screen_epipole: Option<Vec2>,
+    /// The settings' depth threshold, and the light's near distance (for [`glow_scale`]).
+    pub depth_threshold: f32,
+    pub near: f32,
 }
 
 impl EpipolarSamples {
@@ -394,7 +397,8 @@ impl EpipolarSamples {
                     flags[j] = keys[j].state << STATE_SHIFT;
                     let last = samples as usize - 1;
                     let half = refine_half(j as u32, rule.step) as usize;
-                    let (before, after) = if half == 0 { (keys[j], keys[j]) } else { (keys[j - half], keys[(j + half).min(last)]) };
+                    let (before, after) =
+                        if half == 0 { (keys[j], keys[j]) } else { (keys[j - half], keys[(j + half).min(last)]) };
                     let neighbours = [before, keys[j.saturating_sub(1)], keys[j], keys[(j + 1).min(last)], after];
                     if !is_source(j as u32, samples, &rule, neighbours) {
                         continue;
@@ -418,22 +422,38 @@ impl EpipolarSamples {
             .collect();
         let (sources, source_segments) = counts.iter().fold((0, 0), |(a, b), (c, d)| (a + c, b + d));
         let screen_epipole = screen_epipole(camera, light);
-        Self { lines, samples_per_slice: per, depth, flags, value, sources, source_segments, angular, screen_epipole }
+        Self {
+            lines,
+            samples_per_slice: per,
+            depth,
+            flags,
+            value,
+            sources,
+            source_segments,
+            angular,
+            screen_epipole,
+            depth_threshold: rule.depth_threshold,
+            near: light.near,
+        }
     }
 
-    /// Stage 4 for one pixel: the in-scatter interpolated from the samples, or `None` when no valid
-    /// sample of its depth lies near it (the pixel is then evaluated directly).
+    /// Stage 4 for one pixel (its centre `pixel`, its ray, its depth): the in-scatter interpolated from the
+    /// samples, or `None` when the pixel must walk its spoke itself: no usable sample near it, samples that
+    /// differ by more than [`MAX_TAP_SPREAD`], or the pixel within [`EPIPOLE_DIRECT_RADIUS`] of the screen
+    /// epipole.
     pub fn unwarp(
         &self,
         frame: &RadialFrame,
-        threshold: f32,
-        frame_near: f32,
+        maps: &ShadowMaps,
         pixel: Vec2,
         ray: &PrimaryRay,
         t_pixel: f32,
-        maps: &ShadowMaps,
     ) -> Option<f32> {
-        if self.screen_epipole.is_some_and(|e| (pixel - e).length_squared() < EPIPOLE_DIRECT_RADIUS * EPIPOLE_DIRECT_RADIUS) {
+        let threshold = self.depth_threshold;
+        if self
+            .screen_epipole
+            .is_some_and(|e| (pixel - e).length_squared() < EPIPOLE_DIRECT_RADIUS * EPIPOLE_DIRECT_RADIUS)
+        {
             return None;
         }
         let spoke = frame.epi.ray_spoke(ray.dir_clip)?;
@@ -461,7 +481,8 @@ impl EpipolarSamples {
                 hi = hi.max(self.value[i]);
             }
         }
-        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi)).then(|| sum / (total * glow_scale(ray.light.h, frame_near)))
+        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi))
+            .then(|| sum / (total * glow_scale(ray.light.h, self.near)))
     }
 }
 
@@ -524,7 +545,9 @@ mod tests {
                 for j in [0, line.samples / 3, line.samples - 1] {
                     let p = line.sample_position(j);
                     let slack = 1e-2 * width as f32;
-                    assert!(p.x >= -slack && p.y >= -slack && p.x <= width as f32 + slack && p.y <= height as f32 + slack);
+                    assert!(
+                        p.x >= -slack && p.y >= -slack && p.x <= width as f32 + slack && p.y <= height as f32 + slack
+                    );
                     let spoke = epi.ray_spoke(light.clip_of_direction(camera.ray_through(p.x, p.y))).expect("a spoke");
                     let f = range.angular_fraction(spoke.angle) * spokes as f32;
                     // Half a pixel from the epipole (sample 0 of a line that starts there) the pixel ray is
@@ -558,9 +581,14 @@ mod tests {
             let flags: Vec<u32> = (0..samples as usize)
                 .map(|j| {
                     let half = refine_half(j as u32, step) as usize;
-                    let (before, after) = if half == 0 { (keys[j], keys[j]) } else { (keys[j - half], keys[(j + half).min(last)]) };
+                    let (before, after) =
+                        if half == 0 { (keys[j], keys[j]) } else { (keys[j - half], keys[(j + half).min(last)]) };
                     let n = [before, keys[j.saturating_sub(1)], keys[j], keys[(j + 1).min(last)], after];
-                    if is_source(j as u32, samples, &rule, n) { FLAG_SOURCE } else { 0 }
+                    if is_source(j as u32, samples, &rule, n) {
+                        FLAG_SOURCE
+                    } else {
+                        0
+                    }
                 })
                 .collect();
             let value: Vec<f32> = (0..samples).map(|j| j as f32).collect();
@@ -572,7 +600,11 @@ mod tests {
                 let right = (j + 1..samples as usize).find(|&i| flags[i] & FLAG_SOURCE != 0).unwrap();
                 assert!(right - left <= step as usize, "sources {left}..{right} further apart than step {step}");
                 for k in left..right {
-                    assert!(!sample_break(keys[k], keys[k + 1], 0.02), "a break between {k} and {} inside {left}..{right}", k + 1);
+                    assert!(
+                        !sample_break(keys[k], keys[k + 1], 0.02),
+                        "a break between {k} and {} inside {left}..{right}",
+                        k + 1
+                    );
                 }
                 // Linear values interpolate exactly.
                 let (v, f) = interpolate_along_line(&value, &flags, j);
@@ -596,7 +628,8 @@ mod tests {
         let k = i as u32 * per + j;
         let on = taps.iter().filter(|t| t.index == k).map(|t| t.weight).sum::<f32>();
         assert!(on > 0.999, "{taps:?}");
-        let between = unwarp_taps(&lines, per, (i as f32 + 1.0) / spokes as f32, range.is_full(), line.sample_position(j));
+        let between =
+            unwarp_taps(&lines, per, (i as f32 + 1.0) / spokes as f32, range.is_full(), line.sample_position(j));
         let total: f32 = between.iter().map(|t| t.weight).sum();
         assert!((total - 1.0).abs() < 1e-5 && between.iter().filter(|t| t.weight > 0.2).count() >= 2, "{between:?}");
     }

@@ -315,7 +315,10 @@ impl RenderSettings {
         match crate::radial::angular_range::view_spokes(&camera, &light) {
             Some(spokes) if self.method == Method::Epipolar => {
                 let min = crate::radial::angular_range::VIEW_SPOKES_MIN;
-                RenderSettings { spokes: (spokes / EPIPOLAR_SLICE_SPACING).div_ceil(64).saturating_mul(64).max(min), ..self }
+                RenderSettings {
+                    spokes: (spokes / EPIPOLAR_SLICE_SPACING).div_ceil(64).saturating_mul(64).max(min),
+                    ..self
+                }
             }
             Some(spokes) => RenderSettings { spokes, ..self },
             None => self,

@@ -200,7 +200,8 @@ mod tests {
         assert_eq!((s.spokes, s.segments_max, s.capped_spokes, s.fallback_pixels), (4, 12, 1, 7));
         assert_eq!(s.bytes, (4 + 8 + 2) * 12);
         assert!((s.segments_mean - 6.0).abs() < 1e-12);
-        let c = PixelCounts { segments_walked: 10, tree_nodes: 5, rays_marched: 2, lit_intervals: 3, ..Default::default() };
+        let c =
+            PixelCounts { segments_walked: 10, tree_nodes: 5, rays_marched: 2, lit_intervals: 3, ..Default::default() };
         assert_eq!(c.reads(100), 218);
     }
 }

@@ -303,7 +303,12 @@ fn wgsl_math_matches_cpu_twins() {
             [
                 Vec4::new(rng.range(0.0, 3.0), rng.range(0.0, 1.0), t, t * rng.range(0.9, 1.1)),
                 Vec4::new(0.02, rng.range(0.0, 1.0), mid, rng.range(0.0, 1.0)),
-                Vec4::new(rng.range(0.001, 0.5), (rng.next_f32() * 600.0).floor(), [1.0, 4.0, 16.0, 32.0][(rng.next_u64() % 4) as usize], 0.0),
+                Vec4::new(
+                    rng.range(0.001, 0.5),
+                    (rng.next_f32() * 600.0).floor(),
+                    [1.0, 4.0, 16.0, 32.0][(rng.next_u64() % 4) as usize],
+                    0.0,
+                ),
                 z,
             ]
         })
@@ -320,12 +325,21 @@ fn wgsl_math_matches_cpu_twins() {
             let t = rng.range(0.1, 50.0);
             let states = [(rng.next_f32() * 8.0).floor(), (rng.next_f32() * 8.0).floor()];
             let a = rng.range(-3.14159, 3.14159);
-            [Vec4::new(t, states[0], t * rng.range(0.95, 1.05), states[1]), Vec4::new(0.02, 0.0, 0.0, 0.0), Vec4::new(a.cos(), a.sin(), 0.0, 0.0), z]
+            [
+                Vec4::new(t, states[0], t * rng.range(0.95, 1.05), states[1]),
+                Vec4::new(0.02, 0.0, 0.0, 0.0),
+                Vec4::new(a.cos(), a.sin(), 0.0, 0.0),
+                z,
+            ]
         })
         .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 14, &cases)) {
         let key = |t: f32, state: f32| es::SampleKey { t, state: state as u32, unshadowed: 0.0 };
-        assert_eq!(g.x == 1.0, es::sample_break(key(c[0].x, c[0].y), key(c[0].z, c[0].w), c[1].x), "sample_break {c:?}");
+        assert_eq!(
+            g.x == 1.0,
+            es::sample_break(key(c[0].x, c[0].y), key(c[0].z, c[0].w), c[1].x),
+            "sample_break {c:?}"
+        );
         let cpu = vrsm::geometry::epipolar::spoke_angle(Vec2::new(c[2].x, c[2].y).normalize());
         assert!((g.y - cpu).abs() <= 2e-6, "spoke_angle {c:?}: {} vs {cpu}", g.y);
     }
@@ -515,7 +529,10 @@ fn gpu_and_cpu_report_the_same_statistics() {
             assert!(near(g.tree_nodes as f64, c.tree_nodes as f64, 1.5e-2), "{name} {method:?}: {g:?} vs {c:?}");
             assert_eq!(g.tree_nodes > 0, method == Method::MinMax, "{name} {method:?}: {g:?}");
             assert_eq!(g.epipolar_sources > 0, method == Method::Epipolar, "{name} {method:?}: {g:?}");
-            assert!(near(g.epipolar_sources as f64, c.epipolar_sources as f64, 5e-3), "{name} {method:?}: {g:?} vs {c:?}");
+            assert!(
+                near(g.epipolar_sources as f64, c.epipolar_sources as f64, 5e-3),
+                "{name} {method:?}: {g:?} vs {c:?}"
+            );
             // Direct pixels are few, so allow a few pixels either way besides 5 %.
             let direct = (g.direct_pixels as f64 - c.direct_pixels as f64).abs();
             assert!(direct <= 8.0 + 0.05 * c.direct_pixels as f64, "{name} {method:?}: {g:?} vs {c:?}");
@@ -1000,29 +1017,37 @@ fn random_placements_on_the_gpu() {
             runs.push((Method::Epipolar, larger, settings));
         }
         for (method, scene, settings) in runs {
-        let out = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
-        for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
-            assert!(out.image(aov).pixels.iter().all(|p| p.is_finite()), "seed {seed} ({class:?}): non-finite {aov:?}");
-        }
-        let small = RenderSettings { method: settings.method, ..settings };
-        let reference =
-            render(&scene, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter);
-        let mut open = scene.clone();
-        open.meshes.clear();
-        let scale =
-            mean(&render(&open, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter))
-                .max(1e-12);
-        let g = out.image(Aov::Inscatter);
-        let err = g
-            .pixels
-            .iter()
-            .zip(&reference.pixels)
-            .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
-            .sum::<f64>()
-            / g.pixels.len() as f64
-            / scale;
-        assert!(err <= 0.03, "seed {seed} ({class:?}): GPU {method:?} relative error {err:.4} ({})", out.stats.summary());
-        worst = worst.max(err);
+            let out = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+            for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
+                assert!(
+                    out.image(aov).pixels.iter().all(|p| p.is_finite()),
+                    "seed {seed} ({class:?}): non-finite {aov:?}"
+                );
+            }
+            let small = RenderSettings { method: settings.method, ..settings };
+            let reference =
+                render(&scene, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter);
+            let mut open = scene.clone();
+            open.meshes.clear();
+            let scale = mean(
+                &render(&open, &RenderSettings { method: Method::Reference, ..small }).unwrap().image(Aov::Inscatter),
+            )
+            .max(1e-12);
+            let g = out.image(Aov::Inscatter);
+            let err = g
+                .pixels
+                .iter()
+                .zip(&reference.pixels)
+                .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+                .sum::<f64>()
+                / g.pixels.len() as f64
+                / scale;
+            assert!(
+                err <= 0.03,
+                "seed {seed} ({class:?}): GPU {method:?} relative error {err:.4} ({})",
+                out.stats.summary()
+            );
+            worst = worst.max(err);
         }
     }
     eprintln!("GPU placements: worst relative error {worst:.4}");

@@ -113,8 +113,8 @@ fn epipolar_matches_reference_and_radial() {
                 / img.pixels.len() as f64
                 / mean(to)
         };
-        let settings =
-            RenderSettings { method: Method::Epipolar, steps: 1024, ..RenderSettings::default() }.with_view_spokes(&scene);
+        let settings = RenderSettings { method: Method::Epipolar, steps: 1024, ..RenderSettings::default() }
+            .with_view_spokes(&scene);
         let out = render(&scene, &settings).unwrap();
         let c = out.stats.counts;
         let pixels = (scene.camera.width * scene.camera.height) as u64;
@@ -143,11 +143,16 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     scene.camera.height = 36;
     let camera = CameraFrame::new(&scene.camera);
     let light = LightFrame::new(&scene.light);
-    let outputs: Vec<(Method, Image)> =
-        [(Method::Reference, 256), (Method::Radial, 256), (Method::MinMax, 256), (Method::Epipolar, 256), (Method::Traditional, 4096)]
-            .iter()
-            .map(|&(m, s)| (m, inscatter(&scene, m, s)))
-            .collect();
+    let outputs: Vec<(Method, Image)> = [
+        (Method::Reference, 256),
+        (Method::Radial, 256),
+        (Method::MinMax, 256),
+        (Method::Epipolar, 256),
+        (Method::Traditional, 4096),
+    ]
+    .iter()
+    .map(|&(m, s)| (m, inscatter(&scene, m, s)))
+    .collect();
     let mut checked = 0;
     for py in (0..36).step_by(5) {
         for px in (0..64).step_by(5) {

@@ -69,8 +69,9 @@ fn check_epipolar(seed: u64, class: Class) -> Result<f64, String> {
     let mut scene = placement(seed, class);
     scene.camera.width = 128;
     scene.camera.height = 72;
-    let settings = RenderSettings { method: Method::Epipolar, shadow_map: 512, steps: 512, ..RenderSettings::default() }
-        .with_view_spokes(&scene);
+    let settings =
+        RenderSettings { method: Method::Epipolar, shadow_map: 512, steps: 512, ..RenderSettings::default() }
+            .with_view_spokes(&scene);
     let epipolar = render(&scene, &settings).map_err(|e| format!("epipolar failed: {e:#}"))?;
     for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
         if epipolar.image(aov).pixels.iter().any(|p| !p.is_finite()) {
@@ -219,4 +220,3 @@ fn random_placements_are_finite_and_agree() {
         failures.join("\n")
     );
 }
-

@@ -113,13 +113,7 @@ impl EpipolarFrame {
             return None;
         }
         let direction = v / k;
-        Some(RaySpoke {
-            direction,
-            angle: spoke_angle(direction),
-            k,
-            w_eye: self.eye_clip.w,
-            w_dir: dir_clip.w,
-        })
+        Some(RaySpoke { direction, angle: spoke_angle(direction), k, w_eye: self.eye_clip.w, w_dir: dir_clip.w })
     }
 
     /// versine β of a world point: `1 - cos β = ½ |normalize(X - E) - b|²`.

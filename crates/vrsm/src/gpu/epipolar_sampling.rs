@@ -1,11 +1,12 @@
 //! Epipolar sampling pass (method `epipolar`; twin of [`crate::epipolar_sampling`]): the radial walk at a
 //! few samples along each slice's screen line, interpolated along the lines and then to the pixels with
-//! bilateral weights (Engelhardt & Dachsbacher 2010 on the paper's radial segments). Six dispatches in one
-//! timer scope: `keys`, `find_sources` (appends the walked samples to a list), `source_groups` (sizes the
-//! walk's indirect dispatch from it), `walk_sources`, `interpolate` and `unwarp`. Pixels without a valid
-//! sample walk their spoke in `unwarp`, and those that must be marched go to the radial march's list. It
-//! owns the slice lines, the sample arrays, the source list, its statistics and an airlight table; group 0 is
-//! the radial in-scatter pass's layout, so that `inscatter()` is the radial method's own function.
+//! bilateral weights (Engelhardt & Dachsbacher 2010 on the paper's radial segments). Eight dispatches, one
+//! timer scope per stage: `keys`; `find_sources`, which appends the walked samples to a list; `list_groups`
+//! (the walk's indirect dispatch from the list's length) and `walk_sources`; `interpolate`; `unwarp`, which
+//! puts the pixels without a usable sample onto a second list; and `list_groups` and `walk_direct` over that
+//! list. Pixels that must be marched go on to the radial march's list. It owns the slice lines, the sample
+//! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the radial
+//! in-scatter pass's layout, so that `inscatter()` is the radial method's own function.
 
 use anyhow::Result;
 use bytemuck::{Pod, Zeroable};
@@ -30,7 +31,7 @@ const SAMPLE_BINDINGS: &[BindingDecl] = &[
     decl("source_masks", Binding::StorageReadWrite),
     decl("direct_list", Binding::StorageReadWrite),
 ];
-/// Group 2 of `source_groups`: the list's length to workgroups.
+/// Group 2 of `list_groups`: a list's length to workgroups.
 const SIZE_BINDINGS: &[BindingDecl] =
     &[decl("source_count", Binding::Storage), decl("source_workgroups", Binding::StorageReadWrite)];
 
@@ -118,7 +119,7 @@ pub struct EpipolarSamplingPass {
     radial_layout: DeclaredLayout,
     sample_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
-    pipelines: [wgpu::ComputePipeline; 8],
+    pipelines: [wgpu::ComputePipeline; 7],
     /// `[count, pixel (x | y << 16), ...]`: the pixels without a valid sample.
     direct_list: wgpu::Buffer,
     direct_dispatch: wgpu::Buffer,
@@ -171,16 +172,16 @@ impl EpipolarSamplingPass {
         let pipelines = [
             pipeline("keys", &samples)?,
             pipeline("find_sources", &samples)?,
-            pipeline("source_groups", &[None, None, Some(&size_layout)])?,
+            pipeline("list_groups", &[None, None, Some(&size_layout)])?,
             pipeline("walk_sources", &samples)?,
             pipeline("interpolate", &samples)?,
             pipeline("unwarp", &samples)?,
-            pipeline("direct_groups", &[None, None, Some(&size_layout)])?,
             pipeline("walk_direct", &samples)?,
         ];
         let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
-        let params = super::uniform_buffer(device, "epipolar_sampling::params", std::mem::size_of::<EpipolarParams>() as u64);
+        let params =
+            super::uniform_buffer(device, "epipolar_sampling::params", std::mem::size_of::<EpipolarParams>() as u64);
         let indirect = |label: &str| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -271,9 +272,11 @@ impl EpipolarSamplingPass {
                 self.direct_list.as_entire_binding(),
             ],
         );
-        let size = self.size_layout.bind(device, &[self.sources.as_entire_binding(), self.dispatch.as_entire_binding()]);
-        let direct_size =
-            self.size_layout.bind(device, &[self.direct_list.as_entire_binding(), self.direct_dispatch.as_entire_binding()]);
+        let size =
+            self.size_layout.bind(device, &[self.sources.as_entire_binding(), self.dispatch.as_entire_binding()]);
+        let direct_size = self
+            .size_layout
+            .bind(device, &[self.direct_list.as_entire_binding(), self.direct_dispatch.as_entire_binding()]);
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(&self.sources, 0, Some(4));
         encoder.clear_buffer(&self.source_masks, 0, None);
@@ -303,8 +306,8 @@ impl EpipolarSamplingPass {
             timer,
             "epipolar_direct",
             &[
-                (&p[6], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
-                (&p[7], both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
+                (&p[2], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
+                (&p[6], both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
             ],
         );
     }

@@ -3,11 +3,11 @@
 // interpolated along the lines and then to the pixels. Entry points, in the order the pass runs them:
 //   keys          per sample: camera depth, end state and unshadowed in-scatter
 //   sources       per sample: is it walked? (steps, breaks, bends) -> appended to the source list
-//   source_groups one invocation: the walk's indirect dispatch from the list's length
+//   list_groups   one invocation: the walk's indirect dispatch from the list's length
 //   walk_sources  per listed source: the radial walk, scaled by glow_scale
 //   interpolate   per other sample: linear between its nearest sources
 //   unwarp        per pixel: bilateral taps of the two nearest slices, else onto the direct list
-//   direct_groups one invocation: the direct walk's indirect dispatch
+//   list_groups   again, for the direct list
 //   walk_direct   per listed pixel: the radial walk
 // Group 0 is the radial in-scatter pass's (radial_inscatter.wgsl).
 
@@ -62,7 +62,7 @@ struct SourceCount {
 @group(1) @binding(6) var<storage, read_write> source_masks: array<atomic<u32>>;
 // pixels (x | y << 16) without a valid sample
 @group(1) @binding(7) var<storage, read_write> direct_list: SourceList;
-// source_groups' and direct_groups' own group (the workgroups are the walk's indirect argument, which it
+// list_groups' own group (the workgroups are the walk's indirect argument, which it
 // may not bind): the source list or the direct list
 @group(2) @binding(0) var<storage, read> source_count: SourceCount;
 @group(2) @binding(1) var<storage, read_write> source_workgroups: array<u32, 3>;
@@ -178,9 +178,10 @@ fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     }
 }
 
-// One invocation: the walk's workgroups for the list, as x × y within the per-dimension limit.
+// One invocation: the workgroups of a walk over the list bound to group 2 (the sources, or the direct
+// pixels), as x × y within the per-dimension limit.
 @compute @workgroup_size(1)
-fn source_groups() {
+fn list_groups() {
     let groups = (source_count.count + GROUP - 1u) / GROUP;
     source_workgroups[0] = min(groups, MAX_GROUPS_X);
     source_workgroups[1] = (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X;
@@ -384,15 +385,6 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
     if (EPIPOLAR_STATS && local == 0u) {
         atomicAdd(&epi_stats[1], atomicLoad(&group_direct));
     }
-}
-
-// One invocation: the direct walk's workgroups for the direct list.
-@compute @workgroup_size(1)
-fn direct_groups() {
-    let groups = (source_count.count + GROUP - 1u) / GROUP;
-    source_workgroups[0] = min(groups, MAX_GROUPS_X);
-    source_workgroups[1] = (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X;
-    source_workgroups[2] = 1u;
 }
 
 var<workgroup> group_direct_reads: atomic<u32>;

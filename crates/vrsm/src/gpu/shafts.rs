@@ -284,7 +284,8 @@ impl LightShafts {
             }
             if let Some(epipolar) = &radial.epipolar {
                 epipolar.airlight.set_phase(queue, medium.g);
-                let lines = slice_lines(&camera, &light, &epi, &range, self.settings.spokes, self.settings.epipolar_samples);
+                let lines =
+                    slice_lines(&camera, &light, &epi, &range, self.settings.spokes, self.settings.epipolar_samples);
                 epipolar.set_frame(queue, &lines, screen_epipole(&camera, &light));
             }
         }
