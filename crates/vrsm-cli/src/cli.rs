@@ -130,11 +130,11 @@ pub struct MapArgs {
     #[arg(long = "epipolar-step", default_value_t = DEFAULTS.epipolar_step)]
     pub epipolar_step: u32,
     /// Epipolar: relative camera-depth difference that separates two surfaces.
-    #[arg(long = "epipolar-depth-threshold", default_value_t = DEFAULTS.epipolar_depth_threshold)]
+    #[arg(long = "epipolar-depth-threshold", default_value_t = DEFAULTS.epipolar_depth_threshold, allow_negative_numbers = true)]
     pub epipolar_depth_threshold: f32,
     /// Epipolar: walk a sample where the unshadowed in-scatter departs from its neighbours' mean by more
     /// than this fraction.
-    #[arg(long = "epipolar-bend-threshold", default_value_t = DEFAULTS.epipolar_bend_threshold)]
+    #[arg(long = "epipolar-bend-threshold", default_value_t = DEFAULTS.epipolar_bend_threshold, allow_negative_numbers = true)]
     pub epipolar_bend_threshold: f32,
 }
 

@@ -1,12 +1,15 @@
 //! # vrsm — Volumetric Radial Shadow Maps
 //!
 //! Reference implementation of *Volumetric Radial Shadow Maps* (Jakab & Szécsi): single-scattering light
-//! shafts from a frustum-confined point light in a homogeneous medium, rendered three ways that compute the
+//! shafts from a frustum-confined point light in a homogeneous medium, rendered five ways that compute the
 //! same physical quantity (see [`medium`] for the model):
 //!
 //! * [`reference`] — ground truth: exact geometric visibility and exact lit intervals per camera ray;
 //! * [`traditional`] — the paper's baseline (Section 4): a frustum-clipped ray march against a shadow map;
-//! * [`radial`] — the paper's method (Sections 3.1–3.5): radial shadow map, shadow segments, segment walk.
+//! * [`radial`] — the paper's method (Sections 3.1–3.5): radial shadow map, shadow segments, segment walk;
+//!   and its rival `minmax`, 1D min-max trees over the same spokes ([`radial::minmax`]);
+//! * [`epipolar_sampling`] — the radial walk at a few samples along each spoke's screen line, interpolated
+//!   to the pixels (epipolar sampling on radial segments).
 //!
 //! There are two renderers of the same pipeline: [`cpu`] (rayon; the readable twin and the only renderer
 //! of the reference) and [`gpu`] (wgpu 30, including [`gpu::LightShafts`] for embedding in another wgpu

@@ -352,10 +352,10 @@ impl RenderSettings {
         check("max-segments", self.max_segments, MAX_SEGMENTS)?;
         check("segment-budget", self.segment_budget_mib, MAX_SEGMENT_BUDGET_MIB)?;
         check("epipolar-samples", self.epipolar_samples, MAX_EPIPOLAR_SAMPLES)?;
-        check("epipolar-step", self.epipolar_step, MAX_EPIPOLAR_STEP.min(self.epipolar_samples))?;
         if self.epipolar_samples < 2 {
             bail!("--epipolar-samples {}: a line needs at least 2 samples", self.epipolar_samples);
         }
+        check("epipolar-step", self.epipolar_step, MAX_EPIPOLAR_STEP.min(self.epipolar_samples))?;
         let t = self.epipolar_depth_threshold;
         if !(t.is_finite() && t > 0.0 && t <= 1.0) {
             bail!("--epipolar-depth-threshold {t}: must be a number in (0, 1]");

@@ -930,63 +930,67 @@ fn embedding_api_reproduces_the_renderer() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 160;
     scene.camera.height = 90;
-    let settings = RenderSettings::default();
-    let full = vrsm::gpu::render_gpu_with(&ctx, &scene, &settings, 0.0, true).unwrap();
-    let t_hit = full.intermediates.unwrap().t_hit;
-    let size = wgpu::Extent3d { width: 160, height: 90, depth_or_array_layers: 1 };
-    let texture = |label, format, usage| vrsm::gpu::texture_2d(device, label, 160, 90, format, usage);
-    let distance = device.create_texture_with_data(
-        &ctx.queue,
-        &wgpu::TextureDescriptor {
-            label: Some("test::distance"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::R32Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        },
-        Default::default(),
-        bytemuck::cast_slice(&t_hit),
-    );
-    let output = texture(
-        "test::output",
-        wgpu::TextureFormat::Rgba32Float,
-        wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
-    );
-    let buffers = vrsm::gpu::scene_buffers::SceneBuffers::new(device, &scene);
-    let stride = std::mem::size_of::<vrsm::gpu::scene_buffers::SceneVertex>() as u64;
-    // Without statistics (compiled out of the passes): the same image, and no counters to read.
-    let shafts = vrsm::gpu::LightShafts::without_statistics(device, &ctx.queue, &settings, 160, 90, stride).unwrap();
-    let mut encoder = device.create_command_encoder(&Default::default());
-    let distance_view = distance.create_view(&Default::default());
-    let output_view = output.create_view(&Default::default());
-    let frame = vrsm::gpu::ShaftFrame {
-        camera: &scene.camera,
-        light: &scene.light,
-        medium: &scene.medium,
-        casters: buffers.casters(),
-        depth: vrsm::gpu::SceneDepth::Distance(&distance_view),
-        output: &output_view,
-    };
-    let plan = shafts.encode(device, &ctx.queue, &mut encoder, &frame, Timer::NONE).unwrap();
-    assert_eq!(plan.method, Method::Radial);
-    ctx.queue.submit([encoder.finish()]);
-    let got = vrsm::gpu::read_rgba32f(device, &ctx.queue, &output).unwrap();
-    assert!(shafts.read_stats(device, &ctx.queue, &plan).is_err(), "statistics were compiled out");
-    for (g, e) in got.iter().zip(&full.output.inscatter) {
-        assert!(
-            (Vec3::new(g[0], g[1], g[2]) - *e).abs().max_element() <= 1e-6 * (1.0 + e.max_element()),
-            "{g:?} vs {e}"
+    // The radial method, and epipolar sampling (the same passes until the walk).
+    for method in [Method::Radial, Method::Epipolar] {
+        let settings = RenderSettings { method, ..RenderSettings::default() };
+        let full = vrsm::gpu::render_gpu_with(&ctx, &scene, &settings, 0.0, true).unwrap();
+        let t_hit = full.intermediates.unwrap().t_hit;
+        let size = wgpu::Extent3d { width: 160, height: 90, depth_or_array_layers: 1 };
+        let texture = |label, format, usage| vrsm::gpu::texture_2d(device, label, 160, 90, format, usage);
+        let distance = device.create_texture_with_data(
+            &ctx.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("test::distance"),
+                size,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            Default::default(),
+            bytemuck::cast_slice(&t_hit),
         );
+        let output = texture(
+            "test::output",
+            wgpu::TextureFormat::Rgba32Float,
+            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        );
+        let buffers = vrsm::gpu::scene_buffers::SceneBuffers::new(device, &scene);
+        let stride = std::mem::size_of::<vrsm::gpu::scene_buffers::SceneVertex>() as u64;
+        // Without statistics (compiled out of the passes): the same image, and no counters to read.
+        let shafts =
+            vrsm::gpu::LightShafts::without_statistics(device, &ctx.queue, &settings, 160, 90, stride).unwrap();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let distance_view = distance.create_view(&Default::default());
+        let output_view = output.create_view(&Default::default());
+        let frame = vrsm::gpu::ShaftFrame {
+            camera: &scene.camera,
+            light: &scene.light,
+            medium: &scene.medium,
+            casters: buffers.casters(),
+            depth: vrsm::gpu::SceneDepth::Distance(&distance_view),
+            output: &output_view,
+        };
+        let plan = shafts.encode(device, &ctx.queue, &mut encoder, &frame, Timer::NONE).unwrap();
+        assert_eq!(plan.method, method);
+        ctx.queue.submit([encoder.finish()]);
+        let got = vrsm::gpu::read_rgba32f(device, &ctx.queue, &output).unwrap();
+        assert!(shafts.read_stats(device, &ctx.queue, &plan).is_err(), "statistics were compiled out");
+        for (g, e) in got.iter().zip(&full.output.inscatter) {
+            assert!(
+                (Vec3::new(g[0], g[1], g[2]) - *e).abs().max_element() <= 1e-6 * (1.0 + e.max_element()),
+                "{g:?} vs {e}"
+            );
+        }
+        // A caller's mismatched size is an error, not a validation panic.
+        let mut wrong = scene.camera.clone();
+        wrong.width = 10;
+        let frame = vrsm::gpu::ShaftFrame { camera: &wrong, ..frame };
+        let mut encoder = device.create_command_encoder(&Default::default());
+        assert!(shafts.encode(device, &ctx.queue, &mut encoder, &frame, Timer::NONE).is_err());
     }
-    // A caller's mismatched size is an error, not a validation panic.
-    let mut wrong = scene.camera.clone();
-    wrong.width = 10;
-    let frame = vrsm::gpu::ShaftFrame { camera: &wrong, ..frame };
-    let mut encoder = device.create_command_encoder(&Default::default());
-    assert!(shafts.encode(device, &ctx.queue, &mut encoder, &frame, Timer::NONE).is_err());
 }
 
 #[path = "common/placements.rs"]

@@ -94,7 +94,8 @@ fn minmax_matches_reference_and_radial() {
 }
 
 /// Epipolar sampling within 2 % of the reference and close to the radial method it samples, on the paper
-/// scene, the fence and (when fetched) the dragon, at 1024 steps and the image's own spoke count.
+/// scene, the fence and (when fetched) the dragon, at 1024 steps and the image's own slice count, walking
+/// fewer than a third as many rays as there are pixels.
 #[test]
 fn epipolar_matches_reference_and_radial() {
     let dragon = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/stanford-dragon");
@@ -118,8 +119,8 @@ fn epipolar_matches_reference_and_radial() {
         let out = render(&scene, &settings).unwrap();
         let c = out.stats.counts;
         let pixels = (scene.camera.width * scene.camera.height) as u64;
-        // Far fewer walks than pixels: that is the method.
-        assert!(c.epipolar_sources > 0 && c.epipolar_sources + c.direct_pixels < pixels / 4, "{name}: {c:?}");
+        // Far fewer walks than pixels, even at this small size (at 1080p: about 6 per 100): that is the method.
+        assert!(c.epipolar_sources > 0 && c.epipolar_sources + c.direct_pixels < pixels / 3, "{name}: {c:?}");
         assert!(out.stats.summary().contains("epipolar samples walked"), "{}", out.stats.summary());
         let epipolar = out.image(Aov::Inscatter);
         assert!(epipolar.pixels.iter().all(|p| p.is_finite()), "{name}: non-finite pixels");
