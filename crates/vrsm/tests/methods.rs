@@ -187,7 +187,7 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
             let closed = scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.light.intensity;
             for (method, image) in &outputs {
                 let got = image.get(px, py);
-                // The march's steps, and epipolar's interpolation between samples (bend threshold 1 %).
+                // The march's steps, and epipolar's interpolation between samples (bend threshold 0.5 %).
                 let tol = match method {
                     Method::Traditional => 2e-2,
                     Method::Epipolar => 1e-2,
