@@ -113,7 +113,8 @@ pub fn render_with_progress(
                 let t_hit = hit.map_or(camera.far, |h| h.t);
                 t_hits.push(t_hit);
 
-                // Surface: albedo/π · I · V · T_L · max(0, n·l) / |x - L|², seen through T(t_hit).
+                // Surface: albedo/π · I · V · T_L · max(0, n·l) / |x - L|², seen through T(t_hit); V is the
+                // filtered shadow-map test, or exact for the reference.
                 let mut radiance = Vec3::ZERO;
                 if let Some(h) = hit {
                     let tri = &bvh.triangles[h.triangle as usize];
@@ -127,15 +128,13 @@ pub fn render_with_progress(
                     let dist = to_light.length();
                     let n_dot_l = n.dot(to_light / dist);
                     if n_dot_l > 0.0 {
-                        let visible = match visibility {
-                            Visibility::Exact => reference::surface_visible(&bvh, &light, x, n),
-                            Visibility::ShadowMap(m) => m.lit_surface(&light, x, n_dot_l, tan_half_light_fov),
+                        let visibility = match visibility {
+                            Visibility::Exact => reference::surface_visible(&bvh, &light, x, n) as u32 as f32,
+                            Visibility::ShadowMap(m) => m.surface_visibility(&light, x, n_dot_l, tan_half_light_fov),
                         };
-                        if visible {
-                            radiance = mesh.albedo / std::f32::consts::PI
-                                * light.intensity
-                                * (n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
-                        }
+                        radiance = mesh.albedo / std::f32::consts::PI
+                            * light.intensity
+                            * (visibility * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
                     }
                 }
                 surface.push(radiance * transmittance(sigma_t, t_hit));

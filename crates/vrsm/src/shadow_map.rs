@@ -81,20 +81,36 @@ impl ShadowMaps {
         Some((self.front[i], self.back[i]))
     }
 
-    /// Shadow test for a surface point with cosine `n_dot_l` between its normal and the light direction: a
-    /// slope-scaled bias of about 1.5 texels hides self-shadowing of the lit surface.
-    pub fn lit_surface(&self, light: &LightFrame, point: Vec3, n_dot_l: f32, tan_half_fov: f32) -> bool {
+    /// Filtered shadow test of a surface point with cosine `n_dot_l` between its normal and the light
+    /// direction, in [0, 1]: percentage-closer filtering over the 2×2 texels around the point, weighted
+    /// bilinearly by its position among their centres, so that a shadow edge on a surface is a ramp one
+    /// texel wide instead of a staircase of texels. A slope-scaled bias of about 1.5 texels hides the lit
+    /// surface's self-shadowing, also for the neighbouring texels, which lie within a texel of the point.
+    /// Outside the light frustum the surface is unlit. Twin of `surface_visibility` in `camera.wgsl`.
+    pub fn surface_visibility(&self, light: &LightFrame, point: Vec3, n_dot_l: f32, tan_half_fov: f32) -> f32 {
         let c = light.clip_of_point(point);
         if !clip_inside_frustum(c) {
-            return false;
+            return 0.0;
         }
         let dist = (point - light.position).length();
-        let texel = dist * 2.0 * tan_half_fov / self.grid.resolution as f32;
-        let bias = 1.5 * texel / n_dot_l.max(0.1);
-        match self.sample(c.xy() / c.w) {
-            Some((front, _)) => dist <= front + bias,
-            None => false,
-        }
+        let res = self.grid.resolution;
+        let footprint = dist * 2.0 * tan_half_fov / res as f32;
+        let bias = 1.5 * footprint / n_dot_l.max(0.1);
+        let ndc = c.xy() / c.w;
+        // Texel coordinates with the centres at whole numbers.
+        let u = (ndc.x * 0.5 + 0.5) * res as f32 - 0.5;
+        let v = (0.5 - ndc.y * 0.5) * res as f32 - 0.5;
+        let (u0, v0) = (u.floor(), v.floor());
+        let (fu, fv) = (u - u0, v - v0);
+        let last = res as i32 - 1;
+        let lit = |du: i32, dv: i32| {
+            let column = (u0 as i32 + du).clamp(0, last) as u32;
+            let row = (v0 as i32 + dv).clamp(0, last) as u32;
+            (dist <= self.front[(row * res + column) as usize] + bias) as u32 as f32
+        };
+        let top = lit(0, 0) * (1.0 - fu) + lit(1, 0) * fu;
+        let bottom = lit(0, 1) * (1.0 - fu) + lit(1, 1) * fu;
+        top * (1.0 - fv) + bottom * fv
     }
 }
 
@@ -165,5 +181,45 @@ mod tests {
             }
         }
         assert!(covered > 1000);
+    }
+
+    /// A shadow edge is a ramp one texel wide: points crossing it from the shadowed side in sub-texel
+    /// steps see the visibility rise from 0 to 1 through intermediate values, never falling, and points
+    /// well inside either side see 0 or 1.
+    #[test]
+    fn filtered_surface_shadow_ramps_across_an_edge() {
+        let scene = builtin::paper();
+        let light = LightFrame::new(&scene.light);
+        let res = 256;
+        // A synthetic map: an occluder 4 units from the light over the left half of the map, nothing on
+        // the right.
+        let mut front = vec![f32::INFINITY; (res * res) as usize];
+        for row in 0..res {
+            for column in 0..res / 2 {
+                front[(row * res + column) as usize] = 4.0;
+            }
+        }
+        let maps = ShadowMaps { grid: TexelGrid { resolution: res }, back: front.clone(), front };
+        let tan = light.tan_half_fov_y();
+        // Points 10 units along light rays across the map's middle column edge (NDC x = 0).
+        let at = |x: f32| {
+            let dir = light.direction_through_ndc(Vec2::new(x, 0.1));
+            light.position + dir * 10.0
+        };
+        let texel = 2.0 / res as f32;
+        let mut last = 0.0f32;
+        let mut between = 0;
+        for k in 0..=40 {
+            let x = -2.0 * texel + k as f32 * 0.1 * texel;
+            let v = maps.surface_visibility(&light, at(x), 1.0, tan);
+            assert!((0.0..=1.0).contains(&v) && v >= last - 1e-6, "x = {x}: {v} after {last}");
+            between += (v > 0.01 && v < 0.99) as u32;
+            last = v;
+        }
+        assert!(between >= 5, "the edge should ramp over about a texel ({between} intermediate values)");
+        assert_eq!(maps.surface_visibility(&light, at(-0.5), 1.0, tan), 0.0);
+        assert_eq!(maps.surface_visibility(&light, at(0.5), 1.0, tan), 1.0);
+        // Outside the light frustum: unlit.
+        assert_eq!(maps.surface_visibility(&light, light.position - light.forward, 1.0, tan), 0.0);
     }
 }

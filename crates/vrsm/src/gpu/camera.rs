@@ -1,7 +1,7 @@
 //! Camera pass: rasterises the scene from the camera into the distance to the nearest surface (`t_hit`,
 //! R32Float, cleared to the camera's far distance) and the attenuated surface radiance `T(t_hit) L_surf`
 //! (Rgba32Float), shadowed by the front-face shadow map (twin of the CPU renderer's surface term and
-//! [`crate::shadow_map::ShadowMaps::lit_surface`]).
+//! [`crate::shadow_map::ShadowMaps::surface_visibility`]).
 
 use anyhow::Result;
 

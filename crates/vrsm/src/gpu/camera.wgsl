@@ -1,6 +1,7 @@
 // camera.wgsl — the camera pass: rasterises the scene from the camera and writes, per pixel, the distance
 // t_hit to the nearest surface and its attenuated direct light T(t_hit) L_surf, shadowed by the front-face
-// shadow map (twin of ShadowMaps::lit_surface and the CPU renderer's surface term).
+// shadow map with percentage-closer filtering (twin of ShadowMaps::surface_visibility and the CPU
+// renderer's surface term).
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 @group(0) @binding(1) var front_map: texture_2d<f32>;
@@ -32,21 +33,32 @@ fn clip_inside_frustum(c: vec4<f32>) -> bool {
     return c.w > 0.0 && abs(c.x) <= c.w && abs(c.y) <= c.w && c.z >= 0.0 && c.z <= c.w;
 }
 
-// Shadow test of a surface point with a slope-scaled bias of about 1.5 texels (twin of
-// ShadowMaps::lit_surface).
-fn lit_surface(point: vec3<f32>, n_dot_l: f32) -> bool {
+// Filtered shadow test of a surface point, in [0, 1]: percentage-closer filtering over the 2x2 texels
+// around it, weighted bilinearly, with a slope-scaled bias of about 1.5 texels (twin of
+// ShadowMaps::surface_visibility).
+fn surface_visibility(point: vec3<f32>, n_dot_l: f32) -> f32 {
     let c = frame.light_clip_from_world * vec4<f32>(point, 1.0);
     if (!clip_inside_frustum(c)) {
-        return false;
-    }
-    let texel = texel_of_ndc(c.xy / c.w, frame.shadow_map);
-    if (texel.z == 0) {
-        return false;
+        return 0.0;
     }
     let dist = length(point - frame.light_position);
-    let footprint = dist * 2.0 * frame.tan_half_light_fov / f32(frame.shadow_map);
+    let res = f32(frame.shadow_map);
+    let footprint = dist * 2.0 * frame.tan_half_light_fov / res;
     let bias = 1.5 * footprint / max(n_dot_l, 0.1);
-    return dist <= textureLoad(front_map, texel.xy, 0).r + bias;
+    let ndc = c.xy / c.w;
+    let uv = vec2<f32>((ndc.x * 0.5 + 0.5) * res - 0.5, (0.5 - ndc.y * 0.5) * res - 0.5);
+    let base = floor(uv);
+    let f = uv - base;
+    let last = i32(frame.shadow_map) - 1;
+    let t00 = clamp(vec2<i32>(base), vec2<i32>(0), vec2<i32>(last));
+    let t11 = clamp(vec2<i32>(base) + vec2<i32>(1), vec2<i32>(0), vec2<i32>(last));
+    let lit00 = select(0.0, 1.0, dist <= textureLoad(front_map, vec2<i32>(t00.x, t00.y), 0).r + bias);
+    let lit10 = select(0.0, 1.0, dist <= textureLoad(front_map, vec2<i32>(t11.x, t00.y), 0).r + bias);
+    let lit01 = select(0.0, 1.0, dist <= textureLoad(front_map, vec2<i32>(t00.x, t11.y), 0).r + bias);
+    let lit11 = select(0.0, 1.0, dist <= textureLoad(front_map, vec2<i32>(t11.x, t11.y), 0).r + bias);
+    let top = lit00 * (1.0 - f.x) + lit10 * f.x;
+    let bottom = lit01 * (1.0 - f.x) + lit11 * f.x;
+    return top * (1.0 - f.y) + bottom * f.y;
 }
 
 @fragment
@@ -63,8 +75,10 @@ fn fs_main(in: VsOut) -> FsOut {
     let n_dot_l = dot(n, to_light / dist);
     let sigma_t = frame.sigma_t;
     var radiance = vec3<f32>(0.0);
-    if (n_dot_l > 0.0 && lit_surface(in.world, n_dot_l)) {
-        radiance = in.albedo / PI * frame.light_intensity * (n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
+    if (n_dot_l > 0.0) {
+        let visibility = surface_visibility(in.world, n_dot_l);
+        radiance = in.albedo / PI * frame.light_intensity
+            * (visibility * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
     }
     var out: FsOut;
     out.t_hit = t_hit;
