@@ -8,16 +8,18 @@
 //! of its samples walks spoke `i`'s segments with the radial method's own function
 //! ([`RadialFrame::inscatter`]). The stages, each a GPU pass (`gpu/epipolar_sampling.rs`):
 //!
-//! 1. [`slice_lines`] (CPU, per frame): the line of each slice, clipped to the screen.
-//! 2. *Sources*: the camera depth at every sample marks depth breaks ([`depth_break`]), and the state of the
-//!    ray's end ([`end_state`]: lit, shadowed, cut by the frustum) marks where the in-scatter bends; a sample
-//!    is a source, evaluated by the walk, every `epipolar_step` samples, at a line's end, and on both sides
-//!    of every break ([`is_source`]), so no interpolation crosses a depth edge.
-//! 3. *Interpolation along the line*: every other sample interpolates linearly between its nearest sources.
-//! 4. *Unwarp* ([`unwarp_taps`]): a pixel interpolates between the two nearest slices and the two bracketing
-//!    samples of each, with bilateral weights that drop samples of another depth; a pixel left without a
-//!    valid sample, or within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole, evaluates the walk itself,
-//!    and the statistics count it.
+//! 1. [`slice_lines`] (CPU, per frame): the line of each slice, clipped to the pixel centres.
+//! 2. *Sources*, the samples the walk evaluates ([`is_source`]): every `epipolar_step`-th sample, a line's
+//!    last, both samples around every break, and samples where the unshadowed in-scatter [`bends`]. A break
+//!    is a depth break ([`depth_break`]) or a change of the ray's [`end_state`] (lit, shadowed, cut by the
+//!    frustum), so no interpolation crosses a depth edge or a shadow's end.
+//! 3. *Interpolation along the line*: every other sample interpolates linearly between its nearest sources
+//!    ([`interpolate_along_line`]). What is interpolated is the in-scatter times [`glow_scale`].
+//! 4. *Unwarp* ([`unwarp_taps`], [`EpipolarSamples::unwarp`]): a pixel interpolates between the two nearest
+//!    slices and the two bracketing samples of each, with bilateral weights that drop samples of another
+//!    depth or end state. A pixel walks its spoke itself when no sample is usable, when the usable ones
+//!    differ by more than [`MAX_TAP_SPREAD`], or within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole;
+//!    the statistics count it.
 //!
 //! The design notes (docs/design.md, "Epipolar sampling") give the geometry of step 1.
 
@@ -34,8 +36,8 @@ use crate::settings::RenderSettings;
 use crate::shadow_map::ShadowMaps;
 
 /// One slice's screen line: samples `j = 0..samples` at `start + j/(samples − 1) · (end − start)`, in pixel
-/// units (pixel centres at `i + ½`), within the rectangle of the pixel centres. `samples == 0` marks a slice whose line misses the screen. Laid out for
-/// the GPU (`SliceLine` in `epipolar_sampling.wgsl`).
+/// units (pixel centres at `i + ½`), within the rectangle of the pixel centres. `samples == 0` marks a
+/// slice whose line misses the screen. Laid out for the GPU (`SliceLine` in `epipolar_sampling.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct SliceLine {
@@ -97,8 +99,8 @@ pub fn slice_lines(
         .collect()
 }
 
-/// The part of the line `n·p + c = 0` inside `[½, w − ½] × [½, h − ½]` (the pixel centres) and the half-plane `side_n·p + side_c ≥ 0`,
-/// directed along increasing `side_n·p`.
+/// The part of the line `n·p + c = 0` inside `[½, w − ½] × [½, h − ½]` (the pixel centres) and the
+/// half-plane `side_n·p + side_c ≥ 0`, directed along increasing `side_n·p`.
 fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_samples: u32) -> SliceLine {
     let norm2 = n.length_squared();
     if !(norm2 > 1e-24) {

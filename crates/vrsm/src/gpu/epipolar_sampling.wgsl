@@ -108,7 +108,9 @@ fn unshadowed(r: PrimaryRay) -> f32 {
     return (inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max)) * glow_scale(r.light.y, frame.light_near);
 }
 
-fn is_source(j: u32, samples: u32, before: SampleKey, prev: SampleKey, key: SampleKey, next: SampleKey, after: SampleKey) -> bool {
+fn is_source(
+    j: u32, samples: u32, before: SampleKey, prev: SampleKey, key: SampleKey, next: SampleKey, after: SampleKey,
+) -> bool {
     return j % epi.step == 0u
         || j + 1u == samples
         || (j > 0u && sample_break(prev, key, epi.depth_threshold))
