@@ -269,8 +269,8 @@ pub const MAX_SHADOW_MAP: u32 = 16384;
 pub const MAX_SPOKES: u32 = 65535;
 pub const MAX_SEGMENTS: u32 = 4096;
 /// How many pixels apart `epipolar`'s slices leave the screen when the spoke count is chosen from the
-/// view: at 1080p on the paper scene, 4 gives the error of 1 (`rel_mean` 0.14 %) with a quarter of the
-/// walked samples (docs/bench.md).
+/// view: at 1080p on the paper scene, 4 gives the error of 1 (`rel_mean` 0.10 %) with a quarter of the
+/// walked samples, and 8 starts to cost error (docs/bench.md, "Slices: how far apart").
 pub const EPIPOLAR_SLICE_SPACING: u32 = 4;
 /// Largest `epipolar_step`: the GPU keeps a 32-bit mask of the sources of each step interval.
 pub const MAX_EPIPOLAR_STEP: u32 = 32;
