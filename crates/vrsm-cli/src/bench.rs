@@ -437,11 +437,11 @@ fn methods_table(report: &BenchReport) -> String {
 
 /// One CSV line per row.
 pub fn csv(report: &BenchReport) -> String {
-    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels\n");
+    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels,walks_per_pixel\n");
     let opt = |v: Option<String>| v.unwrap_or_default();
     for r in &report.rows {
         s += &format!(
-            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{}\n",
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{},{:.4}\n",
             r.method.name(),
             r.steps,
             r.ms,
@@ -458,6 +458,7 @@ pub fn csv(report: &BenchReport) -> String {
             opt(r.segment_mib.map(|v| format!("{v:.4}"))),
             opt(r.capped_spokes.map(|v| v.to_string())),
             opt(r.marched_pixels.map(|v| v.to_string())),
+            r.walks_per_pixel,
         );
     }
     s

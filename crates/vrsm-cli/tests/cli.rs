@@ -275,6 +275,7 @@ fn small_bench_writes_every_field() {
             "rel_mean",
             "rel_p99",
             "reads_per_pixel",
+            "walks_per_pixel",
         ] {
             assert!(!row[key].is_null(), "missing {key} in {row}");
         }
@@ -289,6 +290,7 @@ fn small_bench_writes_every_field() {
     }
     let csv = std::fs::read_to_string(dir.path().join("b.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5);
+    assert!(csv.lines().next().is_some_and(|header| header.ends_with(",walks_per_pixel")), "{csv}");
     assert!(image::open(dir.path().join("b.png")).is_ok());
     // The reference is cached: a second run renders no new one.
     let cached = std::fs::read_dir(dir.path().join("cache")).unwrap().count();
