@@ -319,18 +319,12 @@ fn wgsl_math_matches_cpu_twins() {
         assert_eq!(g.z == 1.0, es::bends(c[1].y, c[1].z, c[1].w, c[2].x), "bends {c:?}");
         assert_eq!(g.w as u32, es::refine_half(c[2].y as u32, c[2].z as u32), "refine_half {c:?}");
     }
-    // sample_break, spoke_angle
+    // sample_break
     let cases: Vec<[Vec4; 4]> = (0..n)
         .map(|_| {
             let t = rng.range(0.1, 50.0);
             let states = [(rng.next_f32() * 8.0).floor(), (rng.next_f32() * 8.0).floor()];
-            let a = rng.range(-3.14159, 3.14159);
-            [
-                Vec4::new(t, states[0], t * rng.range(0.95, 1.05), states[1]),
-                Vec4::new(0.02, 0.0, 0.0, 0.0),
-                Vec4::new(a.cos(), a.sin(), 0.0, 0.0),
-                z,
-            ]
+            [Vec4::new(t, states[0], t * rng.range(0.95, 1.05), states[1]), Vec4::new(0.02, 0.0, 0.0, 0.0), z, z]
         })
         .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 14, &cases)) {
@@ -340,8 +334,6 @@ fn wgsl_math_matches_cpu_twins() {
             es::sample_break(key(c[0].x, c[0].y), key(c[0].z, c[0].w), c[1].x),
             "sample_break {c:?}"
         );
-        let cpu = vrsm::geometry::epipolar::spoke_angle(Vec2::new(c[2].x, c[2].y).normalize());
-        assert!((g.y - cpu).abs() <= 2e-6, "spoke_angle {c:?}: {} vs {cpu}", g.y);
     }
     // texel_of_ndc
     let grid = vrsm::geometry::TexelGrid { resolution: 512 };

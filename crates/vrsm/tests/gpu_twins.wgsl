@@ -60,7 +60,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         case 14u: {
             out.x = select(0.0, 1.0, sample_break(SampleKey(a.x, u32(a.y), 0.0), SampleKey(a.z, u32(a.w), 0.0), b.x));
-            out.y = spoke_angle(normalize(c.xy));
         }
         default: {}
     }

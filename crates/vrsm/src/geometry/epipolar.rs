@@ -64,7 +64,7 @@ pub struct EpipolarFrame {
 pub struct RaySpoke {
     /// Unit direction of the spoke in shadow-map NDC.
     pub direction: Vec2,
-    /// Spoke angle α = atan2(direction), by [`spoke_angle`].
+    /// Spoke angle α = atan2(direction).
     pub angle: f32,
     /// `k = |c_dir.xy - wd e|`.
     pub k: f32,
@@ -113,7 +113,13 @@ impl EpipolarFrame {
             return None;
         }
         let direction = v / k;
-        Some(RaySpoke { direction, angle: spoke_angle(direction), k, w_eye: self.eye_clip.w, w_dir: dir_clip.w })
+        Some(RaySpoke {
+            direction,
+            angle: direction.y.atan2(direction.x),
+            k,
+            w_eye: self.eye_clip.w,
+            w_dir: dir_clip.w,
+        })
     }
 
     /// versine β of a world point: `1 - cos β = ½ |normalize(X - E) - b|²`.
@@ -124,44 +130,6 @@ impl EpipolarFrame {
     /// versine β of a camera ray (constant along it).
     pub fn ray_versine(&self, dir: Vec3) -> f32 {
         versine(self.baseline, dir)
-    }
-}
-
-/// Coefficients of `atan x ≈ x (1 + a₂x² + … + a₁₆x¹⁶)` on [0, 1], |error| ≤ 2·10⁻⁸ (Abramowitz & Stegun
-/// 4.4.49).
-const ATAN_COEFFICIENTS: [f32; 8] = [
-    -0.333_331_45,
-    0.199_935_51,
-    -0.142_088_99,
-    0.106_562_64,
-    -0.075_289_64,
-    0.042_909_61,
-    -0.016_165_737,
-    0.002_866_225_7,
-];
-
-/// The angle of a spoke direction, `atan2(d.y, d.x)` in (−π, π], as a polynomial (twin of `spoke_angle`
-/// in `shared.wgsl`). Every pixel of the radial and epipolar methods needs it; a GPU driver that lowers
-/// `atan2` to a scalar library call per lane (llvmpipe does) spends more on it than on the walk.
-pub fn spoke_angle(d: Vec2) -> f32 {
-    let (ax, ay) = (d.x.abs(), d.y.abs());
-    let x = ax.min(ay) / ax.max(ay).max(f32::MIN_POSITIVE);
-    let x2 = x * x;
-    let mut p = ATAN_COEFFICIENTS[7];
-    for c in ATAN_COEFFICIENTS[..7].iter().rev() {
-        p = p * x2 + c;
-    }
-    let mut a = x + x * x2 * p;
-    if ay > ax {
-        a = std::f32::consts::FRAC_PI_2 - a;
-    }
-    if d.x < 0.0 {
-        a = std::f32::consts::PI - a;
-    }
-    if d.y < 0.0 {
-        -a
-    } else {
-        a
     }
 }
 
@@ -262,26 +230,6 @@ mod tests {
                 last_cos = cos_beta;
             }
         }
-    }
-
-    /// |a − b| modulo 2π (π and −π are one angle).
-    fn angle_difference(a: f32, b: f32) -> f32 {
-        let d = (a - b).rem_euclid(std::f32::consts::TAU);
-        d.min(std::f32::consts::TAU - d)
-    }
-
-    #[test]
-    fn spoke_angle_matches_atan2() {
-        let mut worst = 0.0f32;
-        for k in 0..100_000 {
-            let a = -std::f32::consts::PI + (k as f32 + 0.5) * std::f32::consts::TAU / 100_000.0;
-            let d = Vec2::new(a.cos(), a.sin());
-            worst = worst.max(angle_difference(spoke_angle(d), d.y.atan2(d.x)));
-        }
-        for d in [Vec2::X, Vec2::Y, -Vec2::X, -Vec2::Y, Vec2::new(1.0, 1.0).normalize()] {
-            worst = worst.max(angle_difference(spoke_angle(d), d.y.atan2(d.x)));
-        }
-        assert!(worst < 5e-7, "worst error {worst}");
     }
 
     #[test]

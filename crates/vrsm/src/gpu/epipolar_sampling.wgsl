@@ -72,8 +72,6 @@ const END_LIT_BIAS: f32 = 0.01;
 const END_INSET: f32 = 1e-3;
 const MIN_UNWARP_WEIGHT: f32 = 1e-3;
 const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
-const GROUP: u32 = 64u;
-const MAX_GROUPS_X: u32 = 65535u;
 
 fn sample_position(line: SliceLine, j: u32) -> vec2<f32> {
     return line.start + (line.end - line.start) * (f32(j) / f32(max(line.samples - 1u, 1u)));
@@ -124,13 +122,9 @@ fn sample_ray(line: SliceLine, j: u32, t: f32) -> PrimaryRay {
     return primary_ray(frame, ray_through(frame, p.x, p.y), t);
 }
 
-fn slot_index(wg: vec3<u32>, local: u32) -> u32 {
-    return (wg.y * MAX_GROUPS_X + wg.x) * GROUP + local;
-}
-
 @compute @workgroup_size(64)
 fn keys(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
-    let index = slot_index(wg, local);
+    let index = list_index(wg, local);
     if (index >= epi.slots) {
         return;
     }
@@ -151,7 +145,7 @@ fn key_at(index: u32) -> SampleKey {
 
 @compute @workgroup_size(64)
 fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
-    let index = slot_index(wg, local);
+    let index = list_index(wg, local);
     if (index >= epi.slots) {
         return;
     }
@@ -181,13 +175,13 @@ fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
 }
 
 // One invocation: the workgroups of a walk over the list bound to group 2 (the sources, or the direct
-// pixels), as x × y within the per-dimension limit.
+// pixels).
 @compute @workgroup_size(1)
 fn list_groups() {
-    let groups = (source_count.count + GROUP - 1u) / GROUP;
-    source_workgroups[0] = min(groups, MAX_GROUPS_X);
-    source_workgroups[1] = (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X;
-    source_workgroups[2] = 1u;
+    let groups = list_workgroups(source_count.count);
+    source_workgroups[0] = groups.x;
+    source_workgroups[1] = groups.y;
+    source_workgroups[2] = groups.z;
 }
 
 var<workgroup> group_source_reads: atomic<u32>;
@@ -198,7 +192,7 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         atomicStore(&group_source_reads, 0u);
     }
     workgroupBarrier();
-    let n = slot_index(wg, local);
+    let n = list_index(wg, local);
     if (n < atomicLoad(&sources.count)) {
         let index = sources.items[n];
         let line = lines[index / epi.samples_per_slice];
@@ -220,7 +214,7 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
 // source the next is the next interval's first sample, or the line's last).
 @compute @workgroup_size(64)
 fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
-    let index = slot_index(wg, local);
+    let index = list_index(wg, local);
     if (index >= epi.slots) {
         return;
     }
@@ -399,7 +393,7 @@ fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
         atomicStore(&group_direct_reads, 0u);
     }
     workgroupBarrier();
-    let n = slot_index(wg, local);
+    let n = list_index(wg, local);
     if (n < atomicLoad(&direct_list.count)) {
         let packed = direct_list.items[n];
         let pixel = vec2<u32>(packed & 0xffffu, packed >> 16u);

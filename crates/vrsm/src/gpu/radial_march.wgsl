@@ -19,21 +19,18 @@ struct MarchList {
     pixels: array<u32>,
 }
 
-const GROUP: u32 = 64u;
-const MAX_GROUPS_X: u32 = 65535u;
-
-// One invocation: the workgroups for the list, as x × y within the per-dimension limit.
+// One invocation: the workgroups for the list.
 @compute @workgroup_size(1)
 fn dispatch_size() {
-    let groups = (size_list.count + GROUP - 1u) / GROUP;
-    workgroups_out[0] = min(groups, MAX_GROUPS_X);
-    workgroups_out[1] = (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X;
-    workgroups_out[2] = 1u;
+    let groups = list_workgroups(size_list.count);
+    workgroups_out[0] = groups.x;
+    workgroups_out[1] = groups.y;
+    workgroups_out[2] = groups.z;
 }
 
 @compute @workgroup_size(64)
 fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
-    let index = (wg.y * MAX_GROUPS_X + wg.x) * GROUP + local;
+    let index = list_index(wg, local);
     if (index >= march_list.count) {
         return;
     }

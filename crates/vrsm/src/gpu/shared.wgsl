@@ -128,29 +128,20 @@ struct RaySpoke {
     valid: bool,
 }
 
-// atan2(d.y, d.x) as a polynomial (twin of geometry::epipolar::spoke_angle): llvmpipe lowers atan2 to a
-// scalar library call per lane, which cost more than the walk.
-fn spoke_angle(d: vec2<f32>) -> f32 {
-    let ax = abs(d.x);
-    let ay = abs(d.y);
-    let x = min(ax, ay) / max(max(ax, ay), 1.17549435e-38);
-    let x2 = x * x;
-    var p = 0.0028662257;
-    p = p * x2 - 0.016165737;
-    p = p * x2 + 0.04290961;
-    p = p * x2 - 0.07528964;
-    p = p * x2 + 0.10656264;
-    p = p * x2 - 0.14208899;
-    p = p * x2 + 0.19993551;
-    p = p * x2 - 0.33333145;
-    var a = x + x * x2 * p;
-    if (ay > ax) {
-        a = 1.5707963 - a;
-    }
-    if (d.x < 0.0) {
-        a = PI - a;
-    }
-    return select(a, -a, d.y < 0.0);
+// Lists walked by an indirect dispatch (the radial march's, epipolar sampling's): workgroups of
+// LIST_GROUP invocations, laid out x × y within the per-dimension limit.
+const LIST_GROUP: u32 = 64u;
+const MAX_GROUPS_X: u32 = 65535u;
+
+// The workgroups that cover a list of `count` entries.
+fn list_workgroups(count: u32) -> vec3<u32> {
+    let groups = (count + LIST_GROUP - 1u) / LIST_GROUP;
+    return vec3<u32>(min(groups, MAX_GROUPS_X), (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X, 1u);
+}
+
+// The list entry of an invocation of such a dispatch.
+fn list_index(wg: vec3<u32>, local: u32) -> u32 {
+    return (wg.y * MAX_GROUPS_X + wg.x) * LIST_GROUP + local;
 }
 
 fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> RaySpoke {
@@ -159,7 +150,7 @@ fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> Ra
     s.k = length(v);
     s.valid = s.k > 1e-12;
     s.direction = v / max(s.k, 1e-30);
-    s.angle = spoke_angle(s.direction);
+    s.angle = atan2(s.direction.y, s.direction.x);
     s.w_eye = eye_clip.w;
     s.w_dir = dir_clip.w;
     return s;
