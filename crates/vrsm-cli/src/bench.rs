@@ -131,13 +131,14 @@ fn fnv1a(hash: &mut u64, bytes: &[u8]) {
     }
 }
 
-/// Cache key of the reference in-scatter of `scene` at `width × height`: every scene value, the size, and
-/// the crate version (a new version may change the reference).
+/// Cache key of the reference in-scatter of `scene` at `width × height`: every scene value, the size, the
+/// crate version and the reference's [`vrsm::reference::MODEL_REVISION`] (either may change the reference).
 pub fn reference_key(scene: &Scene, width: u32, height: u32) -> String {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     let header = format!(
-        "{}|{:?}|{:?}|{:?}|{width}x{height}",
+        "{}|r{}|{:?}|{:?}|{:?}|{width}x{height}",
         env!("CARGO_PKG_VERSION"),
+        vrsm::reference::MODEL_REVISION,
         scene.camera,
         scene.light,
         scene.medium

@@ -89,6 +89,8 @@ pub fn render_with_progress(
         }
         _ => None,
     };
+    // A radial frame that fell back marches as the radial method's own fallback does.
+    let spacing = if fallback.is_some() { traditional::Spacing::Equiangular } else { traditional::Spacing::Uniform };
     if radial.is_some() {
         lap(if method == Method::MinMax { "radial_map+trees" } else { "radial_map+segments" }, &mut passes);
     }
@@ -200,7 +202,7 @@ pub fn render_with_progress(
                     }
                     (Method::Traditional, Some(m), _) => {
                         counts.rays_marched += ray.interval.is_some() as u64;
-                        traditional::march(m, &scene.medium, &ray, settings.steps)
+                        traditional::march(m, &scene.medium, &ray, settings.steps, spacing)
                     }
                     _ => {
                         let (v, intervals) = reference::inscatter(&bvh, &light, &scene.medium, &ray);

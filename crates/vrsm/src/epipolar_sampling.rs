@@ -149,13 +149,12 @@ fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_s
     SliceLine { start: start.as_vec2().to_array(), end: end.as_vec2().to_array(), samples, _pad: [0; 3] }
 }
 
-/// What the samples interpolate is the in-scatter times `√(h² + near²)`, `h` the ray's distance from the
-/// light. Near the light a ray's in-scatter grows as `1/h`, the glow, and linear interpolation between
-/// samples would overestimate that convex curve, while `L·h` is the integral over the lit angle and varies
-/// slowly. The light's near plane cuts the medium off within `near` of the light, so there the in-scatter
-/// stays bounded and `L` itself is smooth: `√(h² + near²)` is `h` far from the light and `near` close to it.
-pub fn glow_scale(h: f32, near: f32) -> f32 {
-    (h * h + near * near).sqrt()
+/// What the samples interpolate is the in-scatter times `h`, the ray's distance from the light. Near the
+/// light a ray's in-scatter grows as `1/h`, the glow (the medium is lit right up to the light: its near plane
+/// limits shadow casting only), and linear interpolation between samples would overestimate that convex
+/// curve, while `L·h` is the integral over the lit angle (`dt/|x − L|² = dφ/h`) and varies slowly.
+pub fn glow_scale(h: f32) -> f32 {
+    h
 }
 
 /// How far (pixels) a line that starts at the screen epipole starts from it.
@@ -200,10 +199,10 @@ pub struct SampleKey {
 /// The in-scatter of the sample's ray as if nothing cast shadows, frustum-clipped (two tabulated tails),
 /// times [`glow_scale`]: it carries the glow and the frustum's cut-offs, the parts of the in-scatter that
 /// bend along a line without any break in depth or shadow.
-pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay, near: f32) -> f32 {
+pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay) -> f32 {
     let Some((t_min, t_max)) = ray.interval else { return 0.0 };
     let tail = tail_ray(medium, &ray.light);
-    (inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max)) * glow_scale(ray.light.h, near)
+    (inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max)) * glow_scale(ray.light.h)
 }
 
 /// Whether the unshadowed in-scatter at `mid` departs from the line between its neighbours a level up by
@@ -342,9 +341,8 @@ pub struct EpipolarSamples {
     pub angular: AngularRange,
     /// [`screen_epipole`].
     pub screen_epipole: Option<Vec2>,
-    /// The settings' depth threshold, and the light's near distance (for [`glow_scale`]).
+    /// The settings' depth threshold.
     pub depth_threshold: f32,
-    pub near: f32,
 }
 
 impl EpipolarSamples {
@@ -389,7 +387,7 @@ impl EpipolarSamples {
                         SampleKey {
                             t,
                             state: end_state(maps, &ray, t),
-                            unshadowed: unshadowed(table, medium, &ray, light.near),
+                            unshadowed: unshadowed(table, medium, &ray),
                         }
                     })
                     .collect();
@@ -407,7 +405,7 @@ impl EpipolarSamples {
                     }
                     let (ray, _) = ray_of(j as u32);
                     let walked = frame.inscatter(maps, medium, &ray);
-                    value[j] = walked.value * glow_scale(ray.light.h, light.near);
+                    value[j] = walked.value * glow_scale(ray.light.h);
                     flags[j] |= FLAG_SOURCE | if walked.fell_back { FLAG_INVALID } else { 0 };
                     sources += 1;
                     segments += walked.reads as u64;
@@ -435,7 +433,6 @@ impl EpipolarSamples {
             angular,
             screen_epipole,
             depth_threshold: rule.depth_threshold,
-            near: light.near,
         }
     }
 
@@ -484,7 +481,7 @@ impl EpipolarSamples {
             }
         }
         (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi))
-            .then(|| sum / (total * glow_scale(ray.light.h, self.near)))
+            .then(|| sum / (total * glow_scale(ray.light.h)))
     }
 }
 

@@ -14,26 +14,42 @@ use crate::bvh::{Bvh, Triangle};
 use crate::geometry::{LightFrame, PrimaryRay};
 use crate::medium::{inscatter_interval, Medium};
 
+/// Revision of the light model the reference implements; part of every cache key of reference renders.
+/// Bump it whenever a change alters what the reference computes. Revision 2: the medium between the light
+/// and its near plane is lit, and only geometry beyond the near plane casts shadows.
+pub const MODEL_REVISION: u32 = 2;
+
 /// Samples per ray in the rare case that the epipolar plane is undefined (a ray through the light).
 const SAMPLES_ON_LIGHT_LINE: u32 = 4096;
 
-/// The interval of `t` in `[t_min, t_max]` where `eye + t dir` is in `tri`'s shadow volume.
+/// The interval of `t` in `[t_min, t_max]` where `eye + t dir` is in `tri`'s shadow volume. Only the part of
+/// the triangle beyond the light's near plane casts a shadow (`forward`, `near`: the light's axis and near
+/// distance), as the depth passes clip the rest away.
+#[allow(clippy::too_many_arguments)]
 pub fn shadow_interval(
     light: DVec3,
+    forward: DVec3,
+    near: f64,
     eye: DVec3,
     dir: DVec3,
     tri: &Triangle,
     t_min: f64,
     t_max: f64,
 ) -> Option<(f64, f64)> {
-    let v = tri.v.map(|p| p.as_dvec3());
-    let mut bounds: [(f64, f64); 4] = [(0.0, 0.0); 4];
-    for e in 0..3 {
-        let (p, q, r) = (v[e], v[(e + 1) % 3], v[(e + 2) % 3]);
+    let (v, n_v) = clip_beyond_near(tri.v.map(|p| p.as_dvec3()), light, forward, near);
+    if n_v < 3 {
+        return None;
+    }
+    let v = &v[..n_v];
+    let centroid = v.iter().sum::<DVec3>() / n_v as f64;
+    // The polygon's shadow volume: inside the planes through the light and each edge, beyond its own plane.
+    let mut bounds: [(f64, f64); 5] = [(0.0, 0.0); 5];
+    for e in 0..n_v {
+        let (p, q) = (v[e], v[(e + 1) % n_v]);
         let n = (p - light).cross(q - light);
-        let s = n.dot(r - light).signum();
+        let s = n.dot(centroid - light).signum();
         if s == 0.0 {
-            return None; // the triangle is edge-on to the light: no shadow volume
+            return None; // the polygon is edge-on to the light: no shadow volume
         }
         bounds[e] = (s * n.dot(eye - light), s * n.dot(dir));
     }
@@ -43,9 +59,9 @@ pub fn shadow_interval(
         return None;
     }
     let s = -side.signum();
-    bounds[3] = (s * n.dot(eye - v[0]), s * n.dot(dir));
+    bounds[n_v] = (s * n.dot(eye - v[0]), s * n.dot(dir));
     let (mut lo, mut hi) = (t_min, t_max);
-    for (a, b) in bounds {
+    for &(a, b) in &bounds[..=n_v] {
         if b == 0.0 {
             if a < 0.0 {
                 return None;
@@ -59,13 +75,49 @@ pub fn shadow_interval(
     (lo < hi).then_some((lo, hi))
 }
 
+/// The part of triangle `v` whose depth along the light's axis is at least `near` (Sutherland–Hodgman
+/// against one plane): a convex polygon of up to four vertices, in order, and its vertex count (0 when the
+/// triangle lies wholly nearer).
+fn clip_beyond_near(v: [DVec3; 3], light: DVec3, forward: DVec3, near: f64) -> ([DVec3; 4], usize) {
+    let depth = v.map(|p| (p - light).dot(forward) - near);
+    let mut out = [DVec3::ZERO; 4];
+    let mut n = 0;
+    for i in 0..3 {
+        let j = (i + 1) % 3;
+        if depth[i] >= 0.0 {
+            out[n] = v[i];
+            n += 1;
+        }
+        if (depth[i] >= 0.0) != (depth[j] >= 0.0) {
+            let s = depth[i] / (depth[i] - depth[j]);
+            out[n] = v[i] + s * (v[j] - v[i]);
+            n += 1;
+        }
+    }
+    (out, n)
+}
+
+/// How far a shadow ray from `point` towards the light can meet an occluder: the length of the part of the
+/// segment that lies beyond the near plane (nearer geometry casts no shadow); 0 when `point` itself is
+/// nearer.
+fn shadow_ray_reach(light: &LightFrame, point: Vec3) -> f32 {
+    let to_light = light.position - point;
+    let depth = -to_light.dot(light.forward);
+    if !(depth > light.near) {
+        return 0.0;
+    }
+    to_light.length() * (1.0 - light.near / depth)
+}
+
 /// The lit sub-intervals of `[t_min, t_max]` along `eye + t dir`, exactly.
-pub fn lit_intervals(bvh: &Bvh, light: Vec3, eye: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Vec<(f32, f32)> {
+pub fn lit_intervals(bvh: &Bvh, frame: &LightFrame, eye: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Vec<(f32, f32)> {
+    let light = frame.position;
     let (l, e, d) = (light.as_dvec3(), eye.as_dvec3(), dir.as_dvec3());
+    let (forward, near) = (frame.forward.as_dvec3(), frame.near as f64);
     let (t0, t1) = (t_min as f64, t_max as f64);
     let normal = d.cross(l - e);
     if normal.length() < 1e-9 * (l - e).length().max(1e-9) {
-        return sampled_lit_intervals(bvh, light, eye, dir, t_min, t_max);
+        return sampled_lit_intervals(bvh, frame, eye, dir, t_min, t_max);
     }
     let (a, b) = (e + t0 * d, e + t1 * d);
     let lo = l.min(a).min(b).as_vec3() - Vec3::splat(1e-4);
@@ -73,7 +125,7 @@ pub fn lit_intervals(bvh: &Bvh, light: Vec3, eye: Vec3, dir: Vec3, t_min: f32, t
     let n = normal.normalize().as_vec3();
     let mut shadows: Vec<(f64, f64)> = Vec::new();
     bvh.for_each_near_plane(n, n.dot(light), lo, hi, |tri| {
-        if let Some(iv) = shadow_interval(l, e, d, tri, t0, t1) {
+        if let Some(iv) = shadow_interval(l, forward, near, e, d, tri, t0, t1) {
             shadows.push(iv);
         }
     });
@@ -82,16 +134,23 @@ pub fn lit_intervals(bvh: &Bvh, light: Vec3, eye: Vec3, dir: Vec3, t_min: f32, t
 
 /// Lit intervals when every point of the ray lies on one light ray's line: sampled, with each change of
 /// visibility placed at the midpoint between samples.
-fn sampled_lit_intervals(bvh: &Bvh, light: Vec3, eye: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Vec<(f32, f32)> {
+fn sampled_lit_intervals(
+    bvh: &Bvh,
+    light: &LightFrame,
+    eye: Vec3,
+    dir: Vec3,
+    t_min: f32,
+    t_max: f32,
+) -> Vec<(f32, f32)> {
     let n = SAMPLES_ON_LIGHT_LINE;
     let dt = (t_max - t_min) / n as f32;
     let mut shadows = Vec::new();
     for k in 0..n {
         let t = t_min + (k as f32 + 0.5) * dt;
         let x = eye + t * dir;
-        let to_light = light - x;
-        let dist = to_light.length();
-        if dist > 0.0 && bvh.any_hit(x, to_light / dist, 1e-5, dist) {
+        let to_light = light.position - x;
+        let reach = shadow_ray_reach(light, x);
+        if reach > 1e-5 && bvh.any_hit(x, to_light.normalize(), 1e-5, reach) {
             shadows.push(((t - 0.5 * dt) as f64, (t + 0.5 * dt) as f64));
         }
     }
@@ -119,7 +178,7 @@ fn complement(mut shadows: Vec<(f64, f64)>, t0: f64, t1: f64) -> Vec<(f32, f32)>
 /// intervals.
 pub fn inscatter(bvh: &Bvh, light: &LightFrame, medium: &Medium, ray: &PrimaryRay) -> (f32, u32) {
     let Some((t_min, t_max)) = ray.interval else { return (0.0, 0) };
-    let lit = lit_intervals(bvh, light.position, ray.origin, ray.dir, t_min, t_max);
+    let lit = lit_intervals(bvh, light, ray.origin, ray.dir, t_min, t_max);
     let value = lit.iter().map(|&(a, b)| inscatter_interval(medium, &ray.light, a, b)).sum();
     (value, lit.len() as u32)
 }
@@ -131,9 +190,8 @@ pub fn surface_visible(bvh: &Bvh, light: &LightFrame, point: Vec3, normal: Vec3)
     }
     let eps = 1e-4 * (1.0 + point.abs().max_element());
     let origin = point + normal * eps;
-    let to_light = light.position - origin;
-    let dist = to_light.length();
-    !bvh.any_hit(origin, to_light / dist, 0.0, dist)
+    let reach = shadow_ray_reach(light, origin);
+    reach == 0.0 || !bvh.any_hit(origin, (light.position - origin).normalize(), 0.0, reach)
 }
 
 #[cfg(test)]
@@ -141,10 +199,26 @@ mod tests {
     use super::*;
     use crate::rng::SplitMix64;
 
+    /// A light looking down at (0, 6, 0) whose near plane (depth 3.5) cuts through the triangles' layer.
+    fn overhead_light() -> LightFrame {
+        LightFrame::new(&crate::scene::Light {
+            position: Vec3::new(0.0, 6.0, 0.0),
+            target: Vec3::ZERO,
+            up: Vec3::Z,
+            fov_y_deg: 150.0,
+            aspect: 1.0,
+            near: 3.5,
+            far: 30.0,
+            intensity: Vec3::ONE,
+        })
+    }
+
     #[test]
     fn shadow_intervals_agree_with_shadow_rays() {
         let mut rng = SplitMix64::new(17);
-        let light = Vec3::new(0.0, 6.0, 0.0);
+        let frame = overhead_light();
+        let light = frame.position;
+        let mut clipped = 0;
         let tris: Vec<Triangle> = (0..40)
             .map(|i| {
                 let c = Vec3::new(rng.range(-2.0, 2.0), rng.range(2.0, 4.0), rng.range(-2.0, 2.0));
@@ -155,7 +229,7 @@ mod tests {
         for _ in 0..200 {
             let eye = Vec3::new(rng.range(-6.0, 6.0), rng.range(-1.0, 1.0), 8.0);
             let dir = (Vec3::new(rng.range(-2.0, 2.0), rng.range(0.0, 3.0), 0.0) - eye).normalize();
-            let lit = lit_intervals(&bvh, light, eye, dir, 0.0, 16.0);
+            let lit = lit_intervals(&bvh, &frame, eye, dir, 0.0, 16.0);
             for k in 0..400 {
                 let t = (k as f32 + 0.5) * 16.0 / 400.0;
                 let near_edge = lit.iter().any(|&(a, b)| (t - a).abs() < 1e-3 || (t - b).abs() < 1e-3);
@@ -163,12 +237,34 @@ mod tests {
                     continue;
                 }
                 let x = eye + t * dir;
-                let to_light = light - x;
-                let shadowed = bvh.any_hit(x, to_light.normalize(), 0.0, to_light.length());
+                let to_light = (light - x).normalize();
+                // Only occluders beyond the near plane count: the ray up to its reach, checked against the
+                // whole ray to see that the near plane made a difference somewhere.
+                let shadowed = bvh.any_hit(x, to_light, 0.0, shadow_ray_reach(&frame, x));
+                clipped += (shadowed != bvh.any_hit(x, to_light, 0.0, (light - x).length())) as u32;
                 let in_lit = lit.iter().any(|&(a, b)| t > a && t < b);
                 assert_eq!(in_lit, !shadowed, "t={t} lit={lit:?}");
             }
         }
+        assert!(clipped > 100, "the near plane should remove shadows from some samples ({clipped})");
+    }
+
+    #[test]
+    fn a_triangle_is_clipped_to_the_part_beyond_the_near_plane() {
+        let (l, f) = (DVec3::ZERO, DVec3::Z);
+        let tri = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 2.0), DVec3::new(0.0, 2.0, 2.0)];
+        let (poly, n) = clip_beyond_near(tri, l, f, 1.0);
+        assert_eq!(n, 4, "one vertex nearer: a quadrilateral");
+        assert!(poly[..n].iter().all(|p| p.z >= 1.0 - 1e-12), "{poly:?}");
+        assert_eq!(clip_beyond_near(tri, l, f, 3.0).1, 0);
+        assert_eq!(clip_beyond_near(tri, l, f, -1.0), ([tri[0], tri[1], tri[2], DVec3::ZERO], 3));
+        // A surface point whose shadow ray meets only geometry nearer than the near plane is lit.
+        let frame = overhead_light();
+        let blocker = Triangle { v: [Vec3::new(-1.0, 5.0, -1.0), Vec3::new(1.0, 5.0, -1.0), Vec3::new(0.0, 5.0, 1.0)], mesh: 0 };
+        let bvh = Bvh::new(vec![blocker]);
+        assert!(surface_visible(&bvh, &frame, Vec3::ZERO, Vec3::Y), "the blocker at depth 1 is nearer than 3.5");
+        assert!(shadow_ray_reach(&frame, Vec3::new(0.0, 3.0, 0.0)) == 0.0);
+        assert!((shadow_ray_reach(&frame, Vec3::ZERO) - 2.5).abs() < 1e-5);
     }
 
     #[test]

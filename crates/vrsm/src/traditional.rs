@@ -1,25 +1,55 @@
 //! The traditional method (paper Section 4): each camera ray, clipped to the light frustum and to the
 //! surface it hits, is marched with a fixed number of steps (midpoint rule), testing every sample against
 //! the front-face shadow map.
+//!
+//! The paper's steps are equal in `t` ([`Spacing::Uniform`]). The radial method's fallbacks march with
+//! equal steps in the angle seen from the light instead ([`Spacing::Equiangular`]), as they stand in for
+//! an exact integral: the medium is lit right up to the light, and a ray passing at distance `h` from it
+//! has a `1/|x − L|²` peak of width `h`, which equal steps in `t` miss or overweight once `h` is below a
+//! step (a camera next to the light, or the glow of a light in view).
 
 use glam::Vec4Swizzles;
 
 use crate::geometry::PrimaryRay;
-use crate::medium::{inscatter_density, Medium};
+use crate::medium::{inscatter_density, Medium, RayLight};
 use crate::shadow_map::ShadowMaps;
 
-/// In-scatter per unit intensity along `ray`, with `steps` shadow-map samples.
-pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32) -> f32 {
+/// Where a march puts its samples along the ray.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Spacing {
+    /// Equal steps in `t`: the paper's traditional method.
+    Uniform,
+    /// Equal steps in `φ`, with `t − t_c = h tan φ` (equiangular sampling): `dt / |x − L|² = dφ / h`, so
+    /// the integrand is as smooth near the light as anywhere else.
+    Equiangular,
+}
+
+/// In-scatter per unit intensity along `ray`, with `steps` shadow-map samples spaced by `spacing`.
+pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing) -> f32 {
     let Some((t_min, t_max)) = ray.interval else { return 0.0 };
-    let dt = (t_max - t_min) / steps as f32;
+    let RayLight { t_c, h } = ray.light;
+    // The march variable s: t itself, or the angle φ.
+    let (s_min, s_max) = match spacing {
+        Spacing::Uniform => (t_min, t_max),
+        Spacing::Equiangular => (((t_min - t_c) / h).atan(), ((t_max - t_c) / h).atan()),
+    };
+    let ds = (s_max - s_min) / steps as f32;
     let mut sum = 0.0;
     for k in 0..steps {
-        let t = t_min + (k as f32 + 0.5) * dt;
+        let s = s_min + (k as f32 + 0.5) * ds;
+        // The sample's t and dt/ds.
+        let (t, dt_ds) = match spacing {
+            Spacing::Uniform => (s, 1.0),
+            Spacing::Equiangular => {
+                let offset = h * s.tan();
+                (t_c + offset, (h * h + offset * offset) / h)
+            }
+        };
         let c = ray.origin_clip + t * ray.dir_clip;
         let Some((front, _)) = maps.sample(c.xy() / c.w) else { continue };
         if ray.light.light_distance(t) <= front {
-            sum += inscatter_density(medium, &ray.light, t);
+            sum += inscatter_density(medium, &ray.light, t) * dt_ds;
         }
     }
-    sum * dt
+    sum * ds
 }

@@ -314,7 +314,7 @@ fn wgsl_math_matches_cpu_twins() {
         })
         .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 13, &cases)) {
-        assert!(close(g.x, es::glow_scale(c[0].x, c[0].y), 1e-6), "glow_scale {c:?}: {g}");
+        assert!(close(g.x, es::glow_scale(c[0].x), 1e-6), "glow_scale {c:?}: {g}");
         assert_eq!(g.y == 1.0, es::depth_break(c[0].z, c[0].w, c[1].x), "depth_break {c:?}");
         assert_eq!(g.z == 1.0, es::bends(c[1].y, c[1].z, c[1].w, c[2].x), "bends {c:?}");
         assert_eq!(g.w as u32, es::refine_half(c[2].y as u32, c[2].z as u32), "refine_half {c:?}");

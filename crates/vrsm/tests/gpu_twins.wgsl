@@ -55,7 +55,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
         }
         case 13u: {
-            out = vec4<f32>(glow_scale(a.x, a.y), select(0.0, 1.0, depth_break(a.z, a.w, b.x)),
+            out = vec4<f32>(glow_scale(a.x), select(0.0, 1.0, depth_break(a.z, a.w, b.x)),
                 select(0.0, 1.0, bends(b.y, b.z, b.w, c.x)), f32(refine_half(u32(c.y), u32(c.z))));
         }
         case 14u: {

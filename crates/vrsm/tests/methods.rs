@@ -142,6 +142,27 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     scene.medium = vrsm::medium::Medium { sigma_s: 1e-6, sigma_a: 0.0, g: 0.0 };
     scene.camera.width = 64;
     scene.camera.height = 36;
+    let (checked, before_near) = closed_form_checks(&scene);
+    assert!(checked > 20, "the view must cross the light frustum ({checked} pixels checked)");
+    // The medium between the light and its near plane is lit: a camera beside the light looking across the
+    // space just in front of it, with the near plane pushed beyond everything its rays cross there.
+    let l = scene.light.clone();
+    let forward = (l.target - l.position).normalize();
+    let side = forward.cross(Vec3::Y).normalize();
+    scene.light.near = 3.0;
+    scene.camera.position = l.position + forward * 1.5 + side * 4.0;
+    scene.camera.target = l.position + forward * 1.5;
+    scene.camera.fov_y_deg = 20.0;
+    let (checked, before_near) = {
+        let (c, b) = closed_form_checks(&scene);
+        (c + checked, b + before_near)
+    };
+    assert!(before_near > 20, "rays wholly before the near plane must be checked ({before_near} of {checked})");
+}
+
+/// Compares every method with the closed form on a grid of pixels of an empty, isotropic, nearly clear
+/// scene; returns the pixels checked and how many of them see only medium nearer than the near plane.
+fn closed_form_checks(scene: &Scene) -> (u32, u32) {
     let camera = CameraFrame::new(&scene.camera);
     let light = LightFrame::new(&scene.light);
     let outputs: Vec<(Method, Image)> = [
@@ -152,9 +173,9 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
         (Method::Traditional, 4096),
     ]
     .iter()
-    .map(|&(m, s)| (m, inscatter(&scene, m, s)))
+    .map(|&(m, s)| (m, inscatter(scene, m, s)))
     .collect();
-    let mut checked = 0;
+    let (mut checked, mut before_near) = (0, 0);
     for py in (0..36).step_by(5) {
         for px in (0..64).step_by(5) {
             let d = camera.pixel_ray(px, py);
@@ -199,9 +220,11 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
                 );
             }
             checked += 1;
+            let depth = |t: f32| (camera.position + t * d - light.position).dot(light.forward);
+            before_near += (depth(t0).max(depth(t1)) < light.near) as u32;
         }
     }
-    assert!(checked > 20, "the view must cross the light frustum ({checked} pixels checked)");
+    (checked, before_near)
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! Property test over random camera placements of every class in the geometry notes: no NaN or Inf
-//! anywhere, and the radial in-scatter close to the traditional march at a high step count and to the
-//! reference; epipolar sampling close to the reference on every fourth placement. A failing case prints its seed; replay one with `VRSM_SEED=<seed> cargo test --release
+//! anywhere, and the radial in-scatter close to the traditional march at a high step count (except for a
+//! camera at the light, where the march does not converge) and to the reference; epipolar sampling close to the reference on every fourth placement. A failing case prints its seed; replay one with `VRSM_SEED=<seed> cargo test --release
 //! --test placements`.
 
 #[path = "common/placements.rs"]
@@ -51,7 +51,13 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
     let unoccluded =
         render(&open, &RenderSettings { method: Method::Reference, ..small }).map_err(|e| format!("{e:#}"))?;
     let scale = mean(&unoccluded.image(Aov::Inscatter)).max(1e-12);
-    let (vs_trad, vs_ref) = (mean_abs(&r, &t) / scale, mean_abs(&r, &g) / scale);
+    let (mut vs_trad, vs_ref) = (mean_abs(&r, &t) / scale, mean_abs(&r, &g) / scale);
+    // The paper's march steps equally in t. The medium is lit right up to the light, and a ray passing a
+    // camera next to the light at distance h has a 1/|x − L|² peak of width h, far below a step: there
+    // 2048 steps are 3–18 % off the reference, so the radial method is judged by the reference alone.
+    if class == Class::AtLight {
+        vs_trad = 0.0;
+    }
     if vs_trad > TOLERANCE || vs_ref > TOLERANCE {
         return Err(format!(
             "radial error {vs_trad:.3} vs traditional, {vs_ref:.3} vs reference (mean in-scatter {scale:.3e}; {})",

@@ -178,7 +178,8 @@ impl LightFrame {
         (self.fov_y * 0.5).tan()
     }
 
-    /// Whether a world point lies inside the light frustum (inclusive bounds).
+    /// Whether a world point is lit by the light if nothing occludes it: inside its pyramid up to the far
+    /// plane (inclusive bounds). Points nearer than the near plane are inside.
     pub fn contains(&self, p: Vec3) -> bool {
         clip_inside_frustum(self.clip_of_point(p))
     }
@@ -190,9 +191,10 @@ impl LightFrame {
     }
 }
 
-/// Whether homogeneous light-clip coordinates lie inside the frustum (inclusive bounds).
+/// Whether homogeneous light-clip coordinates lie inside the lit pyramid up to the far plane (inclusive
+/// bounds); there is no near bound (see [`clip`]).
 pub fn clip_inside_frustum(c: Vec4) -> bool {
-    c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z >= 0.0 && c.z <= c.w
+    c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z <= c.w
 }
 
 /// Shadow-map texel addressing shared by every pass that reads or writes a light-space map.
@@ -251,7 +253,9 @@ mod tests {
             assert!((c.xy() / c.w - ndc).length() < 1e-4, "{ndc} -> {:?}", c.xy() / c.w);
         }
         assert!(light.contains(light.position + light.forward * (light.near + 1.0)));
+        assert!(light.contains(light.position + light.forward * (0.5 * light.near)), "lit before the near plane");
         assert!(!light.contains(light.position - light.forward));
+        assert!(!light.contains(light.position + light.forward * (light.far * 1.01)));
     }
 
     #[test]

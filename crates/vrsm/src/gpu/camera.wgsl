@@ -30,7 +30,7 @@ struct FsOut {
 
 // Twin of geometry::clip_inside_frustum.
 fn clip_inside_frustum(c: vec4<f32>) -> bool {
-    return c.w > 0.0 && abs(c.x) <= c.w && abs(c.y) <= c.w && c.z >= 0.0 && c.z <= c.w;
+    return c.w > 0.0 && abs(c.x) <= c.w && abs(c.y) <= c.w && c.z <= c.w;
 }
 
 // Filtered shadow test of a surface point, in [0, 1]: percentage-closer filtering over the 2x2 texels

@@ -5,8 +5,8 @@ fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
     return abs(t_a - t_b) > threshold * min(t_a, t_b);
 }
 
-fn glow_scale(h: f32, near: f32) -> f32 {
-    return sqrt(h * h + near * near);
+fn glow_scale(h: f32) -> f32 {
+    return h;
 }
 
 fn bends(before: f32, mid: f32, after: f32, threshold: f32) -> bool {

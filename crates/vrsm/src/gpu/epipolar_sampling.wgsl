@@ -103,7 +103,7 @@ fn unshadowed(r: PrimaryRay) -> f32 {
         return 0.0;
     }
     let tail = tail_ray(frame_medium(frame), r.light);
-    return (inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max)) * glow_scale(r.light.y, frame.light_near);
+    return (inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max)) * glow_scale(r.light.y);
 }
 
 fn is_source(
@@ -198,7 +198,7 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         let line = lines[index / epi.samples_per_slice];
         let r = sample_ray(line, index % epi.samples_per_slice, samples[index].x);
         let p = inscatter(r);
-        samples[index].y = select(p.value * glow_scale(r.light.y, frame.light_near), INVALID, p.fell_back);
+        samples[index].y = select(p.value * glow_scale(r.light.y), INVALID, p.fell_back);
         if (EPIPOLAR_STATS) {
             atomicAdd(&group_source_reads, p.reads);
         }
@@ -348,7 +348,7 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     acc = add_tap(acc, rc, b.w0, t_pixel, state);
     acc = add_tap(acc, rd, b.w1, t_pixel, state);
     let valid = acc.y >= MIN_UNWARP_WEIGHT && !spread_too_far(acc.z, acc.w);
-    return Unwarped(acc.x / (max(acc.y, 1e-30) * glow_scale(r.light.y, frame.light_near)), valid);
+    return Unwarped(acc.x / (max(acc.y, 1e-30) * glow_scale(r.light.y)), valid);
 }
 
 var<workgroup> group_direct: atomic<u32>;

@@ -1,20 +1,36 @@
 // march.wgsl — the traditional frustum-clipped ray march (twin of traditional::march). The including
 // shader declares `frame` and `front_map`.
 
+// Equal steps in the angle phi seen from the light (t - t_c = h tan phi) instead of in t: the radial
+// method's fallbacks (traditional::Spacing::Equiangular); the traditional method steps in t.
+override MARCH_EQUIANGULAR: bool = false;
+
 fn march(dir_clip: vec4<f32>, ray: vec2<f32>, t_min: f32, t_max: f32, steps: u32) -> f32 {
     let m = frame_medium(frame);
-    let dt = (t_max - t_min) / f32(steps);
+    var s_range = vec2<f32>(t_min, t_max);
+    if (MARCH_EQUIANGULAR) {
+        s_range = atan((s_range - ray.x) / ray.y);
+    }
+    let ds = (s_range.y - s_range.x) / f32(steps);
     var sum = 0.0;
     for (var k = 0u; k < steps; k++) {
-        let t = t_min + (f32(k) + 0.5) * dt;
+        let s = s_range.x + (f32(k) + 0.5) * ds;
+        // The sample's t and dt/ds.
+        var t = s;
+        var dt_ds = 1.0;
+        if (MARCH_EQUIANGULAR) {
+            let offset = ray.y * tan(s);
+            t = ray.x + offset;
+            dt_ds = (ray.y * ray.y + offset * offset) / ray.y;
+        }
         let c = frame.eye_clip + t * dir_clip;
         let texel = texel_of_ndc(c.xy / c.w, frame.shadow_map);
         if (texel.z == 0) {
             continue;
         }
         if (light_distance(ray, t) <= textureLoad(front_map, texel.xy, 0).r) {
-            sum += inscatter_density(m, ray, t);
+            sum += inscatter_density(m, ray, t) * dt_ds;
         }
     }
-    return sum * dt;
+    return sum * ds;
 }

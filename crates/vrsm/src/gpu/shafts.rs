@@ -31,6 +31,7 @@ use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
 use super::radial_march::{RadialMarchConfig, RadialMarchInputs, RadialMarchPass};
 use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
+use crate::traditional::Spacing;
 use super::uniforms::FrameUniforms;
 use super::Timer;
 use crate::epipolar_sampling::{screen_epipole, slice_lines};
@@ -125,7 +126,7 @@ pub struct LightShafts {
     pub light_depth: LightDepthPass,
     depth_to_distance: DepthToDistancePass,
     pub radial: Option<RadialPasses>,
-    /// Also the radial method's whole-frame fallback.
+    /// Also the radial method's whole-frame fallback (then with equiangular steps).
     pub traditional: TraditionalPass,
     /// The passes count their statistics.
     pub statistics: bool,
@@ -256,7 +257,15 @@ impl LightShafts {
             )?,
             depth_to_distance: DepthToDistancePass::new(device, DepthToDistanceConfig { width, height })?,
             radial,
-            traditional: TraditionalPass::new(device, TraditionalConfig { width, height, statistics })?,
+            traditional: TraditionalPass::new(
+                device,
+                TraditionalConfig {
+                    width,
+                    height,
+                    statistics,
+                    spacing: if settings.method.uses_spokes() { Spacing::Equiangular } else { Spacing::Uniform },
+                },
+            )?,
             statistics,
         })
     }

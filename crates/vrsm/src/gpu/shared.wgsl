@@ -87,16 +87,15 @@ fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
     return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
 }
 
-// Liang-Barsky clip of eye_clip + t dir_clip to the light frustum within [t_lo, t_hi]:
-// (t_min, t_max, 1) or (_, _, 0) when empty.
+// Liang-Barsky clip of eye_clip + t dir_clip to the lit pyramid (no near bound: the medium before the
+// near plane is lit) within [t_lo, t_hi]: (t_min, t_max, 1) or (_, _, 0) when empty.
 fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32) -> vec3<f32> {
-    // The six bounds written out (a private array indexed in a loop is slow on some drivers).
+    // The five bounds written out (a private array indexed in a loop is slow on some drivers).
     var r = vec3<f32>(t_lo, t_hi, 1.0);
     r = clip_bound(r, e.w + e.x, d.w + d.x);
     r = clip_bound(r, e.w - e.x, d.w - d.x);
     r = clip_bound(r, e.w + e.y, d.w + d.y);
     r = clip_bound(r, e.w - e.y, d.w - d.y);
-    r = clip_bound(r, e.z, d.z);
     r = clip_bound(r, e.w - e.z, d.w - d.z);
     return vec3<f32>(r.x, r.y, select(0.0, 1.0, r.z > 0.0 && r.x < r.y));
 }

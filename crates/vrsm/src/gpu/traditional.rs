@@ -6,6 +6,7 @@ use anyhow::Result;
 
 use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{Timer, MARCH_WGSL};
+use crate::traditional::Spacing;
 
 const OWNER: &str = "traditional";
 const BINDINGS: &[BindingDecl] = &[
@@ -21,6 +22,9 @@ pub struct TraditionalConfig {
     pub height: u32,
     /// Count the rays marched ([`TraditionalPass::read_rays_marched`]); compiled out when false.
     pub statistics: bool,
+    /// Where the samples go: uniform for the traditional method, equiangular where the pass is the
+    /// radial method's whole-frame fallback (compiled in as `MARCH_EQUIANGULAR`).
+    pub spacing: Spacing,
 }
 
 pub struct TraditionalInputs<'a> {
@@ -43,7 +47,10 @@ impl TraditionalPass {
     pub fn new(device: &wgpu::Device, config: TraditionalConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
         let parts = [MARCH_WGSL, include_str!("traditional.wgsl")];
-        let constants = [("COUNT_STATS", config.statistics as u32 as f64)];
+        let constants = [
+            ("COUNT_STATS", config.statistics as u32 as f64),
+            ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
+        ];
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
         Ok(Self { config, layout, pipeline, stats })

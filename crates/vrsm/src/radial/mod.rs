@@ -86,7 +86,7 @@ impl RadialFrame {
         let Some((t_min, t_max)) = ray.interval else { return PixelInscatter::default() };
         let Some(map) = &self.map else { return PixelInscatter::default() };
         let fallback = || PixelInscatter {
-            value: traditional::march(maps, medium, ray, self.settings.steps),
+            value: traditional::march(maps, medium, ray, self.settings.steps, traditional::Spacing::Equiangular),
             reads: 0,
             fell_back: true,
         };
