@@ -73,6 +73,7 @@ fn main() -> anyhow::Result<()> {
         near: 0.5,
         far: 30.0,
         intensity: Vec3::splat(400.0),
+        cone: None,
     };
     let medium = Medium { sigma_s: 0.08, sigma_a: 0.01, g: 0.3 };
 

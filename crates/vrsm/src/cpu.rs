@@ -136,7 +136,7 @@ pub fn render_with_progress(
                         };
                         radiance = mesh.albedo / std::f32::consts::PI
                             * light.intensity
-                            * (visibility * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
+                            * (visibility * light.falloff(x) * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
                     }
                 }
                 surface.push(radiance * transmittance(sigma_t, t_hit));

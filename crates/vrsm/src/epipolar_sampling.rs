@@ -34,6 +34,7 @@ use crate::radial::angular_range::AngularRange;
 use crate::radial::RadialFrame;
 use crate::settings::RenderSettings;
 use crate::shadow_map::ShadowMaps;
+use crate::spot_cone::cone_tail;
 
 /// One slice's screen line: samples `j = 0..samples` at `start + j/(samples − 1) · (end − start)`, in pixel
 /// units (pixel centres at `i + ½`), within the rectangle of the pixel centres. `samples == 0` marks a
@@ -202,7 +203,11 @@ pub struct SampleKey {
 pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay) -> f32 {
     let Some((t_min, t_max)) = ray.interval else { return 0.0 };
     let tail = tail_ray(medium, &ray.light);
-    (inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max)) * glow_scale(ray.light.h)
+    let value = match ray.band {
+        Some(_) => cone_tail(table, &tail, medium, ray, t_min),
+        None => inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max),
+    };
+    value * glow_scale(ray.light.h)
 }
 
 /// Whether the unshadowed in-scatter at `mid` departs from the line between its neighbours a level up by
@@ -384,11 +389,7 @@ impl EpipolarSamples {
                 let keys: Vec<SampleKey> = (0..samples)
                     .map(|j| {
                         let (ray, t) = ray_of(j);
-                        SampleKey {
-                            t,
-                            state: end_state(maps, &ray, t),
-                            unshadowed: unshadowed(table, medium, &ray),
-                        }
+                        SampleKey { t, state: end_state(maps, &ray, t), unshadowed: unshadowed(table, medium, &ray) }
                     })
                     .collect();
                 let (mut sources, mut segments) = (0u64, 0u64);
@@ -480,8 +481,7 @@ impl EpipolarSamples {
                 hi = hi.max(self.value[i]);
             }
         }
-        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi))
-            .then(|| sum / (total * glow_scale(ray.light.h)))
+        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi)).then(|| sum / (total * glow_scale(ray.light.h)))
     }
 }
 

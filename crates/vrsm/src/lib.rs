@@ -39,6 +39,7 @@ pub mod rng;
 pub mod scene;
 pub mod settings;
 pub mod shadow_map;
+pub mod spot_cone;
 pub mod stats;
 pub mod traditional;
 

@@ -93,6 +93,18 @@ const GAUSS_LEGENDRE_4: [(f32, f32); 4] = [
 /// The exact in-scatter integral per unit intensity over a lit interval `[t0, t1]` of the ray
 /// (Gauss–Legendre in the angle φ; see the module docs).
 pub fn inscatter_interval(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> f32 {
+    inscatter_interval_weighted(medium, ray, t0, t1, |_| 1.0)
+}
+
+/// [`inscatter_interval`] with the intensity scaled by `weight(t)` (a spot cone's falloff), which must be
+/// smooth over the interval: the same Gauss–Legendre rule in φ integrates the product.
+pub fn inscatter_interval_weighted(
+    medium: &Medium,
+    ray: &RayLight,
+    t0: f32,
+    t1: f32,
+    weight: impl Fn(f32) -> f32,
+) -> f32 {
     if !(t1 > t0) {
         return 0.0;
     }
@@ -112,7 +124,7 @@ pub fn inscatter_interval(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> 
             let phi = mid + 0.5 * step * x;
             let t = ray.t_c + ray.h * phi.tan();
             let dist = ray.light_distance(t);
-            sum += w * phase_hg(-phi.sin(), medium.g) * transmittance(sigma_t, t + dist);
+            sum += w * phase_hg(-phi.sin(), medium.g) * transmittance(sigma_t, t + dist) * weight(t);
         }
     }
     medium.sigma_s * sum * 0.5 * step / ray.h

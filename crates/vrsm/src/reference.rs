@@ -4,7 +4,8 @@
 //! `x` lies in the triangle's shadow volume: inside the three planes through `L` and its edges and beyond
 //! its own plane. That is an intersection of four half-spaces, so along a camera ray it is one interval,
 //! found exactly by clipping. The union of these intervals over all triangles is the ray's shadowed set;
-//! its complement within the frustum-clipped interval is integrated exactly ([`inscatter_interval`]).
+//! its complement within the frustum-clipped interval is integrated exactly ([`cone_interval`], which is
+//! [`crate::medium::inscatter_interval`] without a soft spot cone).
 //! Only triangles touching the ray's epipolar triangle `(L, x(t_min), x(t_max))` can contribute, which a BVH
 //! query finds. Surfaces use exact shadow rays.
 
@@ -12,7 +13,8 @@ use glam::{DVec3, Vec3};
 
 use crate::bvh::{Bvh, Triangle};
 use crate::geometry::{LightFrame, PrimaryRay};
-use crate::medium::{inscatter_interval, Medium};
+use crate::medium::Medium;
+use crate::spot_cone::cone_interval;
 
 /// Revision of the light model the reference implements; part of every cache key of reference renders.
 /// Bump it whenever a change alters what the reference computes. Revision 2: the medium between the light
@@ -179,7 +181,7 @@ fn complement(mut shadows: Vec<(f64, f64)>, t0: f64, t1: f64) -> Vec<(f32, f32)>
 pub fn inscatter(bvh: &Bvh, light: &LightFrame, medium: &Medium, ray: &PrimaryRay) -> (f32, u32) {
     let Some((t_min, t_max)) = ray.interval else { return (0.0, 0) };
     let lit = lit_intervals(bvh, light, ray.origin, ray.dir, t_min, t_max);
-    let value = lit.iter().map(|&(a, b)| inscatter_interval(medium, &ray.light, a, b)).sum();
+    let value = lit.iter().map(|&(a, b)| cone_interval(medium, ray, a, b)).sum();
     (value, lit.len() as u32)
 }
 
@@ -210,6 +212,7 @@ mod tests {
             near: 3.5,
             far: 30.0,
             intensity: Vec3::ONE,
+            cone: None,
         })
     }
 
@@ -260,7 +263,8 @@ mod tests {
         assert_eq!(clip_beyond_near(tri, l, f, -1.0), ([tri[0], tri[1], tri[2], DVec3::ZERO], 3));
         // A surface point whose shadow ray meets only geometry nearer than the near plane is lit.
         let frame = overhead_light();
-        let blocker = Triangle { v: [Vec3::new(-1.0, 5.0, -1.0), Vec3::new(1.0, 5.0, -1.0), Vec3::new(0.0, 5.0, 1.0)], mesh: 0 };
+        let blocker =
+            Triangle { v: [Vec3::new(-1.0, 5.0, -1.0), Vec3::new(1.0, 5.0, -1.0), Vec3::new(0.0, 5.0, 1.0)], mesh: 0 };
         let bvh = Bvh::new(vec![blocker]);
         assert!(surface_visible(&bvh, &frame, Vec3::ZERO, Vec3::Y), "the blocker at depth 1 is nearer than 3.5");
         assert!(shadow_ray_reach(&frame, Vec3::new(0.0, 3.0, 0.0)) == 0.0);

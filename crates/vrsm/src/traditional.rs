@@ -48,7 +48,8 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
         let c = ray.origin_clip + t * ray.dir_clip;
         let Some((front, _)) = maps.sample(c.xy() / c.w) else { continue };
         if ray.light.light_distance(t) <= front {
-            sum += inscatter_density(medium, &ray.light, t) * dt_ds;
+            let falloff = ray.band.map_or(1.0, |band| band.falloff(t));
+            sum += inscatter_density(medium, &ray.light, t) * dt_ds * falloff;
         }
     }
     sum * ds

@@ -5,7 +5,7 @@
 //!
 //! Without an adapter these tests skip with a message, except when `CI` is set, where they fail.
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{Vec2, Vec3, Vec4, Vec4Swizzles};
 use vrsm::cpu::render;
 use vrsm::gpu::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use vrsm::gpu::{GpuContext, Timer};
@@ -47,10 +47,26 @@ fn gpu_and_cpu_agree_for_each_method() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
+    gpu_and_cpu_agree(&ctx, &scene);
+}
+
+/// The same with a soft spot cone: the cone clip, the falloff in the walk's tails, the march and the surface.
+#[test]
+fn gpu_and_cpu_agree_with_a_soft_spot_cone() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    scene.light.cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
+    gpu_and_cpu_agree(&ctx, &scene);
+}
+
+fn gpu_and_cpu_agree(ctx: &GpuContext, scene: &vrsm::scene::Scene) {
+    let scene = scene.clone();
     for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
         let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene);
         let cpu = render(&scene, &settings).unwrap();
-        let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+        let gpu = vrsm::gpu::render_gpu(ctx, &scene, &settings, 0.0).unwrap().output;
         let (a, b) = (gpu.image(Aov::Inscatter), cpu.image(Aov::Inscatter));
         let p = psnr(&a, &b).unwrap();
         let f = flip_mean(&a, &b, 0.0).unwrap();
@@ -244,6 +260,45 @@ fn wgsl_math_matches_cpu_twins() {
                 assert!(close(g.x, a, 1e-5) && close(g.y, b, 1e-5), "clip {c:?}: {g} vs {a},{b}");
             }
         }
+    }
+    // clip_ray_to_cone: origins around the apex, some inside the cone (a.w = cos of the half-angle)
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let axis = rng.unit_vector();
+            let rel = rng.unit_vector() * rng.range(0.1, 5.0) + axis * rng.range(0.0, 2.0);
+            let (t_lo, t_hi) = (rng.range(0.0, 1.0), rng.range(2.0, 30.0));
+            [
+                rel.extend(rng.range(0.05, 0.98)),
+                rng.unit_vector().extend(0.0),
+                axis.extend(t_lo),
+                Vec4::new(t_hi, 0.0, 0.0, 0.0),
+            ]
+        })
+        .collect();
+    let mut nonempty = 0;
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 15, &cases)) {
+        let cpu = vrsm::geometry::clip::clip_ray_to_cone(c[0].xyz(), c[1].xyz(), c[2].xyz(), c[0].w, c[2].w, c[3].x);
+        match cpu {
+            None => assert_eq!(g.z, 0.0, "cone clip {c:?}: gpu {g}"),
+            Some((a, b)) => {
+                nonempty += 1;
+                assert_eq!(g.z, 1.0, "cone clip {c:?}: cpu {a},{b}");
+                assert!(close(g.x, a, 1e-4) && close(g.y, b, 1e-4), "cone clip {c:?}: {g} vs {a},{b}");
+            }
+        }
+    }
+    assert!(nonempty > n / 10, "cone clips should not be mostly empty ({nonempty} of {n})");
+    // cone_falloff, hard and soft
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|i| {
+            let outer = rng.range(0.1, 0.95);
+            let inner = if i % 4 == 0 { outer } else { rng.range(outer, 1.0) };
+            [Vec4::new(rng.range(0.0, 1.0), outer, inner, 0.0), z, z, z]
+        })
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 16, &cases)) {
+        let cpu = vrsm::geometry::Cone { cos_outer: c[0].y, cos_inner: c[0].z }.falloff(c[0].x);
+        assert!(close(g.x, cpu, 1e-5), "cone_falloff {c:?}: {} vs {cpu}", g.x);
     }
     // versine
     let cases: Vec<[Vec4; 4]> =

@@ -61,6 +61,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         case 14u: {
             out.x = select(0.0, 1.0, sample_break(SampleKey(a.x, u32(a.y), 0.0), SampleKey(a.z, u32(a.w), 0.0), b.x));
         }
+        case 15u: { out = vec4<f32>(clip_ray_to_cone(a.xyz, b.xyz, c.xyz, a.w, c.w, d.x), 0.0); }
+        case 16u: { out.x = cone_falloff(a.x, a.y, a.z); }
         default: {}
     }
     outputs[i] = out;

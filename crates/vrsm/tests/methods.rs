@@ -7,7 +7,7 @@ use vrsm::cpu::render;
 use vrsm::geometry::{CameraFrame, LightFrame};
 use vrsm::image_io::Image;
 use vrsm::metrics::psnr;
-use vrsm::scene::{builtin, Scene};
+use vrsm::scene::{builtin, Scene, SpotCone};
 use vrsm::{Aov, Method, RenderSettings, SegmentShape, SegmentStorage};
 
 fn paper_small() -> Scene {
@@ -144,6 +144,10 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     scene.camera.height = 36;
     let (checked, before_near) = closed_form_checks(&scene);
     assert!(checked > 20, "the view must cross the light frustum ({checked} pixels checked)");
+    // A hard spot cone: `LightFrame::contains` includes it, so the bisection finds the cone's interval.
+    let mut coned = scene.clone();
+    coned.light.cone = Some(SpotCone { inner_deg: 12.0, outer_deg: 12.0 });
+    assert!(closed_form_checks(&coned).0 > 10, "the view must cross the cone");
     // The medium between the light and its near plane is lit: a camera beside the light looking across the
     // space just in front of it, with the near plane pushed beyond everything its rays cross there.
     let l = scene.light.clone();
@@ -225,6 +229,48 @@ fn closed_form_checks(scene: &Scene) -> (u32, u32) {
         }
     }
     (checked, before_near)
+}
+
+/// A soft spot cone in every method against the reference; and the reference between the hard cones of
+/// the inner and the outer angle, pixel by pixel, as the falloff lies between 0 and 1.
+#[test]
+fn soft_spot_cone_matches_reference_in_every_method() {
+    let mut scene = paper_small();
+    scene.camera.width = 192;
+    scene.camera.height = 108;
+    let with_cone = |inner_deg: f32, outer_deg: f32| {
+        let mut s = scene.clone();
+        s.light.cone = Some(SpotCone { inner_deg, outer_deg });
+        s
+    };
+    let soft = with_cone(8.0, 16.0);
+    let reference = inscatter(&soft, Method::Reference, 256);
+    let (inner, outer) = (
+        inscatter(&with_cone(8.0, 8.0), Method::Reference, 256),
+        inscatter(&with_cone(16.0, 16.0), Method::Reference, 256),
+    );
+    for ((s, i), o) in reference.pixels.iter().zip(&inner.pixels).zip(&outer.pixels) {
+        assert!(s.cmpge(*i * 0.9999).all() && s.cmple(*o * 1.0001).all(), "soft {s} not within [{i}, {o}]");
+    }
+    assert!(mean(&reference) > 1.2 * mean(&inner) && mean(&reference) < 0.9 * mean(&outer));
+    for (method, steps, tolerance) in [
+        (Method::Radial, 1024, 0.01),
+        (Method::MinMax, 1024, 0.01),
+        (Method::Epipolar, 1024, 0.02),
+        (Method::Traditional, 1024, 0.02),
+    ] {
+        let image = inscatter(&soft, method, steps);
+        let mae = image
+            .pixels
+            .iter()
+            .zip(&reference.pixels)
+            .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
+            .sum::<f64>()
+            / image.pixels.len() as f64;
+        let rel = mae / mean(&reference);
+        eprintln!("soft cone: {method:?} rel_mean {rel:.2e}");
+        assert!(rel <= tolerance, "{method:?}: mean relative error {rel} against the reference");
+    }
 }
 
 #[test]

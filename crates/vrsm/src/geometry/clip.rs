@@ -8,7 +8,7 @@
 //! paper's "slight optimisation", Section 4) and the radial walk uses it as the far-clip constraint of
 //! Section 3.5: the paper's `r_far = (w_eye - z_eye) / (z_ray - w_ray)` is the `w - z >= 0` bound below.
 
-use glam::Vec4;
+use glam::{Vec3, Vec4};
 
 /// The interval `[t_min, t_max]` of ray parameters inside the lit pyramid, intersected with
 /// `[t_lo, t_hi]`; `None` when that is empty.
@@ -39,6 +39,54 @@ pub fn clip_ray_to_light_frustum(eye_clip: Vec4, dir_clip: Vec4, t_lo: f32, t_hi
     (t_min < t_max).then_some((t_min, t_max))
 }
 
+/// The interval `[t_min, t_max]` of ray parameters inside the solid cone of half-angle `acos(cos_half)`
+/// (below 90°) around unit `axis` with its apex at the light, intersected with `[t_lo, t_hi]`; `None` when
+/// that is empty. `rel` is the ray's origin relative to the apex and `dir` its unit direction.
+///
+/// Inside means `g(t) = (rel + t dir)·axis − cos_half |rel + t dir| ≥ 0`. `g` is concave (linear minus a
+/// norm), so its part ≥ 0 is one interval, bounded by roots of the squared condition `A t² + B t + C = 0`
+/// that lie on the cone's front nappe. A direction inside the cone's angle (`dir·axis > cos_half`) makes
+/// `g` rise from −∞ to +∞: one root, and the ray stays inside beyond it; one pointing out of the opposite
+/// nappe's angle is the mirror case; any other direction is inside between two front roots, or nowhere.
+pub fn clip_ray_to_cone(rel: Vec3, dir: Vec3, axis: Vec3, cos_half: f32, t_lo: f32, t_hi: f32) -> Option<(f32, f32)> {
+    let (alpha, beta) = (rel.dot(axis), dir.dot(axis));
+    let c2 = cos_half * cos_half;
+    let a = beta * beta - c2;
+    let b = 2.0 * (alpha * beta - c2 * rel.dot(dir));
+    let c = alpha * alpha - c2 * rel.length_squared();
+    let front = |t: f32| alpha + t * beta;
+    // The roots (r0 <= r1); for a direction along a generator (A = 0) the one root of B t + C.
+    let (r0, r1) = if a.abs() <= 1e-6 * c2 {
+        if b == 0.0 {
+            return None;
+        }
+        (-c / b, -c / b)
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if disc < 0.0 && beta.abs() <= cos_half {
+            return None;
+        }
+        // Cancellation-free roots: q / a and c / q.
+        let sign_b = if b >= 0.0 { 1.0 } else { -1.0 };
+        let q = -0.5 * (b + sign_b * disc.max(0.0).sqrt());
+        let (x, y) = (q / a, if q != 0.0 { c / q } else { q / a });
+        (x.min(y), x.max(y))
+    };
+    // The root on the front nappe, where one root belongs to each.
+    let front_root = if front(r0) >= front(r1) { r0 } else { r1 };
+    let (lo, hi) = if beta >= cos_half {
+        (front_root, f32::INFINITY)
+    } else if beta <= -cos_half {
+        (f32::NEG_INFINITY, front_root)
+    } else if front(0.5 * (r0 + r1)) >= 0.0 {
+        (r0, r1)
+    } else {
+        return None;
+    };
+    let (lo, hi) = (lo.max(t_lo), hi.min(t_hi));
+    (lo < hi).then_some((lo, hi))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -59,9 +107,11 @@ mod tests {
             // Dense reference sampling of the membership function.
             let samples: Vec<f32> = (0..4000).map(|i| (i as f32 + 0.5) * 100.0 / 4000.0).collect();
             let inside: Vec<bool> = samples.iter().map(|&t| light.contains(eye + t * d)).collect();
-            nearer_than_near += inside.iter().zip(&samples).filter(|&(&inn, &t)| {
-                inn && (eye + t * d - light.position).dot(light.forward) < light.near
-            }).count();
+            nearer_than_near += inside
+                .iter()
+                .zip(&samples)
+                .filter(|&(&inn, &t)| inn && (eye + t * d - light.position).dot(light.forward) < light.near)
+                .count();
             match clip {
                 None => assert!(inside.iter().all(|&x| !x), "missed interval for {d}"),
                 Some((t0, t1)) => {
@@ -80,6 +130,45 @@ mod tests {
         }
         assert!(nonempty > 50, "test should exercise non-empty clips, got {nonempty}");
         assert!(nearer_than_near > 0, "some inside samples should lie between the light and its near plane");
+    }
+
+    #[test]
+    fn cone_clip_is_inside_and_maximal() {
+        let mut rng = crate::rng::SplitMix64::new(11);
+        let mut kinds = [0u32; 3]; // empty, bounded, reaching t_hi
+        for case in 0..3000 {
+            let axis = rng.unit_vector();
+            let cos_half = rng.range(0.05, 0.98);
+            // Origins all around the apex, some inside the cone, some behind it.
+            let rel = rng.unit_vector() * rng.range(0.1, 5.0) + if case % 3 == 0 { axis * 2.0 } else { Vec3::ZERO };
+            let dir = rng.unit_vector();
+            let inside = |t: f32| {
+                let p = rel + t * dir;
+                p.dot(axis) >= cos_half * p.length()
+            };
+            let clip = clip_ray_to_cone(rel, dir, axis, cos_half, 0.0, 20.0);
+            let samples: Vec<f32> = (0..2000).map(|i| (i as f32 + 0.5) * 20.0 / 2000.0).collect();
+            match clip {
+                None => {
+                    kinds[0] += 1;
+                    let n = samples.iter().filter(|&&t| inside(t)).count();
+                    assert!(n <= 2, "case {case}: missed {n} inside samples");
+                }
+                Some((t0, t1)) => {
+                    kinds[1 + (t1 == 20.0) as usize] += 1;
+                    for &t in &samples {
+                        let margin = 2e-3 * (1.0 + t);
+                        if t > t0 + margin && t < t1 - margin {
+                            assert!(inside(t), "case {case}: t={t} in [{t0},{t1}] but outside the cone");
+                        }
+                        if t < t0 - margin || t > t1 + margin {
+                            assert!(!inside(t), "case {case}: t={t} outside [{t0},{t1}] but inside the cone");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(kinds.iter().all(|&k| k > 100), "every kind of clip should occur: {kinds:?}");
     }
 
     #[test]

@@ -21,21 +21,50 @@ pub struct PrimaryRay {
     pub origin_clip: Vec4,
     pub dir_clip: Vec4,
     pub light: RayLight,
-    /// `[t_min, t_max]` inside the light frustum and before the hit, if non-empty.
+    /// `[t_min, t_max]` inside the light frustum (and its cone) and before the hit, if non-empty.
     pub interval: Option<(f32, f32)>,
+    /// Where the interval reaches into a soft cone's band of partial intensity: the band's description.
+    /// `None` for a ray at full intensity all along its interval (no cone, a hard cone, or the core).
+    pub band: Option<ConeBand>,
+}
+
+/// A soft spot cone along one primary ray whose interval reaches into the band between its angles.
+#[derive(Clone, Copy, Debug)]
+pub struct ConeBand {
+    /// The part of the interval inside the inner angle (full intensity), if any.
+    pub core: Option<(f32, f32)>,
+    /// The ray's origin relative to the light, its direction, and the cone's axis.
+    pub rel: Vec3,
+    pub dir: Vec3,
+    pub axis: Vec3,
+    pub cone: Cone,
+}
+
+impl ConeBand {
+    /// The cone's factor on the intensity at ray parameter `t` (twin of WGSL `band_falloff`).
+    pub fn falloff(&self, t: f32) -> f32 {
+        let p = self.rel + t * self.dir;
+        let length = p.length();
+        self.cone.falloff(if length > 0.0 { p.dot(self.axis) / length } else { 1.0 })
+    }
 }
 
 /// The primary ray from `origin` (`origin_clip` in light clip space) along unit `dir`, ending at `t_hit`.
 pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec3, t_hit: f32) -> PrimaryRay {
     let dir_clip = light.clip_of_direction(dir);
-    PrimaryRay {
-        origin,
-        dir,
-        origin_clip,
-        dir_clip,
-        light: ray_light(origin, dir, light.position),
-        interval: clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit),
+    let mut interval = clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit);
+    let mut band = None;
+    if let (Some(cone), Some((t_min, t_max))) = (light.cone, interval) {
+        let (rel, axis) = (origin - light.position, light.forward);
+        interval = clip::clip_ray_to_cone(rel, dir, axis, cone.cos_outer, t_min, t_max);
+        if let (true, Some((t0, t1))) = (cone.is_soft(), interval) {
+            let core = clip::clip_ray_to_cone(rel, dir, axis, cone.cos_inner, t0, t1);
+            if core != interval {
+                band = Some(ConeBand { core, rel, dir, axis, cone });
+            }
+        }
     }
+    PrimaryRay { origin, dir, origin_clip, dir_clip, light: ray_light(origin, dir, light.position), interval, band }
 }
 
 impl PrimaryRay {
@@ -125,8 +154,10 @@ pub struct LightFrame {
     pub forward: Vec3,
     pub near: f32,
     pub far: f32,
-    /// Radiant intensity inside the frustum (W/sr per channel).
+    /// Radiant intensity inside the frustum (W/sr per channel), on the axis.
     pub intensity: Vec3,
+    /// The spot cone around `forward`, if any.
+    pub cone: Option<Cone>,
     pub light_clip_from_world: Mat4,
     pub world_from_light_clip: Mat4,
 }
@@ -151,6 +182,9 @@ impl LightFrame {
             near: light.near,
             far: light.far,
             intensity: light.intensity,
+            cone: light
+                .cone
+                .map(|c| Cone { cos_outer: c.outer_deg.to_radians().cos(), cos_inner: c.inner_deg.to_radians().cos() }),
             light_clip_from_world,
             world_from_light_clip: light_clip_from_world.inverse(),
         }
@@ -179,15 +213,59 @@ impl LightFrame {
     }
 
     /// Whether a world point is lit by the light if nothing occludes it: inside its pyramid up to the far
-    /// plane (inclusive bounds). Points nearer than the near plane are inside.
+    /// plane (inclusive bounds) and inside its cone. Points nearer than the near plane are inside.
     pub fn contains(&self, p: Vec3) -> bool {
-        clip_inside_frustum(self.clip_of_point(p))
+        clip_inside_frustum(self.clip_of_point(p)) && self.cone.is_none_or(|c| c.falloff(self.cos_axis(p)) > 0.0)
+    }
+
+    /// Cosine of the angle between `p − position` and the axis (1 at the light itself).
+    pub fn cos_axis(&self, p: Vec3) -> f32 {
+        let v = p - self.position;
+        let length = v.length();
+        if length > 0.0 {
+            v.dot(self.forward) / length
+        } else {
+            1.0
+        }
+    }
+
+    /// The cone's factor on the intensity at world point `p`: 1 without a cone.
+    pub fn falloff(&self, p: Vec3) -> f32 {
+        self.cone.map_or(1.0, |c| c.falloff(self.cos_axis(p)))
     }
 
     /// Unit world direction of the light ray through NDC point `ndc` of the shadow map.
     pub fn direction_through_ndc(&self, ndc: Vec2) -> Vec3 {
         let far_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 1.0, 1.0);
         (far_point.xyz() / far_point.w - self.position).normalize()
+    }
+}
+
+/// A spot cone prepared for the methods: cosines of its half-angles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cone {
+    pub cos_outer: f32,
+    pub cos_inner: f32,
+}
+
+impl Cone {
+    /// The intensity factor at cosine `cos_axis` from the axis: `clamp((cos − cos_outer) / (cos_inner −
+    /// cos_outer), 0, 1)²`, a step at `cos_outer` for a hard cone (twin of WGSL `cone_falloff`).
+    pub fn falloff(&self, cos_axis: f32) -> f32 {
+        if cos_axis < self.cos_outer {
+            return 0.0;
+        }
+        let band = self.cos_inner - self.cos_outer;
+        if !(band > 0.0) || cos_axis >= self.cos_inner {
+            return 1.0;
+        }
+        let x = (cos_axis - self.cos_outer) / band;
+        x * x
+    }
+
+    /// Whether the cone has a band of partial intensity.
+    pub fn is_soft(&self) -> bool {
+        self.cos_inner > self.cos_outer
     }
 }
 

@@ -78,7 +78,7 @@ fn fs_main(in: VsOut) -> FsOut {
     if (n_dot_l > 0.0) {
         let visibility = surface_visibility(in.world, n_dot_l);
         radiance = in.albedo / PI * frame.light_intensity
-            * (visibility * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
+            * (visibility * light_falloff(frame, in.world) * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
     }
     var out: FsOut;
     out.t_hit = t_hit;

@@ -103,7 +103,11 @@ fn unshadowed(r: PrimaryRay) -> f32 {
         return 0.0;
     }
     let tail = tail_ray(frame_medium(frame), r.light);
-    return (inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max)) * glow_scale(r.light.y);
+    var value = inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max);
+    if (r.in_band) {
+        value = cone_tail(frame_medium(frame), r, tail, r.t_min);
+    }
+    return value * glow_scale(r.light.y);
 }
 
 fn is_source(

@@ -5,9 +5,10 @@
 // method's fallbacks (traditional::Spacing::Equiangular); the traditional method steps in t.
 override MARCH_EQUIANGULAR: bool = false;
 
-fn march(dir_clip: vec4<f32>, ray: vec2<f32>, t_min: f32, t_max: f32, steps: u32) -> f32 {
+fn march(r: PrimaryRay, steps: u32) -> f32 {
     let m = frame_medium(frame);
-    var s_range = vec2<f32>(t_min, t_max);
+    let ray = r.light;
+    var s_range = vec2<f32>(r.t_min, r.t_max);
     if (MARCH_EQUIANGULAR) {
         s_range = atan((s_range - ray.x) / ray.y);
     }
@@ -23,13 +24,17 @@ fn march(dir_clip: vec4<f32>, ray: vec2<f32>, t_min: f32, t_max: f32, steps: u32
             t = ray.x + offset;
             dt_ds = (ray.y * ray.y + offset * offset) / ray.y;
         }
-        let c = frame.eye_clip + t * dir_clip;
+        let c = frame.eye_clip + t * r.dir_clip;
         let texel = texel_of_ndc(c.xy / c.w, frame.shadow_map);
         if (texel.z == 0) {
             continue;
         }
         if (light_distance(ray, t) <= textureLoad(front_map, texel.xy, 0).r) {
-            sum += inscatter_density(m, ray, t) * dt_ds;
+            var falloff = 1.0;
+            if (r.in_band) {
+                falloff = band_falloff(r.band, t);
+            }
+            sum += inscatter_density(m, ray, t) * dt_ds * falloff;
         }
     }
     return sum * ds;

@@ -65,12 +65,13 @@ pub enum SpokeShadow<'a> {
     Tree { radial_map: &'a wgpu::Buffer, tree: &'a wgpu::Buffer, params: &'a wgpu::Buffer },
 }
 
-/// The airlight lookup's WGSL with the table's dimensions from [`crate::airlight`] (included by the pass
-/// and by the twin tests).
+/// The airlight lookup's WGSL with the table's dimensions from [`crate::airlight`], and the soft spot
+/// cone's integrals that build on it (included by the passes and by the twin tests).
 pub fn airlight_wgsl() -> String {
     format!(
-        "const AIRLIGHT_HALF: u32 = {AIRLIGHT_HALF}u;\nconst AIRLIGHT_COLUMNS: u32 = {AIRLIGHT_COLUMNS}u;\nconst AIRLIGHT_ROWS: u32 = {AIRLIGHT_ROWS}u;\n{}",
-        include_str!("airlight.wgsl")
+        "const AIRLIGHT_HALF: u32 = {AIRLIGHT_HALF}u;\nconst AIRLIGHT_COLUMNS: u32 = {AIRLIGHT_COLUMNS}u;\nconst AIRLIGHT_ROWS: u32 = {AIRLIGHT_ROWS}u;\n{}\n{}",
+        include_str!("airlight.wgsl"),
+        include_str!("spot_cone.wgsl")
     )
 }
 

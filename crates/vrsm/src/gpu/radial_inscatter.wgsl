@@ -35,6 +35,7 @@ struct WalkContext {
     span: f32,
     t_min: f32,
     t_max: f32,
+    ray: PrimaryRay,
 }
 
 // The tail of the in-scatter from fraction u of the radial range on (or the paper's weighting).
@@ -43,7 +44,7 @@ fn boundary(ctx: WalkContext, u: f32) -> f32 {
         return -frame.sigma_s * 2.0 * ctx.span * u;
     }
     let t = clamp(t_from_radial(ctx.spoke, ctx.r_min + u * ctx.span), ctx.t_min, ctx.t_max);
-    return inscatter_tail(ctx.tail, t);
+    return cone_tail(frame_medium(frame), ctx.ray, ctx.tail, t);
 }
 
 // Per-workgroup statistics, added to the global counter once per workgroup (not once per pixel).
@@ -102,7 +103,7 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     }
     let ua = (radial_from_t(s, r.t_min) - range.x) / span;
     let ub = (radial_from_t(s, r.t_max) - range.x) / span;
-    let ctx = WalkContext(s, tail_ray(frame_medium(frame), r.light), range.x, span, r.t_min, r.t_max);
+    let ctx = WalkContext(s, tail_ray(frame_medium(frame), r.light), range.x, span, r.t_min, r.t_max, r);
     let q = versine(frame.baseline, r.dir);
     let w = walk_spoke(i, min(ua, ub), max(ua, ub), q, ctx);
     // Where t decreases with u (camera behind the light's plane) the tail differences change sign.

@@ -59,8 +59,7 @@ impl RadialMarchPass {
         let parts = [MARCH_WGSL, include_str!("radial_march.wgsl")];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
-        let march_pipeline =
-            compute_pipeline_at(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
+        let march_pipeline = compute_pipeline_at(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
         let size_pipeline =
             compute_pipeline_at(device, OWNER, "dispatch_size", &[None, Some(&size_layout)], &parts, &[])?;
         let march_list = super::storage_buffer(device, "radial_march::list", config.list_bytes());

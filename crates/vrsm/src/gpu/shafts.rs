@@ -31,7 +31,6 @@ use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
 use super::radial_march::{RadialMarchConfig, RadialMarchInputs, RadialMarchPass};
 use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
-use crate::traditional::Spacing;
 use super::uniforms::FrameUniforms;
 use super::Timer;
 use crate::epipolar_sampling::{screen_epipole, slice_lines};
@@ -42,6 +41,7 @@ use crate::radial::angular_range::{angular_range, AngularRange};
 use crate::scene::{Camera, Light};
 use crate::settings::{Method, RenderSettings, SegmentSource};
 use crate::stats::{PixelCounts, SegmentStats};
+use crate::traditional::Spacing;
 
 /// The application's scene depth.
 pub enum SceneDepth<'a> {

@@ -43,7 +43,14 @@ struct FrameUniforms {
     steps: u32,
     spokes: u32,
     max_segments: u32,
+    // cosines of the spot cone's outer and inner half-angles; NO_CONE without a cone
+    cone_cos_outer: f32,
+    cone_cos_inner: f32,
+    _pad: vec2<f32>,
 }
+
+// cone_cos_outer of a light without a cone (uniforms::NO_CONE).
+const NO_CONE: f32 = -2.0;
 
 // Stored where a light ray meets no occluder (the CPU uses +inf).
 const NO_OCCLUDER: f32 = 3.0e38;
@@ -199,7 +206,21 @@ fn ray_through(u: FrameUniforms, x: f32, y: f32) -> vec3<f32> {
         + u.camera_up * (ndc_y * tan_half));
 }
 
-// A primary ray, clipped to the light frustum and to the surface it hits (twin of geometry::primary_ray).
+// A soft spot cone along a ray that reaches into its band (twin of geometry::ConeBand).
+struct ConeBand {
+    // the part of the interval inside the inner angle, if has_core
+    core: vec2<f32>,
+    has_core: bool,
+    // the ray's origin relative to the light, its direction, the cone's axis
+    rel: vec3<f32>,
+    dir: vec3<f32>,
+    axis: vec3<f32>,
+    cos_outer: f32,
+    cos_inner: f32,
+}
+
+// A primary ray, clipped to the light frustum (and its cone) and to the surface it hits (twin of
+// geometry::primary_ray).
 struct PrimaryRay {
     dir: vec3<f32>,
     dir_clip: vec4<f32>,
@@ -209,6 +230,85 @@ struct PrimaryRay {
     t_max: f32,
     // false when no part of the ray is inside the light frustum before the hit
     valid: bool,
+    // whether the interval reaches into a soft cone's band, and the band
+    in_band: bool,
+    band: ConeBand,
+}
+
+// The intensity factor at cosine cos_axis from the cone's axis (twin of Cone::falloff).
+fn cone_falloff(cos_axis: f32, cos_outer: f32, cos_inner: f32) -> f32 {
+    if (cos_axis < cos_outer) {
+        return 0.0;
+    }
+    let band = cos_inner - cos_outer;
+    if (!(band > 0.0) || cos_axis >= cos_inner) {
+        return 1.0;
+    }
+    let x = (cos_axis - cos_outer) / band;
+    return x * x;
+}
+
+// The cone's factor at ray parameter t (twin of ConeBand::falloff).
+fn band_falloff(b: ConeBand, t: f32) -> f32 {
+    let p = b.rel + t * b.dir;
+    let len = length(p);
+    return cone_falloff(select(1.0, dot(p, b.axis) / len, len > 0.0), b.cos_outer, b.cos_inner);
+}
+
+// The cone's factor at a world point, 1 without a cone (twin of LightFrame::falloff).
+fn light_falloff(u: FrameUniforms, point: vec3<f32>) -> f32 {
+    if (u.cone_cos_outer == NO_CONE) {
+        return 1.0;
+    }
+    let v = point - u.light_position;
+    let len = length(v);
+    return cone_falloff(select(1.0, dot(v, u.light_forward) / len, len > 0.0), u.cone_cos_outer, u.cone_cos_inner);
+}
+
+// The part of rel + t dir inside the solid cone of half-angle acos(cos_half) around axis, within
+// [t_lo, t_hi]: (t_min, t_max, 1) or (_, _, 0) (twin of geometry::clip::clip_ray_to_cone, which derives it).
+fn clip_ray_to_cone(rel: vec3<f32>, dir: vec3<f32>, axis: vec3<f32>, cos_half: f32, t_lo: f32, t_hi: f32) -> vec3<f32> {
+    let alpha = dot(rel, axis);
+    let beta = dot(dir, axis);
+    let c2 = cos_half * cos_half;
+    let a = beta * beta - c2;
+    let b = 2.0 * (alpha * beta - c2 * dot(rel, dir));
+    let c = alpha * alpha - c2 * dot(rel, rel);
+    var r0: f32;
+    var r1: f32;
+    if (abs(a) <= 1e-6 * c2) {
+        if (b == 0.0) {
+            return vec3<f32>(0.0);
+        }
+        r0 = -c / b;
+        r1 = r0;
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if (disc < 0.0 && abs(beta) <= cos_half) {
+            return vec3<f32>(0.0);
+        }
+        let q = -0.5 * (b + select(-1.0, 1.0, b >= 0.0) * sqrt(max(disc, 0.0)));
+        let x = q / a;
+        let y = select(x, c / q, q != 0.0);
+        r0 = min(x, y);
+        r1 = max(x, y);
+    }
+    let front_root = select(r1, r0, alpha + r0 * beta >= alpha + r1 * beta);
+    var lo = front_root;
+    var hi = t_hi;
+    if (beta <= -cos_half) {
+        lo = t_lo;
+        hi = front_root;
+    } else if (beta < cos_half) {
+        if (alpha + 0.5 * (r0 + r1) * beta < 0.0) {
+            return vec3<f32>(0.0);
+        }
+        lo = r0;
+        hi = r1;
+    }
+    lo = max(lo, t_lo);
+    hi = min(hi, t_hi);
+    return vec3<f32>(lo, hi, select(0.0, 1.0, lo < hi));
 }
 
 // Unit direction through the centre of a pixel.
@@ -225,6 +325,21 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     r.t_min = clip.x;
     r.t_max = clip.y;
     r.valid = clip.z > 0.0;
+    r.in_band = false;
+    // A uniform branch: the whole frame has a cone or not.
+    if (u.cone_cos_outer != NO_CONE && r.valid) {
+        let rel = u.eye - u.light_position;
+        let outer = clip_ray_to_cone(rel, r.dir, u.light_forward, u.cone_cos_outer, r.t_min, r.t_max);
+        r.t_min = outer.x;
+        r.t_max = outer.y;
+        r.valid = outer.z > 0.0;
+        if (r.valid && u.cone_cos_inner > u.cone_cos_outer) {
+            let core = clip_ray_to_cone(rel, r.dir, u.light_forward, u.cone_cos_inner, r.t_min, r.t_max);
+            let has_core = core.z > 0.0;
+            r.in_band = !has_core || core.x != r.t_min || core.y != r.t_max;
+            r.band = ConeBand(core.xy, has_core, rel, r.dir, u.light_forward, u.cone_cos_outer, u.cone_cos_inner);
+        }
+    }
     return r;
 }
 

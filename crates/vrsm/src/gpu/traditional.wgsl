@@ -23,7 +23,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
         let r = primary_ray(frame, pixel_ray(frame, gid.xy), textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r);
         var value = 0.0;
         if (r.valid) {
-            value = march(r.dir_clip, r.light, r.t_min, r.t_max, frame.steps);
+            value = march(r, frame.steps);
             if (COUNT_STATS) {
                 atomicAdd(&group_marched, 1u);
             }

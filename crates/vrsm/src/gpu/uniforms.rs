@@ -47,7 +47,14 @@ pub struct FrameUniforms {
     pub steps: u32,
     pub spokes: u32,
     pub max_segments: u32,
+    /// Cosines of the spot cone's outer and inner half-angles; [`NO_CONE`] for a light without a cone.
+    pub cone_cos_outer: f32,
+    pub cone_cos_inner: f32,
+    pub _pad: [f32; 2],
 }
+
+/// `cone_cos_outer` of a light without a cone (below every cosine).
+pub const NO_CONE: f32 = -2.0;
 
 /// Near plane of the camera's rasterisation projection, as a fraction of its far distance.
 pub const CAMERA_NEAR_FRACTION: f32 = 1e-5;
@@ -111,6 +118,9 @@ impl FrameUniforms {
             steps: settings.steps,
             spokes: settings.spokes,
             max_segments: settings.max_segments,
+            cone_cos_outer: light.cone.map_or(NO_CONE, |c| c.cos_outer),
+            cone_cos_inner: light.cone.map_or(NO_CONE, |c| c.cos_inner),
+            _pad: [0.0; 2],
         }
     }
 }

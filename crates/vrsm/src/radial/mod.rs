@@ -15,10 +15,11 @@ use crate::geometry::epipolar::{Degeneracy, EpipolarFrame};
 use crate::geometry::{CameraFrame, LightFrame, PrimaryRay};
 use std::sync::Arc;
 
-use crate::airlight::{inscatter_tail, tail_ray, AirlightTable};
+use crate::airlight::{tail_ray, AirlightTable};
 use crate::medium::Medium;
 use crate::settings::{Integrator, Method, Overflow, RenderSettings};
 use crate::shadow_map::ShadowMaps;
+use crate::spot_cone::cone_tail;
 use crate::traditional;
 
 use angular_range::angular_range;
@@ -121,7 +122,7 @@ impl RadialFrame {
                 let table = &self.airlight.values;
                 let sign = if spoke.w_eye >= 0.0 { 1.0 } else { -1.0 };
                 let tail = tail_ray(medium, &ray.light);
-                walk(&mut |u| inscatter_tail(table, &tail, t_of(u).clamp(t_min, t_max)))
+                walk(&mut |u| cone_tail(table, &tail, medium, ray, t_of(u).clamp(t_min, t_max)))
                     .map(|w| walk::Walk { value: sign * w.value, ..w })
             }
             Integrator::Paper => {

@@ -75,6 +75,8 @@ fn stage() -> (CameraDesc, LightDesc, MediumDesc) {
             near: 0.5,
             far: 30.0,
             intensity: [420.0, 400.0, 360.0],
+            cone_outer_deg: None,
+            cone_inner_deg: None,
         },
         MediumDesc { sigma_s: 0.06, sigma_a: 0.01, g: 0.3 },
     )

@@ -44,8 +44,20 @@ pub struct Light {
     pub aspect: f32,
     pub near: f32,
     pub far: f32,
-    /// Radiant intensity I (RGB).
+    /// Radiant intensity I (RGB) on the light's axis.
     pub intensity: Vec3,
+    /// A spot cone around the axis: no light outside it. `None`: the whole frustum is lit.
+    pub cone: Option<SpotCone>,
+}
+
+/// A spot light's cone around its axis (`target − position`), in degrees from the axis. The intensity is
+/// `I · f`, with `f = 1` within `inner_deg`, `0` beyond `outer_deg`, and between them
+/// `f = clamp((cos θ − cos outer) / (cos inner − cos outer), 0, 1)²` (the falloff of glTF's
+/// KHR_lights_punctual). `inner_deg == outer_deg` is a hard edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpotCone {
+    pub inner_deg: f32,
+    pub outer_deg: f32,
 }
 
 /// A solid (or open) triangle mesh in world space with a Lambertian albedo.
@@ -163,6 +175,12 @@ pub struct LightDesc {
     pub far: f64,
     /// Radiant intensity I per RGB channel.
     pub intensity: [f64; 3],
+    /// Half-angle of the spot cone (degrees from the axis); no light beyond it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cone_outer_deg: Option<f64>,
+    /// Half-angle within which the cone is at full intensity (default: `cone_outer_deg`, a hard edge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cone_inner_deg: Option<f64>,
 }
 
 /// `[medium]`: homogeneous participating medium.
@@ -341,6 +359,20 @@ impl SceneDesc {
         if l.intensity.iter().any(|&i| i < 0.0) {
             bail!("light.intensity: components must be non-negative, got {:?}", l.intensity);
         }
+        match (l.cone_outer_deg, l.cone_inner_deg) {
+            (None, Some(_)) => bail!("light.cone_inner_deg needs light.cone_outer_deg"),
+            (Some(outer), inner) => {
+                // Below 90°, so that the cone is convex and a ray's part inside it is one interval.
+                check.range("cone_outer_deg", outer, 0.0, 90.0, "in (0, 90) degrees")?;
+                if let Some(inner) = inner {
+                    check.range("cone_inner_deg", inner, 0.0, 90.0, "in (0, 90) degrees")?;
+                    if inner > outer {
+                        bail!("light.cone_inner_deg ({inner}) must not exceed light.cone_outer_deg ({outer})");
+                    }
+                }
+            }
+            (None, None) => {}
+        }
 
         let m = &self.medium;
         let check = Check { field: "medium" };
@@ -382,6 +414,10 @@ impl SceneDesc {
                 near: l.near as f32,
                 far: l.far as f32,
                 intensity: v3(l.intensity),
+                cone: l.cone_outer_deg.map(|outer| SpotCone {
+                    inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32,
+                    outer_deg: outer as f32,
+                }),
             },
             medium: Medium { sigma_s: m.sigma_s as f32, sigma_a: m.sigma_a as f32, g: m.g as f32 },
             meshes,

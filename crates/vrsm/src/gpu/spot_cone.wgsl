@@ -1,0 +1,53 @@
+// spot_cone.wgsl — a soft spot cone's falloff integrated along a ray (twin of src/spot_cone.rs, which
+// explains the split into band pieces and the core). Needs airlight.wgsl.
+
+// The in-scatter per unit intensity over [t0, t1] with the band's falloff in the integrand: Gauss-Legendre
+// in the angle phi, as medium::inscatter_interval_weighted (its twin, with the falloff as the weight).
+fn inscatter_interval_weighted(m: Medium, ray: vec2<f32>, t0: f32, t1: f32, b: ConeBand) -> f32 {
+    if (!(t1 > t0)) {
+        return 0.0;
+    }
+    let phi0 = atan((t0 - ray.x) / ray.y);
+    let phi1 = atan((t1 - ray.x) / ray.y);
+    let sigma_t = m.sigma_s + m.sigma_a;
+    let piece_width = 1.0 - 0.9 * abs(m.g);
+    let by_angle = ceil((phi1 - phi0) / piece_width);
+    let by_extinction = ceil(2.0 * sigma_t * (t1 - t0));
+    let pieces = u32(clamp(max(by_angle, by_extinction), 1.0, 64.0));
+    let step = (phi1 - phi0) / f32(pieces);
+    let nodes = array<vec2<f32>, 4>(
+        vec2<f32>(-0.8611363, 0.34785485),
+        vec2<f32>(-0.33998104, 0.65214515),
+        vec2<f32>(0.33998104, 0.65214515),
+        vec2<f32>(0.8611363, 0.34785485),
+    );
+    var sum = 0.0;
+    for (var piece = 0u; piece < pieces; piece++) {
+        let mid = phi0 + (f32(piece) + 0.5) * step;
+        for (var k = 0u; k < 4u; k++) {
+            let phi = mid + 0.5 * step * nodes[k].x;
+            let t = ray.x + ray.y * tan(phi);
+            let dist = light_distance(ray, t);
+            sum += nodes[k].y * phase_hg(-sin(phi), m.g) * transmittance(sigma_t, t + dist) * band_falloff(b, t);
+        }
+    }
+    return m.sigma_s * sum * 0.5 * step / ray.y;
+}
+
+// F(t): the in-scatter with the cone's falloff from t to the end of the ray's interval, the walk's
+// boundary function for a ray in a soft cone's band (twin of spot_cone::cone_tail).
+fn cone_tail(m: Medium, r: PrimaryRay, tail: TailRay, t: f32) -> f32 {
+    if (!r.in_band) {
+        return inscatter_tail(tail, t);
+    }
+    let b = r.band;
+    if (!b.has_core) {
+        return inscatter_interval_weighted(m, r.light, t, r.t_max, b);
+    }
+    var core = 0.0;
+    if (t < b.core.y) {
+        core = inscatter_tail(tail, max(t, b.core.x)) - inscatter_tail(tail, b.core.y);
+    }
+    return inscatter_interval_weighted(m, r.light, t, b.core.x, b) + core
+        + inscatter_interval_weighted(m, r.light, max(t, b.core.y), r.t_max, b);
+}
