@@ -27,6 +27,12 @@ fn mse(a: &Image, b: &Image) -> f64 {
         / a.pixels.len() as f64
 }
 
+/// Mean over pixels of the absolute difference, averaged over the channels.
+fn mean_abs_error(a: &Image, b: &Image) -> f64 {
+    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x - *y).abs().as_dvec3().element_sum() / 3.0).sum::<f64>()
+        / a.pixels.len() as f64
+}
+
 fn mean(a: &Image) -> f64 {
     a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
 }
@@ -40,13 +46,7 @@ fn radial_matches_reference_and_traditional_converges() {
     let p = psnr(&radial, &reference).unwrap();
     assert!(p >= 35.0, "radial vs reference PSNR {p:.2} dB");
     // PSNR against the peak is dominated by the glow near the light; also bound the mean error.
-    let mae = radial
-        .pixels
-        .iter()
-        .zip(&reference.pixels)
-        .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
-        .sum::<f64>()
-        / radial.pixels.len() as f64;
+    let mae = mean_abs_error(&radial, &reference);
     assert!(mae <= 0.02 * mean(&reference), "radial MAE {mae} vs mean {}", mean(&reference));
 
     let errors: Vec<f64> =
@@ -259,15 +259,7 @@ fn soft_spot_cone_matches_reference_in_every_method() {
         (Method::Epipolar, 1024, 0.02),
         (Method::Traditional, 1024, 0.02),
     ] {
-        let image = inscatter(&soft, method, steps);
-        let mae = image
-            .pixels
-            .iter()
-            .zip(&reference.pixels)
-            .map(|(a, b)| (*a - *b).abs().as_dvec3().element_sum() / 3.0)
-            .sum::<f64>()
-            / image.pixels.len() as f64;
-        let rel = mae / mean(&reference);
+        let rel = mean_abs_error(&inscatter(&soft, method, steps), &reference) / mean(&reference);
         eprintln!("soft cone: {method:?} rel_mean {rel:.2e}");
         assert!(rel <= tolerance, "{method:?}: mean relative error {rel} against the reference");
     }

@@ -599,6 +599,13 @@ mod tests {
         assert!(err(paper_with(|d| d.meshes[0].size = Some(vec![1.0, 0.0]))).contains("size"));
         assert!(err(paper_with(|d| d.meshes[1].hole = Some([9.0, 0.5]))).contains("hole"));
         assert!(err(paper_with(|d| d.meshes[2].scale = [1.0, 0.0, 1.0])).contains("scale"));
+        assert!(err(paper_with(|d| d.light.cone_inner_deg = Some(5.0))).contains("needs light.cone_outer_deg"));
+        assert!(err(paper_with(|d| d.light.cone_outer_deg = Some(90.0))).contains("light.cone_outer_deg"));
+        assert!(err(paper_with(|d| d.light.cone_outer_deg = Some(f64::NAN))).contains("light.cone_outer_deg"));
+        let inverted = paper_with(|d| (d.light.cone_outer_deg, d.light.cone_inner_deg) = (Some(10.0), Some(20.0)));
+        assert!(err(inverted).contains("must not exceed"));
+        let hard = paper_with(|d| d.light.cone_outer_deg = Some(20.0)).unwrap();
+        assert_eq!(hard.light.cone, Some(SpotCone { inner_deg: 20.0, outer_deg: 20.0 }));
     }
 
     #[test]
@@ -623,5 +630,9 @@ mod example_file {
         assert_eq!(scene.meshes.len(), 4);
         assert_eq!((desc.camera.width, desc.camera.height), (1280, 720));
         assert!(!scene.meshes[1].triangles.is_empty() && scene.meshes.iter().all(|m| m.closed));
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spot.toml");
+        let (_, spot) = SceneDesc::load(&path).expect("scenes/spot.toml is valid");
+        assert_eq!(spot.light.cone, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 }));
+        assert_eq!(spot.meshes, scene.meshes);
     }
 }
