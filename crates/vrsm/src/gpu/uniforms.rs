@@ -176,6 +176,9 @@ mod tests {
             steps,
             spokes,
             max_segments,
+            cone_cos_outer,
+            cone_cos_inner,
+            _pad,
         );
         assert_eq!(members.len(), rust.len(), "member count");
         for (member, (name, offset)) in members.iter().zip(rust) {
