@@ -103,11 +103,10 @@ fn unshadowed(r: PrimaryRay) -> f32 {
         return 0.0;
     }
     let tail = tail_ray(frame_medium(frame), r.light);
-    var value = inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max);
     if (r.in_band) {
-        value = cone_tail(frame_medium(frame), r, tail, r.t_min);
+        return cone_tail(frame_medium(frame), r, tail, r.t_min) * glow_scale(r.light.y);
     }
-    return value * glow_scale(r.light.y);
+    return (inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max)) * glow_scale(r.light.y);
 }
 
 fn is_source(

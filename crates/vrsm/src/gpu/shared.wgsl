@@ -18,7 +18,8 @@ struct FrameUniforms {
     camera_right: vec3<f32>,
     aspect: f32,
     camera_up: vec3<f32>,
-    light_near: f32,
+    // unused since the near plane no longer clips the medium (the depth passes have it in their matrix)
+    _pad0: f32,
     light_position: vec3<f32>,
     light_far: f32,
     light_forward: vec3<f32>,
