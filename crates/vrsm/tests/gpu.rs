@@ -70,7 +70,12 @@ fn gpu_and_cpu_agree(ctx: &GpuContext, scene: &vrsm::scene::Scene) {
         let (a, b) = (gpu.image(Aov::Inscatter), cpu.image(Aov::Inscatter));
         let p = psnr(&a, &b).unwrap();
         let f = flip_mean(&a, &b, 0.0).unwrap();
+        let rel = vrsm::metrics::rel_mean(&a, &b).unwrap();
+        eprintln!("{method:?}: GPU vs CPU in-scatter PSNR {p:.1} dB, FLIP {f:.4}, rel_mean {rel:.2e}");
         assert!(p >= 40.0 && f <= 0.01, "{method:?}: in-scatter PSNR {p:.1} dB, FLIP {f:.4}");
+        // PSNR against the peak is the glow's; the mean relative error sees a missing falloff too (measured:
+        // 3e-6 to 9e-6, epipolar 3.6e-4 with a soft cone, where near-ties flip interpolation choices).
+        assert!(rel <= 1e-3, "{method:?}: in-scatter rel_mean {rel:.2e}");
         let fc = flip_mean(&gpu.image(Aov::Combined), &cpu.image(Aov::Combined), 0.0).unwrap();
         assert!(fc <= 0.01, "{method:?}: combined FLIP {fc:.4}");
         // The composite pass forms surface + in-scatter.

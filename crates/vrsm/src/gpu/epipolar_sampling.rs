@@ -103,6 +103,8 @@ pub struct EpipolarSamplingInputs<'a> {
     pub output: &'a wgpu::TextureView,
     /// Receives the pixels to be marched (the radial march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
+    /// The frame's light has a soft spot cone: run the variants that integrate its falloff.
+    pub soft_cone: bool,
 }
 
 /// What the last frame's statistics counted.
@@ -120,6 +122,9 @@ pub struct EpipolarSamplingPass {
     sample_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
     pipelines: [wgpu::ComputePipeline; 7],
+    /// `keys`, `walk_sources` and `walk_direct` with the soft cone's falloff (`SOFT_CONE`), which the
+    /// pipelines above compile out: the entry points that evaluate in-scatter.
+    soft_cone_pipelines: [wgpu::ComputePipeline; 3],
     /// `[count, pixel (x | y << 16), ...]`: the pixels without a valid sample.
     direct_list: wgpu::Buffer,
     direct_dispatch: wgpu::Buffer,
@@ -166,9 +171,17 @@ impl EpipolarSamplingPass {
             ("EPIPOLAR_STATS", config.statistics as u32 as f64),
         ];
         let samples = [Some(&radial_layout), Some(&sample_layout)];
-        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| {
+        let variant = |entry: &str, groups: &[Option<&DeclaredLayout>], soft_cone: bool| {
+            let mut constants = constants.to_vec();
+            constants.push(("SOFT_CONE", soft_cone as u32 as f64));
             compute_pipeline_at(device, OWNER, entry, groups, &parts, &constants)
         };
+        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| variant(entry, groups, false);
+        let soft_cone_pipelines = [
+            variant("keys", &samples, true)?,
+            variant("walk_sources", &samples, true)?,
+            variant("walk_direct", &samples, true)?,
+        ];
         let pipelines = [
             pipeline("keys", &samples)?,
             pipeline("find_sources", &samples)?,
@@ -207,6 +220,7 @@ impl EpipolarSamplingPass {
             sample_layout,
             size_layout,
             pipelines,
+            soft_cone_pipelines,
             params,
             dispatch,
         })
@@ -286,9 +300,13 @@ impl EpipolarSamplingPass {
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
         let both: &[(u32, &wgpu::BindGroup)] = &[(0, &radial), (1, &samples)];
         let p = &self.pipelines;
+        let (keys, walk_sources, walk_direct) = match inputs.soft_cone {
+            true => (&self.soft_cone_pipelines[0], &self.soft_cone_pipelines[1], &self.soft_cone_pipelines[2]),
+            false => (&p[0], &p[3], &p[6]),
+        };
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
-        dispatch_steps(encoder, timer, "epipolar_keys", &[(&p[0], both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_keys", &[(keys, both, per_sample)]);
         dispatch_steps(encoder, timer, "epipolar_sources", &[(&p[1], both, per_sample)]);
         dispatch_steps(
             encoder,
@@ -296,7 +314,7 @@ impl EpipolarSamplingPass {
             "epipolar_walk",
             &[
                 (&p[2], &[(2, &size)], Workgroups::Direct([1, 1, 1])),
-                (&p[3], both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
+                (walk_sources, both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
             ],
         );
         dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&p[4], both, per_sample)]);
@@ -307,7 +325,7 @@ impl EpipolarSamplingPass {
             "epipolar_direct",
             &[
                 (&p[2], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
-                (&p[6], both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
+                (walk_direct, both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
             ],
         );
     }

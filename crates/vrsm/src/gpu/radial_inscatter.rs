@@ -94,6 +94,8 @@ pub struct RadialInscatterInputs<'a> {
     pub output: &'a wgpu::TextureView,
     /// Receives the rays to be marched (the radial march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
+    /// The frame's light has a soft spot cone: run the variant that integrates its falloff.
+    pub soft_cone: bool,
 }
 
 /// The [`AirlightTable`] of one phase asymmetry on the GPU, rewritten only when the asymmetry changes.
@@ -121,7 +123,9 @@ impl AirlightBuffer {
 pub struct RadialInscatterPass {
     config: RadialInscatterConfig,
     layout: DeclaredLayout,
-    pipeline: wgpu::ComputePipeline,
+    /// Without and with the soft cone's falloff (`SOFT_CONE`): its band integrals in the walk's boundary
+    /// function would slow every other frame's walk (on lavapipe, 191 ms became 779 ms).
+    pipelines: [wgpu::ComputePipeline; 2],
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
     airlight: AirlightBuffer,
@@ -151,9 +155,14 @@ impl RadialInscatterPass {
             }
         }
         parts.push(include_str!("radial_inscatter.wgsl"));
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
+        let variant = |soft_cone: bool| {
+            let mut constants = constants.clone();
+            constants.push(("SOFT_CONE", soft_cone as u32 as f64));
+            compute_pipeline(device, OWNER, &[&layout], &parts, &constants)
+        };
+        let pipelines = [variant(false)?, variant(true)?];
         let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
-        Ok(Self { config, layout, pipeline, stats, airlight: AirlightBuffer::new(device, OWNER) })
+        Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })
     }
 
     /// Writes the airlight table of phase asymmetry `g` unless it is there already.
@@ -194,7 +203,8 @@ impl RadialInscatterPass {
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(inputs.march_list, 0, Some(4));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
-        dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
+        let pipeline = &self.pipelines[inputs.soft_cone as usize];
+        dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 
     /// The shadow reads (segments or tree nodes) of the walks of the last frame (blocking).

@@ -222,7 +222,7 @@ impl<'c> GpuSceneRenderer<'c> {
             passes.push((
                 step.name(),
                 Box::new(move |e: &mut wgpu::CommandEncoder, t| {
-                    shafts.encode_step(device, e, t, step, t_hit, inscatter)
+                    shafts.encode_step(device, e, t, plan, step, t_hit, inscatter)
                 }),
             ));
         }

@@ -68,6 +68,9 @@ pub struct FramePlan {
     pub method: Method,
     /// Why the frame used the traditional march although the radial method was asked for.
     pub fallback: Option<String>,
+    /// The light has a soft spot cone: the passes that walk spokes run their variants that integrate its
+    /// falloff.
+    pub soft_cone: bool,
 }
 
 /// One in-scatter pass, so that a caller may submit (and time) them one by one.
@@ -275,7 +278,8 @@ impl LightShafts {
         let camera = CameraFrame::new(camera);
         let light = LightFrame::new(light);
         let epi = EpipolarFrame::new(camera.position, &light);
-        let mut plan = FramePlan { method: self.settings.method, fallback: None };
+        let soft_cone = light.cone.is_some_and(|c| c.is_soft());
+        let mut plan = FramePlan { method: self.settings.method, fallback: None, soft_cone };
         if plan.method.uses_spokes() {
             if let Some(d) = epi.degeneracy(&light) {
                 plan.fallback = Some(format!("{}: rendered with the traditional march", d.describe()));
@@ -323,7 +327,7 @@ impl LightShafts {
         output: &wgpu::TextureView,
     ) {
         for &step in self.inscatter_steps(plan) {
-            self.encode_step(device, encoder, timer, step, t_hit, output);
+            self.encode_step(device, encoder, timer, plan, step, t_hit, output);
         }
     }
 
@@ -352,6 +356,7 @@ impl LightShafts {
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
         timer: Timer,
+        plan: &FramePlan,
         step: InscatterStep,
         t_hit: &wgpu::TextureView,
         output: &wgpu::TextureView,
@@ -409,6 +414,7 @@ impl LightShafts {
                     shadow,
                     output,
                     march_list: &radial.march.march_list,
+                    soft_cone: plan.soft_cone,
                 };
                 if let Some(inscatter) = &radial.inscatter {
                     inscatter.encode(device, encoder, timer, &inputs);
@@ -426,6 +432,7 @@ impl LightShafts {
                         offsets: &s.offsets,
                         output,
                         march_list: &radial.march.march_list,
+                        soft_cone: plan.soft_cone,
                     };
                     epipolar.encode(device, encoder, timer, &inputs);
                 }

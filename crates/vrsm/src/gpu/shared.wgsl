@@ -53,6 +53,11 @@ struct FrameUniforms {
 // cone_cos_outer of a light without a cone (uniforms::NO_CONE).
 const NO_CONE: f32 = -2.0;
 
+// Whether a soft spot cone's band is described by primary_ray and integrated with its falloff. A pass whose
+// walk would carry the band's integrals in its inner loop compiles a variant without it for the frames
+// whose light has no soft cone (most of them); a hard cone's clip is a uniform branch either way.
+override SOFT_CONE: bool = true;
+
 // Stored where a light ray meets no occluder (the CPU uses +inf).
 const NO_OCCLUDER: f32 = 3.0e38;
 const PI: f32 = 3.14159265358979;
@@ -334,7 +339,7 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
         r.t_min = outer.x;
         r.t_max = outer.y;
         r.valid = outer.z > 0.0;
-        if (r.valid && u.cone_cos_inner > u.cone_cos_outer) {
+        if (SOFT_CONE && r.valid && u.cone_cos_inner > u.cone_cos_outer) {
             let core = clip_ray_to_cone(rel, r.dir, u.light_forward, u.cone_cos_inner, r.t_min, r.t_max);
             let has_core = core.z > 0.0;
             r.in_band = !has_core || core.x != r.t_min || core.y != r.t_max;

@@ -37,7 +37,7 @@ fn inscatter_interval_weighted(m: Medium, ray: vec2<f32>, t0: f32, t1: f32, b: C
 // F(t): the in-scatter with the cone's falloff from t to the end of the ray's interval, the walk's
 // boundary function for a ray in a soft cone's band (twin of spot_cone::cone_tail).
 fn cone_tail(m: Medium, r: PrimaryRay, tail: TailRay, t: f32) -> f32 {
-    if (!r.in_band) {
+    if (!SOFT_CONE || !r.in_band) {
         return inscatter_tail(tail, t);
     }
     let b = r.band;
