@@ -43,9 +43,18 @@ pub struct ConeBand {
 impl ConeBand {
     /// The cone's factor on the intensity at ray parameter `t` (twin of WGSL `band_falloff`).
     pub fn falloff(&self, t: f32) -> f32 {
-        let p = self.rel + t * self.dir;
-        let length = p.length();
-        self.cone.falloff(if length > 0.0 { p.dot(self.axis) / length } else { 1.0 })
+        self.cone.falloff(cos_to_axis(self.rel + t * self.dir, self.axis))
+    }
+}
+
+/// Cosine of the angle between `v` (from the light) and the unit `axis`; 1 for `v = 0`, the light itself
+/// (twin of WGSL `cos_to_axis`).
+pub fn cos_to_axis(v: Vec3, axis: Vec3) -> f32 {
+    let length = v.length();
+    if length > 0.0 {
+        v.dot(axis) / length
+    } else {
+        1.0
     }
 }
 
@@ -215,23 +224,12 @@ impl LightFrame {
     /// Whether a world point is lit by the light if nothing occludes it: inside its pyramid up to the far
     /// plane (inclusive bounds) and inside its cone. Points nearer than the near plane are inside.
     pub fn contains(&self, p: Vec3) -> bool {
-        clip_inside_frustum(self.clip_of_point(p)) && self.cone.is_none_or(|c| c.falloff(self.cos_axis(p)) > 0.0)
-    }
-
-    /// Cosine of the angle between `p − position` and the axis (1 at the light itself).
-    pub fn cos_axis(&self, p: Vec3) -> f32 {
-        let v = p - self.position;
-        let length = v.length();
-        if length > 0.0 {
-            v.dot(self.forward) / length
-        } else {
-            1.0
-        }
+        clip_inside_frustum(self.clip_of_point(p)) && self.falloff(p) > 0.0
     }
 
     /// The cone's factor on the intensity at world point `p`: 1 without a cone.
     pub fn falloff(&self, p: Vec3) -> f32 {
-        self.cone.map_or(1.0, |c| c.falloff(self.cos_axis(p)))
+        self.cone.map_or(1.0, |c| c.falloff(cos_to_axis(p - self.position, self.forward)))
     }
 
     /// Unit world direction of the light ray through NDC point `ndc` of the shadow map.

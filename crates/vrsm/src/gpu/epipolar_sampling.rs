@@ -171,25 +171,24 @@ impl EpipolarSamplingPass {
             ("EPIPOLAR_STATS", config.statistics as u32 as f64),
         ];
         let samples = [Some(&radial_layout), Some(&sample_layout)];
-        let variant = |entry: &str, groups: &[Option<&DeclaredLayout>], soft_cone: bool| {
-            let mut constants = constants.to_vec();
-            constants.push(("SOFT_CONE", soft_cone as u32 as f64));
-            compute_pipeline_at(device, OWNER, entry, groups, &parts, &constants)
+        let variants = |entry: &str| {
+            super::soft_cone_variants(&constants, |c| compute_pipeline_at(device, OWNER, entry, &samples, &parts, c))
         };
-        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| variant(entry, groups, false);
-        let soft_cone_pipelines = [
-            variant("keys", &samples, true)?,
-            variant("walk_sources", &samples, true)?,
-            variant("walk_direct", &samples, true)?,
-        ];
+        let [keys, soft_keys] = variants("keys")?;
+        let [walk_sources, soft_walk_sources] = variants("walk_sources")?;
+        let [walk_direct, soft_walk_direct] = variants("walk_direct")?;
+        let soft_cone_pipelines = [soft_keys, soft_walk_sources, soft_walk_direct];
+        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| {
+            compute_pipeline_at(device, OWNER, entry, groups, &parts, &[&constants[..], &[("SOFT_CONE", 0.0)]].concat())
+        };
         let pipelines = [
-            pipeline("keys", &samples)?,
+            keys,
             pipeline("find_sources", &samples)?,
             pipeline("list_groups", &[None, None, Some(&size_layout)])?,
-            pipeline("walk_sources", &samples)?,
+            walk_sources,
             pipeline("interpolate", &samples)?,
             pipeline("unwarp", &samples)?,
-            pipeline("walk_direct", &samples)?,
+            walk_direct,
         ];
         let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));

@@ -52,6 +52,23 @@ pub const SHARED_WGSL: &str = include_str!("shared.wgsl");
 /// The shadow-map march shared by the traditional pass and the radial pass's fallback.
 pub const MARCH_WGSL: &str = include_str!("march.wgsl");
 
+/// A pipeline in its two variants of the override constant `SOFT_CONE` (`shared.wgsl`), indexed by
+/// whether the frame's light has a soft spot cone ([`FramePlan::soft_cone`]): `build` gets `constants`
+/// with `SOFT_CONE` added. The cone's falloff in a walk's boundary function or a march's inner loop would
+/// slow every other frame (measured on lavapipe: `radial_inscatter` 191 → 779 ms, the traditional march
+/// 12 %), so it is compiled out of them.
+pub fn soft_cone_variants(
+    constants: &[(&str, f64)],
+    build: impl Fn(&[(&str, f64)]) -> anyhow::Result<wgpu::ComputePipeline>,
+) -> anyhow::Result<[wgpu::ComputePipeline; 2]> {
+    let variant = |soft_cone: bool| {
+        let mut constants = constants.to_vec();
+        constants.push(("SOFT_CONE", soft_cone as u32 as f64));
+        build(&constants)
+    };
+    Ok([variant(false)?, variant(true)?])
+}
+
 /// The WGSL source of a pass: the shared WGSL followed by `parts`.
 pub fn shader_source(parts: &[&str]) -> String {
     let mut source = String::from(SHARED_WGSL);

@@ -123,8 +123,7 @@ impl AirlightBuffer {
 pub struct RadialInscatterPass {
     config: RadialInscatterConfig,
     layout: DeclaredLayout,
-    /// Without and with the soft cone's falloff (`SOFT_CONE`): its band integrals in the walk's boundary
-    /// function would slow every other frame's walk (on lavapipe, 191 ms became 779 ms).
+    /// Without and with the soft cone's falloff ([`super::soft_cone_variants`]).
     pipelines: [wgpu::ComputePipeline; 2],
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
@@ -155,12 +154,8 @@ impl RadialInscatterPass {
             }
         }
         parts.push(include_str!("radial_inscatter.wgsl"));
-        let variant = |soft_cone: bool| {
-            let mut constants = constants.clone();
-            constants.push(("SOFT_CONE", soft_cone as u32 as f64));
-            compute_pipeline(device, OWNER, &[&layout], &parts, &constants)
-        };
-        let pipelines = [variant(false)?, variant(true)?];
+        let pipelines =
+            super::soft_cone_variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
         let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
         Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })
     }

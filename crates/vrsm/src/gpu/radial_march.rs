@@ -40,12 +40,15 @@ pub struct RadialMarchInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the marched rays' in-scatter (the same image the walk writes the others into).
     pub output: &'a wgpu::TextureView,
+    /// The frame's light has a soft spot cone: run the variant that integrates its falloff.
+    pub soft_cone: bool,
 }
 
 pub struct RadialMarchPass {
     march_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
-    march_pipeline: wgpu::ComputePipeline,
+    /// Without and with the soft cone's falloff ([`super::soft_cone_variants`]).
+    march_pipelines: [wgpu::ComputePipeline; 2],
     size_pipeline: wgpu::ComputePipeline,
     /// `[length, pixel (x | y << 16), ...]`: filled by the radial in-scatter pass, cleared by it too.
     pub march_list: wgpu::Buffer,
@@ -59,7 +62,9 @@ impl RadialMarchPass {
         let parts = [MARCH_WGSL, include_str!("radial_march.wgsl")];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
-        let march_pipeline = compute_pipeline_at(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
+        let march_pipelines = super::soft_cone_variants(&equiangular, |c| {
+            compute_pipeline_at(device, OWNER, "main", &[Some(&march_layout)], &parts, c)
+        })?;
         let size_pipeline =
             compute_pipeline_at(device, OWNER, "dispatch_size", &[None, Some(&size_layout)], &parts, &[])?;
         let march_list = super::storage_buffer(device, "radial_march::list", config.list_bytes());
@@ -69,7 +74,7 @@ impl RadialMarchPass {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
             mapped_at_creation: false,
         });
-        Ok(Self { march_layout, size_layout, march_pipeline, size_pipeline, march_list, dispatch })
+        Ok(Self { march_layout, size_layout, march_pipelines, size_pipeline, march_list, dispatch })
     }
 
     pub fn encode(
@@ -98,7 +103,11 @@ impl RadialMarchPass {
             OWNER,
             &[
                 (&self.size_pipeline, &[(1, &size)], Workgroups::Direct([1, 1, 1])),
-                (&self.march_pipeline, &[(0, &march)], Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
+                (
+                    &self.march_pipelines[inputs.soft_cone as usize],
+                    &[(0, &march)],
+                    Workgroups::Indirect { buffer: &self.dispatch, offset: 0 },
+                ),
             ],
         );
     }

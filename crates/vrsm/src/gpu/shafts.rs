@@ -365,7 +365,8 @@ impl LightShafts {
         let frame = &self.frame;
         let Some(radial) = &self.radial else {
             if step == InscatterStep::Traditional {
-                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output };
+                let inputs =
+                    TraditionalInputs { frame, front_map: &front_map, t_hit, output, soft_cone: plan.soft_cone };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
             return;
@@ -438,11 +439,13 @@ impl LightShafts {
                 }
             }
             InscatterStep::March => {
-                let inputs = RadialMarchInputs { frame, front_map: &front_map, t_hit, output };
+                let inputs =
+                    RadialMarchInputs { frame, front_map: &front_map, t_hit, output, soft_cone: plan.soft_cone };
                 radial.march.encode(device, encoder, timer, &inputs);
             }
             InscatterStep::Traditional => {
-                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output };
+                let inputs =
+                    TraditionalInputs { frame, front_map: &front_map, t_hit, output, soft_cone: plan.soft_cone };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
         }

@@ -256,9 +256,14 @@ fn cone_falloff(cos_axis: f32, cos_outer: f32, cos_inner: f32) -> f32 {
 
 // The cone's factor at ray parameter t (twin of ConeBand::falloff).
 fn band_falloff(b: ConeBand, t: f32) -> f32 {
-    let p = b.rel + t * b.dir;
-    let len = length(p);
-    return cone_falloff(select(1.0, dot(p, b.axis) / len, len > 0.0), b.cos_outer, b.cos_inner);
+    return cone_falloff(cos_to_axis(b.rel + t * b.dir, b.axis), b.cos_outer, b.cos_inner);
+}
+
+// Cosine of the angle between v (from the light) and the unit axis; 1 at the light (twin of
+// geometry::cos_to_axis).
+fn cos_to_axis(v: vec3<f32>, axis: vec3<f32>) -> f32 {
+    let len = length(v);
+    return select(1.0, dot(v, axis) / len, len > 0.0);
 }
 
 // The cone's factor at a world point, 1 without a cone (twin of LightFrame::falloff).
@@ -266,9 +271,7 @@ fn light_falloff(u: FrameUniforms, point: vec3<f32>) -> f32 {
     if (u.cone_cos_outer == NO_CONE) {
         return 1.0;
     }
-    let v = point - u.light_position;
-    let len = length(v);
-    return cone_falloff(select(1.0, dot(v, u.light_forward) / len, len > 0.0), u.cone_cos_outer, u.cone_cos_inner);
+    return cone_falloff(cos_to_axis(point - u.light_position, u.light_forward), u.cone_cos_outer, u.cone_cos_inner);
 }
 
 // The part of rel + t dir inside the solid cone of half-angle acos(cos_half) around axis, within

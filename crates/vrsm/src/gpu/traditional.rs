@@ -33,12 +33,15 @@ pub struct TraditionalInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the in-scattered radiance (Rgba32Float).
     pub output: &'a wgpu::TextureView,
+    /// The frame's light has a soft spot cone: run the variant that integrates its falloff.
+    pub soft_cone: bool,
 }
 
 pub struct TraditionalPass {
     config: TraditionalConfig,
     layout: DeclaredLayout,
-    pipeline: wgpu::ComputePipeline,
+    /// Without and with the soft cone's falloff ([`super::soft_cone_variants`]).
+    pipelines: [wgpu::ComputePipeline; 2],
     /// `[rays marched]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
 }
@@ -51,9 +54,10 @@ impl TraditionalPass {
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
         ];
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &constants)?;
+        let pipelines =
+            super::soft_cone_variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
-        Ok(Self { config, layout, pipeline, stats })
+        Ok(Self { config, layout, pipelines, stats })
     }
 
     pub fn encode(
@@ -76,7 +80,8 @@ impl TraditionalPass {
         );
         encoder.clear_buffer(&self.stats, 0, None);
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
-        dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
+        let pipeline = &self.pipelines[inputs.soft_cone as usize];
+        dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 
     /// Rays marched in the last frame (blocking).
