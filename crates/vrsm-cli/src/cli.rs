@@ -11,7 +11,7 @@ use crate::progress::TerminalProgress;
 use vrsm::cpu::render_with_progress;
 use vrsm::debug_views::DebugView;
 use vrsm::image_io::{read_linear, OutputFile};
-use vrsm::scene::{builtin, validate_image_size, Scene, SceneDesc};
+use vrsm::scene::{builtin, gltf_io, validate_image_size, Scene, SceneDesc};
 use vrsm::{
     Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentBuild, SegmentShape, SegmentSource,
     SegmentStorage,
@@ -239,11 +239,18 @@ pub enum Command {
     /// Reproduce the paper's Table 1: time per frame of both methods against step count, with error
     /// against the ground truth.
     Bench(Box<BenchArgs>),
-    /// List the built-in scenes, or print one as a scene file.
+    /// List the built-in scenes, print one as a scene file, or export a scene as glTF 2.0.
     Scenes {
         /// Print the named built-in scene as TOML (readable back with --scene FILE).
         #[arg(long)]
         dump: Option<String>,
+        /// Write the scene of --scene as glTF 2.0 (.gltf with the buffer embedded, or .glb): meshes,
+        /// camera and light (a KHR_lights_punctual spot light); glTF has no medium.
+        #[arg(long, value_name = "FILE.gltf|FILE.glb", conflicts_with = "dump")]
+        export: Option<PathBuf>,
+        /// The scene to export: a built-in name or a scene file.
+        #[arg(long, default_value = "paper", requires = "export")]
+        scene: String,
     },
     /// Compare two linear images (EXR or PFM) of equal size: A is tested against reference B.
     Compare {
@@ -517,21 +524,35 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// `vrsm scenes --export`: the scene as glTF, written atomically.
+fn export_scene(scene: &str, path: &Path) -> Result<()> {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let bytes = match ext.as_deref() {
+        Some("gltf") => gltf_io::to_gltf(&load_scene(scene)?).into_bytes(),
+        Some("glb") => gltf_io::to_glb(&load_scene(scene)?),
+        _ => bail!("--export {}: the file must end in .gltf or .glb", path.display()),
+    };
+    crate::bench::write_file(path, &bytes)?;
+    println!("wrote {} ({} bytes); glTF has no medium, so an import gets the default one", path.display(), bytes.len());
+    Ok(())
+}
+
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => run_render(&args),
         Command::Bench(args) => run_bench(&args),
         Command::View(args) => run_view(&args),
-        Command::Scenes { dump: None } => {
+        Command::Scenes { dump: None, export: None, .. } => {
             for name in builtin::NAMES {
                 println!("{name:10} {}", builtin::summary(name));
             }
             Ok(())
         }
-        Command::Scenes { dump: Some(name) } => {
+        Command::Scenes { dump: Some(name), .. } => {
             print!("{}", builtin::desc(&name)?.to_toml());
             Ok(())
         }
+        Command::Scenes { export: Some(path), scene, .. } => export_scene(&scene, &path),
         Command::Compare { a, b, json, exposure } => run_compare(&a, &b, json, exposure),
     }
 }

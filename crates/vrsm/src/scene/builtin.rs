@@ -131,7 +131,7 @@ pub fn desc(name: &str) -> Result<SceneDesc> {
         }
         other => bail!("unknown built-in scene '{other}' (built-ins: {})", NAMES.join(", ")),
     };
-    Ok(SceneDesc { camera, light, medium, meshes })
+    Ok(SceneDesc { import: None, camera: Some(camera), light: Some(light), medium: Some(medium), meshes })
 }
 
 /// The paper scene, built (needs no files).

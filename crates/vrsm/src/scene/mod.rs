@@ -1,10 +1,13 @@
 //! The scene model: camera, frustum-confined point light, homogeneous medium and solid meshes.
 //!
-//! Scenes come from TOML files (see the README for the format) or from the built-ins in [`builtin`]. A file
-//! is parsed into a [`SceneDesc`], which mirrors the file exactly (so `vrsm scenes --dump` round-trips), then
-//! validated field by field and built into a [`Scene`] of world-space triangles.
+//! Scenes come from TOML files (see the README for the format), glTF 2.0 files ([`gltf_io`]) or the built-ins
+//! in [`builtin`]. A file is parsed into a [`SceneDesc`], which mirrors the file exactly (so `vrsm scenes
+//! --dump` round-trips), then validated field by field and built into a [`Scene`] of world-space triangles.
+//! A glTF file is a [`SceneDesc`] that imports it and overrides nothing; a TOML scene may import one and
+//! override its camera, light and medium.
 
 pub mod builtin;
+pub mod gltf_io;
 pub mod mesh_io;
 pub mod primitives;
 
@@ -77,6 +80,8 @@ pub struct Scene {
     pub light: Light,
     pub medium: Medium,
     pub meshes: Vec<Mesh>,
+    /// What an import read but does not render (a directional light, further lights), for the summary.
+    pub notes: Vec<String>,
 }
 
 impl Scene {
@@ -105,7 +110,7 @@ impl Scene {
 
     /// Warnings about set-ups outside the methods' premises, for the render summary.
     pub fn warnings(&self) -> Vec<String> {
-        let mut w = Vec::new();
+        let mut w = self.notes.clone();
         if let Some(m) = self.closed_mesh_containing(self.camera.position) {
             w.push(format!(
                 "the camera is inside the closed mesh '{}'; the radial method assumes it is outside every solid",
@@ -243,9 +248,19 @@ pub struct MeshDesc {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneDesc {
-    pub camera: CameraDesc,
-    pub light: LightDesc,
-    pub medium: MediumDesc,
+    /// A glTF 2.0 file (`.gltf` or `.glb`, path as for a mesh file) whose meshes the scene adds to its own,
+    /// and whose camera and light it uses where `[camera]` or `[light]` is absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub import: Option<String>,
+    /// Required unless the scene imports a glTF file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraDesc>,
+    /// Required unless the scene imports a glTF file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub light: Option<LightDesc>,
+    /// Required unless the scene imports a glTF file (whose default medium is scaled to its bounds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub medium: Option<MediumDesc>,
     #[serde(default, rename = "mesh")]
     pub meshes: Vec<MeshDesc>,
 }
@@ -338,14 +353,163 @@ impl SceneDesc {
 
     /// Checks every value: finite, in range, consistent.
     pub fn validate(&self) -> Result<()> {
-        let c = &self.camera;
+        if self.import.is_none() {
+            for (table, present) in
+                [("camera", self.camera.is_some()), ("light", self.light.is_some()), ("medium", self.medium.is_some())]
+            {
+                if !present {
+                    bail!("[{table}] is missing: a scene needs one unless it imports a glTF file (import = \"FILE\")");
+                }
+            }
+        }
+        if let Some(import) = &self.import {
+            let lower = import.to_ascii_lowercase();
+            if !(lower.ends_with(".gltf") || lower.ends_with(".glb")) {
+                bail!("import: '{import}' must be a glTF 2.0 file (.gltf or .glb)");
+            }
+        }
+        if let Some(c) = &self.camera {
+            c.validate()?;
+        }
+        if let Some(l) = &self.light {
+            l.validate()?;
+        }
+        if let Some(m) = &self.medium {
+            m.validate()?;
+        }
+        for (i, mesh) in self.meshes.iter().enumerate() {
+            let field = format!("mesh[{i}]{}", mesh.name.as_ref().map(|n| format!(" ({n})")).unwrap_or_default());
+            mesh.validate(&field)?;
+        }
+        Ok(())
+    }
+
+    /// Validates and builds the scene; relative mesh and import paths resolve against `base_dir`.
+    pub fn build(&self, base_dir: &Path) -> Result<Scene> {
+        self.validate()?;
+        let mut notes = Vec::new();
+        let imported = match &self.import {
+            Some(import) => Some(gltf_io::load_gltf(&resolve_path(import, base_dir)).context("import")?),
+            None => None,
+        };
+        let from_import = |what: &str| format!("the {what} of the imported glTF file");
+        let c = match (&self.camera, &imported) {
+            (Some(c), _) => c.clone(),
+            (None, Some(g)) => {
+                let c = g.camera_desc();
+                c.validate().with_context(|| from_import("camera"))?;
+                c
+            }
+            (None, None) => unreachable!("validate requires [camera] without an import"),
+        };
+        let l = match (&self.light, &imported) {
+            (Some(l), _) => l.clone(),
+            (None, Some(g)) => {
+                let l = g.light_desc(&mut notes);
+                l.validate().with_context(|| from_import("light"))?;
+                l
+            }
+            (None, None) => unreachable!("validate requires [light] without an import"),
+        };
+        let m = match (&self.medium, &imported) {
+            (Some(m), _) => m.clone(),
+            (None, Some(g)) => g.default_medium(v3(c.position)),
+            (None, None) => unreachable!("validate requires [medium] without an import"),
+        };
+        let mut meshes = Vec::new();
+        if let Some(g) = imported {
+            notes.extend(g.notes);
+            meshes.extend(g.meshes);
+        }
+        for (i, desc) in self.meshes.iter().enumerate() {
+            meshes.push(desc.build(i, base_dir)?);
+        }
+        Ok(Scene {
+            camera: Camera {
+                position: v3(c.position),
+                target: v3(c.target),
+                up: v3(c.up).normalize(),
+                fov_y_deg: c.fov_y_deg as f32,
+                far: c.far as f32,
+                width: c.width,
+                height: c.height,
+            },
+            light: Light {
+                position: v3(l.position),
+                target: v3(l.target),
+                up: v3(l.up).normalize(),
+                fov_y_deg: l.fov_y_deg as f32,
+                aspect: l.aspect as f32,
+                near: l.near as f32,
+                far: l.far as f32,
+                intensity: v3(l.intensity),
+                cone: l.cone_outer_deg.map(|outer| SpotCone {
+                    inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32,
+                    outer_deg: outer as f32,
+                }),
+            },
+            medium: Medium { sigma_s: m.sigma_s as f32, sigma_a: m.sigma_a as f32, g: m.g as f32 },
+            meshes,
+            notes,
+        })
+    }
+
+    /// The description of a glTF file given as a scene: it imports the file and overrides nothing.
+    pub fn importing(path: &str) -> Self {
+        SceneDesc { import: Some(path.to_string()), camera: None, light: None, medium: None, meshes: Vec::new() }
+    }
+
+    /// Whether a path names a glTF file (by extension), which [`SceneDesc::load`] imports.
+    pub fn is_gltf_path(path: &Path) -> bool {
+        let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        matches!(ext.as_deref(), Some("gltf" | "glb"))
+    }
+
+    /// Reads, validates and builds a scene file: TOML, or a glTF 2.0 file (`.gltf`, `.glb`) with its own
+    /// camera and light and the default medium.
+    pub fn load(path: &Path) -> Result<(SceneDesc, Scene)> {
+        let origin = path.display().to_string();
+        let base = path.parent().unwrap_or(Path::new("."));
+        if Self::is_gltf_path(path) {
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let desc = Self::importing(&name);
+            let scene = desc.build(base).with_context(|| format!("in scene {origin}"))?;
+            return Ok((desc, scene));
+        }
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {}", path.display()))?;
+        let desc = Self::from_toml(&text, &origin)?;
+        let scene = desc.build(base).with_context(|| format!("in scene file {origin}"))?;
+        Ok((desc, scene))
+    }
+}
+
+/// A path in a scene file: relative to the scene file's folder, or `@assets/...` under [`assets_dir`].
+fn resolve_path(path: &str, base_dir: &Path) -> PathBuf {
+    if let Some(rest) = path.strip_prefix("@assets/") {
+        assets_dir().join(rest)
+    } else if Path::new(path).is_absolute() {
+        PathBuf::from(path)
+    } else {
+        base_dir.join(path)
+    }
+}
+
+impl CameraDesc {
+    fn validate(&self) -> Result<()> {
+        let c = self;
         let check = Check { field: "camera" };
         check.view(c.position, c.target, c.up)?;
         check.range("fov_y_deg", c.fov_y_deg, 0.0, 180.0, "in (0, 180) degrees")?;
         check.range("far", c.far, 0.0, f64::INFINITY, "positive")?;
         validate_image_size(c.width, c.height).context("camera.width/height")?;
+        Ok(())
+    }
+}
 
-        let l = &self.light;
+impl LightDesc {
+    fn validate(&self) -> Result<()> {
+        let l = self;
         let check = Check { field: "light" };
         check.view(l.position, l.target, l.up)?;
         check.range("fov_y_deg", l.fov_y_deg, 0.0, 180.0, "in (0, 180) degrees")?;
@@ -373,66 +537,18 @@ impl SceneDesc {
             }
             (None, None) => {}
         }
+        Ok(())
+    }
+}
 
-        let m = &self.medium;
+impl MediumDesc {
+    fn validate(&self) -> Result<()> {
+        let m = self;
         let check = Check { field: "medium" };
         check.range("sigma_s", m.sigma_s, -f64::MIN_POSITIVE, f64::INFINITY, "non-negative")?;
         check.range("sigma_a", m.sigma_a, -f64::MIN_POSITIVE, f64::INFINITY, "non-negative")?;
         check.range("g", m.g, -0.99 - 1e-12, 0.99 + 1e-12, "in [-0.99, 0.99]")?;
-
-        for (i, mesh) in self.meshes.iter().enumerate() {
-            let field = format!("mesh[{i}]{}", mesh.name.as_ref().map(|n| format!(" ({n})")).unwrap_or_default());
-            mesh.validate(&field)?;
-        }
         Ok(())
-    }
-
-    /// Validates and builds the scene; relative mesh paths resolve against `base_dir`.
-    pub fn build(&self, base_dir: &Path) -> Result<Scene> {
-        self.validate()?;
-        let c = &self.camera;
-        let l = &self.light;
-        let m = &self.medium;
-        let meshes =
-            self.meshes.iter().enumerate().map(|(i, desc)| desc.build(i, base_dir)).collect::<Result<Vec<_>>>()?;
-        Ok(Scene {
-            camera: Camera {
-                position: v3(c.position),
-                target: v3(c.target),
-                up: v3(c.up).normalize(),
-                fov_y_deg: c.fov_y_deg as f32,
-                far: c.far as f32,
-                width: c.width,
-                height: c.height,
-            },
-            light: Light {
-                position: v3(l.position),
-                target: v3(l.target),
-                up: v3(l.up).normalize(),
-                fov_y_deg: l.fov_y_deg as f32,
-                aspect: l.aspect as f32,
-                near: l.near as f32,
-                far: l.far as f32,
-                intensity: v3(l.intensity),
-                cone: l.cone_outer_deg.map(|outer| SpotCone {
-                    inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32,
-                    outer_deg: outer as f32,
-                }),
-            },
-            medium: Medium { sigma_s: m.sigma_s as f32, sigma_a: m.sigma_a as f32, g: m.g as f32 },
-            meshes,
-        })
-    }
-
-    /// Reads, validates and builds a scene file.
-    pub fn load(path: &Path) -> Result<(SceneDesc, Scene)> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {}", path.display()))?;
-        let origin = path.display().to_string();
-        let desc = Self::from_toml(&text, &origin)?;
-        let base = path.parent().unwrap_or(Path::new("."));
-        let scene = desc.build(base).with_context(|| format!("in scene file {origin}"))?;
-        Ok((desc, scene))
     }
 }
 
@@ -495,17 +611,6 @@ impl MeshDesc {
         Ok(())
     }
 
-    fn resolve_path(&self, base_dir: &Path) -> PathBuf {
-        let path = self.path.as_deref().unwrap_or_default();
-        if let Some(rest) = path.strip_prefix("@assets/") {
-            assets_dir().join(rest)
-        } else if Path::new(path).is_absolute() {
-            PathBuf::from(path)
-        } else {
-            base_dir.join(path)
-        }
-    }
-
     fn build(&self, index: usize, base_dir: &Path) -> Result<Mesh> {
         let name = self.name.clone().unwrap_or_else(|| format!("mesh[{index}]"));
         let (local, detected_closed) = match self.shape {
@@ -524,7 +629,7 @@ impl MeshDesc {
                 (primitives::plane(s[0] as f32, s[1] as f32), false)
             }
             Shape::File => {
-                let path = self.resolve_path(base_dir);
+                let path = resolve_path(self.path.as_deref().unwrap_or_default(), base_dir);
                 if !path.exists() && self.path.as_deref() == Some(builtin::DRAGON_MODEL) {
                     bail!(
                         "the Stanford dragon model is missing ({}); fetch it with scripts/fetch-dragon.sh",
@@ -571,10 +676,21 @@ mod tests {
         assert_eq!(desc.build(Path::new(".")).unwrap(), back.build(Path::new(".")).unwrap());
     }
 
-    fn paper_with(edit: impl FnOnce(&mut SceneDesc)) -> Result<Scene> {
-        let mut desc = builtin::desc("paper").unwrap();
-        edit(&mut desc);
-        desc.build(Path::new("."))
+    /// The paper scene's tables, unwrapped for editing.
+    struct Parts {
+        camera: CameraDesc,
+        light: LightDesc,
+        medium: MediumDesc,
+        meshes: Vec<MeshDesc>,
+    }
+
+    fn paper_with(edit: impl FnOnce(&mut Parts)) -> Result<Scene> {
+        let d = builtin::desc("paper").unwrap();
+        let mut p =
+            Parts { camera: d.camera.unwrap(), light: d.light.unwrap(), medium: d.medium.unwrap(), meshes: d.meshes };
+        edit(&mut p);
+        let (camera, light, medium) = (Some(p.camera), Some(p.light), Some(p.medium));
+        SceneDesc { import: None, camera, light, medium, meshes: p.meshes }.build(Path::new("."))
     }
 
     fn err(r: Result<Scene>) -> String {
@@ -628,11 +744,50 @@ mod example_file {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/example.toml");
         let (desc, scene) = SceneDesc::load(&path).expect("scenes/example.toml is valid");
         assert_eq!(scene.meshes.len(), 4);
-        assert_eq!((desc.camera.width, desc.camera.height), (1280, 720));
+        let camera = desc.camera.expect("the example has a camera");
+        assert_eq!((camera.width, camera.height), (1280, 720));
         assert!(!scene.meshes[1].triangles.is_empty() && scene.meshes.iter().all(|m| m.closed));
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spot.toml");
         let (_, spot) = SceneDesc::load(&path).expect("scenes/spot.toml is valid");
         assert_eq!(spot.light.cone, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 }));
         assert_eq!(spot.meshes, scene.meshes);
+    }
+
+    #[test]
+    fn the_gltf_examples_load_and_are_up_to_date() {
+        let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        let (_, spot) = SceneDesc::load(&scenes.join("spot.toml")).unwrap();
+        // scenes/spot.gltf is exactly what `vrsm scenes --export` writes for scenes/spot.toml.
+        let shipped = std::fs::read_to_string(scenes.join("spot.gltf")).unwrap();
+        assert!(shipped == gltf_io::to_gltf(&spot), "scenes/spot.gltf is stale: re-export it (see spot-import.toml)");
+        let (desc, gltf) = SceneDesc::load(&scenes.join("spot.gltf")).unwrap();
+        assert_eq!(desc, SceneDesc::importing("spot.gltf"));
+        assert_eq!(gltf.meshes.len(), spot.meshes.len());
+        assert_eq!(gltf.light.cone.map(|c| (c.inner_deg.round(), c.outer_deg.round())), Some((8.0, 16.0)));
+        assert!(gltf.notes.is_empty(), "{:?}", gltf.notes);
+        // The TOML import: the file's meshes and light, its own camera, medium and extra mesh.
+        let (desc, import) = SceneDesc::load(&scenes.join("spot-import.toml")).unwrap();
+        assert_eq!(desc.import.as_deref(), Some("spot.gltf"));
+        assert_eq!(import.light, gltf.light);
+        assert_eq!(import.medium, spot.medium);
+        assert_eq!(import.camera.position, Vec3::new(4.0, 1.2, 5.0));
+        assert_eq!(import.meshes.len(), spot.meshes.len() + 1);
+        assert_eq!(import.meshes[..spot.meshes.len()], gltf.meshes[..]);
+        // Without [medium], the default one, scaled to the camera's distance from the scene.
+        assert!(gltf.medium.sigma_s > 0.01 && gltf.medium.sigma_s < 0.1, "{:?}", gltf.medium);
+    }
+
+    #[test]
+    fn imports_are_checked() {
+        let mut desc = SceneDesc::importing("model.obj");
+        assert!(format!("{:#}", desc.build(Path::new(".")).unwrap_err()).contains("must be a glTF 2.0 file"));
+        desc.import = Some("missing.glb".into());
+        let e = format!("{:#}", desc.build(Path::new(".")).unwrap_err());
+        assert!(e.contains("import") && e.contains("missing.glb"), "{e}");
+        desc.import = None;
+        let e = format!("{:#}", desc.build(Path::new(".")).unwrap_err());
+        assert!(e.contains("[camera] is missing"), "{e}");
+        let e = format!("{:#}", SceneDesc::from_toml("import = 3", "x.toml").unwrap_err());
+        assert!(e.contains("x.toml") && e.contains("import"), "{e}");
     }
 }
