@@ -1,4 +1,4 @@
-//! Bounded property-based fuzzing of the mesh and scene parsers: valid files are truncated, bytes are
+//! Bounded property-based fuzzing of the mesh, glTF and scene parsers: valid files are truncated, bytes are
 //! flipped or overwritten, counts are inflated and numbers replaced by NaN, and every result must be a
 //! clean `Ok` or `Err` — never a panic, a hang or a non-finite mesh. Fixed seeds keep it reproducible; the
 //! whole test is bounded to a few thousand cases.
@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use vrsm::rng::SplitMix64;
+use vrsm::scene::gltf_io::{parse_gltf, to_glb, to_gltf};
 use vrsm::scene::mesh_io::{parse_obj, parse_ply};
 use vrsm::scene::{builtin, SceneDesc};
 
@@ -113,4 +114,63 @@ fn scene_parser_never_panics() {
         }
     }
     assert!(rejected > 200, "the mutations should break many scenes ({rejected} rejected)");
+}
+
+/// `data` with one run of digits replaced by an extreme number: counts, offsets, lengths and indices.
+fn mutate_number(rng: &mut SplitMix64, data: &[u8]) -> Vec<u8> {
+    let digits: Vec<usize> = (0..data.len()).filter(|&i| data[i].is_ascii_digit()).collect();
+    let mut start = digits[(rng.next_u64() as usize) % digits.len()];
+    let mut end = start;
+    while start > 0 && data[start - 1].is_ascii_digit() {
+        start -= 1;
+    }
+    while end < data.len() && data[end].is_ascii_digit() {
+        end += 1;
+    }
+    let replacement = ["4294967295", "18446744073709551615", "-1", "0", "1e39", "99999999", "7", "65536"];
+    let mut d = data[..start].to_vec();
+    d.extend_from_slice(replacement[(rng.next_u64() as usize) % replacement.len()].as_bytes());
+    d.extend_from_slice(&data[end..]);
+    d
+}
+
+#[test]
+fn gltf_parser_never_panics() {
+    let mut rng = SplitMix64::new(std::env::var("VRSM_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(2024));
+    let mut scene = builtin::paper();
+    scene.meshes.truncate(2);
+    let seeds: [(&str, Vec<u8>); 2] = [("f.gltf", to_gltf(&scene).into_bytes()), ("f.glb", to_glb(&scene))];
+    let dir = tempfile::tempdir().unwrap();
+    let mut errors = 0;
+    let cases: usize = std::env::var("VRSM_FUZZ_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
+    for case in 0..cases {
+        let (name, base) = &seeds[case % 2];
+        let data = if case % 4 < 2 { mutate(&mut rng, base) } else { mutate_number(&mut rng, base) };
+        match std::panic::catch_unwind(|| parse_gltf(&data, None, name)) {
+            Err(_) => panic!("case {case} ({name}) panicked on {:?}", String::from_utf8_lossy(&data)),
+            Ok(Ok(g)) => {
+                let vertices = g.meshes.iter().flat_map(|m| m.triangles.iter().flatten());
+                assert!(vertices.clone().all(|v| v.is_finite()), "case {case}: non-finite vertex accepted");
+                assert!(vertices.count() > 0);
+                // What the scene builder makes of it is checked too: a clean Ok or Err.
+                let mut notes = Vec::new();
+                let light = g.light_desc(&mut notes);
+                assert!(light.position.iter().chain(&light.target).all(|v| v.is_finite()), "case {case}");
+                // The whole import, with vrsm's checks of the camera and light it derives.
+                let path = dir.path().join(name);
+                std::fs::write(&path, &data).unwrap();
+                match std::panic::catch_unwind(|| SceneDesc::load(&path)) {
+                    Err(_) => panic!("case {case} ({name}): the import panicked"),
+                    Ok(Ok((_, scene))) => assert!(scene.camera.position.is_finite() && scene.light.far > 0.0),
+                    Ok(Err(_)) => {}
+                }
+            }
+            Ok(Err(e)) => {
+                errors += 1;
+                assert!(format!("{e:#}").contains(name), "case {case}: error does not name the file: {e:#}");
+            }
+        }
+    }
+    eprintln!("{errors} of {cases} mutated glTF files rejected");
+    assert!(errors > cases / 5, "the mutations should break many files ({errors} errors)");
 }

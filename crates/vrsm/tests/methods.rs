@@ -266,6 +266,30 @@ fn soft_spot_cone_matches_reference_in_every_method() {
 }
 
 #[test]
+fn a_gltf_spot_light_scene_matches_the_reference_without_fallback() {
+    // scenes/spot-import.toml: scenes/spot.gltf (a KHR_lights_punctual spot light with an 8°/16° cone)
+    // with a medium, a camera of its own and a pillar in the shaft.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spot-import.toml");
+    let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).expect("the example imports");
+    assert!(scene.light.cone.is_some_and(|c| c.inner_deg < c.outer_deg), "the file's soft cone is used");
+    scene.camera.width = 192;
+    scene.camera.height = 108;
+    let reference = inscatter(&scene, Method::Reference, 256);
+    assert!(mean(&reference) > 0.0);
+    for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+        let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
+        let out = render(&scene, &settings).expect("render");
+        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+        if let Some(segments) = &out.stats.segments {
+            assert_eq!(segments.fallback_pixels, 0, "{method:?}");
+        }
+        let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
+        eprintln!("glTF spot: {method:?} rel_mean {rel:.2e}");
+        assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
+    }
+}
+
+#[test]
 fn camera_in_the_light_plane_falls_back_and_says_so() {
     let mut scene = paper_small();
     let l = &scene.light;

@@ -110,8 +110,29 @@ pub fn parse_gltf(data: &[u8], base_dir: Option<&Path>, origin: &str) -> Result<
 }
 
 fn parse_inner(data: &[u8], base_dir: Option<&Path>) -> Result<GltfScene> {
-    let gltf = gltf::Gltf::from_slice(data).map_err(|e| anyhow!("not a valid glTF 2.0 file: {e}"))?;
-    let buffers = load_buffers(&gltf.document, gltf.blob, base_dir)?;
+    let invalid = |e: gltf::Error| anyhow!("not a valid glTF 2.0 file: {e}");
+    let raw = gltf::Gltf::from_slice_without_validation(data).map_err(invalid)?;
+    let json = raw.document.into_json();
+    // gltf-json 1.4.1's validation indexes the accessors by each POSITION attribute before it checks that
+    // index, and panics on a bad one; so that one check comes first.
+    let accessors = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
+            if let Some(index) = primitive.attributes.get(&position) {
+                if index.value() >= accessors {
+                    bail!(
+                        "not a valid glTF 2.0 file: meshes[{m}].primitives[{p}] takes POSITION from accessor {}, \
+                         but the file has {accessors}",
+                        index.value()
+                    );
+                }
+            }
+        }
+    }
+    let document = gltf::Document::from_json(json).map_err(invalid)?;
+    let buffers = load_buffers(&document, raw.blob, base_dir)?;
+    let gltf = gltf::Gltf { document, blob: None };
     let mut out = GltfScene { meshes: Vec::new(), camera: None, lights: Vec::new(), notes: Vec::new() };
 
     let roots: Vec<gltf::Node> = match gltf.document.default_scene().or_else(|| gltf.document.scenes().next()) {
@@ -555,7 +576,8 @@ impl GltfScene {
                     ));
                     outer = MAX_SPOT_OUTER_DEG;
                 }
-                let inner = inner_deg.clamp(MIN_SPOT_INNER_DEG, outer);
+                // Not `clamp`: a file's outer angle may be 0 or negative, which the light's validation reports.
+                let inner = inner_deg.max(MIN_SPOT_INNER_DEG).min(outer);
                 // The square frustum's inscribed circle is the cone; a degree more keeps its edge inside.
                 let fov = (2.0 * outer + 1.0).min(179.0);
                 let up =

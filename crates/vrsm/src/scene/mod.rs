@@ -389,7 +389,7 @@ impl SceneDesc {
         self.validate()?;
         let mut notes = Vec::new();
         let imported = match &self.import {
-            Some(import) => Some(gltf_io::load_gltf(&resolve_path(import, base_dir)).context("import")?),
+            Some(import) => Some(gltf_io::load_gltf(&resolve_path(import, base_dir))?),
             None => None,
         };
         let from_import = |what: &str| format!("the {what} of the imported glTF file");
@@ -473,8 +473,7 @@ impl SceneDesc {
         if Self::is_gltf_path(path) {
             let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
             let desc = Self::importing(&name);
-            let scene = desc.build(base).with_context(|| format!("in scene {origin}"))?;
-            return Ok((desc, scene));
+            return Ok((desc.clone(), desc.build(base)?));
         }
         let text =
             std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {}", path.display()))?;
@@ -783,7 +782,7 @@ mod example_file {
         assert!(format!("{:#}", desc.build(Path::new(".")).unwrap_err()).contains("must be a glTF 2.0 file"));
         desc.import = Some("missing.glb".into());
         let e = format!("{:#}", desc.build(Path::new(".")).unwrap_err());
-        assert!(e.contains("import") && e.contains("missing.glb"), "{e}");
+        assert!(e.contains("cannot read glTF file missing.glb"), "{e}");
         desc.import = None;
         let e = format!("{:#}", desc.build(Path::new(".")).unwrap_err());
         assert!(e.contains("[camera] is missing"), "{e}");
