@@ -782,7 +782,7 @@ mod example_file {
         assert!(format!("{:#}", desc.build(Path::new(".")).unwrap_err()).contains("must be a glTF 2.0 file"));
         desc.import = Some("missing.glb".into());
         let e = format!("{:#}", desc.build(Path::new(".")).unwrap_err());
-        assert!(e.contains("cannot read glTF file missing.glb"), "{e}");
+        assert!(e.contains("cannot read glTF file ./missing.glb"), "{e}");
         desc.import = None;
         let e = format!("{:#}", desc.build(Path::new(".")).unwrap_err());
         assert!(e.contains("[camera] is missing"), "{e}");
