@@ -69,7 +69,9 @@ pub fn build_tree(front: &[f32], back: &[f32], leaves: u32, tree: &mut [[f32; 2]
     let combine = |a: [f32; 2], b: [f32; 2]| [a[0].max(b[0]), a[1].min(b[1])];
     let mut level = 1;
     while (leaves >> level) > 0 {
-        let (offset, below) = (level_offset(leaves, level) as usize, level_offset(leaves, level - 1) as usize);
+        // Level 1 combines leaves, which are not stored; only higher levels read the level below.
+        let offset = level_offset(leaves, level) as usize;
+        let below = if level > 1 { level_offset(leaves, level - 1) as usize } else { 0 };
         for k in 0..(leaves >> level) as usize {
             tree[offset + k] = if level == 1 {
                 combine(leaf(front, back, 2 * k), leaf(front, back, 2 * k + 1))
