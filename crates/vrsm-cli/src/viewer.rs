@@ -604,8 +604,14 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     ui.add(egui::Slider::new(&mut settings.shadow_map, 128..=4096).logarithmic(true).text("shadow map"));
     ui.separator();
     ui.label("medium");
-    ui.add(egui::Slider::new(&mut scene.medium.sigma_s, 0.0..=0.5).text("σ_s"));
-    ui.add(egui::Slider::new(&mut scene.medium.sigma_a, 0.0..=0.5).text("σ_a"));
+    // Like the intensity below: the slider sets the largest channel and keeps a coloured medium's ratios.
+    for (coefficient, label) in [(&mut scene.medium.sigma_s, "σ_s"), (&mut scene.medium.sigma_a, "σ_a")] {
+        let mut largest = coefficient.max_element();
+        if ui.add(egui::Slider::new(&mut largest, 0.0..=0.5).text(label)).changed() {
+            let old = coefficient.max_element();
+            *coefficient = if old > 0.0 { *coefficient * (largest / old) } else { glam::Vec3::splat(largest) };
+        }
+    }
     ui.add(egui::Slider::new(&mut scene.medium.g, -0.9..=0.9).text("g"));
     ui.label("light");
     let mut intensity = scene.light.intensity.max_element();

@@ -75,7 +75,7 @@ fn main() -> anyhow::Result<()> {
         intensity: Vec3::splat(400.0),
         cone: None,
     };
-    let medium = Medium { sigma_s: 0.08, sigma_a: 0.01, g: 0.3 };
+    let medium = Medium::grey(0.08, 0.01, 0.3);
 
     // The application's depth pass with its own projection.
     let clip_from_world = glam::camera::rh::proj::directx::perspective(

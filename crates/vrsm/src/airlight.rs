@@ -48,7 +48,7 @@ use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
-use crate::medium::{Medium, RayLight};
+use crate::medium::{Channel, RayLight};
 
 /// Columns per half: `x` over `[−1, 0]` before the closest approach, `ξ` over `[0, 1]` beyond it.
 pub const AIRLIGHT_HALF: usize = 512;
@@ -255,7 +255,7 @@ pub struct TailRay {
 }
 
 /// The per-ray constants of [`inscatter_tail`] (twin of WGSL `tail_ray`).
-pub fn tail_ray(medium: &Medium, ray: &RayLight) -> TailRay {
+pub fn tail_ray(medium: &Channel, ray: &RayLight) -> TailRay {
     let sigma_t = medium.sigma_t();
     let u = (sigma_t * ray.h).max(0.0);
     TailRay {
@@ -295,7 +295,7 @@ mod tests {
     use crate::medium::ray_light;
 
     /// The interval integral in f64 by composite Gauss–Legendre in φ (1024 pieces), `t1 = ∞` allowed.
-    fn exact64(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> f64 {
+    fn exact64(medium: &Channel, ray: &RayLight, t0: f32, t1: f32) -> f64 {
         let (t_c, h) = (ray.t_c as f64, ray.h as f64);
         let sigma_t = medium.sigma_t() as f64;
         let phi = |t: f32| if t.is_infinite() { std::f64::consts::FRAC_PI_2 } else { ((t as f64 - t_c) / h).atan() };
@@ -358,7 +358,7 @@ mod tests {
         for g in [-0.9f32, -0.4, 0.0, 0.3, 0.6, 0.9] {
             let table = AirlightTable::build(g);
             for _ in 0..1500 {
-                let medium = Medium { sigma_s: rng.range(0.01, 0.5), sigma_a: rng.range(0.0, 0.5), g };
+                let medium = Channel { sigma_s: rng.range(0.01, 0.5), sigma_a: rng.range(0.0, 0.5), g };
                 let h = 10f32.powf(rng.range(-3.0, 1.7));
                 let ray = ray_light(Vec3::ZERO, Vec3::X, Vec3::new(rng.range(-30.0, 60.0), h, 0.0));
                 let t0 = rng.range(0.0, 60.0);
@@ -382,7 +382,7 @@ mod tests {
     #[test]
     fn tail_is_finite_when_the_light_is_far_behind_the_camera() {
         let table = AirlightTable::build(0.5);
-        let medium = Medium { sigma_s: 0.5, sigma_a: 0.5, g: 0.5 };
+        let medium = Channel { sigma_s: 0.5, sigma_a: 0.5, g: 0.5 };
         // t_c = -2000: e^{-σ_t t_c} alone would be e^{2000}.
         let ray = RayLight { t_c: -2000.0, h: 3.0 };
         let g = inscatter_tail(&table.values, &tail_ray(&medium, &ray), 0.0);

@@ -11,7 +11,6 @@ use rayon::prelude::*;
 use crate::bvh::Bvh;
 use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
-use crate::medium::transmittance;
 use crate::radial::RadialFrame;
 use crate::scene::{validate_image_size, Scene};
 use crate::settings::{Choice, Method, RenderSettings};
@@ -101,7 +100,6 @@ pub fn render_with_progress(
 
     let eye_clip = light.clip_of_point(camera.position);
     let tan_half_light_fov = light.tan_half_fov_y();
-    let sigma_t = scene.medium.sigma_t();
     progress.start(&format!("{} {width}x{height}", method.name()), 2 * height as u64);
     // The camera pass: each pixel's nearest surface and its attenuated direct light.
     let camera_rows: Vec<(Vec<f32>, Vec<Vec3>)> = (0..height)
@@ -136,10 +134,11 @@ pub fn render_with_progress(
                         };
                         radiance = mesh.albedo / std::f32::consts::PI
                             * light.intensity
-                            * (visibility * light.falloff(x) * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
+                            * scene.medium.transmittance(dist)
+                            * (visibility * light.falloff(x) * n_dot_l / (dist * dist));
                     }
                 }
-                surface.push(radiance * transmittance(sigma_t, t_hit));
+                surface.push(radiance * scene.medium.transmittance(t_hit));
             }
             progress.advance(1);
             (t_hits, surface)
@@ -180,7 +179,7 @@ pub fn render_with_progress(
                         let pixel = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
                         let interpolated = match (&samples, ray.interval) {
                             (Some(s), Some(_)) => s.unwarp(frame, m, pixel, &ray, t_hit),
-                            (Some(_), None) => Some(0.0),
+                            (Some(_), None) => Some(Vec3::ZERO),
                             (None, _) => None,
                         };
                         match interpolated {

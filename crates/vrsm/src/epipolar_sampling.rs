@@ -23,7 +23,7 @@
 //!
 //! The design notes (docs/design.md, "Epipolar sampling") give the geometry of step 1.
 
-use glam::{DVec2, DVec3, Vec2, Vec4Swizzles};
+use glam::{DVec2, DVec3, Vec2, Vec3, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::airlight::{inscatter_tail, tail_ray};
@@ -198,16 +198,18 @@ pub struct SampleKey {
 }
 
 /// The in-scatter of the sample's ray as if nothing cast shadows, frustum-clipped (two tabulated tails),
-/// times [`glow_scale`]: it carries the glow and the frustum's cut-offs, the parts of the in-scatter that
-/// bend along a line without any break in depth or shadow.
+/// summed over the medium's channels, times [`glow_scale`]: it carries the glow and the frustum's cut-offs,
+/// the parts of the in-scatter that bend along a line without any break in depth or shadow.
 pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay) -> f32 {
     let Some((t_min, t_max)) = ray.interval else { return 0.0 };
-    let tail = tail_ray(medium, &ray.light);
-    let value = match ray.band {
-        Some(_) => cone_tail(table, &tail, medium, ray, t_min),
-        None => inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max),
-    };
-    value * glow_scale(ray.light.h)
+    let value = medium.per_channel(|_, m| {
+        let tail = tail_ray(m, &ray.light);
+        match ray.band {
+            Some(_) => cone_tail(table, &tail, m, ray, t_min),
+            None => inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max),
+        }
+    });
+    value.element_sum() * glow_scale(ray.light.h)
 }
 
 /// Whether the unshadowed in-scatter at `mid` departs from the line between its neighbours a level up by
@@ -338,8 +340,9 @@ pub struct EpipolarSamples {
     pub samples_per_slice: u32,
     pub depth: Vec<f32>,
     pub flags: Vec<u32>,
-    /// In-scatter per unit intensity times [`glow_scale`] of the ray. A pixel divides by its own.
-    pub value: Vec<f32>,
+    /// In-scatter per unit intensity (per medium channel) times [`glow_scale`] of the ray. A pixel divides by
+    /// its own.
+    pub value: Vec<Vec3>,
     /// Sources evaluated, and the segments their walks read.
     pub sources: u64,
     pub source_segments: u64,
@@ -348,6 +351,9 @@ pub struct EpipolarSamples {
     pub screen_epipole: Option<Vec2>,
     /// The settings' depth threshold.
     pub depth_threshold: f32,
+    /// The medium's channels differ: the spread of a pixel's samples is judged on their sum, else on the
+    /// first channel (as the GPU, which then stores only that one).
+    pub coloured: bool,
 }
 
 impl EpipolarSamples {
@@ -373,7 +379,7 @@ impl EpipolarSamples {
         let table = &frame.airlight.values;
         let eye_clip = light.clip_of_point(camera.position);
         let n = lines.len() * per as usize;
-        let (mut depth, mut flags, mut value) = (vec![0.0f32; n], vec![0u32; n], vec![0.0f32; n]);
+        let (mut depth, mut flags, mut value) = (vec![0.0f32; n], vec![0u32; n], vec![Vec3::ZERO; n]);
         let counts: Vec<(u64, u64)> = depth
             .par_chunks_mut(per as usize)
             .zip(flags.par_chunks_mut(per as usize))
@@ -434,6 +440,7 @@ impl EpipolarSamples {
             angular,
             screen_epipole,
             depth_threshold: rule.depth_threshold,
+            coloured: !medium.is_grey(),
         }
     }
 
@@ -448,7 +455,7 @@ impl EpipolarSamples {
         pixel: Vec2,
         ray: &PrimaryRay,
         t_pixel: f32,
-    ) -> Option<f32> {
+    ) -> Option<Vec3> {
         let threshold = self.depth_threshold;
         if self
             .screen_epipole
@@ -470,15 +477,16 @@ impl EpipolarSamples {
             (first.or(Some(state)), mixed || first.is_some_and(|f| f != state))
         });
         let state = if mixed { end_state(maps, ray, t_pixel) } else { first.unwrap_or(0) };
-        let (mut sum, mut total) = (0.0f32, 0.0f32);
+        let (mut sum, mut total) = (Vec3::ZERO, 0.0f32);
         let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
         for tap in taps {
             let i = tap.index as usize;
             if tap.weight > 0.0 && usable(i) && self.flags[i] >> STATE_SHIFT == state {
                 sum += tap.weight * self.value[i];
                 total += tap.weight;
-                lo = lo.min(self.value[i]);
-                hi = hi.max(self.value[i]);
+                let key = if self.coloured { self.value[i].element_sum() } else { self.value[i].x };
+                lo = lo.min(key);
+                hi = hi.max(key);
             }
         }
         (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi)).then(|| sum / (total * glow_scale(ray.light.h)))
@@ -501,12 +509,18 @@ pub fn sample_depth(t_hit: &[f32], width: u32, height: u32, p: Vec2) -> f32 {
 
 /// Value and flags of non-source sample `j` of one slice: linear between its nearest sources on either
 /// side (no depth break lies between them, since both sides of every break are sources).
-pub fn interpolate_along_line(value: &[f32], flags: &[u32], j: usize) -> (f32, u32) {
+pub fn interpolate_along_line<
+    V: Copy + std::ops::Add<Output = V> + std::ops::Sub<Output = V> + std::ops::Mul<f32, Output = V>,
+>(
+    value: &[V],
+    flags: &[u32],
+    j: usize,
+) -> (V, u32) {
     let left = (0..j).rev().find(|&i| flags[i] & FLAG_SOURCE != 0).expect("sample 0 is a source");
     let right = (j + 1..flags.len()).find(|&i| flags[i] & FLAG_SOURCE != 0).expect("the last sample is a source");
     let w = (j - left) as f32 / (right - left) as f32;
     let invalid = (flags[left] | flags[right]) & FLAG_INVALID;
-    (value[left] + w * (value[right] - value[left]), invalid)
+    (value[left] + (value[right] - value[left]) * w, invalid)
 }
 
 #[cfg(test)]

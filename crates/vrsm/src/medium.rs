@@ -12,24 +12,71 @@
 //! the ray's line): then `dt / |x - L|² = dφ / h`, `μ = -sin φ`, and the remaining integrand is smooth in φ, so
 //! a few Gauss–Legendre points per piece integrate it to near machine precision. With no extinction and an
 //! isotropic phase function the integral is exactly `σ_s I (φ1 - φ0) / (4π h)`. The reference integrates it so
-//! ([`inscatter_interval`]); the radial method looks it up in a table ([`crate::airlight`]).
+//! ([`inscatter_interval`]); the radial method looks it up in a table ([`crate::airlight`]). A coloured
+//! medium is three such integrals, one per channel ([`Medium::per_channel`]).
 
 use std::f32::consts::PI;
 
 use glam::Vec3;
 
-/// A homogeneous participating medium.
+/// A homogeneous participating medium, per RGB channel. Each channel is integrated on its own ([`Channel`]);
+/// a grey medium (all channels equal) is integrated once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Medium {
-    /// Scattering coefficient σ_s (1/unit length).
-    pub sigma_s: f32,
-    /// Absorption coefficient σ_a (1/unit length).
-    pub sigma_a: f32,
-    /// Henyey–Greenstein asymmetry g in (-1, 1).
+    /// Scattering coefficient σ_s per channel (1/unit length).
+    pub sigma_s: Vec3,
+    /// Absorption coefficient σ_a per channel (1/unit length).
+    pub sigma_a: Vec3,
+    /// Henyey–Greenstein asymmetry g in (-1, 1), shared by the channels.
     pub g: f32,
 }
 
 impl Medium {
+    /// The same coefficients in every channel.
+    pub fn grey(sigma_s: f32, sigma_a: f32, g: f32) -> Self {
+        Self { sigma_s: Vec3::splat(sigma_s), sigma_a: Vec3::splat(sigma_a), g }
+    }
+
+    /// Extinction σ_t = σ_s + σ_a per channel.
+    pub fn sigma_t(&self) -> Vec3 {
+        self.sigma_s + self.sigma_a
+    }
+
+    /// Whether every channel has the same coefficients.
+    pub fn is_grey(&self) -> bool {
+        let (s, a) = (self.sigma_s, self.sigma_a);
+        s.x == s.y && s.y == s.z && a.x == a.y && a.y == a.z
+    }
+
+    /// Channel `c` (0 red, 1 green, 2 blue).
+    pub fn channel(&self, c: usize) -> Channel {
+        Channel { sigma_s: self.sigma_s[c], sigma_a: self.sigma_a[c], g: self.g }
+    }
+
+    /// `f(c, channel c)` for each channel; for a grey medium once, in every channel.
+    pub fn per_channel(&self, mut f: impl FnMut(usize, &Channel) -> f32) -> Vec3 {
+        if self.is_grey() {
+            Vec3::splat(f(0, &self.channel(0)))
+        } else {
+            Vec3::new(f(0, &self.channel(0)), f(1, &self.channel(1)), f(2, &self.channel(2)))
+        }
+    }
+
+    /// Transmittance `exp(-σ_t s)` per channel over a distance `s`.
+    pub fn transmittance(&self, distance: f32) -> Vec3 {
+        (-self.sigma_t() * distance).exp()
+    }
+}
+
+/// One channel of a [`Medium`]: what the scalar integrals below take.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Channel {
+    pub sigma_s: f32,
+    pub sigma_a: f32,
+    pub g: f32,
+}
+
+impl Channel {
     /// Extinction σ_t = σ_s + σ_a.
     pub fn sigma_t(&self) -> f32 {
         self.sigma_s + self.sigma_a
@@ -75,7 +122,7 @@ impl RayLight {
 
 /// The in-scatter integrand per unit intensity at ray parameter `t`, without visibility:
 /// `T(t) σ_s p(μ) T_L / |x - L|²`. The traditional march samples this.
-pub fn inscatter_density(medium: &Medium, ray: &RayLight, t: f32) -> f32 {
+pub fn inscatter_density(medium: &Channel, ray: &RayLight, t: f32) -> f32 {
     let dist2 = ray.h * ray.h + (t - ray.t_c) * (t - ray.t_c);
     let dist = dist2.sqrt();
     // normalize(x - L) · (-d) = -(t - t_c) / |x - L|
@@ -92,14 +139,14 @@ const GAUSS_LEGENDRE_4: [(f32, f32); 4] = [
 
 /// The exact in-scatter integral per unit intensity over a lit interval `[t0, t1]` of the ray
 /// (Gauss–Legendre in the angle φ; see the module docs).
-pub fn inscatter_interval(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> f32 {
+pub fn inscatter_interval(medium: &Channel, ray: &RayLight, t0: f32, t1: f32) -> f32 {
     inscatter_interval_weighted(medium, ray, t0, t1, |_| 1.0)
 }
 
 /// [`inscatter_interval`] with the intensity scaled by `weight(t)` (a spot cone's falloff), which must be
 /// smooth over the interval: the same Gauss–Legendre rule in φ integrates the product.
 pub fn inscatter_interval_weighted(
-    medium: &Medium,
+    medium: &Channel,
     ray: &RayLight,
     t0: f32,
     t1: f32,
@@ -134,7 +181,7 @@ pub fn inscatter_interval_weighted(
 mod tests {
     use super::*;
 
-    fn brute_force(medium: &Medium, ray: &RayLight, t0: f32, t1: f32) -> f64 {
+    fn brute_force(medium: &Channel, ray: &RayLight, t0: f32, t1: f32) -> f64 {
         let n = 400_000;
         let dt = (t1 as f64 - t0 as f64) / n as f64;
         let (sigma_s, sigma_t, g) = (medium.sigma_s as f64, medium.sigma_t() as f64, medium.g as f64);
@@ -179,7 +226,7 @@ mod tests {
 
     #[test]
     fn unextinguished_isotropic_interval_has_closed_form() {
-        let medium = Medium { sigma_s: 1e-5, sigma_a: 0.0, g: 0.0 };
+        let medium = Channel { sigma_s: 1e-5, sigma_a: 0.0, g: 0.0 };
         let ray = ray_light(Vec3::ZERO, Vec3::X, Vec3::new(3.0, 2.0, 0.0));
         let (t0, t1) = (0.5, 9.0);
         let phi = |t: f32| ((t - ray.t_c) / ray.h).atan();
@@ -191,10 +238,10 @@ mod tests {
     #[test]
     fn interval_integral_matches_brute_force() {
         let cases = [
-            (Medium { sigma_s: 0.05, sigma_a: 0.01, g: 0.3 }, Vec3::new(3.0, 2.0, 0.0), 0.0, 20.0),
-            (Medium { sigma_s: 0.2, sigma_a: 0.2, g: -0.5 }, Vec3::new(-1.0, 0.3, 0.2), 0.1, 5.0),
-            (Medium { sigma_s: 0.02, sigma_a: 0.0, g: 0.9 }, Vec3::new(8.0, 0.5, 0.0), 0.0, 30.0),
-            (Medium { sigma_s: 0.1, sigma_a: 0.5, g: 0.6 }, Vec3::new(4.0, 1.0, 0.0), 2.0, 60.0),
+            (Channel { sigma_s: 0.05, sigma_a: 0.01, g: 0.3 }, Vec3::new(3.0, 2.0, 0.0), 0.0, 20.0),
+            (Channel { sigma_s: 0.2, sigma_a: 0.2, g: -0.5 }, Vec3::new(-1.0, 0.3, 0.2), 0.1, 5.0),
+            (Channel { sigma_s: 0.02, sigma_a: 0.0, g: 0.9 }, Vec3::new(8.0, 0.5, 0.0), 0.0, 30.0),
+            (Channel { sigma_s: 0.1, sigma_a: 0.5, g: 0.6 }, Vec3::new(4.0, 1.0, 0.0), 2.0, 60.0),
         ];
         for (medium, light, t0, t1) in cases {
             let ray = ray_light(Vec3::ZERO, Vec3::X, light);
@@ -211,7 +258,7 @@ mod tests {
 
     #[test]
     fn empty_or_reversed_interval_is_zero() {
-        let medium = Medium { sigma_s: 0.1, sigma_a: 0.0, g: 0.0 };
+        let medium = Channel { sigma_s: 0.1, sigma_a: 0.0, g: 0.0 };
         let ray = ray_light(Vec3::ZERO, Vec3::X, Vec3::Y);
         assert_eq!(inscatter_interval(&medium, &ray, 2.0, 2.0), 0.0);
         assert_eq!(inscatter_interval(&medium, &ray, 3.0, 2.0), 0.0);

@@ -178,10 +178,10 @@ fn complement(mut shadows: Vec<(f64, f64)>, t0: f64, t1: f64) -> Vec<(f32, f32)>
 
 /// In-scatter per unit intensity along `ray` with exact visibility; also returns the number of lit
 /// intervals.
-pub fn inscatter(bvh: &Bvh, light: &LightFrame, medium: &Medium, ray: &PrimaryRay) -> (f32, u32) {
-    let Some((t_min, t_max)) = ray.interval else { return (0.0, 0) };
+pub fn inscatter(bvh: &Bvh, light: &LightFrame, medium: &Medium, ray: &PrimaryRay) -> (Vec3, u32) {
+    let Some((t_min, t_max)) = ray.interval else { return (Vec3::ZERO, 0) };
     let lit = lit_intervals(bvh, light, ray.origin, ray.dir, t_min, t_max);
-    let value = lit.iter().map(|&(a, b)| cone_interval(medium, ray, a, b)).sum();
+    let value = lit.iter().map(|&(a, b)| medium.per_channel(|_, m| cone_interval(m, ray, a, b))).sum();
     (value, lit.len() as u32)
 }
 

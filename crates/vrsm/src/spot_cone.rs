@@ -13,10 +13,10 @@
 
 use crate::airlight::{inscatter_tail, TailRay};
 use crate::geometry::PrimaryRay;
-use crate::medium::{inscatter_interval, inscatter_interval_weighted, Medium};
+use crate::medium::{inscatter_interval, inscatter_interval_weighted, Channel};
 
 /// The in-scatter per unit intensity over `[t0, t1]` of `ray` with the cone's falloff, exactly.
-pub fn cone_interval(medium: &Medium, ray: &PrimaryRay, t0: f32, t1: f32) -> f32 {
+pub fn cone_interval(medium: &Channel, ray: &PrimaryRay, t0: f32, t1: f32) -> f32 {
     let Some(band) = &ray.band else { return inscatter_interval(medium, &ray.light, t0, t1) };
     let weighted = |a: f32, b: f32| inscatter_interval_weighted(medium, &ray.light, a, b, |t| band.falloff(t));
     match band.core {
@@ -33,7 +33,7 @@ pub fn cone_interval(medium: &Medium, ray: &PrimaryRay, t0: f32, t1: f32) -> f32
 /// interval, the radial walk's boundary function for a ray that reaches into a soft cone's band (twin of
 /// WGSL `cone_tail`). Without a band it is the table's tail (up to a constant, which the walk's differences
 /// cancel).
-pub fn cone_tail(table: &[f32], tail: &TailRay, medium: &Medium, ray: &PrimaryRay, t: f32) -> f32 {
+pub fn cone_tail(table: &[f32], tail: &TailRay, medium: &Channel, ray: &PrimaryRay, t: f32) -> f32 {
     let Some(band) = &ray.band else { return inscatter_tail(table, tail, t) };
     let Some((_, t_max)) = ray.interval else { return 0.0 };
     let weighted = |a: f32, b: f32| inscatter_interval_weighted(medium, &ray.light, a, b, |t| band.falloff(t));
@@ -79,14 +79,14 @@ mod tests {
             let brute: f64 = (0..n)
                 .map(|k| {
                     let t = t_min + (k as f32 + 0.5) * dt;
-                    (inscatter_density(&scene.medium, &ray.light, t) * band.falloff(t) * dt) as f64
+                    (inscatter_density(&scene.medium.channel(0), &ray.light, t) * band.falloff(t) * dt) as f64
                 })
                 .sum();
-            let exact = cone_interval(&scene.medium, &ray, t_min, t_max) as f64;
+            let exact = cone_interval(&scene.medium.channel(0), &ray, t_min, t_max) as f64;
             assert!((exact - brute).abs() <= 2e-3 * brute.abs() + 1e-9, "interval {exact} vs brute force {brute}");
             // The tail: F(t_min) − F(t_max) is the whole interval, and F falls monotonically along it.
-            let tail = tail_ray(&scene.medium, &ray.light);
-            let f = |t: f32| cone_tail(&table.values, &tail, &scene.medium, &ray, t) as f64;
+            let tail = tail_ray(&scene.medium.channel(0), &ray.light);
+            let f = |t: f32| cone_tail(&table.values, &tail, &scene.medium.channel(0), &ray, t) as f64;
             assert!(
                 (f(t_min) - f(t_max) - exact).abs() <= 2e-3 * exact + 1e-9,
                 "tail {} vs {exact}",

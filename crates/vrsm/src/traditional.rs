@@ -8,7 +8,7 @@
 //! has a `1/|x − L|²` peak of width `h`, which equal steps in `t` miss or overweight once `h` is below a
 //! step (a camera next to the light, or the glow of a light in view).
 
-use glam::Vec4Swizzles;
+use glam::{Vec3, Vec4Swizzles};
 
 use crate::geometry::PrimaryRay;
 use crate::medium::{inscatter_density, Medium, RayLight};
@@ -24,9 +24,10 @@ pub enum Spacing {
     Equiangular,
 }
 
-/// In-scatter per unit intensity along `ray`, with `steps` shadow-map samples spaced by `spacing`.
-pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing) -> f32 {
-    let Some((t_min, t_max)) = ray.interval else { return 0.0 };
+/// In-scatter per unit intensity along `ray`, per channel, with `steps` shadow-map samples spaced by
+/// `spacing` (each sample's visibility is shared by the channels).
+pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing) -> Vec3 {
+    let Some((t_min, t_max)) = ray.interval else { return Vec3::ZERO };
     let RayLight { t_c, h } = ray.light;
     // The march variable s: t itself, or the angle φ.
     let (s_min, s_max) = match spacing {
@@ -34,7 +35,7 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
         Spacing::Equiangular => (((t_min - t_c) / h).atan(), ((t_max - t_c) / h).atan()),
     };
     let ds = (s_max - s_min) / steps as f32;
-    let mut sum = 0.0;
+    let mut sum = Vec3::ZERO;
     for k in 0..steps {
         let s = s_min + (k as f32 + 0.5) * ds;
         // The sample's t and dt/ds.
@@ -49,7 +50,7 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
         let Some((front, _)) = maps.sample(c.xy() / c.w) else { continue };
         if ray.light.light_distance(t) <= front {
             let falloff = ray.band.map_or(1.0, |band| band.falloff(t));
-            sum += inscatter_density(medium, &ray.light, t) * dt_ds * falloff;
+            sum += medium.per_channel(|_, m| inscatter_density(m, &ray.light, t)) * (dt_ds * falloff);
         }
     }
     sum * ds

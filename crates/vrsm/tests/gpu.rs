@@ -61,6 +61,20 @@ fn gpu_and_cpu_agree_with_a_soft_spot_cone() {
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
+#[test]
+fn gpu_and_cpu_agree_with_a_coloured_medium() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    scene.medium.sigma_s = Vec3::new(0.09, 0.06, 0.03);
+    scene.medium.sigma_a = Vec3::new(0.0, 0.01, 0.04);
+    gpu_and_cpu_agree(&ctx, &scene);
+    // With a soft cone too: the coloured variant integrates the falloff.
+    scene.light.cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
+    gpu_and_cpu_agree(&ctx, &scene);
+}
+
 fn gpu_and_cpu_agree(ctx: &GpuContext, scene: &vrsm::scene::Scene) {
     let scene = scene.clone();
     for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
@@ -213,7 +227,7 @@ fn close(a: f32, b: f32, rel: f32) -> bool {
 fn wgsl_math_matches_cpu_twins() {
     let Some(ctx) = gpu() else { return };
     use vrsm::image_io::{aces_filmic, encode_srgb};
-    use vrsm::medium::{inscatter_density, phase_hg, transmittance, Medium, RayLight};
+    use vrsm::medium::{inscatter_density, phase_hg, transmittance, Channel, RayLight};
     let mut rng = SplitMix64::new(2024);
     let n = 256;
     let z = Vec4::ZERO;
@@ -247,7 +261,7 @@ fn wgsl_math_matches_cpu_twins() {
         })
         .collect();
     for (c, gd) in cases.iter().zip(run_twins(&ctx, 3, &cases)) {
-        let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
+        let m = Channel { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
         let ray = RayLight { t_c: c[1].x, h: c[1].y };
         let cd = inscatter_density(&m, &ray, c[1].z);
         assert!(close(gd.x, cd, 1e-4), "inscatter_density {c:?}: {} vs {cd}", gd.x);
@@ -534,7 +548,7 @@ fn tree_walk_matches_cpu_twin() {
 #[test]
 fn inscatter_tail_matches_cpu_twin() {
     use vrsm::airlight::{inscatter_tail, tail_ray, AirlightTable};
-    use vrsm::medium::{Medium, RayLight};
+    use vrsm::medium::{Channel, RayLight};
     let Some(ctx) = gpu() else { return };
     let mut rng = SplitMix64::new(77);
     let g = 0.35;
@@ -549,7 +563,7 @@ fn inscatter_tail_matches_cpu_twin() {
     for (c, got) in
         cases.iter().zip(run_twins_with(&ctx, 11, &cases, &TwinData { airlight: &table.values, ..Default::default() }))
     {
-        let m = Medium { sigma_s: c[0].x, sigma_a: c[0].y, g };
+        let m = Channel { sigma_s: c[0].x, sigma_a: c[0].y, g };
         let cpu = inscatter_tail(&table.values, &tail_ray(&m, &RayLight { t_c: c[1].x, h: c[1].y }), c[1].z);
         assert!(close(got.x, cpu, 1e-4), "inscatter_tail {c:?}: {} vs {cpu}", got.x);
     }
@@ -962,8 +976,8 @@ fn epipolar_samples_match_cpu() {
                 validity += ((g <= -1e29) != invalid_cpu) as usize;
                 if !invalid_cpu && g > -1e29 {
                     compared += 1;
-                    let c = cpu_samples.value[k];
-                    // A source chosen on one side only (a near-tie of a threshold) moves the interpolation.
+                    let c = cpu_samples.value[k].x; // the grey medium's first channel
+                                                    // A source chosen on one side only (a near-tie of a threshold) moves the interpolation.
                     differing += ((g - c).abs() > 1e-4 * c.abs().max(1e-6)) as usize;
                 }
             }

@@ -13,9 +13,10 @@ struct WalkContext {
     unused: f32,
 }
 var<private> boundary_calls: u32;
-fn boundary(ctx: WalkContext, u: f32) -> f32 {
+// (The walks carry one value per medium channel; the channels here are the same.)
+fn boundary(ctx: WalkContext, u: f32) -> vec3<f32> {
     boundary_calls += 1u;
-    return u * u + 0.3 * u;
+    return vec3<f32>(u * u + 0.3 * u);
 }
 
 @compute @workgroup_size(64)
@@ -46,13 +47,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         case 10u: {
             boundary_calls = 0u;
             let w = walk_segments(u32(a.x), u32(a.y), a.z > 0.5, b.x, b.y, a.w, WalkContext(0.0));
-            out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
+            out = vec4<f32>(w.value.x, f32(w.reads), f32(boundary_calls), 0.0);
         }
         case 11u: { out.x = inscatter_tail(tail_ray(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y)), b.z); }
         case 12u: {
             boundary_calls = 0u;
             let w = walk_tree(u32(a.x), u32(a.y), u32(a.z), b.x, b.y, a.w, WalkContext(0.0));
-            out = vec4<f32>(w.value, f32(w.reads), f32(boundary_calls), 0.0);
+            out = vec4<f32>(w.value.x, f32(w.reads), f32(boundary_calls), 0.0);
         }
         case 13u: {
             out = vec4<f32>(glow_scale(a.x), select(0.0, 1.0, depth_break(a.z, a.w, b.x)),

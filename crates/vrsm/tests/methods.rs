@@ -139,7 +139,7 @@ fn epipolar_matches_reference_and_radial() {
 fn unoccluded_ray_matches_closed_form_in_every_method() {
     let mut scene = paper_small();
     scene.meshes.clear();
-    scene.medium = vrsm::medium::Medium { sigma_s: 1e-6, sigma_a: 0.0, g: 0.0 };
+    scene.medium = vrsm::medium::Medium::grey(1e-6, 0.0, 0.0);
     scene.camera.width = 64;
     scene.camera.height = 36;
     let (checked, before_near) = closed_form_checks(&scene);
@@ -286,6 +286,54 @@ fn a_gltf_spot_light_scene_matches_the_reference_without_fallback() {
         let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
         eprintln!("glTF spot: {method:?} rel_mean {rel:.2e}");
         assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
+    }
+}
+
+#[test]
+fn a_coloured_medium_is_three_grey_ones() {
+    let mut scene = paper_small();
+    scene.camera.width = 192;
+    scene.camera.height = 108;
+    scene.medium.sigma_s = Vec3::new(0.09, 0.06, 0.03);
+    scene.medium.sigma_a = Vec3::new(0.0, 0.01, 0.04);
+    scene.light.cone = Some(SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
+    let grey = |c: usize| {
+        let mut s = scene.clone();
+        s.medium = vrsm::medium::Medium::grey(scene.medium.sigma_s[c], scene.medium.sigma_a[c], scene.medium.g);
+        s
+    };
+    let reference = inscatter(&scene, Method::Reference, 256);
+    for c in 0..3 {
+        let channel = inscatter(&grey(c), Method::Reference, 256);
+        assert!(reference.pixels.iter().zip(&channel.pixels).all(|(a, b)| a[c] == b[c]), "reference channel {c}");
+    }
+    // Blue scatters least and is absorbed most: the shafts are reddish.
+    let sum = reference.pixels.iter().fold(Vec3::ZERO, |acc, p| acc + *p);
+    assert!(sum.x > 1.5 * sum.z, "{sum}");
+    for (method, tolerance) in
+        [(Method::Radial, 0.01), (Method::MinMax, 0.01), (Method::Epipolar, 0.02), (Method::Traditional, 0.02)]
+    {
+        let coloured = inscatter(&scene, method, 1024);
+        // Each channel as its grey medium renders it (epipolar chooses its samples on the channels' sum, so
+        // only it differs).
+        if method != Method::Epipolar {
+            for c in 0..3 {
+                let channel = inscatter(&grey(c), method, 1024);
+                let same =
+                    coloured.pixels.iter().zip(&channel.pixels).all(|(a, b)| (a[c] - b[c]).abs() <= 1e-6 * b[c].abs());
+                assert!(same, "{method:?}: channel {c} differs from its grey render");
+            }
+        }
+        for c in 0..3 {
+            let channel_of = |image: &Image| Image {
+                pixels: image.pixels.iter().map(|p| Vec3::splat(p[c])).collect(),
+                ..image.clone()
+            };
+            let (got, want) = (channel_of(&coloured), channel_of(&reference));
+            let rel = mean_abs_error(&got, &want) / mean(&want);
+            eprintln!("coloured medium: {method:?} channel {c} rel_mean {rel:.2e}");
+            assert!(rel <= tolerance, "{method:?}: channel {c} mean relative error {rel} against the reference");
+        }
     }
 }
 

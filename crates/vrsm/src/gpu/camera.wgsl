@@ -73,15 +73,14 @@ fn fs_main(in: VsOut) -> FsOut {
     let to_light = frame.light_position - in.world;
     let dist = length(to_light);
     let n_dot_l = dot(n, to_light / dist);
-    let sigma_t = frame.sigma_t;
     var radiance = vec3<f32>(0.0);
     if (n_dot_l > 0.0) {
         let visibility = surface_visibility(in.world, n_dot_l);
         radiance = in.albedo / PI * frame.light_intensity
-            * (visibility * light_falloff(frame, in.world) * n_dot_l * transmittance(sigma_t, dist) / (dist * dist));
+            * frame_transmittance(frame, dist) * (visibility * light_falloff(frame, in.world) * n_dot_l / (dist * dist));
     }
     var out: FsOut;
     out.t_hit = t_hit;
-    out.surface = vec4<f32>(radiance * transmittance(sigma_t, t_hit), 1.0);
+    out.surface = vec4<f32>(radiance * frame_transmittance(frame, t_hit), 1.0);
     return out;
 }

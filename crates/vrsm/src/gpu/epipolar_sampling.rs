@@ -30,6 +30,7 @@ const SAMPLE_BINDINGS: &[BindingDecl] = &[
     decl("epi_stats", Binding::StorageReadWrite),
     decl("source_masks", Binding::StorageReadWrite),
     decl("direct_list", Binding::StorageReadWrite),
+    decl("sample_gb", Binding::StorageReadWrite),
 ];
 /// Group 2 of `list_groups`: a list's length to workgroups.
 const SIZE_BINDINGS: &[BindingDecl] =
@@ -103,8 +104,8 @@ pub struct EpipolarSamplingInputs<'a> {
     pub output: &'a wgpu::TextureView,
     /// Receives the pixels to be marched (the radial march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
-    /// The frame's light has a soft spot cone: run the variants that integrate its falloff.
-    pub soft_cone: bool,
+    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    pub variant: super::Variant,
 }
 
 /// What the last frame's statistics counted.
@@ -121,18 +122,22 @@ pub struct EpipolarSamplingPass {
     radial_layout: DeclaredLayout,
     sample_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
-    pipelines: [wgpu::ComputePipeline; 7],
-    /// `keys`, `walk_sources` and `walk_direct` with the soft cone's falloff (`SOFT_CONE`), which the
-    /// pipelines above compile out: the entry points that evaluate in-scatter.
-    soft_cone_pipelines: [wgpu::ComputePipeline; 3],
+    /// `find_sources` and `list_groups`, which integrate nothing.
+    pipelines: [wgpu::ComputePipeline; 2],
+    /// `keys`, `walk_sources`, `walk_direct`, `interpolate` and `unwarp` in the frame variants
+    /// ([`super::variants`]): the entry points that evaluate or carry in-scatter.
+    variant_pipelines: [[wgpu::ComputePipeline; 3]; 5],
     /// `[count, pixel (x | y << 16), ...]`: the pixels without a valid sample.
     direct_list: wgpu::Buffer,
     direct_dispatch: wgpu::Buffer,
     params: wgpu::Buffer,
     /// The slice lines, written by [`EpipolarSamplingPass::set_lines`].
     pub lines: wgpu::Buffer,
-    /// Per sample `[depth, in-scatter × glow_scale (-1e30 where unusable), end state (bits), unshadowed]`.
+    /// Per sample `[depth, in-scatter × glow_scale (-1e30 where unusable), end state (bits), unshadowed]`;
+    /// the in-scatter is the first channel's.
     pub samples: wgpu::Buffer,
+    /// Per sample, the second and third channels' in-scatter × glow_scale (written for a coloured medium).
+    sample_gb: wgpu::Buffer,
     /// `[count, sample index, ...]`.
     pub sources: wgpu::Buffer,
     /// Per slice and step interval, a bit per source.
@@ -172,24 +177,21 @@ impl EpipolarSamplingPass {
         ];
         let samples = [Some(&radial_layout), Some(&sample_layout)];
         let variants = |entry: &str| {
-            super::soft_cone_variants(&constants, |c| compute_pipeline_at(device, OWNER, entry, &samples, &parts, c))
+            super::variants(&constants, |c| compute_pipeline_at(device, OWNER, entry, &samples, &parts, c))
         };
-        let [keys, soft_keys] = variants("keys")?;
-        let [walk_sources, soft_walk_sources] = variants("walk_sources")?;
-        let [walk_direct, soft_walk_direct] = variants("walk_direct")?;
-        let soft_cone_pipelines = [soft_keys, soft_walk_sources, soft_walk_direct];
-        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| {
-            compute_pipeline_at(device, OWNER, entry, groups, &parts, &[&constants[..], &[("SOFT_CONE", 0.0)]].concat())
-        };
-        let pipelines = [
-            keys,
-            pipeline("find_sources", &samples)?,
-            pipeline("list_groups", &[None, None, Some(&size_layout)])?,
-            walk_sources,
-            pipeline("interpolate", &samples)?,
-            pipeline("unwarp", &samples)?,
-            walk_direct,
+        let variant_pipelines = [
+            variants("keys")?,
+            variants("walk_sources")?,
+            variants("walk_direct")?,
+            variants("interpolate")?,
+            variants("unwarp")?,
         ];
+        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| {
+            let plain = [("SOFT_CONE", 0.0), ("COLOURED_MEDIUM", 0.0)];
+            compute_pipeline_at(device, OWNER, entry, groups, &parts, &[&constants[..], &plain[..]].concat())
+        };
+        let pipelines =
+            [pipeline("find_sources", &samples)?, pipeline("list_groups", &[None, None, Some(&size_layout)])?];
         let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
         let params =
@@ -207,6 +209,7 @@ impl EpipolarSamplingPass {
         Ok(Self {
             lines: buffer("lines", config.slices as u64 * std::mem::size_of::<SliceLine>() as u64),
             samples: buffer("samples", slots * 16),
+            sample_gb: buffer("sample_gb", slots * 8),
             sources: buffer("sources", 4 + slots * 4),
             source_masks: buffer("source_masks", config.mask_bytes()),
             direct_list: buffer("direct_list", 4 + 4 * config.width as u64 * config.height as u64),
@@ -219,7 +222,7 @@ impl EpipolarSamplingPass {
             sample_layout,
             size_layout,
             pipelines,
-            soft_cone_pipelines,
+            variant_pipelines,
             params,
             dispatch,
         })
@@ -283,6 +286,7 @@ impl EpipolarSamplingPass {
                 self.stats.as_entire_binding(),
                 self.source_masks.as_entire_binding(),
                 self.direct_list.as_entire_binding(),
+                self.sample_gb.as_entire_binding(),
             ],
         );
         let size =
@@ -299,31 +303,29 @@ impl EpipolarSamplingPass {
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
         let both: &[(u32, &wgpu::BindGroup)] = &[(0, &radial), (1, &samples)];
         let p = &self.pipelines;
-        let (keys, walk_sources, walk_direct) = match inputs.soft_cone {
-            true => (&self.soft_cone_pipelines[0], &self.soft_cone_pipelines[1], &self.soft_cone_pipelines[2]),
-            false => (&p[0], &p[3], &p[6]),
-        };
+        let [keys, walk_sources, walk_direct, interpolate, unwarp] =
+            self.variant_pipelines.each_ref().map(|v| &v[inputs.variant.index()]);
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
         dispatch_steps(encoder, timer, "epipolar_keys", &[(keys, both, per_sample)]);
-        dispatch_steps(encoder, timer, "epipolar_sources", &[(&p[1], both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_sources", &[(&p[0], both, per_sample)]);
         dispatch_steps(
             encoder,
             timer,
             "epipolar_walk",
             &[
-                (&p[2], &[(2, &size)], Workgroups::Direct([1, 1, 1])),
+                (&p[1], &[(2, &size)], Workgroups::Direct([1, 1, 1])),
                 (walk_sources, both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
             ],
         );
-        dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&p[4], both, per_sample)]);
-        dispatch_steps(encoder, timer, "epipolar_unwarp", &[(&p[5], both, pixels)]);
+        dispatch_steps(encoder, timer, "epipolar_interpolate", &[(interpolate, both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_unwarp", &[(unwarp, both, pixels)]);
         dispatch_steps(
             encoder,
             timer,
             "epipolar_direct",
             &[
-                (&p[2], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
+                (&p[1], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
                 (walk_direct, both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
             ],
         );

@@ -62,6 +62,9 @@ struct SourceCount {
 @group(1) @binding(6) var<storage, read_write> source_masks: array<atomic<u32>>;
 // pixels (x | y << 16) without a valid sample
 @group(1) @binding(7) var<storage, read_write> direct_list: SourceList;
+// per sample: the second and third channels' in-scatter times glow_scale (COLOURED_MEDIUM; the first is
+// the record's y)
+@group(1) @binding(8) var<storage, read_write> sample_gb: array<vec2<f32>>;
 // list_groups' own group (the workgroups are the walk's indirect argument, which it
 // may not bind): the source list or the direct list
 @group(2) @binding(0) var<storage, read> source_count: SourceCount;
@@ -102,11 +105,15 @@ fn unshadowed(r: PrimaryRay) -> f32 {
     if (!r.valid) {
         return 0.0;
     }
-    let tail = tail_ray(frame_medium(frame), r.light);
+    // Summed over the medium's channels (twin of epipolar_sampling::unshadowed).
+    let tails = tail_rays(frame, r.light);
+    var v: vec3<f32>;
     if (r.in_band) {
-        return cone_tail(frame_medium(frame), r, tail, r.t_min) * glow_scale(r.light.y);
+        v = cone_tail_rgb(frame, r, tails, r.t_min);
+    } else {
+        v = inscatter_tail_rgb(tails, r.t_min) - inscatter_tail_rgb(tails, r.t_max);
     }
-    return (inscatter_tail(tail, r.t_min) - inscatter_tail(tail, r.t_max)) * glow_scale(r.light.y);
+    return (v.x + v.y + v.z) * glow_scale(r.light.y);
 }
 
 fn is_source(
@@ -201,7 +208,11 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         let line = lines[index / epi.samples_per_slice];
         let r = sample_ray(line, index % epi.samples_per_slice, samples[index].x);
         let p = inscatter(r);
-        samples[index].y = select(p.value * glow_scale(r.light.y), INVALID, p.fell_back);
+        let scaled = p.value * glow_scale(r.light.y);
+        samples[index].y = select(scaled.x, INVALID, p.fell_back);
+        if (COLOURED_MEDIUM) {
+            sample_gb[index] = scaled.yz;
+        }
         if (EPIPOLAR_STATS) {
             atomicAdd(&group_source_reads, p.reads);
         }
@@ -241,6 +252,10 @@ fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     let b = samples[base + right].y;
     let w = f32(j - left) / f32(right - left);
     samples[index].y = select(a + w * (b - a), INVALID, a == INVALID || b == INVALID);
+    if (COLOURED_MEDIUM) {
+        let ga = sample_gb[base + left];
+        sample_gb[index] = ga + w * (sample_gb[base + right] - ga);
+    }
 }
 
 // The two taps of one slice (twin of half of unwarp_taps): the samples bracketing the pixel's projection
@@ -300,17 +315,32 @@ fn tap_states(acc: vec2<u32>, record: vec4<f32>, t_pixel: f32) -> vec2<u32> {
     return vec2<u32>(min(acc.x, state), max(acc.y, state));
 }
 
-// One tap's contribution to (sum, total, lo, hi) if it is usable and its ray ends in `state`.
-fn add_tap(acc: vec4<f32>, record: vec4<f32>, weight: f32, t_pixel: f32, state: u32) -> vec4<f32> {
+// The taps' weighted sums so far: the first channel, the total weight, the lowest and highest value (the
+// channels' sum for a coloured medium, as EpipolarSamples::unwarp's spread), and the other two channels.
+struct TapSum {
+    acc: vec4<f32>,
+    gb: vec2<f32>,
+}
+
+// One tap's contribution if it is usable and its ray ends in `state`.
+fn add_tap(sum: TapSum, index: u32, record: vec4<f32>, weight: f32, t_pixel: f32, state: u32) -> TapSum {
     if (!tap_usable(record, t_pixel) || bitcast<u32>(record.z) != state) {
-        return acc;
+        return sum;
     }
     let v = record.y;
-    return vec4<f32>(acc.x + weight * v, acc.y + weight, min(acc.z, v), max(acc.w, v));
+    var out = sum;
+    var spread = v;
+    if (COLOURED_MEDIUM) {
+        let gb = sample_gb[index];
+        out.gb += weight * gb;
+        spread = v + gb.x + gb.y;
+    }
+    out.acc = vec4<f32>(sum.acc.x + weight * v, sum.acc.y + weight, min(sum.acc.z, spread), max(sum.acc.w, spread));
+    return out;
 }
 
 struct Unwarped {
-    value: f32,
+    value: vec3<f32>,
     valid: bool,
 }
 
@@ -318,11 +348,11 @@ struct Unwarped {
 fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     let to_epipole = pixel - epi.screen_epipole;
     if (dot(to_epipole, to_epipole) < EPIPOLE_DIRECT_RADIUS * EPIPOLE_DIRECT_RADIUS) {
-        return Unwarped(0.0, false);
+        return Unwarped(vec3<f32>(0.0), false);
     }
     let s = ray_spoke(frame.eye_clip, frame.epipole, r.dir_clip);
     if (!s.valid) {
-        return Unwarped(0.0, false);
+        return Unwarped(vec3<f32>(0.0), false);
     }
     let fraction = angular_fraction(frame.angular_start, frame.angular_width, s.angle);
     let full = frame.angular_width >= TAU;
@@ -345,13 +375,15 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     if (states.x != states.y && states.x != 0xffffffffu) {
         state = end_state(r, t_pixel);
     }
-    var acc = vec4<f32>(0.0, 0.0, 3.4e38, 0.0);
-    acc = add_tap(acc, ra, a.w0, t_pixel, state);
-    acc = add_tap(acc, rb, a.w1, t_pixel, state);
-    acc = add_tap(acc, rc, b.w0, t_pixel, state);
-    acc = add_tap(acc, rd, b.w1, t_pixel, state);
+    var sum = TapSum(vec4<f32>(0.0, 0.0, 3.4e38, 0.0), vec2<f32>(0.0));
+    sum = add_tap(sum, a.index, ra, a.w0, t_pixel, state);
+    sum = add_tap(sum, a.index + 1u, rb, a.w1, t_pixel, state);
+    sum = add_tap(sum, b.index, rc, b.w0, t_pixel, state);
+    sum = add_tap(sum, b.index + 1u, rd, b.w1, t_pixel, state);
+    let acc = sum.acc;
     let valid = acc.y >= MIN_UNWARP_WEIGHT && !spread_too_far(acc.z, acc.w);
-    return Unwarped(acc.x / (max(acc.y, 1e-30) * glow_scale(r.light.y)), valid);
+    let value = channels_or_first(vec3<f32>(acc.x, sum.gb));
+    return Unwarped(value / (max(acc.y, 1e-30) * glow_scale(r.light.y)), valid);
 }
 
 var<workgroup> group_direct: atomic<u32>;
@@ -366,7 +398,7 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
     if (gid.x < frame.width && gid.y < frame.height) {
         let t_pixel = textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r;
         let r = primary_ray(frame, pixel_ray(frame, gid.xy), t_pixel);
-        var u = Unwarped(0.0, true);
+        var u = Unwarped(vec3<f32>(0.0), true);
         if (r.valid) {
             u = unwarp_pixel(r, vec2<f32>(gid.xy) + vec2<f32>(0.5), t_pixel);
         }

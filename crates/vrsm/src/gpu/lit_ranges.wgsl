@@ -5,15 +5,15 @@
 // `WalkContext`.
 
 struct Walk {
-    // the sum of boundary(a) - boundary(b) over the lit ranges [a, b]
-    value: f32,
+    // the sum of boundary(a) - boundary(b) over the lit ranges [a, b], per medium channel
+    value: vec3<f32>,
     // shadow reads: binary-search probes plus segments visited, or tree nodes visited
     reads: u32,
 }
 
 // Accumulates boundary(ctx, p) with the sign of the change when the ray's lit state changes at p.
 struct WalkState {
-    value: f32,
+    value: vec3<f32>,
     lit: bool,
 }
 

@@ -5,15 +5,15 @@
 // method's fallbacks (traditional::Spacing::Equiangular); the traditional method steps in t.
 override MARCH_EQUIANGULAR: bool = false;
 
-fn march(r: PrimaryRay, steps: u32) -> f32 {
-    let m = frame_medium(frame);
+// In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray.
+fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
     let ray = r.light;
     var s_range = vec2<f32>(r.t_min, r.t_max);
     if (MARCH_EQUIANGULAR) {
         s_range = atan((s_range - ray.x) / ray.y);
     }
     let ds = (s_range.y - s_range.x) / f32(steps);
-    var sum = 0.0;
+    var sum = vec3<f32>(0.0);
     for (var k = 0u; k < steps; k++) {
         let s = s_range.x + (f32(k) + 0.5) * ds;
         // The sample's t and dt/ds.
@@ -34,7 +34,7 @@ fn march(r: PrimaryRay, steps: u32) -> f32 {
             if (r.in_band) {
                 falloff = band_falloff(r.band, t);
             }
-            sum += inscatter_density(m, ray, t) * dt_ds * falloff;
+            sum += inscatter_density_rgb(frame, ray, t) * (dt_ds * falloff);
         }
     }
     return sum * ds;

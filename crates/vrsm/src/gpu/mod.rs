@@ -52,21 +52,44 @@ pub const SHARED_WGSL: &str = include_str!("shared.wgsl");
 /// The shadow-map march shared by the traditional pass and the radial pass's fallback.
 pub const MARCH_WGSL: &str = include_str!("march.wgsl");
 
-/// A pipeline in its two variants of the override constant `SOFT_CONE` (`shared.wgsl`), indexed by
-/// whether the frame's light has a soft spot cone ([`FramePlan::soft_cone`]): `build` gets `constants`
-/// with `SOFT_CONE` added. The cone's falloff in a walk's boundary function or a march's inner loop would
-/// slow every other frame (measured on lavapipe: `radial_inscatter` 191 → 779 ms, the traditional march
-/// 12 %), so it is compiled out of them.
-pub fn soft_cone_variants(
+/// Which compiled variant of an integrating pass a frame runs: the override constants `SOFT_CONE` and
+/// `COLOURED_MEDIUM` (`shared.wgsl`). A soft cone's falloff, or two more channels, in a walk's boundary
+/// function or a march's inner loop would slow every other frame (measured on lavapipe for the cone:
+/// `radial_inscatter` 191 → 779 ms, the traditional march 12 %), so they are compiled out of them. A
+/// coloured medium runs the variant with the cone's falloff too (it is correct for every light), so there
+/// are three variants, not four.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Variant {
+    /// The light has a soft spot cone.
+    pub soft_cone: bool,
+    /// The medium's channels differ.
+    pub coloured: bool,
+}
+
+impl Variant {
+    /// Its pipeline among [`variants`]'.
+    pub fn index(self) -> usize {
+        if self.coloured {
+            2
+        } else {
+            self.soft_cone as usize
+        }
+    }
+}
+
+/// A pipeline in its three [`Variant`]s, indexed by [`Variant::index`]: `build` gets `constants` with
+/// `SOFT_CONE` and `COLOURED_MEDIUM` added.
+pub fn variants(
     constants: &[(&str, f64)],
     build: impl Fn(&[(&str, f64)]) -> anyhow::Result<wgpu::ComputePipeline>,
-) -> anyhow::Result<[wgpu::ComputePipeline; 2]> {
-    let variant = |soft_cone: bool| {
+) -> anyhow::Result<[wgpu::ComputePipeline; 3]> {
+    let variant = |soft_cone: bool, coloured: bool| {
         let mut constants = constants.to_vec();
-        constants.push(("SOFT_CONE", soft_cone as u32 as f64));
+        constants.push(("SOFT_CONE", (soft_cone || coloured) as u32 as f64));
+        constants.push(("COLOURED_MEDIUM", coloured as u32 as f64));
         build(&constants)
     };
-    Ok([variant(false)?, variant(true)?])
+    Ok([variant(false, false)?, variant(true, false)?, variant(true, true)?])
 }
 
 /// The WGSL source of a pass: the shared WGSL followed by `parts`.

@@ -94,8 +94,8 @@ pub struct RadialInscatterInputs<'a> {
     pub output: &'a wgpu::TextureView,
     /// Receives the rays to be marched (the radial march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
-    /// The frame's light has a soft spot cone: run the variant that integrates its falloff.
-    pub soft_cone: bool,
+    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    pub variant: super::Variant,
 }
 
 /// The [`AirlightTable`] of one phase asymmetry on the GPU, rewritten only when the asymmetry changes.
@@ -123,8 +123,8 @@ impl AirlightBuffer {
 pub struct RadialInscatterPass {
     config: RadialInscatterConfig,
     layout: DeclaredLayout,
-    /// Without and with the soft cone's falloff ([`super::soft_cone_variants`]).
-    pipelines: [wgpu::ComputePipeline; 2],
+    /// The frame variants ([`super::variants`]).
+    pipelines: [wgpu::ComputePipeline; 3],
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
     airlight: AirlightBuffer,
@@ -154,8 +154,7 @@ impl RadialInscatterPass {
             }
         }
         parts.push(include_str!("radial_inscatter.wgsl"));
-        let pipelines =
-            super::soft_cone_variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
+        let pipelines = super::variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
         let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
         Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })
     }
@@ -198,7 +197,7 @@ impl RadialInscatterPass {
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(inputs.march_list, 0, Some(4));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
-        let pipeline = &self.pipelines[inputs.soft_cone as usize];
+        let pipeline = &self.pipelines[inputs.variant.index()];
         dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 

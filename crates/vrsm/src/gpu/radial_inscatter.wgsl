@@ -29,7 +29,7 @@ struct MarchList {
 
 struct WalkContext {
     spoke: RaySpoke,
-    tail: TailRay,
+    tails: TailRays,
     // r_min, span of the spoke's radial range
     r_min: f32,
     span: f32,
@@ -39,12 +39,12 @@ struct WalkContext {
 }
 
 // The tail of the in-scatter from fraction u of the radial range on (or the paper's weighting).
-fn boundary(ctx: WalkContext, u: f32) -> f32 {
+fn boundary(ctx: WalkContext, u: f32) -> vec3<f32> {
     if (PAPER_INTEGRATOR) {
         return -frame.sigma_s * 2.0 * ctx.span * u;
     }
     let t = clamp(t_from_radial(ctx.spoke, ctx.r_min + u * ctx.span), ctx.t_min, ctx.t_max);
-    return cone_tail(frame_medium(frame), ctx.ray, ctx.tail, t);
+    return cone_tail_rgb(frame, ctx.ray, ctx.tails, t);
 }
 
 // Per-workgroup statistics, added to the global counter once per workgroup (not once per pixel).
@@ -77,7 +77,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
 
 // Twin of PixelInscatter.
 struct PixelInscatter {
-    value: f32,
+    value: vec3<f32>,
     reads: u32,
     fell_back: bool,
 }
@@ -85,7 +85,7 @@ struct PixelInscatter {
 // In-scatter per unit intensity along one primary ray (twin of RadialFrame::inscatter); rays to be
 // marched come back with fell_back set.
 fn inscatter(r: PrimaryRay) -> PixelInscatter {
-    var p = PixelInscatter(0.0, 0u, false);
+    var p = PixelInscatter(vec3<f32>(0.0), 0u, false);
     if (!r.valid) {
         return p;
     }
@@ -103,7 +103,7 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     }
     let ua = (radial_from_t(s, r.t_min) - range.x) / span;
     let ub = (radial_from_t(s, r.t_max) - range.x) / span;
-    let ctx = WalkContext(s, tail_ray(frame_medium(frame), r.light), range.x, span, r.t_min, r.t_max, r);
+    let ctx = WalkContext(s, tail_rays(frame, r.light), range.x, span, r.t_min, r.t_max, r);
     let q = versine(frame.baseline, r.dir);
     let w = walk_spoke(i, min(ua, ub), max(ua, ub), q, ctx);
     // Where t decreases with u (camera behind the light's plane) the tail differences change sign.

@@ -40,15 +40,15 @@ pub struct RadialMarchInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the marched rays' in-scatter (the same image the walk writes the others into).
     pub output: &'a wgpu::TextureView,
-    /// The frame's light has a soft spot cone: run the variant that integrates its falloff.
-    pub soft_cone: bool,
+    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    pub variant: super::Variant,
 }
 
 pub struct RadialMarchPass {
     march_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
-    /// Without and with the soft cone's falloff ([`super::soft_cone_variants`]).
-    march_pipelines: [wgpu::ComputePipeline; 2],
+    /// The frame variants ([`super::variants`]).
+    march_pipelines: [wgpu::ComputePipeline; 3],
     size_pipeline: wgpu::ComputePipeline,
     /// `[length, pixel (x | y << 16), ...]`: filled by the radial in-scatter pass, cleared by it too.
     pub march_list: wgpu::Buffer,
@@ -62,7 +62,7 @@ impl RadialMarchPass {
         let parts = [MARCH_WGSL, include_str!("radial_march.wgsl")];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
-        let march_pipelines = super::soft_cone_variants(&equiangular, |c| {
+        let march_pipelines = super::variants(&equiangular, |c| {
             compute_pipeline_at(device, OWNER, "main", &[Some(&march_layout)], &parts, c)
         })?;
         let size_pipeline =
@@ -104,7 +104,7 @@ impl RadialMarchPass {
             &[
                 (&self.size_pipeline, &[(1, &size)], Workgroups::Direct([1, 1, 1])),
                 (
-                    &self.march_pipelines[inputs.soft_cone as usize],
+                    &self.march_pipelines[inputs.variant.index()],
                     &[(0, &march)],
                     Workgroups::Indirect { buffer: &self.dispatch, offset: 0 },
                 ),

@@ -68,9 +68,9 @@ pub struct FramePlan {
     pub method: Method,
     /// Why the frame used the traditional march although the radial method was asked for.
     pub fallback: Option<String>,
-    /// The light has a soft spot cone: the passes that walk spokes run their variants that integrate its
-    /// falloff.
-    pub soft_cone: bool,
+    /// The passes' compiled variant: whether they integrate a soft spot cone's falloff and every channel
+    /// of a coloured medium.
+    pub variant: super::Variant,
 }
 
 /// One in-scatter pass, so that a caller may submit (and time) them one by one.
@@ -278,8 +278,9 @@ impl LightShafts {
         let camera = CameraFrame::new(camera);
         let light = LightFrame::new(light);
         let epi = EpipolarFrame::new(camera.position, &light);
-        let soft_cone = light.cone.is_some_and(|c| c.is_soft());
-        let mut plan = FramePlan { method: self.settings.method, fallback: None, soft_cone };
+        let variant =
+            super::Variant { soft_cone: light.cone.is_some_and(|c| c.is_soft()), coloured: !medium.is_grey() };
+        let mut plan = FramePlan { method: self.settings.method, fallback: None, variant };
         if plan.method.uses_spokes() {
             if let Some(d) = epi.degeneracy(&light) {
                 plan.fallback = Some(format!("{}: rendered with the traditional march", d.describe()));
@@ -365,8 +366,7 @@ impl LightShafts {
         let frame = &self.frame;
         let Some(radial) = &self.radial else {
             if step == InscatterStep::Traditional {
-                let inputs =
-                    TraditionalInputs { frame, front_map: &front_map, t_hit, output, soft_cone: plan.soft_cone };
+                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
             return;
@@ -415,7 +415,7 @@ impl LightShafts {
                     shadow,
                     output,
                     march_list: &radial.march.march_list,
-                    soft_cone: plan.soft_cone,
+                    variant: plan.variant,
                 };
                 if let Some(inscatter) = &radial.inscatter {
                     inscatter.encode(device, encoder, timer, &inputs);
@@ -433,19 +433,17 @@ impl LightShafts {
                         offsets: &s.offsets,
                         output,
                         march_list: &radial.march.march_list,
-                        soft_cone: plan.soft_cone,
+                        variant: plan.variant,
                     };
                     epipolar.encode(device, encoder, timer, &inputs);
                 }
             }
             InscatterStep::March => {
-                let inputs =
-                    RadialMarchInputs { frame, front_map: &front_map, t_hit, output, soft_cone: plan.soft_cone };
+                let inputs = RadialMarchInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
                 radial.march.encode(device, encoder, timer, &inputs);
             }
             InscatterStep::Traditional => {
-                let inputs =
-                    TraditionalInputs { frame, front_map: &front_map, t_hit, output, soft_cone: plan.soft_cone };
+                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
         }

@@ -26,18 +26,18 @@ struct FrameUniforms {
     tan_half_light_fov: f32,
     // radiant intensity (RGB)
     light_intensity: vec3<f32>,
-    sigma_t: f32,
+    _pad1: f32,
     // the camera position in light clip space (homogeneous)
     eye_clip: vec4<f32>,
     // normalize(L - E)
     baseline: vec3<f32>,
-    sigma_s: f32,
+    _pad2: f32,
     // the epipole (light NDC) and the angular range [angular_start, angular_start + angular_width]
     epipole: vec2<f32>,
     angular_start: f32,
     angular_width: f32,
-    sigma_a: f32,
-    g: f32,
+    _pad3: f32,
+    _pad4: f32,
     width: u32,
     height: u32,
     shadow_map: u32,
@@ -48,6 +48,11 @@ struct FrameUniforms {
     cone_cos_outer: f32,
     cone_cos_inner: f32,
     _pad: vec2<f32>,
+    // the medium per channel (RGB), and the phase function's asymmetry
+    sigma_s: vec3<f32>,
+    g: f32,
+    sigma_a: vec3<f32>,
+    _pad5: f32,
 }
 
 // cone_cos_outer of a light without a cone (uniforms::NO_CONE).
@@ -57,6 +62,11 @@ const NO_CONE: f32 = -2.0;
 // walk would carry the band's integrals in its inner loop compiles a variant without it for the frames
 // whose light has no soft cone (most of them); a hard cone's clip is a uniform branch either way.
 override SOFT_CONE: bool = true;
+
+// Whether the medium's channels differ, so that each is integrated (the walks' boundaries, the marches'
+// samples); off, the first channel's value stands for all three. Like SOFT_CONE, a pass that integrates
+// compiles a variant without it for the frames whose medium is grey (most of them).
+override COLOURED_MEDIUM: bool = true;
 
 // Stored where a light ray meets no occluder (the CPU uses +inf).
 const NO_OCCLUDER: f32 = 3.0e38;
@@ -364,6 +374,27 @@ fn encode_srgb(x: f32) -> f32 {
     return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
 }
 
-fn frame_medium(u: FrameUniforms) -> Medium {
-    return Medium(u.sigma_s, u.sigma_a, u.g);
+// Channel c (0 red, 1 green, 2 blue) of the frame's medium (twin of Medium::channel).
+fn frame_channel(u: FrameUniforms, c: u32) -> Medium {
+    return Medium(u.sigma_s[c], u.sigma_a[c], u.g);
+}
+
+// Per-channel transmittance exp(-sigma_t s) of the frame's medium (twin of Medium::transmittance).
+fn frame_transmittance(u: FrameUniforms, distance: f32) -> vec3<f32> {
+    return exp(-(u.sigma_s + u.sigma_a) * distance);
+}
+
+// The three channels' values, or the first one's in all three for a grey medium (COLOURED_MEDIUM off).
+fn channels_or_first(v: vec3<f32>) -> vec3<f32> {
+    return select(vec3<f32>(v.x), v, COLOURED_MEDIUM);
+}
+
+// The in-scatter density of every channel (twin of Medium::per_channel over inscatter_density).
+fn inscatter_density_rgb(u: FrameUniforms, ray: vec2<f32>, t: f32) -> vec3<f32> {
+    var v = vec3<f32>(inscatter_density(frame_channel(u, 0u), ray, t), 0.0, 0.0);
+    if (COLOURED_MEDIUM) {
+        v.y = inscatter_density(frame_channel(u, 1u), ray, t);
+        v.z = inscatter_density(frame_channel(u, 2u), ray, t);
+    }
+    return channels_or_first(v);
 }

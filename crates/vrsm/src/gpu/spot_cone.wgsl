@@ -51,3 +51,39 @@ fn cone_tail(m: Medium, r: PrimaryRay, tail: TailRay, t: f32) -> f32 {
     return inscatter_interval_weighted(m, r.light, t, b.core.x, b) + core
         + inscatter_interval_weighted(m, r.light, max(t, b.core.y), r.t_max, b);
 }
+
+// The per-ray constants of every channel of the frame's medium (the first in all three when
+// COLOURED_MEDIUM is off).
+struct TailRays {
+    r: TailRay,
+    g: TailRay,
+    b: TailRay,
+}
+
+fn tail_rays(u: FrameUniforms, ray: vec2<f32>) -> TailRays {
+    let first = tail_ray(frame_channel(u, 0u), ray);
+    if (!COLOURED_MEDIUM) {
+        return TailRays(first, first, first);
+    }
+    return TailRays(first, tail_ray(frame_channel(u, 1u), ray), tail_ray(frame_channel(u, 2u), ray));
+}
+
+// inscatter_tail of every channel.
+fn inscatter_tail_rgb(tails: TailRays, t: f32) -> vec3<f32> {
+    var v = vec3<f32>(inscatter_tail(tails.r, t), 0.0, 0.0);
+    if (COLOURED_MEDIUM) {
+        v.y = inscatter_tail(tails.g, t);
+        v.z = inscatter_tail(tails.b, t);
+    }
+    return channels_or_first(v);
+}
+
+// cone_tail of every channel (twin of Medium::per_channel over spot_cone::cone_tail).
+fn cone_tail_rgb(u: FrameUniforms, r: PrimaryRay, tails: TailRays, t: f32) -> vec3<f32> {
+    var v = vec3<f32>(cone_tail(frame_channel(u, 0u), r, tails.r, t), 0.0, 0.0);
+    if (COLOURED_MEDIUM) {
+        v.y = cone_tail(frame_channel(u, 1u), r, tails.g, t);
+        v.z = cone_tail(frame_channel(u, 2u), r, tails.b, t);
+    }
+    return channels_or_first(v);
+}

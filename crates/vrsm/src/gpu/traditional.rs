@@ -33,15 +33,15 @@ pub struct TraditionalInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the in-scattered radiance (Rgba32Float).
     pub output: &'a wgpu::TextureView,
-    /// The frame's light has a soft spot cone: run the variant that integrates its falloff.
-    pub soft_cone: bool,
+    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    pub variant: super::Variant,
 }
 
 pub struct TraditionalPass {
     config: TraditionalConfig,
     layout: DeclaredLayout,
-    /// Without and with the soft cone's falloff ([`super::soft_cone_variants`]).
-    pipelines: [wgpu::ComputePipeline; 2],
+    /// The frame variants ([`super::variants`]).
+    pipelines: [wgpu::ComputePipeline; 3],
     /// `[rays marched]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
 }
@@ -54,8 +54,7 @@ impl TraditionalPass {
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
         ];
-        let pipelines =
-            super::soft_cone_variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
+        let pipelines = super::variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
         Ok(Self { config, layout, pipelines, stats })
     }
@@ -80,7 +79,7 @@ impl TraditionalPass {
         );
         encoder.clear_buffer(&self.stats, 0, None);
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
-        let pipeline = &self.pipelines[inputs.soft_cone as usize];
+        let pipeline = &self.pipelines[inputs.variant.index()];
         dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 

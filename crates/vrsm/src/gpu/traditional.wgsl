@@ -21,7 +21,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
     workgroupBarrier();
     if (gid.x < frame.width && gid.y < frame.height) {
         let r = primary_ray(frame, pixel_ray(frame, gid.xy), textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r);
-        var value = 0.0;
+        var value = vec3<f32>(0.0);
         if (r.valid) {
             value = march(r, frame.steps);
             if (COUNT_STATS) {

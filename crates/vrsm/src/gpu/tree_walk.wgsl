@@ -24,8 +24,8 @@ fn node_decides(node: vec2<f32>, q: f32, lit: bool) -> i32 {
 // Descends spoke i's tree (steps texels, leaves leaves) over [u0, u1] for a ray of versine q; reads
 // counts the nodes visited.
 fn walk_tree(i: u32, steps: u32, leaves: u32, u0: f32, u1: f32, q: f32, ctx: WalkContext) -> Walk {
-    var w = Walk(0.0, 0u);
-    var state = WalkState(0.0, false);
+    var w = Walk(vec3<f32>(0.0), 0u);
+    var state = WalkState(vec3<f32>(0.0), false);
     var p = u0;
     var j = min(u32(max(floor(u0 * f32(steps)), 0.0)), steps - 1u);
     let tree_base = i * (leaves - 1u);

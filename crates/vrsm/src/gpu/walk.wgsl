@@ -18,7 +18,7 @@ fn crossing(end: f32, versine: f32, slope: f32, ray_versine: f32, a: f32, b: f32
 }
 
 fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_versine: f32, ctx: WalkContext) -> Walk {
-    var w = Walk(0.0, 0u);
+    var w = Walk(vec3<f32>(0.0), 0u);
     var lo = 0u;
     var hi = count;
     // Most rays start in the spoke's first segment (a camera inside the light frustum): test it first.
@@ -38,7 +38,7 @@ fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_vers
     if (k == count) {
         return w;
     }
-    var state = WalkState(0.0, false);
+    var state = WalkState(vec3<f32>(0.0), false);
     var a = u0;
     // One set_lit site in the loop: an iteration takes a segment's start, or the crossing it left pending
     // (lanes that diverge between two sites would each run the costly boundary twice).

@@ -15,7 +15,7 @@
 use rayon::prelude::*;
 
 use super::radial_map::RadialShadowMap;
-use super::walk::{LitRanges, Walk};
+use super::walk::{LitRanges, Value, Walk};
 
 /// The trees of all spokes. Leaves are the radial map's texels; the nodes above them are stored here.
 pub struct MinMaxTrees {
@@ -99,7 +99,7 @@ pub fn node_decides(node: [f32; 2], q: f32, lit: bool) -> Option<bool> {
 /// (`u0 <= u1`) for a ray of versine `q`. The first texel extends below 0 and the last above 1, as the
 /// first and last segments do. `reads` counts the nodes visited, leaves included. Twin of `walk_tree`
 /// in tree_walk.wgsl.
-pub fn walk_tree(
+pub fn walk_tree<V: Value>(
     front: &[f32],
     back: &[f32],
     tree: &[[f32; 2]],
@@ -107,8 +107,8 @@ pub fn walk_tree(
     u0: f32,
     u1: f32,
     q: f32,
-    mut boundary: impl FnMut(f32) -> f32,
-) -> Walk {
+    mut boundary: impl FnMut(f32) -> V,
+) -> Walk<V> {
     let steps = front.len();
     let mut reads = 0u32;
     let mut ranges = LitRanges::new(&mut boundary);

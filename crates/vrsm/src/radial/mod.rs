@@ -15,6 +15,8 @@ use crate::geometry::epipolar::{Degeneracy, EpipolarFrame};
 use crate::geometry::{CameraFrame, LightFrame, PrimaryRay};
 use std::sync::Arc;
 
+use glam::Vec3;
+
 use crate::airlight::{tail_ray, AirlightTable};
 use crate::medium::Medium;
 use crate::settings::{Integrator, Method, Overflow, RenderSettings};
@@ -43,8 +45,8 @@ pub struct RadialFrame {
 /// Result of one pixel.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PixelInscatter {
-    /// In-scatter per unit intensity.
-    pub value: f32,
+    /// In-scatter per unit intensity, per medium channel.
+    pub value: Vec3,
     /// Segments read by the walk (the radial method's shadow-information reads), or tree nodes visited by
     /// the descent (min-max).
     pub reads: u32,
@@ -104,7 +106,7 @@ impl RadialFrame {
         let (u0, u1) = (ua.min(ub), ua.max(ub));
         let q = self.epi.ray_versine(ray.dir);
         // The walk over the spoke's segments or its tree, with `boundary(u)` at every lit/shadow change.
-        let walk = |boundary: &mut dyn FnMut(f32) -> f32| -> Option<walk::Walk> {
+        let walk = |boundary: &mut dyn FnMut(f32) -> Vec3| -> Option<walk::Walk<Vec3>> {
             if let Some(trees) = &self.trees {
                 let (front, back) = map.row(i);
                 return Some(minmax::walk_tree(front, back, trees.tree(i), trees.leaves, u0, u1, q, boundary));
@@ -121,9 +123,12 @@ impl RadialFrame {
             Integrator::Exact => {
                 let table = &self.airlight.values;
                 let sign = if spoke.w_eye >= 0.0 { 1.0 } else { -1.0 };
-                let tail = tail_ray(medium, &ray.light);
-                walk(&mut |u| cone_tail(table, &tail, medium, ray, t_of(u).clamp(t_min, t_max)))
-                    .map(|w| walk::Walk { value: sign * w.value, ..w })
+                let tails = [0, 1, 2].map(|c| tail_ray(&medium.channel(c), &ray.light));
+                walk(&mut |u| {
+                    let t = t_of(u).clamp(t_min, t_max);
+                    medium.per_channel(|c, m| cone_tail(table, &tails[c], m, ray, t))
+                })
+                .map(|w| walk::Walk { value: sign * w.value, ..w })
             }
             Integrator::Paper => {
                 let weight = medium.sigma_s * span * 2.0;

@@ -15,9 +15,10 @@ use super::segments::Segment;
 
 /// What one walk found.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Walk {
-    /// The sum of `boundary(a) − boundary(b)` over the maximal lit ranges `[a, b]`.
-    pub value: f32,
+pub struct Walk<V = f32> {
+    /// The sum of `boundary(a) − boundary(b)` over the maximal lit ranges `[a, b]` (one value per medium
+    /// channel for the in-scatter, `f32` in the tests).
+    pub value: V,
     /// Segments read: the binary search's probes plus the segments visited.
     pub reads: u32,
 }
@@ -25,14 +26,14 @@ pub struct Walk {
 /// Walks `segments` over `[u0, u1]` (`u0 <= u1`) for a ray of versine `ray_versine`. The first segment
 /// extends below 0 and, unless the spoke was capped, the last above 1, so rays reaching slightly past the
 /// sampled range (spoke quantisation) stay covered. A capped spoke's uncovered tail is dark.
-pub fn walk_segments(
+pub fn walk_segments<V: Value>(
     segments: &[Segment],
     capped: bool,
     u0: f32,
     u1: f32,
     ray_versine: f32,
-    mut boundary: impl FnMut(f32) -> f32,
-) -> Walk {
+    mut boundary: impl FnMut(f32) -> V,
+) -> Walk<V> {
     let n = segments.len();
     let end = |k: usize| if k + 1 == n && !capped { f32::INFINITY } else { segments[k].end };
     // The first segment whose end lies beyond u0.
@@ -52,7 +53,7 @@ pub fn walk_segments(
     }
     let mut k = lo;
     if k == n {
-        return Walk { value: 0.0, reads };
+        return Walk { value: V::default(), reads };
     }
     // Visit the segments over [u0, u1]; at every change between lit and shadowed add ±boundary.
     let mut ranges = LitRanges::new(&mut boundary);
@@ -88,22 +89,30 @@ pub fn walk_segments(
 /// The sum over a ray's lit ranges `[a, b]` of `boundary(a) − boundary(b)`, fed with the points where the
 /// ray changes between lit and shadowed: the one place a walk evaluates `boundary`. Shared by the segment
 /// walk and the min-max tree descent. Twin of `WalkState` and `set_lit` in lit_ranges.wgsl.
-pub struct LitRanges<'b, B: FnMut(f32) -> f32> {
-    pub value: f32,
+pub struct LitRanges<'b, V, B: FnMut(f32) -> V> {
+    pub value: V,
     pub lit: bool,
     boundary: &'b mut B,
 }
 
-impl<'b, B: FnMut(f32) -> f32> LitRanges<'b, B> {
+/// What a walk sums: `f32`, or a `Vec3` of the medium's channels.
+pub trait Value: Copy + Default + std::ops::AddAssign + std::ops::SubAssign {}
+impl<V: Copy + Default + std::ops::AddAssign + std::ops::SubAssign> Value for V {}
+
+impl<'b, V: Value, B: FnMut(f32) -> V> LitRanges<'b, V, B> {
     pub fn new(boundary: &'b mut B) -> Self {
-        Self { value: 0.0, lit: false, boundary }
+        Self { value: V::default(), lit: false, boundary }
     }
 
     /// From `p` on the ray is lit (`now`) or shadowed.
     pub fn set(&mut self, p: f32, now: bool) {
         if now != self.lit {
             let g = (self.boundary)(p);
-            self.value += if now { g } else { -g };
+            if now {
+                self.value += g;
+            } else {
+                self.value -= g;
+            }
             self.lit = now;
         }
     }

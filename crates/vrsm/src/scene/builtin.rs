@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::{bail, Result};
 
-use super::{CameraDesc, LightDesc, MediumDesc, MeshDesc, Scene, SceneDesc, Shape};
+use super::{CameraDesc, Coefficient, LightDesc, MediumDesc, MeshDesc, Scene, SceneDesc, Shape};
 
 pub const NAMES: [&str; 3] = ["paper", "dragon", "fence"];
 
@@ -78,7 +78,7 @@ fn stage() -> (CameraDesc, LightDesc, MediumDesc) {
             cone_outer_deg: None,
             cone_inner_deg: None,
         },
-        MediumDesc { sigma_s: 0.06, sigma_a: 0.01, g: 0.3 },
+        MediumDesc { sigma_s: Coefficient::Grey(0.06), sigma_a: Coefficient::Grey(0.01), g: 0.3 },
     )
 }
 

@@ -22,7 +22,7 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 
 use super::mesh_io::{IndexedMesh, MAX_ELEMENTS};
-use super::{CameraDesc, LightDesc, MediumDesc, Mesh, Scene, MAX_IMAGE_SIDE};
+use super::{CameraDesc, Coefficient, LightDesc, MediumDesc, Mesh, Scene, MAX_IMAGE_SIDE};
 
 /// Largest `byteLength` accepted for one buffer.
 pub const MAX_BUFFER_BYTES: usize = 1 << 30;
@@ -617,7 +617,7 @@ impl GltfScene {
     pub fn default_medium(&self, camera: Vec3) -> MediumDesc {
         let (centre, radius) = self.bounding_sphere();
         let distance = (camera - centre).length().max(0.25 * radius) as f64;
-        MediumDesc { sigma_s: 0.6 / distance, sigma_a: 0.1 / distance, g: 0.3 }
+        MediumDesc { sigma_s: Coefficient::Grey(0.6 / distance), sigma_a: Coefficient::Grey(0.1 / distance), g: 0.3 }
     }
 }
 

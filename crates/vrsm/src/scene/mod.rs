@@ -188,13 +188,39 @@ pub struct LightDesc {
     pub cone_inner_deg: Option<f64>,
 }
 
+/// A medium coefficient: one value for every channel, or one per RGB channel.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged, expecting = "a number, or an array [r, g, b] of numbers")]
+pub enum Coefficient {
+    Grey(f64),
+    Rgb([f64; 3]),
+}
+
+impl Default for Coefficient {
+    fn default() -> Self {
+        Coefficient::Grey(0.0)
+    }
+}
+
+impl Coefficient {
+    /// The value per channel.
+    pub fn rgb(self) -> [f64; 3] {
+        match self {
+            Coefficient::Grey(v) => [v; 3],
+            Coefficient::Rgb(rgb) => rgb,
+        }
+    }
+}
+
 /// `[medium]`: homogeneous participating medium.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MediumDesc {
-    pub sigma_s: f64,
+    /// Scattering coefficient, grey or per RGB channel.
+    pub sigma_s: Coefficient,
+    /// Absorption coefficient, grey or per RGB channel (default 0).
     #[serde(default)]
-    pub sigma_a: f64,
+    pub sigma_a: Coefficient,
     #[serde(default)]
     pub g: f64,
 }
@@ -448,7 +474,7 @@ impl SceneDesc {
                     outer_deg: outer as f32,
                 }),
             },
-            medium: Medium { sigma_s: m.sigma_s as f32, sigma_a: m.sigma_a as f32, g: m.g as f32 },
+            medium: Medium { sigma_s: v3(m.sigma_s.rgb()), sigma_a: v3(m.sigma_a.rgb()), g: m.g as f32 },
             meshes,
             notes,
         })
@@ -544,8 +570,11 @@ impl MediumDesc {
     fn validate(&self) -> Result<()> {
         let m = self;
         let check = Check { field: "medium" };
-        check.range("sigma_s", m.sigma_s, -f64::MIN_POSITIVE, f64::INFINITY, "non-negative")?;
-        check.range("sigma_a", m.sigma_a, -f64::MIN_POSITIVE, f64::INFINITY, "non-negative")?;
+        for (name, value) in [("sigma_s", m.sigma_s), ("sigma_a", m.sigma_a)] {
+            for v in value.rgb() {
+                check.range(name, v, -f64::MIN_POSITIVE, f64::INFINITY, "non-negative")?;
+            }
+        }
         check.range("g", m.g, -0.99 - 1e-12, 0.99 + 1e-12, "in [-0.99, 0.99]")?;
         Ok(())
     }
@@ -709,7 +738,7 @@ mod tests {
         assert!(err(paper_with(|d| d.camera.target = d.camera.position)).contains("coincide"));
         assert!(err(paper_with(|d| d.camera.width = 0)).contains("at least 1"));
         assert!(err(paper_with(|d| d.medium.g = 1.0)).contains("medium.g"));
-        assert!(err(paper_with(|d| d.medium.sigma_s = -0.1)).contains("medium.sigma_s"));
+        assert!(err(paper_with(|d| d.medium.sigma_s = Coefficient::Grey(-0.1))).contains("medium.sigma_s"));
         assert!(err(paper_with(|d| d.light.intensity = [1.0, -1.0, 0.0])).contains("light.intensity"));
         assert!(err(paper_with(|d| d.meshes[0].size = Some(vec![1.0, 0.0]))).contains("size"));
         assert!(err(paper_with(|d| d.meshes[1].hole = Some([9.0, 0.5]))).contains("hole"));
@@ -721,6 +750,32 @@ mod tests {
         assert!(err(inverted).contains("must not exceed"));
         let hard = paper_with(|d| d.light.cone_outer_deg = Some(20.0)).unwrap();
         assert_eq!(hard.light.cone, Some(SpotCone { inner_deg: 20.0, outer_deg: 20.0 }));
+    }
+
+    #[test]
+    fn medium_coefficients_are_grey_or_per_channel() {
+        let text = builtin::desc("paper").unwrap().to_toml();
+        assert!(text.contains("sigma_s = 0.06"), "a grey coefficient is written as a number:\n{text}");
+        let coloured =
+            text.replace("sigma_s = 0.06", "sigma_s = [0.08, 0.06, 0.04]").replace("sigma_a = 0.01", "sigma_a = 0");
+        let desc = SceneDesc::from_toml(&coloured, "c.toml").unwrap();
+        let medium = desc.medium.as_ref().unwrap();
+        assert_eq!(medium.sigma_s, Coefficient::Rgb([0.08, 0.06, 0.04]));
+        assert_eq!(medium.sigma_a, Coefficient::Grey(0.0), "an integer is a number too");
+        assert_eq!(SceneDesc::from_toml(&desc.to_toml(), "back").unwrap(), desc, "round trip");
+        let scene = desc.build(Path::new(".")).unwrap();
+        assert_eq!(scene.medium.sigma_s, Vec3::new(0.08, 0.06, 0.04));
+        assert!(!scene.medium.is_grey() && builtin::paper().medium.is_grey());
+        for (bad, expect) in [
+            ("sigma_s = [0.08, 0.06]", "a number, or an array [r, g, b]"),
+            ("sigma_s = \"blue\"", "a number, or an array [r, g, b]"),
+            ("sigma_s = [0.08, -0.06, 0.04]", "medium.sigma_s: must be non-negative"),
+        ] {
+            let text = text.replace("sigma_s = 0.06", bad);
+            let e = SceneDesc::from_toml(&text, "bad.toml").and_then(|d| d.build(Path::new(".")));
+            let e = format!("{:#}", e.unwrap_err());
+            assert!(e.contains(expect) && (e.contains("sigma_s") || e.contains("bad.toml")), "{bad}: {e}");
+        }
     }
 
     #[test]
@@ -773,7 +828,11 @@ mod example_file {
         assert_eq!(import.meshes.len(), spot.meshes.len() + 1);
         assert_eq!(import.meshes[..spot.meshes.len()], gltf.meshes[..]);
         // Without [medium], the default one, scaled to the camera's distance from the scene.
-        assert!(gltf.medium.sigma_s > 0.01 && gltf.medium.sigma_s < 0.1, "{:?}", gltf.medium);
+        assert!(
+            gltf.medium.is_grey() && gltf.medium.sigma_s.x > 0.01 && gltf.medium.sigma_s.x < 0.1,
+            "{:?}",
+            gltf.medium
+        );
     }
 
     #[test]
