@@ -65,7 +65,11 @@ pub fn render_with_progress(
         stage = Instant::now();
     };
     let camera = CameraFrame::new(&scene.camera);
-    let light = LightFrame::new(&scene.light);
+    // The spoke methods tilt the maps' projection for a camera in the light's plane.
+    let light = match settings.method.uses_spokes() {
+        true => LightFrame::for_spokes(&scene.light, camera.position),
+        false => LightFrame::new(&scene.light),
+    };
     let bvh = Bvh::new(scene.triangles());
     lap("bvh", &mut passes);
     let maps = (settings.method != Method::Reference).then(|| ShadowMaps::render(scene, &light, settings.shadow_map));

@@ -311,7 +311,7 @@ impl RenderSettings {
     /// pixels apart); the count stays as it is for a placement without usable spokes.
     pub fn with_view_spokes(self, scene: &crate::scene::Scene) -> Self {
         let camera = crate::geometry::CameraFrame::new(&scene.camera);
-        let light = crate::geometry::LightFrame::new(&scene.light);
+        let light = crate::geometry::LightFrame::for_spokes(&scene.light, camera.position);
         match crate::radial::angular_range::view_spokes(&camera, &light) {
             Some(spokes) if self.method == Method::Epipolar => {
                 let min = crate::radial::angular_range::VIEW_SPOKES_MIN;

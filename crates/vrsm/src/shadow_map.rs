@@ -55,7 +55,8 @@ impl ShadowMaps {
                         for column in b[0]..=b[2] {
                             let dir = light.direction_through_ndc(grid.ndc_of_texel(column, row));
                             let Some(dist) = ray_triangle(light.position, dir, tri) else { continue };
-                            if dist * dir.dot(light.forward) < light.near {
+                            // The projection's near plane, as the GPU's depth pass clips.
+                            if dist * dir.dot(light.map_forward) < light.near {
                                 continue;
                             }
                             let i = ((row - row0) * resolution + column) as usize;
@@ -88,10 +89,11 @@ impl ShadowMaps {
     /// surface's self-shadowing, also for the neighbouring texels, which lie within a texel of the point.
     /// Outside the light frustum the surface is unlit. Twin of `surface_visibility` in `camera.wgsl`.
     pub fn surface_visibility(&self, light: &LightFrame, point: Vec3, n_dot_l: f32, tan_half_fov: f32) -> f32 {
-        let c = light.clip_of_point(point);
-        if !clip_inside_frustum(c) {
+        // Lit only inside the lit frustum; the map is the projection's.
+        if !clip_inside_frustum(light.lit_clip_of_point(point)) {
             return 0.0;
         }
+        let c = light.clip_of_point(point);
         let dist = (point - light.position).length();
         let res = self.grid.resolution;
         let footprint = dist * 2.0 * tan_half_fov / res as f32;

@@ -75,6 +75,23 @@ fn gpu_and_cpu_agree_with_a_coloured_medium() {
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
+#[test]
+fn gpu_and_cpu_agree_for_a_camera_in_the_light_plane() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    let l = &scene.light;
+    let side = (l.target - l.position).normalize().cross(Vec3::Y).normalize();
+    scene.camera.position = l.position + side * 4.0;
+    scene.camera.target = l.target;
+    // Both renderers tilt the maps' projection and walk the spokes (gpu_and_cpu_agree compares the methods).
+    let settings = RenderSettings::default().with_view_spokes(&scene);
+    let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+    assert_eq!((gpu.stats.method, gpu.stats.fallback.as_deref()), (Method::Radial, None));
+    gpu_and_cpu_agree(&ctx, &scene);
+}
+
 fn gpu_and_cpu_agree(ctx: &GpuContext, scene: &vrsm::scene::Scene) {
     let scene = scene.clone();
     for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {

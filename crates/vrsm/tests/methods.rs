@@ -338,16 +338,46 @@ fn a_coloured_medium_is_three_grey_ones() {
 }
 
 #[test]
-fn camera_in_the_light_plane_falls_back_and_says_so() {
+fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
     let mut scene = paper_small();
+    scene.camera.width = 192;
+    scene.camera.height = 108;
     let l = &scene.light;
     let forward = (l.target - l.position).normalize();
     let side = forward.cross(Vec3::Y).normalize();
+    // In the plane through the light perpendicular to its axis (w_E = 0 up to rounding), looking at the
+    // shaft; with a soft spot cone too.
     scene.camera.position = l.position + side * 4.0;
     scene.camera.target = l.target;
+    let frame = LightFrame::new(&scene.light);
+    let epi = vrsm::geometry::epipolar::EpipolarFrame::new(scene.camera.position, &frame);
+    assert!(epi.eye_clip.w.abs() < 1e-4, "w_E = {}", epi.eye_clip.w);
+    let tilted = LightFrame::for_spokes(&scene.light, scene.camera.position);
+    assert!(tilted.is_tilted() && !frame.is_tilted());
+    assert!(vrsm::geometry::epipolar::EpipolarFrame::new(scene.camera.position, &tilted).degeneracy(&tilted).is_none());
+    for cone in [None, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 })] {
+        scene.light.cone = cone;
+        let reference = inscatter(&scene, Method::Reference, 256);
+        assert!(mean(&reference) > 0.0);
+        for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+            let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
+            let out = render(&scene, &settings).unwrap();
+            assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None), "no fallback");
+            let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
+            eprintln!("camera in the light's plane, cone {cone:?}: {method:?} rel_mean {rel:.2e}");
+            assert!(rel <= 0.02, "{method:?} (cone {cone:?}): mean relative error {rel} against the reference");
+            assert!(out.image(Aov::Combined).pixels.iter().all(|p| p.is_finite()));
+        }
+    }
+}
+
+#[test]
+fn camera_at_the_light_falls_back_and_says_so() {
+    let mut scene = paper_small();
+    scene.camera.position = scene.light.position;
     let out = render(&scene, &RenderSettings::default()).unwrap();
     assert_eq!(out.stats.method, Method::Traditional);
-    assert!(out.stats.fallback.as_deref().unwrap_or_default().contains("light's plane"));
+    assert!(out.stats.fallback.as_deref().unwrap_or_default().contains("at the light"));
     assert!(out.stats.summary().contains("FALLBACK"));
     assert!(out.image(Aov::Combined).pixels.iter().all(|p| p.is_finite()));
 }

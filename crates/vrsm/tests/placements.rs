@@ -38,6 +38,10 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
         .map_err(|e| format!("traditional failed: {e:#}"))?;
     let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small })
         .map_err(|e| format!("reference failed: {e:#}"))?;
+    // Only a camera at the light falls back; in the light's plane the maps' projection is tilted.
+    if class != Class::AtLight && radial.stats.fallback.is_some() {
+        return Err(format!("the radial method fell back: {}", radial.stats.summary()));
+    }
     for (name, out) in [("radial", &radial), ("traditional", &traditional), ("reference", &reference)] {
         for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
             if out.image(aov).pixels.iter().any(|p| !p.is_finite()) {
@@ -106,7 +110,7 @@ fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
     use vrsm::radial::segments::{build_spoke_segments, Segment, SegmentCapacity, SpokeSegments};
     let scene = placement(seed, class);
     let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
-    let light = LightFrame::new(&scene.light);
+    let light = LightFrame::for_spokes(&scene.light, camera.position);
     let epi = EpipolarFrame::new(camera.position, &light);
     if epi.degeneracy(&light).is_some() {
         return Ok(());

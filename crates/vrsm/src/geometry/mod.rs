@@ -7,7 +7,7 @@
 pub mod clip;
 pub mod epipolar;
 
-use glam::{Mat4, Vec2, Vec3, Vec4, Vec4Swizzles};
+use glam::{Mat4, Quat, Vec2, Vec3, Vec4, Vec4Swizzles};
 
 use crate::medium::{ray_light, RayLight};
 use crate::scene::{Camera, Light};
@@ -61,7 +61,13 @@ pub fn cos_to_axis(v: Vec3, axis: Vec3) -> f32 {
 /// The primary ray from `origin` (`origin_clip` in light clip space) along unit `dir`, ending at `t_hit`.
 pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec3, t_hit: f32) -> PrimaryRay {
     let dir_clip = light.clip_of_direction(dir);
-    let mut interval = clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit);
+    // The lit frustum bounds the interval; the projection's coordinates serve the maps and the spokes.
+    let mut interval = if light.is_tilted() {
+        let lit_dir = light.lit_clip_from_world * dir.extend(0.0);
+        clip::clip_ray_to_light_frustum(light.lit_clip_of_point(origin), lit_dir, 0.0, t_hit)
+    } else {
+        clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit)
+    };
     let mut band = None;
     if let (Some(cone), Some((t_min, t_max))) = (light.cone, interval) {
         let (rel, axis) = (origin - light.position, light.forward);
@@ -154,22 +160,40 @@ impl CameraFrame {
 }
 
 /// The frustum-confined point light prepared for projection.
+///
+/// Two frusta from the light's position: the **lit** one, the scene's (`lit_clip_from_world`, which bounds
+/// the light), and the **projection** of the shadow maps and the spokes (`light_clip_from_world`, with
+/// `map_forward`, `up`, `fov_y` and `aspect`). They are the same except for a camera in the lit frustum's
+/// plane, whose epipole is at infinity: [`LightFrame::for_spokes`] then tilts the projection towards the
+/// camera so that its epipole is finite, and widens it to hold the lit frustum (docs/design.md, "A camera
+/// in the light's plane").
 #[derive(Clone, Debug)]
 pub struct LightFrame {
     pub position: Vec3,
+    /// The projection's up vector, field of view and aspect.
     pub up: Vec3,
     pub fov_y: f32,
     pub aspect: f32,
+    /// The light's axis: the lit frustum's and the spot cone's.
     pub forward: Vec3,
+    /// The projection's axis (`forward` unless tilted).
+    pub map_forward: Vec3,
     pub near: f32,
     pub far: f32,
     /// Radiant intensity inside the frustum (W/sr per channel), on the axis.
     pub intensity: Vec3,
     /// The spot cone around `forward`, if any.
     pub cone: Option<Cone>,
+    /// The projection of the shadow maps and the spokes.
     pub light_clip_from_world: Mat4,
     pub world_from_light_clip: Mat4,
+    /// The lit frustum: the light shines inside it.
+    pub lit_clip_from_world: Mat4,
 }
+
+/// How far from the projection's axis a tilted projection leaves the camera (see [`LightFrame::tilted`]):
+/// its epipole then lies at `tan(80°) / tan(fov_y / 2)`, a few NDC units away.
+pub const TILTED_CAMERA_ANGLE_DEG: f32 = 80.0;
 
 impl LightFrame {
     pub fn new(light: &Light) -> Self {
@@ -188,6 +212,7 @@ impl LightFrame {
             fov_y: light.fov_y_deg.to_radians(),
             aspect: light.aspect,
             forward,
+            map_forward: forward,
             near: light.near,
             far: light.far,
             intensity: light.intensity,
@@ -196,17 +221,84 @@ impl LightFrame {
                 .map(|c| Cone { cos_outer: c.outer_deg.to_radians().cos(), cos_inner: c.inner_deg.to_radians().cos() }),
             light_clip_from_world,
             world_from_light_clip: light_clip_from_world.inverse(),
+            lit_clip_from_world: light_clip_from_world,
         }
+    }
+
+    /// The frame for the spoke methods seen from `eye`: [`LightFrame::new`], or, for a camera in the light's
+    /// plane (epipole at infinity), [`LightFrame::tilted`] towards it where that can hold the lit frustum.
+    pub fn for_spokes(light: &Light, eye: Vec3) -> Self {
+        let frame = Self::new(light);
+        let in_plane = epipolar::EpipolarFrame::new(eye, &frame).degeneracy(&frame)
+            == Some(epipolar::Degeneracy::CameraInLightPlane);
+        if in_plane {
+            if let Some(tilted) = frame.tilted(eye) {
+                return tilted;
+            }
+        }
+        frame
+    }
+
+    /// Whether the projection differs from the lit frustum.
+    pub fn is_tilted(&self) -> bool {
+        self.map_forward != self.forward
+    }
+
+    /// This frame with its projection turned towards `eye` until `eye` is [`TILTED_CAMERA_ANGLE_DEG`] from
+    /// its axis, and widened (symmetrically) to hold the lit frustum's four edges. `None` where the lit
+    /// frustum is too wide for that (its edges more than 89° from the tilted axis) or `eye` lies on the axis.
+    pub fn tilted(&self, eye: Vec3) -> Option<Self> {
+        let to_eye = (eye - self.position).normalize_or_zero();
+        let k = self.forward.cross(to_eye);
+        if k.length() < 1e-6 {
+            return None;
+        }
+        let gamma = self.forward.dot(to_eye).clamp(-1.0, 1.0).acos();
+        let theta = gamma - TILTED_CAMERA_ANGLE_DEG.to_radians();
+        let map_forward = (Quat::from_axis_angle(k.normalize(), theta) * self.forward).normalize();
+        let up = (self.up - self.up.dot(map_forward) * map_forward).try_normalize()?;
+        let right = map_forward.cross(up);
+        // The lit frustum's edges in the tilted basis: all in front, within 89°.
+        let (mut tan_x, mut tan_y) = (0.0f32, 0.0f32);
+        for (x, y) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            let d = self.direction_through_ndc(Vec2::new(x, y));
+            let z = d.dot(map_forward);
+            if !(z > 89f32.to_radians().cos()) {
+                return None;
+            }
+            tan_x = tan_x.max(d.dot(right).abs() / z);
+            tan_y = tan_y.max(d.dot(up).abs() / z);
+        }
+        // A little margin, so that the lit frustum's edges stay inside the maps after rounding.
+        let (tan_x, tan_y) = (tan_x * 1.001, tan_y * 1.001);
+        let (fov_y, aspect) = (2.0 * tan_y.atan(), tan_x / tan_y);
+        let view = glam::camera::rh::view::look_at_mat4(self.position, self.position + map_forward, up);
+        let proj = glam::camera::rh::proj::directx::perspective(fov_y, aspect, self.near, self.far);
+        let light_clip_from_world = proj * view;
+        Some(Self {
+            up,
+            fov_y,
+            aspect,
+            map_forward,
+            light_clip_from_world,
+            world_from_light_clip: light_clip_from_world.inverse(),
+            ..self.clone()
+        })
     }
 
     /// The light's projection with the far plane at infinity (same x and y as `light_clip_from_world`):
     /// the depth passes keep faces beyond the far distance, which still bound solids.
     pub fn depth_clip_from_world(&self) -> Mat4 {
-        let view = glam::camera::rh::view::look_at_mat4(self.position, self.position + self.forward, self.up);
+        let view = glam::camera::rh::view::look_at_mat4(self.position, self.position + self.map_forward, self.up);
         glam::camera::rh::proj::directx::perspective_infinite(self.fov_y, self.aspect, self.near) * view
     }
 
-    /// Homogeneous light-clip coordinates of a world point.
+    /// Homogeneous coordinates of a world point in the lit frustum's clip space.
+    pub fn lit_clip_of_point(&self, p: Vec3) -> Vec4 {
+        self.lit_clip_from_world * p.extend(1.0)
+    }
+
+    /// Homogeneous light-clip coordinates (the projection's) of a world point.
     pub fn clip_of_point(&self, p: Vec3) -> Vec4 {
         self.light_clip_from_world * p.extend(1.0)
     }
@@ -224,7 +316,7 @@ impl LightFrame {
     /// Whether a world point is lit by the light if nothing occludes it: inside its pyramid up to the far
     /// plane (inclusive bounds) and inside its cone. Points nearer than the near plane are inside.
     pub fn contains(&self, p: Vec3) -> bool {
-        clip_inside_frustum(self.clip_of_point(p)) && self.falloff(p) > 0.0
+        clip_inside_frustum(self.lit_clip_of_point(p)) && self.falloff(p) > 0.0
     }
 
     /// The cone's factor on the intensity at world point `p`: 1 without a cone.

@@ -37,10 +37,11 @@ fn clip_inside_frustum(c: vec4<f32>) -> bool {
 // around it, weighted bilinearly, with a slope-scaled bias of about 1.5 texels (twin of
 // ShadowMaps::surface_visibility).
 fn surface_visibility(point: vec3<f32>, n_dot_l: f32) -> f32 {
-    let c = frame.light_clip_from_world * vec4<f32>(point, 1.0);
-    if (!clip_inside_frustum(c)) {
+    // Lit only inside the lit frustum; the map is the projection's.
+    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0))) {
         return 0.0;
     }
+    let c = frame.light_clip_from_world * vec4<f32>(point, 1.0);
     let dist = length(point - frame.light_position);
     let res = f32(frame.shadow_map);
     let footprint = dist * 2.0 * frame.tan_half_light_fov / res;

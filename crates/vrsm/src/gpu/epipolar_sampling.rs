@@ -126,7 +126,7 @@ pub struct EpipolarSamplingPass {
     pipelines: [wgpu::ComputePipeline; 2],
     /// `keys`, `walk_sources`, `walk_direct`, `interpolate` and `unwarp` in the frame variants
     /// ([`super::variants`]): the entry points that evaluate or carry in-scatter.
-    variant_pipelines: [[wgpu::ComputePipeline; 3]; 5],
+    variant_pipelines: [[wgpu::ComputePipeline; 4]; 5],
     /// `[count, pixel (x | y << 16), ...]`: the pixels without a valid sample.
     direct_list: wgpu::Buffer,
     direct_dispatch: wgpu::Buffer,

@@ -55,9 +55,9 @@ pub const MARCH_WGSL: &str = include_str!("march.wgsl");
 /// Which compiled variant of an integrating pass a frame runs: the override constants `SOFT_CONE` and
 /// `COLOURED_MEDIUM` (`shared.wgsl`). A soft cone's falloff, or two more channels, in a walk's boundary
 /// function or a march's inner loop would slow every other frame (measured on lavapipe for the cone:
-/// `radial_inscatter` 191 → 779 ms, the traditional march 12 %), so they are compiled out of them. A
-/// coloured medium runs the variant with the cone's falloff too (it is correct for every light), so there
-/// are three variants, not four.
+/// `radial_inscatter` 191 → 779 ms, the traditional march 12 %), so they are compiled out of them. Each
+/// is its own variant: with the falloff compiled into the coloured walk too, the paper scene's
+/// `radial_inscatter` in a coloured medium took 2110–2993 ms on lavapipe instead of 200–260 grey.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Variant {
     /// The light has a soft spot cone.
@@ -69,27 +69,23 @@ pub struct Variant {
 impl Variant {
     /// Its pipeline among [`variants`]'.
     pub fn index(self) -> usize {
-        if self.coloured {
-            2
-        } else {
-            self.soft_cone as usize
-        }
+        self.soft_cone as usize + 2 * self.coloured as usize
     }
 }
 
-/// A pipeline in its three [`Variant`]s, indexed by [`Variant::index`]: `build` gets `constants` with
+/// A pipeline in its four [`Variant`]s, indexed by [`Variant::index`]: `build` gets `constants` with
 /// `SOFT_CONE` and `COLOURED_MEDIUM` added.
 pub fn variants(
     constants: &[(&str, f64)],
     build: impl Fn(&[(&str, f64)]) -> anyhow::Result<wgpu::ComputePipeline>,
-) -> anyhow::Result<[wgpu::ComputePipeline; 3]> {
+) -> anyhow::Result<[wgpu::ComputePipeline; 4]> {
     let variant = |soft_cone: bool, coloured: bool| {
         let mut constants = constants.to_vec();
-        constants.push(("SOFT_CONE", (soft_cone || coloured) as u32 as f64));
+        constants.push(("SOFT_CONE", soft_cone as u32 as f64));
         constants.push(("COLOURED_MEDIUM", coloured as u32 as f64));
         build(&constants)
     };
-    Ok([variant(false, false)?, variant(true, false)?, variant(true, true)?])
+    Ok([variant(false, false)?, variant(true, false)?, variant(false, true)?, variant(true, true)?])
 }
 
 /// The WGSL source of a pass: the shared WGSL followed by `parts`.

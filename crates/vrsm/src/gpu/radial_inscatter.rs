@@ -124,7 +124,7 @@ pub struct RadialInscatterPass {
     config: RadialInscatterConfig,
     layout: DeclaredLayout,
     /// The frame variants ([`super::variants`]).
-    pipelines: [wgpu::ComputePipeline; 3],
+    pipelines: [wgpu::ComputePipeline; 4],
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
     airlight: AirlightBuffer,

@@ -48,7 +48,7 @@ pub struct RadialMarchPass {
     march_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
     /// The frame variants ([`super::variants`]).
-    march_pipelines: [wgpu::ComputePipeline; 3],
+    march_pipelines: [wgpu::ComputePipeline; 4],
     size_pipeline: wgpu::ComputePipeline,
     /// `[length, pixel (x | y << 16), ...]`: filled by the radial in-scatter pass, cleared by it too.
     pub march_list: wgpu::Buffer,

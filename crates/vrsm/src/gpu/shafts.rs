@@ -276,7 +276,11 @@ impl LightShafts {
     /// The per-frame CPU work (Sections 3.1–3.2 and the uniforms), written through `queue`.
     pub fn prepare(&self, queue: &wgpu::Queue, camera: &Camera, light: &Light, medium: &Medium) -> FramePlan {
         let camera = CameraFrame::new(camera);
-        let light = LightFrame::new(light);
+        // The spoke methods tilt the maps' projection for a camera in the light's plane.
+        let light = match self.settings.method.uses_spokes() {
+            true => LightFrame::for_spokes(light, camera.position),
+            false => LightFrame::new(light),
+        };
         let epi = EpipolarFrame::new(camera.position, &light);
         let variant =
             super::Variant { soft_cone: light.cone.is_some_and(|c| c.is_soft()), coloured: !medium.is_grey() };

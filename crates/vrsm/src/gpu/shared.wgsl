@@ -53,6 +53,10 @@ struct FrameUniforms {
     g: f32,
     sigma_a: vec3<f32>,
     _pad5: f32,
+    // the lit frustum and the camera in its clip space; light_clip_from_world is the maps' and spokes'
+    // projection, tilted from it for a camera in the light's plane (LightFrame::for_spokes)
+    lit_clip_from_world: mat4x4<f32>,
+    lit_eye_clip: vec4<f32>,
 }
 
 // cone_cos_outer of a light without a cone (uniforms::NO_CONE).
@@ -339,7 +343,9 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     var r: PrimaryRay;
     r.dir = dir;
     r.dir_clip = u.light_clip_from_world * vec4<f32>(r.dir, 0.0);
-    let clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit);
+    // The lit frustum bounds the interval; the projection's coordinates serve the maps and the spokes.
+    let lit_dir = u.lit_clip_from_world * vec4<f32>(r.dir, 0.0);
+    let clip = clip_ray_to_light_frustum(u.lit_eye_clip, lit_dir, 0.0, t_hit);
     r.light = ray_light(u.eye, r.dir, u.light_position);
     r.t_min = clip.x;
     r.t_max = clip.y;

@@ -41,7 +41,7 @@ pub struct TraditionalPass {
     config: TraditionalConfig,
     layout: DeclaredLayout,
     /// The frame variants ([`super::variants`]).
-    pipelines: [wgpu::ComputePipeline; 3],
+    pipelines: [wgpu::ComputePipeline; 4],
     /// `[rays marched]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
 }

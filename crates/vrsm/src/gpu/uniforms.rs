@@ -58,6 +58,10 @@ pub struct FrameUniforms {
     pub g: f32,
     pub sigma_a: [f32; 3],
     pub _pad5: f32,
+    /// The lit frustum (the light shines inside it) and the camera in its clip space; `light_clip_from_world`
+    /// is the maps' and spokes' projection, tilted from it for a camera in the light's plane.
+    pub lit_clip_from_world: [[f32; 4]; 4],
+    pub lit_eye_clip: [f32; 4],
 }
 
 /// `cone_cos_outer` of a light without a cone (below every cosine).
@@ -132,6 +136,8 @@ impl FrameUniforms {
             g: m.g,
             sigma_a: m.sigma_a.to_array(),
             _pad5: 0.0,
+            lit_clip_from_world: light.lit_clip_from_world.to_cols_array_2d(),
+            lit_eye_clip: light.lit_clip_of_point(camera.position).to_array(),
         }
     }
 }
@@ -194,6 +200,8 @@ mod tests {
             g,
             sigma_a,
             _pad5,
+            lit_clip_from_world,
+            lit_eye_clip,
         );
         assert_eq!(members.len(), rust.len(), "member count");
         for (member, (name, offset)) in members.iter().zip(rust) {

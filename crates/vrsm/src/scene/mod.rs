@@ -805,6 +805,14 @@ mod example_file {
         let (_, spot) = SceneDesc::load(&path).expect("scenes/spot.toml is valid");
         assert_eq!(spot.light.cone, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 }));
         assert_eq!(spot.meshes, scene.meshes);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/coloured.toml");
+        let (_, coloured) = SceneDesc::load(&path).expect("scenes/coloured.toml is valid");
+        assert_eq!(coloured.medium.sigma_s, Vec3::new(0.04, 0.06, 0.09));
+        assert_eq!(coloured.meshes, builtin::paper().meshes);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/light-plane.toml");
+        let (_, in_plane) = SceneDesc::load(&path).expect("scenes/light-plane.toml is valid");
+        let frame = crate::geometry::LightFrame::for_spokes(&in_plane.light, in_plane.camera.position);
+        assert!(frame.is_tilted(), "the camera lies in the light's plane");
     }
 
     #[test]
