@@ -125,8 +125,8 @@ pub struct EpipolarSamplingPass {
     /// `find_sources` and `list_groups`, which integrate nothing.
     pipelines: [wgpu::ComputePipeline; 2],
     /// `keys`, `walk_sources`, `walk_direct`, `interpolate` and `unwarp` in the frame variants
-    /// ([`super::variants`]): the entry points that evaluate or carry in-scatter.
-    variant_pipelines: [[wgpu::ComputePipeline; 4]; 5],
+    /// ([`super::VariantPipelines`]): the entry points that evaluate or carry in-scatter.
+    variant_pipelines: [super::VariantPipelines; 5],
     /// `[count, pixel (x | y << 16), ...]`: the pixels without a valid sample.
     direct_list: wgpu::Buffer,
     direct_dispatch: wgpu::Buffer,
@@ -176,9 +176,7 @@ impl EpipolarSamplingPass {
             ("EPIPOLAR_STATS", config.statistics as u32 as f64),
         ];
         let samples = [Some(&radial_layout), Some(&sample_layout)];
-        let variants = |entry: &str| {
-            super::variants(&constants, |c| compute_pipeline_at(device, OWNER, entry, &samples, &parts, c))
-        };
+        let variants = |entry: &str| super::VariantPipelines::new(device, OWNER, entry, &samples, &parts, &constants);
         let variant_pipelines = [
             variants("keys")?,
             variants("walk_sources")?,
@@ -304,7 +302,7 @@ impl EpipolarSamplingPass {
         let both: &[(u32, &wgpu::BindGroup)] = &[(0, &radial), (1, &samples)];
         let p = &self.pipelines;
         let [keys, walk_sources, walk_direct, interpolate, unwarp] =
-            self.variant_pipelines.each_ref().map(|v| &v[inputs.variant.index()]);
+            self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.variant));
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
         dispatch_steps(encoder, timer, "epipolar_keys", &[(keys, both, per_sample)]);

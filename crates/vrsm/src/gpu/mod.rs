@@ -67,25 +67,64 @@ pub struct Variant {
 }
 
 impl Variant {
-    /// Its pipeline among [`variants`]'.
+    /// Its pipeline among [`VariantPipelines`]'.
     pub fn index(self) -> usize {
         self.soft_cone as usize + 2 * self.coloured as usize
     }
 }
 
-/// A pipeline in its four [`Variant`]s, indexed by [`Variant::index`]: `build` gets `constants` with
-/// `SOFT_CONE` and `COLOURED_MEDIUM` added.
-pub fn variants(
-    constants: &[(&str, f64)],
-    build: impl Fn(&[(&str, f64)]) -> anyhow::Result<wgpu::ComputePipeline>,
-) -> anyhow::Result<[wgpu::ComputePipeline; 4]> {
-    let variant = |soft_cone: bool, coloured: bool| {
-        let mut constants = constants.to_vec();
-        constants.push(("SOFT_CONE", soft_cone as u32 as f64));
-        constants.push(("COLOURED_MEDIUM", coloured as u32 as f64));
-        build(&constants)
-    };
-    Ok([variant(false, false)?, variant(true, false)?, variant(false, true)?, variant(true, true)?])
+/// One entry point of a pass in its four [`Variant`]s, each compiled when a frame first needs it. The plain
+/// one (grey medium, no soft cone) is compiled at once, which also checks the shader against the pass's
+/// layouts; the variants differ only in override constants, so they compile as it did. Compiling all four
+/// up front doubled the renderer's start-up on lavapipe (0.38 → 0.77 s for `radial`, 0.50 → 1.16 s for
+/// `epipolar`), for variants most frames never use.
+pub struct VariantPipelines {
+    owner: &'static str,
+    entry: String,
+    layouts: Vec<Option<pass::DeclaredLayout>>,
+    parts: Vec<String>,
+    constants: Vec<(String, f64)>,
+    compiled: [std::sync::OnceLock<wgpu::ComputePipeline>; 4],
+}
+
+impl VariantPipelines {
+    pub fn new(
+        device: &wgpu::Device,
+        owner: &'static str,
+        entry: &str,
+        layouts: &[Option<&pass::DeclaredLayout>],
+        parts: &[&str],
+        constants: &[(&str, f64)],
+    ) -> anyhow::Result<Self> {
+        let this = Self {
+            owner,
+            entry: entry.to_string(),
+            layouts: layouts.iter().map(|l| l.cloned()).collect(),
+            parts: parts.iter().map(|p| p.to_string()).collect(),
+            constants: constants.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            compiled: Default::default(),
+        };
+        let plain = this.build(device, Variant::default())?;
+        this.compiled[0].set(plain).expect("nothing compiled yet");
+        Ok(this)
+    }
+
+    fn build(&self, device: &wgpu::Device, variant: Variant) -> anyhow::Result<wgpu::ComputePipeline> {
+        let mut constants: Vec<(&str, f64)> = self.constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+        constants.push(("SOFT_CONE", variant.soft_cone as u32 as f64));
+        constants.push(("COLOURED_MEDIUM", variant.coloured as u32 as f64));
+        let layouts: Vec<Option<&pass::DeclaredLayout>> = self.layouts.iter().map(Option::as_ref).collect();
+        let parts: Vec<&str> = self.parts.iter().map(String::as_str).collect();
+        pass::compute_pipeline_at(device, self.owner, &self.entry, &layouts, &parts, &constants)
+    }
+
+    /// The pipeline of `variant`, compiled now if this is its first frame.
+    pub fn get(&self, device: &wgpu::Device, variant: Variant) -> &wgpu::ComputePipeline {
+        self.compiled[variant.index()].get_or_init(|| {
+            self.build(device, variant)
+                .expect("a variant compiles as the plain one did (only override constants differ)")
+        })
+    }
 }
 
 /// The WGSL source of a pass: the shared WGSL followed by `parts`.

@@ -58,6 +58,7 @@ impl BindingDecl {
 }
 
 /// The declared bind-group layout of a pass: the table it was made from and the wgpu layout.
+#[derive(Clone)]
 pub struct DeclaredLayout {
     pub owner: &'static str,
     pub bindings: &'static [BindingDecl],

@@ -9,7 +9,7 @@ use anyhow::Result;
 
 use std::sync::Mutex;
 
-use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_ROWS};
 use crate::settings::{Integrator, Overflow, SegmentShape};
@@ -123,8 +123,8 @@ impl AirlightBuffer {
 pub struct RadialInscatterPass {
     config: RadialInscatterConfig,
     layout: DeclaredLayout,
-    /// The frame variants ([`super::variants`]).
-    pipelines: [wgpu::ComputePipeline; 4],
+    /// The frame variants ([`super::VariantPipelines`], compiled on first use).
+    pipelines: super::VariantPipelines,
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
     airlight: AirlightBuffer,
@@ -154,7 +154,7 @@ impl RadialInscatterPass {
             }
         }
         parts.push(include_str!("radial_inscatter.wgsl"));
-        let pipelines = super::variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
+        let pipelines = super::VariantPipelines::new(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
         Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })
     }
@@ -197,7 +197,7 @@ impl RadialInscatterPass {
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(inputs.march_list, 0, Some(4));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
-        let pipeline = &self.pipelines[inputs.variant.index()];
+        let pipeline = self.pipelines.get(device, inputs.variant);
         dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 

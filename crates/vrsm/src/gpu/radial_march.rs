@@ -47,8 +47,8 @@ pub struct RadialMarchInputs<'a> {
 pub struct RadialMarchPass {
     march_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
-    /// The frame variants ([`super::variants`]).
-    march_pipelines: [wgpu::ComputePipeline; 4],
+    /// The frame variants ([`super::VariantPipelines`], compiled on first use).
+    march_pipelines: super::VariantPipelines,
     size_pipeline: wgpu::ComputePipeline,
     /// `[length, pixel (x | y << 16), ...]`: filled by the radial in-scatter pass, cleared by it too.
     pub march_list: wgpu::Buffer,
@@ -62,9 +62,8 @@ impl RadialMarchPass {
         let parts = [MARCH_WGSL, include_str!("radial_march.wgsl")];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
-        let march_pipelines = super::variants(&equiangular, |c| {
-            compute_pipeline_at(device, OWNER, "main", &[Some(&march_layout)], &parts, c)
-        })?;
+        let march_pipelines =
+            super::VariantPipelines::new(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
         let size_pipeline =
             compute_pipeline_at(device, OWNER, "dispatch_size", &[None, Some(&size_layout)], &parts, &[])?;
         let march_list = super::storage_buffer(device, "radial_march::list", config.list_bytes());
@@ -104,7 +103,7 @@ impl RadialMarchPass {
             &[
                 (&self.size_pipeline, &[(1, &size)], Workgroups::Direct([1, 1, 1])),
                 (
-                    &self.march_pipelines[inputs.variant.index()],
+                    self.march_pipelines.get(device, inputs.variant),
                     &[(0, &march)],
                     Workgroups::Indirect { buffer: &self.dispatch, offset: 0 },
                 ),

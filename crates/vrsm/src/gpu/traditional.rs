@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{Timer, MARCH_WGSL};
 use crate::traditional::Spacing;
 
@@ -40,8 +40,8 @@ pub struct TraditionalInputs<'a> {
 pub struct TraditionalPass {
     config: TraditionalConfig,
     layout: DeclaredLayout,
-    /// The frame variants ([`super::variants`]).
-    pipelines: [wgpu::ComputePipeline; 4],
+    /// The frame variants ([`super::VariantPipelines`], compiled on first use).
+    pipelines: super::VariantPipelines,
     /// `[rays marched]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
 }
@@ -54,7 +54,7 @@ impl TraditionalPass {
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
         ];
-        let pipelines = super::variants(&constants, |c| compute_pipeline(device, OWNER, &[&layout], &parts, c))?;
+        let pipelines = super::VariantPipelines::new(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
         Ok(Self { config, layout, pipelines, stats })
     }
@@ -79,7 +79,7 @@ impl TraditionalPass {
         );
         encoder.clear_buffer(&self.stats, 0, None);
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
-        let pipeline = &self.pipelines[inputs.variant.index()];
+        let pipeline = self.pipelines.get(device, inputs.variant);
         dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 

@@ -415,6 +415,11 @@ fn load_buffers(document: &gltf::Document, mut blob: Option<Vec<u8>>, base_dir: 
                 let path = dir.join(percent_decode(uri));
                 let file = std::fs::File::open(&path)
                     .with_context(|| format!("buffer {index}: cannot open {}", path.display()))?;
+                // Nothing is allocated for a file shorter than the buffer it claims to hold.
+                let size = file.metadata().map(|m| m.len()).unwrap_or(0);
+                if size < length as u64 {
+                    bail!("buffer {index} declares {length} bytes but holds {size} ({})", path.display());
+                }
                 let mut data = Vec::with_capacity(length);
                 file.take(length as u64)
                     .read_to_end(&mut data)
