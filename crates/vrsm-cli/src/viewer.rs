@@ -620,6 +620,16 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
         scene.light.intensity *= intensity / old;
     }
     ui.add(egui::Slider::new(&mut scene.light.fov_y_deg, 5.0..=120.0).text("light fov"));
+    // The spot cone: off, or outer and inner half-angles (inner at most outer, both below 90°).
+    let mut has_cone = scene.light.cone.is_some();
+    if ui.checkbox(&mut has_cone, "spot cone").changed() {
+        scene.light.cone = has_cone.then_some(vrsm::scene::SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
+    }
+    if let Some(cone) = &mut scene.light.cone {
+        ui.add(egui::Slider::new(&mut cone.outer_deg, 1.0..=89.0).text("cone outer°"));
+        ui.add(egui::Slider::new(&mut cone.inner_deg, 0.5..=89.0).text("cone inner°"));
+        cone.inner_deg = cone.inner_deg.min(cone.outer_deg);
+    }
     for (axis, name) in ["x", "y", "z"].iter().enumerate() {
         ui.add(egui::Slider::new(&mut scene.light.position[axis], -20.0..=20.0).text(format!("light {name}")));
     }
