@@ -140,7 +140,7 @@ pub fn reference_key(scene: &Scene, width: u32, height: u32) -> String {
         env!("CARGO_PKG_VERSION"),
         vrsm::reference::MODEL_REVISION,
         scene.camera,
-        scene.light,
+        scene.lights[0],
         scene.medium
     );
     fnv1a(&mut h, header.as_bytes());
@@ -403,6 +403,24 @@ pub fn table(report: &BenchReport) -> String {
                 names.iter().filter_map(|n| r.passes.get(*n).map(|v| format!("{n} {v:.2}"))).collect();
             s += &format!("  {:11} {:5}: {}\n", r.method.name(), r.steps, parts.join(", "));
         }
+        // Several lights: their passes carry the light's index ("light_depth[1]"); the sum per light.
+        let per_light = |r: &BenchRow| {
+            let mut sums: BTreeMap<usize, f64> = BTreeMap::new();
+            for (name, ms) in &r.passes {
+                let index = name.strip_suffix(']').and_then(|n| n.rsplit_once('[')).and_then(|(_, k)| k.parse().ok());
+                if let Some(k) = index {
+                    *sums.entry(k).or_default() += ms;
+                }
+            }
+            sums
+        };
+        if report.rows.iter().any(|r| !per_light(r).is_empty()) {
+            s += "\nper light (ms, the medians of its passes summed):\n";
+            for r in &report.rows {
+                let parts: Vec<String> = per_light(r).iter().map(|(k, ms)| format!("light {k} {ms:.2}")).collect();
+                s += &format!("  {:11} {:5}: {}\n", r.method.name(), r.steps, parts.join(", "));
+            }
+        }
     }
     s
 }
@@ -567,7 +585,7 @@ mod tests {
         s.medium.g = 0.31;
         assert_ne!(base, reference_key(&s, 64, 36));
         let mut s = scene.clone();
-        s.light.position.x += 1e-3;
+        s.lights[0].position.x += 1e-3;
         assert_ne!(base, reference_key(&s, 64, 36));
         let mut s = scene.clone();
         s.meshes[2].triangles[0][0].y += 1e-4;

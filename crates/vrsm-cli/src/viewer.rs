@@ -29,7 +29,7 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ("W A S D", "fly forward, left, back, right"),
     ("Q E", "fly down, up"),
     ("shift", "fly faster"),
-    ("L + left drag", "swing the light around its target"),
+    ("L + left drag", "swing the selected light around its target"),
     ("P or F12", "save a screenshot (vrsm-screenshot-N.png)"),
     ("F1", "show or hide this help"),
     ("Esc", "quit"),
@@ -86,6 +86,8 @@ struct Viewer {
     last_frame: Instant,
     dragging: Option<(MouseButton, Vec2)>,
     light_key: bool,
+    /// The light that the panel edits and L + drag swings.
+    selected_light: usize,
     keys: std::collections::HashSet<KeyCode>,
     shift: bool,
     screenshots: u32,
@@ -113,6 +115,7 @@ pub fn run(opts: ViewOptions) -> Result<()> {
         last_frame: Instant::now(),
         dragging: None,
         light_key: false,
+        selected_light: 0,
         keys: Default::default(),
         shift: false,
         screenshots: 0,
@@ -213,7 +216,7 @@ impl Viewer {
         }
         let (_, renderer, scene_texture) = gfx.pipeline.as_mut().expect("built above");
         let scene = &self.opts.scene;
-        renderer.set_view(&scene.camera, &scene.light, &scene.medium);
+        renderer.set_view(&scene.camera, &scene.lights, &scene.medium);
         renderer.set_exposure(self.opts.exposure);
         let timing = renderer.frame(false)?;
         self.timings = timing.passes.iter().map(|p| (p.name.clone(), p.ms)).collect();
@@ -261,6 +264,7 @@ impl Viewer {
             exposure: self.opts.exposure,
             view: self.view,
             show_help: self.show_help,
+            selected_light: self.selected_light,
         };
         let info = PanelInfo {
             summary: renderer_summary(gfx),
@@ -295,7 +299,7 @@ impl Viewer {
         gfx.egui_state.handle_platform_output(&gfx.window, full.platform_output.clone());
         let (old, new) = (&self.opts.settings, &edit.settings);
         let maps_changed = (new.shadow_map, new.steps, new.spokes) != (old.shadow_map, old.steps, old.spokes);
-        let view_changed = edit.scene.light != self.opts.scene.light
+        let view_changed = edit.scene.lights != self.opts.scene.lights
             || edit.scene.medium != self.opts.scene.medium
             || edit.view != self.view;
         if maps_changed || view_changed {
@@ -306,6 +310,7 @@ impl Viewer {
         self.opts.exposure = edit.exposure;
         self.view = edit.view;
         self.show_help = edit.show_help;
+        self.selected_light = edit.selected_light;
         full
     }
 
@@ -412,7 +417,7 @@ impl Viewer {
             c + r * Vec3::new(el.cos() * az.cos(), el.sin(), el.cos() * az.sin())
         };
         if self.light_key && button == MouseButton::Left {
-            let l = &mut self.opts.scene.light;
+            let l = &mut self.opts.scene.lights[self.selected_light];
             l.position = rotate(l.position, l.target);
         } else {
             let cam = &mut self.opts.scene.camera;
@@ -549,6 +554,7 @@ struct PanelEdit {
     exposure: f32,
     view: Option<DebugView>,
     show_help: bool,
+    selected_light: usize,
 }
 
 /// What the settings panel shows.
@@ -613,25 +619,37 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
         }
     }
     ui.add(egui::Slider::new(&mut scene.medium.g, -0.9..=0.9).text("g"));
-    ui.label("light");
-    let mut intensity = scene.light.intensity.max_element();
+    // Several lights: the one the sliders below (and L + drag) move.
+    if scene.lights.len() > 1 {
+        ui.horizontal_wrapped(|ui| {
+            ui.label("light");
+            for k in 0..scene.lights.len() {
+                ui.selectable_value(&mut edit.selected_light, k, format!("{k}"));
+            }
+        });
+    } else {
+        ui.label("light");
+    }
+    let selected = edit.selected_light.min(scene.lights.len() - 1);
+    let light = &mut scene.lights[selected];
+    let mut intensity = light.intensity.max_element();
     if ui.add(egui::Slider::new(&mut intensity, 0.0..=5000.0).logarithmic(true).text("intensity")).changed() {
-        let old = scene.light.intensity.max_element().max(1e-6);
-        scene.light.intensity *= intensity / old;
+        let old = light.intensity.max_element().max(1e-6);
+        light.intensity *= intensity / old;
     }
-    ui.add(egui::Slider::new(&mut scene.light.fov_y_deg, 5.0..=120.0).text("light fov"));
+    ui.add(egui::Slider::new(&mut light.fov_y_deg, 5.0..=120.0).text("light fov"));
     // The spot cone: off, or outer and inner half-angles (inner at most outer, both below 90°).
-    let mut has_cone = scene.light.cone.is_some();
+    let mut has_cone = light.cone.is_some();
     if ui.checkbox(&mut has_cone, "spot cone").changed() {
-        scene.light.cone = has_cone.then_some(vrsm::scene::SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
+        light.cone = has_cone.then_some(vrsm::scene::SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
     }
-    if let Some(cone) = &mut scene.light.cone {
+    if let Some(cone) = &mut light.cone {
         ui.add(egui::Slider::new(&mut cone.outer_deg, 1.0..=89.0).text("cone outer°"));
         ui.add(egui::Slider::new(&mut cone.inner_deg, 0.5..=89.0).text("cone inner°"));
         cone.inner_deg = cone.inner_deg.min(cone.outer_deg);
     }
     for (axis, name) in ["x", "y", "z"].iter().enumerate() {
-        ui.add(egui::Slider::new(&mut scene.light.position[axis], -20.0..=20.0).text(format!("light {name}")));
+        ui.add(egui::Slider::new(&mut light.position[axis], -20.0..=20.0).text(format!("light {name}")));
     }
     ui.add(egui::Slider::new(&mut edit.exposure, -6.0..=6.0).text("exposure (stops)"));
     ui.separator();

@@ -4,18 +4,19 @@
 
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::bvh::Bvh;
+use crate::bvh::Hit;
 use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
 use crate::radial::RadialFrame;
-use crate::scene::{validate_image_size, Scene};
+use crate::scene::{validate_image_size, Light, Scene};
 use crate::settings::{Choice, Method, RenderSettings};
 use crate::shadow_map::ShadowMaps;
-use crate::stats::{PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};
+use crate::stats::{LightStats, PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};
 use crate::{reference, traditional};
 
 /// How surfaces and the medium see the light in this frame.
@@ -57,31 +58,103 @@ pub fn render_with_progress(
     settings.validate()?;
     let (width, height) = (scene.camera.width, scene.camera.height);
     validate_image_size(width, height)?;
+    if scene.lights.is_empty() {
+        bail!("the scene has no light");
+    }
     let start = Instant::now();
     let mut passes = Vec::new();
     let mut stage = Instant::now();
-    let mut lap = |name: &str, passes: &mut Vec<PassTiming>| {
+    let mut lap = |name: &str| {
         passes.push(PassTiming { name: name.to_string(), ms: stage.elapsed().as_secs_f64() * 1e3 });
         stage = Instant::now();
     };
     let camera = CameraFrame::new(&scene.camera);
+    let bvh = Bvh::new(scene.triangles());
+    lap("bvh");
+    let lights = scene.lights.len() as u64;
+    progress.start(&format!("{} {width}x{height}", settings.method.name()), (1 + 2 * lights) * height as u64);
+    // The camera pass, shared by every light: each pixel's nearest surface.
+    let hits: Vec<Option<Hit>> = (0..height)
+        .into_par_iter()
+        .flat_map_iter(|py| {
+            let row: Vec<Option<Hit>> = (0..width)
+                .map(|px| bvh.closest_hit(camera.position, camera.pixel_ray(px, py), 0.0, camera.far))
+                .collect();
+            progress.advance(1);
+            row
+        })
+        .collect();
+    let t_hit: Vec<f32> = hits.iter().map(|h| h.map_or(camera.far, |h| h.t)).collect();
+    lap("camera");
+
+    // Each light on its own (its maps, spokes and segments), summed: the in-scatter and the surface light
+    // are linear in the lights.
+    let pixels = width as usize * height as usize;
+    let (mut inscatter, mut surface) = (vec![Vec3::ZERO; pixels], vec![Vec3::ZERO; pixels]);
+    let mut per_light = Vec::with_capacity(scene.lights.len());
+    let mut epipolar = None;
+    for (k, light) in scene.lights.iter().enumerate() {
+        let suffix = if lights > 1 { format!("[{k}]") } else { String::new() };
+        let light_start = Instant::now();
+        let one = render_light(scene, light, settings, &camera, &bvh, &hits, &t_hit, progress, &mut |name| {
+            lap(&format!("{name}{suffix}"))
+        });
+        inscatter.iter_mut().zip(&one.inscatter).for_each(|(sum, v)| *sum += *v);
+        surface.iter_mut().zip(&one.surface).for_each(|(sum, v)| *sum += *v);
+        per_light.push(LightStats { ms: light_start.elapsed().as_secs_f64() * 1e3, ..one.stats });
+        if epipolar.is_none() {
+            epipolar = one.epipolar;
+        }
+    }
+    progress.finish();
+    let stats = RenderStats::of_lights(
+        per_light,
+        format!("cpu, {} threads", rayon::current_num_threads()),
+        (width, height, settings.steps),
+        start.elapsed().as_secs_f64(),
+        scene.warnings(),
+        passes,
+    );
+    Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats, epipolar })
+}
+
+/// What one light adds to a frame.
+struct LightImages {
+    inscatter: Vec<Vec3>,
+    surface: Vec<Vec3>,
+    stats: LightStats,
+    epipolar: Option<Box<EpipolarFrameSamples>>,
+}
+
+/// One light's maps, spokes, surface light and in-scatter, over the camera's shared `hits`.
+#[allow(clippy::too_many_arguments)]
+fn render_light(
+    scene: &Scene,
+    light: &Light,
+    settings: &RenderSettings,
+    camera: &CameraFrame,
+    bvh: &Bvh,
+    hits: &[Option<Hit>],
+    t_hit: &[f32],
+    progress: &dyn ProgressSink,
+    lap: &mut dyn FnMut(&str),
+) -> LightImages {
+    let (width, height) = (scene.camera.width, scene.camera.height);
     // The spoke methods tilt the maps' projection for a camera in the light's plane.
     let light = match settings.method.uses_spokes() {
-        true => LightFrame::for_spokes(&scene.light, camera.position),
-        false => LightFrame::new(&scene.light),
+        true => LightFrame::for_spokes(light, camera.position),
+        false => LightFrame::new(light),
     };
-    let bvh = Bvh::new(scene.triangles());
-    lap("bvh", &mut passes);
     let maps = (settings.method != Method::Reference).then(|| ShadowMaps::render(scene, &light, settings.shadow_map));
     if maps.is_some() {
-        lap("light_depth", &mut passes);
+        lap("light_depth");
     }
 
     let mut method = settings.method;
     let mut fallback = None;
     let radial = match (settings.method, &maps) {
         (Method::Radial | Method::MinMax | Method::Epipolar, Some(maps)) => {
-            match RadialFrame::prepare(&camera, &light, maps, &scene.medium, settings) {
+            match RadialFrame::prepare(camera, &light, maps, &scene.medium, settings) {
                 Ok(frame) => Some(frame),
                 Err(degeneracy) => {
                     fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
@@ -95,7 +168,7 @@ pub fn render_with_progress(
     // A radial frame that fell back marches as the radial method's own fallback does.
     let spacing = if fallback.is_some() { traditional::Spacing::Equiangular } else { traditional::Spacing::Uniform };
     if radial.is_some() {
-        lap(if method == Method::MinMax { "radial_map+trees" } else { "radial_map+segments" }, &mut passes);
+        lap(if method == Method::MinMax { "radial_map+trees" } else { "radial_map+segments" });
     }
     let visibility = match &maps {
         Some(m) => Visibility::ShadowMap(m),
@@ -104,69 +177,55 @@ pub fn render_with_progress(
 
     let eye_clip = light.clip_of_point(camera.position);
     let tan_half_light_fov = light.tan_half_fov_y();
-    progress.start(&format!("{} {width}x{height}", method.name()), 2 * height as u64);
-    // The camera pass: each pixel's nearest surface and its attenuated direct light.
-    let camera_rows: Vec<(Vec<f32>, Vec<Vec3>)> = (0..height)
+    // The surface light: albedo/π · I · V · T_L · max(0, n·l) / |x - L|², seen through T(t_hit); V is the
+    // filtered shadow-map test, or exact for the reference.
+    let surface: Vec<Vec3> = (0..height)
         .into_par_iter()
-        .map(|py| {
-            let mut t_hits = Vec::with_capacity(width as usize);
-            let mut surface = Vec::with_capacity(width as usize);
-            for px in 0..width {
-                let dir = camera.pixel_ray(px, py);
-                let hit = bvh.closest_hit(camera.position, dir, 0.0, camera.far);
-                let t_hit = hit.map_or(camera.far, |h| h.t);
-                t_hits.push(t_hit);
-
-                // Surface: albedo/π · I · V · T_L · max(0, n·l) / |x - L|², seen through T(t_hit); V is the
-                // filtered shadow-map test, or exact for the reference.
-                let mut radiance = Vec3::ZERO;
-                if let Some(h) = hit {
+        .flat_map_iter(|py| {
+            let row: Vec<Vec3> = (0..width)
+                .map(|px| {
+                    let i = (py * width + px) as usize;
+                    let Some(h) = hits[i] else { return Vec3::ZERO };
+                    let dir = camera.pixel_ray(px, py);
                     let tri = &bvh.triangles[h.triangle as usize];
                     let mesh = &scene.meshes[tri.mesh as usize];
                     let mut n = tri.normal().normalize();
                     if n.dot(dir) > 0.0 {
                         n = -n;
                     }
-                    let x = camera.position + t_hit * dir;
+                    let x = camera.position + h.t * dir;
                     let to_light = light.position - x;
                     let dist = to_light.length();
                     let n_dot_l = n.dot(to_light / dist);
-                    if n_dot_l > 0.0 {
-                        let visibility = match visibility {
-                            Visibility::Exact => reference::surface_visible(&bvh, &light, x, n) as u32 as f32,
-                            Visibility::ShadowMap(m) => m.surface_visibility(&light, x, n_dot_l, tan_half_light_fov),
-                        };
-                        radiance = mesh.albedo / std::f32::consts::PI
-                            * light.intensity
-                            * scene.medium.transmittance(dist)
-                            * (visibility * light.falloff(x) * n_dot_l / (dist * dist));
+                    if !(n_dot_l > 0.0) {
+                        return Vec3::ZERO;
                     }
-                }
-                surface.push(radiance * scene.medium.transmittance(t_hit));
-            }
+                    let visibility = match visibility {
+                        Visibility::Exact => reference::surface_visible(bvh, &light, x, n) as u32 as f32,
+                        Visibility::ShadowMap(m) => m.surface_visibility(&light, x, n_dot_l, tan_half_light_fov),
+                    };
+                    let radiance = mesh.albedo / std::f32::consts::PI
+                        * light.intensity
+                        * scene.medium.transmittance(dist)
+                        * (visibility * light.falloff(x) * n_dot_l / (dist * dist));
+                    radiance * scene.medium.transmittance(h.t)
+                })
+                .collect();
             progress.advance(1);
-            (t_hits, surface)
+            row
         })
         .collect();
-    let pixels = width as usize * height as usize;
-    let mut t_hit = Vec::with_capacity(pixels);
-    let mut surface = Vec::with_capacity(pixels);
-    for (t, s) in camera_rows {
-        t_hit.extend(t);
-        surface.extend(s);
-    }
-    lap("camera", &mut passes);
+    lap("surface");
 
     // Epipolar sampling: the samples along the slices, walked and interpolated, before the pixels.
     let samples = match (method, &maps, &radial) {
         (Method::Epipolar, Some(m), Some(frame)) => {
-            let samples = EpipolarSamples::build(&camera, &light, frame, m, &scene.medium, &t_hit, settings);
-            lap("epipolar_samples", &mut passes);
+            let samples = EpipolarSamples::build(camera, &light, frame, m, &scene.medium, t_hit, settings);
+            lap("epipolar_samples");
             Some(samples)
         }
         _ => None,
     };
-
     // The in-scatter pass.
     let rows: Vec<(Vec<Vec3>, PixelCounts, Vec<u32>)> = (0..height)
         .into_par_iter()
@@ -208,7 +267,7 @@ pub fn render_with_progress(
                         traditional::march(m, &scene.medium, &ray, settings.steps, spacing)
                     }
                     _ => {
-                        let (v, intervals) = reference::inscatter(&bvh, &light, &scene.medium, &ray);
+                        let (v, intervals) = reference::inscatter(bvh, &light, &scene.medium, &ray);
                         counts.lit_intervals += intervals as u64;
                         v
                     }
@@ -219,10 +278,9 @@ pub fn render_with_progress(
             (inscatter, counts, direct)
         })
         .collect();
-    progress.finish();
-    lap("pixels", &mut passes);
+    lap("pixels");
 
-    let mut inscatter = Vec::with_capacity(pixels);
+    let mut inscatter = Vec::with_capacity(width as usize * height as usize);
     let mut counts = PixelCounts::default();
     let mut direct = Vec::new();
     for (a, c, d) in rows {
@@ -239,19 +297,14 @@ pub fn render_with_progress(
         let per_spoke = seg.stored.iter().copied().zip(seg.needed.iter().copied());
         Some(SegmentStats::from_counts(per_spoke, frame.settings.segment_shape.segment_bytes(), counts.rays_marched))
     });
-    let stats = RenderStats {
+    let stats = LightStats {
         method,
-        renderer: format!("cpu, {} threads", rayon::current_num_threads()),
-        width,
-        height,
-        seconds: start.elapsed().as_secs_f64(),
+        fallback,
         reads_per_pixel: RenderStats::reads_per_pixel(&counts, settings.steps, width, height),
         counts,
         segments,
-        fallback,
-        warnings: scene.warnings(),
-        passes,
+        ms: 0.0,
     };
     let epipolar = samples.map(|samples| Box::new(EpipolarFrameSamples { samples, direct }));
-    Ok(RenderOutput { width, height, inscatter, surface, combined: None, stats, epipolar })
+    LightImages { inscatter, surface, stats, epipolar }
 }

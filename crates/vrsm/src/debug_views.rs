@@ -79,8 +79,9 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
     if settings.shadow_map > MAX_VIEW_SIDE && view != DebugView::RadialMap {
         bail!("--view {view:?}: shadow maps above {MAX_VIEW_SIDE} are not drawn (use --shadow-map {MAX_VIEW_SIDE} or less)");
     }
-    // The maps the spoke methods render: tilted for a camera in the light's plane.
-    let light = LightFrame::for_spokes(&scene.light, scene.camera.position);
+    // The first light's maps, as the spoke methods render them: tilted for a camera in the light's plane.
+    let first = scene.lights.first().ok_or_else(|| anyhow::anyhow!("--view {view:?}: the scene has no light"))?;
+    let light = LightFrame::for_spokes(first, scene.camera.position);
     let maps = ShadowMaps::render(scene, &light, settings.shadow_map);
     let res = settings.shadow_map;
     match view {

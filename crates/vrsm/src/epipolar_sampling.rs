@@ -535,7 +535,7 @@ mod tests {
         scene.camera.width = width;
         scene.camera.height = height;
         let camera = CameraFrame::new(&scene.camera);
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         let epi = EpipolarFrame::new(camera.position, &light);
         let range = angular_range(&camera, &light, &epi).expect("the paper view meets the frustum");
         (camera, light, epi, range)

@@ -308,11 +308,19 @@ impl RenderSettings {
     /// These settings with the spoke count chosen from `scene`'s view
     /// ([`crate::radial::angular_range::view_spokes`]: neighbouring spokes about a pixel apart where they
     /// leave the screen; for `epipolar`, whose pixels interpolate between slices, [`EPIPOLAR_SLICE_SPACING`]
-    /// pixels apart); the count stays as it is for a placement without usable spokes.
+    /// pixels apart); the count stays as it is for a placement without usable spokes. With several lights,
+    /// the largest of their counts (all lights share the setting).
     pub fn with_view_spokes(self, scene: &crate::scene::Scene) -> Self {
         let camera = crate::geometry::CameraFrame::new(&scene.camera);
-        let light = crate::geometry::LightFrame::for_spokes(&scene.light, camera.position);
-        match crate::radial::angular_range::view_spokes(&camera, &light) {
+        let spokes = scene
+            .lights
+            .iter()
+            .filter_map(|light| {
+                let light = crate::geometry::LightFrame::for_spokes(light, camera.position);
+                crate::radial::angular_range::view_spokes(&camera, &light)
+            })
+            .max();
+        match spokes {
             Some(spokes) if self.method == Method::Epipolar => {
                 let min = crate::radial::angular_range::VIEW_SPOKES_MIN;
                 RenderSettings {

@@ -163,7 +163,7 @@ mod tests {
     #[test]
     fn front_map_matches_ray_casting() {
         let scene = builtin::paper();
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         let maps = ShadowMaps::render(&scene, &light, 64);
         let bvh = Bvh::new(scene.triangles());
         let mut covered = 0;
@@ -191,7 +191,7 @@ mod tests {
     #[test]
     fn filtered_surface_shadow_ramps_across_an_edge() {
         let scene = builtin::paper();
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         let res = 256;
         // A synthetic map: an occluder 4 units from the light over the left half of the map, nothing on
         // the right.

@@ -58,9 +58,9 @@ mod tests {
     #[test]
     fn falloff_integrals_match_brute_force() {
         let mut scene = builtin::paper();
-        scene.light.cone = Some(SpotCone { inner_deg: 6.0, outer_deg: 14.0 });
+        scene.lights[0].cone = Some(SpotCone { inner_deg: 6.0, outer_deg: 14.0 });
         scene.medium.g = 0.5;
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         let table = AirlightTable::build(scene.medium.g);
         let eye = scene.camera.position;
         let mut rng = crate::rng::SplitMix64::new(5);

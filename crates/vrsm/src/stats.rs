@@ -92,6 +92,40 @@ impl SegmentStats {
     }
 }
 
+impl SegmentStats {
+    /// The statistics of two lights' segment buffers together (the mean weighted by spokes).
+    pub fn merge(a: &SegmentStats, b: &SegmentStats) -> SegmentStats {
+        let spokes = a.spokes + b.spokes;
+        let mean = if spokes == 0 {
+            0.0
+        } else {
+            (a.segments_mean * a.spokes as f64 + b.segments_mean * b.spokes as f64) / spokes as f64
+        };
+        SegmentStats {
+            spokes,
+            segments_mean: mean,
+            segments_max: a.segments_max.max(b.segments_max),
+            capped_spokes: a.capped_spokes + b.capped_spokes,
+            fallback_pixels: a.fallback_pixels + b.fallback_pixels,
+            bytes: a.bytes + b.bytes,
+        }
+    }
+}
+
+/// What one light of a frame did: its method (the traditional march when its radial frame is degenerate),
+/// its work and segments, and the time its passes took.
+#[derive(Clone, Debug, Serialize)]
+pub struct LightStats {
+    pub method: Method,
+    /// Set when this light used another method than requested, with the reason.
+    pub fallback: Option<String>,
+    pub reads_per_pixel: f64,
+    pub counts: PixelCounts,
+    pub segments: Option<SegmentStats>,
+    /// The light's share of the frame (its passes), in milliseconds.
+    pub ms: f64,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct RenderStats {
     pub method: Method,
@@ -111,9 +145,49 @@ pub struct RenderStats {
     /// Wall-clock time of the CPU renderer's stages (empty for the GPU renderer, which reports its pass
     /// times separately).
     pub passes: Vec<PassTiming>,
+    /// Each light's own figures; the fields above are their sums (one entry for a one-light scene).
+    pub lights: Vec<LightStats>,
 }
 
 impl RenderStats {
+    /// The frame's statistics from its lights': counts and segments summed, the first light's method, and
+    /// every light's fallback (named by its index where there are several).
+    pub fn of_lights(
+        lights: Vec<LightStats>,
+        renderer: String,
+        (width, height, steps): (u32, u32, u32),
+        seconds: f64,
+        warnings: Vec<String>,
+        passes: Vec<PassTiming>,
+    ) -> Self {
+        let mut counts = PixelCounts::default();
+        let mut segments: Option<SegmentStats> = None;
+        let mut fallbacks = Vec::new();
+        for (k, l) in lights.iter().enumerate() {
+            counts.add(&l.counts);
+            if let Some(s) = &l.segments {
+                segments = Some(segments.map_or_else(|| s.clone(), |t| SegmentStats::merge(&t, s)));
+            }
+            if let Some(f) = &l.fallback {
+                fallbacks.push(if lights.len() > 1 { format!("light {k}: {f}") } else { f.clone() });
+            }
+        }
+        Self {
+            method: lights.first().map_or(Method::Traditional, |l| l.method),
+            renderer,
+            width,
+            height,
+            seconds,
+            reads_per_pixel: Self::reads_per_pixel(&counts, steps, width, height),
+            counts,
+            segments,
+            fallback: (!fallbacks.is_empty()).then(|| fallbacks.join("; ")),
+            warnings,
+            passes,
+            lights,
+        }
+    }
+
     /// Per-pixel reads from `counts` over a `width × height` frame with `steps` march samples.
     pub fn reads_per_pixel(counts: &PixelCounts, steps: u32, width: u32, height: u32) -> f64 {
         counts.reads(steps) as f64 / (width as f64 * height as f64)
@@ -151,6 +225,18 @@ impl RenderStats {
                 self.counts.direct_pixels,
                 100.0 * self.counts.direct_pixels as f64 / pixels
             );
+        }
+        if self.lights.len() > 1 {
+            for (k, l) in self.lights.iter().enumerate() {
+                s += &format!("; light {k}: {} {:.1} reads/pixel", l.method.name(), l.reads_per_pixel);
+                // Per-light times where the passes were timed one by one (the CPU, or GPU wall clock).
+                if l.ms > 0.0 {
+                    s += &format!(", {:.1} ms", l.ms);
+                }
+                if let Some(seg) = &l.segments {
+                    s += &format!(", segments mean {:.2} max {}", seg.segments_mean, seg.segments_max);
+                }
+            }
         }
         if let Some(f) = &self.fallback {
             s += &format!("; FALLBACK: {f}");

@@ -154,14 +154,15 @@ fn gltf_parser_never_panics() {
                 assert!(vertices.count() > 0);
                 // What the scene builder makes of it is checked too: a clean Ok or Err.
                 let mut notes = Vec::new();
-                let light = g.light_desc(&mut notes);
-                assert!(light.position.iter().chain(&light.target).all(|v| v.is_finite()), "case {case}");
+                for light in g.lights_desc(&mut notes).lights() {
+                    assert!(light.position.iter().chain(&light.target).all(|v| v.is_finite()), "case {case}");
+                }
                 // The whole import, with vrsm's checks of the camera and light it derives.
                 let path = dir.path().join(name);
                 std::fs::write(&path, &data).unwrap();
                 match std::panic::catch_unwind(|| SceneDesc::load(&path)) {
                     Err(_) => panic!("case {case} ({name}): the import panicked"),
-                    Ok(Ok((_, scene))) => assert!(scene.camera.position.is_finite() && scene.light.far > 0.0),
+                    Ok(Ok((_, scene))) => assert!(scene.camera.position.is_finite() && scene.lights[0].far > 0.0),
                     Ok(Err(_)) => {}
                 }
             }

@@ -57,7 +57,7 @@ fn gpu_and_cpu_agree_with_a_soft_spot_cone() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    scene.light.cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
+    scene.lights[0].cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
@@ -71,8 +71,27 @@ fn gpu_and_cpu_agree_with_a_coloured_medium() {
     scene.medium.sigma_a = Vec3::new(0.0, 0.01, 0.04);
     gpu_and_cpu_agree(&ctx, &scene);
     // With a soft cone too: the coloured variant integrates the falloff.
-    scene.light.cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
+    scene.lights[0].cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
     gpu_and_cpu_agree(&ctx, &scene);
+}
+
+#[test]
+fn gpu_and_cpu_agree_with_several_lights() {
+    let Some(ctx) = gpu() else { return };
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/two-lights.toml");
+    let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).unwrap();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    gpu_and_cpu_agree(&ctx, &scene);
+    // Per light: the same work on both renderers.
+    let settings = RenderSettings::default().with_view_spokes(&scene);
+    let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+    let cpu = render(&scene, &settings).unwrap();
+    assert_eq!(gpu.stats.lights.len(), 2);
+    for (g, c) in gpu.stats.lights.iter().zip(&cpu.stats.lights) {
+        let (g, c) = (g.segments.as_ref().unwrap(), c.segments.as_ref().unwrap());
+        assert_eq!((g.segments_max, g.spokes, g.capped_spokes), (c.segments_max, c.spokes, c.capped_spokes));
+    }
 }
 
 #[test]
@@ -81,7 +100,7 @@ fn gpu_and_cpu_agree_for_a_camera_in_the_light_plane() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    let l = &scene.light;
+    let l = &scene.lights[0];
     let side = (l.target - l.position).normalize().cross(Vec3::Y).normalize();
     scene.camera.position = l.position + side * 4.0;
     scene.camera.target = l.target;
@@ -344,7 +363,7 @@ fn wgsl_math_matches_cpu_twins() {
         assert!(close(g.x, cpu, 1e-5), "versine: {} vs {cpu}", g.x);
     }
     // ray_spoke, radial_from_t, t_from_radial
-    let light = vrsm::geometry::LightFrame::new(&vrsm::scene::builtin::paper().light);
+    let light = vrsm::geometry::LightFrame::new(&vrsm::scene::builtin::paper().lights[0]);
     let eye = Vec3::new(6.0, 2.2, 7.5);
     let epi = vrsm::geometry::epipolar::EpipolarFrame::new(eye, &light);
     let cases: Vec<[Vec4; 4]> = (0..n)
@@ -895,7 +914,7 @@ impl<'c> SegmentsFixture<'c> {
         let scene = vrsm::scene::builtin::paper();
         let settings = RenderSettings { steps, spokes, max_segments, ..RenderSettings::default() };
         let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
-        let light = vrsm::geometry::LightFrame::new(&scene.light);
+        let light = vrsm::geometry::LightFrame::new(&scene.lights[0]);
         let uniforms = vrsm::gpu::uniforms::FrameUniforms::build(&scene.medium, &camera, &light, &settings, None);
         let init = |label, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
@@ -1050,7 +1069,7 @@ fn embedding_api_reproduces_the_renderer() {
         let output_view = output.create_view(&Default::default());
         let frame = vrsm::gpu::ShaftFrame {
             camera: &scene.camera,
-            light: &scene.light,
+            light: &scene.lights[0],
             medium: &scene.medium,
             casters: buffers.casters(),
             depth: vrsm::gpu::SceneDepth::Distance(&distance_view),

@@ -146,14 +146,14 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     assert!(checked > 20, "the view must cross the light frustum ({checked} pixels checked)");
     // A hard spot cone: `LightFrame::contains` includes it, so the bisection finds the cone's interval.
     let mut coned = scene.clone();
-    coned.light.cone = Some(SpotCone { inner_deg: 12.0, outer_deg: 12.0 });
+    coned.lights[0].cone = Some(SpotCone { inner_deg: 12.0, outer_deg: 12.0 });
     assert!(closed_form_checks(&coned).0 > 10, "the view must cross the cone");
     // The medium between the light and its near plane is lit: a camera beside the light looking across the
     // space just in front of it, with the near plane pushed beyond everything its rays cross there.
-    let l = scene.light.clone();
+    let l = scene.lights[0].clone();
     let forward = (l.target - l.position).normalize();
     let side = forward.cross(Vec3::Y).normalize();
-    scene.light.near = 3.0;
+    scene.lights[0].near = 3.0;
     scene.camera.position = l.position + forward * 1.5 + side * 4.0;
     scene.camera.target = l.position + forward * 1.5;
     scene.camera.fov_y_deg = 20.0;
@@ -168,7 +168,7 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
 /// scene; returns the pixels checked and how many of them see only medium nearer than the near plane.
 fn closed_form_checks(scene: &Scene) -> (u32, u32) {
     let camera = CameraFrame::new(&scene.camera);
-    let light = LightFrame::new(&scene.light);
+    let light = LightFrame::new(&scene.lights[0]);
     let outputs: Vec<(Method, Image)> = [
         (Method::Reference, 256),
         (Method::Radial, 256),
@@ -209,7 +209,7 @@ fn closed_form_checks(scene: &Scene) -> (u32, u32) {
             let t_c = to_light.dot(d);
             let h = (to_light - t_c * d).length();
             let phi = |t: f32| ((t - t_c) / h).atan();
-            let closed = scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.light.intensity;
+            let closed = scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.lights[0].intensity;
             for (method, image) in &outputs {
                 let got = image.get(px, py);
                 // The march's steps, and epipolar's interpolation between samples (bend threshold 0.5 %).
@@ -240,7 +240,7 @@ fn soft_spot_cone_matches_reference_in_every_method() {
     scene.camera.height = 108;
     let with_cone = |inner_deg: f32, outer_deg: f32| {
         let mut s = scene.clone();
-        s.light.cone = Some(SpotCone { inner_deg, outer_deg });
+        s.lights[0].cone = Some(SpotCone { inner_deg, outer_deg });
         s
     };
     let soft = with_cone(8.0, 16.0);
@@ -271,7 +271,7 @@ fn a_gltf_spot_light_scene_matches_the_reference_without_fallback() {
     // with a medium, a camera of its own and a pillar in the shaft.
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spot-import.toml");
     let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).expect("the example imports");
-    assert!(scene.light.cone.is_some_and(|c| c.inner_deg < c.outer_deg), "the file's soft cone is used");
+    assert!(scene.lights[0].cone.is_some_and(|c| c.inner_deg < c.outer_deg), "the file's soft cone is used");
     scene.camera.width = 192;
     scene.camera.height = 108;
     let reference = inscatter(&scene, Method::Reference, 256);
@@ -296,7 +296,7 @@ fn a_coloured_medium_is_three_grey_ones() {
     scene.camera.height = 108;
     scene.medium.sigma_s = Vec3::new(0.09, 0.06, 0.03);
     scene.medium.sigma_a = Vec3::new(0.0, 0.01, 0.04);
-    scene.light.cone = Some(SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
+    scene.lights[0].cone = Some(SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
     let grey = |c: usize| {
         let mut s = scene.clone();
         s.medium = vrsm::medium::Medium::grey(scene.medium.sigma_s[c], scene.medium.sigma_a[c], scene.medium.g);
@@ -342,21 +342,21 @@ fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
     let mut scene = paper_small();
     scene.camera.width = 192;
     scene.camera.height = 108;
-    let l = &scene.light;
+    let l = &scene.lights[0];
     let forward = (l.target - l.position).normalize();
     let side = forward.cross(Vec3::Y).normalize();
     // In the plane through the light perpendicular to its axis (w_E = 0 up to rounding), looking at the
     // shaft; with a soft spot cone too.
     scene.camera.position = l.position + side * 4.0;
     scene.camera.target = l.target;
-    let frame = LightFrame::new(&scene.light);
+    let frame = LightFrame::new(&scene.lights[0]);
     let epi = vrsm::geometry::epipolar::EpipolarFrame::new(scene.camera.position, &frame);
     assert!(epi.eye_clip.w.abs() < 1e-4, "w_E = {}", epi.eye_clip.w);
-    let tilted = LightFrame::for_spokes(&scene.light, scene.camera.position);
+    let tilted = LightFrame::for_spokes(&scene.lights[0], scene.camera.position);
     assert!(tilted.is_tilted() && !frame.is_tilted());
     assert!(vrsm::geometry::epipolar::EpipolarFrame::new(scene.camera.position, &tilted).degeneracy(&tilted).is_none());
     for cone in [None, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 })] {
-        scene.light.cone = cone;
+        scene.lights[0].cone = cone;
         let reference = inscatter(&scene, Method::Reference, 256);
         assert!(mean(&reference) > 0.0);
         for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
@@ -371,10 +371,71 @@ fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
     }
 }
 
+/// The two-light example at 192×108.
+fn two_lights() -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/two-lights.toml");
+    let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).expect("scenes/two-lights.toml is valid");
+    assert_eq!(scene.lights.len(), 2);
+    scene.camera.width = 192;
+    scene.camera.height = 108;
+    scene
+}
+
+#[test]
+fn several_lights_add_up_and_match_the_reference() {
+    let scene = two_lights();
+    let alone = |k: usize| Scene { lights: vec![scene.lights[k].clone()], ..scene.clone() };
+    for method in [Method::Reference, Method::Radial, Method::Traditional] {
+        let settings = RenderSettings { method, steps: 256, ..RenderSettings::default() };
+        let both = render(&scene, &settings).unwrap();
+        let (a, b) = (render(&alone(0), &settings).unwrap(), render(&alone(1), &settings).unwrap());
+        for aov in [Aov::Inscatter, Aov::Surface] {
+            let (both, a, b) = (both.image(aov), a.image(aov), b.image(aov));
+            let sum_matches = both
+                .pixels
+                .iter()
+                .zip(a.pixels.iter().zip(&b.pixels))
+                .all(|(s, (x, y))| (*s - (*x + *y)).abs().max_element() <= 1e-6 * (1.0 + s.max_element()));
+            assert!(sum_matches, "{method:?} {aov:?}: two lights are not the sum of each alone");
+            assert!(mean(&a) > 0.0 && mean(&b) > 0.0, "{method:?} {aov:?}: both lights show");
+        }
+        assert_eq!(both.stats.lights.len(), 2);
+        assert_eq!(both.stats.counts.reads(256), a.stats.counts.reads(256) + b.stats.counts.reads(256));
+        assert!(both.stats.summary().contains("light 1:"), "{}", both.stats.summary());
+    }
+    let reference = inscatter(&scene, Method::Reference, 256);
+    for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+        let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
+        let out = render(&scene, &settings).unwrap();
+        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+        let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
+        eprintln!("two lights: {method:?} rel_mean {rel:.2e}");
+        assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
+    }
+}
+
+#[test]
+fn a_camera_in_one_lights_plane_among_several_is_walked() {
+    let mut scene = two_lights();
+    // The camera in the second light's plane: that light's maps are tilted, the first's are not.
+    let l = &scene.lights[1];
+    let side = (l.target - l.position).normalize().cross(Vec3::Y).normalize();
+    scene.camera.position = l.position - side * 5.0;
+    scene.camera.target = Vec3::new(-1.0, 1.0, 0.5);
+    assert!(LightFrame::for_spokes(&scene.lights[1], scene.camera.position).is_tilted());
+    assert!(!LightFrame::for_spokes(&scene.lights[0], scene.camera.position).is_tilted());
+    let reference = inscatter(&scene, Method::Reference, 256);
+    let out = render(&scene, &RenderSettings { steps: 1024, ..RenderSettings::default() }).unwrap();
+    assert!(out.stats.fallback.is_none() && out.stats.lights.iter().all(|l| l.method == Method::Radial));
+    let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
+    eprintln!("two lights, camera in the second's plane: radial rel_mean {rel:.2e}");
+    assert!(rel <= 0.02, "mean relative error {rel} against the reference");
+}
+
 #[test]
 fn camera_at_the_light_falls_back_and_says_so() {
     let mut scene = paper_small();
-    scene.camera.position = scene.light.position;
+    scene.camera.position = scene.lights[0].position;
     let out = render(&scene, &RenderSettings::default()).unwrap();
     assert_eq!(out.stats.method, Method::Traditional);
     assert!(out.stats.fallback.as_deref().unwrap_or_default().contains("at the light"));

@@ -27,8 +27,21 @@ fn mean(a: &Image) -> f64 {
 /// leaks, not divided by nearly zero). Shadow-map discretisation at 32×18 with small maps causes it.
 const TOLERANCE: f64 = 0.03;
 
+/// Every third placement gets a second light: the first swung 120° about the vertical through its target,
+/// at half the intensity (the multi-light case of issue 13).
+fn with_second_light(mut scene: vrsm::scene::Scene, seed: u64) -> vrsm::scene::Scene {
+    if seed % 3 == 0 {
+        let mut light = scene.lights[0].clone();
+        let turn = glam::Quat::from_rotation_y(120f32.to_radians());
+        light.position = light.target + turn * (light.position - light.target);
+        light.intensity *= 0.5;
+        scene.lights.push(light);
+    }
+    scene
+}
+
 fn check(seed: u64, class: Class) -> Result<f64, String> {
-    let scene = placement(seed, class);
+    let scene = with_second_light(placement(seed, class), seed);
     // 512 texels per spoke: with adaptive segment storage every spoke is walked, also the dense ones of a
     // camera next to the light (about one segment per texel), where a radial map coarser than the 512²
     // shadow map would be the error's limit (at 256 texels three such placements of 1008 reach 3.3–4 %).
@@ -38,7 +51,7 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
         .map_err(|e| format!("traditional failed: {e:#}"))?;
     let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small })
         .map_err(|e| format!("reference failed: {e:#}"))?;
-    // Only a camera at the light falls back; in the light's plane the maps' projection is tilted.
+    // Only a camera at the (first) light falls back; in a light's plane the maps' projection is tilted.
     if class != Class::AtLight && radial.stats.fallback.is_some() {
         return Err(format!("the radial method fell back: {}", radial.stats.summary()));
     }
@@ -110,7 +123,7 @@ fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
     use vrsm::radial::segments::{build_spoke_segments, Segment, SegmentCapacity, SpokeSegments};
     let scene = placement(seed, class);
     let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
-    let light = LightFrame::for_spokes(&scene.light, camera.position);
+    let light = LightFrame::for_spokes(&scene.lights[0], camera.position);
     let epi = EpipolarFrame::new(camera.position, &light);
     if epi.degeneracy(&light).is_some() {
         return Ok(());
@@ -180,7 +193,7 @@ fn random_placements_are_finite_and_agree() {
     for &(seed, class) in &cases {
         let scene = placement(seed, class);
         // Confirm the class really is what it claims where that is checkable.
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         let epi = EpipolarFrame::new(scene.camera.position, &light);
         if class == Class::BehindLightPlane {
             assert!(epi.eye_clip.w < 0.0, "seed {seed}: not behind the light's plane");

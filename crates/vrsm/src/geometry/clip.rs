@@ -96,7 +96,7 @@ mod tests {
     #[test]
     fn clipped_interval_is_inside_and_maximal() {
         let scene = builtin::paper();
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         // From just behind the near plane, so that many rays cross the lit space before it.
         let eye = light.position + light.forward * (0.5 * light.near) + light.up * 0.05;
         let mut rng = crate::rng::SplitMix64::new(7);

@@ -157,7 +157,7 @@ mod tests {
     use crate::scene::builtin;
 
     fn paper_light() -> LightFrame {
-        LightFrame::new(&builtin::paper().light)
+        LightFrame::new(&builtin::paper().lights[0])
     }
 
     #[test]

@@ -414,7 +414,7 @@ mod tests {
     #[test]
     fn light_direction_through_ndc_projects_back() {
         let scene = builtin::paper();
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         for ndc in [Vec2::ZERO, Vec2::new(0.5, -0.3), Vec2::new(-0.9, 0.9)] {
             let d = light.direction_through_ndc(ndc);
             let c = light.clip_of_point(light.position + d * 5.0);

@@ -21,6 +21,7 @@
 //! [`LightShafts`] chains the light-depth and in-scatter passes for embedding in another wgpu
 //! application; [`GpuSceneRenderer`] adds the camera and composite passes around it for `vrsm render`.
 
+pub mod accumulate;
 pub mod camera;
 pub mod composite;
 pub mod context;

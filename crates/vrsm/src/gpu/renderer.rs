@@ -7,6 +7,7 @@ use std::time::Instant;
 use anyhow::Result;
 use glam::Vec3;
 
+use super::accumulate::{AccumulateConfig, AccumulateInputs, AccumulatePass, LightTurn};
 use super::camera::{CameraConfig, CameraInputs, CameraPass};
 use super::composite::{CompositeConfig, CompositeInputs, CompositePass};
 use super::scene_buffers::SceneBuffers;
@@ -15,7 +16,7 @@ use super::{GpuContext, Timer};
 use crate::radial::segments::Segment;
 use crate::scene::Scene;
 use crate::settings::{Method, RenderSettings};
-use crate::stats::{PassTiming, RenderOutput, RenderStats};
+use crate::stats::{LightStats, PassTiming, RenderOutput, RenderStats};
 
 /// Intermediate results read back for tests and debug views.
 #[derive(Default)]
@@ -87,16 +88,21 @@ pub struct GpuSceneRenderer<'c> {
     ctx: &'c GpuContext,
     scene: Scene,
     settings: RenderSettings,
-    shafts: LightShafts,
-    plan: FramePlan,
+    /// One per light: its maps, spokes, segments and uniforms.
+    shafts: Vec<LightShafts>,
+    plans: Vec<FramePlan>,
+    /// The sum over the lights (scenes with more than one).
+    accumulate: Option<AccumulatePass>,
     scene_buffers: SceneBuffers,
     camera: CameraPass,
     /// The in-scatter passes' output (Rgba32Float).
     inscatter: wgpu::Texture,
     composite: CompositePass,
     profiler: Option<wgpu_profiler::GpuProfiler>,
-    /// The last frame grew the adaptive segment buffer (its overflowing spokes were marched).
+    /// The last frame grew an adaptive segment buffer (its overflowing spokes were marched).
     pub grew_segments: bool,
+    /// Each light's share of the last frame (its passes' wall clock, where they were timed one by one).
+    light_ms: Vec<f64>,
 }
 
 impl<'c> GpuSceneRenderer<'c> {
@@ -122,17 +128,31 @@ impl<'c> GpuSceneRenderer<'c> {
         let device = &ctx.device;
         let stride = std::mem::size_of::<super::scene_buffers::SceneVertex>() as u64;
         let in_adapter = |e: anyhow::Error| anyhow::anyhow!("{e:#} (adapter {})", ctx.info.name);
-        let shafts = if statistics {
-            LightShafts::new(device, &ctx.queue, settings, width, height, stride)
-        } else {
-            LightShafts::without_statistics(device, &ctx.queue, settings, width, height, stride)
+        if scene.lights.is_empty() {
+            anyhow::bail!("the scene has no light");
         }
-        .map_err(in_adapter)?;
+        let shafts = scene
+            .lights
+            .iter()
+            .map(|_| match statistics {
+                true => LightShafts::new(device, &ctx.queue, settings, width, height, stride),
+                false => LightShafts::without_statistics(device, &ctx.queue, settings, width, height, stride),
+            })
+            .collect::<Result<Vec<_>>>()
+            .map_err(in_adapter)?;
         let camera = CameraPass::new(device, &CameraConfig { width, height }).map_err(in_adapter)?;
         let composite = CompositePass::new(device, CompositeConfig { width, height }).map_err(in_adapter)?;
+        let accumulate = match scene.lights.len() {
+            1 => None,
+            _ => Some(AccumulatePass::new(device, &ctx.queue, AccumulateConfig { width, height }).map_err(in_adapter)?),
+        };
         ctx.check_errors()?;
         composite.set_exposure(&ctx.queue, exposure);
-        let plan = shafts.prepare(&ctx.queue, &scene.camera, &scene.light, &scene.medium);
+        let plans = shafts
+            .iter()
+            .zip(&scene.lights)
+            .map(|(s, light)| s.prepare(&ctx.queue, &scene.camera, light, &scene.medium))
+            .collect();
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
         let inscatter =
@@ -150,25 +170,29 @@ impl<'c> GpuSceneRenderer<'c> {
             scene: scene.clone(),
             settings: *settings,
             shafts,
-            plan,
+            plans,
+            accumulate,
             scene_buffers: SceneBuffers::new(device, scene),
             camera,
             inscatter,
             composite,
             profiler,
             grew_segments: false,
+            light_ms: Vec::new(),
         })
     }
 
-    /// Changes the camera, light and medium for the next frames (the geometry and settings stay).
+    /// Changes the camera, lights and medium for the next frames (the geometry, settings and the number of
+    /// lights stay).
     pub fn set_view(
         &mut self,
         camera: &crate::scene::Camera,
-        light: &crate::scene::Light,
+        lights: &[crate::scene::Light],
         medium: &crate::medium::Medium,
     ) {
+        debug_assert_eq!(lights.len(), self.shafts.len(), "the renderer was made for this many lights");
         self.scene.camera = camera.clone();
-        self.scene.light = light.clone();
+        self.scene.lights = lights.to_vec();
         self.scene.medium = *medium;
     }
 
@@ -182,9 +206,10 @@ impl<'c> GpuSceneRenderer<'c> {
         &self.composite.display
     }
 
-    /// The method the frame runs (the traditional march when the radial frame is degenerate).
+    /// The method the frame runs for its first light (the traditional march when the radial frame is
+    /// degenerate).
     pub fn method(&self) -> Method {
-        self.plan.method
+        self.plans[0].method
     }
 
     /// Runs one frame. With `per_pass_wall_clock` (where there are no timestamp queries, or with `vrsm bench
@@ -194,40 +219,79 @@ impl<'c> GpuSceneRenderer<'c> {
         let t0 = Instant::now();
         let ctx = self.ctx;
         let device = &ctx.device;
-        self.plan = self.shafts.prepare(&ctx.queue, &self.scene.camera, &self.scene.light, &self.scene.medium);
+        let scene = &self.scene;
+        self.plans = (self.shafts.iter().zip(&scene.lights))
+            .map(|(s, light)| s.prepare(&ctx.queue, &scene.camera, light, &scene.medium))
+            .collect();
         let casters = self.scene_buffers.casters();
         let t_hit = self.camera.t_hit.create_view(&Default::default());
         let surface = self.camera.surface.create_view(&Default::default());
         let inscatter = self.inscatter.create_view(&Default::default());
-        let front_map = self.shafts.light_depth.front.create_view(&Default::default());
-        let (shafts, plan, camera, composite) = (&self.shafts, &self.plan, &self.camera, &self.composite);
-        let camera_inputs = CameraInputs {
-            frame: &shafts.frame,
-            front_map: &front_map,
-            scene: &self.scene_buffers,
-            camera_far: self.scene.camera.far,
+        let front_maps: Vec<wgpu::TextureView> =
+            self.shafts.iter().map(|s| s.light_depth.front.create_view(&Default::default())).collect();
+        let (camera, composite, accumulate) = (&self.camera, &self.composite, &self.accumulate);
+        let camera_inputs: Vec<CameraInputs> = (self.shafts.iter().zip(&front_maps))
+            .map(|(shafts, front_map)| CameraInputs {
+                frame: &shafts.frame,
+                front_map,
+                scene: &self.scene_buffers,
+                camera_far: scene.camera.far,
+            })
+            .collect();
+        // With several lights the composite reads their sum.
+        let (sum_surface, sum_inscatter) = match accumulate {
+            Some(a) => {
+                (Some(a.surface.create_view(&Default::default())), Some(a.inscatter.create_view(&Default::default())))
+            }
+            None => (None, None),
         };
-        let composite_inputs = CompositeInputs { frame: &shafts.frame, surface: &surface, inscatter: &inscatter };
+        let composite_inputs = CompositeInputs {
+            frame: &self.shafts[0].frame,
+            surface: sum_surface.as_ref().unwrap_or(&surface),
+            inscatter: sum_inscatter.as_ref().unwrap_or(&inscatter),
+        };
         type Encode<'a> = Box<dyn Fn(&mut wgpu::CommandEncoder, Timer) + 'a>;
-        let mut passes: Vec<(&str, Encode)> = vec![
-            (
-                "light_depth",
-                Box::new(|e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(device, e, t, &casters)),
-            ),
-            ("camera", Box::new(|e: &mut wgpu::CommandEncoder, t| camera.encode(device, e, t, &camera_inputs))),
-        ];
-        // Each in-scatter pass on its own, so that per-pass wall-clock timing separates them too.
-        let (t_hit, inscatter) = (&t_hit, &inscatter);
-        for &step in shafts.inscatter_steps(plan) {
+        // (name, light, encode): each light's passes in turn, then the composite.
+        let mut passes: Vec<(String, Option<usize>, Encode)> = Vec::new();
+        let lights = self.shafts.len();
+        let (t_hit, inscatter, surface) = (&t_hit, &inscatter, &surface);
+        for (k, (shafts, plan)) in self.shafts.iter().zip(&self.plans).enumerate() {
+            let name = |pass: &str| if lights > 1 { format!("{pass}[{k}]") } else { pass.to_string() };
+            let casters = &casters;
             passes.push((
-                step.name(),
-                Box::new(move |e: &mut wgpu::CommandEncoder, t| {
-                    shafts.encode_step(device, e, t, plan, step, t_hit, inscatter)
-                }),
+                name("light_depth"),
+                Some(k),
+                Box::new(move |e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(device, e, t, casters)),
             ));
+            // The camera pass shades the surfaces with this light (t_hit is the same for every light).
+            let camera_inputs = &camera_inputs[k];
+            passes.push((
+                name("camera"),
+                Some(k),
+                Box::new(move |e: &mut wgpu::CommandEncoder, t| camera.encode(device, e, t, camera_inputs)),
+            ));
+            // Each in-scatter pass on its own, so that per-pass wall-clock timing separates them too.
+            for &step in shafts.inscatter_steps(plan) {
+                passes.push((
+                    name(step.name()),
+                    Some(k),
+                    Box::new(move |e: &mut wgpu::CommandEncoder, t| {
+                        shafts.encode_step(device, e, t, plan, step, t_hit, inscatter)
+                    }),
+                ));
+            }
+            if let Some(accumulate) = accumulate {
+                let inputs = AccumulateInputs { surface, inscatter, turn: LightTurn::of(k, lights) };
+                passes.push((
+                    name("accumulate"),
+                    Some(k),
+                    Box::new(move |e: &mut wgpu::CommandEncoder, t| accumulate.encode(device, e, t, &inputs)),
+                ));
+            }
         }
         passes.push((
-            "composite",
+            "composite".to_string(),
+            None,
             Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(device, e, t, &composite_inputs)),
         ));
         let wait = || {
@@ -236,22 +300,27 @@ impl<'c> GpuSceneRenderer<'c> {
                 .map_err(|e| anyhow::anyhow!("the GPU device was lost or timed out: {e}"))
         };
         let mut timings = Vec::new();
+        let mut light_ms = vec![0.0; lights];
         let source;
         if per_pass_wall_clock {
             source = "wall clock (separately submitted passes)";
-            for (name, encode) in &passes {
+            for (name, light, encode) in &passes {
                 let p0 = Instant::now();
                 let mut encoder =
                     device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
                 encode(&mut encoder, Timer::NONE);
                 ctx.queue.submit([encoder.finish()]);
                 wait()?;
-                timings.push(PassTiming { name: name.to_string(), ms: p0.elapsed().as_secs_f64() * 1e3 });
+                let ms = p0.elapsed().as_secs_f64() * 1e3;
+                if let Some(k) = light {
+                    light_ms[*k] += ms;
+                }
+                timings.push(PassTiming { name: name.clone(), ms });
             }
         } else {
             let mut encoder =
                 device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
-            for (_, encode) in &passes {
+            for (_, _, encode) in &passes {
                 encode(&mut encoder, Timer { profiler: self.profiler.as_ref() });
             }
             if let Some(p) = self.profiler.as_mut() {
@@ -263,8 +332,13 @@ impl<'c> GpuSceneRenderer<'c> {
                 if self.profiler.is_some() { "GPU timestamps" } else { "none (no timestamp queries on this adapter)" };
         }
         drop(passes);
+        drop(camera_inputs);
         ctx.check_errors()?;
-        self.grew_segments = self.shafts.grow_segments_if_needed(device, &ctx.queue)?;
+        self.light_ms = light_ms;
+        self.grew_segments = false;
+        for shafts in &mut self.shafts {
+            self.grew_segments |= shafts.grow_segments_if_needed(device, &ctx.queue)?;
+        }
         let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
         if let (false, Some(profiler)) = (per_pass_wall_clock, self.profiler.as_mut()) {
             profiler.end_frame().map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?;
@@ -290,24 +364,34 @@ impl<'c> GpuSceneRenderer<'c> {
         let (ctx, device) = (self.ctx, &self.ctx.device);
         let (width, height) = (self.scene.camera.width, self.scene.camera.height);
         let to_vec3 = |v: Vec<[f32; 4]>| v.into_iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect::<Vec<_>>();
-        let inscatter = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.inscatter)?);
-        let surface = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.camera.surface)?);
-        let combined = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.composite.combined)?);
-        let (counts, segments) = self.shafts.read_stats(device, &ctx.queue, &self.plan)?;
-        ctx.check_errors()?;
-        let stats = RenderStats {
-            method: self.plan.method,
-            renderer: format!("gpu: {}", ctx.describe()),
-            width,
-            height,
-            seconds,
-            reads_per_pixel: RenderStats::reads_per_pixel(&counts, self.settings.steps, width, height),
-            counts,
-            segments,
-            fallback: self.plan.fallback.clone(),
-            warnings: self.scene.warnings(),
-            passes: Vec::new(),
+        let (surface, inscatter) = match &self.accumulate {
+            Some(a) => (&a.surface, &a.inscatter),
+            None => (&self.camera.surface, &self.inscatter),
         };
+        let inscatter = to_vec3(super::read_rgba32f(device, &ctx.queue, inscatter)?);
+        let surface = to_vec3(super::read_rgba32f(device, &ctx.queue, surface)?);
+        let combined = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.composite.combined)?);
+        let mut lights = Vec::with_capacity(self.shafts.len());
+        for (k, (shafts, plan)) in self.shafts.iter().zip(&self.plans).enumerate() {
+            let (counts, segments) = shafts.read_stats(device, &ctx.queue, plan)?;
+            lights.push(LightStats {
+                method: plan.method,
+                fallback: plan.fallback.clone(),
+                reads_per_pixel: RenderStats::reads_per_pixel(&counts, self.settings.steps, width, height),
+                counts,
+                segments,
+                ms: self.light_ms.get(k).copied().unwrap_or(0.0),
+            });
+        }
+        ctx.check_errors()?;
+        let stats = RenderStats::of_lights(
+            lights,
+            format!("gpu: {}", ctx.describe()),
+            (width, height, self.settings.steps),
+            seconds,
+            self.scene.warnings(),
+            Vec::new(),
+        );
         Ok(RenderOutput { width, height, inscatter, surface, combined: Some(combined), stats, epipolar: None })
     }
 
@@ -315,19 +399,21 @@ impl<'c> GpuSceneRenderer<'c> {
     pub fn intermediates(&self) -> Result<GpuIntermediates> {
         let (ctx, device) = (self.ctx, &self.ctx.device);
         let red = |t: &wgpu::Texture| super::read_r32f(device, &ctx.queue, t);
+        // The first light's.
+        let (shafts, plan) = (&self.shafts[0], &self.plans[0]);
         let mut i = GpuIntermediates {
-            front: red(&self.shafts.light_depth.front)?,
-            back: red(&self.shafts.light_depth.back)?,
+            front: red(&shafts.light_depth.front)?,
+            back: red(&shafts.light_depth.back)?,
             t_hit: red(&self.camera.t_hit)?,
             ..Default::default()
         };
-        if let (Some(radial), true) = (&self.shafts.radial, self.plan.method.uses_spokes()) {
+        if let (Some(radial), true) = (&shafts.radial, plan.method.uses_spokes()) {
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
             if let Some(map) = &radial.map {
                 i.radial_map = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();
             }
             if let Some(segments) = &radial.segments {
-                i.counts = self.shafts.read_segment_counts(device, &ctx.queue)?;
+                i.counts = shafts.read_segment_counts(device, &ctx.queue)?;
                 i.segments = segments.read_segments(device, &ctx.queue)?;
                 i.offsets = bytemuck::cast_slice(&read(&segments.offsets, segments.config.offset_bytes())?).to_vec();
             }

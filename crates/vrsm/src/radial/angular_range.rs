@@ -213,7 +213,7 @@ mod tests {
 
     fn frames(eye: Vec3, target: Vec3, fov: f32) -> (CameraFrame, LightFrame, EpipolarFrame) {
         let scene = builtin::paper();
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         let camera = CameraFrame::new(&Camera { position: eye, target, fov_y_deg: fov, ..scene.camera });
         let epi = EpipolarFrame::new(eye, &light);
         (camera, light, epi)
@@ -224,7 +224,7 @@ mod tests {
     #[test]
     fn view_spokes_follow_the_image() {
         let scene = builtin::paper();
-        let light = LightFrame::new(&scene.light);
+        let light = LightFrame::new(&scene.lights[0]);
         let at = |w: u32, h: u32| {
             let camera = CameraFrame::new(&Camera { width: w, height: h, ..scene.camera.clone() });
             view_spokes(&camera, &light).expect("the paper view has spokes")
@@ -253,7 +253,7 @@ mod tests {
     #[test]
     fn camera_inside_light_frustum_looking_along_it_needs_full_circle() {
         let scene = builtin::paper();
-        let l = &scene.light;
+        let l = &scene.lights[0];
         let fwd = (l.target - l.position).normalize();
         let eye = l.position + fwd * 3.0;
         let (camera, light, epi) = frames(eye, eye + fwd, 50.0);
@@ -279,7 +279,7 @@ mod tests {
     fn camera_looking_at_the_light_needs_full_circle() {
         let scene = builtin::paper();
         let eye = Vec3::new(6.0, 2.2, 7.5);
-        let (camera, light, epi) = frames(eye, scene.light.position, 40.0);
+        let (camera, light, epi) = frames(eye, scene.lights[0].position, 40.0);
         let range = angular_range(&camera, &light, &epi).unwrap();
         // The camera arc is full; what remains is the arc the shadow map subtends from the epipole.
         let e = epi.epipole;

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::{bail, Result};
 
-use super::{CameraDesc, Coefficient, LightDesc, MediumDesc, MeshDesc, Scene, SceneDesc, Shape};
+use super::{CameraDesc, Coefficient, LightDesc, LightsDesc, MediumDesc, MeshDesc, Scene, SceneDesc, Shape};
 
 pub const NAMES: [&str; 3] = ["paper", "dragon", "fence"];
 
@@ -131,7 +131,13 @@ pub fn desc(name: &str) -> Result<SceneDesc> {
         }
         other => bail!("unknown built-in scene '{other}' (built-ins: {})", NAMES.join(", ")),
     };
-    Ok(SceneDesc { import: None, camera: Some(camera), light: Some(light), medium: Some(medium), meshes })
+    Ok(SceneDesc {
+        import: None,
+        camera: Some(camera),
+        light: Some(LightsDesc::One(light)),
+        medium: Some(medium),
+        meshes,
+    })
 }
 
 /// The paper scene, built (needs no files).

@@ -22,7 +22,7 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 
 use super::mesh_io::{IndexedMesh, MAX_ELEMENTS};
-use super::{CameraDesc, Coefficient, LightDesc, MediumDesc, Mesh, Scene, MAX_IMAGE_SIDE};
+use super::{CameraDesc, Coefficient, LightDesc, LightsDesc, MediumDesc, Mesh, Scene, MAX_IMAGE_SIDE, MAX_LIGHTS};
 
 /// Largest `byteLength` accepted for one buffer.
 pub const MAX_BUFFER_BYTES: usize = 1 << 30;
@@ -527,49 +527,66 @@ impl GltfScene {
         }
     }
 
-    /// vrsm's light for the file: its first spot or point light, or, when it has none, a light placed to
-    /// frame the scene. What cannot be rendered (directional lights, further lights, cones too wide for a
-    /// frustum) is said in `notes`.
-    pub fn light_desc(&self, notes: &mut Vec<String>) -> LightDesc {
-        let (centre, radius) = self.bounding_sphere();
+    /// vrsm's lights for the file: every spot and point light, or, when it has none, one light placed to
+    /// frame the scene. What cannot be rendered (directional lights, cones too wide for a frustum) is said in
+    /// `notes`.
+    pub fn lights_desc(&self, notes: &mut Vec<String>) -> LightsDesc {
         for l in self.lights.iter().filter(|l| l.kind == GltfLightKind::Directional) {
             notes.push(format!("directional light '{}' skipped: vrsm has no directional lights yet", l.name));
         }
-        let usable: Vec<&GltfLight> = self.lights.iter().filter(|l| l.kind != GltfLightKind::Directional).collect();
-        if usable.len() > 1 {
-            let skipped: Vec<&str> = usable[1..].iter().map(|l| l.name.as_str()).collect();
-            notes.push(format!(
-                "vrsm renders one light: '{}' is used, {} skipped",
-                usable[0].name,
-                skipped.iter().map(|n| format!("'{n}'")).collect::<Vec<_>>().join(", ")
-            ));
+        let mut usable: Vec<&GltfLight> = self.lights.iter().filter(|l| l.kind != GltfLightKind::Directional).collect();
+        if usable.len() > MAX_LIGHTS {
+            let skipped: Vec<&str> = usable[MAX_LIGHTS..].iter().map(|l| l.name.as_str()).collect();
+            notes.push(format!("vrsm renders at most {MAX_LIGHTS} lights: {} skipped", skipped.join(", ")));
+            usable.truncate(MAX_LIGHTS);
         }
-        // A frustum from `position` that holds the whole bounding sphere (or 120° of it, from inside).
-        let aimed_at_scene = |position: Vec3| {
-            let to_centre = centre - position;
-            let distance = to_centre.length();
-            let half_deg = if distance > radius * 1.02 { (radius / distance).asin().to_degrees() + 1.0 } else { 60.0 };
-            let forward = if distance > 1e-6 { to_centre } else { Vec3::NEG_Y };
-            (position + forward, up_for(forward), (2.0 * half_deg).min(150.0), distance <= radius * 1.02)
-        };
-        let Some(light) = usable.first() else {
+        let mut lights: Vec<LightDesc> = usable.iter().map(|l| self.light_desc(l, notes)).collect();
+        if lights.is_empty() {
             notes.push("the file has no spot or point light: vrsm adds a point light that frames the scene".into());
-            let position = centre + Vec3::new(-0.55, 0.75, 0.35).normalize() * (2.5 * radius);
-            let (target, up, fov, _) = aimed_at_scene(position);
-            let distance = 2.5 * radius;
-            return LightDesc {
-                position: a3(position),
-                target: a3(target),
-                up: a3(up),
-                fov_y_deg: fov as f64,
-                aspect: 1.0,
-                near: (distance * 1e-3) as f64,
-                far: ((distance + radius) * 1.05) as f64,
-                intensity: a3(Vec3::new(1.0, 0.95, 0.85) * 4.0 * distance * distance),
-                cone_outer_deg: None,
-                cone_inner_deg: None,
-            };
-        };
+            lights.push(self.framing_light());
+        }
+        if lights.len() == 1 {
+            LightsDesc::One(lights.remove(0))
+        } else {
+            LightsDesc::Many(lights)
+        }
+    }
+
+    /// A frustum from `position` that holds the whole bounding sphere (or 120° of it, from inside): its
+    /// target, up vector, field of view, and whether `position` is inside.
+    fn aimed_at_scene(&self, position: Vec3) -> (Vec3, Vec3, f32, bool) {
+        let (centre, radius) = self.bounding_sphere();
+        let to_centre = centre - position;
+        let distance = to_centre.length();
+        let inside = distance <= radius * 1.02;
+        let half_deg = if inside { 60.0 } else { (radius / distance).asin().to_degrees() + 1.0 };
+        let forward = if distance > 1e-6 { to_centre } else { Vec3::NEG_Y };
+        (position + forward, up_for(forward), (2.0 * half_deg).min(150.0), inside)
+    }
+
+    /// The light of a file without one: a point light above and to the side that frames the scene.
+    fn framing_light(&self) -> LightDesc {
+        let (centre, radius) = self.bounding_sphere();
+        let distance = 2.5 * radius;
+        let position = centre + Vec3::new(-0.55, 0.75, 0.35).normalize() * distance;
+        let (target, up, fov, _) = self.aimed_at_scene(position);
+        LightDesc {
+            position: a3(position),
+            target: a3(target),
+            up: a3(up),
+            fov_y_deg: fov as f64,
+            aspect: 1.0,
+            near: (distance * 1e-3) as f64,
+            far: ((distance + radius) * 1.05) as f64,
+            intensity: a3(Vec3::new(1.0, 0.95, 0.85) * 4.0 * distance * distance),
+            cone_outer_deg: None,
+            cone_inner_deg: None,
+        }
+    }
+
+    /// vrsm's light for a spot or point light of the file.
+    fn light_desc(&self, light: &GltfLight, notes: &mut Vec<String>) -> LightDesc {
+        let (centre, radius) = self.bounding_sphere();
         let far = light.range.unwrap_or(((light.position - centre).length() + radius) * 1.05);
         let (target, up, fov, cone) = match light.kind {
             GltfLightKind::Spot { inner_deg, outer_deg } => {
@@ -590,7 +607,7 @@ impl GltfScene {
                 (light.position + light.direction, up, fov, Some((inner as f64, outer as f64)))
             }
             _ => {
-                let (target, up, fov, inside) = aimed_at_scene(light.position);
+                let (target, up, fov, inside) = self.aimed_at_scene(light.position);
                 if inside {
                     notes.push(format!(
                         "point light '{}' is inside the scene's bounds: vrsm confines it to a {fov}° frustum towards their centre",
@@ -682,20 +699,23 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
     nodes.push(json!({"name": "camera", "camera": 0, "matrix": looking(c.position, c.target, c.up)}));
     let camera = json!({"type": "perspective", "perspective": {"yfov": c.fov_y_deg.to_radians(),
         "aspectRatio": c.width as f32 / c.height as f32, "znear": 0.01f32.min(c.far * 1e-3), "zfar": c.far}});
-    let l = &scene.light;
-    let (inner, outer) = match l.cone {
-        Some(cone) => (cone.inner_deg, cone.outer_deg),
-        None => {
-            let half = (0.5 * l.fov_y_deg).to_radians().tan();
-            let inscribed = half.min(half * l.aspect).atan().to_degrees();
-            (inscribed, inscribed)
-        }
-    };
-    let peak = l.intensity.max_element().max(f32::MIN_POSITIVE);
-    let light = json!({"name": "light", "type": "spot", "color": (l.intensity / peak).to_array(), "intensity": peak,
-        "range": l.far, "spot": {"innerConeAngle": inner.to_radians(), "outerConeAngle": outer.to_radians()}});
-    nodes.push(json!({"name": "light", "matrix": looking(l.position, l.target, l.up),
-                      "extensions": {"KHR_lights_punctual": {"light": 0}}}));
+    let mut lights = Vec::new();
+    for (k, l) in scene.lights.iter().enumerate() {
+        let (inner, outer) = match l.cone {
+            Some(cone) => (cone.inner_deg, cone.outer_deg),
+            None => {
+                let half = (0.5 * l.fov_y_deg).to_radians().tan();
+                let inscribed = half.min(half * l.aspect).atan().to_degrees();
+                (inscribed, inscribed)
+            }
+        };
+        let name = if scene.lights.len() == 1 { "light".to_string() } else { format!("light {k}") };
+        let peak = l.intensity.max_element().max(f32::MIN_POSITIVE);
+        lights.push(json!({"name": name, "type": "spot", "color": (l.intensity / peak).to_array(), "intensity": peak,
+            "range": l.far, "spot": {"innerConeAngle": inner.to_radians(), "outerConeAngle": outer.to_radians()}}));
+        nodes.push(json!({"name": name, "matrix": looking(l.position, l.target, l.up),
+                          "extensions": {"KHR_lights_punctual": {"light": k}}}));
+    }
     let mut buffer = json!({"byteLength": bin.len()});
     if let Some(uri) = buffer_uri {
         buffer["uri"] = json!(uri);
@@ -703,7 +723,7 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
     let doc = json!({
         "asset": {"version": "2.0", "generator": concat!("vrsm ", env!("CARGO_PKG_VERSION"))},
         "extensionsUsed": ["KHR_lights_punctual"],
-        "extensions": {"KHR_lights_punctual": {"lights": [light]}},
+        "extensions": {"KHR_lights_punctual": {"lights": lights}},
         "scene": 0,
         "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
         "nodes": nodes, "meshes": meshes, "materials": materials, "cameras": [camera],
@@ -818,13 +838,14 @@ mod tests {
             // 16:9 at the imported height.
             assert_eq!((desc.width, desc.height), (1920, 1080));
             let mut notes = Vec::new();
-            let l = back.light_desc(&mut notes);
+            let lights = back.lights_desc(&mut notes);
+            let l = &lights.lights()[0];
             assert!(notes.is_empty(), "{notes:?}");
             assert_eq!((l.cone_inner_deg.unwrap() as f32 - 8.0).abs() < 1e-4, true);
             assert_eq!((l.cone_outer_deg.unwrap() as f32 - 16.0).abs() < 1e-4, true);
-            assert!((v3(l.intensity) - scene.light.intensity).length() < 1e-3);
-            assert!((v3(l.position) - scene.light.position).length() < 1e-5);
-            assert!((l.far as f32 - scene.light.far).abs() < 1e-4);
+            assert!((v3(l.intensity) - scene.lights[0].intensity).length() < 1e-3);
+            assert!((v3(l.position) - scene.lights[0].position).length() < 1e-5);
+            assert!((l.far as f32 - scene.lights[0].far).abs() < 1e-4);
         }
     }
 
@@ -836,8 +857,9 @@ mod tests {
     fn a_light_without_a_cone_exports_as_the_cone_inscribed_in_its_frustum() {
         let scene = builtin::paper();
         let back = parse_gltf(to_gltf(&scene).as_bytes(), None, "paper.gltf").unwrap();
-        let l = back.light_desc(&mut Vec::new());
-        let half = scene.light.fov_y_deg as f64 / 2.0;
+        let lights = back.lights_desc(&mut Vec::new());
+        let l = &lights.lights()[0];
+        let half = scene.lights[0].fov_y_deg as f64 / 2.0;
         assert!((l.cone_outer_deg.unwrap() - half).abs() < 1e-3 && (l.cone_inner_deg.unwrap() - half).abs() < 1e-3);
         // The frustum around the cone holds it, with a degree to spare.
         assert!((l.fov_y_deg - (2.0 * half + 1.0)).abs() < 1e-3);
@@ -898,11 +920,12 @@ mod tests {
         // No scene in the file: the root nodes are used. No camera and no light: vrsm frames the scene.
         assert!(scene.camera.is_none() && scene.lights.is_empty());
         let mut notes = Vec::new();
-        let light = scene.light_desc(&mut notes);
+        let lights = scene.lights_desc(&mut notes);
+        let light = &lights.lights()[0];
         assert!(notes[0].contains("no spot or point light"), "{notes:?}");
         let desc = SceneDesc::importing("t.gltf");
         let built = desc.build(dir.path()).unwrap();
-        assert_eq!(built.light.position, v3(light.position));
+        assert_eq!(built.lights[0].position, v3(light.position));
         assert!(built.warnings().iter().any(|w| w.contains("no spot or point light")));
         // The file is shorter than it says.
         std::fs::write(dir.path().join("tri angle.bin"), &bin[..30]).unwrap();
@@ -938,11 +961,16 @@ mod tests {
         assert!((lamp.direction - Vec3::NEG_Y).length() < 1e-5, "{}", lamp.direction);
         assert_eq!(lamp.intensity, Vec3::new(8.0, 4.0, 2.0));
         let mut notes = Vec::new();
-        let l = scene.light_desc(&mut notes);
+        let lights = scene.lights_desc(&mut notes);
+        // The spot and the point light; the directional one is skipped.
+        assert_eq!(lights.lights().len(), 2);
+        let l = &lights.lights()[0];
         assert!((l.cone_outer_deg.unwrap() - 0.5f64.to_degrees()).abs() < 1e-3);
         assert_eq!(l.cone_inner_deg, Some(MIN_SPOT_INNER_DEG as f64), "glTF's default inner angle is 0");
+        let bulb = &lights.lights()[1];
+        assert!(bulb.cone_outer_deg.is_none() && (v3(bulb.position) - Vec3::new(0.0, 0.0, 5.0)).length() < 1e-5);
         assert!(notes.iter().any(|n| n.contains("'sun' skipped")), "{notes:?}");
-        assert!(notes.iter().any(|n| n.contains("'lamp' is used, 'bulb' skipped")), "{notes:?}");
+        assert_eq!(notes.len(), 1, "{notes:?}");
     }
 
     #[test]

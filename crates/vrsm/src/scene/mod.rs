@@ -77,7 +77,8 @@ pub struct Mesh {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
     pub camera: Camera,
-    pub light: Light,
+    /// One or more lights; their in-scatter and surface light add up.
+    pub lights: Vec<Light>,
     pub medium: Medium,
     pub meshes: Vec<Mesh>,
     /// What an import read but does not render (a directional light, further lights), for the summary.
@@ -270,6 +271,17 @@ pub struct MeshDesc {
     pub closed: Option<bool>,
 }
 
+/// Most lights a scene may have (each has its own maps, spokes and segments).
+pub const MAX_LIGHTS: usize = 16;
+
+/// `[light]` (one table) or `[[light]]` (an array of tables).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged, expecting = "a [light] table or [[light]] tables")]
+pub enum LightsDesc {
+    One(LightDesc),
+    Many(Vec<LightDesc>),
+}
+
 /// A scene file, field for field.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -281,9 +293,9 @@ pub struct SceneDesc {
     /// Required unless the scene imports a glTF file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub camera: Option<CameraDesc>,
-    /// Required unless the scene imports a glTF file.
+    /// One `[light]` table or several `[[light]]` tables; required unless the scene imports a glTF file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub light: Option<LightDesc>,
+    pub light: Option<LightsDesc>,
     /// Required unless the scene imports a glTF file (whose default medium is scaled to its bounds).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub medium: Option<MediumDesc>,
@@ -428,11 +440,11 @@ impl SceneDesc {
             }
             (None, None) => unreachable!("validate requires [camera] without an import"),
         };
-        let l = match (&self.light, &imported) {
+        let lights = match (&self.light, &imported) {
             (Some(l), _) => l.clone(),
             (None, Some(g)) => {
-                let l = g.light_desc(&mut notes);
-                l.validate().with_context(|| from_import("light"))?;
+                let l = g.lights_desc(&mut notes);
+                l.validate().with_context(|| from_import("lights"))?;
                 l
             }
             (None, None) => unreachable!("validate requires [light] without an import"),
@@ -460,20 +472,7 @@ impl SceneDesc {
                 width: c.width,
                 height: c.height,
             },
-            light: Light {
-                position: v3(l.position),
-                target: v3(l.target),
-                up: v3(l.up).normalize(),
-                fov_y_deg: l.fov_y_deg as f32,
-                aspect: l.aspect as f32,
-                near: l.near as f32,
-                far: l.far as f32,
-                intensity: v3(l.intensity),
-                cone: l.cone_outer_deg.map(|outer| SpotCone {
-                    inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32,
-                    outer_deg: outer as f32,
-                }),
-            },
+            lights: lights.lights().iter().map(LightDesc::build).collect(),
             medium: Medium { sigma_s: v3(m.sigma_s.rgb()), sigma_a: v3(m.sigma_a.rgb()), g: m.g as f32 },
             meshes,
             notes,
@@ -533,36 +532,80 @@ impl CameraDesc {
 }
 
 impl LightDesc {
-    fn validate(&self) -> Result<()> {
+    /// Checks every value; `field` names the light in errors (`light`, or `light[1]` of several).
+    fn validate_as(&self, field: &str) -> Result<()> {
         let l = self;
-        let check = Check { field: "light" };
+        let check = Check { field };
         check.view(l.position, l.target, l.up)?;
         check.range("fov_y_deg", l.fov_y_deg, 0.0, 180.0, "in (0, 180) degrees")?;
         check.range("aspect", l.aspect, 0.0, 1000.0, "positive (and at most 1000)")?;
         check.range("near", l.near, 0.0, f64::INFINITY, "positive")?;
         check.range("far", l.far, 0.0, f64::INFINITY, "positive")?;
         if l.far <= l.near * (1.0 + 1e-6) {
-            bail!("light.far ({}) must be greater than light.near ({})", l.far, l.near);
+            bail!("{field}.far ({}) must be greater than {field}.near ({})", l.far, l.near);
         }
         check.finite("intensity", &l.intensity)?;
         if l.intensity.iter().any(|&i| i < 0.0) {
-            bail!("light.intensity: components must be non-negative, got {:?}", l.intensity);
+            bail!("{field}.intensity: components must be non-negative, got {:?}", l.intensity);
         }
         match (l.cone_outer_deg, l.cone_inner_deg) {
-            (None, Some(_)) => bail!("light.cone_inner_deg needs light.cone_outer_deg"),
+            (None, Some(_)) => bail!("{field}.cone_inner_deg needs {field}.cone_outer_deg"),
             (Some(outer), inner) => {
                 // Below 90°, so that the cone is convex and a ray's part inside it is one interval.
                 check.range("cone_outer_deg", outer, 0.0, 90.0, "in (0, 90) degrees")?;
                 if let Some(inner) = inner {
                     check.range("cone_inner_deg", inner, 0.0, 90.0, "in (0, 90) degrees")?;
                     if inner > outer {
-                        bail!("light.cone_inner_deg ({inner}) must not exceed light.cone_outer_deg ({outer})");
+                        bail!("{field}.cone_inner_deg ({inner}) must not exceed {field}.cone_outer_deg ({outer})");
                     }
                 }
             }
             (None, None) => {}
         }
         Ok(())
+    }
+
+    /// The light it describes (validated).
+    fn build(&self) -> Light {
+        let l = self;
+        Light {
+            position: v3(l.position),
+            target: v3(l.target),
+            up: v3(l.up).normalize(),
+            fov_y_deg: l.fov_y_deg as f32,
+            aspect: l.aspect as f32,
+            near: l.near as f32,
+            far: l.far as f32,
+            intensity: v3(l.intensity),
+            cone: l
+                .cone_outer_deg
+                .map(|outer| SpotCone { inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32, outer_deg: outer as f32 }),
+        }
+    }
+}
+
+impl LightsDesc {
+    /// The lights in order.
+    pub fn lights(&self) -> &[LightDesc] {
+        match self {
+            LightsDesc::One(l) => std::slice::from_ref(l),
+            LightsDesc::Many(ls) => ls,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        match self {
+            LightsDesc::One(l) => l.validate_as("light"),
+            LightsDesc::Many(ls) => {
+                if ls.is_empty() {
+                    bail!("[[light]]: a scene needs at least one light");
+                }
+                if ls.len() > MAX_LIGHTS {
+                    bail!("[[light]]: {} lights; at most {MAX_LIGHTS}", ls.len());
+                }
+                ls.iter().enumerate().try_for_each(|(i, l)| l.validate_as(&format!("light[{i}]")))
+            }
+        }
     }
 }
 
@@ -714,10 +757,14 @@ mod tests {
 
     fn paper_with(edit: impl FnOnce(&mut Parts)) -> Result<Scene> {
         let d = builtin::desc("paper").unwrap();
-        let mut p =
-            Parts { camera: d.camera.unwrap(), light: d.light.unwrap(), medium: d.medium.unwrap(), meshes: d.meshes };
+        let mut p = Parts {
+            camera: d.camera.unwrap(),
+            light: d.light.unwrap().lights()[0].clone(),
+            medium: d.medium.unwrap(),
+            meshes: d.meshes,
+        };
         edit(&mut p);
-        let (camera, light, medium) = (Some(p.camera), Some(p.light), Some(p.medium));
+        let (camera, light, medium) = (Some(p.camera), Some(LightsDesc::One(p.light)), Some(p.medium));
         SceneDesc { import: None, camera, light, medium, meshes: p.meshes }.build(Path::new("."))
     }
 
@@ -749,7 +796,7 @@ mod tests {
         let inverted = paper_with(|d| (d.light.cone_outer_deg, d.light.cone_inner_deg) = (Some(10.0), Some(20.0)));
         assert!(err(inverted).contains("must not exceed"));
         let hard = paper_with(|d| d.light.cone_outer_deg = Some(20.0)).unwrap();
-        assert_eq!(hard.light.cone, Some(SpotCone { inner_deg: 20.0, outer_deg: 20.0 }));
+        assert_eq!(hard.lights[0].cone, Some(SpotCone { inner_deg: 20.0, outer_deg: 20.0 }));
     }
 
     #[test]
@@ -779,6 +826,31 @@ mod tests {
     }
 
     #[test]
+    fn a_scene_has_one_light_or_several() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/two-lights.toml");
+        let (desc, scene) = SceneDesc::load(&path).expect("scenes/two-lights.toml is valid");
+        assert_eq!(scene.lights.len(), 2);
+        assert!(matches!(desc.light, Some(LightsDesc::Many(_))));
+        let text = desc.to_toml();
+        assert_eq!(text.matches("[[light]]").count(), 2, "{text}");
+        assert_eq!(SceneDesc::from_toml(&text, "back").unwrap(), desc, "round trip");
+        // A single [light] table is one light, and is written back as one.
+        let paper = builtin::desc("paper").unwrap();
+        assert!(paper.to_toml().contains("[light]\n") && !paper.to_toml().contains("[[light]]"));
+        // Errors name the light.
+        let bad = text.replacen("fov_y_deg = 40.0", "fov_y_deg = 400.0", 1);
+        let e = format!("{:#}", SceneDesc::from_toml(&bad, "b.toml").unwrap().build(Path::new(".")).unwrap_err());
+        assert!(e.contains("light[1].fov_y_deg"), "{e}");
+        let none = SceneDesc { light: Some(LightsDesc::Many(vec![])), ..desc.clone() };
+        assert!(format!("{:#}", none.build(Path::new(".")).unwrap_err()).contains("at least one light"));
+        let many = SceneDesc {
+            light: Some(LightsDesc::Many(vec![desc.light.as_ref().unwrap().lights()[0].clone(); 17])),
+            ..desc
+        };
+        assert!(format!("{:#}", many.build(Path::new(".")).unwrap_err()).contains("at most 16"));
+    }
+
+    #[test]
     fn unknown_fields_and_syntax_errors_are_reported() {
         let mut text = builtin::desc("paper").unwrap().to_toml();
         text = text.replacen("fov_y_deg", "fov_deg", 1);
@@ -803,7 +875,7 @@ mod example_file {
         assert!(!scene.meshes[1].triangles.is_empty() && scene.meshes.iter().all(|m| m.closed));
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spot.toml");
         let (_, spot) = SceneDesc::load(&path).expect("scenes/spot.toml is valid");
-        assert_eq!(spot.light.cone, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 }));
+        assert_eq!(spot.lights[0].cone, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 }));
         assert_eq!(spot.meshes, scene.meshes);
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/coloured.toml");
         let (_, coloured) = SceneDesc::load(&path).expect("scenes/coloured.toml is valid");
@@ -811,7 +883,7 @@ mod example_file {
         assert_eq!(coloured.meshes, builtin::paper().meshes);
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/light-plane.toml");
         let (_, in_plane) = SceneDesc::load(&path).expect("scenes/light-plane.toml is valid");
-        let frame = crate::geometry::LightFrame::for_spokes(&in_plane.light, in_plane.camera.position);
+        let frame = crate::geometry::LightFrame::for_spokes(&in_plane.lights[0], in_plane.camera.position);
         assert!(frame.is_tilted(), "the camera lies in the light's plane");
     }
 
@@ -825,12 +897,12 @@ mod example_file {
         let (desc, gltf) = SceneDesc::load(&scenes.join("spot.gltf")).unwrap();
         assert_eq!(desc, SceneDesc::importing("spot.gltf"));
         assert_eq!(gltf.meshes.len(), spot.meshes.len());
-        assert_eq!(gltf.light.cone.map(|c| (c.inner_deg.round(), c.outer_deg.round())), Some((8.0, 16.0)));
+        assert_eq!(gltf.lights[0].cone.map(|c| (c.inner_deg.round(), c.outer_deg.round())), Some((8.0, 16.0)));
         assert!(gltf.notes.is_empty(), "{:?}", gltf.notes);
         // The TOML import: the file's meshes and light, its own camera, medium and extra mesh.
         let (desc, import) = SceneDesc::load(&scenes.join("spot-import.toml")).unwrap();
         assert_eq!(desc.import.as_deref(), Some("spot.gltf"));
-        assert_eq!(import.light, gltf.light);
+        assert_eq!(import.lights[0], gltf.lights[0]);
         assert_eq!(import.medium, spot.medium);
         assert_eq!(import.camera.position, Vec3::new(4.0, 1.2, 5.0));
         assert_eq!(import.meshes.len(), spot.meshes.len() + 1);

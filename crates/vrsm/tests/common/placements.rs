@@ -53,7 +53,7 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
     let mut scene = builtin::paper();
     scene.camera.width = 32;
     scene.camera.height = 18;
-    let l = scene.light.clone();
+    let l = scene.lights[0].clone();
     let frame = LightFrame::new(&l);
     let fwd = frame.forward;
     let side = fwd.cross(Vec3::Y).normalize();
