@@ -88,6 +88,10 @@ fn gpu_and_cpu_agree_with_several_lights() {
     let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
     let cpu = render(&scene, &settings).unwrap();
     assert_eq!(gpu.stats.lights.len(), 2);
+    // The summed surface light (each light's camera pass shades with its own map).
+    let rel = vrsm::metrics::rel_mean(&gpu.image(Aov::Surface), &cpu.image(Aov::Surface)).unwrap();
+    eprintln!("two lights: GPU vs CPU surface rel_mean {rel:.2e}");
+    assert!(rel <= 1e-3, "surface rel_mean {rel:.2e}");
     for (g, c) in gpu.stats.lights.iter().zip(&cpu.stats.lights) {
         let (g, c) = (g.segments.as_ref().unwrap(), c.segments.as_ref().unwrap());
         assert_eq!((g.segments_max, g.spokes, g.capped_spokes), (c.segments_max, c.spokes, c.capped_spokes));
