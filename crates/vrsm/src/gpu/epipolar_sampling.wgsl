@@ -106,10 +106,11 @@ fn unshadowed(r: PrimaryRay) -> f32 {
         return 0.0;
     }
     // Summed over the medium's channels (twin of epipolar_sampling::unshadowed).
-    let tails = tail_rays(frame, r.light);
+    let m = frame_channels(frame);
+    let tails = tail_rays(m, r.light);
     var v: vec3<f32>;
     if (r.in_band) {
-        v = cone_tail_rgb(frame, r, tails, r.t_min);
+        v = cone_tail_rgb(m, r, tails, r.t_min);
     } else {
         v = inscatter_tail_rgb(tails, r.t_min) - inscatter_tail_rgb(tails, r.t_max);
     }

@@ -7,6 +7,7 @@ override MARCH_EQUIANGULAR: bool = false;
 
 // In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray.
 fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
+    let m = frame_channels(frame);
     let ray = r.light;
     var s_range = vec2<f32>(r.t_min, r.t_max);
     if (MARCH_EQUIANGULAR) {
@@ -34,8 +35,13 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
             if (r.in_band) {
                 falloff = band_falloff(r.band, t);
             }
-            sum += inscatter_density_rgb(frame, ray, t) * (dt_ds * falloff);
+            // A grey medium sums one channel (a vec3 sum in this loop cost lavapipe's march 30 %).
+            if (COLOURED_MEDIUM) {
+                sum += inscatter_density_rgb(m, ray, t) * (dt_ds * falloff);
+            } else {
+                sum.x += inscatter_density(m.r, ray, t) * dt_ds * falloff;
+            }
         }
     }
-    return sum * ds;
+    return channels_or_first(sum) * ds;
 }

@@ -29,6 +29,7 @@ struct MarchList {
 
 struct WalkContext {
     spoke: RaySpoke,
+    channels: Channels,
     tails: TailRays,
     // r_min, span of the spoke's radial range
     r_min: f32,
@@ -44,7 +45,7 @@ fn boundary(ctx: WalkContext, u: f32) -> vec3<f32> {
         return -frame.sigma_s * 2.0 * ctx.span * u;
     }
     let t = clamp(t_from_radial(ctx.spoke, ctx.r_min + u * ctx.span), ctx.t_min, ctx.t_max);
-    return cone_tail_rgb(frame, ctx.ray, ctx.tails, t);
+    return cone_tail_rgb(ctx.channels, ctx.ray, ctx.tails, t);
 }
 
 // Per-workgroup statistics, added to the global counter once per workgroup (not once per pixel).
@@ -103,7 +104,8 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     }
     let ua = (radial_from_t(s, r.t_min) - range.x) / span;
     let ub = (radial_from_t(s, r.t_max) - range.x) / span;
-    let ctx = WalkContext(s, tail_rays(frame, r.light), range.x, span, r.t_min, r.t_max, r);
+    let m = frame_channels(frame);
+    let ctx = WalkContext(s, m, tail_rays(m, r.light), range.x, span, r.t_min, r.t_max, r);
     let q = versine(frame.baseline, r.dir);
     let w = walk_spoke(i, min(ua, ub), max(ua, ub), q, ctx);
     // Where t decreases with u (camera behind the light's plane) the tail differences change sign.

@@ -52,7 +52,8 @@ struct FrameUniforms {
     sigma_s: vec3<f32>,
     g: f32,
     sigma_a: vec3<f32>,
-    _pad5: f32,
+    // 1 where the maps' projection is tilted from the lit frustum, else 0
+    tilted: f32,
     // the lit frustum and the camera in its clip space; light_clip_from_world is the maps' and spokes'
     // projection, tilted from it for a camera in the light's plane (LightFrame::for_spokes)
     lit_clip_from_world: mat4x4<f32>,
@@ -344,8 +345,13 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     r.dir = dir;
     r.dir_clip = u.light_clip_from_world * vec4<f32>(r.dir, 0.0);
     // The lit frustum bounds the interval; the projection's coordinates serve the maps and the spokes.
-    let lit_dir = u.lit_clip_from_world * vec4<f32>(r.dir, 0.0);
-    let clip = clip_ray_to_light_frustum(u.lit_eye_clip, lit_dir, 0.0, t_hit);
+    // A uniform branch: untilted, the two are the same (and the second product cost the march 15 %).
+    var clip: vec3<f32>;
+    if (u.tilted != 0.0) {
+        clip = clip_ray_to_light_frustum(u.lit_eye_clip, u.lit_clip_from_world * vec4<f32>(r.dir, 0.0), 0.0, t_hit);
+    } else {
+        clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit);
+    }
     r.light = ray_light(u.eye, r.dir, u.light_position);
     r.t_min = clip.x;
     r.t_max = clip.y;
@@ -395,12 +401,24 @@ fn channels_or_first(v: vec3<f32>) -> vec3<f32> {
     return select(vec3<f32>(v.x), v, COLOURED_MEDIUM);
 }
 
+// The frame medium's three channels, read once per ray or pass: inner loops take these, not the whole
+// uniform block (passing it by value per sample made lavapipe's traditional march 45 % slower).
+struct Channels {
+    r: Medium,
+    g: Medium,
+    b: Medium,
+}
+
+fn frame_channels(u: FrameUniforms) -> Channels {
+    return Channels(frame_channel(u, 0u), frame_channel(u, 1u), frame_channel(u, 2u));
+}
+
 // The in-scatter density of every channel (twin of Medium::per_channel over inscatter_density).
-fn inscatter_density_rgb(u: FrameUniforms, ray: vec2<f32>, t: f32) -> vec3<f32> {
-    var v = vec3<f32>(inscatter_density(frame_channel(u, 0u), ray, t), 0.0, 0.0);
+fn inscatter_density_rgb(m: Channels, ray: vec2<f32>, t: f32) -> vec3<f32> {
+    var v = vec3<f32>(inscatter_density(m.r, ray, t), 0.0, 0.0);
     if (COLOURED_MEDIUM) {
-        v.y = inscatter_density(frame_channel(u, 1u), ray, t);
-        v.z = inscatter_density(frame_channel(u, 2u), ray, t);
+        v.y = inscatter_density(m.g, ray, t);
+        v.z = inscatter_density(m.b, ray, t);
     }
     return channels_or_first(v);
 }

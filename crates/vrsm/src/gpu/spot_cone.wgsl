@@ -60,12 +60,12 @@ struct TailRays {
     b: TailRay,
 }
 
-fn tail_rays(u: FrameUniforms, ray: vec2<f32>) -> TailRays {
-    let first = tail_ray(frame_channel(u, 0u), ray);
+fn tail_rays(m: Channels, ray: vec2<f32>) -> TailRays {
+    let first = tail_ray(m.r, ray);
     if (!COLOURED_MEDIUM) {
         return TailRays(first, first, first);
     }
-    return TailRays(first, tail_ray(frame_channel(u, 1u), ray), tail_ray(frame_channel(u, 2u), ray));
+    return TailRays(first, tail_ray(m.g, ray), tail_ray(m.b, ray));
 }
 
 // inscatter_tail of every channel.
@@ -79,11 +79,11 @@ fn inscatter_tail_rgb(tails: TailRays, t: f32) -> vec3<f32> {
 }
 
 // cone_tail of every channel (twin of Medium::per_channel over spot_cone::cone_tail).
-fn cone_tail_rgb(u: FrameUniforms, r: PrimaryRay, tails: TailRays, t: f32) -> vec3<f32> {
-    var v = vec3<f32>(cone_tail(frame_channel(u, 0u), r, tails.r, t), 0.0, 0.0);
+fn cone_tail_rgb(m: Channels, r: PrimaryRay, tails: TailRays, t: f32) -> vec3<f32> {
+    var v = vec3<f32>(cone_tail(m.r, r, tails.r, t), 0.0, 0.0);
     if (COLOURED_MEDIUM) {
-        v.y = cone_tail(frame_channel(u, 1u), r, tails.g, t);
-        v.z = cone_tail(frame_channel(u, 2u), r, tails.b, t);
+        v.y = cone_tail(m.g, r, tails.g, t);
+        v.z = cone_tail(m.b, r, tails.b, t);
     }
     return channels_or_first(v);
 }

@@ -57,7 +57,8 @@ pub struct FrameUniforms {
     pub sigma_s: [f32; 3],
     pub g: f32,
     pub sigma_a: [f32; 3],
-    pub _pad5: f32,
+    /// 1 where the maps' projection is tilted from the lit frustum (`lit_clip_from_world` differs), else 0.
+    pub tilted: f32,
     /// The lit frustum (the light shines inside it) and the camera in its clip space; `light_clip_from_world`
     /// is the maps' and spokes' projection, tilted from it for a camera in the light's plane.
     pub lit_clip_from_world: [[f32; 4]; 4],
@@ -135,7 +136,7 @@ impl FrameUniforms {
             sigma_s: m.sigma_s.to_array(),
             g: m.g,
             sigma_a: m.sigma_a.to_array(),
-            _pad5: 0.0,
+            tilted: light.is_tilted() as u32 as f32,
             lit_clip_from_world: light.lit_clip_from_world.to_cols_array_2d(),
             lit_eye_clip: light.lit_clip_of_point(camera.position).to_array(),
         }
@@ -199,7 +200,7 @@ mod tests {
             sigma_s,
             g,
             sigma_a,
-            _pad5,
+            tilted,
             lit_clip_from_world,
             lit_eye_clip,
         );

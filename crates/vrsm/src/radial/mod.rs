@@ -123,7 +123,14 @@ impl RadialFrame {
             Integrator::Exact => {
                 let table = &self.airlight.values;
                 let sign = if spoke.w_eye >= 0.0 { 1.0 } else { -1.0 };
-                let tails = [0, 1, 2].map(|c| tail_ray(&medium.channel(c), &ray.light));
+                // One tail ray per channel that per_channel evaluates: only the first for a grey medium.
+                let first = tail_ray(&medium.channel(0), &ray.light);
+                let tails = match medium.is_grey() {
+                    true => [first; 3],
+                    false => {
+                        [first, tail_ray(&medium.channel(1), &ray.light), tail_ray(&medium.channel(2), &ray.light)]
+                    }
+                };
                 walk(&mut |u| {
                     let t = t_of(u).clamp(t_min, t_max);
                     medium.per_channel(|c, m| cone_tail(table, &tails[c], m, ray, t))
