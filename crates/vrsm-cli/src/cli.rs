@@ -245,7 +245,8 @@ pub enum Command {
         #[arg(long)]
         dump: Option<String>,
         /// Write the scene of --scene as glTF 2.0 (.gltf with the buffer embedded, or .glb): meshes,
-        /// camera and light (a KHR_lights_punctual spot light); glTF has no medium.
+        /// camera and lights (KHR_lights_punctual spot and directional lights); glTF has no medium, and a
+        /// directional light's box is not kept (an import fits one to the scene).
         #[arg(long, value_name = "FILE.gltf|FILE.glb", conflicts_with = "dump")]
         export: Option<PathBuf>,
         /// The scene to export: a built-in name or a scene file.
@@ -527,13 +528,22 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
 /// `vrsm scenes --export`: the scene as glTF, written atomically.
 fn export_scene(scene: &str, path: &Path) -> Result<()> {
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-    let bytes = match ext.as_deref() {
-        Some("gltf") => gltf_io::to_gltf(&load_scene(scene)?).into_bytes(),
-        Some("glb") => gltf_io::to_glb(&load_scene(scene)?),
-        _ => bail!("--export {}: the file must end in .gltf or .glb", path.display()),
-    };
+    if !matches!(ext.as_deref(), Some("gltf" | "glb")) {
+        bail!("--export {}: the file must end in .gltf or .glb", path.display());
+    }
+    let scene = load_scene(scene)?;
+    let bytes =
+        if ext.as_deref() == Some("gltf") { gltf_io::to_gltf(&scene).into_bytes() } else { gltf_io::to_glb(&scene) };
     crate::bench::write_file(path, &bytes)?;
-    println!("wrote {} ({} bytes); glTF has no medium, so an import gets the default one", path.display(), bytes.len());
+    let boxes = match scene.lights.iter().any(|l| l.is_directional()) {
+        true => "; a directional light's box is not kept (an import fits one to the scene)",
+        false => "",
+    };
+    println!(
+        "wrote {} ({} bytes); glTF has no medium, so an import gets the default one{boxes}",
+        path.display(),
+        bytes.len()
+    );
     Ok(())
 }
 

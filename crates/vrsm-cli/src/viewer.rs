@@ -637,6 +637,20 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
         let old = light.intensity.max_element().max(1e-6);
         light.intensity *= intensity / old;
     }
+    if light.is_directional() {
+        // The sun's elevation and azimuth; the box keeps its centre (target) and depth.
+        let direction = (light.target - light.position).normalize();
+        let (mut elevation, mut azimuth) =
+            ((-direction.y).asin().to_degrees(), direction.z.atan2(direction.x).to_degrees());
+        let changed = ui.add(egui::Slider::new(&mut elevation, 1.0..=89.0).text("sun elevation°")).changed()
+            | ui.add(egui::Slider::new(&mut azimuth, -180.0..=180.0).text("sun azimuth°")).changed();
+        if changed {
+            let (e, a) = (elevation.to_radians(), azimuth.to_radians());
+            let direction = glam::Vec3::new(e.cos() * a.cos(), -e.sin(), e.cos() * a.sin());
+            light.position = light.target - direction * (0.5 * light.far);
+        }
+        return finish_panel(ui, edit, info);
+    }
     ui.add(egui::Slider::new(&mut light.fov_y_deg, 5.0..=120.0).text("light fov"));
     // The spot cone: off, or outer and inner half-angles (inner at most outer, both below 90°).
     let mut has_cone = light.cone.is_some();
@@ -651,6 +665,11 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     for (axis, name) in ["x", "y", "z"].iter().enumerate() {
         ui.add(egui::Slider::new(&mut light.position[axis], -20.0..=20.0).text(format!("light {name}")));
     }
+    finish_panel(ui, edit, info);
+}
+
+/// The panel below the light's controls: exposure, debug views, timings and status.
+fn finish_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     ui.add(egui::Slider::new(&mut edit.exposure, -6.0..=6.0).text("exposure (stops)"));
     ui.separator();
     ui.label("view");

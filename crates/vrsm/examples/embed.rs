@@ -7,7 +7,7 @@
 use glam::{Mat4, Vec3};
 use vrsm::gpu::{Casters, LightShafts, SceneDepth, ShaftFrame, Timer};
 use vrsm::medium::Medium;
-use vrsm::scene::{Camera, Light};
+use vrsm::scene::{Camera, Light, LightKind};
 use vrsm::RenderSettings;
 use wgpu::util::DeviceExt;
 
@@ -65,6 +65,7 @@ fn main() -> anyhow::Result<()> {
         height,
     };
     let light = Light {
+        kind: LightKind::Spot,
         position: Vec3::new(-9.0, 4.0, 0.0),
         target: Vec3::new(0.0, 1.0, 0.0),
         up: Vec3::Y,

@@ -48,7 +48,7 @@ use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
-use crate::medium::{Channel, RayLight};
+use crate::medium::{directional_tail, directional_tail_value, Channel, DirectionalTail, RayLight};
 
 /// Columns per half: `x` over `[−1, 0]` before the closest approach, `ξ` over `[0, 1]` beyond it.
 pub const AIRLIGHT_HALF: usize = 512;
@@ -238,9 +238,17 @@ fn airlight_lookup(table: &[f32], fc: f32, lo: usize, hi: usize, r: TableRow) ->
     a + r.frac * (b - a)
 }
 
-/// What [`inscatter_tail`] needs of one ray, computed once per ray (twin of WGSL `TailRay`).
+/// What [`inscatter_tail`] needs of one ray, computed once per ray (twin of WGSL `TailRay`): the table's
+/// constants for a point light, or a directional light's closed form, which needs no table.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TailRay {
+pub enum TailRay {
+    Point(PointTail),
+    Directional(DirectionalTail),
+}
+
+/// A point light's [`TailRay`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointTail {
     pub t_c: f32,
     pub h: f32,
     pub inv_h: f32,
@@ -256,23 +264,33 @@ pub struct TailRay {
 
 /// The per-ray constants of [`inscatter_tail`] (twin of WGSL `tail_ray`).
 pub fn tail_ray(medium: &Channel, ray: &RayLight) -> TailRay {
+    let (t_c, h) = match *ray {
+        RayLight::Point { t_c, h } => (t_c, h),
+        RayLight::Directional { s_eye, cos_travel } => {
+            return TailRay::Directional(directional_tail(medium, s_eye, cos_travel))
+        }
+    };
     let sigma_t = medium.sigma_t();
-    let u = (sigma_t * ray.h).max(0.0);
-    TailRay {
-        t_c: ray.t_c,
-        h: ray.h,
-        inv_h: 1.0 / ray.h,
+    let u = (sigma_t * h).max(0.0);
+    TailRay::Point(PointTail {
+        t_c,
+        h,
+        inv_h: 1.0 / h,
         sigma_t,
-        scale: medium.sigma_s / ray.h,
+        scale: medium.sigma_s / h,
         u,
         row: airlight_row(u),
         inv_1pu: 1.0 / (1.0 + u),
-    }
+    })
 }
 
 /// `G(t)`: the unoccluded in-scatter per unit intensity from ray distance `t` to infinity (twin of WGSL
 /// `inscatter_tail`). A lit interval `[t0, t1]` is `G(t0) − G(t1)`.
 pub fn inscatter_tail(table: &[f32], ray: &TailRay, t: f32) -> f32 {
+    let ray = match ray {
+        TailRay::Point(ray) => ray,
+        TailRay::Directional(tail) => return directional_tail_value(tail, t),
+    };
     let s = (t - ray.t_c) * ray.inv_h;
     let root = (1.0 + s * s).sqrt(); // |x − L| / h
     let half = AIRLIGHT_HALF as f32;
@@ -296,7 +314,8 @@ mod tests {
 
     /// The interval integral in f64 by composite Gauss–Legendre in φ (1024 pieces), `t1 = ∞` allowed.
     fn exact64(medium: &Channel, ray: &RayLight, t0: f32, t1: f32) -> f64 {
-        let (t_c, h) = (ray.t_c as f64, ray.h as f64);
+        let RayLight::Point { t_c, h } = *ray else { panic!("a point light's ray") };
+        let (t_c, h) = (t_c as f64, h as f64);
         let sigma_t = medium.sigma_t() as f64;
         let phi = |t: f32| if t.is_infinite() { std::f64::consts::FRAC_PI_2 } else { ((t as f64 - t_c) / h).atan() };
         let (p0, p1) = (phi(t0), phi(t1));
@@ -384,7 +403,7 @@ mod tests {
         let table = AirlightTable::build(0.5);
         let medium = Channel { sigma_s: 0.5, sigma_a: 0.5, g: 0.5 };
         // t_c = -2000: e^{-σ_t t_c} alone would be e^{2000}.
-        let ray = RayLight { t_c: -2000.0, h: 3.0 };
+        let ray = RayLight::Point { t_c: -2000.0, h: 3.0 };
         let g = inscatter_tail(&table.values, &tail_ray(&medium, &ray), 0.0);
         assert!(g.is_finite() && g >= 0.0, "{g}");
         let shared = AirlightTable::shared(0.5);

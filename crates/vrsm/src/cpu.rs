@@ -176,9 +176,8 @@ fn render_light(
     };
 
     let eye_clip = light.clip_of_point(camera.position);
-    let tan_half_light_fov = light.tan_half_fov_y();
-    // The surface light: albedo/π · I · V · T_L · max(0, n·l) / |x - L|², seen through T(t_hit); V is the
-    // filtered shadow-map test, or exact for the reference.
+    // The surface light: albedo/π · I · V · T_L · max(0, n·l) / |x - L|² (a directional light's E · V · T_L ·
+    // max(0, n·l)), seen through T(t_hit); V is the filtered shadow-map test, or exact for the reference.
     let surface: Vec<Vec3> = (0..height)
         .into_par_iter()
         .flat_map_iter(|py| {
@@ -194,20 +193,18 @@ fn render_light(
                         n = -n;
                     }
                     let x = camera.position + h.t * dir;
-                    let to_light = light.position - x;
-                    let dist = to_light.length();
-                    let n_dot_l = n.dot(to_light / dist);
+                    let n_dot_l = n.dot(light.to_light(x));
                     if !(n_dot_l > 0.0) {
                         return Vec3::ZERO;
                     }
                     let visibility = match visibility {
                         Visibility::Exact => reference::surface_visible(bvh, &light, x, n) as u32 as f32,
-                        Visibility::ShadowMap(m) => m.surface_visibility(&light, x, n_dot_l, tan_half_light_fov),
+                        Visibility::ShadowMap(m) => m.surface_visibility(&light, x, n_dot_l),
                     };
                     let radiance = mesh.albedo / std::f32::consts::PI
                         * light.intensity
-                        * scene.medium.transmittance(dist)
-                        * (visibility * light.falloff(x) * n_dot_l / (dist * dist));
+                        * scene.medium.transmittance(light.light_path(x))
+                        * (visibility * light.spreading(x) * n_dot_l);
                     radiance * scene.medium.transmittance(h.t)
                 })
                 .collect();

@@ -29,7 +29,7 @@ use rayon::prelude::*;
 use crate::airlight::{inscatter_tail, tail_ray};
 use crate::geometry::epipolar::EpipolarFrame;
 use crate::geometry::{primary_ray, CameraFrame, LightFrame, PrimaryRay};
-use crate::medium::Medium;
+use crate::medium::{Medium, RayLight};
 use crate::radial::angular_range::AngularRange;
 use crate::radial::RadialFrame;
 use crate::settings::RenderSettings;
@@ -154,8 +154,12 @@ fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_s
 /// light a ray's in-scatter grows as `1/h`, the glow (the medium is lit right up to the light: its near plane
 /// limits shadow casting only), and linear interpolation between samples would overestimate that convex
 /// curve, while `L·h` is the integral over the lit angle (`dt/|x − L|² = dφ/h`) and varies slowly.
-pub fn glow_scale(h: f32) -> f32 {
-    h
+/// A directional light has no glow: its scale is 1 (twin of WGSL `glow_scale`).
+pub fn glow_scale(ray: &RayLight) -> f32 {
+    match *ray {
+        RayLight::Point { h, .. } => h,
+        RayLight::Directional { .. } => 1.0,
+    }
 }
 
 /// How far (pixels) a line that starts at the screen epipole starts from it.
@@ -209,7 +213,7 @@ pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay) -> f32 {
             None => inscatter_tail(table, &tail, t_min) - inscatter_tail(table, &tail, t_max),
         }
     });
-    value.element_sum() * glow_scale(ray.light.h)
+    value.element_sum() * glow_scale(&ray.light)
 }
 
 /// Whether the unshadowed in-scatter at `mid` departs from the line between its neighbours a level up by
@@ -315,8 +319,9 @@ pub const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
 /// Where the slices meet on screen (pixel units): the light's image if it lies in front of the camera,
 /// else the image of the point opposite it (the anti-epipole), else nowhere (parallel slices). Far
 /// off-screen positions are returned as they are.
+/// A directional light's is the image of its direction reversed (the sun's vanishing point).
 pub fn screen_epipole(camera: &CameraFrame, light: &LightFrame) -> Option<Vec2> {
-    let to_light = light.position - camera.position;
+    let to_light = if light.is_directional() { -light.forward } else { light.position - camera.position };
     camera.pixel_of_direction(to_light).or_else(|| camera.pixel_of_direction(-to_light)).filter(|p| p.is_finite())
 }
 
@@ -412,7 +417,7 @@ impl EpipolarSamples {
                     }
                     let (ray, _) = ray_of(j as u32);
                     let walked = frame.inscatter(maps, medium, &ray);
-                    value[j] = walked.value * glow_scale(ray.light.h);
+                    value[j] = walked.value * glow_scale(&ray.light);
                     flags[j] |= FLAG_SOURCE | if walked.fell_back { FLAG_INVALID } else { 0 };
                     sources += 1;
                     segments += walked.reads as u64;
@@ -489,7 +494,7 @@ impl EpipolarSamples {
                 hi = hi.max(key);
             }
         }
-        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi)).then(|| sum / (total * glow_scale(ray.light.h)))
+        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi)).then(|| sum / (total * glow_scale(&ray.light)))
     }
 }
 

@@ -8,6 +8,10 @@
 //! [`crate::medium::inscatter_interval`] without a soft spot cone).
 //! Only triangles touching the ray's epipolar triangle `(L, x(t_min), x(t_max))` can contribute, which a BVH
 //! query finds. Surfaces use exact shadow rays.
+//!
+//! A directional light's shadow volumes are prisms: the planes through each edge contain the light's
+//! direction, the near face (where the light enters) takes the near plane's place, and the epipolar
+//! triangle becomes the strip between the ray's segment and its shadow on the near face.
 
 use glam::{DVec3, Vec3};
 
@@ -18,45 +22,78 @@ use crate::spot_cone::cone_interval;
 
 /// Revision of the light model the reference implements; part of every cache key of reference renders.
 /// Bump it whenever a change alters what the reference computes. Revision 2: the medium between the light
-/// and its near plane is lit, and only geometry beyond the near plane casts shadows.
-pub const MODEL_REVISION: u32 = 2;
+/// and its near plane is lit, and only geometry beyond the near plane casts shadows. Revision 3: lights may
+/// be directional.
+pub const MODEL_REVISION: u32 = 3;
+
+/// What casts shadows, for the shadow volumes: the light's position (a directional light's near-face
+/// centre), its axis, its near distance (0 for a directional light) and its kind.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadowSource {
+    pub position: DVec3,
+    pub forward: DVec3,
+    pub near: f64,
+    pub directional: bool,
+}
+
+impl ShadowSource {
+    pub fn of(frame: &LightFrame) -> Self {
+        Self {
+            position: frame.position.as_dvec3(),
+            forward: frame.forward.as_dvec3(),
+            near: frame.near as f64,
+            directional: frame.is_directional(),
+        }
+    }
+
+    /// The unit direction from `p` towards the light.
+    fn to_light(self, p: DVec3) -> DVec3 {
+        if self.directional {
+            -self.forward
+        } else {
+            (self.position - p).normalize_or_zero()
+        }
+    }
+}
 
 /// Samples per ray in the rare case that the epipolar plane is undefined (a ray through the light).
 const SAMPLES_ON_LIGHT_LINE: u32 = 4096;
 
 /// The interval of `t` in `[t_min, t_max]` where `eye + t dir` is in `tri`'s shadow volume. Only the part of
-/// the triangle beyond the light's near plane casts a shadow (`forward`, `near`: the light's axis and near
-/// distance), as the depth passes clip the rest away.
-#[allow(clippy::too_many_arguments)]
+/// the triangle beyond the light's near plane casts a shadow, as the depth passes clip the rest away.
 pub fn shadow_interval(
-    light: DVec3,
-    forward: DVec3,
-    near: f64,
+    light: &ShadowSource,
     eye: DVec3,
     dir: DVec3,
     tri: &Triangle,
     t_min: f64,
     t_max: f64,
 ) -> Option<(f64, f64)> {
-    let (v, n_v) = clip_beyond_near(tri.v.map(|p| p.as_dvec3()), light, forward, near);
+    let (v, n_v) = clip_beyond_near(tri.v.map(|p| p.as_dvec3()), light.position, light.forward, light.near);
     if n_v < 3 {
         return None;
     }
     let v = &v[..n_v];
     let centroid = v.iter().sum::<DVec3>() / n_v as f64;
-    // The polygon's shadow volume: inside the planes through the light and each edge, beyond its own plane.
+    // The polygon's shadow volume: inside the planes through the light (or along its direction) and each
+    // edge, beyond its own plane.
     let mut bounds: [(f64, f64); 5] = [(0.0, 0.0); 5];
     for e in 0..n_v {
         let (p, q) = (v[e], v[(e + 1) % n_v]);
-        let n = (p - light).cross(q - light);
-        let s = n.dot(centroid - light).signum();
+        let (n, anchor) = if light.directional {
+            ((q - p).cross(light.forward), p)
+        } else {
+            ((p - light.position).cross(q - light.position), light.position)
+        };
+        let s = n.dot(centroid - anchor).signum();
         if s == 0.0 {
             return None; // the polygon is edge-on to the light: no shadow volume
         }
-        bounds[e] = (s * n.dot(eye - light), s * n.dot(dir));
+        bounds[e] = (s * n.dot(eye - anchor), s * n.dot(dir));
     }
     let n = (v[1] - v[0]).cross(v[2] - v[0]);
-    let side = n.dot(light - v[0]);
+    // Which side of its plane the light is on.
+    let side = if light.directional { -n.dot(light.forward) } else { n.dot(light.position - v[0]) };
     if side == 0.0 {
         return None;
     }
@@ -101,8 +138,11 @@ fn clip_beyond_near(v: [DVec3; 3], light: DVec3, forward: DVec3, near: f64) -> (
 
 /// How far a shadow ray from `point` towards the light can meet an occluder: the length of the part of the
 /// segment that lies beyond the near plane (nearer geometry casts no shadow); 0 when `point` itself is
-/// nearer.
+/// nearer. For a directional light, the way back to the near face.
 fn shadow_ray_reach(light: &LightFrame, point: Vec3) -> f32 {
+    if light.is_directional() {
+        return light.light_path(point).max(0.0);
+    }
     let to_light = light.position - point;
     let depth = -to_light.dot(light.forward);
     if !(depth > light.near) {
@@ -113,21 +153,28 @@ fn shadow_ray_reach(light: &LightFrame, point: Vec3) -> f32 {
 
 /// The lit sub-intervals of `[t_min, t_max]` along `eye + t dir`, exactly.
 pub fn lit_intervals(bvh: &Bvh, frame: &LightFrame, eye: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Vec<(f32, f32)> {
-    let light = frame.position;
-    let (l, e, d) = (light.as_dvec3(), eye.as_dvec3(), dir.as_dvec3());
-    let (forward, near) = (frame.forward.as_dvec3(), frame.near as f64);
+    let source = ShadowSource::of(frame);
+    let (e, d) = (eye.as_dvec3(), dir.as_dvec3());
     let (t0, t1) = (t_min as f64, t_max as f64);
-    let normal = d.cross(l - e);
-    if normal.length() < 1e-9 * (l - e).length().max(1e-9) {
+    let (a, b) = (e + t0 * d, e + t1 * d);
+    // The epipolar plane, and the box around the part of it that can hold occluders: the triangle from
+    // the light to the ray's segment, or the strip from the segment back to the near face.
+    let (normal, scale, lo, hi) = if source.directional {
+        let back = |p: DVec3| p + source.to_light(p) * ((p - source.position).dot(source.forward)).max(0.0);
+        let (a_back, b_back) = (back(a), back(b));
+        (d.cross(source.forward), 1.0, a.min(b).min(a_back).min(b_back), a.max(b).max(a_back).max(b_back))
+    } else {
+        let l = source.position;
+        (d.cross(l - e), (l - e).length().max(1e-9), l.min(a).min(b), l.max(a).max(b))
+    };
+    if normal.length() < 1e-9 * scale {
         return sampled_lit_intervals(bvh, frame, eye, dir, t_min, t_max);
     }
-    let (a, b) = (e + t0 * d, e + t1 * d);
-    let lo = l.min(a).min(b).as_vec3() - Vec3::splat(1e-4);
-    let hi = l.max(a).max(b).as_vec3() + Vec3::splat(1e-4);
+    let (lo, hi) = (lo.as_vec3() - Vec3::splat(1e-4), hi.as_vec3() + Vec3::splat(1e-4));
     let n = normal.normalize().as_vec3();
     let mut shadows: Vec<(f64, f64)> = Vec::new();
-    bvh.for_each_near_plane(n, n.dot(light), lo, hi, |tri| {
-        if let Some(iv) = shadow_interval(l, forward, near, e, d, tri, t0, t1) {
+    bvh.for_each_near_plane(n, n.dot(eye), lo, hi, |tri| {
+        if let Some(iv) = shadow_interval(&source, e, d, tri, t0, t1) {
             shadows.push(iv);
         }
     });
@@ -150,9 +197,8 @@ fn sampled_lit_intervals(
     for k in 0..n {
         let t = t_min + (k as f32 + 0.5) * dt;
         let x = eye + t * dir;
-        let to_light = light.position - x;
         let reach = shadow_ray_reach(light, x);
-        if reach > 1e-5 && bvh.any_hit(x, to_light.normalize(), 1e-5, reach) {
+        if reach > 1e-5 && bvh.any_hit(x, light.to_light(x), 1e-5, reach) {
             shadows.push(((t - 0.5 * dt) as f64, (t + 0.5 * dt) as f64));
         }
     }
@@ -193,7 +239,7 @@ pub fn surface_visible(bvh: &Bvh, light: &LightFrame, point: Vec3, normal: Vec3)
     let eps = 1e-4 * (1.0 + point.abs().max_element());
     let origin = point + normal * eps;
     let reach = shadow_ray_reach(light, origin);
-    reach == 0.0 || !bvh.any_hit(origin, (light.position - origin).normalize(), 0.0, reach)
+    reach == 0.0 || !bvh.any_hit(origin, light.to_light(origin), 0.0, reach)
 }
 
 #[cfg(test)]
@@ -204,6 +250,7 @@ mod tests {
     /// A light looking down at (0, 6, 0) whose near plane (depth 3.5) cuts through the triangles' layer.
     fn overhead_light() -> LightFrame {
         LightFrame::new(&crate::scene::Light {
+            kind: crate::scene::LightKind::Spot,
             position: Vec3::new(0.0, 6.0, 0.0),
             target: Vec3::ZERO,
             up: Vec3::Z,
@@ -216,12 +263,12 @@ mod tests {
         })
     }
 
-    #[test]
-    fn shadow_intervals_agree_with_shadow_rays() {
-        let mut rng = SplitMix64::new(17);
-        let frame = overhead_light();
-        let light = frame.position;
-        let mut clipped = 0;
+    /// `lit_intervals` against shadow rays towards the light at 400 points of each of 200 random rays
+    /// through 40 random triangles in a layer that the light's near plane (or near face) cuts. Returns the
+    /// samples in shadow and those that the near plane left lit (only occluders beyond it count: a shadow
+    /// ray up to its reach, against one along the whole way to the light).
+    fn agrees_with_shadow_rays(frame: &LightFrame, seed: u64) -> (u32, u32) {
+        let mut rng = SplitMix64::new(seed);
         let tris: Vec<Triangle> = (0..40)
             .map(|i| {
                 let c = Vec3::new(rng.range(-2.0, 2.0), rng.range(2.0, 4.0), rng.range(-2.0, 2.0));
@@ -229,27 +276,53 @@ mod tests {
             })
             .collect();
         let bvh = Bvh::new(tris);
+        let (mut shadowed_samples, mut clipped) = (0, 0);
         for _ in 0..200 {
             let eye = Vec3::new(rng.range(-6.0, 6.0), rng.range(-1.0, 1.0), 8.0);
             let dir = (Vec3::new(rng.range(-2.0, 2.0), rng.range(0.0, 3.0), 0.0) - eye).normalize();
-            let lit = lit_intervals(&bvh, &frame, eye, dir, 0.0, 16.0);
+            let lit = lit_intervals(&bvh, frame, eye, dir, 0.0, 16.0);
             for k in 0..400 {
                 let t = (k as f32 + 0.5) * 16.0 / 400.0;
-                let near_edge = lit.iter().any(|&(a, b)| (t - a).abs() < 1e-3 || (t - b).abs() < 1e-3);
-                if near_edge {
+                if lit.iter().any(|&(a, b)| (t - a).abs() < 1e-3 || (t - b).abs() < 1e-3) {
                     continue;
                 }
                 let x = eye + t * dir;
-                let to_light = (light - x).normalize();
-                // Only occluders beyond the near plane count: the ray up to its reach, checked against the
-                // whole ray to see that the near plane made a difference somewhere.
-                let shadowed = bvh.any_hit(x, to_light, 0.0, shadow_ray_reach(&frame, x));
-                clipped += (shadowed != bvh.any_hit(x, to_light, 0.0, (light - x).length())) as u32;
+                let to_light = frame.to_light(x);
+                let whole_way = if frame.is_directional() { 100.0 } else { (frame.position - x).length() };
+                let shadowed = bvh.any_hit(x, to_light, 0.0, shadow_ray_reach(frame, x));
+                clipped += (shadowed != bvh.any_hit(x, to_light, 0.0, whole_way)) as u32;
+                shadowed_samples += shadowed as u32;
                 let in_lit = lit.iter().any(|&(a, b)| t > a && t < b);
                 assert_eq!(in_lit, !shadowed, "t={t} lit={lit:?}");
             }
         }
+        (shadowed_samples, clipped)
+    }
+
+    #[test]
+    fn shadow_intervals_agree_with_shadow_rays() {
+        let (shadowed, clipped) = agrees_with_shadow_rays(&overhead_light(), 17);
+        assert!(shadowed > 1000, "{shadowed} samples in shadow");
         assert!(clipped > 100, "the near plane should remove shadows from some samples ({clipped})");
+    }
+
+    /// The directional light's prisms, with the near face cutting through the triangles' layer.
+    #[test]
+    fn directional_shadow_intervals_agree_with_shadow_rays() {
+        let light = crate::scene::Light {
+            kind: crate::scene::LightKind::Directional { width: 30.0, height: 30.0 },
+            position: Vec3::new(0.0, 3.5, 0.0),
+            target: Vec3::new(0.3, 0.0, 0.2),
+            up: Vec3::Z,
+            fov_y_deg: 0.0,
+            aspect: 1.0,
+            near: 0.0,
+            far: 30.0,
+            intensity: Vec3::ONE,
+            cone: None,
+        };
+        let (shadowed, clipped) = agrees_with_shadow_rays(&LightFrame::new(&light), 19);
+        assert!(shadowed > 1000 && clipped > 100, "{shadowed} shadowed, {clipped} clipped");
     }
 
     #[test]

@@ -9,7 +9,7 @@ use glam::{Vec2, Vec3, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::bvh::{ray_triangle, Triangle};
-use crate::geometry::{clip_inside_frustum, LightFrame, TexelGrid};
+use crate::geometry::{LightFrame, TexelGrid};
 use crate::scene::Scene;
 
 pub struct ShadowMaps {
@@ -32,8 +32,7 @@ impl ShadowMaps {
             .par_iter()
             .filter_map(|tri| {
                 let bounds = texel_bounds(light, &grid, tri)?;
-                let to_tri = tri.v[0] - light.position;
-                let front = tri.normal().dot(to_tri) < 0.0;
+                let front = tri.normal().dot(-light.to_light(tri.v[0])) < 0.0;
                 let open = !scene.meshes[tri.mesh as usize].closed;
                 Some((*tri, bounds, front, open))
             })
@@ -53,8 +52,8 @@ impl ShadowMaps {
                     }
                     for row in r0..=r1 {
                         for column in b[0]..=b[2] {
-                            let dir = light.direction_through_ndc(grid.ndc_of_texel(column, row));
-                            let Some(dist) = ray_triangle(light.position, dir, tri) else { continue };
+                            let (origin, dir) = light.light_ray_through_ndc(grid.ndc_of_texel(column, row));
+                            let Some(dist) = ray_triangle(origin, dir, tri) else { continue };
                             // The projection's near plane, as the GPU's depth pass clips.
                             if dist * dir.dot(light.map_forward) < light.near {
                                 continue;
@@ -88,15 +87,15 @@ impl ShadowMaps {
     /// texel wide instead of a staircase of texels. A slope-scaled bias of about 1.5 texels hides the lit
     /// surface's self-shadowing, also for the neighbouring texels, which lie within a texel of the point.
     /// Outside the light frustum the surface is unlit. Twin of `surface_visibility` in `camera.wgsl`.
-    pub fn surface_visibility(&self, light: &LightFrame, point: Vec3, n_dot_l: f32, tan_half_fov: f32) -> f32 {
+    pub fn surface_visibility(&self, light: &LightFrame, point: Vec3, n_dot_l: f32) -> f32 {
         // Lit only inside the lit frustum; the map is the projection's.
-        if !clip_inside_frustum(light.lit_clip_of_point(point)) {
+        if !light.clip_inside(light.lit_clip_of_point(point)) {
             return 0.0;
         }
         let c = light.clip_of_point(point);
-        let dist = (point - light.position).length();
+        let dist = light.light_path(point);
         let res = self.grid.resolution;
-        let footprint = dist * 2.0 * tan_half_fov / res as f32;
+        let footprint = light.texel_footprint(dist, res);
         let bias = 1.5 * footprint / n_dot_l.max(0.1);
         let ndc = c.xy() / c.w;
         // Texel coordinates with the centres at whole numbers.
@@ -202,7 +201,6 @@ mod tests {
             }
         }
         let maps = ShadowMaps { grid: TexelGrid { resolution: res }, back: front.clone(), front };
-        let tan = light.tan_half_fov_y();
         // Points 10 units along light rays across the map's middle column edge (NDC x = 0).
         let at = |x: f32| {
             let dir = light.direction_through_ndc(Vec2::new(x, 0.1));
@@ -213,15 +211,15 @@ mod tests {
         let mut between = 0;
         for k in 0..=40 {
             let x = -2.0 * texel + k as f32 * 0.1 * texel;
-            let v = maps.surface_visibility(&light, at(x), 1.0, tan);
+            let v = maps.surface_visibility(&light, at(x), 1.0);
             assert!((0.0..=1.0).contains(&v) && v >= last - 1e-6, "x = {x}: {v} after {last}");
             between += (v > 0.01 && v < 0.99) as u32;
             last = v;
         }
         assert!(between >= 5, "the edge should ramp over about a texel ({between} intermediate values)");
-        assert_eq!(maps.surface_visibility(&light, at(-0.5), 1.0, tan), 0.0);
-        assert_eq!(maps.surface_visibility(&light, at(0.5), 1.0, tan), 1.0);
+        assert_eq!(maps.surface_visibility(&light, at(-0.5), 1.0), 0.0);
+        assert_eq!(maps.surface_visibility(&light, at(0.5), 1.0), 1.0);
         // Outside the light frustum: unlit.
-        assert_eq!(maps.surface_visibility(&light, light.position - light.forward, 1.0, tan), 0.0);
+        assert_eq!(maps.surface_visibility(&light, light.position - light.forward, 1.0), 0.0);
     }
 }

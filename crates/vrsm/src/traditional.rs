@@ -28,20 +28,24 @@ pub enum Spacing {
 /// `spacing` (each sample's visibility is shared by the channels).
 pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing) -> Vec3 {
     let Some((t_min, t_max)) = ray.interval else { return Vec3::ZERO };
-    let RayLight { t_c, h } = ray.light;
+    // A directional light's integrand has no peak: equal steps in t serve it.
+    let angle = match (spacing, ray.light) {
+        (Spacing::Equiangular, RayLight::Point { t_c, h }) => Some((t_c, h)),
+        _ => None,
+    };
     // The march variable s: t itself, or the angle φ.
-    let (s_min, s_max) = match spacing {
-        Spacing::Uniform => (t_min, t_max),
-        Spacing::Equiangular => (((t_min - t_c) / h).atan(), ((t_max - t_c) / h).atan()),
+    let (s_min, s_max) = match angle {
+        None => (t_min, t_max),
+        Some((t_c, h)) => (((t_min - t_c) / h).atan(), ((t_max - t_c) / h).atan()),
     };
     let ds = (s_max - s_min) / steps as f32;
     let mut sum = Vec3::ZERO;
     for k in 0..steps {
         let s = s_min + (k as f32 + 0.5) * ds;
         // The sample's t and dt/ds.
-        let (t, dt_ds) = match spacing {
-            Spacing::Uniform => (s, 1.0),
-            Spacing::Equiangular => {
+        let (t, dt_ds) = match angle {
+            None => (s, 1.0),
+            Some((t_c, h)) => {
                 let offset = h * s.tan();
                 (t_c + offset, (h * h + offset * offset) / h)
             }

@@ -8,7 +8,7 @@ use std::path::Path;
 use vrsm::rng::SplitMix64;
 use vrsm::scene::gltf_io::{parse_gltf, to_glb, to_gltf};
 use vrsm::scene::mesh_io::{parse_obj, parse_ply};
-use vrsm::scene::{builtin, SceneDesc};
+use vrsm::scene::{builtin, LightDesc, SceneDesc};
 
 const PLY: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
 element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
@@ -155,7 +155,11 @@ fn gltf_parser_never_panics() {
                 // What the scene builder makes of it is checked too: a clean Ok or Err.
                 let mut notes = Vec::new();
                 for light in g.lights_desc(&mut notes).lights() {
-                    assert!(light.position.iter().chain(&light.target).all(|v| v.is_finite()), "case {case}");
+                    let points: Vec<f64> = match light {
+                        LightDesc::Spot(l) => l.position.iter().chain(&l.target).copied().collect(),
+                        LightDesc::Directional(l) => l.direction.iter().chain(&l.target).copied().collect(),
+                    };
+                    assert!(points.iter().all(|v| v.is_finite()), "case {case}");
                 }
                 // The whole import, with vrsm's checks of the camera and light it derives.
                 let path = dir.path().join(name);

@@ -98,6 +98,34 @@ fn gpu_and_cpu_agree_with_several_lights() {
     }
 }
 
+/// A directional light alone (the `sun` scene) and with two spot lights (`scenes/spots-and-sun.toml`): every
+/// method's in-scatter, and the surface light, on both renderers.
+#[test]
+fn gpu_and_cpu_agree_with_a_directional_light() {
+    let Some(ctx) = gpu() else { return };
+    let sun = vrsm::scene::builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spots-and-sun.toml");
+    let (_, lights) = vrsm::scene::SceneDesc::load(&path).unwrap();
+    for (name, mut scene) in [("sun", sun), ("spots and sun", lights)] {
+        scene.camera.width = 320;
+        scene.camera.height = 180;
+        eprintln!("{name}:");
+        gpu_and_cpu_agree(&ctx, &scene);
+        let settings = RenderSettings::default().with_view_spokes(&scene);
+        let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+        let cpu = render(&scene, &settings).unwrap();
+        assert!(gpu.stats.lights.iter().all(|l| l.method == Method::Radial && l.fallback.is_none()));
+        let rel = vrsm::metrics::rel_mean(&gpu.image(Aov::Surface), &cpu.image(Aov::Surface)).unwrap();
+        eprintln!("{name}: GPU vs CPU surface rel_mean {rel:.2e}");
+        assert!(rel <= 1e-3, "{name}: surface rel_mean {rel:.2e}");
+        for (g, c) in gpu.stats.lights.iter().zip(&cpu.stats.lights) {
+            let (g, c) = (g.segments.as_ref().unwrap(), c.segments.as_ref().unwrap());
+            assert_eq!((g.spokes, g.capped_spokes), (c.spokes, c.capped_spokes), "{name}");
+            assert!(g.segments_max.abs_diff(c.segments_max) <= 1, "{name}: {} vs {}", g.segments_max, c.segments_max);
+        }
+    }
+}
+
 #[test]
 fn gpu_and_cpu_agree_for_a_camera_in_the_light_plane() {
     let Some(ctx) = gpu() else { return };
@@ -302,16 +330,41 @@ fn wgsl_math_matches_cpu_twins() {
         .collect();
     for (c, gd) in cases.iter().zip(run_twins(&ctx, 3, &cases)) {
         let m = Channel { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
-        let ray = RayLight { t_c: c[1].x, h: c[1].y };
+        let ray = RayLight::Point { t_c: c[1].x, h: c[1].y };
         let cd = inscatter_density(&m, &ray, c[1].z);
         assert!(close(gd.x, cd, 1e-4), "inscatter_density {c:?}: {} vs {cd}", gd.x);
     }
+    // directional_density and exp_ratio (around the series' threshold too), directional_tail and its value
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|k| {
+            let m = Vec4::new(rng.range(0.0, 0.3), rng.range(0.0, 0.1), rng.range(-0.9, 0.9), 0.0);
+            let x = if k % 2 == 0 { rng.range(-0.15, 0.15) } else { rng.range(-3.0, 30.0) };
+            [m, Vec4::new(rng.range(-10.0, 20.0), rng.range(-1.0, 1.0), rng.range(0.0, 30.0), x), z, z]
+        })
+        .collect();
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 17, &cases)) {
+        let m = Channel { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
+        let cd = vrsm::medium::directional_density(&m, c[1].x, c[1].y, c[1].z);
+        assert!(close(g.x, cd, 1e-4), "directional_density {c:?}: {} vs {cd}", g.x);
+        let ce = vrsm::medium::exp_ratio(c[1].w);
+        assert!(close(g.y, ce, 2e-6), "exp_ratio {}: {} vs {ce}", c[1].w, g.y);
+    }
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 18, &cases)) {
+        let m = Channel { sigma_s: c[0].x, sigma_a: c[0].y, g: c[0].z };
+        let tail = vrsm::medium::directional_tail(&m, c[1].x, c[1].y);
+        let value = vrsm::medium::directional_tail_value(&tail, c[1].z);
+        assert!(close(g.x, value, 1e-4), "directional_tail_value {c:?}: {} vs {value}", g.x);
+        assert!(close(g.y, tail.t_anchor, 1e-5) && close(g.z, tail.scale, 1e-4) && close(g.w, tail.k, 1e-5), "{g}");
+    }
     // clip_ray_to_light_frustum
     let cases: Vec<[Vec4; 4]> = (0..n)
-        .map(|_| [r4(&mut rng, -2.0, 2.0), r4(&mut rng, -1.0, 1.0), Vec4::new(0.0, rng.range(0.0, 50.0), 0.0, 0.0), z])
+        .map(|k| {
+            let near_bound = (k % 2) as f32;
+            [r4(&mut rng, -2.0, 2.0), r4(&mut rng, -1.0, 1.0), Vec4::new(0.0, rng.range(0.0, 50.0), near_bound, 0.0), z]
+        })
         .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 4, &cases)) {
-        let cpu = vrsm::geometry::clip::clip_ray_to_light_frustum(c[0], c[1], c[2].x, c[2].y);
+        let cpu = vrsm::geometry::clip::clip_ray_to_light_frustum(c[0], c[1], c[2].x, c[2].y, c[2].z > 0.5);
         match cpu {
             None => assert_eq!(g.z, 0.0, "clip {c:?}: gpu {g}"),
             Some((a, b)) => {
@@ -428,7 +481,8 @@ fn wgsl_math_matches_cpu_twins() {
         })
         .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 13, &cases)) {
-        assert!(close(g.x, es::glow_scale(c[0].x), 1e-6), "glow_scale {c:?}: {g}");
+        let ray = RayLight::Point { t_c: 0.0, h: c[0].x };
+        assert!(close(g.x, es::glow_scale(&ray), 1e-6), "glow_scale {c:?}: {g}");
         assert_eq!(g.y == 1.0, es::depth_break(c[0].z, c[0].w, c[1].x), "depth_break {c:?}");
         assert_eq!(g.z == 1.0, es::bends(c[1].y, c[1].z, c[1].w, c[2].x), "bends {c:?}");
         assert_eq!(g.w as u32, es::refine_half(c[2].y as u32, c[2].z as u32), "refine_half {c:?}");
@@ -604,7 +658,7 @@ fn inscatter_tail_matches_cpu_twin() {
         cases.iter().zip(run_twins_with(&ctx, 11, &cases, &TwinData { airlight: &table.values, ..Default::default() }))
     {
         let m = Channel { sigma_s: c[0].x, sigma_a: c[0].y, g };
-        let cpu = inscatter_tail(&table.values, &tail_ray(&m, &RayLight { t_c: c[1].x, h: c[1].y }), c[1].z);
+        let cpu = inscatter_tail(&table.values, &tail_ray(&m, &RayLight::Point { t_c: c[1].x, h: c[1].y }), c[1].z);
         assert!(close(got.x, cpu, 1e-4), "inscatter_tail {c:?}: {} vs {cpu}", got.x);
     }
 }
@@ -1113,8 +1167,9 @@ fn random_placements_on_the_gpu() {
         a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
     };
     let mut worst: f64 = 0.0;
-    for seed in 0..63u64 {
-        let class = classes[(seed % 9) as usize];
+    // 63 placements around the spot light, then 16 around a directional light.
+    let sun = |k: u64| (2000 + k, placements::SUN_CLASSES[k as usize % 4]);
+    for (seed, class) in (0..63u64).map(|seed| (seed, classes[(seed % 9) as usize])).chain((0..16).map(sun)) {
         let scene = placements::placement(seed, class);
         // Every fourth placement (every class, as 4 and 9 are coprime) also with epipolar sampling, at a size
         // whose pixels resolve the in-scatter (see tests/placements.rs).

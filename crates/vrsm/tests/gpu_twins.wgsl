@@ -35,7 +35,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         case 0u: { out.x = phase_hg(a.x, a.y); }
         case 1u: { out.x = transmittance(a.x, a.y); }
         case 3u: { out.x = inscatter_density(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z); }
-        case 4u: { out = vec4<f32>(clip_ray_to_light_frustum(a, b, c.x, c.y), 0.0); }
+        case 4u: { out = vec4<f32>(clip_ray_to_light_frustum(a, b, c.x, c.y, c.z > 0.5), 0.0); }
         case 5u: { out.x = versine(normalize(a.xyz), normalize(b.xyz)); }
         case 6u: {
             let s = ray_spoke(a, b.xy, c);
@@ -56,7 +56,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             out = vec4<f32>(w.value.x, f32(w.reads), f32(boundary_calls), 0.0);
         }
         case 13u: {
-            out = vec4<f32>(glow_scale(a.x), select(0.0, 1.0, depth_break(a.z, a.w, b.x)),
+            out = vec4<f32>(glow_scale(vec2<f32>(0.0, a.x)), select(0.0, 1.0, depth_break(a.z, a.w, b.x)),
                 select(0.0, 1.0, bends(b.y, b.z, b.w, c.x)), f32(refine_half(u32(c.y), u32(c.z))));
         }
         case 14u: {
@@ -64,6 +64,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         case 15u: { out = vec4<f32>(clip_ray_to_cone(a.xyz, b.xyz, c.xyz, a.w, c.w, d.x), 0.0); }
         case 16u: { out.x = cone_falloff(a.x, a.y, a.z); }
+        case 17u: { out = vec4<f32>(directional_density(Medium(a.x, a.y, a.z), b.xy, b.z), exp_ratio(b.w), 0.0, 0.0); }
+        case 18u: {
+            let tail = directional_tail(Medium(a.x, a.y, a.z), b.xy);
+            out = vec4<f32>(directional_tail_value(tail, b.z), tail.t_anchor, tail.scale, tail.k);
+        }
         default: {}
     }
     outputs[i] = out;

@@ -162,6 +162,22 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
         (c + checked, b + before_near)
     };
     assert!(before_near > 20, "rays wholly before the near plane must be checked ({before_near} of {checked})");
+
+    // A directional light: σ_s E (t1 − t0) / 4π over the part of the ray inside its box, from inside it and
+    // from before its near face (where the light enters, so the clip's near bound shows).
+    let mut sun = builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
+    sun.meshes.clear();
+    sun.medium = vrsm::medium::Medium::grey(1e-6, 0.0, 0.0);
+    sun.camera.width = 64;
+    sun.camera.height = 36;
+    assert!(closed_form_checks(&sun).0 > 40, "the view must lie in the sun's box");
+    let l = sun.lights[0].clone();
+    let direction = (l.target - l.position).normalize();
+    sun.camera.position = l.position - direction * 5.0 + Vec3::new(0.0, 3.0, 0.0);
+    sun.camera.target = l.position + direction * 3.0;
+    let entering = LightFrame::new(&sun.lights[0]);
+    assert!(!entering.contains(sun.camera.position), "the camera is before the near face");
+    assert!(closed_form_checks(&sun).0 > 40, "the view must cross the near face");
 }
 
 /// Compares every method with the closed form on a grid of pixels of an empty, isotropic, nearly clear
@@ -205,11 +221,15 @@ fn closed_form_checks(scene: &Scene) -> (u32, u32) {
             } else {
                 refine(samples[last], samples[last + 1], true)
             };
-            let to_light = light.position - camera.position;
-            let t_c = to_light.dot(d);
-            let h = (to_light - t_c * d).length();
-            let phi = |t: f32| ((t - t_c) / h).atan();
-            let closed = scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.lights[0].intensity;
+            let closed = if light.is_directional() {
+                scene.medium.sigma_s / (4.0 * PI) * (t1 - t0) * scene.lights[0].intensity
+            } else {
+                let to_light = light.position - camera.position;
+                let t_c = to_light.dot(d);
+                let h = (to_light - t_c * d).length();
+                let phi = |t: f32| ((t - t_c) / h).atan();
+                scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.lights[0].intensity
+            };
             for (method, image) in &outputs {
                 let got = image.get(px, py);
                 // The march's steps, and epipolar's interpolation between samples (bend threshold 0.5 %).
@@ -410,6 +430,66 @@ fn several_lights_add_up_and_match_the_reference() {
         assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
         let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
         eprintln!("two lights: {method:?} rel_mean {rel:.2e}");
+        assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
+    }
+}
+
+/// The `sun` scene (a directional light through a colonnade) at 192×108: every method within 2 % of the
+/// reference at 1024 steps, the spoke methods with no fallback. They march only the rays that look at the
+/// sun itself, whose images lie within a few radial texels of the epipole (`near_epipole`).
+#[test]
+fn a_directional_light_matches_the_reference_in_every_method() {
+    let mut scene = builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
+    assert!(scene.lights[0].is_directional());
+    scene.camera.width = 192;
+    scene.camera.height = 108;
+    let reference = inscatter(&scene, Method::Reference, 256);
+    assert!(mean(&reference) > 0.0, "the sun's shafts must show");
+    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+        let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
+        let out = render(&scene, &settings).unwrap();
+        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+        if method != Method::Traditional {
+            let marched = out.stats.counts.rays_marched as f64 / (192.0 * 108.0);
+            eprintln!("sun: {method:?} marched {:.2} % of the pixels", 100.0 * marched);
+            assert!(marched > 0.0 && marched < 0.01, "{method:?}: {marched} of the pixels marched");
+        }
+        let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
+        eprintln!("sun: {method:?} rel_mean {rel:.2e}");
+        assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
+    }
+}
+
+/// The lights example: two spot lights and a low sun at 192×108.
+fn spots_and_sun() -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spots-and-sun.toml");
+    let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).expect("scenes/spots-and-sun.toml is valid");
+    assert_eq!(scene.lights.iter().map(|l| l.is_directional()).collect::<Vec<_>>(), [false, false, true]);
+    scene.camera.width = 192;
+    scene.camera.height = 108;
+    scene
+}
+
+/// Two spot lights and a directional light: the sum of each alone, and within 2 % of the reference in
+/// every spoke method with no fallback.
+#[test]
+fn spot_lights_and_a_directional_light_add_up_and_match_the_reference() {
+    let scene = spots_and_sun();
+    let settings = RenderSettings { steps: 1024, ..RenderSettings::default() };
+    let all = render(&scene, &settings).unwrap().image(Aov::Inscatter);
+    let sum = (0..3)
+        .map(|k| render(&Scene { lights: vec![scene.lights[k].clone()], ..scene.clone() }, &settings).unwrap())
+        .fold(vec![Vec3::ZERO; all.pixels.len()], |acc, out| {
+            acc.iter().zip(&out.image(Aov::Inscatter).pixels).map(|(a, b)| *a + *b).collect()
+        });
+    assert!(all.pixels.iter().zip(&sum).all(|(a, b)| (*a - *b).abs().max_element() <= 1e-6 * (1.0 + a.max_element())));
+    let reference = inscatter(&scene, Method::Reference, 256);
+    for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+        let out = render(&scene, &RenderSettings { method, ..settings }).unwrap();
+        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+        assert!(out.stats.lights.iter().all(|l| l.method == method && l.fallback.is_none()));
+        let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
+        eprintln!("spots and sun: {method:?} rel_mean {rel:.2e}");
         assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
     }
 }

@@ -6,7 +6,7 @@
 #[path = "common/placements.rs"]
 mod placements;
 
-use placements::{placement, Class, CLASSES};
+use placements::{placement, Class, CLASSES, SUN_CLASSES};
 use vrsm::cpu::render;
 use vrsm::geometry::epipolar::EpipolarFrame;
 use vrsm::geometry::LightFrame;
@@ -28,12 +28,17 @@ fn mean(a: &Image) -> f64 {
 const TOLERANCE: f64 = 0.03;
 
 /// Every third placement gets a second light: the first swung 120° about the vertical through its target,
-/// at half the intensity (the multi-light case of issue 13).
+/// at half the intensity (the multi-light case of issue 13); a directional light gets the paper's spot
+/// light, so that the kinds mix.
 fn with_second_light(mut scene: vrsm::scene::Scene, seed: u64) -> vrsm::scene::Scene {
     if seed % 3 == 0 {
         let mut light = scene.lights[0].clone();
-        let turn = glam::Quat::from_rotation_y(120f32.to_radians());
-        light.position = light.target + turn * (light.position - light.target);
+        if light.is_directional() {
+            light = vrsm::scene::builtin::paper().lights[0].clone();
+        } else {
+            let turn = glam::Quat::from_rotation_y(120f32.to_radians());
+            light.position = light.target + turn * (light.position - light.target);
+        }
         light.intensity *= 0.5;
         scene.lights.push(light);
     }
@@ -51,7 +56,8 @@ fn check(seed: u64, class: Class) -> Result<f64, String> {
         .map_err(|e| format!("traditional failed: {e:#}"))?;
     let reference = render(&scene, &RenderSettings { method: Method::Reference, ..small })
         .map_err(|e| format!("reference failed: {e:#}"))?;
-    // Only a camera at the (first) light falls back; in a light's plane the maps' projection is tilted.
+    // Only a camera at the (first) light falls back; in a light's plane the maps' projection is tilted. A
+    // directional light's epipole is always finite.
     if class != Class::AtLight && radial.stats.fallback.is_some() {
         return Err(format!("the radial method fell back: {}", radial.stats.summary()));
     }
@@ -180,16 +186,25 @@ fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
     Ok(())
 }
 
+/// The first seed of the placements around a directional light.
+const SUN_SEEDS: u64 = 1008;
+
 #[test]
 fn random_placements_are_finite_and_agree() {
+    // Seeds below SUN_SEEDS place the camera around the spot light, 112 per class; the 208 from SUN_SEEDS
+    // on around a directional light, 52 per class.
+    let class_of = |seed: u64| match seed.checked_sub(SUN_SEEDS) {
+        None => CLASSES[(seed % CLASSES.len() as u64) as usize],
+        Some(k) => SUN_CLASSES[(k % SUN_CLASSES.len() as u64) as usize],
+    };
     let cases: Vec<(u64, Class)> = match std::env::var("VRSM_SEED").ok().and_then(|s| s.parse::<u64>().ok()) {
-        Some(seed) => vec![(seed, CLASSES[(seed % CLASSES.len() as u64) as usize])],
-        None => (0..1008u64).map(|seed| (seed, CLASSES[(seed % CLASSES.len() as u64) as usize])).collect(),
+        Some(seed) => vec![(seed, class_of(seed))],
+        None => (0..SUN_SEEDS + 208).map(|seed| (seed, class_of(seed))).collect(),
     };
     let mut failures = Vec::new();
     let mut errors = Vec::new();
     let mut epipolar_errors = Vec::new();
-    let mut counts = [0usize; 9];
+    let mut counts = [0usize; CLASSES.len() + SUN_CLASSES.len()];
     for &(seed, class) in &cases {
         let scene = placement(seed, class);
         // Confirm the class really is what it claims where that is checkable.
@@ -198,19 +213,26 @@ fn random_placements_are_finite_and_agree() {
         if class == Class::BehindLightPlane {
             assert!(epi.eye_clip.w < 0.0, "seed {seed}: not behind the light's plane");
         }
-        counts[CLASSES.iter().position(|c| *c == class).unwrap()] += 1;
+        counts[CLASSES.iter().chain(&SUN_CLASSES).position(|c| *c == class).unwrap()] += 1;
         match check(seed, class) {
             Ok(e) => errors.push(e),
             Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),
         }
-        // Every fourth placement (every class, as 4 and 9 are coprime): the segments against the texels,
-        // and epipolar sampling.
-        if seed % 4 == 0 || cases.len() == 1 {
+        if class == Class::SunBeforeNearFace {
+            assert!(!light.contains(scene.camera.position), "seed {seed}: not before the sun's near face");
+        }
+        if class.is_directional() {
+            assert!(light.is_directional() && epi.degeneracy(&light).is_none(), "seed {seed}: degenerate");
+        }
+        // Every fourth placement (every class, as 4 and 9 are coprime; every fifth around the sun, as 5 and 4
+        // are): the segments against the texels, and epipolar sampling.
+        let (every, k) = if class.is_directional() { (5, seed - SUN_SEEDS) } else { (4, seed) };
+        if k % every == 0 || cases.len() == 1 {
             if let Err(e) = segments_answer_like_texels(seed, class) {
                 failures.push(format!("seed {seed} ({class:?}) segments: {e}"));
             }
         }
-        if seed % 4 == 1 || cases.len() == 1 {
+        if k % every == 1 || cases.len() == 1 {
             match check_epipolar(seed, class) {
                 Ok(e) => epipolar_errors.push(e),
                 Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),

@@ -11,15 +11,25 @@
 use glam::{Vec3, Vec4};
 
 /// The interval `[t_min, t_max]` of ray parameters inside the lit pyramid, intersected with
-/// `[t_lo, t_hi]`; `None` when that is empty.
-pub fn clip_ray_to_light_frustum(eye_clip: Vec4, dir_clip: Vec4, t_lo: f32, t_hi: f32) -> Option<(f32, f32)> {
+/// `[t_lo, t_hi]`; `None` when that is empty. `near_bound` adds `z >= 0`: a directional light's box starts
+/// at its near face (its clip space is orthographic, `w = 1`, so the other bounds do not imply it).
+pub fn clip_ray_to_light_frustum(
+    eye_clip: Vec4,
+    dir_clip: Vec4,
+    t_lo: f32,
+    t_hi: f32,
+    near_bound: bool,
+) -> Option<(f32, f32)> {
     let (e, d) = (eye_clip, dir_clip);
+    // Without a near bound the sixth is always met.
+    let near = if near_bound { (e.z, d.z) } else { (1.0, 0.0) };
     let bounds = [
         (e.w + e.x, d.w + d.x),
         (e.w - e.x, d.w - d.x),
         (e.w + e.y, d.w + d.y),
         (e.w - e.y, d.w - d.y),
         (e.w - e.z, d.w - d.z),
+        near,
     ];
     let (mut t_min, mut t_max) = (t_lo, t_hi);
     for (a, b) in bounds {
@@ -103,7 +113,8 @@ mod tests {
         let (mut nonempty, mut nearer_than_near) = (0, 0);
         for _ in 0..2000 {
             let d = rng.unit_vector();
-            let clip = clip_ray_to_light_frustum(light.clip_of_point(eye), light.clip_of_direction(d), 0.0, 100.0);
+            let clip =
+                clip_ray_to_light_frustum(light.clip_of_point(eye), light.clip_of_direction(d), 0.0, 100.0, false);
             // Dense reference sampling of the membership function.
             let samples: Vec<f32> = (0..4000).map(|i| (i as f32 + 0.5) * 100.0 / 4000.0).collect();
             let inside: Vec<bool> = samples.iter().map(|&t| light.contains(eye + t * d)).collect();
@@ -175,8 +186,8 @@ mod tests {
     fn ray_parallel_to_a_plane_outside_is_empty() {
         // A constant clip position outside the frustum with a direction that never changes the bound.
         let eye = Vec4::new(2.0, 0.0, 0.5, 1.0);
-        assert_eq!(clip_ray_to_light_frustum(eye, Vec4::ZERO, 0.0, 10.0), None);
+        assert_eq!(clip_ray_to_light_frustum(eye, Vec4::ZERO, 0.0, 10.0, false), None);
         let inside = Vec4::new(0.0, 0.0, 0.5, 1.0);
-        assert_eq!(clip_ray_to_light_frustum(inside, Vec4::ZERO, 0.0, 10.0), Some((0.0, 10.0)));
+        assert_eq!(clip_ray_to_light_frustum(inside, Vec4::ZERO, 0.0, 10.0, false), Some((0.0, 10.0)));
     }
 }

@@ -73,17 +73,17 @@ pub struct RaySpoke {
 }
 
 impl EpipolarFrame {
+    /// A directional light's baseline is its direction reversed (towards the light at infinity), of
+    /// infinite length.
     pub fn new(eye: Vec3, light: &LightFrame) -> Self {
         let eye_clip = light.clip_of_point(eye);
-        let to_light = light.position - eye;
-        let baseline_length = to_light.length();
-        Self {
-            eye,
-            eye_clip,
-            epipole: eye_clip.xy() / eye_clip.w,
-            baseline: to_light / baseline_length,
-            baseline_length,
-        }
+        let (baseline, baseline_length) = if light.is_directional() {
+            (-light.forward, f32::INFINITY)
+        } else {
+            let to_light = light.position - eye;
+            (to_light / to_light.length(), to_light.length())
+        };
+        Self { eye, eye_clip, epipole: eye_clip.xy() / eye_clip.w, baseline, baseline_length }
     }
 
     /// Whether the spoke parametrisation is unusable for this frame, and why.
@@ -131,6 +131,19 @@ impl EpipolarFrame {
     pub fn ray_versine(&self, dir: Vec3) -> f32 {
         versine(self.baseline, dir)
     }
+}
+
+/// Radial texels from the epipole within which a ray's whole image lies for [`near_epipole`].
+pub const NEAR_EPIPOLE_TEXELS: f32 = 8.0;
+
+/// Whether a ray whose image runs from radial distance `r_a` to `r_b` stays within [`NEAR_EPIPOLE_TEXELS`]
+/// radial texels (`span / steps` each) of the epipole, where the radial map cannot resolve it: its points
+/// and its occluders lie on light rays a fraction of a texel apart, whose versines differ by far more
+/// than the ray's margin (a ray looking at the sun through an occluder, whose every point is just
+/// downstream of it). The methods that walk spokes march such a ray instead (twin of WGSL
+/// `near_epipole`).
+pub fn near_epipole(r_a: f32, r_b: f32, span: f32, steps: u32) -> bool {
+    r_a.max(r_b) < NEAR_EPIPOLE_TEXELS * span / steps as f32
 }
 
 /// `1 - dot(a, b)` for unit vectors, computed as `½ |a - b|²` (no cancellation when a ≈ b).

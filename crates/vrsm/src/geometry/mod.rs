@@ -10,7 +10,7 @@ pub mod epipolar;
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4, Vec4Swizzles};
 
 use crate::medium::{ray_light, RayLight};
-use crate::scene::{Camera, Light};
+use crate::scene::{Camera, Light, LightKind};
 
 /// A primary ray with everything every method needs: its light-clip direction, its relation to the light,
 /// and the part of it inside the light frustum before the surface it hits.
@@ -62,11 +62,12 @@ pub fn cos_to_axis(v: Vec3, axis: Vec3) -> f32 {
 pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec3, t_hit: f32) -> PrimaryRay {
     let dir_clip = light.clip_of_direction(dir);
     // The lit frustum bounds the interval; the projection's coordinates serve the maps and the spokes.
+    let near_bound = light.is_directional();
     let mut interval = if light.is_tilted() {
         let lit_dir = light.lit_clip_from_world * dir.extend(0.0);
-        clip::clip_ray_to_light_frustum(light.lit_clip_of_point(origin), lit_dir, 0.0, t_hit)
+        clip::clip_ray_to_light_frustum(light.lit_clip_of_point(origin), lit_dir, 0.0, t_hit, near_bound)
     } else {
-        clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit)
+        clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit, near_bound)
     };
     let mut band = None;
     if let (Some(cone), Some((t_min, t_max))) = (light.cone, interval) {
@@ -79,7 +80,7 @@ pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec
             }
         }
     }
-    PrimaryRay { origin, dir, origin_clip, dir_clip, light: ray_light(origin, dir, light.position), interval, band }
+    PrimaryRay { origin, dir, origin_clip, dir_clip, light: light.ray_light(origin, dir), interval, band }
 }
 
 impl PrimaryRay {
@@ -159,7 +160,11 @@ impl CameraFrame {
     }
 }
 
-/// The frustum-confined point light prepared for projection.
+/// A light prepared for projection: the frustum-confined point light, or the box-confined directional
+/// light, whose projection is orthographic (`kind`; docs/design.md, "The directional light"). For a
+/// directional light `position` is the centre of the box's near face, `forward` the direction the light
+/// travels in, `near` 0 and `far` the box's depth; light clip space has `w = 1` everywhere, so the epipole
+/// is always finite.
 ///
 /// Two frusta from the light's position: the **lit** one, the scene's (`lit_clip_from_world`, which bounds
 /// the light), and the **projection** of the shadow maps and the spokes (`light_clip_from_world`, with
@@ -169,6 +174,7 @@ impl CameraFrame {
 /// in the light's plane").
 #[derive(Clone, Debug)]
 pub struct LightFrame {
+    pub kind: LightKind,
     pub position: Vec3,
     /// The projection's up vector, field of view and aspect.
     pub up: Vec3,
@@ -199,14 +205,21 @@ impl LightFrame {
     pub fn new(light: &Light) -> Self {
         let forward = (light.target - light.position).normalize();
         let view = glam::camera::rh::view::look_at_mat4(light.position, light.target, light.up.normalize());
-        let proj = glam::camera::rh::proj::directx::perspective(
-            light.fov_y_deg.to_radians(),
-            light.aspect,
-            light.near,
-            light.far,
-        );
+        let proj = match light.kind {
+            LightKind::Spot => glam::camera::rh::proj::directx::perspective(
+                light.fov_y_deg.to_radians(),
+                light.aspect,
+                light.near,
+                light.far,
+            ),
+            LightKind::Directional { width, height } => {
+                let (x, y) = (0.5 * width, 0.5 * height);
+                glam::camera::rh::proj::directx::orthographic(-x, x, -y, y, 0.0, light.far)
+            }
+        };
         let light_clip_from_world = proj * view;
         Self {
+            kind: light.kind,
             position: light.position,
             up: light.up.normalize(),
             fov_y: light.fov_y_deg.to_radians(),
@@ -248,6 +261,9 @@ impl LightFrame {
     /// its axis, and widened (symmetrically) to hold the lit frustum's four edges. `None` where the lit
     /// frustum is too wide for that (its edges more than 89° from the tilted axis) or `eye` lies on the axis.
     pub fn tilted(&self, eye: Vec3) -> Option<Self> {
+        if self.is_directional() {
+            return None; // its epipole is always finite
+        }
         let to_eye = (eye - self.position).normalize_or_zero();
         let k = self.forward.cross(to_eye);
         if k.length() < 1e-6 {
@@ -288,9 +304,75 @@ impl LightFrame {
 
     /// The light's projection with the far plane at infinity (same x and y as `light_clip_from_world`):
     /// the depth passes keep faces beyond the far distance, which still bound solids.
+    /// A directional light's depth passes reach [`DIRECTIONAL_DEPTH_REACH`] times its depth instead.
     pub fn depth_clip_from_world(&self) -> Mat4 {
         let view = glam::camera::rh::view::look_at_mat4(self.position, self.position + self.map_forward, self.up);
-        glam::camera::rh::proj::directx::perspective_infinite(self.fov_y, self.aspect, self.near) * view
+        let proj = match self.kind {
+            LightKind::Spot => {
+                glam::camera::rh::proj::directx::perspective_infinite(self.fov_y, self.aspect, self.near)
+            }
+            LightKind::Directional { width, height } => {
+                let (x, y, far) = (0.5 * width, 0.5 * height, self.far * DIRECTIONAL_DEPTH_REACH);
+                glam::camera::rh::proj::directx::orthographic(-x, x, -y, y, 0.0, far)
+            }
+        };
+        proj * view
+    }
+
+    /// Whether this is a directional light.
+    pub fn is_directional(&self) -> bool {
+        matches!(self.kind, LightKind::Directional { .. })
+    }
+
+    /// The distance light travels through the medium to reach `p`: from the point light, or from the
+    /// directional light's near face along its direction (negative before it). The shadow maps store it
+    /// for the first faces, and the light-path attenuation is `exp(−σ_t · light_path)`.
+    pub fn light_path(&self, p: Vec3) -> f32 {
+        match self.kind {
+            LightKind::Spot => (p - self.position).length(),
+            LightKind::Directional { .. } => (p - self.position).dot(self.forward),
+        }
+    }
+
+    /// The unit direction from `p` towards the light.
+    pub fn to_light(&self, p: Vec3) -> Vec3 {
+        match self.kind {
+            LightKind::Spot => (self.position - p).normalize_or_zero(),
+            LightKind::Directional { .. } => -self.forward,
+        }
+    }
+
+    /// The light reaching `p` per unit intensity, before visibility and attenuation: the point light's
+    /// `falloff / |p − L|²`, or 1 (irradiance) for a directional light.
+    pub fn spreading(&self, p: Vec3) -> f32 {
+        match self.kind {
+            LightKind::Spot => self.falloff(p) / (p - self.position).length_squared(),
+            LightKind::Directional { .. } => 1.0,
+        }
+    }
+
+    /// The world size of a shadow-map texel of `resolution` at light path `path` (its larger side).
+    pub fn texel_footprint(&self, path: f32, resolution: u32) -> f32 {
+        match self.kind {
+            LightKind::Spot => path * 2.0 * self.tan_half_fov_y() / resolution as f32,
+            LightKind::Directional { width, height } => width.max(height) / resolution as f32,
+        }
+    }
+
+    /// A camera ray's relation to the light ([`RayLight`]).
+    pub fn ray_light(&self, origin: Vec3, dir: Vec3) -> RayLight {
+        match self.kind {
+            LightKind::Spot => ray_light(origin, dir, self.position),
+            LightKind::Directional { .. } => {
+                RayLight::Directional { s_eye: self.light_path(origin), cos_travel: self.forward.dot(dir) }
+            }
+        }
+    }
+
+    /// Whether homogeneous lit-clip coordinates lie inside the lit volume: the pyramid up to the far
+    /// plane, and a directional light's box from its near face on ([`clip_inside_frustum`]).
+    pub fn clip_inside(&self, c: Vec4) -> bool {
+        clip_inside_frustum(c, self.is_directional())
     }
 
     /// Homogeneous coordinates of a world point in the lit frustum's clip space.
@@ -316,7 +398,7 @@ impl LightFrame {
     /// Whether a world point is lit by the light if nothing occludes it: inside its pyramid up to the far
     /// plane (inclusive bounds) and inside its cone. Points nearer than the near plane are inside.
     pub fn contains(&self, p: Vec3) -> bool {
-        clip_inside_frustum(self.lit_clip_of_point(p)) && self.falloff(p) > 0.0
+        self.clip_inside(self.lit_clip_of_point(p)) && self.falloff(p) > 0.0
     }
 
     /// The cone's factor on the intensity at world point `p`: 1 without a cone.
@@ -326,8 +408,23 @@ impl LightFrame {
 
     /// Unit world direction of the light ray through NDC point `ndc` of the shadow map.
     pub fn direction_through_ndc(&self, ndc: Vec2) -> Vec3 {
-        let far_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 1.0, 1.0);
-        (far_point.xyz() / far_point.w - self.position).normalize()
+        self.light_ray_through_ndc(ndc).1
+    }
+
+    /// The light ray through NDC point `ndc` of the shadow map: where it starts (the point light, or the
+    /// point of the directional light's near face) and its unit direction. A point at light path `s` along
+    /// it is `origin + s · direction` (twin of WGSL `light_ray_through_ndc`).
+    pub fn light_ray_through_ndc(&self, ndc: Vec2) -> (Vec3, Vec3) {
+        match self.kind {
+            LightKind::Spot => {
+                let far_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 1.0, 1.0);
+                (self.position, (far_point.xyz() / far_point.w - self.position).normalize())
+            }
+            LightKind::Directional { .. } => {
+                let near_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 0.0, 1.0);
+                (near_point.xyz() / near_point.w, self.forward)
+            }
+        }
     }
 }
 
@@ -360,10 +457,15 @@ impl Cone {
 }
 
 /// Whether homogeneous light-clip coordinates lie inside the lit pyramid up to the far plane (inclusive
-/// bounds); there is no near bound (see [`clip`]).
-pub fn clip_inside_frustum(c: Vec4) -> bool {
-    c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z <= c.w
+/// bounds). A point light's volume has no near bound (see [`clip`]); a directional light's box has one,
+/// its near face (`near_bound`), where the light enters.
+pub fn clip_inside_frustum(c: Vec4, near_bound: bool) -> bool {
+    c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z <= c.w && (!near_bound || c.z >= 0.0)
 }
+
+/// How far beyond a directional light's depth its depth passes keep faces (a back face there still
+/// bounds a solid that reaches into the box).
+pub const DIRECTIONAL_DEPTH_REACH: f32 = 16.0;
 
 /// Shadow-map texel addressing shared by every pass that reads or writes a light-space map.
 #[derive(Clone, Copy, Debug)]

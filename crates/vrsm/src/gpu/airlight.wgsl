@@ -40,16 +40,45 @@ struct TailRay {
     u: f32,
     row: TableRow,
     inv_1pu: f32,
+    // a directional light's closed form (twin of medium::DirectionalTail): G(t) = -scale (t - t_anchor)
+    // exp_ratio(k (t - t_anchor)), with `scale` above
+    t_anchor: f32,
+    k: f32,
+}
+
+// A directional light's tail constants, `ray` = (s_eye, cos_travel) (twin of medium::directional_tail).
+fn directional_tail(m: Medium, ray: vec2<f32>) -> TailRay {
+    let sigma_t = m.sigma_s + m.sigma_a;
+    var t_anchor = 0.0;
+    if (ray.x < 0.0 && ray.y > 0.0) {
+        t_anchor = -ray.x / ray.y;
+    }
+    let exponent = -sigma_t * (ray.x + (1.0 + ray.y) * t_anchor);
+    let scale = m.sigma_s * phase_hg(-ray.y, m.g) * exp(min(exponent, 80.0));
+    let k = sigma_t * max(1.0 + ray.y, 0.0);
+    return TailRay(0.0, 0.0, 0.0, sigma_t, scale, 0.0, TableRow(0u, 0.0), 0.0, t_anchor, k);
+}
+
+// G(t) of a directional light's tail (twin of medium::directional_tail_value).
+fn directional_tail_value(ray: TailRay, t: f32) -> f32 {
+    let dt = max(t - ray.t_anchor, 0.0);
+    return -ray.scale * dt * exp_ratio(ray.k * dt);
 }
 
 fn tail_ray(m: Medium, ray: vec2<f32>) -> TailRay {
+    if (DIRECTIONAL_LIGHT) {
+        return directional_tail(m, ray);
+    }
     let sigma_t = m.sigma_s + m.sigma_a;
     let u = max(sigma_t * ray.y, 0.0);
-    return TailRay(ray.x, ray.y, 1.0 / ray.y, sigma_t, m.sigma_s / ray.y, u, airlight_row(u), 1.0 / (1.0 + u));
+    return TailRay(ray.x, ray.y, 1.0 / ray.y, sigma_t, m.sigma_s / ray.y, u, airlight_row(u), 1.0 / (1.0 + u), 0.0, 0.0);
 }
 
 // G(t): the unoccluded in-scatter per unit intensity from ray distance t on.
 fn inscatter_tail(ray: TailRay, t: f32) -> f32 {
+    if (DIRECTIONAL_LIGHT) {
+        return directional_tail_value(ray, t);
+    }
     let s = (t - ray.t_c) * ray.inv_h;
     let root = sqrt(1.0 + s * s);
     let half = f32(AIRLIGHT_HALF);

@@ -29,8 +29,16 @@ struct FsOut {
 }
 
 // Twin of geometry::clip_inside_frustum.
-fn clip_inside_frustum(c: vec4<f32>) -> bool {
-    return c.w > 0.0 && abs(c.x) <= c.w && abs(c.y) <= c.w && c.z <= c.w;
+fn clip_inside_frustum(c: vec4<f32>, near_bound: bool) -> bool {
+    return c.w > 0.0 && abs(c.x) <= c.w && abs(c.y) <= c.w && c.z <= c.w && (!near_bound || c.z >= 0.0);
+}
+
+// The light path to a point (twin of LightFrame::light_path).
+fn light_path(point: vec3<f32>) -> f32 {
+    if (frame.directional != 0.0) {
+        return dot(point - frame.light_position, frame.light_forward);
+    }
+    return length(point - frame.light_position);
 }
 
 // Filtered shadow test of a surface point, in [0, 1]: percentage-closer filtering over the 2x2 texels
@@ -38,13 +46,17 @@ fn clip_inside_frustum(c: vec4<f32>) -> bool {
 // ShadowMaps::surface_visibility).
 fn surface_visibility(point: vec3<f32>, n_dot_l: f32) -> f32 {
     // Lit only inside the lit frustum; the map is the projection's.
-    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0))) {
+    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0), frame.directional != 0.0)) {
         return 0.0;
     }
     let c = frame.light_clip_from_world * vec4<f32>(point, 1.0);
-    let dist = length(point - frame.light_position);
+    let dist = light_path(point);
     let res = f32(frame.shadow_map);
-    let footprint = dist * 2.0 * frame.tan_half_light_fov / res;
+    // The texel's world size (twin of LightFrame::texel_footprint).
+    var footprint = dist * 2.0 * frame.tan_half_light_fov / res;
+    if (frame.directional != 0.0) {
+        footprint = frame.light_box_extent / res;
+    }
     let bias = 1.5 * footprint / max(n_dot_l, 0.1);
     let ndc = c.xy / c.w;
     let uv = vec2<f32>((ndc.x * 0.5 + 0.5) * res - 0.5, (0.5 - ndc.y * 0.5) * res - 0.5);
@@ -71,14 +83,22 @@ fn fs_main(in: VsOut) -> FsOut {
     if (dot(n, dir) > 0.0) {
         n = -n;
     }
+    // Towards the light, and the light arriving per unit intensity (twins of LightFrame::to_light and
+    // LightFrame::spreading): 1 / |x - L|^2 times the cone's falloff, or 1 for a directional light.
     let to_light = frame.light_position - in.world;
     let dist = length(to_light);
-    let n_dot_l = dot(n, to_light / dist);
+    var l = to_light / dist;
+    var spreading = light_falloff(frame, in.world) / (dist * dist);
+    if (frame.directional != 0.0) {
+        l = -frame.light_forward;
+        spreading = 1.0;
+    }
+    let n_dot_l = dot(n, l);
     var radiance = vec3<f32>(0.0);
     if (n_dot_l > 0.0) {
         let visibility = surface_visibility(in.world, n_dot_l);
         radiance = in.albedo / PI * frame.light_intensity
-            * frame_transmittance(frame, dist) * (visibility * light_falloff(frame, in.world) * n_dot_l / (dist * dist));
+            * frame_transmittance(frame, light_path(in.world)) * (visibility * spreading * n_dot_l);
     }
     var out: FsOut;
     out.t_hit = t_hit;

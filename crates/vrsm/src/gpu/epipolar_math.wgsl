@@ -5,8 +5,9 @@ fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
     return abs(t_a - t_b) > threshold * min(t_a, t_b);
 }
 
-fn glow_scale(h: f32) -> f32 {
-    return h;
+fn glow_scale(ray: vec2<f32>) -> f32 {
+    // a directional light has no glow
+    return select(ray.y, 1.0, DIRECTIONAL_LIGHT);
 }
 
 fn bends(before: f32, mid: f32, after: f32, threshold: f32) -> bool {

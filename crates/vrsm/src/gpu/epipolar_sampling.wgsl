@@ -114,7 +114,7 @@ fn unshadowed(r: PrimaryRay) -> f32 {
     } else {
         v = inscatter_tail_rgb(tails, r.t_min) - inscatter_tail_rgb(tails, r.t_max);
     }
-    return (v.x + v.y + v.z) * glow_scale(r.light.y);
+    return (v.x + v.y + v.z) * glow_scale(r.light);
 }
 
 fn is_source(
@@ -209,7 +209,7 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         let line = lines[index / epi.samples_per_slice];
         let r = sample_ray(line, index % epi.samples_per_slice, samples[index].x);
         let p = inscatter(r);
-        let scaled = p.value * glow_scale(r.light.y);
+        let scaled = p.value * glow_scale(r.light);
         samples[index].y = select(scaled.x, INVALID, p.fell_back);
         if (COLOURED_MEDIUM) {
             sample_gb[index] = scaled.yz;
@@ -384,7 +384,7 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     let acc = sum.acc;
     let valid = acc.y >= MIN_UNWARP_WEIGHT && !spread_too_far(acc.z, acc.w);
     let value = channels_or_first(vec3<f32>(acc.x, sum.gb));
-    return Unwarped(value / (max(acc.y, 1e-30) * glow_scale(r.light.y)), valid);
+    return Unwarped(value / (max(acc.y, 1e-30) * glow_scale(r.light)), valid);
 }
 
 var<workgroup> group_direct: atomic<u32>;

@@ -1,5 +1,5 @@
 // light_depth.wgsl — paper Section 3.3: front- and back-face shadow maps storing the distance from the
-// light (R32Float). The pipeline's cull mode picks the faces; open meshes are drawn into both maps.
+// light (R32Float), or a directional light's distance from its box's near face. The pipeline's cull mode picks the faces; open meshes are drawn into both maps.
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 
@@ -18,5 +18,9 @@ fn vs_main(@location(0) position: vec3<f32>) -> VsOut {
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) f32 {
+    // A uniform branch (twin of LightFrame::light_path).
+    if (frame.directional != 0.0) {
+        return dot(in.world - frame.light_position, frame.light_forward);
+    }
     return length(in.world - frame.light_position);
 }

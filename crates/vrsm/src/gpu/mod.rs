@@ -53,8 +53,8 @@ pub const SHARED_WGSL: &str = include_str!("shared.wgsl");
 /// The shadow-map march shared by the traditional pass and the radial pass's fallback.
 pub const MARCH_WGSL: &str = include_str!("march.wgsl");
 
-/// Which compiled variant of an integrating pass a frame runs: the override constants `SOFT_CONE` and
-/// `COLOURED_MEDIUM` (`shared.wgsl`). A soft cone's falloff, or two more channels, in a walk's boundary
+/// Which compiled variant of an integrating pass a frame runs: the override constants `SOFT_CONE`,
+/// `COLOURED_MEDIUM` and `DIRECTIONAL_LIGHT` (`shared.wgsl`). A soft cone's falloff, or two more channels, in a walk's boundary
 /// function or a march's inner loop would slow every other frame (measured on lavapipe for the cone:
 /// `radial_inscatter` 191 → 779 ms, the traditional march 12 %), so they are compiled out of them. Each
 /// is its own variant: with the falloff compiled into the coloured walk too, the paper scene's
@@ -65,16 +65,18 @@ pub struct Variant {
     pub soft_cone: bool,
     /// The medium's channels differ.
     pub coloured: bool,
+    /// The light is directional: its closed-form in-scatter replaces the table.
+    pub directional: bool,
 }
 
 impl Variant {
     /// Its pipeline among [`VariantPipelines`]'.
     pub fn index(self) -> usize {
-        self.soft_cone as usize + 2 * self.coloured as usize
+        self.soft_cone as usize + 2 * self.coloured as usize + 4 * self.directional as usize
     }
 }
 
-/// One entry point of a pass in its four [`Variant`]s, each compiled when a frame first needs it. The plain
+/// One entry point of a pass in its eight [`Variant`]s, each compiled when a frame first needs it. The plain
 /// one (grey medium, no soft cone) is compiled at once, which also checks the shader against the pass's
 /// layouts; the variants differ only in override constants, so they compile as it did. Compiling all four
 /// up front doubled the renderer's start-up on lavapipe (0.38 → 0.77 s for `radial`, 0.50 → 1.16 s for
@@ -85,7 +87,7 @@ pub struct VariantPipelines {
     layouts: Vec<Option<pass::DeclaredLayout>>,
     parts: Vec<String>,
     constants: Vec<(String, f64)>,
-    compiled: [std::sync::OnceLock<wgpu::ComputePipeline>; 4],
+    compiled: [std::sync::OnceLock<wgpu::ComputePipeline>; 8],
 }
 
 impl VariantPipelines {
@@ -114,6 +116,7 @@ impl VariantPipelines {
         let mut constants: Vec<(&str, f64)> = self.constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         constants.push(("SOFT_CONE", variant.soft_cone as u32 as f64));
         constants.push(("COLOURED_MEDIUM", variant.coloured as u32 as f64));
+        constants.push(("DIRECTIONAL_LIGHT", variant.directional as u32 as f64));
         let layouts: Vec<Option<&pass::DeclaredLayout>> = self.layouts.iter().map(Option::as_ref).collect();
         let parts: Vec<&str> = self.parts.iter().map(String::as_str).collect();
         pass::compute_pipeline_at(device, self.owner, &self.entry, &layouts, &parts, &constants)

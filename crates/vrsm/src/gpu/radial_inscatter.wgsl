@@ -102,8 +102,14 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
         p.fell_back = true;
         return p;
     }
-    let ua = (radial_from_t(s, r.t_min) - range.x) / span;
-    let ub = (radial_from_t(s, r.t_max) - range.x) / span;
+    let ra = radial_from_t(s, r.t_min);
+    let rb = radial_from_t(s, r.t_max);
+    if (near_epipole(ra, rb, span, frame.steps)) {
+        p.fell_back = true;
+        return p;
+    }
+    let ua = (ra - range.x) / span;
+    let ub = (rb - range.x) / span;
     let m = frame_channels(frame);
     let ctx = WalkContext(s, m, tail_rays(m, r.light), range.x, span, r.t_min, r.t_max, r);
     let q = versine(frame.baseline, r.dir);

@@ -3,9 +3,20 @@
 // shadow-map point. Shared by the radial map pass and the segments pass built straight from the shadow
 // maps; the including shader declares `frame`, `front_map` and `back_map`.
 
-fn direction_through_ndc(ndc: vec2<f32>) -> vec3<f32> {
+// The light ray through a shadow-map point: where it starts (the light, or a directional light's near
+// face) and its unit direction (twin of LightFrame::light_ray_through_ndc).
+struct LightRay {
+    origin: vec3<f32>,
+    dir: vec3<f32>,
+}
+
+fn light_ray_through_ndc(ndc: vec2<f32>) -> LightRay {
+    if (frame.directional != 0.0) {
+        let p = frame.world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
+        return LightRay(p.xyz / p.w, frame.light_forward);
+    }
     let p = frame.world_from_light_clip * vec4<f32>(ndc, 1.0, 1.0);
-    return normalize(p.xyz / p.w - frame.light_position);
+    return LightRay(frame.light_position, normalize(p.xyz / p.w - frame.light_position));
 }
 
 fn point_versine(p: vec3<f32>) -> f32 {
@@ -25,11 +36,11 @@ fn radial_texel(ndc: vec2<f32>) -> vec2<f32> {
         return vec2<f32>(NO_OCCLUDER);
     }
     let back = textureLoad(back_map, texel.xy, 0).r;
-    let dir = direction_through_ndc(ndc);
-    let front_v = point_versine(frame.light_position + front * dir);
+    let ray = light_ray_through_ndc(ndc);
+    let front_v = point_versine(ray.origin + front * ray.dir);
     var back_v = front_v;
     if (back < 1e38 && back > front) {
-        back_v = max(point_versine(frame.light_position + back * dir), front_v);
+        back_v = max(point_versine(ray.origin + back * ray.dir), front_v);
     }
     return vec2<f32>(front_v, back_v);
 }

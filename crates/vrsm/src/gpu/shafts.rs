@@ -282,8 +282,11 @@ impl LightShafts {
             false => LightFrame::new(light),
         };
         let epi = EpipolarFrame::new(camera.position, &light);
-        let variant =
-            super::Variant { soft_cone: light.cone.is_some_and(|c| c.is_soft()), coloured: !medium.is_grey() };
+        let variant = super::Variant {
+            soft_cone: light.cone.is_some_and(|c| c.is_soft()),
+            coloured: !medium.is_grey(),
+            directional: light.is_directional(),
+        };
         let mut plan = FramePlan { method: self.settings.method, fallback: None, variant };
         if plan.method.uses_spokes() {
             if let Some(d) = epi.degeneracy(&light) {

@@ -18,8 +18,10 @@ struct FrameUniforms {
     camera_right: vec3<f32>,
     aspect: f32,
     camera_up: vec3<f32>,
-    // unused since the near plane no longer clips the medium (the depth passes have it in their matrix)
-    _pad0: f32,
+    // 1 for a directional light (light_position is its box's near-face centre, light_forward its direction,
+    // light_far its depth), else 0; for per-texel and per-fragment code (the integrating passes compile
+    // DIRECTIONAL_LIGHT instead)
+    directional: f32,
     light_position: vec3<f32>,
     light_far: f32,
     light_forward: vec3<f32>,
@@ -29,9 +31,10 @@ struct FrameUniforms {
     _pad1: f32,
     // the camera position in light clip space (homogeneous)
     eye_clip: vec4<f32>,
-    // normalize(L - E)
+    // normalize(L - E), or a directional light's direction reversed
     baseline: vec3<f32>,
-    _pad2: f32,
+    // a directional light's box across (the larger of width and height; 0 for a spot light)
+    light_box_extent: f32,
     // the epipole (light NDC) and the angular range [angular_start, angular_start + angular_width]
     epipole: vec2<f32>,
     angular_start: f32,
@@ -73,6 +76,11 @@ override SOFT_CONE: bool = true;
 // compiles a variant without it for the frames whose medium is grey (most of them).
 override COLOURED_MEDIUM: bool = true;
 
+// Whether the light is directional (uniform `directional`): the ray's relation to the light is
+// (s_eye, cos_travel), not (t_c, h), and the in-scatter has a closed form. A pass that integrates compiles
+// the variant its frame's light needs, like SOFT_CONE.
+override DIRECTIONAL_LIGHT: bool = false;
+
 // Stored where a light ray meets no occluder (the CPU uses +inf).
 const NO_OCCLUDER: f32 = 3.0e38;
 const PI: f32 = 3.14159265358979;
@@ -103,12 +111,40 @@ fn ray_light(eye: vec3<f32>, dir: vec3<f32>, light: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(t_c, h);
 }
 
+// A directional light's (s_eye, cos_travel): the light path at the eye from the box's near face, and the
+// cosine between the light's direction and the ray's (twin of LightFrame::ray_light).
+fn ray_light_directional(eye: vec3<f32>, dir: vec3<f32>, near_face: vec3<f32>, direction: vec3<f32>) -> vec2<f32> {
+    return vec2<f32>(dot(eye - near_face, direction), dot(direction, dir));
+}
+
+// The light path to x(t): |x(t) - L|, or a directional light's s_eye + t cos_travel.
 fn light_distance(ray: vec2<f32>, t: f32) -> f32 {
+    if (DIRECTIONAL_LIGHT) {
+        return ray.x + t * ray.y;
+    }
     return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
 }
 
-// T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h).
+// (1 - e^-x) / x, 1 at 0: a Taylor series below 0.1, where the quotient cancels (twin of medium::exp_ratio).
+fn exp_ratio(x: f32) -> f32 {
+    if (abs(x) < 0.1) {
+        let y = -x;
+        return 1.0 + y / 2.0 * (1.0 + y / 3.0 * (1.0 + y / 4.0 * (1.0 + y / 5.0 * (1.0 + y / 6.0 * (1.0 + y / 7.0)))));
+    }
+    return (1.0 - exp(-x)) / x;
+}
+
+// T(t) sigma_s p(mu) T_L per unit irradiance for a directional light, `ray` = (s_eye, cos_travel) (twin of
+// the directional half of medium::inscatter_density).
+fn directional_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
+    return m.sigma_s * phase_hg(-ray.y, m.g) * transmittance(m.sigma_s + m.sigma_a, t + ray.x + t * ray.y);
+}
+
+// T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h) (directional: see above).
 fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
+    if (DIRECTIONAL_LIGHT) {
+        return directional_density(m, ray, t);
+    }
     let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
     let dist = sqrt(dist2);
     let mu = -(t - ray.x) / dist;
@@ -116,8 +152,9 @@ fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
 }
 
 // Liang-Barsky clip of eye_clip + t dir_clip to the lit pyramid (no near bound: the medium before the
-// near plane is lit) within [t_lo, t_hi]: (t_min, t_max, 1) or (_, _, 0) when empty.
-fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32) -> vec3<f32> {
+// near plane is lit; a directional light's box has one, near_bound) within [t_lo, t_hi]: (t_min, t_max, 1)
+// or (_, _, 0) when empty.
+fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32, near_bound: bool) -> vec3<f32> {
     // The five bounds written out (a private array indexed in a loop is slow on some drivers).
     var r = vec3<f32>(t_lo, t_hi, 1.0);
     r = clip_bound(r, e.w + e.x, d.w + d.x);
@@ -125,6 +162,9 @@ fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32) -
     r = clip_bound(r, e.w + e.y, d.w + d.y);
     r = clip_bound(r, e.w - e.y, d.w - d.y);
     r = clip_bound(r, e.w - e.z, d.w - d.z);
+    if (near_bound) {
+        r = clip_bound(r, e.z, d.z);
+    }
     return vec3<f32>(r.x, r.y, select(0.0, 1.0, r.z > 0.0 && r.x < r.y));
 }
 
@@ -181,6 +221,14 @@ fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> Ra
     s.w_eye = eye_clip.w;
     s.w_dir = dir_clip.w;
     return s;
+}
+
+// Whether a ray's image (radial distances r_a to r_b) stays within NEAR_EPIPOLE_TEXELS radial texels of
+// the epipole, where the radial map cannot resolve it: it is marched (twin of epipolar::near_epipole).
+const NEAR_EPIPOLE_TEXELS: f32 = 8.0;
+
+fn near_epipole(r_a: f32, r_b: f32, span: f32, steps: u32) -> bool {
+    return max(r_a, r_b) < NEAR_EPIPOLE_TEXELS * span / f32(steps);
 }
 
 fn radial_from_t(s: RaySpoke, t: f32) -> f32 {
@@ -245,7 +293,7 @@ struct ConeBand {
 struct PrimaryRay {
     dir: vec3<f32>,
     dir_clip: vec4<f32>,
-    // (t_c, h): the ray's closest approach to the light
+    // (t_c, h): the ray's closest approach to the light; a directional light's (s_eye, cos_travel)
     light: vec2<f32>,
     t_min: f32,
     t_max: f32,
@@ -348,11 +396,16 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     // A uniform branch: untilted, the two are the same (and the second product cost the march 15 %).
     var clip: vec3<f32>;
     if (u.tilted != 0.0) {
-        clip = clip_ray_to_light_frustum(u.lit_eye_clip, u.lit_clip_from_world * vec4<f32>(r.dir, 0.0), 0.0, t_hit);
+        let lit_dir = u.lit_clip_from_world * vec4<f32>(r.dir, 0.0);
+        clip = clip_ray_to_light_frustum(u.lit_eye_clip, lit_dir, 0.0, t_hit, DIRECTIONAL_LIGHT);
     } else {
-        clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit);
+        clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit, DIRECTIONAL_LIGHT);
     }
-    r.light = ray_light(u.eye, r.dir, u.light_position);
+    if (DIRECTIONAL_LIGHT) {
+        r.light = ray_light_directional(u.eye, r.dir, u.light_position, u.light_forward);
+    } else {
+        r.light = ray_light(u.eye, r.dir, u.light_position);
+    }
     r.t_min = clip.x;
     r.t_max = clip.y;
     r.valid = clip.z > 0.0;

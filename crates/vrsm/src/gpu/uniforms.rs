@@ -26,8 +26,10 @@ pub struct FrameUniforms {
     pub camera_right: [f32; 3],
     pub aspect: f32,
     pub camera_up: [f32; 3],
-    /// Unused (the near plane is in `light_depth_clip_from_world`).
-    pub _pad0: f32,
+    /// 1 for a directional light, else 0 (for per-texel and per-fragment code; the integrating passes
+    /// compile the `DIRECTIONAL_LIGHT` variant instead). A directional light's `light_position` is its box's
+    /// near-face centre, `light_forward` its direction and `light_far` its depth.
+    pub directional: f32,
     pub light_position: [f32; 3],
     pub light_far: f32,
     pub light_forward: [f32; 3],
@@ -37,7 +39,9 @@ pub struct FrameUniforms {
     pub _pad1: f32,
     pub eye_clip: [f32; 4],
     pub baseline: [f32; 3],
-    pub _pad2: f32,
+    /// A directional light's box across (the larger of its width and height), 0 for a spot light: the
+    /// surface shadow test's texel size.
+    pub light_box_extent: f32,
     pub epipole: [f32; 2],
     pub angular_start: f32,
     pub angular_width: f32,
@@ -109,7 +113,7 @@ impl FrameUniforms {
             camera_right: camera.right.to_array(),
             aspect: camera.aspect,
             camera_up: camera.up.to_array(),
-            _pad0: 0.0,
+            directional: light.is_directional() as u32 as f32,
             light_position: light.position.to_array(),
             light_far: light.far,
             light_forward: light.forward.to_array(),
@@ -118,7 +122,10 @@ impl FrameUniforms {
             _pad1: 0.0,
             eye_clip: epi.eye_clip.to_array(),
             baseline: epi.baseline.to_array(),
-            _pad2: 0.0,
+            light_box_extent: match light.kind {
+                crate::scene::LightKind::Directional { width, height } => width.max(height),
+                crate::scene::LightKind::Spot => 0.0,
+            },
             epipole: epi.epipole.to_array(),
             angular_start: range.start,
             angular_width: range.width,
@@ -173,7 +180,7 @@ mod tests {
             camera_right,
             aspect,
             camera_up,
-            _pad0,
+            directional,
             light_position,
             light_far,
             light_forward,
@@ -182,7 +189,7 @@ mod tests {
             _pad1,
             eye_clip,
             baseline,
-            _pad2,
+            light_box_extent,
             epipole,
             angular_start,
             angular_width,

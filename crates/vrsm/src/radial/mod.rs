@@ -11,7 +11,7 @@ pub mod radial_map;
 pub mod segments;
 pub mod walk;
 
-use crate::geometry::epipolar::{Degeneracy, EpipolarFrame};
+use crate::geometry::epipolar::{near_epipole, Degeneracy, EpipolarFrame};
 use crate::geometry::{CameraFrame, LightFrame, PrimaryRay};
 use std::sync::Arc;
 
@@ -98,6 +98,10 @@ impl RadialFrame {
         let (r_min, r_max) = map.radial_ranges[i as usize];
         let span = r_max - r_min;
         if !(span > 0.0) {
+            return fallback();
+        }
+        let (r_a, r_b) = (spoke.radial_from_t(t_min), spoke.radial_from_t(t_max));
+        if near_epipole(r_a, r_b, span, map.steps) {
             return fallback();
         }
         let u_of = |t: f32| (spoke.radial_from_t(t) - r_min) / span;

@@ -87,12 +87,9 @@ pub fn radial_texel(light: &LightFrame, epi: &EpipolarFrame, maps: &ShadowMaps, 
     if !front.is_finite() {
         return (NO_OCCLUDER, NO_OCCLUDER);
     }
-    let dir = light.direction_through_ndc(ndc);
-    let front_v = epi.point_versine(light.position + front * dir);
-    let back_v = if back.is_finite() && back > front {
-        epi.point_versine(light.position + back * dir).max(front_v)
-    } else {
-        front_v
-    };
+    let (origin, dir) = light.light_ray_through_ndc(ndc);
+    let front_v = epi.point_versine(origin + front * dir);
+    let back_v =
+        if back.is_finite() && back > front { epi.point_versine(origin + back * dir).max(front_v) } else { front_v };
     (front_v, back_v)
 }

@@ -4,14 +4,19 @@
 //!   light, seen from the side so that the shaft through the hole and the cube's shadow volume are visible.
 //! * `dragon` — the Stanford dragon (the paper's Figure 9) standing in the shaft; its model is fetched by
 //!   `scripts/fetch-dragon.sh` into `assets/stanford-dragon/`.
+//! * `sun` — a colonnade under a low sun (a directional light): parallel shafts between the pillars,
+//!   converging on screen towards the sun's vanishing point.
 
 use std::path::Path;
 
 use anyhow::{bail, Result};
 
-use super::{CameraDesc, Coefficient, LightDesc, LightsDesc, MediumDesc, MeshDesc, Scene, SceneDesc, Shape};
+use super::{
+    CameraDesc, Coefficient, DirectionalLightDesc, DirectionalTag, LightDesc, LightsDesc, MediumDesc, MeshDesc, Scene,
+    SceneDesc, Shape, SpotLightDesc,
+};
 
-pub const NAMES: [&str; 3] = ["paper", "dragon", "fence"];
+pub const NAMES: [&str; 4] = ["paper", "dragon", "fence", "sun"];
 
 /// One-line descriptions for `vrsm scenes`.
 pub fn summary(name: &str) -> &'static str {
@@ -19,6 +24,7 @@ pub fn summary(name: &str) -> &'static str {
         "paper" => "the paper's test scene: a cube and a cuboid with a hole in a light shaft (no files needed)",
         "dragon" => "the Stanford dragon in a light shaft (run scripts/fetch-dragon.sh first)",
         "fence" => "a picket fence across the shaft: spokes need far more than 32 segments (tests overflow)",
+        "sun" => "a colonnade under a low sun: a directional light's parallel shafts (no files needed)",
         _ => "",
     }
 }
@@ -66,7 +72,7 @@ fn stage() -> (CameraDesc, LightDesc, MediumDesc) {
             width: 1920,
             height: 1080,
         },
-        LightDesc {
+        LightDesc::Spot(SpotLightDesc {
             position: [-8.0, 5.5, -1.0],
             target: [1.0, 0.4, 0.5],
             up: [0.0, 1.0, 0.0],
@@ -77,14 +83,14 @@ fn stage() -> (CameraDesc, LightDesc, MediumDesc) {
             intensity: [420.0, 400.0, 360.0],
             cone_outer_deg: None,
             cone_inner_deg: None,
-        },
+        }),
         MediumDesc { sigma_s: Coefficient::Grey(0.06), sigma_a: Coefficient::Grey(0.01), g: 0.3 },
     )
 }
 
 /// The description of a built-in scene.
 pub fn desc(name: &str) -> Result<SceneDesc> {
-    let (camera, light, medium) = stage();
+    let (mut camera, mut light, medium) = stage();
     let meshes = match name {
         "paper" => vec![
             ground(),
@@ -129,6 +135,10 @@ pub fn desc(name: &str) -> Result<SceneDesc> {
             }
             meshes
         }
+        "sun" => {
+            (camera, light) = sun_view();
+            colonnade()
+        }
         other => bail!("unknown built-in scene '{other}' (built-ins: {})", NAMES.join(", ")),
     };
     Ok(SceneDesc {
@@ -138,6 +148,54 @@ pub fn desc(name: &str) -> Result<SceneDesc> {
         medium: Some(medium),
         meshes,
     })
+}
+
+/// The `sun` scene's camera and light: the sun 17° above the horizon behind a colonnade, the camera on the
+/// other side looking back along it, so that the sun's vanishing point lies just beyond the right edge of
+/// the view and the shafts fan out across the image.
+fn sun_view() -> (CameraDesc, LightDesc) {
+    let camera = CameraDesc {
+        position: [7.0, 1.5, -4.5],
+        target: [-1.0, 2.6, 0.5],
+        up: [0.0, 1.0, 0.0],
+        fov_y_deg: 55.0,
+        far: 100.0,
+        width: 1920,
+        height: 1080,
+    };
+    let sun = LightDesc::Directional(DirectionalLightDesc {
+        kind: DirectionalTag::Directional,
+        direction: [0.75, -0.31, -0.58],
+        target: [1.0, 2.0, 0.0],
+        up: [0.0, 1.0, 0.0],
+        width: 44.0,
+        height: 30.0,
+        depth: 50.0,
+        irradiance: [6.0, 5.3, 4.3],
+    });
+    (camera, sun)
+}
+
+/// Pillars along the z axis under an architrave, on the ground slab.
+fn colonnade() -> Vec<MeshDesc> {
+    let stone = [0.78, 0.74, 0.68];
+    let mut meshes = vec![ground()];
+    for k in 0..9 {
+        let z = -6.0 + k as f64 * 1.5;
+        meshes.push(MeshDesc {
+            size: Some(vec![0.55, 4.0, 0.55]),
+            position: [0.0, 2.0, z],
+            albedo: stone,
+            ..mesh(Shape::Box, &format!("pillar {k}"))
+        });
+    }
+    meshes.push(MeshDesc {
+        size: Some(vec![1.1, 0.5, 13.6]),
+        position: [0.0, 4.25, 0.0],
+        albedo: stone,
+        ..mesh(Shape::Box, "architrave")
+    });
+    meshes
 }
 
 /// The paper scene, built (needs no files).

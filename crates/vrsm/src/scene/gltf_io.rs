@@ -22,7 +22,10 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 
 use super::mesh_io::{IndexedMesh, MAX_ELEMENTS};
-use super::{CameraDesc, Coefficient, LightDesc, LightsDesc, MediumDesc, Mesh, Scene, MAX_IMAGE_SIDE, MAX_LIGHTS};
+use super::{
+    CameraDesc, Coefficient, DirectionalLightDesc, DirectionalTag, LightDesc, LightsDesc, MediumDesc, Mesh, Scene,
+    SpotLightDesc, MAX_IMAGE_SIDE, MAX_LIGHTS,
+};
 
 /// Largest `byteLength` accepted for one buffer.
 pub const MAX_BUFFER_BYTES: usize = 1 << 30;
@@ -527,14 +530,11 @@ impl GltfScene {
         }
     }
 
-    /// vrsm's lights for the file: every spot and point light, or, when it has none, one light placed to
-    /// frame the scene. What cannot be rendered (directional lights, cones too wide for a frustum) is said in
-    /// `notes`.
+    /// vrsm's lights for the file: every spot, point and directional light, or, when it has none, one light
+    /// placed to frame the scene. What cannot be rendered as it is (cones too wide for a frustum) is said
+    /// in `notes`.
     pub fn lights_desc(&self, notes: &mut Vec<String>) -> LightsDesc {
-        for l in self.lights.iter().filter(|l| l.kind == GltfLightKind::Directional) {
-            notes.push(format!("directional light '{}' skipped: vrsm has no directional lights yet", l.name));
-        }
-        let mut usable: Vec<&GltfLight> = self.lights.iter().filter(|l| l.kind != GltfLightKind::Directional).collect();
+        let mut usable: Vec<&GltfLight> = self.lights.iter().collect();
         if usable.len() > MAX_LIGHTS {
             let skipped: Vec<&str> = usable[MAX_LIGHTS..].iter().map(|l| l.name.as_str()).collect();
             notes.push(format!("vrsm renders at most {MAX_LIGHTS} lights: {} skipped", skipped.join(", ")));
@@ -542,7 +542,7 @@ impl GltfScene {
         }
         let mut lights: Vec<LightDesc> = usable.iter().map(|l| self.light_desc(l, notes)).collect();
         if lights.is_empty() {
-            notes.push("the file has no spot or point light: vrsm adds a point light that frames the scene".into());
+            notes.push("the file has no light: vrsm adds a point light that frames the scene".into());
             lights.push(self.framing_light());
         }
         if lights.len() == 1 {
@@ -570,7 +570,7 @@ impl GltfScene {
         let distance = 2.5 * radius;
         let position = centre + Vec3::new(-0.55, 0.75, 0.35).normalize() * distance;
         let (target, up, fov, _) = self.aimed_at_scene(position);
-        LightDesc {
+        LightDesc::Spot(SpotLightDesc {
             position: a3(position),
             target: a3(target),
             up: a3(up),
@@ -581,12 +581,27 @@ impl GltfScene {
             intensity: a3(Vec3::new(1.0, 0.95, 0.85) * 4.0 * distance * distance),
             cone_outer_deg: None,
             cone_inner_deg: None,
-        }
+        })
     }
 
-    /// vrsm's light for a spot or point light of the file.
+    /// vrsm's light for a light of the file. A directional light's box is fitted to the scene: centred on
+    /// its bounding sphere and as wide, high and deep as the sphere's diameter (and 2 % more).
     fn light_desc(&self, light: &GltfLight, notes: &mut Vec<String>) -> LightDesc {
         let (centre, radius) = self.bounding_sphere();
+        if light.kind == GltfLightKind::Directional {
+            let side = (2.0 * radius * 1.02) as f64;
+            let up = if light.up.cross(light.direction).length() > 1e-3 { light.up } else { up_for(light.direction) };
+            return LightDesc::Directional(DirectionalLightDesc {
+                kind: DirectionalTag::Directional,
+                direction: a3(light.direction),
+                target: a3(centre),
+                up: a3(up),
+                width: side,
+                height: side,
+                depth: side,
+                irradiance: a3(light.intensity),
+            });
+        }
         let far = light.range.unwrap_or(((light.position - centre).length() + radius) * 1.05);
         let (target, up, fov, cone) = match light.kind {
             GltfLightKind::Spot { inner_deg, outer_deg } => {
@@ -617,7 +632,7 @@ impl GltfScene {
                 (target, up, fov, None)
             }
         };
-        LightDesc {
+        LightDesc::Spot(SpotLightDesc {
             position: a3(light.position),
             target: a3(target),
             up: a3(up),
@@ -628,7 +643,7 @@ impl GltfScene {
             intensity: a3(light.intensity),
             cone_outer_deg: cone.map(|c| c.1),
             cone_inner_deg: cone.map(|c| c.0),
-        }
+        })
     }
 
     /// The default medium of an imported scene, seen from `camera`: scattering optical depth 0.6 and
@@ -701,6 +716,16 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
         "aspectRatio": c.width as f32 / c.height as f32, "znear": 0.01f32.min(c.far * 1e-3), "zfar": c.far}});
     let mut lights = Vec::new();
     for (k, l) in scene.lights.iter().enumerate() {
+        let name = if scene.lights.len() == 1 { "light".to_string() } else { format!("light {k}") };
+        let peak = l.intensity.max_element().max(f32::MIN_POSITIVE);
+        if l.is_directional() {
+            // KHR_lights_punctual has no box: an import fits one to the scene.
+            lights.push(json!({"name": name, "type": "directional", "color": (l.intensity / peak).to_array(),
+                "intensity": peak}));
+            nodes.push(json!({"name": name, "matrix": looking(l.position, l.target, l.up),
+                              "extensions": {"KHR_lights_punctual": {"light": k}}}));
+            continue;
+        }
         let (inner, outer) = match l.cone {
             Some(cone) => (cone.inner_deg, cone.outer_deg),
             None => {
@@ -709,8 +734,6 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
                 (inscribed, inscribed)
             }
         };
-        let name = if scene.lights.len() == 1 { "light".to_string() } else { format!("light {k}") };
-        let peak = l.intensity.max_element().max(f32::MIN_POSITIVE);
         lights.push(json!({"name": name, "type": "spot", "color": (l.intensity / peak).to_array(), "intensity": peak,
             "range": l.far, "spot": {"innerConeAngle": inner.to_radians(), "outerConeAngle": outer.to_radians()}}));
         nodes.push(json!({"name": name, "matrix": looking(l.position, l.target, l.up),
@@ -839,7 +862,7 @@ mod tests {
             assert_eq!((desc.width, desc.height), (1920, 1080));
             let mut notes = Vec::new();
             let lights = back.lights_desc(&mut notes);
-            let l = &lights.lights()[0];
+            let l = lights.lights()[0].as_spot().expect("a spot light");
             assert!(notes.is_empty(), "{notes:?}");
             assert_eq!((l.cone_inner_deg.unwrap() as f32 - 8.0).abs() < 1e-4, true);
             assert_eq!((l.cone_outer_deg.unwrap() as f32 - 16.0).abs() < 1e-4, true);
@@ -858,7 +881,7 @@ mod tests {
         let scene = builtin::paper();
         let back = parse_gltf(to_gltf(&scene).as_bytes(), None, "paper.gltf").unwrap();
         let lights = back.lights_desc(&mut Vec::new());
-        let l = &lights.lights()[0];
+        let l = lights.lights()[0].as_spot().expect("a spot light");
         let half = scene.lights[0].fov_y_deg as f64 / 2.0;
         assert!((l.cone_outer_deg.unwrap() - half).abs() < 1e-3 && (l.cone_inner_deg.unwrap() - half).abs() < 1e-3);
         // The frustum around the cone holds it, with a degree to spare.
@@ -921,12 +944,12 @@ mod tests {
         assert!(scene.camera.is_none() && scene.lights.is_empty());
         let mut notes = Vec::new();
         let lights = scene.lights_desc(&mut notes);
-        let light = &lights.lights()[0];
-        assert!(notes[0].contains("no spot or point light"), "{notes:?}");
+        let light = lights.lights()[0].as_spot().expect("a point light");
+        assert!(notes[0].contains("no light"), "{notes:?}");
         let desc = SceneDesc::importing("t.gltf");
         let built = desc.build(dir.path()).unwrap();
         assert_eq!(built.lights[0].position, v3(light.position));
-        assert!(built.warnings().iter().any(|w| w.contains("no spot or point light")));
+        assert!(built.warnings().iter().any(|w| w.contains("no light")));
         // The file is shorter than it says.
         std::fs::write(dir.path().join("tri angle.bin"), &bin[..30]).unwrap();
         let e = format!("{:#}", load_gltf(&path).unwrap_err());
@@ -962,15 +985,20 @@ mod tests {
         assert_eq!(lamp.intensity, Vec3::new(8.0, 4.0, 2.0));
         let mut notes = Vec::new();
         let lights = scene.lights_desc(&mut notes);
-        // The spot and the point light; the directional one is skipped.
-        assert_eq!(lights.lights().len(), 2);
-        let l = &lights.lights()[0];
+        // The spot, the directional and the point light.
+        assert_eq!(lights.lights().len(), 3);
+        let l = lights.lights()[0].as_spot().expect("a spot light");
         assert!((l.cone_outer_deg.unwrap() - 0.5f64.to_degrees()).abs() < 1e-3);
         assert_eq!(l.cone_inner_deg, Some(MIN_SPOT_INNER_DEG as f64), "glTF's default inner angle is 0");
-        let bulb = &lights.lights()[1];
+        // The sun's node has no rotation: it shines along −z, through a box fitted to the scene's bounds.
+        let LightDesc::Directional(sun) = &lights.lights()[1] else { panic!("the sun is directional") };
+        let (centre, radius) = scene.bounding_sphere();
+        assert!((v3(sun.direction) - Vec3::NEG_Z).length() < 1e-5 && (v3(sun.target) - centre).length() < 1e-5);
+        assert!(sun.width >= 2.0 * radius as f64 && sun.depth == sun.width && sun.height == sun.width);
+        assert_eq!(sun.irradiance, [1.0; 3]);
+        let bulb = lights.lights()[2].as_spot().expect("a point light");
         assert!(bulb.cone_outer_deg.is_none() && (v3(bulb.position) - Vec3::new(0.0, 0.0, 5.0)).length() < 1e-5);
-        assert!(notes.iter().any(|n| n.contains("'sun' skipped")), "{notes:?}");
-        assert_eq!(notes.len(), 1, "{notes:?}");
+        assert!(notes.is_empty(), "{notes:?}");
     }
 
     #[test]

@@ -37,9 +37,12 @@ pub struct Camera {
     pub height: u32,
 }
 
-/// A point light confined to a perspective frustum, with radiant intensity uniform inside it.
+/// A light: a point light confined to a perspective frustum (a spot light, with radiant intensity uniform
+/// inside it), or a directional light confined to an orthographic box ([`LightKind`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Light {
+    /// Spot (the frustum's apex at `position`) or directional (the box's near face centred at `position`).
+    pub kind: LightKind,
     pub position: Vec3,
     pub target: Vec3,
     pub up: Vec3,
@@ -47,10 +50,31 @@ pub struct Light {
     pub aspect: f32,
     pub near: f32,
     pub far: f32,
-    /// Radiant intensity I (RGB) on the light's axis.
+    /// Radiant intensity I (RGB) on the light's axis; a directional light's irradiance E across its box.
     pub intensity: Vec3,
     /// A spot cone around the axis: no light outside it. `None`: the whole frustum is lit.
     pub cone: Option<SpotCone>,
+}
+
+/// What kind of light a [`Light`] is.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum LightKind {
+    /// A point light at `position` shining into the frustum towards `target` (`fov_y_deg`, `aspect`,
+    /// `near`, `far`).
+    #[default]
+    Spot,
+    /// Parallel light travelling along `target − position`, confined to a box `width × height` across
+    /// (`up` along its height) whose near face is centred at `position` and which reaches `far` (its depth)
+    /// along the direction; the light enters the medium at the near face. `intensity` is the irradiance,
+    /// `near` is 0, `aspect` is `width / height` and `fov_y_deg` is unused (0).
+    Directional { width: f32, height: f32 },
+}
+
+impl Light {
+    /// Whether this is a directional light.
+    pub fn is_directional(&self) -> bool {
+        matches!(self.kind, LightKind::Directional { .. })
+    }
 }
 
 /// A spot light's cone around its axis (`target − position`), in degrees from the axis. The intensity is
@@ -166,10 +190,19 @@ pub struct CameraDesc {
     pub height: u32,
 }
 
-/// `[light]`: the frustum-confined point light.
+/// `[light]` (or one `[[light]]`): a spot light (`kind = "spot"`, the default) or a directional light
+/// (`kind = "directional"`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum LightDesc {
+    Spot(SpotLightDesc),
+    Directional(DirectionalLightDesc),
+}
+
+/// A spot light's table: the frustum-confined point light.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LightDesc {
+pub struct SpotLightDesc {
     pub position: [f64; 3],
     pub target: [f64; 3],
     #[serde(default = "default_up")]
@@ -187,6 +220,33 @@ pub struct LightDesc {
     /// Half-angle within which the cone is at full intensity (default: `cone_outer_deg`, a hard edge).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cone_inner_deg: Option<f64>,
+}
+
+/// `kind = "directional"`, the tag of a directional light's table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DirectionalTag {
+    Directional,
+}
+
+/// A directional light's table: light of uniform irradiance travelling along `direction`, confined to the
+/// box centred at `target` that is `width × height` across (`up` along its height) and `depth` long
+/// along the direction. Light enters the medium at the box's near face.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DirectionalLightDesc {
+    pub kind: DirectionalTag,
+    /// The direction the light travels in (any length but zero).
+    pub direction: [f64; 3],
+    /// The centre of the box.
+    pub target: [f64; 3],
+    #[serde(default = "default_up")]
+    pub up: [f64; 3],
+    pub width: f64,
+    pub height: f64,
+    pub depth: f64,
+    /// Irradiance E per RGB channel across the near face (W/m² per channel).
+    pub irradiance: [f64; 3],
 }
 
 /// A medium coefficient: one value for every channel, or one per RGB channel.
@@ -275,11 +335,77 @@ pub struct MeshDesc {
 pub const MAX_LIGHTS: usize = 16;
 
 /// `[light]` (one table) or `[[light]]` (an array of tables).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged, expecting = "a [light] table or [[light]] tables")]
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
 pub enum LightsDesc {
     One(LightDesc),
     Many(Vec<LightDesc>),
+}
+
+impl<'de> Deserialize<'de> for LightsDesc {
+    /// By hand, so that an error inside a light names the light and the field (an untagged enum would only
+    /// say that nothing matched).
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::Error;
+        match toml::Value::deserialize(deserializer)? {
+            toml::Value::Table(table) => LightDesc::from_table(table, "light").map(LightsDesc::One),
+            toml::Value::Array(items) => items
+                .into_iter()
+                .enumerate()
+                .map(|(i, item)| match item {
+                    toml::Value::Table(table) => LightDesc::from_table(table, &format!("light[{i}]")),
+                    other => Err(format!("light[{i}]: expected a table, got {}", other.type_str())),
+                })
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map(LightsDesc::Many),
+            other => Err(format!("light: expected a [light] table or [[light]] tables, got {}", other.type_str())),
+        }
+        .map_err(D::Error::custom)
+    }
+}
+
+impl LightDesc {
+    /// A light's table: its `kind` (default `"spot"`) picks the fields it takes.
+    fn from_table(mut table: toml::Table, field: &str) -> std::result::Result<Self, String> {
+        let kind = match table.get("kind") {
+            None => "spot".to_string(),
+            Some(toml::Value::String(kind)) => kind.clone(),
+            Some(other) => return Err(format!("{field}.kind: expected a string, got {}", other.type_str())),
+        };
+        let named = |e: toml::de::Error| format!("{field}: {}", e.message());
+        match kind.as_str() {
+            "spot" => {
+                table.remove("kind");
+                toml::Value::Table(table).try_into().map(LightDesc::Spot).map_err(named)
+            }
+            "directional" => toml::Value::Table(table).try_into().map(LightDesc::Directional).map_err(named),
+            other => Err(format!("{field}.kind: \"{other}\" is not a light kind; use \"spot\" or \"directional\"")),
+        }
+    }
+
+    /// The spot light's table, if it is one.
+    pub fn as_spot(&self) -> Option<&SpotLightDesc> {
+        match self {
+            LightDesc::Spot(spot) => Some(spot),
+            LightDesc::Directional(_) => None,
+        }
+    }
+
+    /// Checks every value; `field` names the light in errors (`light`, or `light[1]` of several).
+    fn validate_as(&self, field: &str) -> Result<()> {
+        match self {
+            LightDesc::Spot(spot) => spot.validate_as(field),
+            LightDesc::Directional(directional) => directional.validate_as(field),
+        }
+    }
+
+    /// The light it describes (validated).
+    fn build(&self) -> Light {
+        match self {
+            LightDesc::Spot(spot) => spot.build(),
+            LightDesc::Directional(directional) => directional.build(),
+        }
+    }
 }
 
 /// A scene file, field for field.
@@ -531,7 +657,7 @@ impl CameraDesc {
     }
 }
 
-impl LightDesc {
+impl SpotLightDesc {
     /// Checks every value; `field` names the light in errors (`light`, or `light[1]` of several).
     fn validate_as(&self, field: &str) -> Result<()> {
         let l = self;
@@ -569,6 +695,7 @@ impl LightDesc {
     fn build(&self) -> Light {
         let l = self;
         Light {
+            kind: LightKind::Spot,
             position: v3(l.position),
             target: v3(l.target),
             up: v3(l.up).normalize(),
@@ -580,6 +707,51 @@ impl LightDesc {
             cone: l
                 .cone_outer_deg
                 .map(|outer| SpotCone { inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32, outer_deg: outer as f32 }),
+        }
+    }
+}
+
+impl DirectionalLightDesc {
+    /// Checks every value; `field` names the light in errors.
+    fn validate_as(&self, field: &str) -> Result<()> {
+        let l = self;
+        let check = Check { field };
+        check.finite("direction", &l.direction)?;
+        if v3(l.direction).length() < 1e-9 {
+            bail!("{field}.direction: must not be the zero vector");
+        }
+        // The box's frame: `up` must not be parallel to the direction.
+        let behind = [0, 1, 2].map(|i| l.target[i] - l.direction[i]);
+        check.view(behind, l.target, l.up)?;
+        for (name, v) in [("width", l.width), ("height", l.height), ("depth", l.depth)] {
+            check.range(name, v, 0.0, f64::INFINITY, "positive")?;
+        }
+        if l.width / l.height > 1000.0 || l.height / l.width > 1000.0 {
+            bail!("{field}: width / height ({} / {}) must be within 1/1000 and 1000", l.width, l.height);
+        }
+        check.finite("irradiance", &l.irradiance)?;
+        if l.irradiance.iter().any(|&i| i < 0.0) {
+            bail!("{field}.irradiance: components must be non-negative, got {:?}", l.irradiance);
+        }
+        Ok(())
+    }
+
+    /// The light it describes (validated): its near face is centred half the depth before `target`.
+    fn build(&self) -> Light {
+        let l = self;
+        let direction = v3(l.direction).normalize();
+        let target = v3(l.target);
+        Light {
+            kind: LightKind::Directional { width: l.width as f32, height: l.height as f32 },
+            position: target - direction * (0.5 * l.depth as f32),
+            target,
+            up: v3(l.up).normalize(),
+            fov_y_deg: 0.0,
+            aspect: (l.width / l.height) as f32,
+            near: 0.0,
+            far: l.depth as f32,
+            intensity: v3(l.irradiance),
+            cone: None,
         }
     }
 }
@@ -750,7 +922,7 @@ mod tests {
     /// The paper scene's tables, unwrapped for editing.
     struct Parts {
         camera: CameraDesc,
-        light: LightDesc,
+        light: SpotLightDesc,
         medium: MediumDesc,
         meshes: Vec<MeshDesc>,
     }
@@ -759,12 +931,12 @@ mod tests {
         let d = builtin::desc("paper").unwrap();
         let mut p = Parts {
             camera: d.camera.unwrap(),
-            light: d.light.unwrap().lights()[0].clone(),
+            light: d.light.unwrap().lights()[0].as_spot().expect("the paper's light is a spot light").clone(),
             medium: d.medium.unwrap(),
             meshes: d.meshes,
         };
         edit(&mut p);
-        let (camera, light, medium) = (Some(p.camera), Some(LightsDesc::One(p.light)), Some(p.medium));
+        let (camera, light, medium) = (Some(p.camera), Some(LightsDesc::One(LightDesc::Spot(p.light))), Some(p.medium));
         SceneDesc { import: None, camera, light, medium, meshes: p.meshes }.build(Path::new("."))
     }
 
@@ -823,6 +995,50 @@ mod tests {
             let e = format!("{:#}", e.unwrap_err());
             assert!(e.contains(expect) && (e.contains("sigma_s") || e.contains("bad.toml")), "{bad}: {e}");
         }
+    }
+
+    /// A directional light's table: built into its box, and every mistake named (field and light).
+    #[test]
+    fn a_directional_light_is_read_and_checked() {
+        let paper = builtin::desc("paper").unwrap().to_toml();
+        let start = paper.find("[light]").unwrap();
+        let end = start + paper[start..].find("\n\n").unwrap();
+        let with = |light: &str| paper[..start].to_string() + light + &paper[end..];
+        let sun = "[light]\nkind = \"directional\"\ndirection = [0.0, -2.0, 0.0]\ntarget = [1.0, 2.0, 3.0]\n\
+                   up = [0.0, 0.0, 1.0]\nwidth = 8.0\nheight = 4.0\ndepth = 10.0\nirradiance = [1.0, 2.0, 3.0]";
+        let desc = SceneDesc::from_toml(&with(sun), "sun.toml").unwrap();
+        let scene = desc.build(Path::new(".")).unwrap();
+        let l = &scene.lights[0];
+        assert_eq!(l.kind, LightKind::Directional { width: 8.0, height: 4.0 });
+        // The near face is half the depth before the centre, against the (normalised) direction.
+        assert!((l.position - Vec3::new(1.0, 7.0, 3.0)).length() < 1e-6 && l.far == 10.0 && l.near == 0.0);
+        assert_eq!((l.intensity, l.aspect, l.cone), (Vec3::new(1.0, 2.0, 3.0), 2.0, None));
+        // It round-trips, and `kind = "spot"` is the default.
+        assert_eq!(SceneDesc::from_toml(&desc.to_toml(), "dump").unwrap(), desc);
+        assert!(desc.to_toml().contains("kind = \"directional\"") && !paper.contains("kind"));
+        let spot = paper[start..end].replacen("[light]", "[light]\nkind = \"spot\"", 1);
+        assert_eq!(SceneDesc::from_toml(&with(&spot), "s").unwrap(), builtin::desc("paper").unwrap());
+        let parse_err = |light: &str| format!("{:#}", SceneDesc::from_toml(&with(light), "bad.toml").unwrap_err());
+        let build_err = |light: &str| {
+            let desc = SceneDesc::from_toml(&with(light), "bad.toml").expect("parses");
+            format!("{:#}", desc.build(Path::new(".")).unwrap_err())
+        };
+        assert!(parse_err(&sun.replace("depth = 10.0\n", "")).contains("light: missing field `depth`"));
+        assert!(parse_err(&sun.replace("width", "fov_y_deg")).contains("light: unknown field `fov_y_deg`"));
+        assert!(parse_err(&sun.replace("directional", "area")).contains("\"area\" is not a light kind"));
+        assert!(parse_err(&paper[start..end].replace("near", "nar")).contains("light: unknown field `nar`"));
+        assert!(build_err(&sun.replace("[0.0, -2.0, 0.0]", "[0.0, 0.0, 0.0]")).contains("light.direction"));
+        assert!(build_err(&sun.replace("[0.0, 0.0, 1.0]", "[0.0, 1.0, 0.0]")).contains("light.up"));
+        assert!(build_err(&sun.replace("width = 8.0", "width = -8.0")).contains("light.width"));
+        assert!(build_err(&sun.replace("depth = 10.0", "depth = nan")).contains("light.depth"));
+        assert!(
+            build_err(&sun.replace("irradiance = [1.0, 2.0", "irradiance = [1.0, -2.0")).contains("light.irradiance")
+        );
+        // Among several lights the error names the light.
+        let two = with(&format!("[[light]]\n{}\n\n[[light]]\n{}", &paper[start + 8..end], &sun[8..]));
+        assert!(SceneDesc::from_toml(&two, "two").unwrap().build(Path::new(".")).is_ok());
+        assert!(format!("{:#}", SceneDesc::from_toml(&two.replace("width = 8.0", "wide = 8.0"), "t").unwrap_err())
+            .contains("light[1]: unknown field `wide`"));
     }
 
     #[test]

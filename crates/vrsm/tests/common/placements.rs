@@ -1,10 +1,13 @@
 //! Random camera placements of every class in the geometry notes, shared by the CPU property test
-//! (tests/placements.rs) and its GPU sample (tests/gpu.rs).
+//! (tests/placements.rs) and its GPU sample (tests/gpu.rs). The `Sun*` classes replace the paper's spot
+//! light by a directional light through the same stage, whose epipole is always finite: inside its box,
+//! before its near face (rays enter the light there), looking towards the sun, and looking across the
+//! light (the sun's vanishing point at infinity on screen, parallel shafts).
 
 use glam::Vec3;
 use vrsm::geometry::LightFrame;
 use vrsm::rng::SplitMix64;
-use vrsm::scene::{builtin, Scene};
+use vrsm::scene::{builtin, Light, LightKind, Scene};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Class {
@@ -17,8 +20,20 @@ pub enum Class {
     LookingAway,
     LightContainsCamera,
     CameraContainsLight,
+    SunInsideBox,
+    SunBeforeNearFace,
+    SunLookingAtSun,
+    SunAcross,
 }
 
+impl Class {
+    /// Whether the placement's light is directional.
+    pub fn is_directional(self) -> bool {
+        matches!(self, Class::SunInsideBox | Class::SunBeforeNearFace | Class::SunLookingAtSun | Class::SunAcross)
+    }
+}
+
+/// The classes of the paper's spot light.
 pub const CLASSES: [Class; 9] = [
     Class::InsideFrustum,
     Class::BesideFrustum,
@@ -30,6 +45,28 @@ pub const CLASSES: [Class; 9] = [
     Class::LightContainsCamera,
     Class::CameraContainsLight,
 ];
+
+/// The classes of a directional light.
+pub const SUN_CLASSES: [Class; 4] =
+    [Class::SunInsideBox, Class::SunBeforeNearFace, Class::SunLookingAtSun, Class::SunAcross];
+
+/// The paper stage's spot light made directional: along the same axis, through a 14 × 14 × 30 box centred
+/// on the spot's target.
+pub fn directional_light(spot: &Light) -> Light {
+    let direction = (spot.target - spot.position).normalize();
+    Light {
+        kind: LightKind::Directional { width: 14.0, height: 14.0 },
+        position: spot.target - direction * 15.0,
+        target: spot.target,
+        fov_y_deg: 0.0,
+        aspect: 1.0,
+        near: 0.0,
+        far: 30.0,
+        intensity: spot.intensity / 40.0,
+        cone: None,
+        ..spot.clone()
+    }
+}
 
 /// Whether `p` lies inside a closed mesh of `scene`.
 pub fn inside_solid(scene: &Scene, p: Vec3) -> bool {
@@ -53,6 +90,9 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
     let mut scene = builtin::paper();
     scene.camera.width = 32;
     scene.camera.height = 18;
+    if class.is_directional() {
+        scene.lights[0] = directional_light(&scene.lights[0]);
+    }
     let l = scene.lights[0].clone();
     let frame = LightFrame::new(&l);
     let fwd = frame.forward;
@@ -105,6 +145,29 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
                 l.position + fwd * rng.range(8.0, 15.0) + side * rng.range(10.0, 25.0) + up * rng.range(2.0, 8.0);
             cam.target = l.position + fwd * 8.0;
             cam.fov_y_deg = rng.range(90.0, 140.0);
+        }
+        // `l.position` is the box's near-face centre, `l.target` its centre.
+        Class::SunInsideBox => {
+            cam.position =
+                l.target + fwd * rng.range(-6.0, 6.0) + side * rng.range(-5.0, 5.0) + up * rng.range(0.5, 5.0);
+            cam.target = cam.position + rng.unit_vector();
+        }
+        Class::SunBeforeNearFace => {
+            cam.position =
+                l.position - fwd * rng.range(0.5, 8.0) + side * rng.range(-4.0, 4.0) + up * rng.range(-2.0, 4.0);
+            cam.target = l.target + jitter(&mut rng, 3.0);
+        }
+        Class::SunLookingAtSun => {
+            cam.position =
+                l.target + fwd * rng.range(-2.0, 8.0) + side * rng.range(-4.0, 4.0) + up * rng.range(0.3, 3.0);
+            cam.target = cam.position - fwd + jitter(&mut rng, 0.3);
+        }
+        Class::SunAcross => {
+            cam.position =
+                l.target + fwd * rng.range(-6.0, 6.0) + side * rng.range(4.0, 9.0) + up * rng.range(0.3, 4.0);
+            // Perpendicular to the light's direction: the vanishing point at infinity on screen.
+            let across = -side * rng.range(0.5, 1.0) + up * rng.range(-0.3, 0.3);
+            cam.target = cam.position + (across - across.dot(fwd) * fwd).normalize();
         }
     }
     // Keep the up vector valid for near-vertical views.
