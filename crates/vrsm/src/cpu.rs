@@ -203,7 +203,9 @@ fn render_light(
                     };
                     let radiance = mesh.albedo / std::f32::consts::PI
                         * light.intensity
-                        * scene.medium.transmittance(light.light_path(x))
+                        // A point before a directional light's near face (unlit) has a negative path,
+                        // whose transmittance may overflow: 0 · ∞ would be NaN.
+                        * scene.medium.transmittance(light.light_path(x).max(0.0))
                         * (visibility * light.spreading(x) * n_dot_l);
                     radiance * scene.medium.transmittance(h.t)
                 })

@@ -94,10 +94,11 @@ fn mesh_parsers_never_panic() {
 #[test]
 fn scene_parser_never_panics() {
     let mut rng = SplitMix64::new(99);
-    let good = builtin::desc("paper").unwrap().to_toml();
+    // The paper scene (a spot light) and the sun scene (a directional light), alternately.
+    let good = [builtin::desc("paper").unwrap().to_toml(), builtin::desc("sun").unwrap().to_toml()];
     let mut rejected = 0;
     for case in 0..1500 {
-        let data = mutate(&mut rng, good.as_bytes());
+        let data = mutate(&mut rng, good[case % 2].as_bytes());
         let text = String::from_utf8_lossy(&data).into_owned();
         let result =
             std::panic::catch_unwind(|| SceneDesc::from_toml(&text, "fuzz.toml").and_then(|d| d.build(Path::new("."))));
@@ -109,6 +110,11 @@ fn scene_parser_never_panics() {
                     c.position.is_finite() && c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0 && c.width > 0,
                     "case {case}: accepted an invalid camera"
                 );
+                for l in &scene.lights {
+                    let frame = vrsm::geometry::LightFrame::new(l);
+                    let finite = frame.light_clip_from_world.is_finite() && frame.world_from_light_clip.is_finite();
+                    assert!(finite && l.intensity.is_finite(), "case {case}: accepted an invalid light {l:?}");
+                }
             }
             Ok(Err(_)) => rejected += 1,
         }

@@ -124,6 +124,18 @@ fn gpu_and_cpu_agree_with_a_directional_light() {
             assert!(g.segments_max.abs_diff(c.segments_max) <= 1, "{name}: {} vs {}", g.segments_max, c.segments_max);
         }
     }
+    // The box far away: points thousands of units before its near face (tests/methods.rs on the CPU).
+    let mut far = vrsm::scene::builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
+    (far.camera.width, far.camera.height) = (64, 36);
+    let shift = Vec3::new(4000.0, 0.0, -3000.0);
+    far.lights[0].position += shift;
+    far.lights[0].target += shift;
+    for method in [Method::Traditional, Method::Radial, Method::MinMax, Method::Epipolar] {
+        let settings = RenderSettings { method, ..RenderSettings::default() };
+        let out = vrsm::gpu::render_gpu(&ctx, &far, &settings, 0.0).unwrap().output;
+        let combined = out.image(Aov::Combined);
+        assert!(combined.pixels.iter().all(|p| p.is_finite() && *p == Vec3::ZERO), "{method:?}");
+    }
 }
 
 #[test]

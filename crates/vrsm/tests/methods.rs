@@ -460,6 +460,26 @@ fn a_directional_light_matches_the_reference_in_every_method() {
     }
 }
 
+/// A directional light's box far away from the camera: the camera's points lie thousands of units before
+/// its near face, where the light path is very negative and its transmittance would overflow; the images
+/// are finite, and dark where the box is not seen.
+#[test]
+fn a_far_directional_box_renders_finite() {
+    let mut scene = builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
+    scene.camera.width = 64;
+    scene.camera.height = 36;
+    let shift = Vec3::new(4000.0, 0.0, -3000.0);
+    scene.lights[0].position += shift;
+    scene.lights[0].target += shift;
+    for method in [Method::Reference, Method::Traditional, Method::Radial, Method::MinMax, Method::Epipolar] {
+        let out = render(&scene, &RenderSettings { method, ..RenderSettings::default() }).unwrap();
+        for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
+            assert!(out.image(aov).pixels.iter().all(|p| p.is_finite()), "{method:?} {aov:?}");
+        }
+        assert_eq!(mean(&out.image(Aov::Combined)), 0.0, "{method:?}: the box is out of view");
+    }
+}
+
 /// The lights example: two spot lights and a low sun at 192×108.
 fn spots_and_sun() -> Scene {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spots-and-sun.toml");

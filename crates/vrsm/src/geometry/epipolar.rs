@@ -35,6 +35,9 @@ pub enum Degeneracy {
     CameraInLightPlane,
     /// The camera is at the light's position: there is no baseline.
     CameraAtLight,
+    /// The camera lies so far beside a directional light's box that its epipole is beyond
+    /// [`MAX_EPIPOLE_DISTANCE`] (a directional light has no plane for the camera to lie in).
+    FarBesideBox,
 }
 
 impl Degeneracy {
@@ -42,6 +45,7 @@ impl Degeneracy {
         match self {
             Degeneracy::CameraInLightPlane => "camera in the light's plane (epipole at infinity)",
             Degeneracy::CameraAtLight => "camera at the light position",
+            Degeneracy::FarBesideBox => "camera far beside the directional light's box (epipole beyond 256 NDC units)",
         }
     }
 }
@@ -94,7 +98,10 @@ impl EpipolarFrame {
         }
         let e = self.epipole;
         if !e.is_finite() || e.x.abs().max(e.y.abs()) > MAX_EPIPOLE_DISTANCE {
-            return Some(Degeneracy::CameraInLightPlane);
+            return Some(match light.is_directional() {
+                true => Degeneracy::FarBesideBox,
+                false => Degeneracy::CameraInLightPlane,
+            });
         }
         None
     }
@@ -256,5 +263,15 @@ mod tests {
         assert_eq!(in_plane.degeneracy(&light), Some(Degeneracy::CameraInLightPlane));
         let normal = EpipolarFrame::new(Vec3::new(2.0, 3.0, 9.0), &light);
         assert_eq!(normal.degeneracy(&light), None);
+        // A directional light: no plane and no position for the camera to be in, wherever it stands near
+        // the box (also at the near face's centre), but a camera kilometres beside it is reported.
+        let sun = LightFrame::new(&builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap().lights[0]);
+        let side = sun.forward.cross(Vec3::Y).normalize();
+        for eye in [sun.position, sun.position + side * 30.0, sun.position - sun.forward * 1e3] {
+            assert_eq!(EpipolarFrame::new(eye, &sun).degeneracy(&sun), None, "{eye}");
+        }
+        let far = EpipolarFrame::new(sun.position + side * 1e4, &sun);
+        assert_eq!(far.degeneracy(&sun), Some(Degeneracy::FarBesideBox));
+        assert!(Degeneracy::FarBesideBox.describe().contains("directional"));
     }
 }

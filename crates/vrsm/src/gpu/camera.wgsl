@@ -98,7 +98,7 @@ fn fs_main(in: VsOut) -> FsOut {
     if (n_dot_l > 0.0) {
         let visibility = surface_visibility(in.world, n_dot_l);
         radiance = in.albedo / PI * frame.light_intensity
-            * frame_transmittance(frame, light_path(in.world)) * (visibility * spreading * n_dot_l);
+            * frame_transmittance(frame, max(light_path(in.world), 0.0)) * (visibility * spreading * n_dot_l);
     }
     var out: FsOut;
     out.t_hit = t_hit;
