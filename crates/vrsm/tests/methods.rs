@@ -393,9 +393,15 @@ fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
 
 /// The two-light example at 192×108.
 fn two_lights() -> Scene {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/two-lights.toml");
-    let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).expect("scenes/two-lights.toml is valid");
+    let scene = example_scene("two-lights.toml");
     assert_eq!(scene.lights.len(), 2);
+    scene
+}
+
+/// An example scene of `scenes/` at 192×108.
+fn example_scene(file: &str) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(file);
+    let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).unwrap_or_else(|e| panic!("scenes/{file}: {e:#}"));
     scene.camera.width = 192;
     scene.camera.height = 108;
     scene
@@ -425,13 +431,20 @@ fn several_lights_add_up_and_match_the_reference() {
     }
     let reference = inscatter(&scene, Method::Reference, 256);
     for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
-        let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
-        let out = render(&scene, &settings).unwrap();
-        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
-        let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
-        eprintln!("two lights: {method:?} rel_mean {rel:.2e}");
-        assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
+        matches_reference("two lights", &scene, method, &reference);
     }
+}
+
+/// `method` on `scene` at 1024 steps: no fallback, and within 2 % `rel_mean` of `reference` (printed as
+/// `name`'s). Returns the render.
+fn matches_reference(name: &str, scene: &Scene, method: Method, reference: &Image) -> vrsm::stats::RenderOutput {
+    let out = render(scene, &RenderSettings { method, steps: 1024, ..RenderSettings::default() }).unwrap();
+    assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+    assert!(out.stats.lights.iter().all(|l| l.method == method && l.fallback.is_none()));
+    let rel = mean_abs_error(&out.image(Aov::Inscatter), reference) / mean(reference);
+    eprintln!("{name}: {method:?} rel_mean {rel:.2e}");
+    assert!(rel <= 0.02, "{name}, {method:?}: mean relative error {rel} against the reference");
+    out
 }
 
 /// The `sun` scene (a directional light through a colonnade) at 192×108: every method within 2 % of the
@@ -446,17 +459,12 @@ fn a_directional_light_matches_the_reference_in_every_method() {
     let reference = inscatter(&scene, Method::Reference, 256);
     assert!(mean(&reference) > 0.0, "the sun's shafts must show");
     for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
-        let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
-        let out = render(&scene, &settings).unwrap();
-        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+        let out = matches_reference("sun", &scene, method, &reference);
         if method != Method::Traditional {
             let marched = out.stats.counts.rays_marched as f64 / (192.0 * 108.0);
             eprintln!("sun: {method:?} marched {:.2} % of the pixels", 100.0 * marched);
             assert!(marched > 0.0 && marched < 0.01, "{method:?}: {marched} of the pixels marched");
         }
-        let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
-        eprintln!("sun: {method:?} rel_mean {rel:.2e}");
-        assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
     }
 }
 
@@ -482,11 +490,8 @@ fn a_far_directional_box_renders_finite() {
 
 /// The lights example: two spot lights and a low sun at 192×108.
 fn spots_and_sun() -> Scene {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spots-and-sun.toml");
-    let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).expect("scenes/spots-and-sun.toml is valid");
+    let scene = example_scene("spots-and-sun.toml");
     assert_eq!(scene.lights.iter().map(|l| l.is_directional()).collect::<Vec<_>>(), [false, false, true]);
-    scene.camera.width = 192;
-    scene.camera.height = 108;
     scene
 }
 
@@ -505,12 +510,7 @@ fn spot_lights_and_a_directional_light_add_up_and_match_the_reference() {
     assert!(all.pixels.iter().zip(&sum).all(|(a, b)| (*a - *b).abs().max_element() <= 1e-6 * (1.0 + a.max_element())));
     let reference = inscatter(&scene, Method::Reference, 256);
     for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
-        let out = render(&scene, &RenderSettings { method, ..settings }).unwrap();
-        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
-        assert!(out.stats.lights.iter().all(|l| l.method == method && l.fallback.is_none()));
-        let rel = mean_abs_error(&out.image(Aov::Inscatter), &reference) / mean(&reference);
-        eprintln!("spots and sun: {method:?} rel_mean {rel:.2e}");
-        assert!(rel <= 0.02, "{method:?}: mean relative error {rel} against the reference");
+        matches_reference("spots and sun", &scene, method, &reference);
     }
 }
 
