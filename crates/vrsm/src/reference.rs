@@ -45,15 +45,6 @@ impl ShadowSource {
             directional: frame.is_directional(),
         }
     }
-
-    /// The unit direction from `p` towards the light.
-    fn to_light(self, p: DVec3) -> DVec3 {
-        if self.directional {
-            -self.forward
-        } else {
-            (self.position - p).normalize_or_zero()
-        }
-    }
 }
 
 /// Samples per ray in the rare case that the epipolar plane is undefined (a ray through the light).
@@ -160,7 +151,8 @@ pub fn lit_intervals(bvh: &Bvh, frame: &LightFrame, eye: Vec3, dir: Vec3, t_min:
     // The epipolar plane, and the box around the part of it that can hold occluders: the triangle from
     // the light to the ray's segment, or the strip from the segment back to the near face.
     let (normal, scale, lo, hi) = if source.directional {
-        let back = |p: DVec3| p + source.to_light(p) * ((p - source.position).dot(source.forward)).max(0.0);
+        // Back along the light to the near face.
+        let back = |p: DVec3| p - source.forward * (p - source.position).dot(source.forward).max(0.0);
         let (a_back, b_back) = (back(a), back(b));
         (d.cross(source.forward), 1.0, a.min(b).min(a_back).min(b_back), a.max(b).max(a_back).max(b_back))
     } else {

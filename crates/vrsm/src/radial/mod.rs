@@ -104,9 +104,8 @@ impl RadialFrame {
         if near_epipole(r_a, r_b, span, map.steps) {
             return fallback();
         }
-        let u_of = |t: f32| (spoke.radial_from_t(t) - r_min) / span;
         let t_of = |u: f32| spoke.t_from_radial(r_min + u * span);
-        let (ua, ub) = (u_of(t_min), u_of(t_max));
+        let (ua, ub) = ((r_a - r_min) / span, (r_b - r_min) / span);
         let (u0, u1) = (ua.min(ub), ua.max(ub));
         let q = self.epi.ray_versine(ray.dir);
         // The walk over the spoke's segments or its tree, with `boundary(u)` at every lit/shadow change.
