@@ -57,11 +57,15 @@ pub struct BenchRow {
     pub ms_wall: f64,
     /// Median time per pass (ms).
     pub passes: BTreeMap<String, f64>,
+    /// PSNR of the in-scatter against the reference's robust peak ([`vrsm::metrics::psnr`]).
     pub psnr_db: f64,
+    /// PSNR against the reference's largest value, the glow's ([`vrsm::metrics::psnr_peak`]).
+    pub psnr_peak_db: f64,
     pub flip_mean: f64,
     /// `mean |a − b| / mean b` of the in-scatter against the reference.
     pub rel_mean: f64,
-    /// The 99th percentile of per-pixel relative error over the reference's brighter pixels.
+    /// The 99th percentile of per-pixel relative error over the pixels above 1 % of the reference's mean
+    /// ([`vrsm::metrics::rel_p99`]).
     pub rel_p99: f64,
     pub reads_per_pixel: f64,
     pub segments_mean: Option<f64>,
@@ -275,6 +279,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
                 ms_wall: TimingStats::of(&wall).expect("frames > 0").median,
                 passes: passes.into_iter().map(|(k, v)| (k, TimingStats::of(&v).expect("non-empty").median)).collect(),
                 psnr_db: errors.psnr_db,
+                psnr_peak_db: errors.psnr_peak_db,
                 flip_mean: flip_mean(&image, &reference, 0.0)?,
                 rel_mean: errors.rel_mean,
                 rel_p99: errors.rel_p99,
@@ -328,7 +333,7 @@ fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
 /// The report as a table laid out like the paper's Table 1, with ratio and error columns added.
 pub fn table(report: &BenchReport) -> String {
     let mut s = format!(
-        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes{}, {} segments, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}\n\n",
+        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes{}, {} segments, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}: PSNR against the reference's 99.9th-percentile peak, rel_p99 over the pixels above 1 % of its mean\n\n",
         report.scene,
         report.width,
         report.height,
@@ -456,11 +461,11 @@ fn methods_table(report: &BenchReport) -> String {
 
 /// One CSV line per row.
 pub fn csv(report: &BenchReport) -> String {
-    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels,walks_per_pixel\n");
+    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,psnr_peak_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels,walks_per_pixel\n");
     let opt = |v: Option<String>| v.unwrap_or_default();
     for r in &report.rows {
         s += &format!(
-            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{},{:.4}\n",
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{},{:.4}\n",
             r.method.name(),
             r.steps,
             r.ms,
@@ -468,6 +473,7 @@ pub fn csv(report: &BenchReport) -> String {
             r.ms_max,
             r.ms_wall,
             r.psnr_db,
+            r.psnr_peak_db,
             r.flip_mean,
             r.rel_mean,
             r.rel_p99,

@@ -257,7 +257,7 @@ pub enum Command {
     Compare {
         a: PathBuf,
         b: PathBuf,
-        /// Print one JSON object with psnr_db, mae, max_abs, flip_mean, rel_mean, rel_p99.
+        /// Print one JSON object with psnr_db, psnr_peak_db, mae, max_abs, flip_mean, rel_mean, rel_p99.
         #[arg(long)]
         json: bool,
         /// Exposure (stops) of the display transform under which FLIP is computed.
@@ -418,8 +418,9 @@ fn run_compare(a: &Path, b: &Path, json: bool, exposure: f32) -> Result<()> {
         println!("{}", serde_json::to_string(&c)?);
     } else {
         println!(
-            "PSNR {:.2} dB  MAE {:.6}  max |diff| {:.6}  FLIP mean {:.5}  rel_mean {:.3e}  rel_p99 {:.3e}",
-            c.psnr_db, c.mae, c.max_abs, c.flip_mean, c.rel_mean, c.rel_p99
+            "PSNR {:.2} dB (against the peak {:.2} dB)  MAE {:.6}  max |diff| {:.6}  FLIP mean {:.5}  rel_mean {:.3e}  \
+             rel_p99 {:.3e}",
+            c.psnr_db, c.psnr_peak_db, c.mae, c.max_abs, c.flip_mean, c.rel_mean, c.rel_p99
         );
     }
     Ok(())

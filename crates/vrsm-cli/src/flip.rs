@@ -9,15 +9,17 @@ use vrsm::metrics::{check_sizes, image_errors};
 
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct Comparison {
-    /// `10 log10(peak² / MSE)` with `peak` the largest channel value of the reference (B).
+    /// `10 log10(peak² / MSE)` with `peak` the reference's (B's) robust peak ([`vrsm::metrics::psnr`]).
     pub psnr_db: f64,
+    /// `10 log10(peak² / MSE)` with `peak` the largest channel value of the reference (the glow's).
+    pub psnr_peak_db: f64,
     pub mae: f64,
     pub max_abs: f64,
     /// Mean FLIP error of the two images as vrsm's PNG output would display them (see [`flip_mean`]).
     pub flip_mean: f64,
     /// `mean |a − b| / mean b` ([`vrsm::metrics::rel_mean`]).
     pub rel_mean: f64,
-    /// The 99th percentile of per-pixel relative error over the reference's brighter pixels
+    /// The 99th percentile of per-pixel relative error over the pixels above 1 % of the reference's mean
     /// ([`vrsm::metrics::rel_p99`]).
     pub rel_p99: f64,
 }
@@ -35,6 +37,7 @@ pub fn compare(a: &Image, b: &Image, exposure: f32) -> Result<Comparison> {
     let e = image_errors(a, b)?;
     Ok(Comparison {
         psnr_db: e.psnr_db,
+        psnr_peak_db: e.psnr_peak_db,
         mae: e.mae,
         max_abs: e.max_abs,
         flip_mean: flip_mean(a, b, exposure)?,

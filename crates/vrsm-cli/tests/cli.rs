@@ -79,7 +79,7 @@ fn compare_prints_json_metrics() {
     let out = vrsm(dir.path(), &["compare", "r.exr", "t.exr", "--json"]);
     assert!(out.status.success(), "{}", text(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
-    for key in ["psnr_db", "mae", "max_abs", "flip_mean", "rel_mean", "rel_p99"] {
+    for key in ["psnr_db", "psnr_peak_db", "mae", "max_abs", "flip_mean", "rel_mean", "rel_p99"] {
         assert!(v[key].is_number(), "{key} missing in {v}");
     }
     assert!(v["rel_mean"].as_f64().unwrap() > 0.0 && v["rel_p99"].as_f64().unwrap() >= 0.0);
@@ -271,6 +271,7 @@ fn small_bench_writes_every_field() {
             "ms_max",
             "passes",
             "psnr_db",
+            "psnr_peak_db",
             "flip_mean",
             "rel_mean",
             "rel_p99",

@@ -3,7 +3,10 @@
 //!
 //! Front faces face the light. The back map holds the nearest back face; open meshes (no inside) are
 //! written to both maps, so the radial method gets no slack across them. Geometry in front of the light's
-//! near plane is ignored, as a rasteriser would clip it. Empty texels hold `+∞`.
+//! near plane is ignored, as a rasteriser would clip it, but a closed solid that the near plane cuts still
+//! casts its shadow from there on: where a texel's nearest face beyond the plane is a closed solid's back
+//! face, its light ray starts inside that solid, and the front map holds the light path of the near plane,
+//! the cut's cap (docs/design.md, "Solids cut by the near plane"). Empty texels hold `+∞`.
 
 use glam::{Vec2, Vec3, Vec4Swizzles};
 use rayon::prelude::*;
@@ -66,6 +69,14 @@ impl ShadowMaps {
                                 back[i] = back[i].min(dist);
                             }
                         }
+                    }
+                }
+                // A ray whose first face is a closed solid's back face starts inside it: cap the cut. (An
+                // open face is in both maps with the same distance, so it never passes the strict test.)
+                for (i, (front, back)) in front.iter_mut().zip(back.iter()).enumerate() {
+                    if *back < *front {
+                        let (column, row) = ((i as u32) % resolution, row0 + (i as u32) / resolution);
+                        *front = light.near_plane_path(grid.ndc_of_texel(column, row));
                     }
                 }
             },
@@ -182,6 +193,40 @@ mod tests {
             }
         }
         assert!(covered > 1000);
+    }
+
+    /// A solid cut by the near plane: the texels whose light ray starts inside it (at the near plane) hold
+    /// the near plane's light path, the cut's cap, and no other texel does; with the paper's near plane,
+    /// which cuts nothing, no texel is capped.
+    #[test]
+    fn solids_cut_by_the_near_plane_are_capped() {
+        let res = 128;
+        let uncut = builtin::paper();
+        let light = LightFrame::new(&uncut.lights[0]);
+        let maps = ShadowMaps::render(&uncut, &light, res);
+        assert!(maps.front.iter().zip(&maps.back).all(|(f, b)| f <= b), "the paper's near plane cuts no solid");
+
+        let mut scene = builtin::paper();
+        scene.lights[0].near = 4.0; // the cuboid with the hole begins at depth 3.1
+        let light = LightFrame::new(&scene.lights[0]);
+        let maps = ShadowMaps::render(&scene, &light, res);
+        let (mut capped, mut mismatched) = (0, 0);
+        for row in 0..res {
+            for column in 0..res {
+                let ndc = maps.grid.ndc_of_texel(column, row);
+                let near_path = light.near_plane_path(ndc);
+                let (origin, dir) = light.light_ray_through_ndc(ndc);
+                let inside = scene.closed_mesh_containing(origin + dir * near_path).is_some();
+                let front = maps.front[(row * res + column) as usize];
+                let is_cap = front == near_path;
+                capped += is_cap as u32;
+                mismatched += (is_cap != inside) as u32;
+            }
+        }
+        assert!(capped > 200, "{capped} capped texels");
+        // Texels whose centre ray grazes the cut's outline may go either way.
+        assert!(mismatched * 100 <= capped, "{mismatched} of {capped} capped texels disagree");
+        assert!((light.near_plane_path(Vec2::ZERO) - 4.0).abs() < 1e-4);
     }
 
     /// A shadow edge is a ramp one texel wide: points crossing it from the shadowed side in sub-texel

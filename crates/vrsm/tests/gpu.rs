@@ -155,6 +155,18 @@ fn gpu_and_cpu_agree_for_a_camera_in_the_light_plane() {
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
+/// The light's near plane cutting a solid: the GPU's cap pipeline writes the front map's cap where the
+/// CPU's does (tests/methods.rs compares both with the reference).
+#[test]
+fn gpu_and_cpu_agree_for_a_solid_cut_by_the_near_plane() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    scene.lights[0].near = 4.0;
+    gpu_and_cpu_agree(&ctx, &scene);
+}
+
 fn gpu_and_cpu_agree(ctx: &GpuContext, scene: &vrsm::scene::Scene) {
     let scene = scene.clone();
     for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {

@@ -447,6 +447,24 @@ fn matches_reference(name: &str, scene: &Scene, method: Method, reference: &Imag
     out
 }
 
+/// The paper scene with the light's near plane at 4, which cuts the cuboid with the hole (it begins at depth
+/// 3.1): the part beyond the plane casts its shadow as in the reference (the front map's cap, see
+/// shadow_map.rs), so every method stays within 1 % of the reference. Without the cap they were 26 % too
+/// bright.
+#[test]
+fn a_solid_cut_by_the_near_plane_casts_its_shadow_in_every_method() {
+    let mut scene = paper_small();
+    scene.lights[0].near = 4.0;
+    let reference = inscatter(&scene, Method::Reference, 256);
+    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+        let out = render(&scene, &RenderSettings { method, steps: 1024, ..RenderSettings::default() }).unwrap();
+        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+        let rel = vrsm::metrics::rel_mean(&out.image(Aov::Inscatter), &reference).unwrap();
+        eprintln!("near plane at 4: {method:?} rel_mean {rel:.2e}");
+        assert!(rel <= 0.01, "{method:?}: rel_mean {rel:.2e} against the reference");
+    }
+}
+
 /// The `sun` scene (a directional light through a colonnade) at 192×108: every method within 2 % of the
 /// reference at 1024 steps, the spoke methods with no fallback. They march only the rays that look at the
 /// sun itself, whose images lie within a few radial texels of the epipole (`near_epipole`).

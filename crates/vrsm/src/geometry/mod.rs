@@ -334,6 +334,15 @@ impl LightFrame {
         }
     }
 
+    /// The light path ([`Self::light_path`]) of the point where the shadow maps' light ray through NDC point
+    /// `ndc` crosses the projection's near plane: the front map's value where that ray starts inside a
+    /// closed solid the near plane cuts (0 for a directional light, whose near plane is its box's near
+    /// face). Twin of WGSL `near_plane_path`.
+    pub fn near_plane_path(&self, ndc: Vec2) -> f32 {
+        let p = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 0.0, 1.0);
+        self.light_path(p.xyz() / p.w).max(0.0)
+    }
+
     /// The unit direction from `p` towards the light.
     pub fn to_light(&self, p: Vec3) -> Vec3 {
         match self.kind {

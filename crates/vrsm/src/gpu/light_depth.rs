@@ -1,7 +1,9 @@
 //! Light depth pass (paper Section 3.3): the front-face and back-face shadow maps, storing the distance
 //! from the light in R32Float (cleared to "no occluder"), rasterised from the light's frustum. Front faces
 //! face the light (counter-clockwise); open meshes are drawn into both maps, as on the CPU
-//! ([`crate::shadow_map`]).
+//! ([`crate::shadow_map`]). After the front faces, the closed solids' back faces are drawn over the front
+//! map once more by the cap pipeline: where one is nearer than every front face, the texel's light ray
+//! starts inside a solid that the near plane cuts, and the front map gets the near plane's light path.
 
 use std::ops::Range;
 
@@ -46,6 +48,7 @@ pub struct LightDepthPass {
     front_pipeline: wgpu::RenderPipeline,
     back_pipeline: wgpu::RenderPipeline,
     open_pipeline: wgpu::RenderPipeline,
+    cap_pipeline: wgpu::RenderPipeline,
     /// Distance of the nearest front face (facing the light) per texel.
     pub front: wgpu::Texture,
     /// Distance of the nearest back face per texel.
@@ -57,10 +60,10 @@ impl LightDepthPass {
     pub fn new(device: &wgpu::Device, config: &LightDepthConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, BINDINGS);
         let stride = config.caster_stride;
-        let (front_pipeline, back_pipeline, open_pipeline) = checked(device, OWNER, &[&layout], || {
+        let (front_pipeline, back_pipeline, open_pipeline, cap_pipeline) = checked(device, OWNER, &[&layout], || {
             let module = shader_module(device, OWNER, &[include_str!("light_depth.wgsl")]);
             let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&layout)]);
-            let pipeline = |label: &str, cull: Option<wgpu::Face>| {
+            let pipeline = |label: &str, cull: Option<wgpu::Face>, fragment: &str| {
                 device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                     label: Some(label),
                     layout: Some(&pipeline_layout),
@@ -83,7 +86,7 @@ impl LightDepthPass {
                     multisample: Default::default(),
                     fragment: Some(wgpu::FragmentState {
                         module: &module,
-                        entry_point: Some("fs_main"),
+                        entry_point: Some(fragment),
                         compilation_options: Default::default(),
                         targets: &[Some(DISTANCE_FORMAT.into())],
                     }),
@@ -92,9 +95,10 @@ impl LightDepthPass {
                 })
             };
             (
-                pipeline("light_depth::front_pipeline", Some(wgpu::Face::Back)),
-                pipeline("light_depth::back_pipeline", Some(wgpu::Face::Front)),
-                pipeline("light_depth::open_pipeline", None),
+                pipeline("light_depth::front_pipeline", Some(wgpu::Face::Back), "fs_main"),
+                pipeline("light_depth::back_pipeline", Some(wgpu::Face::Front), "fs_main"),
+                pipeline("light_depth::open_pipeline", None, "fs_main"),
+                pipeline("light_depth::cap_pipeline", Some(wgpu::Face::Front), "fs_cap"),
             )
         })?;
         let resolution = config.resolution;
@@ -108,6 +112,7 @@ impl LightDepthPass {
             front_pipeline,
             back_pipeline,
             open_pipeline,
+            cap_pipeline,
             front: make("light_depth::front", DISTANCE_FORMAT, usage),
             back: make("light_depth::back", DISTANCE_FORMAT, usage),
             depth: make("light_depth::depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
@@ -166,6 +171,11 @@ impl LightDepthPass {
             if !casters.open.is_empty() {
                 pass.set_pipeline(&self.open_pipeline);
                 pass.draw(casters.open.clone(), 0..1);
+            }
+            // The front map's caps, after every front face is in the depth buffer.
+            if i == 0 && !casters.closed.is_empty() {
+                pass.set_pipeline(&self.cap_pipeline);
+                pass.draw(casters.closed.clone(), 0..1);
             }
         }
         timer.end(encoder, query);

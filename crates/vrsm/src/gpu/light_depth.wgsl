@@ -1,5 +1,8 @@
 // light_depth.wgsl — paper Section 3.3: front- and back-face shadow maps storing the distance from the
 // light (R32Float), or a directional light's distance from its box's near face. The pipeline's cull mode picks the faces; open meshes are drawn into both maps.
+// fs_cap caps closed solids cut by the near plane: drawn over the front map with the closed solids' back
+// faces, it passes the depth test only where a back face comes before every front face, and writes the
+// near plane's light path there (twin of the cap in shadow_map::ShadowMaps::render).
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 
@@ -23,4 +26,12 @@ fn fs_main(in: VsOut) -> @location(0) f32 {
         return dot(in.world - frame.light_position, frame.light_forward);
     }
     return length(in.world - frame.light_position);
+}
+
+@fragment
+fn fs_cap(in: VsOut) -> @location(0) f32 {
+    let res = f32(frame.shadow_map);
+    // The fragment's position is its texel's centre in framebuffer coordinates (y down).
+    let ndc = vec2<f32>(in.clip.x / res * 2.0 - 1.0, 1.0 - in.clip.y / res * 2.0);
+    return near_plane_path(frame, ndc);
 }

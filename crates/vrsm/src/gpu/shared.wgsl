@@ -266,6 +266,17 @@ fn texel_of_ndc(p: vec2<f32>, resolution: u32) -> vec3<i32> {
     return vec3<i32>(min(i32(max(u, 0.0)), last), min(i32(max(v, 0.0)), last), select(0, 1, inside));
 }
 
+// The light path where the maps' light ray through NDC point `ndc` crosses the projection's near plane:
+// the front map's cap over a closed solid that the near plane cuts (twin of LightFrame::near_plane_path).
+fn near_plane_path(u: FrameUniforms, ndc: vec2<f32>) -> f32 {
+    let p = u.world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
+    let q = p.xyz / p.w;
+    if (u.directional != 0.0) {
+        return max(dot(q - u.light_position, u.light_forward), 0.0);
+    }
+    return length(q - u.light_position);
+}
+
 // Unit direction through the film point (x, y) in pixel units.
 fn ray_through(u: FrameUniforms, x: f32, y: f32) -> vec3<f32> {
     let ndc_x = 2.0 * x / f32(u.width) - 1.0;
