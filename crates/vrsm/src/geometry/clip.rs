@@ -59,26 +59,31 @@ pub fn clip_ray_to_light_frustum(
 /// `g` rise from −∞ to +∞: one root, and the ray stays inside beyond it; one pointing out of the opposite
 /// nappe's angle is the mirror case; any other direction is inside between two front roots, or nowhere.
 pub fn clip_ray_to_cone(rel: Vec3, dir: Vec3, axis: Vec3, cos_half: f32, t_lo: f32, t_hi: f32) -> Option<(f32, f32)> {
-    let (alpha, beta) = (rel.dot(axis), dir.dot(axis));
-    let c2 = cos_half * cos_half;
+    // In τ = t − t_s from the ray's closest approach to the apex, `near` (at distance h) is perpendicular to
+    // `dir`, so B = 2 α β and the discriminant B² − 4 A C = 4 c² (α² + A h²) has no large terms that cancel
+    // (from a far origin, B² and 4 A C are each about 4 |rel|², and f32 lost their small difference).
+    let t_s = -rel.dot(dir);
+    let near = rel + t_s * dir;
+    let (alpha, beta) = (near.dot(axis), dir.dot(axis));
+    let (c2, h2) = (cos_half * cos_half, near.length_squared());
     let a = beta * beta - c2;
-    let b = 2.0 * (alpha * beta - c2 * rel.dot(dir));
-    let c = alpha * alpha - c2 * rel.length_squared();
-    let front = |t: f32| alpha + t * beta;
-    // The roots (r0 <= r1); for a direction along a generator (A = 0) the one root of B t + C.
+    let b = 2.0 * alpha * beta;
+    let c = alpha * alpha - c2 * h2;
+    let front = |tau: f32| alpha + tau * beta;
+    // The roots in τ (r0 <= r1); for a direction along a generator (A = 0) the one root of B τ + C.
     let (r0, r1) = if a.abs() <= 1e-6 * c2 {
         if b == 0.0 {
             return None;
         }
         (-c / b, -c / b)
     } else {
-        let disc = b * b - 4.0 * a * c;
-        if disc < 0.0 && beta.abs() <= cos_half {
+        let quarter_disc = c2 * (alpha * alpha + a * h2);
+        if quarter_disc < 0.0 && beta.abs() <= cos_half {
             return None;
         }
         // Cancellation-free roots: q / a and c / q.
         let sign_b = if b >= 0.0 { 1.0 } else { -1.0 };
-        let q = -0.5 * (b + sign_b * disc.max(0.0).sqrt());
+        let q = -(0.5 * b + sign_b * quarter_disc.max(0.0).sqrt());
         let (x, y) = (q / a, if q != 0.0 { c / q } else { q / a });
         (x.min(y), x.max(y))
     };
@@ -93,7 +98,7 @@ pub fn clip_ray_to_cone(rel: Vec3, dir: Vec3, axis: Vec3, cos_half: f32, t_lo: f
     } else {
         return None;
     };
-    let (lo, hi) = (lo.max(t_lo), hi.min(t_hi));
+    let (lo, hi) = ((lo + t_s).max(t_lo), (hi + t_s).min(t_hi));
     (lo < hi).then_some((lo, hi))
 }
 
@@ -180,6 +185,56 @@ mod tests {
             }
         }
         assert!(kinds.iter().all(|&k| k > 100), "every kind of clip should occur: {kinds:?}");
+    }
+
+    /// Rays from far away that pass 0.001 to 0.3 from the apex: the interval's ends agree with the cone's
+    /// crossings found in f64 (bisection on the membership function) to 1e-4 of the distance.
+    #[test]
+    fn cone_clip_keeps_its_precision_near_the_apex() {
+        let mut rng = crate::rng::SplitMix64::new(5);
+        let mut worst = 0.0f64;
+        for _ in 0..2000 {
+            let axis = rng.unit_vector();
+            let cos_half = rng.range(0.5, 0.98);
+            let dir = rng.unit_vector();
+            // A point at distance h from the apex on the ray, and the origin 8 to 20 units before it.
+            let h = 10f32.powf(rng.range(-3.0, -0.5));
+            let side = (rng.unit_vector() - dir * rng.unit_vector().dot(dir)).normalize_or_zero();
+            if side == Vec3::ZERO {
+                continue;
+            }
+            let side = (side - dir * side.dot(dir)).normalize();
+            let t_near = rng.range(8.0, 20.0);
+            let rel = side * h - dir * t_near;
+            let Some((t0, t1)) = clip_ray_to_cone(rel, dir, axis, cos_half, 0.0, 40.0) else { continue };
+            let (rel64, dir64, axis64) = (rel.as_dvec3(), dir.as_dvec3(), axis.as_dvec3());
+            let g = |t: f64| {
+                let p = rel64 + t * dir64;
+                p.dot(axis64) - cos_half as f64 * p.length()
+            };
+            // Each finite end inside (0, 40) is a sign change of g; bisect it in f64 within ±0.5.
+            for end in [t0, t1] {
+                if end <= 0.0 || end >= 40.0 {
+                    continue;
+                }
+                let (mut lo, mut hi) = (end as f64 - 0.5, end as f64 + 0.5);
+                if g(lo).signum() == g(hi).signum() {
+                    continue; // a second crossing within the bracket: too close to call here
+                }
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if g(mid).signum() == g(lo).signum() {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                worst = worst.max((end as f64 - lo).abs() / t_near as f64);
+            }
+        }
+        // Measured: 6.1e-5, where the quadratic in t reached 1.2e-3 (4.6e-4 for rays passing 0.01 to 0.3 from
+        // the apex). What is left is `near`'s rounding, eps |rel|, across a grazing crossing.
+        assert!(worst < 1e-4, "an end is off by {worst:.2e} of the ray's distance");
     }
 
     #[test]

@@ -351,12 +351,16 @@ fn light_falloff(u: FrameUniforms, point: vec3<f32>) -> f32 {
 // The part of rel + t dir inside the solid cone of half-angle acos(cos_half) around axis, within
 // [t_lo, t_hi]: (t_min, t_max, 1) or (_, _, 0) (twin of geometry::clip::clip_ray_to_cone, which derives it).
 fn clip_ray_to_cone(rel: vec3<f32>, dir: vec3<f32>, axis: vec3<f32>, cos_half: f32, t_lo: f32, t_hi: f32) -> vec3<f32> {
-    let alpha = dot(rel, axis);
+    // In tau = t - t_s from the ray's closest approach to the apex, where the discriminant does not cancel.
+    let t_s = -dot(rel, dir);
+    let near = rel + t_s * dir;
+    let alpha = dot(near, axis);
     let beta = dot(dir, axis);
     let c2 = cos_half * cos_half;
+    let h2 = dot(near, near);
     let a = beta * beta - c2;
-    let b = 2.0 * (alpha * beta - c2 * dot(rel, dir));
-    let c = alpha * alpha - c2 * dot(rel, rel);
+    let b = 2.0 * alpha * beta;
+    let c = alpha * alpha - c2 * h2;
     var r0: f32;
     var r1: f32;
     if (abs(a) <= 1e-6 * c2) {
@@ -366,28 +370,28 @@ fn clip_ray_to_cone(rel: vec3<f32>, dir: vec3<f32>, axis: vec3<f32>, cos_half: f
         r0 = -c / b;
         r1 = r0;
     } else {
-        let disc = b * b - 4.0 * a * c;
-        if (disc < 0.0 && abs(beta) <= cos_half) {
+        let quarter_disc = c2 * (alpha * alpha + a * h2);
+        if (quarter_disc < 0.0 && abs(beta) <= cos_half) {
             return vec3<f32>(0.0);
         }
-        let q = -0.5 * (b + select(-1.0, 1.0, b >= 0.0) * sqrt(max(disc, 0.0)));
+        let q = -(0.5 * b + select(-1.0, 1.0, b >= 0.0) * sqrt(max(quarter_disc, 0.0)));
         let x = q / a;
         let y = select(x, c / q, q != 0.0);
         r0 = min(x, y);
         r1 = max(x, y);
     }
     let front_root = select(r1, r0, alpha + r0 * beta >= alpha + r1 * beta);
-    var lo = front_root;
+    var lo = front_root + t_s;
     var hi = t_hi;
     if (beta <= -cos_half) {
         lo = t_lo;
-        hi = front_root;
+        hi = front_root + t_s;
     } else if (beta < cos_half) {
         if (alpha + 0.5 * (r0 + r1) * beta < 0.0) {
             return vec3<f32>(0.0);
         }
-        lo = r0;
-        hi = r1;
+        lo = r0 + t_s;
+        hi = r1 + t_s;
     }
     lo = max(lo, t_lo);
     hi = min(hi, t_hi);
