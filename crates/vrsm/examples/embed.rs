@@ -75,6 +75,7 @@ fn main() -> anyhow::Result<()> {
         far: 30.0,
         intensity: Vec3::splat(400.0),
         cone: None,
+        range: None,
     };
     let medium = Medium::grey(0.08, 0.01, 0.3);
 

@@ -252,6 +252,7 @@ mod tests {
             far: 30.0,
             intensity: Vec3::ONE,
             cone: None,
+            range: None,
         })
     }
 
@@ -312,6 +313,7 @@ mod tests {
             far: 30.0,
             intensity: Vec3::ONE,
             cone: None,
+            range: None,
         };
         let (shadowed, clipped) = agrees_with_shadow_rays(&LightFrame::new(&light), 19);
         assert!(shadowed > 1000 && clipped > 100, "{shadowed} shadowed, {clipped} clipped");

@@ -99,8 +99,8 @@ impl ShadowMaps {
     /// surface's self-shadowing, also for the neighbouring texels, which lie within a texel of the point.
     /// Outside the light frustum the surface is unlit. Twin of `surface_visibility` in `camera.wgsl`.
     pub fn surface_visibility(&self, light: &LightFrame, point: Vec3, n_dot_l: f32) -> f32 {
-        // Lit only inside the lit frustum; the map is the projection's.
-        if !light.clip_inside(light.lit_clip_of_point(point)) {
+        // Lit only inside the lit frustum and the range; the map is the projection's.
+        if !light.clip_inside(light.lit_clip_of_point(point)) || !light.in_range(point) {
             return 0.0;
         }
         let c = light.clip_of_point(point);

@@ -167,6 +167,23 @@ fn gpu_and_cpu_agree_for_a_solid_cut_by_the_near_plane() {
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
+/// A spot light with a range, a sphere that cuts its shafts and its pool (tests/methods.rs compares it with
+/// the reference): the GPU's sphere clip and surface test are the CPU's.
+#[test]
+fn gpu_and_cpu_agree_for_a_spot_light_with_a_range() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    scene.lights[0].range = Some(11.0);
+    gpu_and_cpu_agree(&ctx, &scene);
+    let settings = RenderSettings::default();
+    let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;
+    let cpu = render(&scene, &settings).unwrap();
+    let rel = vrsm::metrics::rel_mean(&gpu.image(Aov::Surface), &cpu.image(Aov::Surface)).unwrap();
+    assert!(rel <= 1e-3, "surface rel_mean {rel:.2e}");
+}
+
 fn gpu_and_cpu_agree(ctx: &GpuContext, scene: &vrsm::scene::Scene) {
     let scene = scene.clone();
     for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
@@ -424,6 +441,30 @@ fn wgsl_math_matches_cpu_twins() {
         }
     }
     assert!(nonempty > n / 10, "cone clips should not be mostly empty ({nonempty} of {n})");
+    // clip_ray_to_sphere: (t_c, h, range, t_lo, t_hi)
+    let cases: Vec<[Vec4; 4]> = (0..n)
+        .map(|_| {
+            let (t_c, h, range) = (rng.range(-10.0, 20.0), rng.range(1e-4, 6.0), rng.range(0.5, 8.0));
+            [
+                Vec4::new(t_c, h, range, rng.range(0.0, 1.0)),
+                Vec4::new(rng.range(2.0, 30.0), 0.0, 0.0, 0.0),
+                Vec4::ZERO,
+                Vec4::ZERO,
+            ]
+        })
+        .collect();
+    let mut nonempty = 0;
+    for (c, g) in cases.iter().zip(run_twins(&ctx, 19, &cases)) {
+        match vrsm::geometry::clip::clip_ray_to_sphere(c[0].x, c[0].y, c[0].z, c[0].w, c[1].x) {
+            None => assert_eq!(g.z, 0.0, "sphere clip {c:?}: gpu {g}"),
+            Some((a, b)) => {
+                nonempty += 1;
+                assert_eq!(g.z, 1.0, "sphere clip {c:?}: cpu {a},{b}");
+                assert!(close(g.x, a, 1e-5) && close(g.y, b, 1e-5), "sphere clip {c:?}: {g} vs {a},{b}");
+            }
+        }
+    }
+    assert!(nonempty > n / 10, "sphere clips should not be mostly empty ({nonempty} of {n})");
     // cone_falloff, hard and soft
     let cases: Vec<[Vec4; 4]> = (0..n)
         .map(|i| {

@@ -69,6 +69,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let tail = directional_tail(Medium(a.x, a.y, a.z), b.xy);
             out = vec4<f32>(directional_tail_value(tail, b.z), tail.t_anchor, tail.scale, tail.k);
         }
+        case 19u: { out = vec4<f32>(clip_ray_to_sphere(a.x, a.y, a.z, a.w, b.x), 0.0); }
         default: {}
     }
     outputs[i] = out;

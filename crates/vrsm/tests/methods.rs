@@ -465,6 +465,45 @@ fn a_solid_cut_by_the_near_plane_casts_its_shadow_in_every_method() {
     }
 }
 
+/// A spot light with a range (glTF's `range`): no light farther than 11 from it, a sphere that cuts the pool
+/// on the ground round and the shafts short of the far plane. Every method matches the reference, and the
+/// surface light stops at the sphere: every lit surface point is within the range, and the range darkens
+/// surface pixels that the light without it reaches.
+#[test]
+fn a_spot_light_range_is_a_sphere_in_every_method() {
+    let mut scene = paper_small();
+    scene.lights[0].range = Some(11.0);
+    let reference = inscatter(&scene, Method::Reference, 256);
+    let unbounded = inscatter(&paper_small(), Method::Reference, 256);
+    let cut = mean(&reference) / mean(&unbounded);
+    assert!(cut > 0.2 && cut < 0.95, "the range should cut part of the shafts: {cut:.3} of the light left");
+    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+        matches_reference("range 11", &scene, method, &reference);
+    }
+    // The surface: a pixel lit with the range hits a point within it (its ray's surface point, from the
+    // camera's distance buffer); some pixels lit without the range are dark with it.
+    let settings = RenderSettings { method: Method::Radial, ..RenderSettings::default() };
+    let with = render(&scene, &settings).unwrap();
+    let without = render(&paper_small(), &settings).unwrap();
+    let (lit_with, lit_without) = (with.image(Aov::Surface), without.image(Aov::Surface));
+    let camera = CameraFrame::new(&scene.camera);
+    let light = scene.lights[0].position;
+    let bvh = vrsm::bvh::Bvh::new(scene.triangles());
+    let (mut darkened, mut lit) = (0, 0);
+    for (i, (a, b)) in lit_with.pixels.iter().zip(&lit_without.pixels).enumerate() {
+        let (x, y) = ((i as u32) % camera.width, (i as u32) / camera.width);
+        let dir = camera.pixel_ray(x, y);
+        let Some(hit) = bvh.closest_hit(camera.position, dir, 0.0, camera.far) else { continue };
+        let distance = (camera.position + hit.t * dir - light).length();
+        if a.max_element() > 1e-6 {
+            lit += 1;
+            assert!(distance <= 11.0 + 0.05, "pixel {x},{y} lit at distance {distance} from the light");
+        }
+        darkened += (b.max_element() > 1e-3 && a.max_element() == 0.0) as u32;
+    }
+    assert!(lit > 100 && darkened > 100, "{lit} lit, {darkened} darkened by the range");
+}
+
 /// The `sun` scene (a directional light through a colonnade) at 192×108: every method within 2 % of the
 /// reference at 1024 steps, the spoke methods with no fallback. They march only the rays that look at the
 /// sun itself, whose images lie within a few radial texels of the epipole (`near_epipole`).

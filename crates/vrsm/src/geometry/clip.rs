@@ -10,6 +10,9 @@
 
 use glam::{Vec3, Vec4};
 
+#[cfg(test)]
+use crate::medium::RayLight;
+
 /// The interval `[t_min, t_max]` of ray parameters inside the lit pyramid, intersected with
 /// `[t_lo, t_hi]`; `None` when that is empty. `near_bound` adds `z >= 0`: a directional light's box starts
 /// at its near face (its clip space is orthographic, `w = 1`, so the other bounds do not imply it).
@@ -47,6 +50,19 @@ pub fn clip_ray_to_light_frustum(
         }
     }
     (t_min < t_max).then_some((t_min, t_max))
+}
+
+/// The interval `[t_min, t_max]` of ray parameters within distance `range` of the light, intersected with
+/// `[t_lo, t_hi]`, from the ray's closest approach to the light (parameter `t_c`, distance `h`); `None` when
+/// that is empty. Twin of WGSL `clip_ray_to_sphere`.
+pub fn clip_ray_to_sphere(t_c: f32, h: f32, range: f32, t_lo: f32, t_hi: f32) -> Option<(f32, f32)> {
+    if !(h < range) {
+        return None;
+    }
+    // (range − h)(range + h) rather than range² − h², which cancels for rays grazing the sphere.
+    let half = ((range - h) * (range + h)).sqrt();
+    let (lo, hi) = ((t_c - half).max(t_lo), (t_c + half).min(t_hi));
+    (lo < hi).then_some((lo, hi))
 }
 
 /// The interval `[t_min, t_max]` of ray parameters inside the solid cone of half-angle `acos(cos_half)`
@@ -235,6 +251,32 @@ mod tests {
         // Measured: 6.1e-5, where the quadratic in t reached 1.2e-3 (4.6e-4 for rays passing 0.01 to 0.3 from
         // the apex). What is left is `near`'s rounding, eps |rel|, across a grazing crossing.
         assert!(worst < 1e-4, "an end is off by {worst:.2e} of the ray's distance");
+    }
+
+    #[test]
+    fn sphere_clip_is_inside_and_maximal() {
+        let mut rng = crate::rng::SplitMix64::new(3);
+        let mut kinds = [0u32; 2]; // empty, not
+        for case in 0..2000 {
+            let (rel, dir) = (rng.unit_vector() * rng.range(0.0, 12.0), rng.unit_vector());
+            let range = rng.range(0.5, 8.0);
+            let RayLight::Point { t_c, h } = crate::medium::ray_light(Vec3::ZERO, dir, -rel) else { unreachable!() };
+            let clip = clip_ray_to_sphere(t_c, h, range, 0.0, 20.0);
+            let inside = |t: f32| (rel + t * dir).length() <= range;
+            let samples: Vec<f32> = (0..2000).map(|i| (i as f32 + 0.5) * 0.01).collect();
+            kinds[clip.is_some() as usize] += 1;
+            match clip {
+                None => assert!(samples.iter().filter(|&&t| inside(t)).count() <= 1, "case {case}: missed"),
+                Some((t0, t1)) => {
+                    for &t in &samples {
+                        let margin = 1e-4 * (1.0 + t);
+                        assert!(inside(t) || t < t0 + margin || t > t1 - margin, "case {case}: t={t} outside");
+                        assert!(!inside(t) || (t > t0 - margin && t < t1 + margin), "case {case}: t={t} inside");
+                    }
+                }
+            }
+        }
+        assert!(kinds.iter().all(|&k| k > 200), "{kinds:?}");
     }
 
     #[test]

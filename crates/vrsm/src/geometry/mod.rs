@@ -69,6 +69,10 @@ pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec
     } else {
         clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit, near_bound)
     };
+    let ray_light = light.ray_light(origin, dir);
+    if let (Some(range), Some((t_min, t_max)), RayLight::Point { t_c, h }) = (light.range, interval, ray_light) {
+        interval = clip::clip_ray_to_sphere(t_c, h, range, t_min, t_max);
+    }
     let mut band = None;
     if let (Some(cone), Some((t_min, t_max))) = (light.cone, interval) {
         let (rel, axis) = (origin - light.position, light.forward);
@@ -80,7 +84,7 @@ pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec
             }
         }
     }
-    PrimaryRay { origin, dir, origin_clip, dir_clip, light: light.ray_light(origin, dir), interval, band }
+    PrimaryRay { origin, dir, origin_clip, dir_clip, light: ray_light, interval, band }
 }
 
 impl PrimaryRay {
@@ -190,6 +194,8 @@ pub struct LightFrame {
     pub intensity: Vec3,
     /// The spot cone around `forward`, if any.
     pub cone: Option<Cone>,
+    /// No light farther than this from `position` (a spot light's range), if any.
+    pub range: Option<f32>,
     /// The projection of the shadow maps and the spokes.
     pub light_clip_from_world: Mat4,
     pub world_from_light_clip: Mat4,
@@ -232,6 +238,7 @@ impl LightFrame {
             cone: light
                 .cone
                 .map(|c| Cone { cos_outer: c.outer_deg.to_radians().cos(), cos_inner: c.inner_deg.to_radians().cos() }),
+            range: if light.is_directional() { None } else { light.range },
             light_clip_from_world,
             world_from_light_clip: light_clip_from_world.inverse(),
             lit_clip_from_world: light_clip_from_world,
@@ -407,7 +414,12 @@ impl LightFrame {
     /// Whether a world point is lit by the light if nothing occludes it: inside its pyramid up to the far
     /// plane (inclusive bounds) and inside its cone. Points nearer than the near plane are inside.
     pub fn contains(&self, p: Vec3) -> bool {
-        self.clip_inside(self.lit_clip_of_point(p)) && self.falloff(p) > 0.0
+        self.clip_inside(self.lit_clip_of_point(p)) && self.in_range(p) && self.falloff(p) > 0.0
+    }
+
+    /// Whether `p` is within the light's range (always, without one).
+    pub fn in_range(&self, p: Vec3) -> bool {
+        self.range.is_none_or(|range| (p - self.position).length_squared() <= range * range)
     }
 
     /// The cone's factor on the intensity at world point `p`: 1 without a cone.

@@ -45,8 +45,9 @@ fn light_path(point: vec3<f32>) -> f32 {
 // around it, weighted bilinearly, with a slope-scaled bias of about 1.5 texels (twin of
 // ShadowMaps::surface_visibility).
 fn surface_visibility(point: vec3<f32>, n_dot_l: f32) -> f32 {
-    // Lit only inside the lit frustum; the map is the projection's.
-    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0), frame.directional != 0.0)) {
+    // Lit only inside the lit frustum and the range; the map is the projection's.
+    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0), frame.directional != 0.0)
+        || !in_range(frame, point)) {
         return 0.0;
     }
     let c = frame.light_clip_from_world * vec4<f32>(point, 1.0);

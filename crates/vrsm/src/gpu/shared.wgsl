@@ -39,7 +39,8 @@ struct FrameUniforms {
     epipole: vec2<f32>,
     angular_start: f32,
     angular_width: f32,
-    _pad3: f32,
+    // a spot light's range (no light farther from it), NO_RANGE without one
+    light_range: f32,
     _pad4: f32,
     width: u32,
     height: u32,
@@ -65,6 +66,8 @@ struct FrameUniforms {
 
 // cone_cos_outer of a light without a cone (uniforms::NO_CONE).
 const NO_CONE: f32 = -2.0;
+// light_range of a light without a range (uniforms::NO_RANGE).
+const NO_RANGE: f32 = -1.0;
 
 // Whether a soft spot cone's band is described by primary_ray and integrated with its falloff. A pass whose
 // walk would carry the band's integrals in its inner loop compiles a variant without it for the frames
@@ -398,6 +401,24 @@ fn clip_ray_to_cone(rel: vec3<f32>, dir: vec3<f32>, axis: vec3<f32>, cos_half: f
     return vec3<f32>(lo, hi, select(0.0, 1.0, lo < hi));
 }
 
+// The part of the ray within distance `range` of the light, within [t_lo, t_hi], from its closest approach
+// (t_c, h): (t_min, t_max, 1) or (_, _, 0) (twin of geometry::clip::clip_ray_to_sphere).
+fn clip_ray_to_sphere(t_c: f32, h: f32, range: f32, t_lo: f32, t_hi: f32) -> vec3<f32> {
+    if (!(h < range)) {
+        return vec3<f32>(0.0);
+    }
+    let half = sqrt((range - h) * (range + h));
+    let lo = max(t_c - half, t_lo);
+    let hi = min(t_c + half, t_hi);
+    return vec3<f32>(lo, hi, select(0.0, 1.0, lo < hi));
+}
+
+// Whether a world point is within the light's range (twin of LightFrame::in_range).
+fn in_range(u: FrameUniforms, point: vec3<f32>) -> bool {
+    let d = point - u.light_position;
+    return u.light_range == NO_RANGE || dot(d, d) <= u.light_range * u.light_range;
+}
+
 // Unit direction through the centre of a pixel.
 fn pixel_ray(u: FrameUniforms, pixel: vec2<u32>) -> vec3<f32> {
     return ray_through(u, f32(pixel.x) + 0.5, f32(pixel.y) + 0.5);
@@ -425,6 +446,13 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     r.t_max = clip.y;
     r.valid = clip.z > 0.0;
     r.in_band = false;
+    // A uniform branch: the whole frame's light has a range or not.
+    if (!DIRECTIONAL_LIGHT && u.light_range != NO_RANGE && r.valid) {
+        let sphere = clip_ray_to_sphere(r.light.x, r.light.y, u.light_range, r.t_min, r.t_max);
+        r.t_min = sphere.x;
+        r.t_max = sphere.y;
+        r.valid = sphere.z > 0.0;
+    }
     // A uniform branch: the whole frame has a cone or not.
     if (u.cone_cos_outer != NO_CONE && r.valid) {
         let rel = u.eye - u.light_position;

@@ -45,7 +45,8 @@ pub struct FrameUniforms {
     pub epipole: [f32; 2],
     pub angular_start: f32,
     pub angular_width: f32,
-    pub _pad3: f32,
+    /// A spot light's range (no light farther from it), [`NO_RANGE`] without one.
+    pub light_range: f32,
     pub _pad4: f32,
     pub width: u32,
     pub height: u32,
@@ -71,6 +72,9 @@ pub struct FrameUniforms {
 
 /// `cone_cos_outer` of a light without a cone (below every cosine).
 pub const NO_CONE: f32 = -2.0;
+
+/// `light_range` of a light without a range.
+pub const NO_RANGE: f32 = -1.0;
 
 /// Near plane of the camera's rasterisation projection, as a fraction of its far distance.
 pub const CAMERA_NEAR_FRACTION: f32 = 1e-5;
@@ -129,7 +133,7 @@ impl FrameUniforms {
             epipole: epi.epipole.to_array(),
             angular_start: range.start,
             angular_width: range.width,
-            _pad3: 0.0,
+            light_range: light.range.unwrap_or(NO_RANGE),
             _pad4: 0.0,
             width: camera.width,
             height: camera.height,
@@ -193,7 +197,7 @@ mod tests {
             epipole,
             angular_start,
             angular_width,
-            _pad3,
+            light_range,
             _pad4,
             width,
             height,

@@ -83,6 +83,7 @@ fn stage() -> (CameraDesc, LightDesc, MediumDesc) {
             intensity: [420.0, 400.0, 360.0],
             cone_outer_deg: None,
             cone_inner_deg: None,
+            range: None,
         }),
         MediumDesc { sigma_s: Coefficient::Grey(0.06), sigma_a: Coefficient::Grey(0.01), g: 0.3 },
     )

@@ -581,6 +581,7 @@ impl GltfScene {
             intensity: a3(Vec3::new(1.0, 0.95, 0.85) * 4.0 * distance * distance),
             cone_outer_deg: None,
             cone_inner_deg: None,
+            range: None,
         })
     }
 
@@ -602,7 +603,13 @@ impl GltfScene {
                 irradiance: a3(light.intensity),
             });
         }
-        let far = light.range.unwrap_or(((light.position - centre).length() + radius) * 1.05);
+        // `range` is a sphere around the light (the light's own clip); the far plane need not reach past it.
+        let fitted = ((light.position - centre).length() + radius) * 1.05;
+        // (A range that is not positive keeps the fitted far plane, so that validation names `range`.)
+        let far = match light.range {
+            Some(range) if range > 0.0 => range.min(fitted),
+            _ => fitted,
+        };
         let (target, up, fov, cone) = match light.kind {
             GltfLightKind::Spot { inner_deg, outer_deg } => {
                 let mut outer = outer_deg;
@@ -643,6 +650,7 @@ impl GltfScene {
             intensity: a3(light.intensity),
             cone_outer_deg: cone.map(|c| c.1),
             cone_inner_deg: cone.map(|c| c.0),
+            range: light.range.map(f64::from),
         })
     }
 
@@ -735,7 +743,7 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
             }
         };
         lights.push(json!({"name": name, "type": "spot", "color": (l.intensity / peak).to_array(), "intensity": peak,
-            "range": l.far, "spot": {"innerConeAngle": inner.to_radians(), "outerConeAngle": outer.to_radians()}}));
+            "range": l.range.unwrap_or(l.far), "spot": {"innerConeAngle": inner.to_radians(), "outerConeAngle": outer.to_radians()}}));
         nodes.push(json!({"name": name, "matrix": looking(l.position, l.target, l.up),
                           "extensions": {"KHR_lights_punctual": {"light": k}}}));
     }

@@ -54,6 +54,10 @@ pub struct Light {
     pub intensity: Vec3,
     /// A spot cone around the axis: no light outside it. `None`: the whole frustum is lit.
     pub cone: Option<SpotCone>,
+    /// A spot light's range: no light farther than this from `position` (a sphere around the light, as
+    /// KHR_lights_punctual's `range`). `None`: the far plane alone bounds the light. Always `None` for a
+    /// directional light.
+    pub range: Option<f32>,
 }
 
 /// What kind of light a [`Light`] is.
@@ -220,6 +224,9 @@ pub struct SpotLightDesc {
     /// Half-angle within which the cone is at full intensity (default: `cone_outer_deg`, a hard edge).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cone_inner_deg: Option<f64>,
+    /// No light farther than this from the light's position: a sphere around it (glTF's `range`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<f64>,
 }
 
 /// `kind = "directional"`, the tag of a directional light's table.
@@ -688,6 +695,9 @@ impl SpotLightDesc {
             }
             (None, None) => {}
         }
+        if let Some(range) = l.range {
+            check.range("range", range, 0.0, f64::INFINITY, "positive")?;
+        }
         Ok(())
     }
 
@@ -707,6 +717,7 @@ impl SpotLightDesc {
             cone: l
                 .cone_outer_deg
                 .map(|outer| SpotCone { inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32, outer_deg: outer as f32 }),
+            range: l.range.map(|r| r as f32),
         }
     }
 }
@@ -752,6 +763,7 @@ impl DirectionalLightDesc {
             far: l.depth as f32,
             intensity: v3(l.irradiance),
             cone: None,
+            range: None,
         }
     }
 }
