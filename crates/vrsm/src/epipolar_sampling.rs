@@ -14,12 +14,14 @@
 //!    is a depth break ([`depth_break`]) or a change of the ray's [`end_state`] (lit, shadowed, cut by the
 //!    frustum), so no interpolation crosses a depth edge or a shadow's end.
 //! 3. *Interpolation along the line*: every other sample interpolates linearly between its nearest sources
-//!    ([`interpolate_along_line`]). What is interpolated is the in-scatter times [`glow_scale`].
+//!    ([`interpolate_along_line`]), and is unusable where they differ by more than [`MAX_TAP_SPREAD`]. What
+//!    is interpolated is the in-scatter times [`glow_scale`].
 //! 4. *Unwarp* ([`unwarp_taps`], [`EpipolarSamples::unwarp`]): a pixel interpolates between the two nearest
 //!    slices and the two bracketing samples of each, with bilateral weights that drop samples of another
 //!    depth or end state. A pixel walks its spoke itself when no sample is usable, when the usable ones
-//!    differ by more than [`MAX_TAP_SPREAD`], or within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole;
-//!    the statistics count it.
+//!    differ by more than [`MAX_TAP_SPREAD`], when it dropped samples that differ from the rest by as much
+//!    (it would extrapolate), or within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole; the statistics
+//!    count it.
 //!
 //! The design notes (docs/design.md, "Epipolar sampling") give the geometry of step 1.
 
@@ -424,7 +426,8 @@ impl EpipolarSamples {
                 }
                 for j in 0..samples as usize {
                     if flags[j] & FLAG_SOURCE == 0 {
-                        let (v, invalid) = interpolate_along_line(value, flags, j);
+                        let key = |v: Vec3| if medium.is_grey() { v.x } else { v.element_sum() };
+                        let (v, invalid) = interpolate_along_line(value, flags, j, key);
                         value[j] = v;
                         flags[j] |= invalid;
                     }
@@ -451,8 +454,8 @@ impl EpipolarSamples {
 
     /// Stage 4 for one pixel (its centre `pixel`, its ray, its depth): the in-scatter interpolated from the
     /// samples, or `None` when the pixel must walk its spoke itself: no usable sample near it, samples that
-    /// differ by more than [`MAX_TAP_SPREAD`], or the pixel within [`EPIPOLE_DIRECT_RADIUS`] of the screen
-    /// epipole.
+    /// differ by more than [`MAX_TAP_SPREAD`] (the usable ones, or all valid ones where some were dropped),
+    /// or the pixel within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole.
     pub fn unwarp(
         &self,
         frame: &RadialFrame,
@@ -484,8 +487,16 @@ impl EpipolarSamples {
         let state = if mixed { end_state(maps, ray, t_pixel) } else { first.unwrap_or(0) };
         let (mut sum, mut total) = (Vec3::ZERO, 0.0f32);
         let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
+        // The spread of every valid tap, those of another depth or end state too.
+        let (mut lo_all, mut hi_all, mut dropped) = (f32::INFINITY, 0.0f32, false);
         for tap in taps {
             let i = tap.index as usize;
+            if tap.weight > 0.0 && self.flags[i] & FLAG_INVALID == 0 {
+                let key = if self.coloured { self.value[i].element_sum() } else { self.value[i].x };
+                lo_all = lo_all.min(key);
+                hi_all = hi_all.max(key);
+                dropped |= !usable(i) || self.flags[i] >> STATE_SHIFT != state;
+            }
             if tap.weight > 0.0 && usable(i) && self.flags[i] >> STATE_SHIFT == state {
                 sum += tap.weight * self.value[i];
                 total += tap.weight;
@@ -494,7 +505,12 @@ impl EpipolarSamples {
                 hi = hi.max(key);
             }
         }
-        (total >= MIN_UNWARP_WEIGHT && !spread_too_far(lo, hi)).then(|| sum / (total * glow_scale(&ray.light)))
+        // Taps left out (another depth, a surface seen at a grazing angle too; another end state) whose values
+        // differ from the rest beyond the spread: what is left lies on one side of the pixel, and copying it
+        // would extrapolate a ramp that may be steep there (a shaft's end on a grazing floor).
+        let one_sided = dropped && spread_too_far(lo_all, hi_all);
+        (total >= MIN_UNWARP_WEIGHT && !one_sided && !spread_too_far(lo, hi))
+            .then(|| sum / (total * glow_scale(&ray.light)))
     }
 }
 
@@ -513,18 +529,25 @@ pub fn sample_depth(t_hit: &[f32], width: u32, height: u32, p: Vec2) -> f32 {
 }
 
 /// Value and flags of non-source sample `j` of one slice: linear between its nearest sources on either
-/// side (no depth break lies between them, since both sides of every break are sources).
+/// side (no depth break lies between them, since both sides of every break are sources). The value is
+/// [`FLAG_INVALID`] where the sources' `key`s (the value, or its channel sum for a coloured medium) differ
+/// by more than [`MAX_TAP_SPREAD`]: the in-scatter changes faster there than the sources resolve (a steep
+/// ramp inside a shaft, where the line between them would overshoot), so the pixels that would read the
+/// sample walk their spokes themselves.
 pub fn interpolate_along_line<
     V: Copy + std::ops::Add<Output = V> + std::ops::Sub<Output = V> + std::ops::Mul<f32, Output = V>,
 >(
     value: &[V],
     flags: &[u32],
     j: usize,
+    key: impl Fn(V) -> f32,
 ) -> (V, u32) {
     let left = (0..j).rev().find(|&i| flags[i] & FLAG_SOURCE != 0).expect("sample 0 is a source");
     let right = (j + 1..flags.len()).find(|&i| flags[i] & FLAG_SOURCE != 0).expect("the last sample is a source");
     let w = (j - left) as f32 / (right - left) as f32;
-    let invalid = (flags[left] | flags[right]) & FLAG_INVALID;
+    let (a, b) = (key(value[left]), key(value[right]));
+    let steep = if spread_too_far(a.min(b), a.max(b)) { FLAG_INVALID } else { 0 };
+    let invalid = ((flags[left] | flags[right]) & FLAG_INVALID) | steep;
     (value[left] + (value[right] - value[left]) * w, invalid)
 }
 
@@ -624,9 +647,13 @@ mod tests {
                         k + 1
                     );
                 }
-                // Linear values interpolate exactly.
-                let (v, f) = interpolate_along_line(&value, &flags, j);
+                // Linear values interpolate exactly (judged by a constant key, so that none is too steep); by
+                // their own values, sources more than MAX_TAP_SPREAD apart invalidate the samples between.
+                let (v, f) = interpolate_along_line(&value, &flags, j, |_| 1.0);
                 assert!((v - j as f32).abs() < 1e-4 && f == 0, "sample {j}: {v}");
+                let (_, f) = interpolate_along_line(&value, &flags, j, |v| v);
+                let steep = spread_too_far(left as f32, right as f32);
+                assert_eq!(f == FLAG_INVALID, steep, "sample {j} between sources {left} and {right}");
             }
         }
     }

@@ -1,12 +1,15 @@
 //! Property test over random camera placements of every class in the geometry notes: no NaN or Inf
 //! anywhere, and the radial in-scatter close to the traditional march at a high step count (except for a
-//! camera at the light, where the march does not converge) and to the reference; epipolar sampling close to the reference on every fourth placement. A failing case prints its seed; replay one with `VRSM_SEED=<seed> cargo test --release
-//! --test placements`.
+//! camera at the light, where the march does not converge) and to the reference; epipolar sampling close to the reference on every fourth placement. The spot light's
+//! seeds are drawn twice, under the class mapping [`CLASSES`] and under [`RESHUFFLED_CLASSES`], which adds
+//! the near plane's cut and puts every seed in another class. A failing case prints its seed and class;
+//! replay one with `VRSM_SEED=<seed> [VRSM_CLASS=<class>] cargo test --release --test placements`.
 
 #[path = "common/placements.rs"]
 mod placements;
 
-use placements::{placement, Class, CLASSES, SUN_CLASSES};
+use placements::{placement, Class, CLASSES, RESHUFFLED_CLASSES, SUN_CLASSES};
+use rayon::prelude::*;
 use vrsm::cpu::render;
 use vrsm::geometry::epipolar::EpipolarFrame;
 use vrsm::geometry::LightFrame;
@@ -191,54 +194,106 @@ const SUN_SEEDS: u64 = 1008;
 
 #[test]
 fn random_placements_are_finite_and_agree() {
-    // Seeds below SUN_SEEDS place the camera around the spot light, 112 per class; the 208 from SUN_SEEDS
-    // on around a directional light, 52 per class.
-    let class_of = |seed: u64| match seed.checked_sub(SUN_SEEDS) {
-        None => CLASSES[(seed % CLASSES.len() as u64) as usize],
-        Some(k) => SUN_CLASSES[(k % SUN_CLASSES.len() as u64) as usize],
-    };
-    let cases: Vec<(u64, Class)> = match std::env::var("VRSM_SEED").ok().and_then(|s| s.parse::<u64>().ok()) {
-        Some(seed) => vec![(seed, class_of(seed))],
-        None => (0..SUN_SEEDS + 208).map(|seed| (seed, class_of(seed))).collect(),
-    };
-    let mut failures = Vec::new();
-    let mut errors = Vec::new();
-    let mut epipolar_errors = Vec::new();
-    let mut counts = [0usize; CLASSES.len() + SUN_CLASSES.len()];
-    for &(seed, class) in &cases {
-        let scene = placement(seed, class);
-        // Confirm the class really is what it claims where that is checkable.
-        let light = LightFrame::new(&scene.lights[0]);
-        let epi = EpipolarFrame::new(scene.camera.position, &light);
-        if class == Class::BehindLightPlane {
-            assert!(epi.eye_clip.w < 0.0, "seed {seed}: not behind the light's plane");
-        }
-        counts[CLASSES.iter().chain(&SUN_CLASSES).position(|c| *c == class).unwrap()] += 1;
-        match check(seed, class) {
-            Ok(e) => errors.push(e),
-            Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),
-        }
-        if class == Class::SunBeforeNearFace {
-            assert!(!light.contains(scene.camera.position), "seed {seed}: not before the sun's near face");
-        }
-        if class.is_directional() {
-            assert!(light.is_directional() && epi.degeneracy(&light).is_none(), "seed {seed}: degenerate");
-        }
-        // Every fourth placement (every class, as 4 and 9 are coprime; every fifth around the sun, as 5 and 4
-        // are): the segments against the texels, and epipolar sampling.
-        let (every, k) = if class.is_directional() { (5, seed - SUN_SEEDS) } else { (4, seed) };
-        if k % every == 0 || cases.len() == 1 {
-            if let Err(e) = segments_answer_like_texels(seed, class) {
-                failures.push(format!("seed {seed} ({class:?}) segments: {e}"));
+    // Seeds below SUN_SEEDS place the camera around the spot light, under both mappings: 112 per class of
+    // CLASSES, and about 100 per class of RESHUFFLED_CLASSES; the 208 from SUN_SEEDS on around a directional
+    // light, 52 per class. The third field is the stride of the segment and epipolar checks below.
+    let classes_of = |seed: u64| match seed.checked_sub(SUN_SEEDS) {
+        None => {
+            let (old, new) = (CLASSES[(seed % 9) as usize], RESHUFFLED_CLASSES[(seed % 10) as usize]);
+            if old == new {
+                vec![(old, 4)]
+            } else {
+                vec![(old, 4), (new, 3)]
             }
         }
-        if k % every == 1 || cases.len() == 1 {
-            match check_epipolar(seed, class) {
-                Ok(e) => epipolar_errors.push(e),
-                Err(e) => failures.push(format!("seed {seed} ({class:?}): {e}")),
-            }
-        }
+        Some(k) => vec![(SUN_CLASSES[(k % SUN_CLASSES.len() as u64) as usize], 5)],
+    };
+    let replay_class = std::env::var("VRSM_CLASS").ok();
+    let cases: Vec<(u64, Class, u64)> = match std::env::var("VRSM_SEED").ok().and_then(|s| s.parse::<u64>().ok()) {
+        Some(seed) => classes_of(seed)
+            .into_iter()
+            .filter(|(c, _)| replay_class.as_ref().is_none_or(|name| format!("{c:?}") == *name))
+            .map(|(c, every)| (seed, c, every))
+            .take(1)
+            .chain(
+                // A class the seed does not draw under either mapping.
+                replay_class.as_ref().and_then(|name| {
+                    let all = RESHUFFLED_CLASSES.iter().chain(&SUN_CLASSES);
+                    all.copied().find(|c| format!("{c:?}") == *name).map(|c| (seed, c, 1))
+                }),
+            )
+            .take(1)
+            .collect(),
+        None => (0..SUN_SEEDS + 208)
+            .flat_map(|seed| classes_of(seed).into_iter().map(move |(c, every)| (seed, c, every)))
+            .collect(),
+    };
+    // The placements in parallel: each renders images too small to keep two cores busy by itself.
+    struct Outcome {
+        class_index: usize,
+        error: Option<f64>,
+        epipolar_error: Option<f64>,
+        failures: Vec<String>,
     }
+    let single = cases.len() == 1;
+    let outcomes: Vec<Outcome> = cases
+        .par_iter()
+        .map(|&(seed, class, every)| {
+            let mut out = Outcome {
+                class_index: RESHUFFLED_CLASSES.iter().chain(&SUN_CLASSES).position(|c| *c == class).unwrap(),
+                error: None,
+                epipolar_error: None,
+                failures: Vec::new(),
+            };
+            let scene = placement(seed, class);
+            // Confirm the class really is what it claims where that is checkable.
+            let light = LightFrame::new(&scene.lights[0]);
+            let epi = EpipolarFrame::new(scene.camera.position, &light);
+            if class == Class::BehindLightPlane {
+                assert!(epi.eye_clip.w < 0.0, "seed {seed}: not behind the light's plane");
+            }
+            if class == Class::AcrossNearPlane {
+                // Some texel's light ray starts inside a solid: the front map holds its cap.
+                let maps = vrsm::shadow_map::ShadowMaps::render(&scene, &light, 64);
+                let capped = (0..64 * 64)
+                    .any(|i| maps.front[i as usize] == light.near_plane_path(maps.grid.ndc_of_texel(i % 64, i / 64)));
+                assert!(capped, "seed {seed}: the near plane cuts no solid");
+            }
+            match check(seed, class) {
+                Ok(e) => out.error = Some(e),
+                Err(e) => out.failures.push(format!("seed {seed} ({class:?}): {e}")),
+            }
+            if class == Class::SunBeforeNearFace {
+                assert!(!light.contains(scene.camera.position), "seed {seed}: not before the sun's near face");
+            }
+            if class.is_directional() {
+                assert!(light.is_directional() && epi.degeneracy(&light).is_none(), "seed {seed}: degenerate");
+            }
+            // Every fourth placement of CLASSES (every class, as 4 and 9 are coprime; every third of
+            // RESHUFFLED_CLASSES and every fifth around the sun, coprime to 10 and 4): the segments against
+            // the texels, and epipolar sampling.
+            let k = if class.is_directional() { seed - SUN_SEEDS } else { seed };
+            if k % every == 0 || single {
+                if let Err(e) = segments_answer_like_texels(seed, class) {
+                    out.failures.push(format!("seed {seed} ({class:?}) segments: {e}"));
+                }
+            }
+            if k % every == 1 || single {
+                match check_epipolar(seed, class) {
+                    Ok(e) => out.epipolar_error = Some(e),
+                    Err(e) => out.failures.push(format!("seed {seed} ({class:?}): {e}")),
+                }
+            }
+            out
+        })
+        .collect();
+    let mut counts = [0usize; RESHUFFLED_CLASSES.len() + SUN_CLASSES.len()];
+    for o in &outcomes {
+        counts[o.class_index] += 1;
+    }
+    let mut errors: Vec<f64> = outcomes.iter().filter_map(|o| o.error).collect();
+    let mut epipolar_errors: Vec<f64> = outcomes.iter().filter_map(|o| o.epipolar_error).collect();
+    let failures: Vec<String> = outcomes.into_iter().flat_map(|o| o.failures).collect();
     errors.sort_by(f64::total_cmp);
     if let Some(worst) = errors.last() {
         eprintln!(

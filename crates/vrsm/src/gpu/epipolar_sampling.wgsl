@@ -252,11 +252,18 @@ fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     let a = samples[base + left].y;
     let b = samples[base + right].y;
     let w = f32(j - left) / f32(right - left);
-    samples[index].y = select(a + w * (b - a), INVALID, a == INVALID || b == INVALID);
+    // Sources too far apart to interpolate between (judged on the channel sum of a coloured medium).
+    var key_a = a;
+    var key_b = b;
     if (COLOURED_MEDIUM) {
         let ga = sample_gb[base + left];
-        sample_gb[index] = ga + w * (sample_gb[base + right] - ga);
+        let gb = sample_gb[base + right];
+        sample_gb[index] = ga + w * (gb - ga);
+        key_a += ga.x + ga.y;
+        key_b += gb.x + gb.y;
     }
+    let steep = spread_too_far(min(key_a, key_b), max(key_a, key_b));
+    samples[index].y = select(a + w * (b - a), INVALID, a == INVALID || b == INVALID || steep);
 }
 
 // The two taps of one slice (twin of half of unwarp_taps): the samples bracketing the pixel's projection
@@ -321,20 +328,34 @@ fn tap_states(acc: vec2<u32>, record: vec4<f32>, t_pixel: f32) -> vec2<u32> {
 struct TapSum {
     acc: vec4<f32>,
     gb: vec2<f32>,
+    // the lowest and highest value of every valid tap (of another depth or end state too), and whether
+    // such a tap was dropped
+    all_lo: f32,
+    all_hi: f32,
+    dropped: bool,
 }
 
 // One tap's contribution if it is usable and its ray ends in `state`.
 fn add_tap(sum: TapSum, index: u32, record: vec4<f32>, weight: f32, t_pixel: f32, state: u32) -> TapSum {
-    if (!tap_usable(record, t_pixel) || bitcast<u32>(record.z) != state) {
+    if (record.y == INVALID) {
         return sum;
     }
     let v = record.y;
     var out = sum;
     var spread = v;
+    var gb = vec2<f32>(0.0);
     if (COLOURED_MEDIUM) {
-        let gb = sample_gb[index];
-        out.gb += weight * gb;
+        gb = sample_gb[index];
         spread = v + gb.x + gb.y;
+    }
+    out.all_lo = min(sum.all_lo, spread);
+    out.all_hi = max(sum.all_hi, spread);
+    if (!tap_usable(record, t_pixel) || bitcast<u32>(record.z) != state) {
+        out.dropped = true;
+        return out;
+    }
+    if (COLOURED_MEDIUM) {
+        out.gb += weight * gb;
     }
     out.acc = vec4<f32>(sum.acc.x + weight * v, sum.acc.y + weight, min(sum.acc.z, spread), max(sum.acc.w, spread));
     return out;
@@ -376,13 +397,16 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     if (states.x != states.y && states.x != 0xffffffffu) {
         state = end_state(r, t_pixel);
     }
-    var sum = TapSum(vec4<f32>(0.0, 0.0, 3.4e38, 0.0), vec2<f32>(0.0));
+    var sum = TapSum(vec4<f32>(0.0, 0.0, 3.4e38, 0.0), vec2<f32>(0.0), 3.4e38, 0.0, false);
     sum = add_tap(sum, a.index, ra, a.w0, t_pixel, state);
     sum = add_tap(sum, a.index + 1u, rb, a.w1, t_pixel, state);
     sum = add_tap(sum, b.index, rc, b.w0, t_pixel, state);
     sum = add_tap(sum, b.index + 1u, rd, b.w1, t_pixel, state);
     let acc = sum.acc;
-    let valid = acc.y >= MIN_UNWARP_WEIGHT && !spread_too_far(acc.z, acc.w);
+    // Taps left out on one side of a depth or state change, whose values differ from the rest: the pixel
+    // would extrapolate a ramp (twin of EpipolarSamples::unwarp's `one_sided`).
+    let one_sided = sum.dropped && spread_too_far(sum.all_lo, sum.all_hi);
+    let valid = acc.y >= MIN_UNWARP_WEIGHT && !one_sided && !spread_too_far(acc.z, acc.w);
     let value = channels_or_first(vec3<f32>(acc.x, sum.gb));
     return Unwarped(value / (max(acc.y, 1e-30) * glow_scale(r.light)), valid);
 }

@@ -2,7 +2,10 @@
 //! (tests/placements.rs) and its GPU sample (tests/gpu.rs). The `Sun*` classes replace the paper's spot
 //! light by a directional light through the same stage, whose epipole is always finite: inside its box,
 //! before its near face (rays enter the light there), looking towards the sun, and looking across the
-//! light (the sun's vanishing point at infinity on screen, parallel shafts).
+//! light (the sun's vanishing point at infinity on screen, parallel shafts). `AcrossNearPlane` moves the
+//! spot light's near plane into the cuboid with the hole, so that the plane cuts a solid. Every fifth spot
+//! placement gives the light a range (a sphere around it), drawn from a stream of its own so that the
+//! other draws stay as they were.
 
 use glam::Vec3;
 use vrsm::geometry::LightFrame;
@@ -24,6 +27,7 @@ pub enum Class {
     SunBeforeNearFace,
     SunLookingAtSun,
     SunAcross,
+    AcrossNearPlane,
 }
 
 impl Class {
@@ -35,6 +39,22 @@ impl Class {
 
 /// The classes of the paper's spot light.
 pub const CLASSES: [Class; 9] = [
+    Class::InsideFrustum,
+    Class::BesideFrustum,
+    Class::BehindLightPlane,
+    Class::InLightPlane,
+    Class::AtLight,
+    Class::LookingIntoLight,
+    Class::LookingAway,
+    Class::LightContainsCamera,
+    Class::CameraContainsLight,
+];
+
+/// The spot light's classes with `AcrossNearPlane` first, as the placement test also draws them: every seed
+/// then lands in another class than in [`CLASSES`] (seed 613 in `BehindLightPlane`, for example).
+#[allow(dead_code)] // the GPU sample draws from CLASSES alone
+pub const RESHUFFLED_CLASSES: [Class; 10] = [
+    Class::AcrossNearPlane,
     Class::InsideFrustum,
     Class::BesideFrustum,
     Class::BehindLightPlane,
@@ -93,6 +113,15 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
     if class.is_directional() {
         scene.lights[0] = directional_light(&scene.lights[0]);
     }
+    if !class.is_directional() && seed % 5 == 2 {
+        let mut range_rng = SplitMix64::new(seed ^ 0x5eed_0f_5ad1u64);
+        let l = &mut scene.lights[0];
+        l.range = Some((l.target - l.position).length() * range_rng.range(0.6, 1.3));
+    }
+    if class == Class::AcrossNearPlane {
+        // The cuboid with the hole spans depths of about 3.1 to 5.6 from the light.
+        scene.lights[0].near = rng.range(3.3, 5.0);
+    }
     let l = scene.lights[0].clone();
     let frame = LightFrame::new(&l);
     let fwd = frame.forward;
@@ -105,6 +134,12 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
         Class::InsideFrustum => {
             cam.position = l.position + fwd * rng.range(2.0, 12.0) + jitter(&mut rng, 0.5);
             cam.target = cam.position + rng.unit_vector();
+        }
+        Class::AcrossNearPlane => {
+            // Beside the frustum or inside it, looking at the cut solid and the shafts behind it.
+            let beside = if rng.next_f32() < 0.5 { rng.range(4.0, 10.0) } else { rng.range(-1.0, 1.0) };
+            cam.position = l.position + fwd * rng.range(2.0, 9.0) + side * beside + up * rng.range(-1.0, 3.0);
+            cam.target = l.position + fwd * rng.range(4.0, 10.0) + jitter(&mut rng, 2.0);
         }
         Class::BesideFrustum => {
             cam.position = l.position
