@@ -21,16 +21,11 @@ use glam::{Mat3, Mat4, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 
-use super::mesh_io::{IndexedMesh, MAX_ELEMENTS};
+use super::mesh_io::{IndexedMesh, LoadBudget};
 use super::{
     CameraDesc, Coefficient, DirectionalLightDesc, DirectionalTag, LightDesc, LightsDesc, MediumDesc, Mesh, Scene,
     SpotLightDesc, MAX_IMAGE_SIDE, MAX_LIGHTS,
 };
-
-/// Largest `byteLength` accepted for one buffer.
-pub const MAX_BUFFER_BYTES: usize = 1 << 30;
-/// Deepest node hierarchy accepted (a deeper one is almost certainly a cycle or a corrupt file).
-pub const MAX_NODE_DEPTH: usize = 1024;
 
 /// A perspective camera from the file, in world space.
 #[derive(Clone, Debug, PartialEq)]
@@ -98,24 +93,119 @@ impl GltfScene {
     }
 }
 
-/// Reads a `.gltf` or `.glb` file; buffers in other files resolve against the file's folder.
+/// Reads a `.gltf` or `.glb` file within the default [`LoadBudget`]; buffers in other files resolve against
+/// the file's folder.
 pub fn load_gltf(path: &Path) -> Result<GltfScene> {
+    load_gltf_within(path, &mut LoadBudget::default())
+}
+
+/// [`load_gltf`], taking the scene's triangles and the buffers it reads from `budget`.
+pub fn load_gltf_within(path: &Path, budget: &mut LoadBudget) -> Result<GltfScene> {
     let origin = path.display().to_string();
     let data = std::fs::read(path).with_context(|| format!("cannot read glTF file {origin}"))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    parse_gltf(&data, Some(base), &origin)
+    parse_gltf_within(&data, Some(base), &origin, budget)
 }
 
-/// Parses a glTF or GLB file's bytes. `base_dir` resolves buffers stored in other files (`None`: such a
-/// buffer is an error). `origin` names the file in errors.
+/// Parses a glTF or GLB file's bytes within the default [`LoadBudget`]. `base_dir` resolves buffers stored in
+/// other files (`None`: such a buffer is an error). `origin` names the file in errors; one ending in `.glb`
+/// must be a GLB.
 pub fn parse_gltf(data: &[u8], base_dir: Option<&Path>, origin: &str) -> Result<GltfScene> {
-    parse_inner(data, base_dir).with_context(|| format!("glTF file {origin}"))
+    parse_gltf_within(data, base_dir, origin, &mut LoadBudget::default())
 }
 
-fn parse_inner(data: &[u8], base_dir: Option<&Path>) -> Result<GltfScene> {
+/// [`parse_gltf`], taking the scene's triangles and the buffers it reads from `budget`.
+pub fn parse_gltf_within(
+    data: &[u8],
+    base_dir: Option<&Path>,
+    origin: &str,
+    budget: &mut LoadBudget,
+) -> Result<GltfScene> {
+    let glb = origin.to_ascii_lowercase().ends_with(".glb");
+    parse_inner(data, base_dir, glb, budget).with_context(|| format!("glTF file {origin}"))
+}
+
+/// Extensions vrsm reads; any other in `extensionsRequired` is refused as unsupported.
+const SUPPORTED_EXTENSIONS: [&str; 2] = ["KHR_lights_punctual", "KHR_mesh_quantization"];
+/// How far a rotation's length may be from 1 and still be normalised (a file's rounding); beyond it the
+/// quaternion is an error, as glTF requires unit quaternions.
+pub const ROTATION_TOLERANCE: f32 = 1e-3;
+/// The aspect ratios vrsm renders: the image is [`IMPORTED_HEIGHT`] pixels high, at least 8 wide and at
+/// most [`MAX_IMAGE_SIDE`].
+const MIN_ASPECT_RATIO: f32 = 8.0 / IMPORTED_HEIGHT as f32;
+const MAX_ASPECT_RATIO: f32 = MAX_IMAGE_SIDE as f32 / IMPORTED_HEIGHT as f32;
+
+/// `kind index ('name')`, or `kind index` for an object without a name.
+fn named(kind: &str, index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(name) => format!("{kind} {index} ('{name}')"),
+        None => format!("{kind} {index}"),
+    }
+}
+
+/// `array[index] ('name')`: an object as a JSON path, to put a field after.
+fn path(array: &str, index: usize, name: Option<&str>) -> String {
+    format!("{array}[{index}]{}", name.map(|n| format!(" ('{n}')")).unwrap_or_default())
+}
+
+/// Checks a GLB's 12-byte header and chunk table (glTF 2.0, section 4.4) so that a bad one is named as such,
+/// not as a JSON error.
+fn check_glb(data: &[u8]) -> Result<()> {
+    let word = |at: usize| data.get(at..at + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")));
+    let magic = data.get(..4).unwrap_or(data);
+    if magic != b"glTF" {
+        bail!("GLB header: the magic is {:?}, not \"glTF\"", String::from_utf8_lossy(magic));
+    }
+    let (Some(version), Some(length)) = (word(4), word(8)) else {
+        bail!("GLB header: the file ends within its 12-byte header ({} bytes)", data.len())
+    };
+    if version != 2 {
+        bail!("GLB header: version {version}; vrsm reads glTF 2.0 (version 2)");
+    }
+    if length as usize != data.len() {
+        bail!("GLB header: length says {length} bytes, but the file has {}", data.len());
+    }
+    let mut at = 12;
+    let mut chunk = 0;
+    while at < data.len() {
+        let (Some(size), Some(kind)) = (word(at), data.get(at + 4..at + 8)) else {
+            bail!("GLB chunk {chunk}: its header runs past the file's end");
+        };
+        let end = (at + 8).checked_add(size as usize).filter(|&end| end <= data.len());
+        let Some(end) = end else {
+            bail!("GLB chunk {chunk}: its length ({size} bytes from byte {}) runs past the file's end", at + 8);
+        };
+        if chunk == 0 && kind != b"JSON" {
+            bail!("GLB chunk 0 is {:?}; the first chunk must be JSON", String::from_utf8_lossy(kind));
+        }
+        at = end;
+        chunk += 1;
+    }
+    if chunk == 0 {
+        bail!("GLB: the file has no JSON chunk");
+    }
+    Ok(())
+}
+
+fn parse_inner(data: &[u8], base_dir: Option<&Path>, glb: bool, budget: &mut LoadBudget) -> Result<GltfScene> {
+    if glb || data.starts_with(b"glTF") {
+        check_glb(data)?;
+    }
     let invalid = |e: gltf::Error| anyhow!("not a valid glTF 2.0 file: {e}");
     let raw = gltf::Gltf::from_slice_without_validation(data).map_err(invalid)?;
-    let json = raw.document.into_json();
+    let mut json = raw.document.into_json();
+    for (i, ext) in json.extensions_required.iter().enumerate() {
+        if !SUPPORTED_EXTENSIONS.contains(&ext.as_str()) {
+            bail!(
+                "extensionsRequired[{i}]: the file requires {ext}, which vrsm does not support (it reads {})",
+                SUPPORTED_EXTENSIONS.join(" and ")
+            );
+        }
+    }
+    let quantized = json.extensions_used.iter().any(|e| e == "KHR_mesh_quantization");
+    // gltf-json 1.4 knows no KHR_mesh_quantization and would refuse it as unsupported; vrsm reads it (see
+    // `positions`).
+    json.extensions_required.retain(|e| e != "KHR_mesh_quantization");
     // gltf-json 1.4.1's validation indexes the accessors by each POSITION attribute before it checks that
     // index, and panics on a bad one; so that one check comes first.
     let accessors = json.accessors.len();
@@ -134,48 +224,45 @@ fn parse_inner(data: &[u8], base_dir: Option<&Path>) -> Result<GltfScene> {
         }
     }
     let document = gltf::Document::from_json(json).map_err(invalid)?;
-    let buffers = load_buffers(&document, raw.blob, base_dir)?;
-    let gltf = gltf::Gltf { document, blob: None };
-    let mut out = GltfScene { meshes: Vec::new(), camera: None, lights: Vec::new(), notes: Vec::new() };
+    check_cameras(&document)?;
+    check_lights(&document)?;
+    let roots = check_hierarchy(&document)?;
 
-    let roots: Vec<gltf::Node> = match gltf.document.default_scene().or_else(|| gltf.document.scenes().next()) {
-        Some(scene) => scene.nodes().collect(),
-        None => {
-            // No scene: every node that is nobody's child is a root.
-            let mut is_child = vec![false; gltf.document.nodes().len()];
-            for node in gltf.document.nodes() {
-                for child in node.children() {
-                    is_child[child.index()] = true;
+    // Every node the scene instances, with its world transform, before any buffer is read: so the scene's
+    // triangles (as the accessors declare them) are taken from the budget at once, and only the buffers
+    // those triangles use are read.
+    let mut instances: Vec<(gltf::Node, Mat4)> = Vec::new();
+    let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
+    let mut used = vec![false; document.buffers().len()];
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * local_transform(&node)?;
+        if let Some(mesh) = node.mesh() {
+            let mut triangles = 0u64;
+            for primitive in mesh.primitives() {
+                let Some(count) = declared_triangles(&primitive) else { continue };
+                triangles += count;
+                let accessors = primitive.get(&gltf::Semantic::Positions).into_iter().chain(primitive.indices());
+                for view in accessors.filter_map(|a| a.view()) {
+                    used[view.buffer().index()] = true;
                 }
             }
-            gltf.document.nodes().filter(|n| !is_child[n.index()]).collect()
+            let what = format!(
+                "{} (instancing {})",
+                named("node", node.index(), node.name()),
+                named("mesh", mesh.index(), mesh.name())
+            );
+            budget.take_triangles(triangles, &what)?;
         }
-    };
-    // Depth-first, with each node's ancestors on the stack so that a cycle is an error, not a hang.
-    let mut stack: Vec<(gltf::Node, Mat4, Vec<usize>)> =
-        roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, Vec::new())).collect();
-    let mut visits = 0usize;
-    while let Some((node, parent, mut path)) = stack.pop() {
-        if path.contains(&node.index()) {
-            bail!("node {} is its own ancestor: the node hierarchy has a cycle", node.index());
-        }
-        if path.len() >= MAX_NODE_DEPTH {
-            bail!("the node hierarchy is deeper than {MAX_NODE_DEPTH} levels");
-        }
-        visits += 1;
-        if visits > MAX_ELEMENTS {
-            bail!("the scene instantiates more than {MAX_ELEMENTS} nodes");
-        }
-        let local = Mat4::from_cols_array_2d(&node.transform().matrix());
-        if !local.is_finite() {
-            bail!("node {}: its transform has a non-finite value", node.index());
-        }
-        let world = parent * local;
-        visit_node(&node, world, &buffers, &mut out)?;
-        path.push(node.index());
+        // Children reversed onto the stack, so that they are visited in the file's order.
         for child in node.children().collect::<Vec<_>>().into_iter().rev() {
-            stack.push((child, world, path.clone()));
+            stack.push((child, world));
         }
+        instances.push((node, world));
+    }
+    let buffers = load_buffers(&document, raw.blob, base_dir, &used, budget)?;
+    let mut out = GltfScene { meshes: Vec::new(), camera: None, lights: Vec::new(), notes: Vec::new() };
+    for (node, world) in &instances {
+        visit_node(node, *world, &buffers, quantized, &mut out)?;
     }
     if out.meshes.is_empty() {
         bail!("the scene has no triangles with non-zero area");
@@ -183,11 +270,195 @@ fn parse_inner(data: &[u8], base_dir: Option<&Path>) -> Result<GltfScene> {
     Ok(out)
 }
 
+/// The triangles a primitive's accessors declare, or `None` for points and lines.
+fn declared_triangles(primitive: &gltf::Primitive) -> Option<u64> {
+    let corners = match primitive.indices() {
+        Some(indices) => indices.count(),
+        None => primitive.get(&gltf::Semantic::Positions).map_or(0, |a| a.count()),
+    } as u64;
+    match primitive.mode() {
+        Mode::Triangles => Some(corners / 3),
+        Mode::TriangleStrip | Mode::TriangleFan => Some(corners.saturating_sub(2)),
+        _ => None,
+    }
+}
+
+/// A node's transform, its rotation checked: finite and of unit length within [`ROTATION_TOLERANCE`]
+/// (then normalised), as glTF 2.0, section 5.25, requires.
+fn local_transform(node: &gltf::Node) -> Result<Mat4> {
+    let what = path("nodes", node.index(), node.name());
+    let local = match node.transform() {
+        gltf::scene::Transform::Matrix { matrix } => Mat4::from_cols_array_2d(&matrix),
+        gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+            let q = glam::Vec4::from(rotation);
+            let length = q.length();
+            if !q.is_finite() || (length - 1.0).abs() > ROTATION_TOLERANCE {
+                bail!("{what}.rotation: {rotation:?} is not a unit quaternion (length {length}); glTF requires one");
+            }
+            let (t, s) = (Vec3::from(translation), Vec3::from(scale));
+            if !t.is_finite() || !s.is_finite() {
+                bail!("{what}: its translation or scale has a non-finite value");
+            }
+            Mat4::from_scale_rotation_translation(s, glam::Quat::from_vec4(q / length), t)
+        }
+    };
+    if !local.is_finite() {
+        bail!("{what}: its transform has a non-finite value");
+    }
+    Ok(local)
+}
+
+/// The node graph is a forest, as glTF 2.0, section 3.5.3, requires: no node is listed twice as a child or
+/// has two parents, no cycle, and a scene lists only roots, each once. Returns the roots of the scene to
+/// render (the default scene, else the first, else every node without a parent).
+fn check_hierarchy(document: &gltf::Document) -> Result<Vec<gltf::Node<'_>>> {
+    let nodes: Vec<gltf::Node> = document.nodes().collect();
+    let name = |i: usize| named("node", i, nodes[i].name());
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for node in &nodes {
+        let mut seen = std::collections::HashSet::new();
+        for child in node.children() {
+            let c = child.index();
+            if !seen.insert(c) {
+                bail!("{} lists {} twice among its children", name(node.index()), name(c));
+            }
+            if let Some(p) = parent[c] {
+                bail!(
+                    "{} has two parents, {} and {}: a glTF node hierarchy must be a tree",
+                    name(c),
+                    name(p),
+                    name(node.index())
+                );
+            }
+            parent[c] = Some(node.index());
+        }
+    }
+    // With one parent each, a node that no parentless node reaches lies on a cycle.
+    let mut reached = vec![false; nodes.len()];
+    let mut stack: Vec<usize> = (0..nodes.len()).filter(|&i| parent[i].is_none()).collect();
+    while let Some(i) = stack.pop() {
+        reached[i] = true;
+        stack.extend(nodes[i].children().map(|c| c.index()));
+    }
+    if let Some(start) = reached.iter().position(|r| !r) {
+        let mut cycle = vec![start];
+        let mut at = parent[start].expect("a node no root reaches has a parent");
+        while at != start && cycle.len() <= nodes.len() {
+            cycle.push(at);
+            at = parent[at].expect("on the cycle");
+        }
+        let names: Vec<String> = cycle.iter().rev().map(|&i| name(i)).collect();
+        bail!("the node hierarchy has a cycle: {} (each is its own ancestor)", names.join(" → "));
+    }
+    let scene = document.default_scene().or_else(|| document.scenes().next());
+    let Some(scene) = scene else {
+        return Ok(nodes.into_iter().filter(|n| parent[n.index()].is_none()).collect());
+    };
+    let mut seen = std::collections::HashSet::new();
+    for node in scene.nodes() {
+        let what = format!("scenes[{}].nodes", scene.index());
+        if !seen.insert(node.index()) {
+            bail!("{what} lists {} twice", name(node.index()));
+        }
+        if let Some(p) = parent[node.index()] {
+            bail!("{what} lists {}, a child of {}: a scene's nodes must be roots", name(node.index()), name(p));
+        }
+    }
+    Ok(scene.nodes().collect())
+}
+
+/// Every camera's projection, as glTF 2.0, section 5.12, defines it, and an aspect ratio vrsm can render.
+fn check_cameras(document: &gltf::Document) -> Result<()> {
+    for camera in document.cameras() {
+        let what = path("cameras", camera.index(), camera.name());
+        match camera.projection() {
+            gltf::camera::Projection::Perspective(p) => {
+                let field = |f: &str| format!("{what}.perspective.{f}");
+                let yfov = p.yfov();
+                if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
+                    bail!("{}: {yfov} must be a finite angle in (0, π) radians", field("yfov"));
+                }
+                let znear = p.znear();
+                if !(znear.is_finite() && znear > 0.0) {
+                    bail!("{}: {znear} must be a finite positive distance", field("znear"));
+                }
+                if let Some(zfar) = p.zfar() {
+                    if !(zfar.is_finite() && zfar > znear) {
+                        bail!("{}: {zfar} must be finite and greater than znear ({znear})", field("zfar"));
+                    }
+                }
+                if let Some(ar) = p.aspect_ratio() {
+                    if !(ar.is_finite() && ar > 0.0) {
+                        bail!("{}: {ar} must be a finite positive number", field("aspectRatio"));
+                    }
+                    if !(MIN_ASPECT_RATIO..=MAX_ASPECT_RATIO).contains(&ar) {
+                        bail!(
+                            "{}: {ar} is outside what vrsm renders ({MIN_ASPECT_RATIO:.4} to {MAX_ASPECT_RATIO:.2}, \
+                             for an image {IMPORTED_HEIGHT} pixels high)",
+                            field("aspectRatio")
+                        );
+                    }
+                }
+            }
+            gltf::camera::Projection::Orthographic(o) => {
+                let field = |f: &str| format!("{what}.orthographic.{f}");
+                for (name, v) in [("xmag", o.xmag()), ("ymag", o.ymag())] {
+                    if !(v.is_finite() && v != 0.0) {
+                        bail!("{}: {v} must be finite and non-zero", field(name));
+                    }
+                }
+                let (znear, zfar) = (o.znear(), o.zfar());
+                if !(znear.is_finite() && znear >= 0.0) {
+                    bail!("{}: {znear} must be finite and non-negative", field("znear"));
+                }
+                if !(zfar.is_finite() && zfar > znear) {
+                    bail!("{}: {zfar} must be finite and greater than znear ({znear})", field("zfar"));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every KHR_lights_punctual light as the extension defines it: colour in [0, 1], intensity non-negative,
+/// range positive, and `0 ≤ innerConeAngle < outerConeAngle ≤ π/2`.
+fn check_lights(document: &gltf::Document) -> Result<()> {
+    for light in document.lights().into_iter().flatten() {
+        let what = path("KHR_lights_punctual.lights", light.index(), light.name());
+        let color = light.color();
+        if !color.iter().all(|c| (0.0..=1.0).contains(c)) {
+            bail!("{what}.color: {color:?} must be in [0, 1]");
+        }
+        let intensity = light.intensity();
+        if !(intensity.is_finite() && intensity >= 0.0) {
+            bail!("{what}.intensity: {intensity} must be finite and non-negative");
+        }
+        if let Some(range) = light.range() {
+            if !(range.is_finite() && range > 0.0) {
+                bail!("{what}.range: {range} must be a finite positive distance");
+            }
+        }
+        if let gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle: inner, outer_cone_angle: outer } = light.kind()
+        {
+            if !(inner.is_finite() && inner >= 0.0) {
+                bail!("{what}.spot.innerConeAngle: {inner} must be at least 0");
+            }
+            if !(outer.is_finite() && outer > inner && outer <= std::f32::consts::FRAC_PI_2) {
+                bail!(
+                    "{what}.spot.outerConeAngle: {outer} must be greater than innerConeAngle ({inner}) and at most \
+                     π/2"
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 fn node_name(node: &gltf::Node) -> String {
     node.name().map(str::to_string).unwrap_or_else(|| format!("node {}", node.index()))
 }
 
-fn visit_node(node: &gltf::Node, world: Mat4, buffers: &[Vec<u8>], out: &mut GltfScene) -> Result<()> {
+fn visit_node(node: &gltf::Node, world: Mat4, buffers: &[Vec<u8>], quantized: bool, out: &mut GltfScene) -> Result<()> {
     let position = world.transform_point3(Vec3::ZERO);
     let axis = |v: Vec3| world.transform_vector3(v).normalize_or_zero();
     let (forward, up) = (axis(Vec3::NEG_Z), axis(Vec3::Y));
@@ -247,7 +518,7 @@ fn visit_node(node: &gltf::Node, world: Mat4, buffers: &[Vec<u8>], out: &mut Glt
     for primitive in mesh.primitives() {
         let name = if primitives > 1 { format!("{mesh_name}/{}", primitive.index()) } else { mesh_name.clone() };
         let what = format!("mesh '{mesh_name}' primitive {}", primitive.index());
-        let Some(triangles) = primitive_triangles(&primitive, buffers, &what)? else {
+        let Some(triangles) = primitive_triangles(&primitive, buffers, quantized, &what)? else {
             out.notes.push(format!("{what}: {:?} primitives are not surfaces; skipped", primitive.mode()));
             continue;
         };
@@ -275,28 +546,19 @@ fn visit_node(node: &gltf::Node, world: Mat4, buffers: &[Vec<u8>], out: &mut Glt
 }
 
 /// A primitive's triangles in its mesh's space, or `None` for points and lines.
-fn primitive_triangles(primitive: &gltf::Primitive, buffers: &[Vec<u8>], what: &str) -> Result<Option<Vec<[Vec3; 3]>>> {
+fn primitive_triangles(
+    primitive: &gltf::Primitive,
+    buffers: &[Vec<u8>],
+    quantized: bool,
+    what: &str,
+) -> Result<Option<Vec<[Vec3; 3]>>> {
     let mode = primitive.mode();
     if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
         return Ok(None);
     }
     let accessor =
         primitive.get(&gltf::Semantic::Positions).ok_or_else(|| anyhow!("{what}: it has no POSITION attribute"))?;
-    if (accessor.data_type(), accessor.dimensions()) != (DataType::F32, Dimensions::Vec3) || accessor.normalized() {
-        bail!(
-            "{what}: POSITION is {:?} {:?}; vrsm reads float VEC3 positions (no KHR_mesh_quantization)",
-            accessor.dimensions(),
-            accessor.data_type()
-        );
-    }
-    let bytes = accessor_bytes(&accessor, buffers, what)?;
-    let positions: Vec<Vec3> = bytes
-        .iter()
-        .map(|e| {
-            let f = |i: usize| f32::from_le_bytes(e[4 * i..4 * i + 4].try_into().expect("12-byte element"));
-            Vec3::new(f(0), f(1), f(2))
-        })
-        .collect();
+    let positions = positions(&accessor, buffers, quantized, what)?;
     let indices: Vec<u32> = match primitive.indices() {
         None => (0..positions.len() as u32).collect(),
         Some(acc) => {
@@ -335,20 +597,47 @@ fn primitive_triangles(primitive: &gltf::Primitive, buffers: &[Vec<u8>], what: &
     Ok(Some(triangles))
 }
 
+/// A POSITION accessor's vertices: float, or with KHR_mesh_quantization signed or unsigned bytes or shorts,
+/// normalised or not, dequantised as the extension specifies (the node's transform then scales them).
+fn positions(accessor: &gltf::Accessor, buffers: &[Vec<u8>], quantized: bool, what: &str) -> Result<Vec<Vec3>> {
+    let (kind, normalized) = (accessor.data_type(), accessor.normalized());
+    let field = format!("{}.componentType", path("accessors", accessor.index(), accessor.name()));
+    if accessor.dimensions() != Dimensions::Vec3 {
+        bail!("{what}: POSITION {field}: the accessor is {:?}; glTF positions are VEC3", accessor.dimensions());
+    }
+    let read: fn(&[u8]) -> f32 = match (kind, normalized) {
+        (DataType::F32, false) => |e| f32::from_le_bytes(e[..4].try_into().expect("4 bytes")),
+        (DataType::F32, true) => bail!("{what}: POSITION {field}: a float accessor cannot be normalized"),
+        _ if !quantized => bail!(
+            "{what}: POSITION {field}: {kind:?} positions need KHR_mesh_quantization, which the file does not list              in extensionsUsed"
+        ),
+        (DataType::U32, _) => bail!("{what}: POSITION {field}: KHR_mesh_quantization has no unsigned int positions"),
+        (DataType::I8, true) => |e| (e[0] as i8 as f32 / 127.0).max(-1.0),
+        (DataType::U8, true) => |e| e[0] as f32 / 255.0,
+        (DataType::I16, true) => |e| (i16::from_le_bytes([e[0], e[1]]) as f32 / 32767.0).max(-1.0),
+        (DataType::U16, true) => |e| u16::from_le_bytes([e[0], e[1]]) as f32 / 65535.0,
+        (DataType::I8, false) => |e| e[0] as i8 as f32,
+        (DataType::U8, false) => |e| e[0] as f32,
+        (DataType::I16, false) => |e| i16::from_le_bytes([e[0], e[1]]) as f32,
+        (DataType::U16, false) => |e| u16::from_le_bytes([e[0], e[1]]) as f32,
+    };
+    let size = kind.size();
+    let elements = accessor_bytes(accessor, buffers, what)?;
+    Ok(elements.iter().map(|e| Vec3::new(read(e), read(&e[size..]), read(&e[2 * size..]))).collect())
+}
+
 /// The bytes of each element of an accessor, after checking that all of them lie inside its view and the
 /// view inside its buffer.
 fn accessor_bytes<'b>(accessor: &gltf::Accessor, buffers: &'b [Vec<u8>], what: &str) -> Result<Vec<&'b [u8]>> {
-    let index = accessor.index();
+    let index = path("accessors", accessor.index(), accessor.name());
     if accessor.sparse().is_some() {
-        bail!("{what}: accessor {index} is sparse, which vrsm does not read");
+        bail!("{what}: {index} is sparse, which vrsm does not read");
     }
+    // Bounded by the view's length, itself bounded by its buffer's (checked below).
     let count = accessor.count();
-    if count > MAX_ELEMENTS {
-        bail!("{what}: accessor {index} declares {count} elements (at most {MAX_ELEMENTS})");
-    }
     let element = accessor.size();
     let Some(view) = accessor.view() else {
-        bail!("{what}: accessor {index} has no bufferView (an all-zero accessor has no surface to render)");
+        bail!("{what}: {index} has no bufferView (an all-zero accessor has no surface to render)");
     };
     let buffer = &buffers[view.buffer().index()];
     let view_end = view.offset().checked_add(view.length());
@@ -371,7 +660,7 @@ fn accessor_bytes<'b>(accessor: &gltf::Accessor, buffers: &'b [Vec<u8>], what: &
         .and_then(|s| s.checked_add(element));
     if count > 0 && last_end.is_none_or(|end| end > view.length()) {
         bail!(
-            "{what}: accessor {index} ({count} elements of {element} bytes, stride {stride}, offset {}) runs past \
+            "{what}: {index} ({count} elements of {element} bytes, stride {stride}, offset {}) runs past \
              bufferView {}'s {} bytes",
             accessor.offset(),
             view.index(),
@@ -382,14 +671,23 @@ fn accessor_bytes<'b>(accessor: &gltf::Accessor, buffers: &'b [Vec<u8>], what: &
     Ok((0..count).map(|i| &buffer[start + i * stride..start + i * stride + element]).collect())
 }
 
-/// Every buffer's bytes, exactly its declared `byteLength`.
-fn load_buffers(document: &gltf::Document, mut blob: Option<Vec<u8>>, base_dir: Option<&Path>) -> Result<Vec<Vec<u8>>> {
+/// The bytes of every buffer that `used` marks, exactly its declared `byteLength`, each taken from `budget`
+/// before it is read; the others are left empty, unread.
+fn load_buffers(
+    document: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+    base_dir: Option<&Path>,
+    used: &[bool],
+    budget: &mut LoadBudget,
+) -> Result<Vec<Vec<u8>>> {
     let mut out = Vec::new();
     for buffer in document.buffers() {
         let (index, length) = (buffer.index(), buffer.length());
-        if length > MAX_BUFFER_BYTES {
-            bail!("buffer {index} declares {length} bytes (at most {MAX_BUFFER_BYTES})");
+        if !used[index] {
+            out.push(Vec::new());
+            continue;
         }
+        budget.take_bytes(length as u64, &path("buffers", index, buffer.name()))?;
         let mut data = match buffer.source() {
             gltf::buffer::Source::Bin => {
                 blob.take().ok_or_else(|| anyhow!("buffer {index} refers to the GLB binary chunk, which is missing"))?
@@ -666,11 +964,15 @@ const FLOAT: u32 = 5126;
 const UNSIGNED_INT: u32 = 5125;
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+/// The narrowest falloff band exported, in radians: a cone with a hard edge is written with its inner angle
+/// this much inside the outer one.
+pub const EXPORTED_CONE_FALLOFF: f32 = 1e-5;
 
 /// The scene's document and its one buffer. Each mesh becomes a node with one triangle primitive (welded
 /// positions, `u32` indices) and a material whose base colour is the albedo; the camera and the light get a
 /// node each. A light with a cone is a KHR_lights_punctual spot light with the same cone; a light without
-/// one becomes the hard-edged cone inscribed in its frustum (glTF has no frustum lights). The medium has no
+/// one becomes the cone inscribed in its frustum (glTF has no frustum lights), with a hard edge: its inner angle
+/// [`EXPORTED_CONE_FALLOFF`] inside the outer one, since the extension requires inner < outer. The medium has no
 /// glTF counterpart and is not written.
 fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Vec<u8>) {
     use serde_json::json;
@@ -727,15 +1029,17 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
             continue;
         }
         let (inner, outer) = match l.cone {
-            Some(cone) => (cone.inner_deg, cone.outer_deg),
+            Some(cone) => (cone.inner_deg.to_radians(), cone.outer_deg.to_radians()),
             None => {
                 let half = (0.5 * l.fov_y_deg).to_radians().tan();
-                let inscribed = half.min(half * l.aspect).atan().to_degrees();
+                let inscribed = half.min(half * l.aspect).atan();
                 (inscribed, inscribed)
             }
         };
+        // KHR_lights_punctual requires inner < outer; vrsm's hard edge (inner = outer) keeps a sliver of falloff.
+        let inner = inner.min(outer - EXPORTED_CONE_FALLOFF).max(0.0);
         lights.push(json!({"name": name, "type": "spot", "color": (l.intensity / peak).to_array(), "intensity": peak,
-            "range": l.far, "spot": {"innerConeAngle": inner.to_radians(), "outerConeAngle": outer.to_radians()}}));
+            "range": l.far, "spot": {"innerConeAngle": inner, "outerConeAngle": outer}}));
         nodes.push(json!({"name": name, "matrix": looking(l.position, l.target, l.up),
                           "extensions": {"KHR_lights_punctual": {"light": k}}}));
     }
@@ -1022,7 +1326,7 @@ mod tests {
         assert!(err(&with("\"byteLength\": 42,", "\"byteLength\": 4,")).contains("more than 4 bytes need"));
         assert!(err(&with("\"byteLength\": 42,", "\"byteLength\": 4000000000000,")).contains("at most"));
         // Unsupported encodings.
-        assert!(err(&with("\"componentType\": 5126", "\"componentType\": 5123")).contains("float VEC3"));
+        assert!(err(&with("\"componentType\": 5126", "\"componentType\": 5123")).contains("need KHR_mesh_quantization"));
         assert!(
             err(&with("\"nodes\": [{\"mesh\": 0}]", "\"nodes\": [{\"mesh\": 0, \"children\": [0]}]")).contains("cycle")
         );
@@ -1035,5 +1339,250 @@ mod tests {
         );
         assert!(err(&huge).contains("not finite in world space"));
         assert!(err(&with("\"uri\": \"data:", "\"uri\": \"https://example.invalid/x.bin#")).contains("network"));
+    }
+
+    /// The one-triangle file with `extra` (top-level members, each followed by a comma) after its asset.
+    fn file_with(nodes: &str, extra: &str) -> Vec<u8> {
+        let text = String::from_utf8(triangle_file(nodes, 4, &[0, 1, 2], &TRIANGLE)).unwrap();
+        let asset = r#""asset": {"version": "2.0"},"#;
+        text.replacen(asset, &format!("{asset} {extra}"), 1).into_bytes()
+    }
+
+    /// The one-triangle file with one light (its JSON) on a node of its own.
+    fn light_file(light: &str) -> Vec<u8> {
+        file_with(
+            r#"[{"mesh": 0, "children": [1]}, {"translation": [0, 0, 5], "extensions": {"KHR_lights_punctual": {"light": 0}}}]"#,
+            &format!(
+                r#""extensionsUsed": ["KHR_lights_punctual"], "extensions": {{"KHR_lights_punctual": {{"lights": [{light}]}}}},"#
+            ),
+        )
+    }
+
+    /// The one-triangle file with one perspective camera (its JSON) on a node of its own.
+    fn camera_file(perspective: &str) -> Vec<u8> {
+        file_with(
+            r#"[{"mesh": 0, "children": [1]}, {"translation": [0, 0, 5], "camera": 0}]"#,
+            &format!(r#""cameras": [{{"name": "eye", "type": "perspective", "perspective": {{{perspective}}}}}],"#),
+        )
+    }
+
+    fn assert_err(data: &[u8], needles: &[&str]) {
+        let e = err(data);
+        for needle in needles {
+            assert!(e.contains(needle), "'{needle}' not in: {e}");
+        }
+        assert!(e.contains("bad.gltf"), "the file is not named: {e}");
+    }
+
+    #[test]
+    fn invalid_files_name_the_object_and_the_field() {
+        // Rotations: zero, not unit, not finite.
+        let rotated = |q: &str| file_with(&format!(r#"[{{"name": "arm", "mesh": 0, "rotation": {q}}}]"#), "");
+        assert_err(&rotated("[0, 0, 0, 0]"), &["nodes[0] ('arm').rotation", "not a unit quaternion"]);
+        assert_err(&rotated("[0, 0, 0, 2]"), &["nodes[0] ('arm').rotation", "length 2"]);
+        assert_err(&rotated("[0, 0, 0, 1e39]"), &["nodes[0] ('arm').rotation"]);
+        // Spot cones: inner > outer, inner = outer, inner < 0, outer > π/2; range and intensity.
+        let spot = |inner: f32, outer: f32| {
+            light_file(&format!(
+                r#"{{"name": "lamp", "type": "spot", "spot": {{"innerConeAngle": {inner}, "outerConeAngle": {outer}}}}}"#
+            ))
+        };
+        let lamp = "KHR_lights_punctual.lights[0] ('lamp').spot";
+        assert_err(&spot(0.5, 0.4), &[&format!("{lamp}.outerConeAngle"), "greater than innerConeAngle"]);
+        assert_err(&spot(0.4, 0.4), &[&format!("{lamp}.outerConeAngle")]);
+        assert_err(&spot(-0.1, 0.4), &[&format!("{lamp}.innerConeAngle"), "at least 0"]);
+        assert_err(&spot(0.1, 1.6), &[&format!("{lamp}.outerConeAngle"), "π/2"]);
+        assert_err(&spot(0.1, -0.4), &[&format!("{lamp}.outerConeAngle")]);
+        assert!(parse_gltf(&spot(0.0, std::f32::consts::FRAC_PI_2), None, "ok.gltf").is_ok());
+        assert_err(
+            &light_file(r#"{"type": "point", "range": 0}"#),
+            &["KHR_lights_punctual.lights[0].range", "positive"],
+        );
+        assert_err(&light_file(r#"{"type": "point", "intensity": -1}"#), &["lights[0].intensity"]);
+        assert_err(&light_file(r#"{"type": "point", "color": [2, 0, 0]}"#), &["lights[0].color"]);
+        // Cameras: aspect ratios that overflow or that vrsm cannot render, zfar before znear.
+        let eye = "cameras[0] ('eye').perspective";
+        assert_err(
+            &camera_file(r#""yfov": 0.8, "znear": 0.1, "aspectRatio": 1e39"#),
+            &[&format!("{eye}.aspectRatio"), "finite positive"],
+        );
+        assert_err(
+            &camera_file(r#""yfov": 0.8, "znear": 0.1, "aspectRatio": 1e-4"#),
+            &[&format!("{eye}.aspectRatio"), "outside what vrsm renders"],
+        );
+        assert_err(
+            &camera_file(r#""yfov": 0.8, "znear": 1, "zfar": 0.5"#),
+            &[&format!("{eye}.zfar"), "greater than znear"],
+        );
+        assert_err(&camera_file(r#""yfov": 0.8, "znear": 0"#), &[&format!("{eye}.znear")]);
+        assert_err(&camera_file(r#""yfov": 4, "znear": 0.1"#), &[&format!("{eye}.yfov")]);
+        // Node graphs that are not trees.
+        assert_err(
+            &file_with(r#"[{"name": "a", "children": [1, 1]}, {"name": "b", "mesh": 0}]"#, ""),
+            &["node 0 ('a') lists node 1 ('b') twice"],
+        );
+        assert_err(
+            &file_with(r#"[{"children": [1, 2]}, {"children": [3]}, {"children": [3]}, {"mesh": 0}]"#, ""),
+            &["node 3 has two parents, node 1 and node 2"],
+        );
+        assert_err(
+            &file_with(r#"[{"mesh": 0}, {"name": "x", "children": [2]}, {"name": "y", "children": [1]}]"#, ""),
+            &["cycle", "node 1 ('x')", "node 2 ('y')"],
+        );
+        // A scene that lists a child, or a root twice.
+        let text = String::from_utf8(file_with(r#"[{"mesh": 0, "children": [1]}, {"mesh": 0}]"#, "")).unwrap();
+        assert_err(
+            &text.replacen(r#""nodes": [0]"#, r#""nodes": [0, 1]"#, 1).into_bytes(),
+            &["scenes[0].nodes", "child of node 0"],
+        );
+        assert_err(
+            &text.replacen(r#""nodes": [0]"#, r#""nodes": [0, 0]"#, 1).into_bytes(),
+            &["scenes[0].nodes lists node 0 twice"],
+        );
+        // An extension vrsm lacks is unsupported, not invalid.
+        let required = file_with(
+            r#"[{"mesh": 0}]"#,
+            r#""extensionsUsed": ["EXT_meshopt_compression"], "extensionsRequired": ["EXT_meshopt_compression"],"#,
+        );
+        let e = err(&required);
+        assert!(
+            e.contains("extensionsRequired[0]") && e.contains("EXT_meshopt_compression, which vrsm does not support"),
+            "{e}"
+        );
+        assert!(!e.contains("not a valid"), "{e}");
+    }
+
+    #[test]
+    fn glb_headers_are_checked() {
+        let glb = to_glb(&spot_stage());
+        assert!(parse_gltf(&glb, None, "ok.glb").is_ok());
+        let e = |data: &[u8]| format!("{:#}", parse_gltf(data, None, "bad.glb").unwrap_err());
+        let mut bad = glb.clone();
+        bad[..4].copy_from_slice(b"gLTF");
+        assert!(e(&bad).contains("GLB header: the magic is \"gLTF\"") && e(&bad).contains("bad.glb"), "{}", e(&bad));
+        let mut bad = glb.clone();
+        bad[4] = 1;
+        assert!(e(&bad).contains("GLB header: version 1"), "{}", e(&bad));
+        let mut bad = glb.clone();
+        bad.extend_from_slice(&[0; 4]);
+        assert!(e(&bad).contains("GLB header: length says"), "{}", e(&bad));
+        assert!(e(&glb[..8]).contains("within its 12-byte header"));
+        let mut bad = glb.clone();
+        bad[12] = 0xff;
+        bad[13] = 0xff;
+        assert!(e(&bad).contains("GLB chunk 0"), "{}", e(&bad));
+        // A text file named .glb is not taken for JSON.
+        assert!(e(to_gltf(&spot_stage()).as_bytes()).contains("GLB header: the magic is \"{"));
+    }
+
+    /// `count` triangles as one mesh, quantised: each position's three components of `component_type`,
+    /// padded to a 4-byte stride, as KHR_mesh_quantization requires of vertex attributes.
+    fn quantized_file(
+        component_type: u32,
+        normalized: bool,
+        values: &[[i32; 3]; 3],
+        scale: f32,
+        listed: bool,
+    ) -> Vec<u8> {
+        let size = match component_type {
+            5120 | 5121 => 1,
+            _ => 2,
+        };
+        let stride = (3 * size as usize).next_multiple_of(4);
+        let mut bin = Vec::new();
+        for v in values {
+            for &c in v {
+                bin.extend_from_slice(&(c as i16).to_le_bytes()[..size]);
+            }
+            bin.resize(bin.len().next_multiple_of(4), 0);
+        }
+        let lo = [0, 1, 2].map(|k| values.iter().map(|v| v[k]).min().unwrap());
+        let hi = [0, 1, 2].map(|k| values.iter().map(|v| v[k]).max().unwrap());
+        let ext = if listed {
+            r#""extensionsUsed": ["KHR_mesh_quantization"], "extensionsRequired": ["KHR_mesh_quantization"],"#
+        } else {
+            ""
+        };
+        let json = format!(
+            r#"{{"asset": {{"version": "2.0"}}, {ext} "scene": 0, "scenes": [{{"nodes": [0]}}],
+            "nodes": [{{"mesh": 0, "scale": [{scale}, {scale}, {scale}]}}],
+            "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}}}]}}],
+            "accessors": [{{"bufferView": 0, "componentType": {component_type}, "normalized": {normalized},
+                           "count": 3, "type": "VEC3", "min": {lo:?}, "max": {hi:?}}}],
+            "bufferViews": [{{"buffer": 0, "byteLength": {}, "byteStride": {stride}, "target": 34962}}],
+            "buffers": [{{"byteLength": {}, "uri": "BUFFER"}}]}}"#,
+            bin.len(),
+            bin.len()
+        );
+        gltf_with(&json, &bin)
+    }
+
+    #[test]
+    fn what_the_spec_allows_loads_like_its_plain_equivalent() {
+        // KHR_mesh_quantization: each integer type, normalised or not, against float positions that are the
+        // dequantised values, under the same node scale.
+        for (component_type, divisor, values) in [
+            (5120, 127.0, [[0, 0, 0], [-100, 0, 0], [0, 127, -127]]),
+            (5121, 255.0, [[0, 0, 0], [200, 0, 0], [0, 255, 9]]),
+            (5122, 32767.0, [[0, 0, 0], [-30000, 0, 0], [0, 32767, -32767]]),
+            (5123, 65535.0, [[0, 0, 0], [60000, 0, 0], [0, 65535, 7]]),
+        ] {
+            for normalized in [true, false] {
+                let scale = if normalized { 3.0 } else { 0.01 };
+                let q = parse_gltf(&quantized_file(component_type, normalized, &values, scale, true), None, "q.gltf")
+                    .unwrap_or_else(|e| panic!("{component_type} {normalized}: {e:#}"));
+                let float: Vec<[f32; 3]> = values
+                    .iter()
+                    .map(|v| v.map(|c| if normalized { (c as f32 / divisor).max(-1.0) } else { c as f32 }))
+                    .collect();
+                let nodes = format!(r#"[{{"mesh": 0, "scale": [{scale}, {scale}, {scale}]}}]"#);
+                let plain = parse_gltf(&triangle_file(&nodes, 4, &[0, 1, 2], &float), None, "f.gltf").unwrap();
+                same_triangles(&plain.meshes[0], &q.meshes[0]);
+            }
+            let unlisted = quantized_file(component_type, true, &values, 1.0, false);
+            assert!(err(&unlisted).contains("need KHR_mesh_quantization"), "{}", err(&unlisted));
+        }
+        // `extras` of every JSON type, on the asset, a node, a mesh and the root.
+        for extras in ["5", "\"text\"", "[1, 2]", "null", "true", "{\"a\": [1]}"] {
+            let text = String::from_utf8(file_with(&format!(r#"[{{"mesh": 0, "extras": {extras}}}]"#), "")).unwrap();
+            let text = text
+                .replacen(r#""version": "2.0""#, &format!(r#""version": "2.0", "extras": {extras}"#), 1)
+                .replacen(r#""primitives""#, &format!(r#""extras": {extras}, "primitives""#), 1)
+                .replacen(r#""scene": 0"#, &format!(r#""extras": {extras}, "scene": 0"#), 1);
+            let scene = parse_gltf(text.as_bytes(), None, "x.gltf").unwrap_or_else(|e| panic!("{extras}: {e:#}"));
+            assert_eq!(scene.meshes[0].triangles.len(), 1);
+        }
+        // A rotation a little off unit length is normalised: it places the triangle as the exact one does.
+        let s = std::f32::consts::FRAC_1_SQRT_2;
+        let rotated = |q: [f32; 4]| {
+            let nodes = format!(r#"[{{"mesh": 0, "rotation": {q:?}}}]"#);
+            parse_gltf(&triangle_file(&nodes, 4, &[0, 1, 2], &TRIANGLE), None, "r.gltf").unwrap()
+        };
+        let near = 1.0 + 0.5 * ROTATION_TOLERANCE;
+        same_triangles(&rotated([0.0, 0.0, s, s]).meshes[0], &rotated([0.0, 0.0, s * near, s * near]).meshes[0]);
+    }
+
+    #[test]
+    fn the_budget_bounds_what_is_read() {
+        // Eight 1 GiB buffers that nothing uses are not read: their files need not even exist.
+        let text = String::from_utf8(file_with(r#"[{"mesh": 0}]"#, "")).unwrap();
+        let unused = (0..8).map(|i| format!(r#", {{"byteLength": 1073741824, "uri": "missing{i}.bin"}}"#));
+        let text = text.replacen("\"}]}", &format!("\"}}{}]}}", unused.collect::<String>()), 1);
+        let mut budget = LoadBudget::default();
+        let scene = parse_gltf_within(text.as_bytes(), None, "unused.gltf", &mut budget).unwrap();
+        assert_eq!((scene.meshes.len(), budget.used()), (1, (1, 42)));
+        // One more triangle than the budget: refused before any buffer is read, naming the node and mesh.
+        let instanced = file_with(r#"[{"name": "a", "mesh": 0, "children": [1]}, {"name": "b", "mesh": 0}]"#, "");
+        let e = format!(
+            "{:#}",
+            parse_gltf_within(&instanced, None, "i.gltf", &mut LoadBudget::new(1, 1 << 20)).unwrap_err()
+        );
+        assert!(
+            e.contains("node 1 ('b') (instancing mesh 0) asks for 1 triangles") && e.contains("--max-triangles"),
+            "{e}"
+        );
+        let e =
+            format!("{:#}", parse_gltf_within(&instanced, None, "i.gltf", &mut LoadBudget::new(10, 41)).unwrap_err());
+        assert!(e.contains("buffers[0] asks for 42 bytes") && e.contains("--load-budget-mib"), "{e}");
     }
 }

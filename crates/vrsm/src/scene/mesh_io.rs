@@ -6,7 +6,7 @@
 //! longer than its element's properties can be fails at once, naming the element and the entry.
 
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader, Cursor, Read};
+use std::io::{BufRead, BufReader, Cursor};
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
@@ -14,8 +14,9 @@ use glam::Vec3;
 use ply_rs::parser::Parser;
 use ply_rs::ply::{DefaultElement, Property, PropertyAccess};
 
-/// Largest vertex or face count accepted from a file header (keeps a corrupt count from exhausting memory).
-pub const MAX_ELEMENTS: usize = 20_000_000;
+/// Bytes charged to the [`LoadBudget`] for each entry of a PLY element vrsm does not use, per property (what
+/// the parser keeps of it, roughly).
+const PLY_OTHER_ENTRY_BYTES: u64 = 32;
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct IndexedMesh {
@@ -75,54 +76,249 @@ impl IndexedMesh {
     }
 }
 
-/// Loads an OBJ or PLY mesh, gzipped or not (chosen by extension: `.obj`, `.ply`, optionally `.gz`).
+/// What loading one scene may take, over all its files together: triangles instanced and bytes of geometry
+/// read (glTF buffers, and 12 bytes per OBJ or PLY vertex). A file that would take more fails before it is
+/// read further, naming the budget and what asked for more; [`Default`] is 20 million triangles and 1 GiB,
+/// and `vrsm --max-triangles N --load-budget-mib M` raises it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoadBudget {
+    pub max_triangles: u64,
+    pub max_bytes: u64,
+    triangles: u64,
+    bytes: u64,
+}
+
+impl Default for LoadBudget {
+    fn default() -> Self {
+        Self::new(Self::DEFAULT_TRIANGLES, Self::DEFAULT_MIB << 20)
+    }
+}
+
+impl LoadBudget {
+    pub const DEFAULT_TRIANGLES: u64 = 20_000_000;
+    pub const DEFAULT_MIB: u64 = 1024;
+
+    pub fn new(max_triangles: u64, max_bytes: u64) -> Self {
+        Self { max_triangles, max_bytes, triangles: 0, bytes: 0 }
+    }
+
+    /// Triangles and bytes taken so far.
+    pub fn used(&self) -> (u64, u64) {
+        (self.triangles, self.bytes)
+    }
+
+    /// Takes `n` triangles for `what`, or fails naming it and the budget.
+    pub fn take_triangles(&mut self, n: u64, what: &str) -> Result<()> {
+        match self.triangles.checked_add(n) {
+            Some(total) if total <= self.max_triangles => {
+                self.triangles = total;
+                Ok(())
+            }
+            _ => bail!(
+                "{what} asks for {n} triangles, more than the load budget has left ({} of at most {} triangles \
+                 taken; raise it with --max-triangles or LoadBudget::max_triangles)",
+                self.triangles,
+                self.max_triangles
+            ),
+        }
+    }
+
+    /// Takes `n` bytes for `what`, or fails naming it and the budget.
+    pub fn take_bytes(&mut self, n: u64, what: &str) -> Result<()> {
+        match self.bytes.checked_add(n) {
+            Some(total) if total <= self.max_bytes => {
+                self.bytes = total;
+                Ok(())
+            }
+            _ => bail!(
+                "{what} asks for {n} bytes, more than the load budget has left ({} of at most {} bytes taken; \
+                 raise it with --load-budget-mib or LoadBudget::max_bytes)",
+                self.bytes,
+                self.max_bytes
+            ),
+        }
+    }
+}
+
+/// Loads an OBJ or PLY mesh, gzipped or not (chosen by extension: `.obj`, `.ply`, optionally `.gz`), within
+/// the default [`LoadBudget`].
 pub fn load_mesh(path: &Path) -> Result<IndexedMesh> {
+    load_mesh_within(path, &mut LoadBudget::default())
+}
+
+/// A mesh file opened as a stream, gunzipped when it starts with gzip's magic.
+fn open_stream(path: &Path, origin: &str) -> Result<Box<dyn BufRead>> {
+    let mut file =
+        BufReader::new(std::fs::File::open(path).with_context(|| format!("cannot read mesh file {origin}"))?);
+    let gzipped =
+        file.fill_buf().with_context(|| format!("cannot read mesh file {origin}"))?.starts_with(&[0x1f, 0x8b]);
+    Ok(if gzipped { Box::new(BufReader::new(flate2::bufread::GzDecoder::new(file))) } else { Box::new(file) })
+}
+
+/// [`load_mesh`], taking what the mesh needs from `budget`. Both formats are streamed (gzip included), so
+/// that memory is bounded by the budget, never by what a file inflates to.
+pub fn load_mesh_within(path: &Path, budget: &mut LoadBudget) -> Result<IndexedMesh> {
     let origin = path.display().to_string();
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_ascii_lowercase();
     let stem = name.strip_suffix(".gz").unwrap_or(&name);
     if stem.ends_with(".ply") {
-        // Streamed, so that the parser reads no more than the header declares (see `LineLimit`).
-        let mut file =
-            BufReader::new(std::fs::File::open(path).with_context(|| format!("cannot read mesh file {origin}"))?);
-        let gzipped =
-            file.fill_buf().with_context(|| format!("cannot read mesh file {origin}"))?.starts_with(&[0x1f, 0x8b]);
-        return if gzipped {
-            parse_ply_from(BufReader::new(flate2::bufread::GzDecoder::new(file)), &origin)
-        } else {
-            parse_ply_from(file, &origin)
-        };
-    }
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read mesh file {origin}"))?;
-    let data = if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::new();
-        flate2::read::GzDecoder::new(&bytes[..])
-            .read_to_end(&mut out)
-            .with_context(|| format!("{origin}: corrupt gzip data"))?;
-        out
-    } else {
-        bytes
-    };
-    if stem.ends_with(".obj") {
-        parse_obj(&data, &origin)
+        // Read no more than the header declares (see `LineLimit`).
+        parse_ply_within(open_stream(path, &origin)?, &origin, budget)
+    } else if stem.ends_with(".obj") {
+        // An OBJ declares nothing: a first pass counts what it holds against the budget in constant memory,
+        // the second reads it into buffers of exactly that size.
+        let counts = count_obj(open_stream(path, &origin)?, &origin, budget)?;
+        read_obj(open_stream(path, &origin)?, &origin, counts)
     } else {
         bail!("{origin}: unknown mesh format (expected .obj, .ply, .obj.gz or .ply.gz)")
     }
 }
 
 pub fn parse_obj(data: &[u8], origin: &str) -> Result<IndexedMesh> {
-    let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    let (models, _) =
-        tobj::load_obj_buf(&mut BufReader::new(Cursor::new(data)), &options, |_| Err(tobj::LoadError::OpenFileFailed))
-            .map_err(|e| anyhow!("{origin}: malformed OBJ: {e}"))?;
-    let mut mesh = IndexedMesh::default();
-    for model in models {
-        let m = model.mesh;
-        if m.positions.len() % 3 != 0 || m.indices.len() % 3 != 0 {
-            bail!("{origin}: malformed OBJ: incomplete vertex or face data");
+    parse_obj_within(data, origin, &mut LoadBudget::default())
+}
+
+pub fn parse_obj_within(data: &[u8], origin: &str, budget: &mut LoadBudget) -> Result<IndexedMesh> {
+    let counts = count_obj(data, origin, budget)?;
+    read_obj(data, origin, counts)
+}
+
+/// Longest OBJ line accepted (a polygon of a few thousand corners with texture and normal indices).
+const MAX_OBJ_LINE: usize = 1 << 16;
+
+/// Reads the next line into `line` (without its end), at most [`MAX_OBJ_LINE`] bytes; `false` at the end.
+fn next_line(reader: &mut impl BufRead, line: &mut Vec<u8>, number: usize, origin: &str) -> Result<bool> {
+    line.clear();
+    loop {
+        let available = reader.fill_buf().with_context(|| format!("{origin}: cannot read line {number}"))?;
+        if available.is_empty() {
+            return Ok(!line.is_empty());
         }
-        let base = mesh.positions.len() as u32;
-        mesh.positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
-        mesh.faces.extend(m.indices.chunks_exact(3).map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+        let (take, done) = match available.iter().position(|&b| b == b'\n') {
+            Some(end) => (end, true),
+            None => (available.len(), false),
+        };
+        if line.len() + take > MAX_OBJ_LINE {
+            bail!("{origin}: line {number} is longer than {MAX_OBJ_LINE} bytes");
+        }
+        line.extend_from_slice(&available[..take]);
+        reader.consume(take + done as usize);
+        if done {
+            if line.last() == Some(&b'\r') {
+                line.pop();
+            }
+            return Ok(true);
+        }
+    }
+}
+
+/// The vertices and triangles an OBJ file holds.
+#[derive(Clone, Copy, Debug)]
+struct ObjCounts {
+    vertices: usize,
+    triangles: usize,
+}
+
+/// A line's keyword and the rest.
+fn obj_keyword(line: &[u8]) -> (&[u8], &[u8]) {
+    let line = line.trim_ascii_start();
+    let end = line.iter().position(u8::is_ascii_whitespace).unwrap_or(line.len());
+    (&line[..end], &line[end..])
+}
+
+/// Counts the vertices and triangles of an OBJ stream, failing as soon as they exceed the budget.
+fn count_obj(mut reader: impl BufRead, origin: &str, budget: &mut LoadBudget) -> Result<ObjCounts> {
+    let (max_triangles, max_bytes) = (budget.max_triangles - budget.triangles, budget.max_bytes - budget.bytes);
+    let mut counts = ObjCounts { vertices: 0, triangles: 0 };
+    let mut line = Vec::new();
+    let mut number = 0;
+    while next_line(&mut reader, &mut line, number + 1, origin)? {
+        number += 1;
+        match obj_keyword(&line) {
+            (b"v", _) => {
+                counts.vertices += 1;
+                if counts.vertices as u64 * 12 > max_bytes {
+                    let what = format!("{origin}: the vertices up to line {number}");
+                    budget.take_bytes(counts.vertices as u64 * 12, &what)?;
+                }
+            }
+            (b"f", rest) => {
+                let corners = rest.split(u8::is_ascii_whitespace).filter(|t| !t.is_empty()).count();
+                counts.triangles += corners.saturating_sub(2);
+                if counts.triangles as u64 > max_triangles {
+                    let what = format!("{origin}: the faces up to line {number}");
+                    budget.take_triangles(counts.triangles as u64, &what)?;
+                }
+            }
+            _ => {}
+        }
+    }
+    if counts.vertices > u32::MAX as usize {
+        bail!("{origin}: {} vertices is more than 32-bit indices address", counts.vertices);
+    }
+    budget.take_triangles(counts.triangles as u64, origin)?;
+    budget.take_bytes(counts.vertices as u64 * 12, origin)?;
+    Ok(counts)
+}
+
+/// Reads the `v` and `f` lines of an OBJ stream that [`count_obj`] has counted; polygons are fan-triangulated
+/// and every other statement (normals, texture coordinates, groups, materials) is ignored.
+fn read_obj(mut reader: impl BufRead, origin: &str, counts: ObjCounts) -> Result<IndexedMesh> {
+    let mut mesh =
+        IndexedMesh { positions: Vec::with_capacity(counts.vertices), faces: Vec::with_capacity(counts.triangles) };
+    let mut line = Vec::new();
+    let mut corners: Vec<u32> = Vec::new();
+    let mut number = 0;
+    while next_line(&mut reader, &mut line, number + 1, origin)? {
+        number += 1;
+        let bad = |what: &str| anyhow!("{origin}: line {number}: {what}: '{}'", String::from_utf8_lossy(&line));
+        let (keyword, rest) = obj_keyword(&line);
+        let mut tokens = rest.split(u8::is_ascii_whitespace).filter(|t| !t.is_empty());
+        match keyword {
+            b"v" => {
+                let mut p = [0.0f32; 3];
+                for c in &mut p {
+                    let token = tokens.next().ok_or_else(|| bad("a vertex needs three coordinates"))?;
+                    *c = std::str::from_utf8(token)
+                        .ok()
+                        .and_then(|t| t.parse().ok())
+                        .ok_or_else(|| bad("a vertex coordinate is not a number"))?;
+                }
+                if mesh.positions.len() == counts.vertices {
+                    bail!("{origin}: the file changed while it was read");
+                }
+                mesh.positions.push(Vec3::from(p));
+            }
+            b"f" => {
+                corners.clear();
+                for token in tokens {
+                    // `v`, `v/vt`, `v//vn` or `v/vt/vn`: only the vertex matters here.
+                    let vertex = token.split(|&b| b == b'/').next().unwrap_or_default();
+                    let index: i64 = std::str::from_utf8(vertex)
+                        .ok()
+                        .and_then(|t| t.parse().ok())
+                        .ok_or_else(|| bad("a face corner is not a vertex index"))?;
+                    // 1-based, or negative: counted back from the last vertex so far.
+                    let resolved = match index {
+                        i if i > 0 => i - 1,
+                        i if i < 0 => mesh.positions.len() as i64 + i,
+                        _ => return Err(bad("vertex index 0 (OBJ indices start at 1)")),
+                    };
+                    if resolved < 0 || resolved > u32::MAX as i64 {
+                        return Err(bad("a face corner refers to no vertex"));
+                    }
+                    corners.push(resolved as u32);
+                }
+                if corners.len() < 3 {
+                    return Err(bad("a face needs at least three corners"));
+                }
+                if mesh.faces.len() + corners.len() - 2 > counts.triangles {
+                    bail!("{origin}: the file changed while it was read");
+                }
+                mesh.faces.extend((1..corners.len() - 1).map(|k| [corners[0], corners[k], corners[k + 1]]));
+            }
+            _ => {}
+        }
     }
     mesh.check(origin)
 }
@@ -179,20 +375,21 @@ impl PropertyAccess for PlyFace {
 }
 
 pub fn parse_ply(data: &[u8], origin: &str) -> Result<IndexedMesh> {
-    parse_ply_from(Cursor::new(data), origin)
+    parse_ply_within(Cursor::new(data), origin, &mut LoadBudget::default())
 }
 
-/// Parses a PLY stream, reading no more of it than its header declares.
-pub fn parse_ply_from<R: BufRead>(reader: R, origin: &str) -> Result<IndexedMesh> {
+/// Parses a PLY stream, reading no more of it than its header declares, and taking what the header declares
+/// from `budget` before the body is read.
+pub fn parse_ply_within<R: BufRead>(reader: R, origin: &str, budget: &mut LoadBudget) -> Result<IndexedMesh> {
     // ply-rs panics on some malformed payloads; turn that into an error.
-    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| parse_ply_inner(reader, origin)));
+    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| parse_ply_inner(reader, origin, budget)));
     match parsed {
         Ok(result) => result,
         Err(_) => bail!("{origin}: malformed PLY (the parser rejected the data)"),
     }
 }
 
-fn parse_ply_inner<R: BufRead>(reader: R, origin: &str) -> Result<IndexedMesh> {
+fn parse_ply_inner<R: BufRead>(reader: R, origin: &str, budget: &mut LoadBudget) -> Result<IndexedMesh> {
     let mut reader = LineLimit::new(reader);
     let vertex_parser = Parser::<PlyVertex>::new();
     let face_parser = Parser::<PlyFace>::new();
@@ -201,8 +398,15 @@ fn parse_ply_inner<R: BufRead>(reader: R, origin: &str) -> Result<IndexedMesh> {
     let mut vertices = None;
     let mut faces = None;
     for (_, element) in &header.elements {
-        if element.count > MAX_ELEMENTS {
-            bail!("{origin}: PLY element '{}' declares {} entries (limit {MAX_ELEMENTS})", element.name, element.count);
+        let (count, what) = (element.count as u64, format!("{origin}: PLY element '{}'", element.name));
+        if count > u32::MAX as u64 {
+            bail!("{what} declares {count} entries, more than 32-bit indices address");
+        }
+        match element.name.as_str() {
+            "vertex" => budget.take_bytes(count * 12, &what)?,
+            // At least one triangle a face; polygons take the rest once they are read.
+            "face" => budget.take_triangles(count, &what)?,
+            _ => budget.take_bytes(count * PLY_OTHER_ENTRY_BYTES * element.properties.len().max(1) as u64, &what)?,
         }
     }
     if header.encoding == ply_rs::ply::Encoding::Ascii {
@@ -230,7 +434,10 @@ fn parse_ply_inner<R: BufRead>(reader: R, origin: &str) -> Result<IndexedMesh> {
         if face.0.len() < 3 || face.0.iter().any(|&v| v < 0 || v >= n) {
             bail!("{origin}: face {i} has invalid vertex indices {:?} ({} vertices)", face.0, n);
         }
-        // Fan-triangulate polygons.
+        // Fan-triangulate polygons; the budget holds one triangle a face already.
+        if face.0.len() > 3 {
+            budget.take_triangles(face.0.len() as u64 - 3, &format!("{origin}: face {i}"))?;
+        }
         for k in 1..face.0.len() - 1 {
             mesh.faces.push([face.0[0] as u32, face.0[k] as u32, face.0[k + 1] as u32]);
         }

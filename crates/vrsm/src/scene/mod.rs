@@ -11,6 +11,8 @@ pub mod gltf_io;
 pub mod mesh_io;
 pub mod primitives;
 
+pub use mesh_io::LoadBudget;
+
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -550,13 +552,22 @@ impl SceneDesc {
 
     /// Validates and builds the scene; relative mesh and import paths resolve against `base_dir`.
     pub fn build(&self, base_dir: &Path) -> Result<Scene> {
+        self.build_within(base_dir, LoadBudget::default())
+    }
+
+    /// [`SceneDesc::build`], the files it reads sharing `budget`.
+    pub fn build_within(&self, base_dir: &Path, mut budget: LoadBudget) -> Result<Scene> {
         self.validate()?;
         let mut notes = Vec::new();
-        let imported = match &self.import {
-            Some(import) => Some(gltf_io::load_gltf(&resolve_path(import, base_dir))?),
+        let import_path = self.import.as_ref().map(|import| resolve_path(import, base_dir));
+        let imported = match &import_path {
+            Some(path) => Some(gltf_io::load_gltf_within(path, &mut budget)?),
             None => None,
         };
-        let from_import = |what: &str| format!("the {what} of the imported glTF file");
+        let from_import = |what: &str| {
+            let path = import_path.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+            format!("the {what} of the imported glTF file {path}")
+        };
         let c = match (&self.camera, &imported) {
             (Some(c), _) => c.clone(),
             (None, Some(g)) => {
@@ -586,7 +597,7 @@ impl SceneDesc {
             meshes.extend(g.meshes);
         }
         for (i, desc) in self.meshes.iter().enumerate() {
-            meshes.push(desc.build(i, base_dir)?);
+            meshes.push(desc.build(i, base_dir, &mut budget)?);
         }
         Ok(Scene {
             camera: Camera {
@@ -619,17 +630,22 @@ impl SceneDesc {
     /// Reads, validates and builds a scene file: TOML, or a glTF 2.0 file (`.gltf`, `.glb`) with its own
     /// camera and light and the default medium.
     pub fn load(path: &Path) -> Result<(SceneDesc, Scene)> {
+        Self::load_within(path, LoadBudget::default())
+    }
+
+    /// [`SceneDesc::load`], the files it reads sharing `budget`.
+    pub fn load_within(path: &Path, budget: LoadBudget) -> Result<(SceneDesc, Scene)> {
         let origin = path.display().to_string();
         let base = path.parent().unwrap_or(Path::new("."));
         if Self::is_gltf_path(path) {
             let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
             let desc = Self::importing(&name);
-            return Ok((desc.clone(), desc.build(base)?));
+            return Ok((desc.clone(), desc.build_within(base, budget)?));
         }
         let text =
             std::fs::read_to_string(path).with_context(|| format!("cannot read scene file {}", path.display()))?;
         let desc = Self::from_toml(&text, &origin)?;
-        let scene = desc.build(base).with_context(|| format!("in scene file {origin}"))?;
+        let scene = desc.build_within(base, budget).with_context(|| format!("in scene file {origin}"))?;
         Ok((desc, scene))
     }
 }
@@ -854,7 +870,7 @@ impl MeshDesc {
         Ok(())
     }
 
-    fn build(&self, index: usize, base_dir: &Path) -> Result<Mesh> {
+    fn build(&self, index: usize, base_dir: &Path, budget: &mut LoadBudget) -> Result<Mesh> {
         let name = self.name.clone().unwrap_or_else(|| format!("mesh[{index}]"));
         let (local, detected_closed) = match self.shape {
             Shape::Box => {
@@ -879,7 +895,7 @@ impl MeshDesc {
                         path.display()
                     );
                 }
-                let indexed = mesh_io::load_mesh(&path).with_context(|| format!("mesh {name}"))?;
+                let indexed = mesh_io::load_mesh_within(&path, budget).with_context(|| format!("mesh {name}"))?;
                 let closed = indexed.is_closed();
                 let mut tris = indexed.triangles();
                 if let Some(fit) = self.fit {
