@@ -11,7 +11,7 @@ use crate::progress::TerminalProgress;
 use vrsm::cpu::render_with_progress;
 use vrsm::debug_views::DebugView;
 use vrsm::image_io::{read_linear, OutputFile};
-use vrsm::scene::{builtin, gltf_io, validate_image_size, Scene, SceneDesc};
+use vrsm::scene::{builtin, gltf_io, validate_image_size, LoadBudget, Scene, SceneDesc};
 use vrsm::{
     Aov, Choice, Integrator, Method, Overflow, RenderSettings, SegmentBuild, SegmentShape, SegmentSource,
     SegmentStorage,
@@ -31,6 +31,19 @@ fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T>
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// Most triangles a scene may instance, over all its files; a file that asks for more fails at once.
+    #[arg(long = "max-triangles", global = true, default_value_t = LoadBudget::DEFAULT_TRIANGLES)]
+    pub max_triangles: u64,
+    /// Most mebibytes of geometry a scene may read: glTF buffers, and 12 bytes per OBJ or PLY vertex.
+    #[arg(long = "load-budget-mib", global = true, default_value_t = LoadBudget::DEFAULT_MIB)]
+    pub load_budget_mib: u64,
+}
+
+/// The budget of `--max-triangles` and `--load-budget-mib`, set once by [`run`] for every scene it loads.
+static LOAD_BUDGET: std::sync::OnceLock<LoadBudget> = std::sync::OnceLock::new();
+
+fn load_budget() -> LoadBudget {
+    LOAD_BUDGET.get().copied().unwrap_or_default()
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -307,7 +320,7 @@ fn scene_or_mesh(scene: &str, mesh: Option<&Path>) -> Result<Scene> {
             if !mesh.is_file() {
                 bail!("--mesh {}: no such file", mesh.display());
             }
-            builtin::with_mesh(mesh)?.build(Path::new("."))
+            builtin::with_mesh(mesh)?.build_within(Path::new("."), load_budget())
         }
         None => load_scene(scene),
     }
@@ -317,12 +330,12 @@ fn scene_or_mesh(scene: &str, mesh: Option<&Path>) -> Result<Scene> {
 pub fn load_scene(name: &str) -> Result<Scene> {
     let path = Path::new(name);
     if builtin::NAMES.contains(&name) && !path.is_file() {
-        return builtin::desc(name)?.build(Path::new("."));
+        return builtin::desc(name)?.build_within(Path::new("."), load_budget());
     }
     if !path.exists() {
         bail!("--scene {name}: no built-in scene or file of that name (built-ins: {})", builtin::NAMES.join(", "));
     }
-    Ok(SceneDesc::load(path)?.1)
+    Ok(SceneDesc::load_within(path, load_budget())?.1)
 }
 
 fn run_render(args: &RenderArgs) -> Result<()> {
@@ -548,6 +561,12 @@ fn export_scene(scene: &str, path: &Path) -> Result<()> {
 }
 
 pub fn run(cli: Cli) -> Result<()> {
+    let bytes = cli
+        .load_budget_mib
+        .checked_mul(1 << 20)
+        .with_context(|| format!("--load-budget-mib {}: more bytes than a 64-bit count holds", cli.load_budget_mib))?;
+    // Set once: `run` is called once a process.
+    let _ = LOAD_BUDGET.set(LoadBudget::new(cli.max_triangles, bytes));
     match cli.command {
         Command::Render(args) => run_render(&args),
         Command::Bench(args) => run_bench(&args),

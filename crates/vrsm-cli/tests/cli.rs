@@ -187,6 +187,27 @@ fn user_mesh_renders_in_the_default_setup() {
 }
 
 #[test]
+fn the_load_budget_is_named_and_can_be_raised() {
+    let dir = tmp();
+    let d = dir.path();
+    let obj = "v -1 0 -1\nv 1 0 -1\nv 0 0 1\nv 0 2 0\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n";
+    std::fs::write(d.join("tet.obj"), obj).unwrap();
+    let args = ["render", "--mesh", "tet.obj", "--size", "16x9", "--out", "tet.png"];
+    let keep = ["tet.obj"];
+    assert_rejected(d, &[&args[..], &["--max-triangles", "3"]].concat(), "--max-triangles", &keep);
+    assert_rejected(d, &[&args[..], &["--max-triangles", "3"]].concat(), "tet.obj", &keep);
+    assert_rejected(d, &[&args[..], &["--load-budget-mib", "0"]].concat(), "--load-budget-mib", &keep);
+    let out = vrsm(d, &[&args[..], &["--max-triangles", "4"]].concat());
+    assert!(out.status.success(), "{}", text(&out));
+    // The same for a glTF scene.
+    let export = vrsm(d, &["scenes", "--export", "paper.glb"]);
+    assert!(export.status.success(), "{}", text(&export));
+    let keep = ["tet.obj", "tet.png", "paper.glb"];
+    let render = ["render", "--scene", "paper.glb", "--size", "16x9", "--out", "p.png", "--max-triangles", "10"];
+    assert_rejected(d, &render, "asks for", &keep);
+}
+
+#[test]
 fn missing_dragon_model_names_the_fetch_script() {
     let dir = tmp();
     let out = Command::new(env!("CARGO_BIN_EXE_vrsm"))

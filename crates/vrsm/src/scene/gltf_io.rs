@@ -680,6 +680,10 @@ fn load_buffers(
     used: &[bool],
     budget: &mut LoadBudget,
 ) -> Result<Vec<Vec<u8>>> {
+    // All of them taken first, so that a file over the budget fails before anything is read.
+    for buffer in document.buffers().filter(|b| used[b.index()]) {
+        budget.take_bytes(buffer.length() as u64, &path("buffers", buffer.index(), buffer.name()))?;
+    }
     let mut out = Vec::new();
     for buffer in document.buffers() {
         let (index, length) = (buffer.index(), buffer.length());
@@ -687,7 +691,6 @@ fn load_buffers(
             out.push(Vec::new());
             continue;
         }
-        budget.take_bytes(length as u64, &path("buffers", index, buffer.name()))?;
         let mut data = match buffer.source() {
             gltf::buffer::Source::Bin => {
                 blob.take().ok_or_else(|| anyhow!("buffer {index} refers to the GLB binary chunk, which is missing"))?

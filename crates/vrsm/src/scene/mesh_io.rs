@@ -152,7 +152,11 @@ fn open_stream(path: &Path, origin: &str) -> Result<Box<dyn BufRead>> {
         BufReader::new(std::fs::File::open(path).with_context(|| format!("cannot read mesh file {origin}"))?);
     let gzipped =
         file.fill_buf().with_context(|| format!("cannot read mesh file {origin}"))?.starts_with(&[0x1f, 0x8b]);
-    Ok(if gzipped { Box::new(BufReader::new(flate2::bufread::GzDecoder::new(file))) } else { Box::new(file) })
+    Ok(if gzipped {
+        Box::new(BufReader::with_capacity(1 << 16, flate2::bufread::MultiGzDecoder::new(file)))
+    } else {
+        Box::new(file)
+    })
 }
 
 /// [`load_mesh`], taking what the mesh needs from `budget`. Both formats are streamed (gzip included), so
@@ -226,15 +230,15 @@ fn obj_keyword(line: &[u8]) -> (&[u8], &[u8]) {
     (&line[..end], &line[end..])
 }
 
-/// Counts the vertices and triangles of an OBJ stream, failing as soon as they exceed the budget.
+/// Counts the vertices and triangles of an OBJ stream, failing as soon as they exceed the budget. It looks
+/// at each line in the reader's buffer where it lies (a line split across two buffers excepted), since this
+/// pass is what a file of a hundred million faces costs before it is refused.
 fn count_obj(mut reader: impl BufRead, origin: &str, budget: &mut LoadBudget) -> Result<ObjCounts> {
     let (max_triangles, max_bytes) = (budget.max_triangles - budget.triangles, budget.max_bytes - budget.bytes);
     let mut counts = ObjCounts { vertices: 0, triangles: 0 };
-    let mut line = Vec::new();
     let mut number = 0;
-    while next_line(&mut reader, &mut line, number + 1, origin)? {
-        number += 1;
-        match obj_keyword(&line) {
+    let mut count = |line: &[u8], number: usize, budget: &mut LoadBudget| -> Result<()> {
+        match obj_keyword(line) {
             (b"v", _) => {
                 counts.vertices += 1;
                 if counts.vertices as u64 * 12 > max_bytes {
@@ -243,7 +247,14 @@ fn count_obj(mut reader: impl BufRead, origin: &str, budget: &mut LoadBudget) ->
                 }
             }
             (b"f", rest) => {
-                let corners = rest.split(u8::is_ascii_whitespace).filter(|t| !t.is_empty()).count();
+                // Corners: where a token starts.
+                let mut corners = 0;
+                let mut gap = true;
+                for &b in rest {
+                    let space = b.is_ascii_whitespace();
+                    corners += (gap && !space) as usize;
+                    gap = space;
+                }
                 counts.triangles += corners.saturating_sub(2);
                 if counts.triangles as u64 > max_triangles {
                     let what = format!("{origin}: the faces up to line {number}");
@@ -252,6 +263,36 @@ fn count_obj(mut reader: impl BufRead, origin: &str, budget: &mut LoadBudget) ->
             }
             _ => {}
         }
+        Ok(())
+    };
+    // The start of a line that the reader's buffer ended within.
+    let mut carry: Vec<u8> = Vec::new();
+    loop {
+        let chunk = reader.fill_buf().with_context(|| format!("{origin}: cannot read line {}", number + 1))?;
+        if chunk.is_empty() {
+            break;
+        }
+        let length = chunk.len();
+        let mut rest = chunk;
+        while let Some(end) = rest.iter().position(|&b| b == b'\n') {
+            number += 1;
+            if carry.is_empty() {
+                count(&rest[..end], number, budget)?;
+            } else {
+                carry.extend_from_slice(&rest[..end]);
+                count(&carry, number, budget)?;
+                carry.clear();
+            }
+            rest = &rest[end + 1..];
+        }
+        if carry.len() + rest.len() > MAX_OBJ_LINE {
+            bail!("{origin}: line {} is longer than {MAX_OBJ_LINE} bytes", number + 1);
+        }
+        carry.extend_from_slice(rest);
+        reader.consume(length);
+    }
+    if !carry.is_empty() {
+        count(&carry, number + 1, budget)?;
     }
     if counts.vertices > u32::MAX as usize {
         bail!("{origin}: {} vertices is more than 32-bit indices address", counts.vertices);
