@@ -6,11 +6,12 @@
 //! into vrsm's camera and light (a frustum around a spot cone, a frustum around the scene for a point light)
 //! is [`super::SceneDesc::build`]'s job, since an override from a TOML scene may replace them.
 //!
-//! The JSON is parsed and validated by the `gltf` crate. Every buffer, view and accessor range is checked
-//! here, against what the file declares, before anything is read: a buffer is read no further than its
-//! declared `byteLength` (at most [`MAX_BUFFER_BYTES`]), a `data:` URI is decoded only if its text fits the
-//! declared length, and an accessor whose elements do not fit its view is an error naming it. So memory is
-//! bounded by the file's declarations, and malformed files are errors naming the problem, never panics.
+//! The JSON is parsed and validated by the `gltf` crate, then checked here as glTF 2.0 defines it, with
+//! errors naming the object and field: GLB headers, node trees, unit rotations, cameras and lights. Every
+//! buffer, view and accessor range is checked against what the file declares before anything is read, the
+//! scene's triangles and the buffers it uses are taken from a [`LoadBudget`] before any is read, and buffers
+//! nothing uses are not read. So memory is bounded by the file's declarations and the budget, and malformed
+//! files are errors naming the problem, never panics.
 
 use std::io::Read;
 use std::path::Path;
@@ -1487,11 +1488,11 @@ mod tests {
         scale: f32,
         listed: bool,
     ) -> Vec<u8> {
-        let size = match component_type {
+        let size: usize = match component_type {
             5120 | 5121 => 1,
             _ => 2,
         };
-        let stride = (3 * size as usize).next_multiple_of(4);
+        let stride = (3 * size).next_multiple_of(4);
         let mut bin = Vec::new();
         for v in values {
             for &c in v {

@@ -3,7 +3,8 @@
 //! Every loader returns an [`IndexedMesh`] that has been checked: finite coordinates, indices in range, at
 //! least one non-degenerate triangle. Malformed input of any kind is an error naming the file, never a panic.
 //! A PLY file is streamed (gzip included) and read no further than its header declares: an ASCII entry
-//! longer than its element's properties can be fails at once, naming the element and the entry.
+//! longer than its element's properties can be fails at once, naming the element and the entry. An OBJ file
+//! is streamed too, and counted before it is stored. Both take what they hold from a [`LoadBudget`].
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Cursor};
@@ -223,11 +224,23 @@ struct ObjCounts {
     triangles: usize,
 }
 
+/// Whether an OBJ byte separates tokens: spaces, tabs and every other control character (one cheap test,
+/// shared by both passes so that they count alike).
+fn is_space(b: &u8) -> bool {
+    *b <= b' '
+}
+
 /// A line's keyword and the rest.
 fn obj_keyword(line: &[u8]) -> (&[u8], &[u8]) {
-    let line = line.trim_ascii_start();
-    let end = line.iter().position(u8::is_ascii_whitespace).unwrap_or(line.len());
+    let start = line.iter().position(|b| !is_space(b)).unwrap_or(line.len());
+    let line = &line[start..];
+    let end = line.iter().position(is_space).unwrap_or(line.len());
     (&line[..end], &line[end..])
+}
+
+/// The tokens of the rest of a line.
+fn obj_tokens(rest: &[u8]) -> impl Iterator<Item = &[u8]> {
+    rest.split(is_space).filter(|t| !t.is_empty())
 }
 
 /// Counts the vertices and triangles of an OBJ stream, failing as soon as they exceed the budget. It looks
@@ -238,11 +251,16 @@ fn count_obj(mut reader: impl BufRead, origin: &str, budget: &mut LoadBudget) ->
     let mut counts = ObjCounts { vertices: 0, triangles: 0 };
     let mut number = 0;
     let mut count = |line: &[u8], number: usize, budget: &mut LoadBudget| -> Result<()> {
-        match obj_keyword(line) {
+        // The common lines, `v x y z` and `f a b c`, without the general split.
+        let (keyword, rest) = match line {
+            [k @ (b'v' | b'f'), s, rest @ ..] if is_space(s) => (std::slice::from_ref(k), rest),
+            _ => obj_keyword(line),
+        };
+        match (keyword, rest) {
             (b"v", _) => {
                 counts.vertices += 1;
                 if counts.vertices as u64 * 12 > max_bytes {
-                    let what = format!("{origin}: the vertices up to line {number}");
+                    let what = format!("{origin}, by line {number},");
                     budget.take_bytes(counts.vertices as u64 * 12, &what)?;
                 }
             }
@@ -250,14 +268,14 @@ fn count_obj(mut reader: impl BufRead, origin: &str, budget: &mut LoadBudget) ->
                 // Corners: where a token starts.
                 let mut corners = 0;
                 let mut gap = true;
-                for &b in rest {
-                    let space = b.is_ascii_whitespace();
+                for b in rest {
+                    let space = is_space(b);
                     corners += (gap && !space) as usize;
                     gap = space;
                 }
                 counts.triangles += corners.saturating_sub(2);
                 if counts.triangles as u64 > max_triangles {
-                    let what = format!("{origin}: the faces up to line {number}");
+                    let what = format!("{origin}, by line {number},");
                     budget.take_triangles(counts.triangles as u64, &what)?;
                 }
             }
@@ -314,7 +332,7 @@ fn read_obj(mut reader: impl BufRead, origin: &str, counts: ObjCounts) -> Result
         number += 1;
         let bad = |what: &str| anyhow!("{origin}: line {number}: {what}: '{}'", String::from_utf8_lossy(&line));
         let (keyword, rest) = obj_keyword(&line);
-        let mut tokens = rest.split(u8::is_ascii_whitespace).filter(|t| !t.is_empty());
+        let mut tokens = obj_tokens(rest);
         match keyword {
             b"v" => {
                 let mut p = [0.0f32; 3];
