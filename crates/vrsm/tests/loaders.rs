@@ -24,22 +24,26 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// 40 nodes, each listing the next one twice: 2⁴⁰ instances of the mesh at the bottom if it were expanded.
-fn doubled_children_gltf() -> String {
-    let mut nodes: Vec<String> = (0..39).map(|i| format!(r#"{{"children": [{0}, {0}]}}"#, i + 1)).collect();
-    nodes.push(r#"{"mesh": 0}"#.into());
-    let bin: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0].iter().flat_map(|f| f.to_le_bytes()).collect();
+/// A one-triangle glTF file with these nodes (the scene's root is node 0) and `extra` top-level members.
+fn triangle_gltf(nodes: &str, extra: &str) -> String {
     use base64::Engine as _;
+    let bin: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0].iter().flat_map(|f| f.to_le_bytes()).collect();
     format!(
-        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}], "nodes": [{}],
+        r#"{{"asset": {{"version": "2.0"}}, {extra} "scene": 0, "scenes": [{{"nodes": [0]}}], "nodes": [{nodes}],
         "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}}}]}}],
         "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
                        "min": [0, 0, 0], "max": [1, 1, 0]}}],
         "bufferViews": [{{"buffer": 0, "byteLength": 36}}],
         "buffers": [{{"byteLength": 36, "uri": "data:application/octet-stream;base64,{}"}}]}}"#,
-        nodes.join(", "),
         base64::engine::general_purpose::STANDARD.encode(bin)
     )
+}
+
+/// 40 nodes, each listing the next one twice: 2⁴⁰ instances of the mesh at the bottom if it were expanded.
+fn doubled_children_gltf() -> String {
+    let mut nodes: Vec<String> = (0..39).map(|i| format!(r#"{{"children": [{0}, {0}]}}"#, i + 1)).collect();
+    nodes.push(r#"{"mesh": 0}"#.into());
+    triangle_gltf(&nodes.join(", "), "")
 }
 
 #[test]
@@ -129,6 +133,26 @@ fn buffers_nothing_uses_are_not_read_and_used_ones_count_against_the_budget() {
     let e = format!("{:#}", gltf_io::load_gltf(&path).unwrap_err());
     assert!(start.elapsed() < FAST, "{:?}", start.elapsed());
     assert!(e.contains("unused.gltf") && e.contains("buffers[2] asks for 1073741824 bytes"), "{e}");
+}
+
+/// What vrsm derives from an imported file and then checks (here a camera whose sheared node turns its up
+/// vector along its axis) is reported with the file's path.
+#[test]
+fn errors_in_what_an_import_becomes_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = triangle_gltf(
+        r#"{"children": [1, 2]}, {"mesh": 0},
+        {"camera": 0, "matrix": [1, 0, 0, 0, 0, 0, -1, 0, 0, 0, -1, 0, 0, 0, 5, 1]}"#,
+        r#""cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}}],"#,
+    );
+    let path = dir.path().join("sheared.gltf");
+    std::fs::write(&path, file).unwrap();
+    std::fs::write(dir.path().join("s.toml"), "import = \"sheared.gltf\"\n").unwrap();
+    for scene in ["sheared.gltf", "s.toml"] {
+        let e = format!("{:#}", SceneDesc::load(&dir.path().join(scene)).unwrap_err());
+        assert!(e.contains("the camera of the imported glTF file") && e.contains(&path.display().to_string()), "{e}");
+        assert!(e.contains("camera.up"), "{e}");
+    }
 }
 
 /// The built-in scenes (the dragon once its model is fetched) and every scene file in `scenes/`.

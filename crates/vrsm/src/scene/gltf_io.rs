@@ -1479,8 +1479,8 @@ mod tests {
         assert!(e(to_gltf(&spot_stage()).as_bytes()).contains("GLB header: the magic is \"{"));
     }
 
-    /// `count` triangles as one mesh, quantised: each position's three components of `component_type`,
-    /// padded to a 4-byte stride, as KHR_mesh_quantization requires of vertex attributes.
+    /// One triangle, quantised: each position's three components of `component_type`, padded to a 4-byte
+    /// stride, as KHR_mesh_quantization requires of vertex attributes, and normals of normalised bytes.
     fn quantized_file(
         component_type: u32,
         normalized: bool,
@@ -1500,6 +1500,8 @@ mod tests {
             }
             bin.resize(bin.len().next_multiple_of(4), 0);
         }
+        let positions = bin.len();
+        bin.extend_from_slice(&[0, 0, 127, 0].repeat(3));
         let lo = [0, 1, 2].map(|k| values.iter().map(|v| v[k]).min().unwrap());
         let hi = [0, 1, 2].map(|k| values.iter().map(|v| v[k]).max().unwrap());
         let ext = if listed {
@@ -1510,12 +1512,15 @@ mod tests {
         let json = format!(
             r#"{{"asset": {{"version": "2.0"}}, {ext} "scene": 0, "scenes": [{{"nodes": [0]}}],
             "nodes": [{{"mesh": 0, "scale": [{scale}, {scale}, {scale}]}}],
-            "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}}}]}}],
+            "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "NORMAL": 1}}}}]}}],
             "accessors": [{{"bufferView": 0, "componentType": {component_type}, "normalized": {normalized},
-                           "count": 3, "type": "VEC3", "min": {lo:?}, "max": {hi:?}}}],
-            "bufferViews": [{{"buffer": 0, "byteLength": {}, "byteStride": {stride}, "target": 34962}}],
+                           "count": 3, "type": "VEC3", "min": {lo:?}, "max": {hi:?}}},
+                          {{"bufferView": 1, "componentType": 5120, "normalized": true, "count": 3,
+                           "type": "VEC3"}}],
+            "bufferViews": [{{"buffer": 0, "byteLength": {positions}, "byteStride": {stride}, "target": 34962}},
+                            {{"buffer": 0, "byteOffset": {positions}, "byteLength": 12, "byteStride": 4,
+                             "target": 34962}}],
             "buffers": [{{"byteLength": {}, "uri": "BUFFER"}}]}}"#,
-            bin.len(),
             bin.len()
         );
         gltf_with(&json, &bin)
