@@ -21,7 +21,8 @@ fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
 }
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    root.canonicalize().unwrap_or(root)
 }
 
 /// A one-triangle glTF file with these nodes (the scene's root is node 0) and `extra` top-level members.
