@@ -243,6 +243,36 @@ fn obj_tokens(rest: &[u8]) -> impl Iterator<Item = &[u8]> {
     rest.split(is_space).filter(|t| !t.is_empty())
 }
 
+/// The vertices (0 or 1) and triangles an OBJ line adds.
+#[inline]
+fn obj_line_counts(line: &[u8]) -> (usize, usize) {
+    // The common lines, `v x y z` and `f a b c`, without the general split.
+    let (keyword, rest) = match line {
+        [b'v', s, ..] if is_space(s) => (b'v', &[][..]),
+        [b'f', s, rest @ ..] if is_space(s) => (b'f', rest),
+        _ => match obj_keyword(line) {
+            (b"v", _) => (b'v', &[][..]),
+            (b"f", rest) => (b'f', rest),
+            _ => (0, &[][..]),
+        },
+    };
+    match keyword {
+        b'v' => (1, 0),
+        b'f' => {
+            // Corners: where a token starts.
+            let mut corners = 0;
+            let mut gap = true;
+            for b in rest {
+                let space = is_space(b);
+                corners += (gap && !space) as usize;
+                gap = space;
+            }
+            (0, corners.saturating_sub(2))
+        }
+        _ => (0, 0),
+    }
+}
+
 /// Counts the vertices and triangles of an OBJ stream, failing as soon as they exceed the budget. It looks
 /// at each line in the reader's buffer where it lies (a line split across two buffers excepted), since this
 /// pass is what a file of a hundred million faces costs before it is refused.
@@ -251,35 +281,14 @@ fn count_obj(mut reader: impl BufRead, origin: &str, budget: &mut LoadBudget) ->
     let mut counts = ObjCounts { vertices: 0, triangles: 0 };
     let mut number = 0;
     let mut count = |line: &[u8], number: usize, budget: &mut LoadBudget| -> Result<()> {
-        // The common lines, `v x y z` and `f a b c`, without the general split.
-        let (keyword, rest) = match line {
-            [k @ (b'v' | b'f'), s, rest @ ..] if is_space(s) => (std::slice::from_ref(k), rest),
-            _ => obj_keyword(line),
-        };
-        match (keyword, rest) {
-            (b"v", _) => {
-                counts.vertices += 1;
-                if counts.vertices as u64 * 12 > max_bytes {
-                    let what = format!("{origin}, by line {number},");
-                    budget.take_bytes(counts.vertices as u64 * 12, &what)?;
-                }
-            }
-            (b"f", rest) => {
-                // Corners: where a token starts.
-                let mut corners = 0;
-                let mut gap = true;
-                for b in rest {
-                    let space = is_space(b);
-                    corners += (gap && !space) as usize;
-                    gap = space;
-                }
-                counts.triangles += corners.saturating_sub(2);
-                if counts.triangles as u64 > max_triangles {
-                    let what = format!("{origin}, by line {number},");
-                    budget.take_triangles(counts.triangles as u64, &what)?;
-                }
-            }
-            _ => {}
+        let (vertices, triangles) = obj_line_counts(line);
+        counts.vertices += vertices;
+        counts.triangles += triangles;
+        if counts.vertices as u64 * 12 > max_bytes {
+            budget.take_bytes(counts.vertices as u64 * 12, &format!("{origin}, by line {number},"))?;
+        }
+        if counts.triangles as u64 > max_triangles {
+            budget.take_triangles(counts.triangles as u64, &format!("{origin}, by line {number},"))?;
         }
         Ok(())
     };
