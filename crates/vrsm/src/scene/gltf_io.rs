@@ -1594,4 +1594,40 @@ mod tests {
             format!("{:#}", parse_gltf_within(&instanced, None, "i.gltf", &mut LoadBudget::new(10, 41)).unwrap_err());
         assert!(e.contains("buffers[0] asks for 42 bytes") && e.contains("--load-budget-mib"), "{e}");
     }
+
+    /// The new checks and readers meet extreme numbers without a panic: every run of digits in quantised,
+    /// lit and camera files is replaced, one at a time, by a value from the edges of each type.
+    #[test]
+    fn quantised_lit_and_camera_files_survive_extreme_numbers() {
+        let values = [[0, 0, 0], [-100, 0, 0], [0, 127, -127]];
+        let seeds = [
+            quantized_file(5120, true, &values, 3.0, true),
+            quantized_file(5123, false, &values.map(|v| v.map(i32::abs)), 0.01, true),
+            light_file(r#"{"type": "spot", "range": 9, "spot": {"innerConeAngle": 0.1, "outerConeAngle": 0.5}}"#),
+            camera_file(r#""yfov": 0.8, "znear": 0.1, "zfar": 100, "aspectRatio": 1.5"#),
+        ];
+        let extremes = ["0", "-1", "1e39", "-1e39", "4294967295", "65535", "128", "3"];
+        let mut cases = 0;
+        for seed in &seeds {
+            let text = String::from_utf8_lossy(seed);
+            // The JSON only: the base64 payload's digits are not numbers.
+            let json_end = text.find("data:").unwrap_or(text.len());
+            let mut start = 0;
+            while let Some(offset) = text[start..json_end].find(|c: char| c.is_ascii_digit()) {
+                let begin = start + offset;
+                let end = begin + text[begin..].find(|c: char| !c.is_ascii_digit()).unwrap_or(0);
+                for value in extremes {
+                    let data = format!("{}{value}{}", &text[..begin], &text[end..]);
+                    let result = std::panic::catch_unwind(|| parse_gltf(data.as_bytes(), None, "x.gltf"));
+                    let scene = result.unwrap_or_else(|_| panic!("panicked on {data}"));
+                    if let Ok(scene) = scene {
+                        assert!(scene.meshes.iter().flat_map(|m| m.triangles.iter().flatten()).all(|v| v.is_finite()));
+                    }
+                    cases += 1;
+                }
+                start = end.max(begin + 1);
+            }
+        }
+        assert!(cases > 500, "{cases} cases");
+    }
 }
