@@ -1172,8 +1172,8 @@ mod tests {
             let lights = back.lights_desc(&mut notes);
             let l = lights.lights()[0].as_spot().expect("a spot light");
             assert!(notes.is_empty(), "{notes:?}");
-            assert_eq!((l.cone_inner_deg.unwrap() as f32 - 8.0).abs() < 1e-4, true);
-            assert_eq!((l.cone_outer_deg.unwrap() as f32 - 16.0).abs() < 1e-4, true);
+            assert!((l.cone_inner_deg.unwrap() as f32 - 8.0).abs() < 1e-4);
+            assert!((l.cone_outer_deg.unwrap() as f32 - 16.0).abs() < 1e-4);
             assert!((v3(l.intensity) - scene.lights[0].intensity).length() < 1e-3);
             assert!((v3(l.position) - scene.lights[0].position).length() < 1e-5);
             assert!((l.far as f32 - scene.lights[0].far).abs() < 1e-4);
