@@ -50,21 +50,18 @@ pub const CLASSES: [Class; 9] = [
     Class::CameraContainsLight,
 ];
 
-/// The spot light's classes with `AcrossNearPlane` first, as the placement test also draws them: every seed
-/// then lands in another class than in [`CLASSES`] (seed 613 in `BehindLightPlane`, for example).
+/// The spot light's classes with `AcrossNearPlane` first, as the placement test also draws them: most seeds
+/// land in another class than under [`CLASSES`] (seed 613 in `BehindLightPlane`, for example).
 #[allow(dead_code)] // the GPU sample draws from CLASSES alone
-pub const RESHUFFLED_CLASSES: [Class; 10] = [
-    Class::AcrossNearPlane,
-    Class::InsideFrustum,
-    Class::BesideFrustum,
-    Class::BehindLightPlane,
-    Class::InLightPlane,
-    Class::AtLight,
-    Class::LookingIntoLight,
-    Class::LookingAway,
-    Class::LightContainsCamera,
-    Class::CameraContainsLight,
-];
+pub const RESHUFFLED_CLASSES: [Class; 10] = {
+    let mut classes = [Class::AcrossNearPlane; 10];
+    let mut i = 0;
+    while i < CLASSES.len() {
+        classes[i + 1] = CLASSES[i];
+        i += 1;
+    }
+    classes
+};
 
 /// The classes of a directional light.
 pub const SUN_CLASSES: [Class; 4] =
