@@ -11,7 +11,7 @@
 use glam::{Vec2, Vec3, Vec4Swizzles};
 use rayon::prelude::*;
 
-use crate::bvh::{ray_triangle, Triangle};
+use crate::bvh::{ray_triangle, Bvh, Triangle};
 use crate::geometry::{LightFrame, TexelGrid};
 use crate::scene::Scene;
 
@@ -71,16 +71,9 @@ impl ShadowMaps {
                         }
                     }
                 }
-                // A ray whose first face is a closed solid's back face starts inside it: cap the cut. (An
-                // open face is in both maps with the same distance, so it never passes the strict test.)
-                for (i, (front, back)) in front.iter_mut().zip(back.iter()).enumerate() {
-                    if *back < *front {
-                        let (column, row) = ((i as u32) % resolution, row0 + (i as u32) / resolution);
-                        *front = light.near_plane_path(grid.ndc_of_texel(column, row));
-                    }
-                }
             },
         );
+        cap_cut_solids(scene, light, &grid, &triangles, &mut front, &back);
         Self { grid, front, back }
     }
 
@@ -126,7 +119,55 @@ impl ShadowMaps {
     }
 }
 
-/// Inclusive texel rectangle `[col0, row0, col1, row1]` covered by a triangle, after clipping it to the
+/// Caps the solids the near plane cuts: a texel whose first face beyond the plane is a closed solid's back
+/// face (`back < front`; an open face is in both maps with one distance, so it never passes) has its light
+/// ray start inside that solid, and its front map gets the near plane's light path. The GPU's rasteriser
+/// decides that test watertightly; a cast ray may meet a back face at a solid's outline and slip past the
+/// front face beside it, so here each such texel is confirmed by the parity of the closed faces its light
+/// ray crosses before the near plane (the light itself lies outside every solid).
+fn cap_cut_solids(
+    scene: &Scene,
+    light: &LightFrame,
+    grid: &TexelGrid,
+    triangles: &[Triangle],
+    front: &mut [f32],
+    back: &[f32],
+) {
+    let candidates: Vec<usize> = (0..front.len()).filter(|&i| back[i] < front[i]).collect();
+    if candidates.is_empty() {
+        return;
+    }
+    // The closed faces that reach before the near plane (z < 0 in the projection's clip space).
+    let before: Vec<Triangle> = triangles
+        .iter()
+        .filter(|t| scene.meshes[t.mesh as usize].closed && t.v.iter().any(|&v| light.clip_of_point(v).z < 0.0))
+        .copied()
+        .collect();
+    let bvh = Bvh::new(before);
+    let resolution = grid.resolution;
+    let caps: Vec<(usize, f32)> = candidates
+        .par_iter()
+        .filter_map(|&i| {
+            let ndc = grid.ndc_of_texel(i as u32 % resolution, i as u32 / resolution);
+            let path = light.near_plane_path(ndc);
+            let (origin, dir) = light.light_ray_through_ndc(ndc);
+            let start = origin + dir * path;
+            // Back towards the light: to it for a point light, to infinity for a directional one.
+            let reach = if light.is_directional() { f32::INFINITY } else { path };
+            let (mut crossings, mut t) = (0u32, 0.0f32);
+            while let Some(hit) = bvh.closest_hit(start, -dir, t, reach) {
+                crossings += 1;
+                t = hit.t;
+            }
+            (crossings % 2 == 1).then_some((i, path))
+        })
+        .collect();
+    for (i, path) in caps {
+        front[i] = path;
+    }
+}
+
+/// Inclusive texel rectangle/// Inclusive texel rectangle `[col0, row0, col1, row1]` covered by a triangle, after clipping it to the
 /// near plane (z ≥ 0 in clip space); `None` if it is entirely outside the frustum.
 fn texel_bounds(light: &LightFrame, grid: &TexelGrid, tri: &Triangle) -> Option<[u32; 4]> {
     let clip = tri.v.map(|v| light.clip_of_point(v));
@@ -203,8 +244,17 @@ mod tests {
         let res = 128;
         let uncut = builtin::paper();
         let light = LightFrame::new(&uncut.lights[0]);
-        let maps = ShadowMaps::render(&uncut, &light, res);
-        assert!(maps.front.iter().zip(&maps.back).all(|(f, b)| f <= b), "the paper's near plane cuts no solid");
+        // At the default map size too, where texel rays graze the solids' outlines by the thousand.
+        let capped = |maps: &ShadowMaps, light: &LightFrame| {
+            let r = maps.grid.resolution;
+            (0..r * r)
+                .filter(|&i| maps.front[i as usize] == light.near_plane_path(maps.grid.ndc_of_texel(i % r, i / r)))
+                .count()
+        };
+        for resolution in [res, 1024] {
+            let maps = ShadowMaps::render(&uncut, &light, resolution);
+            assert_eq!(capped(&maps, &light), 0, "the paper's near plane cuts no solid ({resolution}²)");
+        }
 
         let mut scene = builtin::paper();
         scene.lights[0].near = 4.0; // the cuboid with the hole begins at depth 3.1
@@ -224,8 +274,8 @@ mod tests {
             }
         }
         assert!(capped > 200, "{capped} capped texels");
-        // Texels whose centre ray grazes the cut's outline may go either way.
-        assert!(mismatched * 100 <= capped, "{mismatched} of {capped} capped texels disagree");
+        // A texel whose centre ray grazes the cut's outline may go either way.
+        assert!(mismatched * 1000 <= capped, "{mismatched} of {capped} capped texels disagree");
         assert!((light.near_plane_path(Vec2::ZERO) - 4.0).abs() < 1e-4);
     }
 
