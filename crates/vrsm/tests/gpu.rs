@@ -155,8 +155,8 @@ fn gpu_and_cpu_agree_for_a_camera_in_the_light_plane() {
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
-/// The light's near plane cutting a solid: the GPU's cap pipeline writes the front map's cap where the
-/// CPU's does (tests/methods.rs compares both with the reference).
+/// The light's near plane cutting a solid, for a spot light and a directional one: the GPU's cap pipeline
+/// writes the front map's cap where the CPU's does (tests/methods.rs compares both with the reference).
 #[test]
 fn gpu_and_cpu_agree_for_a_solid_cut_by_the_near_plane() {
     let Some(ctx) = gpu() else { return };
@@ -164,6 +164,21 @@ fn gpu_and_cpu_agree_for_a_solid_cut_by_the_near_plane() {
     scene.camera.width = 320;
     scene.camera.height = 180;
     scene.lights[0].near = 4.0;
+    gpu_and_cpu_agree(&ctx, &scene);
+    // A directional light whose box's near face runs through the cuboid (tests/methods.rs has both).
+    let l = scene.lights[0].clone();
+    let direction = (l.target - l.position).normalize();
+    let position = l.position + direction * 4.4;
+    scene.lights[0] = vrsm::scene::Light {
+        kind: vrsm::scene::LightKind::Directional { width: 14.0, height: 14.0 },
+        position,
+        target: position + direction * 10.0,
+        fov_y_deg: 0.0,
+        near: 0.0,
+        far: 20.0,
+        intensity: l.intensity / 40.0,
+        ..l
+    };
     gpu_and_cpu_agree(&ctx, &scene);
 }
 

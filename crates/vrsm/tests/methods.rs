@@ -451,17 +451,35 @@ fn matches_reference(name: &str, scene: &Scene, method: Method, reference: &Imag
 /// 3.1): the part beyond the plane casts its shadow as in the reference (the front map's cap, see
 /// shadow_map.rs), so every method stays within 1 % of the reference. Without the cap they were 26 % too
 /// bright.
+///
+/// The same for a directional light whose box's near face runs through the cuboid.
 #[test]
 fn a_solid_cut_by_the_near_plane_casts_its_shadow_in_every_method() {
-    let mut scene = paper_small();
-    scene.lights[0].near = 4.0;
-    let reference = inscatter(&scene, Method::Reference, 256);
-    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
-        let out = render(&scene, &RenderSettings { method, steps: 1024, ..RenderSettings::default() }).unwrap();
-        assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
-        let rel = vrsm::metrics::rel_mean(&out.image(Aov::Inscatter), &reference).unwrap();
-        eprintln!("near plane at 4: {method:?} rel_mean {rel:.2e}");
-        assert!(rel <= 0.01, "{method:?}: rel_mean {rel:.2e} against the reference");
+    let mut spot = paper_small();
+    spot.lights[0].near = 4.0;
+    let mut sun = paper_small();
+    let l = &spot.lights[0];
+    let direction = (l.target - l.position).normalize();
+    let position = l.position + direction * 4.4; // the cuboid's centre lies about 4.4 along the axis
+    sun.lights[0] = vrsm::scene::Light {
+        kind: vrsm::scene::LightKind::Directional { width: 14.0, height: 14.0 },
+        position,
+        target: position + direction * 10.0,
+        fov_y_deg: 0.0,
+        near: 0.0,
+        far: 20.0,
+        intensity: l.intensity / 40.0,
+        ..l.clone()
+    };
+    for (name, scene) in [("near plane at 4", spot), ("near face through the cuboid", sun)] {
+        let reference = inscatter(&scene, Method::Reference, 256);
+        for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+            let out = render(&scene, &RenderSettings { method, steps: 1024, ..RenderSettings::default() }).unwrap();
+            assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
+            let rel = vrsm::metrics::rel_mean(&out.image(Aov::Inscatter), &reference).unwrap();
+            eprintln!("{name}: {method:?} rel_mean {rel:.2e}");
+            assert!(rel <= 0.01, "{name}, {method:?}: rel_mean {rel:.2e} against the reference");
+        }
     }
 }
 

@@ -1,9 +1,10 @@
 //! Property test over random camera placements of every class in the geometry notes: no NaN or Inf
 //! anywhere, and the radial in-scatter close to the traditional march at a high step count (except for a
-//! camera at the light, where the march does not converge) and to the reference; epipolar sampling close to the reference on every fourth placement. The spot light's
-//! seeds are drawn twice, under the class mapping [`CLASSES`] and under [`RESHUFFLED_CLASSES`], which adds
-//! the near plane's cut and puts every seed in another class. A failing case prints its seed and class;
-//! replay one with `VRSM_SEED=<seed> [VRSM_CLASS=<class>] cargo test --release --test placements`.
+//! camera at the light, where the march does not converge) and to the reference; epipolar sampling close to
+//! the reference on every fourth placement. The spot light's seeds are drawn twice, under the class mapping
+//! [`CLASSES`] and under [`RESHUFFLED_CLASSES`], which adds the near plane's cut and puts most seeds in
+//! another class. A failing case prints its seed and class; replay one with
+//! `VRSM_SEED=<seed> [VRSM_CLASS=<class>] cargo test --release --test placements`.
 
 #[path = "common/placements.rs"]
 mod placements;

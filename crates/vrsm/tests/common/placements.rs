@@ -111,7 +111,7 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
         scene.lights[0] = directional_light(&scene.lights[0]);
     }
     if !class.is_directional() && seed % 5 == 2 {
-        let mut range_rng = SplitMix64::new(seed ^ 0x5eed_0f_5ad1u64);
+        let mut range_rng = SplitMix64::new(seed ^ 0x5eed_5a1d_0f00_0001);
         let l = &mut scene.lights[0];
         l.range = Some((l.target - l.position).length() * range_rng.range(0.6, 1.3));
     }
