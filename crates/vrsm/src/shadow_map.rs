@@ -167,7 +167,7 @@ fn cap_cut_solids(
     }
 }
 
-/// Inclusive texel rectangle/// Inclusive texel rectangle `[col0, row0, col1, row1]` covered by a triangle, after clipping it to the
+/// Inclusive texel rectangle `[col0, row0, col1, row1]` covered by a triangle, after clipping it to the
 /// near plane (z ≥ 0 in clip space); `None` if it is entirely outside the frustum.
 fn texel_bounds(light: &LightFrame, grid: &TexelGrid, tri: &Triangle) -> Option<[u32; 4]> {
     let clip = tri.v.map(|v| light.clip_of_point(v));
@@ -245,7 +245,7 @@ mod tests {
         let uncut = builtin::paper();
         let light = LightFrame::new(&uncut.lights[0]);
         // At the default map size too, where texel rays graze the solids' outlines by the thousand.
-        let capped = |maps: &ShadowMaps, light: &LightFrame| {
+        let count_caps = |maps: &ShadowMaps, light: &LightFrame| {
             let r = maps.grid.resolution;
             (0..r * r)
                 .filter(|&i| maps.front[i as usize] == light.near_plane_path(maps.grid.ndc_of_texel(i % r, i / r)))
@@ -253,7 +253,7 @@ mod tests {
         };
         for resolution in [res, 1024] {
             let maps = ShadowMaps::render(&uncut, &light, resolution);
-            assert_eq!(capped(&maps, &light), 0, "the paper's near plane cuts no solid ({resolution}²)");
+            assert_eq!(count_caps(&maps, &light), 0, "the paper's near plane cuts no solid ({resolution}²)");
         }
 
         let mut scene = builtin::paper();

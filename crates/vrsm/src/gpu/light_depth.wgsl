@@ -2,7 +2,7 @@
 // light (R32Float), or a directional light's distance from its box's near face. The pipeline's cull mode picks the faces; open meshes are drawn into both maps.
 // fs_cap caps closed solids cut by the near plane: drawn over the front map with the closed solids' back
 // faces, it passes the depth test only where a back face comes before every front face, and writes the
-// near plane's light path there (twin of the cap in shadow_map::ShadowMaps::render).
+// near plane's light path there (twin of shadow_map::cap_cut_solids).
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 
