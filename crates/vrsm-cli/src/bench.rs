@@ -135,8 +135,9 @@ fn fnv1a(hash: &mut u64, bytes: &[u8]) {
     }
 }
 
-/// Cache key of the reference in-scatter of `scene` at `width × height`: every scene value, the size, the
-/// crate version and the reference's [`vrsm::reference::MODEL_REVISION`] (either may change the reference).
+/// Cache key of the reference in-scatter of `scene` at `width × height`: every scene value (every light's),
+/// the size, the crate version and the reference's [`vrsm::reference::MODEL_REVISION`] (either may change
+/// the reference).
 pub fn reference_key(scene: &Scene, width: u32, height: u32) -> String {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     let header = format!(
@@ -144,7 +145,7 @@ pub fn reference_key(scene: &Scene, width: u32, height: u32) -> String {
         env!("CARGO_PKG_VERSION"),
         vrsm::reference::MODEL_REVISION,
         scene.camera,
-        scene.lights[0],
+        scene.lights,
         scene.medium
     );
     fnv1a(&mut h, header.as_bytes());
@@ -595,6 +596,14 @@ mod tests {
         assert_ne!(base, reference_key(&s, 64, 36));
         let mut s = scene.clone();
         s.meshes[2].triangles[0][0].y += 1e-4;
+        assert_ne!(base, reference_key(&s, 64, 36));
+        // A second light (the first light alone was hashed, so scenes/spots-and-sun.toml reused the
+        // reference of scenes/spot.toml, whose light is its first); and a range.
+        let mut s = scene.clone();
+        s.lights.push(s.lights[0].clone());
+        assert_ne!(base, reference_key(&s, 64, 36));
+        let mut s = scene.clone();
+        s.lights[0].range = Some(12.0);
         assert_ne!(base, reference_key(&s, 64, 36));
     }
 

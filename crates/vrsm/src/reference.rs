@@ -23,8 +23,9 @@ use crate::spot_cone::cone_interval;
 /// Revision of the light model the reference implements; part of every cache key of reference renders.
 /// Bump it whenever a change alters what the reference computes. Revision 2: the medium between the light
 /// and its near plane is lit, and only geometry beyond the near plane casts shadows. Revision 3: lights may
-/// be directional.
-pub const MODEL_REVISION: u32 = 3;
+/// be directional. Revision 4: spot lights may have a range, and the cone clip keeps its precision near the
+/// light.
+pub const MODEL_REVISION: u32 = 4;
 
 /// What casts shadows, for the shadow volumes: the light's position (a directional light's near-face
 /// centre), its axis, its near distance (0 for a directional light) and its kind.
