@@ -166,19 +166,7 @@ fn gpu_and_cpu_agree_for_a_solid_cut_by_the_near_plane() {
     scene.lights[0].near = 4.0;
     gpu_and_cpu_agree(&ctx, &scene);
     // A directional light whose box's near face runs through the cuboid (tests/methods.rs has both).
-    let l = scene.lights[0].clone();
-    let direction = (l.target - l.position).normalize();
-    let position = l.position + direction * 4.4;
-    scene.lights[0] = vrsm::scene::Light {
-        kind: vrsm::scene::LightKind::Directional { width: 14.0, height: 14.0 },
-        position,
-        target: position + direction * 10.0,
-        fov_y_deg: 0.0,
-        near: 0.0,
-        far: 20.0,
-        intensity: l.intensity / 40.0,
-        ..l
-    };
+    scene.lights[0] = placements::directional_light_cutting_the_cuboid(&scene.lights[0]);
     gpu_and_cpu_agree(&ctx, &scene);
 }
 

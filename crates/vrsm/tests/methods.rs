@@ -1,5 +1,9 @@
 //! End-to-end checks of the three methods on the CPU renderer.
 
+#[path = "common/placements.rs"]
+#[allow(dead_code)] // the placements themselves are tests/placements.rs's
+mod placements;
+
 use std::f32::consts::PI;
 
 use glam::Vec3;
@@ -458,19 +462,7 @@ fn a_solid_cut_by_the_near_plane_casts_its_shadow_in_every_method() {
     let mut spot = paper_small();
     spot.lights[0].near = 4.0;
     let mut sun = paper_small();
-    let l = &spot.lights[0];
-    let direction = (l.target - l.position).normalize();
-    let position = l.position + direction * 4.4; // the cuboid's centre lies about 4.4 along the axis
-    sun.lights[0] = vrsm::scene::Light {
-        kind: vrsm::scene::LightKind::Directional { width: 14.0, height: 14.0 },
-        position,
-        target: position + direction * 10.0,
-        fov_y_deg: 0.0,
-        near: 0.0,
-        far: 20.0,
-        intensity: l.intensity / 40.0,
-        ..l.clone()
-    };
+    sun.lights[0] = placements::directional_light_cutting_the_cuboid(&spot.lights[0]);
     for (name, scene) in [("near plane at 4", spot), ("near face through the cuboid", sun)] {
         let reference = inscatter(&scene, Method::Reference, 256);
         for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {

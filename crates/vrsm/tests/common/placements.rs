@@ -71,16 +71,31 @@ pub const SUN_CLASSES: [Class; 4] =
 /// on the spot's target.
 pub fn directional_light(spot: &Light) -> Light {
     let direction = (spot.target - spot.position).normalize();
+    box_light(spot, spot.target - direction * 15.0, 30.0)
+}
+
+/// The spot light made directional through a 14 × 14 × 20 box whose near face runs through the cuboid with
+/// the hole (its centre lies about 4.4 along the spot's axis), so that the near face cuts a solid.
+#[allow(dead_code)] // not every test binary that includes this module uses it
+pub fn directional_light_cutting_the_cuboid(spot: &Light) -> Light {
+    let direction = (spot.target - spot.position).normalize();
+    box_light(spot, spot.position + direction * 4.4, 20.0)
+}
+
+/// A 14 × 14 box along the spot light's axis with its near face centred at `near_face`, `depth` deep.
+fn box_light(spot: &Light, near_face: Vec3, depth: f32) -> Light {
+    let direction = (spot.target - spot.position).normalize();
     Light {
         kind: LightKind::Directional { width: 14.0, height: 14.0 },
-        position: spot.target - direction * 15.0,
-        target: spot.target,
+        position: near_face,
+        target: near_face + direction * (0.5 * depth),
         fov_y_deg: 0.0,
         aspect: 1.0,
         near: 0.0,
-        far: 30.0,
+        far: depth,
         intensity: spot.intensity / 40.0,
         cone: None,
+        range: None,
         ..spot.clone()
     }
 }
