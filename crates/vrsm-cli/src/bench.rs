@@ -205,7 +205,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     let mut timing = String::from("wall clock (CPU renderer)");
     for &method in &opts.methods {
         for &steps in &opts.steps {
-            let spokes = if method == Method::Epipolar { opts.epipolar_spokes } else { opts.base.spokes };
+            let spokes = if method == Method::EpipolarSampling { opts.epipolar_spokes } else { opts.base.spokes };
             let settings = RenderSettings { method, steps, spokes, ..opts.base };
             settings.validate()?;
             let mut pipeline = Vec::new();
@@ -291,7 +291,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
                 segment_mib: seg.as_ref().map(|s| s.bytes as f64 / (1u64 << 20) as f64),
                 marched_pixels: seg.as_ref().map(|s| s.fallback_pixels),
                 fallback: output.stats.fallback.clone(),
-                walks_per_pixel: if output.stats.method == Method::Epipolar {
+                walks_per_pixel: if output.stats.method == Method::EpipolarSampling {
                     let c = &output.stats.counts;
                     (c.epipolar_sources + c.direct_pixels) as f64 / (output.width as f64 * output.height as f64)
                 } else {
@@ -340,7 +340,7 @@ pub fn table(report: &BenchReport) -> String {
         report.height,
         report.shadow_map,
         report.spokes,
-        if report.rows.iter().any(|r| r.method == Method::Epipolar) {
+        if report.rows.iter().any(|r| r.method == Method::EpipolarSampling) {
             format!(" ({} slices for epipolar)", report.epipolar_spokes)
         } else {
             String::new()
@@ -431,6 +431,18 @@ pub fn table(report: &BenchReport) -> String {
     s
 }
 
+/// Where a method's rows go in the tables and the plot: the baseline first, then the rivals on the radial map,
+/// the paper's method, and epipolar sampling on its segments.
+const fn table_rank(method: Method) -> u8 {
+    match method {
+        Method::Traditional => 0,
+        Method::MinMax => 1,
+        Method::Radial => 2,
+        Method::EpipolarSampling => 3,
+        Method::Reference => 4,
+    }
+}
+
 /// Every measured method side by side, one line per method and step count, with its ratio to the
 /// traditional march at the same steps (wall clock) and its shadow reads per pixel (segments walked, tree
 /// nodes visited, or march samples).
@@ -439,8 +451,7 @@ fn methods_table(report: &BenchReport) -> String {
     s += "method      | steps | wall ms  | ratio   | rel_mean | rel_p99  | FLIP   | reads/px | walks/px\n";
     s += "------------|-------|----------|---------|----------|----------|--------|----------|---------\n";
     let mut rows: Vec<&BenchRow> = report.rows.iter().collect();
-    let order = [Method::Traditional, Method::MinMax, Method::Radial, Method::Epipolar, Method::Reference];
-    rows.sort_by_key(|r| (r.steps, order.iter().position(|m| *m == r.method)));
+    rows.sort_by_key(|r| (r.steps, table_rank(r.method)));
     for r in rows {
         let ratio =
             find(report, Method::Traditional, r.steps).map_or("-".into(), |t| format!("{:.2}x", t.ms_wall / r.ms_wall));
@@ -511,10 +522,12 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
     let colours = |m: Method| match m {
         Method::Radial => [214, 96, 40],
         Method::MinMax => [60, 160, 90],
-        Method::Epipolar => [150, 60, 180],
-        _ => [40, 110, 200],
+        Method::EpipolarSampling => [150, 60, 180],
+        Method::Traditional => [40, 110, 200],
+        Method::Reference => [90, 90, 90],
     };
-    let methods = [Method::Traditional, Method::MinMax, Method::Radial, Method::Epipolar];
+    let mut methods: Vec<Method> = Method::ALL.into_iter().filter(|&m| report.rows.iter().any(|r| r.method == m)).collect();
+    methods.sort_by_key(|&m| table_rank(m));
     let by_steps: Vec<Series> = methods
         .iter()
         .map(|&m| Series {

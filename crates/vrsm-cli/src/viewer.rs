@@ -574,11 +574,11 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     ui.label(&info.summary);
     ui.separator();
     ui.horizontal(|ui| {
-        for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+        for method in Method::gpu_methods() {
             ui.selectable_value(&mut settings.method, method, method.name());
         }
     });
-    if settings.method == Method::Epipolar {
+    if settings.method == Method::EpipolarSampling {
         let max_step = vrsm::settings::MAX_EPIPOLAR_STEP;
         ui.add(egui::Slider::new(&mut settings.epipolar_samples, 16..=4096).logarithmic(true).text("samples per line"));
         ui.add(egui::Slider::new(&mut settings.epipolar_step, 1..=max_step).text("walk every"));

@@ -235,7 +235,7 @@ fn gpu_renderer_names_its_adapter_and_times_passes() {
     }
     assert!(msg.contains("renderer: gpu,") && msg.contains("gpu: "), "{msg}");
     assert!(["Vulkan", "Metal", "Dx12", "Gl"].iter().any(|b| msg.contains(b)), "backend named: {msg}");
-    assert!(msg.contains("pass timings") && msg.contains("light_depth") && msg.contains("radial_inscatter"), "{msg}");
+    assert!(msg.contains("pass timings") && msg.contains("light_depth") && msg.contains("spoke_inscatter"), "{msg}");
     assert!(dir.path().join("g.png").is_file());
     assert_rejected(
         dir.path(),

@@ -12,9 +12,10 @@ use crate::bvh::Bvh;
 use crate::bvh::Hit;
 use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
-use crate::radial::RadialFrame;
+use crate::spokes::SpokeFrame;
 use crate::scene::{validate_image_size, Light, Scene};
-use crate::settings::{Choice, Method, RenderSettings};
+use crate::method::{Method, Plan, SpokeData, Stage, WalkAt};
+use crate::settings::{Choice, RenderSettings};
 use crate::shadow_map::ShadowMaps;
 use crate::stats::{LightStats, PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};
 use crate::{reference, traditional};
@@ -70,7 +71,7 @@ pub fn render_with_progress(
     };
     let camera = CameraFrame::new(&scene.camera);
     let bvh = Bvh::new(scene.triangles());
-    lap("bvh");
+    lap(Stage::Bvh.name());
     let lights = scene.lights.len() as u64;
     progress.start(&format!("{} {width}x{height}", settings.method.name()), (1 + 2 * lights) * height as u64);
     // The camera pass, shared by every light: each pixel's nearest surface.
@@ -85,7 +86,7 @@ pub fn render_with_progress(
         })
         .collect();
     let t_hit: Vec<f32> = hits.iter().map(|h| h.map_or(camera.far, |h| h.t)).collect();
-    lap("camera");
+    lap(Stage::Camera.name());
 
     // Each light on its own (its maps, spokes and segments), summed: the in-scatter and the surface light
     // are linear in the lights.
@@ -96,8 +97,8 @@ pub fn render_with_progress(
     for (k, light) in scene.lights.iter().enumerate() {
         let suffix = if lights > 1 { format!("[{k}]") } else { String::new() };
         let light_start = Instant::now();
-        let one = render_light(scene, light, settings, &camera, &bvh, &hits, &t_hit, progress, &mut |name| {
-            lap(&format!("{name}{suffix}"))
+        let one = render_light(scene, light, settings, &camera, &bvh, &hits, &t_hit, progress, &mut |stage| {
+            lap(&format!("{}{suffix}", stage.name()))
         });
         inscatter.iter_mut().zip(&one.inscatter).for_each(|(sum, v)| *sum += *v);
         surface.iter_mut().zip(&one.surface).for_each(|(sum, v)| *sum += *v);
@@ -126,6 +127,16 @@ struct LightImages {
     epipolar: Option<Box<EpipolarFrameSamples>>,
 }
 
+/// How one light's frame evaluates its pixels.
+enum Pixels<'a> {
+    /// The spoke frame of a spoke method.
+    Spokes(SpokeFrame),
+    /// The march, with its spacing.
+    March(&'a ShadowMaps, traditional::Spacing),
+    /// The exact reference.
+    Exact,
+}
+
 /// One light's maps, spokes, surface light and in-scatter, over the camera's shared `hits`.
 #[allow(clippy::too_many_arguments)]
 fn render_light(
@@ -137,7 +148,7 @@ fn render_light(
     hits: &[Option<Hit>],
     t_hit: &[f32],
     progress: &dyn ProgressSink,
-    lap: &mut dyn FnMut(&str),
+    lap: &mut dyn FnMut(Stage),
 ) -> LightImages {
     let (width, height) = (scene.camera.width, scene.camera.height);
     // The spoke methods tilt the maps' projection for a camera in the light's plane.
@@ -145,31 +156,32 @@ fn render_light(
         true => LightFrame::for_spokes(light, camera.position),
         false => LightFrame::new(light),
     };
-    let maps = (settings.method != Method::Reference).then(|| ShadowMaps::render(scene, &light, settings.shadow_map));
+    let maps = settings.method.plan().uses_shadow_maps().then(|| ShadowMaps::render(scene, &light, settings.shadow_map));
     if maps.is_some() {
-        lap("light_depth");
+        lap(Stage::LightDepth);
     }
 
+    // What this light's frame runs: the method's plan, or the march where its spokes are unusable.
     let mut method = settings.method;
     let mut fallback = None;
-    let radial = match (settings.method, &maps) {
-        (Method::Radial | Method::MinMax | Method::Epipolar, Some(maps)) => {
-            match RadialFrame::prepare(camera, &light, maps, &scene.medium, settings) {
-                Ok(frame) => Some(frame),
+    let pixels = match (settings.method.plan(), &maps) {
+        (Plan::Spokes { .. }, Some(maps)) => {
+            match SpokeFrame::prepare(camera, &light, maps, &scene.medium, settings, lap) {
+                Ok(frame) => Pixels::Spokes(frame),
                 Err(degeneracy) => {
                     fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
                     method = Method::Traditional;
-                    None
+                    // A spoke frame that fell back marches as a spoke method's own fallback does.
+                    Pixels::March(maps, traditional::Spacing::Equiangular)
                 }
             }
         }
-        _ => None,
+        (Plan::March, Some(maps)) => Pixels::March(maps, traditional::Spacing::Uniform),
+        (Plan::Exact, None) => Pixels::Exact,
+        (Plan::Spokes { .. } | Plan::March, None) | (Plan::Exact, Some(_)) => {
+            unreachable!("the plan decides whether the shadow maps are rendered")
+        }
     };
-    // A radial frame that fell back marches as the radial method's own fallback does.
-    let spacing = if fallback.is_some() { traditional::Spacing::Equiangular } else { traditional::Spacing::Uniform };
-    if radial.is_some() {
-        lap(if method == Method::MinMax { "radial_map+trees" } else { "radial_map+segments" });
-    }
     let visibility = match &maps {
         Some(m) => Visibility::ShadowMap(m),
         None => Visibility::Exact,
@@ -214,13 +226,13 @@ fn render_light(
             row
         })
         .collect();
-    lap("surface");
+    lap(Stage::Surface);
 
     // Epipolar sampling: the samples along the slices, walked and interpolated, before the pixels.
-    let samples = match (method, &maps, &radial) {
-        (Method::Epipolar, Some(m), Some(frame)) => {
+    let samples = match (&pixels, &maps) {
+        (Pixels::Spokes(frame), Some(m)) if frame.walk_at == WalkAt::EpipolarSamples => {
             let samples = EpipolarSamples::build(camera, &light, frame, m, &scene.medium, t_hit, settings);
-            lap("epipolar_samples");
+            lap(Stage::EpipolarSampling);
             Some(samples)
         }
         _ => None,
@@ -236,8 +248,9 @@ fn render_light(
                 let dir = camera.pixel_ray(px, py);
                 let t_hit = t_hit[(py * width + px) as usize];
                 let ray = primary_ray(&light, camera.position, eye_clip, dir, t_hit);
-                let value = match (method, &maps, &radial) {
-                    (Method::Radial | Method::MinMax | Method::Epipolar, Some(m), Some(frame)) => {
+                let value = match &pixels {
+                    Pixels::Spokes(frame) => {
+                        let m = maps.as_ref().expect("a spoke frame is built from the shadow maps");
                         let pixel = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
                         let interpolated = match (&samples, ray.interval) {
                             (Some(s), Some(_)) => s.unwarp(frame, m, pixel, &ray, t_hit),
@@ -248,11 +261,11 @@ fn render_light(
                             Some(v) => v,
                             None => {
                                 let p = frame.inscatter(m, &scene.medium, &ray);
-                                match method {
-                                    Method::MinMax => counts.tree_nodes += p.reads as u64,
-                                    _ => counts.segments_walked += p.reads as u64,
+                                match frame.data {
+                                    SpokeData::Trees => counts.tree_nodes += p.reads as u64,
+                                    SpokeData::Segments => counts.segments_walked += p.reads as u64,
                                 }
-                                if method == Method::Epipolar {
+                                if frame.walk_at == WalkAt::EpipolarSamples {
                                     counts.direct_pixels += 1;
                                     direct.push(py * width + px);
                                 }
@@ -261,11 +274,11 @@ fn render_light(
                             }
                         }
                     }
-                    (Method::Traditional, Some(m), _) => {
+                    Pixels::March(m, spacing) => {
                         counts.rays_marched += ray.interval.is_some() as u64;
-                        traditional::march(m, &scene.medium, &ray, settings.steps, spacing)
+                        traditional::march(m, &scene.medium, &ray, settings.steps, *spacing)
                     }
-                    _ => {
+                    Pixels::Exact => {
                         let (v, intervals) = reference::inscatter(bvh, &light, &scene.medium, &ray);
                         counts.lit_intervals += intervals as u64;
                         v
@@ -277,7 +290,11 @@ fn render_light(
             (inscatter, counts, direct)
         })
         .collect();
-    lap("pixels");
+    lap(match &pixels {
+        Pixels::Spokes(_) => Stage::SpokeWalk,
+        Pixels::March(..) => Stage::March,
+        Pixels::Exact => Stage::Exact,
+    });
 
     let mut inscatter = Vec::with_capacity(width as usize * height as usize);
     let mut counts = PixelCounts::default();
@@ -291,7 +308,11 @@ fn render_light(
         counts.epipolar_sources += s.sources;
         counts.segments_walked += s.source_segments;
     }
-    let segments = radial.as_ref().and_then(|frame| {
+    let spoke_frame = match &pixels {
+        Pixels::Spokes(frame) => Some(frame),
+        Pixels::March(..) | Pixels::Exact => None,
+    };
+    let segments = spoke_frame.and_then(|frame| {
         let seg = frame.segments.as_ref()?;
         let per_spoke = seg.stored.iter().copied().zip(seg.needed.iter().copied());
         Some(SegmentStats::from_counts(per_spoke, frame.settings.segment_shape.segment_bytes(), counts.rays_marched))

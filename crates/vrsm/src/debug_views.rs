@@ -9,7 +9,7 @@ use glam::{Vec2, Vec3};
 use crate::cpu::render;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::image_io::Image;
-use crate::radial::RadialFrame;
+use crate::spokes::SpokeFrame;
 use crate::scene::Scene;
 use crate::settings::{choice, Aov, Choice, RenderSettings};
 use crate::shadow_map::ShadowMaps;
@@ -89,7 +89,9 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
         DebugView::BackShadowMap => Ok(grey(&maps.back, res, res)),
         DebugView::RadialMap | DebugView::Segments => {
             let camera = CameraFrame::new(&scene.camera);
-            let frame = RadialFrame::prepare(&camera, &light, &maps, &scene.medium, settings)
+            // The views draw the radial method's map and segments, whichever method the settings name.
+            let radial = RenderSettings { method: crate::method::Method::Radial, ..*settings };
+            let frame = SpokeFrame::prepare(&camera, &light, &maps, &scene.medium, &radial, &mut |_| {})
                 .map_err(|d| anyhow::anyhow!("--view {view:?}: no radial frame: {}", d.describe()))?;
             let (Some(map), Some(segments)) = (&frame.map, &frame.segments) else {
                 bail!("--view {view:?}: no camera ray meets the light frustum, so there are no spokes");
@@ -105,7 +107,7 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
                 *p *= 0.35;
             }
             let max_needed = segments.needed.iter().copied().max().unwrap_or(1).max(1) as f32;
-            let table = crate::radial::radial_map::spoke_table(&frame.epi, &map.angular, map.spokes);
+            let table = crate::spokes::radial_map::spoke_table(&frame.epi, &map.angular, map.spokes);
             // Draw every spoke whose index is a multiple of the stride, so that lines stay distinct.
             let stride = (map.spokes / 256).max(1);
             for (i, s) in table.iter().enumerate().step_by(stride as usize) {
@@ -142,7 +144,7 @@ pub const DIRECT_PIXEL_COLOUR: Vec3 = Vec3::new(1.0, 0.1, 0.1);
 /// [`DebugView::EpipolarSamples`]: an epipolar render, dimmed, with every 32nd slice, the sources of every
 /// 8th slice, and every pixel walked directly.
 fn epipolar_samples_view(scene: &Scene, settings: &RenderSettings) -> Result<Image> {
-    let settings = RenderSettings { method: crate::settings::Method::Epipolar, ..*settings };
+    let settings = RenderSettings { method: crate::settings::Method::EpipolarSampling, ..*settings };
     let output = render(scene, &settings)?;
     let mut image = output.image(Aov::Combined);
     for p in &mut image.pixels {

@@ -6,7 +6,7 @@
 //! screen's epipolar lines and the shadow map's spokes are the same epipolar planes seen from the camera and
 //! from the light, so a **slice is a spoke**: slice `i` is the screen image of spoke `i`'s half-plane, and each
 //! of its samples walks spoke `i`'s segments with the radial method's own function
-//! ([`RadialFrame::inscatter`]). The stages, each a GPU pass (`gpu/epipolar_sampling.rs`):
+//! ([`SpokeFrame::inscatter`]). The stages, each a GPU pass (`gpu/epipolar_sampling.rs`):
 //!
 //! 1. [`slice_lines`] (CPU, per frame): the line of each slice, clipped to the pixel centres.
 //! 2. *Sources*, the samples the walk evaluates ([`is_source`]): every `epipolar_step`-th sample, a line's
@@ -29,11 +29,11 @@ use glam::{DVec2, DVec3, Vec2, Vec3, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::airlight::{inscatter_tail, tail_ray};
-use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{primary_ray, CameraFrame, LightFrame, PrimaryRay};
 use crate::medium::{Medium, RayLight};
-use crate::radial::angular_range::AngularRange;
-use crate::radial::RadialFrame;
+use crate::spokes::angular_range::AngularRange;
+use crate::spokes::SpokeFrame;
 use crate::settings::RenderSettings;
 use crate::shadow_map::ShadowMaps;
 use crate::spot_cone::cone_tail;
@@ -72,7 +72,7 @@ impl SliceLine {
 pub fn slice_lines(
     camera: &CameraFrame,
     light: &LightFrame,
-    epi: &EpipolarFrame,
+    epi: &SpokeGeometry,
     range: &AngularRange,
     spokes: u32,
     max_samples: u32,
@@ -369,7 +369,7 @@ impl EpipolarSamples {
     pub fn build(
         camera: &CameraFrame,
         light: &LightFrame,
-        frame: &RadialFrame,
+        frame: &SpokeFrame,
         maps: &ShadowMaps,
         medium: &Medium,
         t_hit: &[f32],
@@ -458,7 +458,7 @@ impl EpipolarSamples {
     /// or the pixel within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole.
     pub fn unwarp(
         &self,
-        frame: &RadialFrame,
+        frame: &SpokeFrame,
         maps: &ShadowMaps,
         pixel: Vec2,
         ray: &PrimaryRay,
@@ -554,17 +554,17 @@ pub fn interpolate_along_line<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::radial::angular_range::angular_range;
+    use crate::spokes::angular_range::angular_range;
     use crate::rng::SplitMix64;
     use crate::scene::builtin;
 
-    fn paper_frames(width: u32, height: u32) -> (CameraFrame, LightFrame, EpipolarFrame, AngularRange) {
+    fn paper_frames(width: u32, height: u32) -> (CameraFrame, LightFrame, SpokeGeometry, AngularRange) {
         let mut scene = builtin::paper();
         scene.camera.width = width;
         scene.camera.height = height;
         let camera = CameraFrame::new(&scene.camera);
         let light = LightFrame::new(&scene.lights[0]);
-        let epi = EpipolarFrame::new(camera.position, &light);
+        let epi = SpokeGeometry::new(camera.position, &light);
         let range = angular_range(&camera, &light, &epi).expect("the paper view meets the frustum");
         (camera, light, epi, range)
     }

@@ -3,7 +3,6 @@
 //! uniform is built from these settings by one function, [`crate::gpu::uniforms::FrameUniforms::build`].
 
 use anyhow::{bail, Result};
-use serde::Serialize;
 
 /// A setting chosen by name (command line, viewer, bench tables): its names and a line of help each.
 pub trait Choice: Sized + Copy + PartialEq + 'static {
@@ -35,55 +34,7 @@ macro_rules! choice {
 }
 pub(crate) use choice;
 
-/// How the in-scattered light is computed. All methods compute the same physical quantity.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// The paper's method: radial shadow map and shadow segments.
-    #[default]
-    Radial,
-    /// Frustum-clipped ray march against the shadow map.
-    Traditional,
-    /// The strongest rival on the same radial map: each ray descends a 1D min-max tree of its spoke (Chen
-    /// et al. 2011) instead of walking segments.
-    #[serde(rename = "minmax")]
-    MinMax,
-    /// The radial walk at a few samples along each spoke's screen line (epipolar sampling, Engelhardt &
-    /// Dachsbacher 2010), interpolated to the pixels with depth-aware weights; pixels without a valid
-    /// sample walk their spoke themselves.
-    Epipolar,
-    /// Ground truth: exact visibility and exact lit intervals (CPU renderer only).
-    Reference,
-}
-
-choice!(Method {
-    Radial => ("radial", "the paper's method: radial shadow map and shadow segments"),
-    Traditional => ("traditional", "frustum-clipped ray march against the shadow map"),
-    MinMax => ("minmax", "1D min-max trees over the radial map's spokes (Chen et al. 2011)"),
-    Epipolar => ("epipolar", "the radial walk at epipolar samples along each spoke's screen line, interpolated"),
-    Reference => ("reference", "ground truth: exact visibility and exact lit intervals (CPU only)"),
-});
-
-impl Method {
-    /// Whether the method walks the spokes of the radial shadow map (radial, min-max and epipolar:
-    /// Sections 3.1–3.3 and the per-ray set-up are theirs in common).
-    pub fn uses_spokes(self) -> bool {
-        matches!(self, Method::Radial | Method::MinMax | Method::Epipolar)
-    }
-
-    /// Whether the method walks shadow segments (radial, and epipolar at its samples).
-    pub fn uses_segments(self) -> bool {
-        matches!(self, Method::Radial | Method::Epipolar)
-    }
-
-    /// Fails for a method the GPU renderer does not have (the one place this refusal is worded).
-    pub fn check_gpu(self) -> Result<()> {
-        if self == Method::Reference {
-            bail!("the reference method runs on the CPU renderer only (use --renderer cpu or auto)");
-        }
-        Ok(())
-    }
-}
+pub use crate::method::Method;
 
 /// Which image a render writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -306,7 +257,7 @@ impl RenderSettings {
     };
 
     /// These settings with the spoke count chosen from `scene`'s view
-    /// ([`crate::radial::angular_range::view_spokes`]: neighbouring spokes about a pixel apart where they
+    /// ([`crate::spokes::angular_range::view_spokes`]: neighbouring spokes about a pixel apart where they
     /// leave the screen; for `epipolar`, whose pixels interpolate between slices, [`EPIPOLAR_SLICE_SPACING`]
     /// pixels apart); the count stays as it is for a placement without usable spokes. With several lights,
     /// the largest of their counts (all lights share the setting).
@@ -317,12 +268,12 @@ impl RenderSettings {
             .iter()
             .filter_map(|light| {
                 let light = crate::geometry::LightFrame::for_spokes(light, camera.position);
-                crate::radial::angular_range::view_spokes(&camera, &light)
+                crate::spokes::angular_range::view_spokes(&camera, &light)
             })
             .max();
         match spokes {
-            Some(spokes) if self.method == Method::Epipolar => {
-                let min = crate::radial::angular_range::VIEW_SPOKES_MIN;
+            Some(spokes) if self.method == Method::EpipolarSampling => {
+                let min = crate::spokes::angular_range::VIEW_SPOKES_MIN;
                 RenderSettings {
                     spokes: (spokes / EPIPOLAR_SLICE_SPACING).div_ceil(64).saturating_mul(64).max(min),
                     ..self
@@ -372,7 +323,7 @@ impl RenderSettings {
         if !(b.is_finite() && b > 0.0) {
             bail!("--epipolar-bend-threshold {b}: must be a positive number");
         }
-        if self.method == Method::Epipolar {
+        if self.method == Method::EpipolarSampling {
             let slots = self.spokes as u64 * self.epipolar_samples as u64;
             if slots > MAX_EPIPOLAR_SLOTS {
                 bail!(
@@ -438,6 +389,5 @@ mod tests {
         assert!(nan.validate().unwrap_err().to_string().contains("--epipolar-depth-threshold NaN"));
         let huge = RenderSettings { spokes: 65535, steps: 65536, ..RenderSettings::DEFAULT };
         assert!(huge.validate().unwrap_err().to_string().contains("radial texels"));
-        assert!(Method::Reference.check_gpu().is_err() && Method::Radial.check_gpu().is_ok());
     }
 }

@@ -216,7 +216,7 @@ impl RenderStats {
                 s += &format!(", {} pixels marched instead", seg.fallback_pixels);
             }
         }
-        if self.method == Method::Epipolar {
+        if self.method == Method::EpipolarSampling {
             let pixels = self.width as f64 * self.height as f64;
             s += &format!(
                 "; {} epipolar samples walked ({:.2} per 100 pixels), {} pixels walked directly ({:.2} %)",

@@ -11,7 +11,7 @@ use vrsm::gpu::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, De
 use vrsm::gpu::{GpuContext, Timer};
 use vrsm::image_io::Image;
 use vrsm::metrics::psnr;
-use vrsm::radial::angular_range::AngularRange;
+use vrsm::spokes::angular_range::AngularRange;
 use vrsm::rng::SplitMix64;
 use vrsm::Choice as _;
 use vrsm::{Aov, Method, RenderSettings};
@@ -130,7 +130,7 @@ fn gpu_and_cpu_agree_with_a_directional_light() {
     let shift = Vec3::new(4000.0, 0.0, -3000.0);
     far.lights[0].position += shift;
     far.lights[0].target += shift;
-    for method in [Method::Traditional, Method::Radial, Method::MinMax, Method::Epipolar] {
+    for method in Method::gpu_methods() {
         let settings = RenderSettings { method, ..RenderSettings::default() };
         let out = vrsm::gpu::render_gpu(&ctx, &far, &settings, 0.0).unwrap().output;
         let combined = out.image(Aov::Combined);
@@ -189,7 +189,7 @@ fn gpu_and_cpu_agree_for_a_spot_light_with_a_range() {
 
 fn gpu_and_cpu_agree(ctx: &GpuContext, scene: &vrsm::scene::Scene) {
     let scene = scene.clone();
-    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+    for method in Method::gpu_methods() {
         let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene);
         let cpu = render(&scene, &settings).unwrap();
         let gpu = vrsm::gpu::render_gpu(ctx, &scene, &settings, 0.0).unwrap().output;
@@ -252,14 +252,14 @@ fn run_twins_with(ctx: &GpuContext, which: u32, cases: &[[Vec4; 4]], data: &Twin
     let TwinData { segments, two_angle, airlight, leaves, nodes } = *data;
     let device = &ctx.device;
     let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
-    let airlight_wgsl = vrsm::gpu::radial_inscatter::airlight_wgsl();
+    let airlight_wgsl = vrsm::gpu::spoke_inscatter::airlight_wgsl();
     let parts = [
         airlight_wgsl.as_str(),
-        vrsm::gpu::radial_inscatter::LIT_RANGES_WGSL,
+        vrsm::gpu::spoke_inscatter::LIT_RANGES_WGSL,
         vrsm::gpu::segments::SEGMENT_WGSL,
-        vrsm::gpu::radial_inscatter::WALK_WGSL,
+        vrsm::gpu::spoke_inscatter::WALK_WGSL,
         vrsm::gpu::minmax_tree::TREE_LAYOUT_WGSL,
-        vrsm::gpu::radial_inscatter::TREE_WALK_WGSL,
+        vrsm::gpu::spoke_inscatter::TREE_WALK_WGSL,
         vrsm::gpu::epipolar_sampling::EPIPOLAR_MATH_WGSL,
         include_str!("gpu_twins.wgsl"),
     ];
@@ -484,13 +484,13 @@ fn wgsl_math_matches_cpu_twins() {
     let cases: Vec<[Vec4; 4]> =
         (0..n).map(|_| [rng.unit_vector().extend(0.0), rng.unit_vector().extend(0.0), z, z]).collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 5, &cases)) {
-        let cpu = vrsm::geometry::epipolar::versine(c[0].truncate(), c[1].truncate());
+        let cpu = vrsm::geometry::spoke_geometry::versine(c[0].truncate(), c[1].truncate());
         assert!(close(g.x, cpu, 1e-5), "versine: {} vs {cpu}", g.x);
     }
     // ray_spoke, radial_from_t, t_from_radial
     let light = vrsm::geometry::LightFrame::new(&vrsm::scene::builtin::paper().lights[0]);
     let eye = Vec3::new(6.0, 2.2, 7.5);
-    let epi = vrsm::geometry::epipolar::EpipolarFrame::new(eye, &light);
+    let epi = vrsm::geometry::spoke_geometry::SpokeGeometry::new(eye, &light);
     let cases: Vec<[Vec4; 4]> = (0..n)
         .map(|_| {
             let dc = light.clip_of_direction(rng.unit_vector());
@@ -588,8 +588,8 @@ fn wgsl_math_matches_cpu_twins() {
 /// merged differently) and the same visits.
 #[test]
 fn segment_walk_matches_cpu_twin() {
-    use vrsm::radial::segments::Segment;
-    use vrsm::radial::walk::walk_segments;
+    use vrsm::spokes::segments::Segment;
+    use vrsm::spokes::walk::walk_segments;
     let Some(ctx) = gpu() else { return };
     let mut rng = SplitMix64::new(4242);
     for two_angle in [false, true] {
@@ -661,7 +661,7 @@ fn segment_walk_matches_cpu_twin() {
 /// differently), the same nodes visited and the same boundary evaluations.
 #[test]
 fn tree_walk_matches_cpu_twin() {
-    use vrsm::radial::minmax::{build_tree, walk_tree};
+    use vrsm::spokes::minmax::{build_tree, walk_tree};
     let Some(ctx) = gpu() else { return };
     let mut rng = SplitMix64::new(808);
     let (spokes, steps) = (24u32, 200u32);
@@ -741,7 +741,7 @@ fn gpu_and_cpu_report_the_same_statistics() {
         let mut scene = vrsm::scene::builtin::desc(name).unwrap().build(std::path::Path::new(".")).unwrap();
         scene.camera.width = 320;
         scene.camera.height = 180;
-        for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+        for method in Method::gpu_methods() {
             let settings = RenderSettings { method, steps, ..RenderSettings::default() };
             let cpu = render(&scene, &settings).unwrap().stats;
             let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.stats;
@@ -756,7 +756,7 @@ fn gpu_and_cpu_report_the_same_statistics() {
             assert!(near(g.rays_marched as f64, c.rays_marched as f64, 5e-3), "{name} {method:?}: {g:?} vs {c:?}");
             assert!(near(g.tree_nodes as f64, c.tree_nodes as f64, 1.5e-2), "{name} {method:?}: {g:?} vs {c:?}");
             assert_eq!(g.tree_nodes > 0, method == Method::MinMax, "{name} {method:?}: {g:?}");
-            assert_eq!(g.epipolar_sources > 0, method == Method::Epipolar, "{name} {method:?}: {g:?}");
+            assert_eq!(g.epipolar_sources > 0, method == Method::EpipolarSampling, "{name} {method:?}: {g:?}");
             assert!(
                 near(g.epipolar_sources as f64, c.epipolar_sources as f64, 5e-3),
                 "{name} {method:?}: {g:?} vs {c:?}"
@@ -820,7 +820,7 @@ fn segments_pass_matches_cpu() {
         }
     }
     let fixture = SegmentsFixture::new(&ctx, spokes, steps, max_segments, &rows);
-    use vrsm::radial::segments::{adaptive_layout, build_spoke_segments, Segment, SegmentCapacity};
+    use vrsm::spokes::segments::{adaptive_layout, build_spoke_segments, Segment, SegmentCapacity};
     use vrsm::SegmentShape;
     let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
     for shape in [SegmentShape::Constant, SegmentShape::TwoAngle] {
@@ -898,7 +898,7 @@ fn segments_pass_matches_cpu() {
 /// every segment, and a steady view grows no more.
 #[test]
 fn adaptive_segment_buffer_grows_between_frames() {
-    use vrsm::radial::segments::SegmentCapacity;
+    use vrsm::spokes::segments::SegmentCapacity;
     let Some(ctx) = gpu() else { return };
     let device = &ctx.device;
     let (spokes, steps) = (32u32, 256u32);
@@ -934,7 +934,7 @@ fn adaptive_segment_buffer_grows_between_frames() {
 /// count equals the one-invocation build's.
 #[test]
 fn workgroup_build_covers_every_spoke_of_a_large_map() {
-    use vrsm::radial::segments::SegmentCapacity;
+    use vrsm::spokes::segments::SegmentCapacity;
     let Some(ctx) = gpu() else { return };
     let (spokes, steps) = (33000u32, 8u32);
     // Spoke i holds i % 5 + 1 segments: lit and occupied texels alternate after a varying lead.
@@ -971,7 +971,7 @@ fn workgroup_build_covers_every_spoke_of_a_large_map() {
 #[test]
 fn minmax_tree_pass_matches_cpu() {
     use vrsm::gpu::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
-    use vrsm::radial::minmax::build_tree;
+    use vrsm::spokes::minmax::build_tree;
     let Some(ctx) = gpu() else { return };
     let (device, queue) = (&ctx.device, &ctx.queue);
     let mut rng = SplitMix64::new(31);
@@ -1120,7 +1120,7 @@ fn epipolar_samples_match_cpu() {
         let mut scene = vrsm::scene::builtin::desc(name).unwrap().build(std::path::Path::new(".")).unwrap();
         scene.camera.width = 320;
         scene.camera.height = 180;
-        let settings = RenderSettings { method: Method::Epipolar, steps: 256, ..RenderSettings::default() }
+        let settings = RenderSettings { method: Method::EpipolarSampling, steps: 256, ..RenderSettings::default() }
             .with_view_spokes(&scene);
         let cpu = render(&scene, &settings).unwrap();
         let cpu_samples = &cpu.epipolar.as_ref().expect("the CPU frame has samples").samples;
@@ -1159,7 +1159,7 @@ fn embedding_api_reproduces_the_renderer() {
     scene.camera.width = 160;
     scene.camera.height = 90;
     // The radial method, and epipolar sampling (the same passes until the walk).
-    for method in [Method::Radial, Method::Epipolar] {
+    for method in [Method::Radial, Method::EpipolarSampling] {
         let settings = RenderSettings { method, ..RenderSettings::default() };
         let full = vrsm::gpu::render_gpu_with(&ctx, &scene, &settings, 0.0, true).unwrap();
         let t_hit = full.intermediates.unwrap().t_hit;
@@ -1246,8 +1246,8 @@ fn random_placements_on_the_gpu() {
             let mut larger = scene.clone();
             larger.camera.width = 128;
             larger.camera.height = 72;
-            let settings = RenderSettings { method: Method::Epipolar, ..small }.with_view_spokes(&larger);
-            runs.push((Method::Epipolar, larger, settings));
+            let settings = RenderSettings { method: Method::EpipolarSampling, ..small }.with_view_spokes(&larger);
+            runs.push((Method::EpipolarSampling, larger, settings));
         }
         for (method, scene, settings) in runs {
             let out = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;

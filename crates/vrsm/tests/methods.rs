@@ -118,7 +118,7 @@ fn epipolar_matches_reference_and_radial() {
                 / img.pixels.len() as f64
                 / mean(to)
         };
-        let settings = RenderSettings { method: Method::Epipolar, steps: 1024, ..RenderSettings::default() }
+        let settings = RenderSettings { method: Method::EpipolarSampling, steps: 1024, ..RenderSettings::default() }
             .with_view_spokes(&scene);
         let out = render(&scene, &settings).unwrap();
         let c = out.stats.counts;
@@ -193,7 +193,7 @@ fn closed_form_checks(scene: &Scene) -> (u32, u32) {
         (Method::Reference, 256),
         (Method::Radial, 256),
         (Method::MinMax, 256),
-        (Method::Epipolar, 256),
+        (Method::EpipolarSampling, 256),
         (Method::Traditional, 4096),
     ]
     .iter()
@@ -239,7 +239,7 @@ fn closed_form_checks(scene: &Scene) -> (u32, u32) {
                 // The march's steps, and epipolar's interpolation between samples (bend threshold 0.5 %).
                 let tol = match method {
                     Method::Traditional => 2e-2,
-                    Method::Epipolar => 1e-2,
+                    Method::EpipolarSampling => 1e-2,
                     _ => 1e-3,
                 };
                 assert!(
@@ -280,7 +280,7 @@ fn soft_spot_cone_matches_reference_in_every_method() {
     for (method, steps, tolerance) in [
         (Method::Radial, 1024, 0.01),
         (Method::MinMax, 1024, 0.01),
-        (Method::Epipolar, 1024, 0.02),
+        (Method::EpipolarSampling, 1024, 0.02),
         (Method::Traditional, 1024, 0.02),
     ] {
         let rel = mean_abs_error(&inscatter(&soft, method, steps), &reference) / mean(&reference);
@@ -300,7 +300,7 @@ fn a_gltf_spot_light_scene_matches_the_reference_without_fallback() {
     scene.camera.height = 108;
     let reference = inscatter(&scene, Method::Reference, 256);
     assert!(mean(&reference) > 0.0);
-    for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+    for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling] {
         let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
         let out = render(&scene, &settings).expect("render");
         assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
@@ -335,12 +335,12 @@ fn a_coloured_medium_is_three_grey_ones() {
     let sum = reference.pixels.iter().fold(Vec3::ZERO, |acc, p| acc + *p);
     assert!(sum.x > 1.5 * sum.z, "{sum}");
     for (method, tolerance) in
-        [(Method::Radial, 0.01), (Method::MinMax, 0.01), (Method::Epipolar, 0.02), (Method::Traditional, 0.02)]
+        [(Method::Radial, 0.01), (Method::MinMax, 0.01), (Method::EpipolarSampling, 0.02), (Method::Traditional, 0.02)]
     {
         let coloured = inscatter(&scene, method, 1024);
         // Each channel as its grey medium renders it (epipolar chooses its samples on the channels' sum, so
         // only it differs).
-        if method != Method::Epipolar {
+        if method != Method::EpipolarSampling {
             for c in 0..3 {
                 let channel = inscatter(&grey(c), method, 1024);
                 let same =
@@ -374,16 +374,16 @@ fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
     scene.camera.position = l.position + side * 4.0;
     scene.camera.target = l.target;
     let frame = LightFrame::new(&scene.lights[0]);
-    let epi = vrsm::geometry::epipolar::EpipolarFrame::new(scene.camera.position, &frame);
+    let epi = vrsm::geometry::spoke_geometry::SpokeGeometry::new(scene.camera.position, &frame);
     assert!(epi.eye_clip.w.abs() < 1e-4, "w_E = {}", epi.eye_clip.w);
     let tilted = LightFrame::for_spokes(&scene.lights[0], scene.camera.position);
     assert!(tilted.is_tilted() && !frame.is_tilted());
-    assert!(vrsm::geometry::epipolar::EpipolarFrame::new(scene.camera.position, &tilted).degeneracy(&tilted).is_none());
+    assert!(vrsm::geometry::spoke_geometry::SpokeGeometry::new(scene.camera.position, &tilted).degeneracy(&tilted).is_none());
     for cone in [None, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 })] {
         scene.lights[0].cone = cone;
         let reference = inscatter(&scene, Method::Reference, 256);
         assert!(mean(&reference) > 0.0);
-        for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+        for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling] {
             let settings = RenderSettings { method, steps: 1024, ..RenderSettings::default() };
             let out = render(&scene, &settings).unwrap();
             assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None), "no fallback");
@@ -434,7 +434,7 @@ fn several_lights_add_up_and_match_the_reference() {
         assert!(both.stats.summary().contains("light 1:"), "{}", both.stats.summary());
     }
     let reference = inscatter(&scene, Method::Reference, 256);
-    for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+    for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling] {
         matches_reference("two lights", &scene, method, &reference);
     }
 }
@@ -465,7 +465,7 @@ fn a_solid_cut_by_the_near_plane_casts_its_shadow_in_every_method() {
     sun.lights[0] = placements::directional_light_cutting_the_cuboid(&spot.lights[0]);
     for (name, scene) in [("near plane at 4", spot), ("near face through the cuboid", sun)] {
         let reference = inscatter(&scene, Method::Reference, 256);
-        for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+        for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling, Method::Traditional] {
             let out = render(&scene, &RenderSettings { method, steps: 1024, ..RenderSettings::default() }).unwrap();
             assert_eq!((out.stats.method, out.stats.fallback.as_deref()), (method, None));
             let rel = vrsm::metrics::rel_mean(&out.image(Aov::Inscatter), &reference).unwrap();
@@ -487,7 +487,7 @@ fn a_spot_light_range_is_a_sphere_in_every_method() {
     let unbounded = inscatter(&paper_small(), Method::Reference, 256);
     let cut = mean(&reference) / mean(&unbounded);
     assert!(cut > 0.2 && cut < 0.95, "the range should cut part of the shafts: {cut:.3} of the light left");
-    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+    for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling, Method::Traditional] {
         matches_reference("range 11", &scene, method, &reference);
     }
     // The surface: a pixel lit with the range hits a point within it (its ray's surface point, from the
@@ -525,7 +525,7 @@ fn a_directional_light_matches_the_reference_in_every_method() {
     scene.camera.height = 108;
     let reference = inscatter(&scene, Method::Reference, 256);
     assert!(mean(&reference) > 0.0, "the sun's shafts must show");
-    for method in [Method::Radial, Method::MinMax, Method::Epipolar, Method::Traditional] {
+    for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling, Method::Traditional] {
         let out = matches_reference("sun", &scene, method, &reference);
         if method != Method::Traditional {
             let marched = out.stats.counts.rays_marched as f64 / (192.0 * 108.0);
@@ -546,7 +546,7 @@ fn a_far_directional_box_renders_finite() {
     let shift = Vec3::new(4000.0, 0.0, -3000.0);
     scene.lights[0].position += shift;
     scene.lights[0].target += shift;
-    for method in [Method::Reference, Method::Traditional, Method::Radial, Method::MinMax, Method::Epipolar] {
+    for method in [Method::Reference, Method::Traditional, Method::Radial, Method::MinMax, Method::EpipolarSampling] {
         let out = render(&scene, &RenderSettings { method, ..RenderSettings::default() }).unwrap();
         for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
             assert!(out.image(aov).pixels.iter().all(|p| p.is_finite()), "{method:?} {aov:?}");
@@ -576,7 +576,7 @@ fn spot_lights_and_a_directional_light_add_up_and_match_the_reference() {
         });
     assert!(all.pixels.iter().zip(&sum).all(|(a, b)| (*a - *b).abs().max_element() <= 1e-6 * (1.0 + a.max_element())));
     let reference = inscatter(&scene, Method::Reference, 256);
-    for method in [Method::Radial, Method::MinMax, Method::Epipolar] {
+    for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling] {
         matches_reference("spots and sun", &scene, method, &reference);
     }
 }

@@ -12,7 +12,7 @@ mod placements;
 use placements::{placement, Class, CLASSES, RESHUFFLED_CLASSES, SUN_CLASSES};
 use rayon::prelude::*;
 use vrsm::cpu::render;
-use vrsm::geometry::epipolar::EpipolarFrame;
+use vrsm::geometry::spoke_geometry::SpokeGeometry;
 use vrsm::geometry::LightFrame;
 use vrsm::image_io::Image;
 use vrsm::{Aov, Method, RenderSettings, SegmentShape};
@@ -103,7 +103,7 @@ fn check_epipolar(seed: u64, class: Class) -> Result<f64, String> {
     scene.camera.width = 128;
     scene.camera.height = 72;
     let settings =
-        RenderSettings { method: Method::Epipolar, shadow_map: 512, steps: 512, ..RenderSettings::default() }
+        RenderSettings { method: Method::EpipolarSampling, shadow_map: 512, steps: 512, ..RenderSettings::default() }
             .with_view_spokes(&scene);
     let epipolar = render(&scene, &settings).map_err(|e| format!("epipolar failed: {e:#}"))?;
     for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
@@ -129,16 +129,16 @@ fn check_epipolar(seed: u64, class: Class) -> Result<f64, String> {
 /// spoke, and they answer the shadow test of every visible point anywhere in a texel as the texel does
 /// (shadowed iff β > front, for every β outside the texel's solid `(front, back)`).
 fn segments_answer_like_texels(seed: u64, class: Class) -> Result<(), String> {
-    use vrsm::radial::radial_map::RadialShadowMap;
-    use vrsm::radial::segments::{build_spoke_segments, Segment, SegmentCapacity, SpokeSegments};
+    use vrsm::spokes::radial_map::RadialShadowMap;
+    use vrsm::spokes::segments::{build_spoke_segments, Segment, SegmentCapacity, SpokeSegments};
     let scene = placement(seed, class);
     let camera = vrsm::geometry::CameraFrame::new(&scene.camera);
     let light = LightFrame::for_spokes(&scene.lights[0], camera.position);
-    let epi = EpipolarFrame::new(camera.position, &light);
+    let epi = SpokeGeometry::new(camera.position, &light);
     if epi.degeneracy(&light).is_some() {
         return Ok(());
     }
-    let Some(range) = vrsm::radial::angular_range::angular_range(&camera, &light, &epi) else { return Ok(()) };
+    let Some(range) = vrsm::spokes::angular_range::angular_range(&camera, &light, &epi) else { return Ok(()) };
     let maps = vrsm::shadow_map::ShadowMaps::render(&scene, &light, 512);
     let map = RadialShadowMap::build(&light, &epi, &maps, range, 256, 512);
     let mut rng = vrsm::rng::SplitMix64::new(seed);
@@ -249,7 +249,7 @@ fn random_placements_are_finite_and_agree() {
             let scene = placement(seed, class);
             // Confirm the class really is what it claims where that is checkable.
             let light = LightFrame::new(&scene.lights[0]);
-            let epi = EpipolarFrame::new(scene.camera.position, &light);
+            let epi = SpokeGeometry::new(scene.camera.position, &light);
             if class == Class::BehindLightPlane {
                 assert!(epi.eye_clip.w < 0.0, "seed {seed}: not behind the light's plane");
             }

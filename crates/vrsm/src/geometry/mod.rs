@@ -5,7 +5,7 @@
 //! texel rows run top to bottom, so row 0 is NDC y = +1.
 
 pub mod clip;
-pub mod epipolar;
+pub mod spoke_geometry;
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4, Vec4Swizzles};
 
@@ -249,8 +249,8 @@ impl LightFrame {
     /// plane (epipole at infinity), [`LightFrame::tilted`] towards it where that can hold the lit frustum.
     pub fn for_spokes(light: &Light, eye: Vec3) -> Self {
         let frame = Self::new(light);
-        let in_plane = epipolar::EpipolarFrame::new(eye, &frame).degeneracy(&frame)
-            == Some(epipolar::Degeneracy::CameraInLightPlane);
+        let in_plane = spoke_geometry::SpokeGeometry::new(eye, &frame).degeneracy(&frame)
+            == Some(spoke_geometry::Degeneracy::CameraInLightPlane);
         if in_plane {
             if let Some(tilted) = frame.tilted(eye) {
                 return tilted;

@@ -12,7 +12,7 @@ use anyhow::Result;
 use bytemuck::{Pod, Zeroable};
 
 use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
-use super::radial_inscatter::{airlight_wgsl, AirlightBuffer, LIT_RANGES_WGSL, SEGMENT_BINDINGS, WALK_WGSL};
+use super::spoke_inscatter::{airlight_wgsl, AirlightBuffer, LIT_RANGES_WGSL, SEGMENT_BINDINGS, WALK_WGSL};
 use super::Timer;
 use crate::epipolar_sampling::SliceLine;
 use crate::settings::{Integrator, Overflow, SegmentShape};
@@ -145,7 +145,7 @@ pub struct EpipolarSamplingPass {
     dispatch: wgpu::Buffer,
     /// `[sources' segments, direct pixels, direct pixels' segments]`.
     stats: wgpu::Buffer,
-    /// The walks' segment count of group 0 (`radial_inscatter`'s `stats` binding; unused by these entry points).
+    /// The walks' segment count of group 0 (`spoke_inscatter`'s `stats` binding; unused by these entry points).
     radial_stats: wgpu::Buffer,
     pub airlight: AirlightBuffer,
 }
@@ -164,7 +164,7 @@ impl EpipolarSamplingPass {
             super::segments::SEGMENT_WGSL,
             WALK_WGSL,
             include_str!("spoke_segments.wgsl"),
-            include_str!("radial_inscatter.wgsl"),
+            include_str!("spoke_inscatter.wgsl"),
             EPIPOLAR_MATH_WGSL,
             include_str!("epipolar_sampling.wgsl"),
         ];

@@ -1,5 +1,5 @@
 // epipolar_sampling.wgsl — epipolar sampling on radial segments (twin of crate::epipolar_sampling): the
-// radial walk (inscatter() of radial_inscatter.wgsl) at a few samples along each slice's screen line,
+// radial walk (inscatter() of spoke_inscatter.wgsl) at a few samples along each slice's screen line,
 // interpolated along the lines and then to the pixels. Entry points, in the order the pass runs them:
 //   keys          per sample: camera depth, end state and unshadowed in-scatter
 //   sources       per sample: is it walked? (steps, breaks, bends) -> appended to the source list
@@ -9,7 +9,7 @@
 //   unwarp        per pixel: bilateral taps of the two nearest slices, else onto the direct list
 //   list_groups   again, for the direct list
 //   walk_direct   per listed pixel: the radial walk
-// Group 0 is the radial in-scatter pass's (radial_inscatter.wgsl).
+// Group 0 is the radial in-scatter pass's (spoke_inscatter.wgsl).
 
 // Count the sources, direct pixels and their segments (the statistics).
 override EPIPOLAR_STATS: bool = true;

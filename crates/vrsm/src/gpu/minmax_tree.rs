@@ -1,5 +1,5 @@
 //! Min-max tree pass of the rival method `minmax` (Chen et al. 2011): the 1D min-max trees over the
-//! spokes of the explicit radial map (twin of [`crate::radial::minmax::MinMaxTrees::build`]). One
+//! spokes of the explicit radial map (twin of [`crate::spokes::minmax::MinMaxTrees::build`]). One
 //! invocation per block of 64 leaves builds the six levels inside its block, then one invocation per
 //! spoke the levels above. It owns the tree buffer.
 

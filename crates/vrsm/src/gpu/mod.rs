@@ -6,11 +6,11 @@
 //! | light depth: front- and back-face distance maps | [`light_depth`] | 3.3 |
 //! | camera: nearest surface distance and its direct light | [`camera`] | — |
 //! | depth to distance (embedding: the application's depth buffer) | [`depth_to_distance`] | — |
-//! | angular and radial ranges | CPU, [`crate::radial::angular_range`] | 3.1, 3.2 |
+//! | angular and radial ranges | CPU, [`crate::spokes::angular_range`] | 3.1, 3.2 |
 //! | radial shadow map | [`radial_map`] | 3.3 |
 //! | shadow segments | [`segments`] | 3.4 |
-//! | radial in-scatter (segment walk, tabulated integral) | [`radial_inscatter`] | 3.5 |
-//! | radial fallback march (listed rays, indirect dispatch) | [`radial_march`] | — |
+//! | radial in-scatter (segment walk, tabulated integral) | [`spoke_inscatter`] | 3.5 |
+//! | radial fallback march (listed rays, indirect dispatch) | [`fallback_march`] | — |
 //! | traditional in-scatter (ray march) | [`traditional`] | 4 |
 //! | composite | [`composite`] | — |
 //!
@@ -30,9 +30,9 @@ pub mod epipolar_sampling;
 pub mod light_depth;
 pub mod minmax_tree;
 pub mod pass;
-pub mod radial_inscatter;
+pub mod spoke_inscatter;
 pub mod radial_map;
-pub mod radial_march;
+pub mod fallback_march;
 pub mod readback;
 pub mod renderer;
 pub mod scene_buffers;
@@ -56,9 +56,9 @@ pub const MARCH_WGSL: &str = include_str!("march.wgsl");
 /// Which compiled variant of an integrating pass a frame runs: the override constants `SOFT_CONE`,
 /// `COLOURED_MEDIUM` and `DIRECTIONAL_LIGHT` (`shared.wgsl`). A soft cone's falloff, or two more channels, in a walk's boundary
 /// function or a march's inner loop would slow every other frame (measured on lavapipe for the cone:
-/// `radial_inscatter` 191 → 779 ms, the traditional march 12 %), so they are compiled out of them. Each
+/// `spoke_inscatter` 191 → 779 ms, the traditional march 12 %), so they are compiled out of them. Each
 /// is its own variant: with the falloff compiled into the coloured walk too, the paper scene's
-/// `radial_inscatter` in a coloured medium took 2110–2993 ms on lavapipe instead of 200–260 grey.
+/// `spoke_inscatter` in a coloured medium took 2110–2993 ms on lavapipe instead of 200–260 grey.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Variant {
     /// The light has a soft spot cone.

@@ -1,6 +1,6 @@
 //! Radial shadow map pass (paper Section 3.3): one invocation per texel re-samples the front and back
 //! shadow maps along the spokes into `(front, back)` versine β (twin of
-//! [`crate::radial::radial_map::radial_texel`]). It owns the radial map buffer.
+//! [`crate::spokes::radial_map::radial_texel`]). It owns the radial map buffer.
 
 use anyhow::Result;
 

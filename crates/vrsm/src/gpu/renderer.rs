@@ -13,9 +13,10 @@ use super::composite::{CompositeConfig, CompositeInputs, CompositePass};
 use super::scene_buffers::SceneBuffers;
 use super::shafts::{FramePlan, LightShafts};
 use super::{GpuContext, Timer};
-use crate::radial::segments::Segment;
+use crate::spokes::segments::Segment;
 use crate::scene::Scene;
-use crate::settings::{Method, RenderSettings};
+use crate::method::{Method, Stage};
+use crate::settings::RenderSettings;
 use crate::stats::{LightStats, PassTiming, RenderOutput, RenderStats};
 
 /// Intermediate results read back for tests and debug views.
@@ -259,19 +260,19 @@ impl<'c> GpuSceneRenderer<'c> {
             let name = |pass: &str| if lights > 1 { format!("{pass}[{k}]") } else { pass.to_string() };
             let casters = &casters;
             passes.push((
-                name("light_depth"),
+                name(Stage::LightDepth.name()),
                 Some(k),
                 Box::new(move |e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(device, e, t, casters)),
             ));
             // The camera pass shades the surfaces with this light (t_hit is the same for every light).
             let camera_inputs = &camera_inputs[k];
             passes.push((
-                name("camera"),
+                name(Stage::Camera.name()),
                 Some(k),
                 Box::new(move |e: &mut wgpu::CommandEncoder, t| camera.encode(device, e, t, camera_inputs)),
             ));
             // Each in-scatter pass on its own, so that per-pass wall-clock timing separates them too.
-            for &step in shafts.inscatter_steps(plan) {
+            for step in shafts.inscatter_steps(plan) {
                 passes.push((
                     name(step.name()),
                     Some(k),
@@ -283,14 +284,14 @@ impl<'c> GpuSceneRenderer<'c> {
             if let Some(accumulate) = accumulate {
                 let inputs = AccumulateInputs { surface, inscatter, turn: LightTurn::of(k, lights) };
                 passes.push((
-                    name("accumulate"),
+                    name(Stage::Accumulate.name()),
                     Some(k),
                     Box::new(move |e: &mut wgpu::CommandEncoder, t| accumulate.encode(device, e, t, &inputs)),
                 ));
             }
         }
         passes.push((
-            "composite".to_string(),
+            Stage::Composite.name().to_string(),
             None,
             Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(device, e, t, &composite_inputs)),
         ));
@@ -407,7 +408,7 @@ impl<'c> GpuSceneRenderer<'c> {
             t_hit: red(&self.camera.t_hit)?,
             ..Default::default()
         };
-        if let (Some(radial), true) = (&shafts.radial, plan.method.uses_spokes()) {
+        if let (Some(radial), true) = (&shafts.spoke_passes, plan.method.uses_spokes()) {
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
             if let Some(map) = &radial.map {
                 i.radial_map = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();

@@ -1,5 +1,5 @@
 //! Shadow segments pass (paper Section 3.4): one invocation per spoke, as in the paper, encodes the spoke
-//! into segments (twin of [`crate::radial::segments::SpokeSegments::build`]). Adaptive storage (the
+//! into segments (twin of [`crate::spokes::segments::SpokeSegments::build`]). Adaptive storage (the
 //! default) counts each spoke's segments, lays them out by an exclusive prefix sum over the counts (a
 //! parallel scan in one workgroup) and writes every spoke's segments at its offset, within a capacity that
 //! starts small and grows, up to the memory budget, when a frame needed more
@@ -11,7 +11,7 @@ use anyhow::Result;
 
 use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
-use crate::radial::segments::{Segment, SegmentCapacity};
+use crate::spokes::segments::{Segment, SegmentCapacity};
 use crate::settings::{SegmentBuild, SegmentShape};
 
 const OWNER: &str = "segments";

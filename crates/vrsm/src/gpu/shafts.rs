@@ -24,22 +24,23 @@ use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, Dep
 use super::epipolar_sampling::{EpipolarSamplingConfig, EpipolarSamplingInputs, EpipolarSamplingPass};
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
 use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
-use super::radial_inscatter::{
-    RadialInscatterConfig, RadialInscatterInputs, RadialInscatterPass, SpokeShadow, SpokeWalker,
+use super::spoke_inscatter::{
+    SpokeInscatterConfig, SpokeInscatterInputs, SpokeInscatterPass, SpokeShadow, SpokeWalker,
 };
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
-use super::radial_march::{RadialMarchConfig, RadialMarchInputs, RadialMarchPass};
+use super::fallback_march::{FallbackMarchConfig, FallbackMarchInputs, FallbackMarchPass};
 use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
 use super::Timer;
 use crate::epipolar_sampling::{screen_epipole, slice_lines};
-use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
-use crate::radial::angular_range::{angular_range, AngularRange};
+use crate::spokes::angular_range::{angular_range, AngularRange};
 use crate::scene::{Camera, Light};
-use crate::settings::{Method, RenderSettings, SegmentSource};
+use crate::method::{Method, Plan, SpokeData, Stage, WalkAt};
+use crate::settings::{Choice, RenderSettings, SegmentSource};
 use crate::stats::{PixelCounts, SegmentStats};
 use crate::traditional::Spacing;
 
@@ -73,49 +74,20 @@ pub struct FramePlan {
     pub variant: super::Variant,
 }
 
-/// One in-scatter pass, so that a caller may submit (and time) them one by one.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum InscatterStep {
-    RadialMap,
-    Segments,
-    /// The min-max trees (method `minmax`).
-    Tree,
-    Walk,
-    /// The epipolar samples, their walks and the unwarp to pixels (method `epipolar`).
-    Epipolar,
-    March,
-    Traditional,
-}
-
-impl InscatterStep {
-    /// The pass's name, as its timer scope is labelled.
-    pub fn name(self) -> &'static str {
-        match self {
-            InscatterStep::RadialMap => "radial_map",
-            InscatterStep::Segments => "segments",
-            InscatterStep::Tree => "minmax_tree",
-            InscatterStep::Walk => "radial_inscatter",
-            InscatterStep::Epipolar => "epipolar_sampling",
-            InscatterStep::March => "radial_march",
-            InscatterStep::Traditional => "traditional",
-        }
-    }
-}
-
-/// The passes of the methods that walk spokes (made only when the settings ask for one): the radial
-/// method's segments, or the min-max method's trees over the explicit radial map.
-pub struct RadialPasses {
-    /// The explicit radial map (`SegmentSource::RadialMap`, and always for min-max).
+/// The passes of a method that walks spokes (made only when the settings ask for one), as its
+/// [`Plan::Spokes`] says: what it builds per spoke, and where it walks.
+pub struct SpokePasses {
+    /// The explicit radial map ([`Plan::explicit_radial_map`]).
     pub map: Option<RadialMapPass>,
-    /// Radial and epipolar.
+    /// [`SpokeData::Segments`].
     pub segments: Option<SegmentsPass>,
-    /// Min-max only.
+    /// [`SpokeData::Trees`].
     pub tree: Option<MinMaxTreePass>,
-    /// Radial and min-max: the walk at every pixel.
-    pub inscatter: Option<RadialInscatterPass>,
-    /// Epipolar only: the walk at the samples, and the unwarp.
+    /// [`WalkAt::Pixels`]: the walk at every pixel.
+    pub inscatter: Option<SpokeInscatterPass>,
+    /// [`WalkAt::EpipolarSamples`]: the walk at the samples, and the interpolation.
     pub epipolar: Option<EpipolarSamplingPass>,
-    pub march: RadialMarchPass,
+    pub march: FallbackMarchPass,
 }
 
 pub struct LightShafts {
@@ -128,8 +100,9 @@ pub struct LightShafts {
     pub spokes: wgpu::Buffer,
     pub light_depth: LightDepthPass,
     depth_to_distance: DepthToDistancePass,
-    pub radial: Option<RadialPasses>,
-    /// Also the radial method's whole-frame fallback (then with equiangular steps).
+    /// A spoke method's passes.
+    pub spoke_passes: Option<SpokePasses>,
+    /// Also a spoke method's whole-frame fallback (then with equiangular steps).
     pub traditional: TraditionalPass,
     /// The passes count their statistics.
     pub statistics: bool,
@@ -176,9 +149,16 @@ impl LightShafts {
         settings.validate()?;
         crate::scene::validate_image_size(width, height)?;
         settings.method.check_gpu()?;
-        let radial = settings.method.uses_spokes();
-        let minmax = settings.method == Method::MinMax;
-        let epipolar = settings.method == Method::Epipolar;
+        let plan = settings.method.plan();
+        let explicit_map = plan.explicit_radial_map(settings.segment_source == SegmentSource::RadialMap);
+        let (data, at) = match plan {
+            Plan::Spokes { data, at } => (Some(data), Some(at)),
+            Plan::March => (None, None),
+            Plan::Exact => unreachable!("check_gpu refuses the plans the GPU does not run"),
+        };
+        let segments = data == Some(SpokeData::Segments);
+        let trees = data == Some(SpokeData::Trees);
+        let epipolar = at == Some(WalkAt::EpipolarSamples);
         let epipolar_config = EpipolarSamplingConfig {
             width,
             height,
@@ -194,59 +174,64 @@ impl LightShafts {
         };
         let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
         let tree_config = MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps };
-        let explicit_map = minmax || settings.segment_source == SegmentSource::RadialMap;
         let segments_config = SegmentsConfig {
             spokes: settings.spokes,
             steps: settings.steps,
             shape: settings.segment_shape,
-            capacity: crate::radial::segments::SegmentCapacity::of(settings),
+            capacity: crate::spokes::segments::SegmentCapacity::of(settings),
             from_shadow_maps: !explicit_map,
             build: settings.segment_build,
         };
-        if radial {
-            super::context::check_device_limits(
-                device,
-                width,
-                height,
-                settings.shadow_map,
-                &[
-                    ("the radial shadow map", if explicit_map { map_config.bytes() } else { 0 }),
-                    ("the segment buffer", if minmax { 0 } else { segments_config.max_bytes() }),
-                    ("the min-max trees", if minmax { tree_config.bytes() } else { 0 }),
-                    ("the epipolar samples", if epipolar { epipolar_config.bytes() } else { 0 }),
-                ],
-            )?;
-        } else {
-            super::context::check_device_limits(device, width, height, settings.shadow_map, &[])?;
-        }
-        let radial = if radial {
-            Some(RadialPasses {
+        let sized = |needed: bool, bytes: u64| if needed { bytes } else { 0 };
+        super::context::check_device_limits(
+            device,
+            width,
+            height,
+            settings.shadow_map,
+            &[
+                ("the radial shadow map", sized(explicit_map, map_config.bytes())),
+                ("the segment buffer", sized(segments, segments_config.max_bytes())),
+                ("the min-max trees", sized(trees, tree_config.bytes())),
+                ("the epipolar samples", sized(epipolar, epipolar_config.bytes())),
+            ],
+        )?;
+        let spoke_passes = match (data, at) {
+            (Some(data), Some(at)) => Some(SpokePasses {
                 map: if explicit_map { Some(RadialMapPass::new(device, map_config)?) } else { None },
-                segments: if minmax { None } else { Some(SegmentsPass::new(device, queue, segments_config)?) },
-                tree: if minmax { Some(MinMaxTreePass::new(device, queue, tree_config)?) } else { None },
-                inscatter: if epipolar {
-                    None
-                } else {
-                    Some(RadialInscatterPass::new(
+                segments: match data {
+                    SpokeData::Segments => Some(SegmentsPass::new(device, queue, segments_config)?),
+                    SpokeData::Trees => None,
+                },
+                tree: match data {
+                    SpokeData::Trees => Some(MinMaxTreePass::new(device, queue, tree_config)?),
+                    SpokeData::Segments => None,
+                },
+                inscatter: match at {
+                    WalkAt::Pixels => Some(SpokeInscatterPass::new(
                         device,
-                        RadialInscatterConfig {
+                        SpokeInscatterConfig {
                             width,
                             height,
                             integrator: settings.integrator,
-                            walker: if minmax {
-                                SpokeWalker::Tree
-                            } else {
-                                SpokeWalker::Segments { shape: settings.segment_shape, overflow: settings.overflow }
+                            walker: match data {
+                                SpokeData::Trees => SpokeWalker::Tree,
+                                SpokeData::Segments => SpokeWalker::Segments {
+                                    shape: settings.segment_shape,
+                                    overflow: settings.overflow,
+                                },
                             },
                             statistics,
                         },
-                    )?)
+                    )?),
+                    WalkAt::EpipolarSamples => None,
                 },
-                epipolar: if epipolar { Some(EpipolarSamplingPass::new(device, epipolar_config)?) } else { None },
-                march: RadialMarchPass::new(device, RadialMarchConfig { width, height })?,
-            })
-        } else {
-            None
+                epipolar: match at {
+                    WalkAt::EpipolarSamples => Some(EpipolarSamplingPass::new(device, epipolar_config)?),
+                    WalkAt::Pixels => None,
+                },
+                march: FallbackMarchPass::new(device, FallbackMarchConfig { width, height })?,
+            }),
+            _ => None,
         };
         Ok(Self {
             settings: *settings,
@@ -259,7 +244,7 @@ impl LightShafts {
                 &LightDepthConfig { resolution: settings.shadow_map, caster_stride },
             )?,
             depth_to_distance: DepthToDistancePass::new(device, DepthToDistanceConfig { width, height })?,
-            radial,
+            spoke_passes,
             traditional: TraditionalPass::new(
                 device,
                 TraditionalConfig {
@@ -281,7 +266,7 @@ impl LightShafts {
             true => LightFrame::for_spokes(light, camera.position),
             false => LightFrame::new(light),
         };
-        let epi = EpipolarFrame::new(camera.position, &light);
+        let epi = SpokeGeometry::new(camera.position, &light);
         let variant = super::Variant {
             soft_cone: light.cone.is_some_and(|c| c.is_soft()),
             coloured: !medium.is_grey(),
@@ -297,13 +282,13 @@ impl LightShafts {
         let range = angular_range(&camera, &light, &epi).unwrap_or(AngularRange::FULL);
         let uniforms = FrameUniforms::build(medium, &camera, &light, &self.settings, Some((&epi, range)));
         queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&uniforms));
-        let table = crate::radial::radial_map::spoke_table(&epi, &range, self.settings.spokes);
+        let table = crate::spokes::radial_map::spoke_table(&epi, &range, self.settings.spokes);
         queue.write_buffer(&self.spokes, 0, bytemuck::cast_slice(&table));
-        if let Some(radial) = &self.radial {
-            if let Some(inscatter) = &radial.inscatter {
+        if let Some(passes) = &self.spoke_passes {
+            if let Some(inscatter) = &passes.inscatter {
                 inscatter.set_phase(queue, medium.g);
             }
-            if let Some(epipolar) = &radial.epipolar {
+            if let Some(epipolar) = &passes.epipolar {
                 epipolar.airlight.set_phase(queue, medium.g);
                 let lines =
                     slice_lines(&camera, &light, &epi, &range, self.settings.spokes, self.settings.epipolar_samples);
@@ -334,125 +319,115 @@ impl LightShafts {
         t_hit: &wgpu::TextureView,
         output: &wgpu::TextureView,
     ) {
-        for &step in self.inscatter_steps(plan) {
+        for step in self.inscatter_steps(plan) {
             self.encode_step(device, encoder, timer, plan, step, t_hit, output);
         }
     }
 
-    /// The in-scatter passes `plan` runs, in order.
-    pub fn inscatter_steps(&self, plan: &FramePlan) -> &'static [InscatterStep] {
-        match (&self.radial, plan.method) {
-            (Some(_), Method::MinMax) => {
-                &[InscatterStep::RadialMap, InscatterStep::Tree, InscatterStep::Walk, InscatterStep::March]
-            }
-            (Some(RadialPasses { map: Some(_), .. }), Method::Radial) => {
-                &[InscatterStep::RadialMap, InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March]
-            }
-            (Some(_), Method::Radial) => &[InscatterStep::Segments, InscatterStep::Walk, InscatterStep::March],
-            (Some(RadialPasses { map: Some(_), .. }), Method::Epipolar) => {
-                &[InscatterStep::RadialMap, InscatterStep::Segments, InscatterStep::Epipolar, InscatterStep::March]
-            }
-            (Some(_), Method::Epipolar) => &[InscatterStep::Segments, InscatterStep::Epipolar, InscatterStep::March],
-            _ => &[InscatterStep::Traditional],
-        }
+    /// The in-scatter passes `plan` runs, in order ([`Plan::inscatter_stages`]).
+    pub fn inscatter_steps(&self, plan: &FramePlan) -> Vec<Stage> {
+        plan.method.plan().inscatter_stages(self.settings.segment_source == SegmentSource::RadialMap)
     }
 
-    /// Encodes one in-scatter pass (see [`LightShafts::inscatter_steps`]); a radial step does nothing
-    /// without the radial passes.
+    /// Encodes one in-scatter pass of [`LightShafts::inscatter_steps`]. Panics, naming the pass, for a
+    /// stage these passes were not created for (a `plan` that [`LightShafts::prepare`] did not make).
+    #[allow(clippy::too_many_arguments)]
     pub fn encode_step(
         &self,
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
         timer: Timer,
         plan: &FramePlan,
-        step: InscatterStep,
+        step: Stage,
         t_hit: &wgpu::TextureView,
         output: &wgpu::TextureView,
     ) {
         let front_map = self.light_depth.front.create_view(&Default::default());
         let frame = &self.frame;
-        let Some(radial) = &self.radial else {
-            if step == InscatterStep::Traditional {
-                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
-                self.traditional.encode(device, encoder, timer, &inputs);
-            }
-            return;
+        let missing = || -> ! {
+            panic!("LightShafts for {} has no {} pass", self.settings.method.name(), step.name())
         };
+        let passes = || self.spoke_passes.as_ref().unwrap_or_else(|| missing());
         match step {
-            InscatterStep::RadialMap => {
-                if let Some(map) = &radial.map {
-                    let back_map = self.light_depth.back.create_view(&Default::default());
-                    let inputs =
-                        RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
-                    map.encode(device, encoder, timer, &inputs);
-                }
+            Stage::RadialMap => {
+                let map = passes().map.as_ref().unwrap_or_else(|| missing());
+                let back_map = self.light_depth.back.create_view(&Default::default());
+                let inputs = RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
+                map.encode(device, encoder, timer, &inputs);
             }
-            InscatterStep::Segments => {
-                if let Some(segments) = &radial.segments {
-                    let back_map = self.light_depth.back.create_view(&Default::default());
-                    let inputs = SegmentsInputs {
-                        frame,
-                        spokes: &self.spokes,
-                        radial_map: radial.map.as_ref().map(|m| &m.radial_map),
-                        front_map: &front_map,
-                        back_map: &back_map,
-                    };
-                    segments.encode(device, encoder, timer, &inputs);
-                }
+            Stage::Segments => {
+                let passes = passes();
+                let segments = passes.segments.as_ref().unwrap_or_else(|| missing());
+                let back_map = self.light_depth.back.create_view(&Default::default());
+                let inputs = SegmentsInputs {
+                    frame,
+                    spokes: &self.spokes,
+                    radial_map: passes.map.as_ref().map(|m| &m.radial_map),
+                    front_map: &front_map,
+                    back_map: &back_map,
+                };
+                segments.encode(device, encoder, timer, &inputs);
             }
-            InscatterStep::Tree => {
-                if let (Some(tree), Some(map)) = (&radial.tree, &radial.map) {
-                    tree.encode(device, encoder, timer, &MinMaxTreeInputs { frame, radial_map: &map.radial_map });
-                }
+            Stage::Trees => {
+                let passes = passes();
+                let (Some(tree), Some(map)) = (&passes.tree, &passes.map) else { missing() };
+                tree.encode(device, encoder, timer, &MinMaxTreeInputs { frame, radial_map: &map.radial_map });
             }
-            InscatterStep::Walk => {
-                let shadow = match (&radial.segments, &radial.tree, &radial.map) {
+            Stage::SpokeWalk => {
+                let passes = passes();
+                let inscatter = passes.inscatter.as_ref().unwrap_or_else(|| missing());
+                let shadow = match (&passes.segments, &passes.tree, &passes.map) {
                     (Some(s), _, _) => {
                         SpokeShadow::Segments { segments: &s.segments, counts: &s.counts, offsets: &s.offsets }
                     }
                     (None, Some(tree), Some(map)) => {
                         SpokeShadow::Tree { radial_map: &map.radial_map, tree: &tree.tree, params: &tree.params }
                     }
-                    _ => unreachable!("the radial passes hold segments, or a tree and its radial map"),
+                    _ => unreachable!("the spoke passes hold segments, or a tree and its radial map"),
                 };
-                let inputs = RadialInscatterInputs {
+                let inputs = SpokeInscatterInputs {
                     frame,
                     t_hit,
                     spokes: &self.spokes,
                     shadow,
                     output,
-                    march_list: &radial.march.march_list,
+                    march_list: &passes.march.march_list,
                     variant: plan.variant,
                 };
-                if let Some(inscatter) = &radial.inscatter {
-                    inscatter.encode(device, encoder, timer, &inputs);
-                }
+                inscatter.encode(device, encoder, timer, &inputs);
             }
-            InscatterStep::Epipolar => {
-                if let (Some(epipolar), Some(s)) = (&radial.epipolar, &radial.segments) {
-                    let inputs = EpipolarSamplingInputs {
-                        frame,
-                        t_hit,
-                        front_map: &front_map,
-                        spokes: &self.spokes,
-                        segments: &s.segments,
-                        counts: &s.counts,
-                        offsets: &s.offsets,
-                        output,
-                        march_list: &radial.march.march_list,
-                        variant: plan.variant,
-                    };
-                    epipolar.encode(device, encoder, timer, &inputs);
-                }
+            Stage::EpipolarSampling => {
+                let passes = passes();
+                let (Some(epipolar), Some(s)) = (&passes.epipolar, &passes.segments) else { missing() };
+                let inputs = EpipolarSamplingInputs {
+                    frame,
+                    t_hit,
+                    front_map: &front_map,
+                    spokes: &self.spokes,
+                    segments: &s.segments,
+                    counts: &s.counts,
+                    offsets: &s.offsets,
+                    output,
+                    march_list: &passes.march.march_list,
+                    variant: plan.variant,
+                };
+                epipolar.encode(device, encoder, timer, &inputs);
             }
-            InscatterStep::March => {
-                let inputs = RadialMarchInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
-                radial.march.encode(device, encoder, timer, &inputs);
+            Stage::FallbackMarch => {
+                let inputs = FallbackMarchInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
+                passes().march.encode(device, encoder, timer, &inputs);
             }
-            InscatterStep::Traditional => {
+            Stage::March => {
                 let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
+            Stage::Exact
+            | Stage::Bvh
+            | Stage::Camera
+            | Stage::LightDepth
+            | Stage::Surface
+            | Stage::Accumulate
+            | Stage::Composite => missing(),
         }
     }
 
@@ -509,10 +484,10 @@ impl LightShafts {
         if !self.statistics {
             bail!("the statistics were compiled out of these passes (LightShafts::without_statistics)");
         }
-        match (&self.radial, plan.method) {
-            (Some(radial), method) if method.uses_spokes() => {
-                let marched = radial.march.read_rays_marched(device, queue)? as u64;
-                let pixel = match (&radial.inscatter, &radial.epipolar) {
+        match (&self.spoke_passes, plan.method.uses_spokes()) {
+            (Some(passes), true) => {
+                let marched = passes.march.read_rays_marched(device, queue)? as u64;
+                let pixel = match (&passes.inscatter, &passes.epipolar) {
                     (_, Some(epipolar)) => {
                         let c = epipolar.read_counts(device, queue)?;
                         PixelCounts {
@@ -526,15 +501,15 @@ impl LightShafts {
                     (Some(inscatter), None) => {
                         // The walks' shadow reads: segments (radial) or tree nodes (min-max).
                         let reads = inscatter.read_shadow_reads(device, queue)? as u64;
-                        if radial.segments.is_none() {
+                        if passes.segments.is_none() {
                             let counts = PixelCounts { tree_nodes: reads, rays_marched: marched, ..Default::default() };
                             return Ok((counts, None));
                         }
                         PixelCounts { segments_walked: reads, rays_marched: marched, ..Default::default() }
                     }
-                    (None, None) => unreachable!("the radial passes walk per pixel or at epipolar samples"),
+                    (None, None) => unreachable!("the spoke passes walk per pixel or at epipolar samples"),
                 };
-                let Some(segments) = &radial.segments else { unreachable!("min-max returned above") };
+                let Some(segments) = &passes.segments else { unreachable!("min-max returned above") };
                 let counts = self.read_segment_counts(device, queue)?;
                 let stats = SegmentStats::from_counts(
                     counts.iter().map(|c| (c[0], c[1])),
@@ -543,7 +518,7 @@ impl LightShafts {
                 );
                 Ok((pixel, Some(stats)))
             }
-            _ => {
+            (None, _) | (Some(_), false) => {
                 let marched = self.traditional.read_rays_marched(device, queue)?;
                 Ok((PixelCounts { rays_marched: marched as u64, ..Default::default() }, None))
             }
@@ -554,15 +529,15 @@ impl LightShafts {
     /// holds (the frame marched the spokes that did not fit; see [`SegmentsPass::grow_if_needed`]). Call
     /// it between frames; it returns whether the buffer grew.
     pub fn grow_segments_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
-        match &mut self.radial {
-            Some(RadialPasses { segments: Some(segments), .. }) => segments.grow_if_needed(device, queue),
+        match &mut self.spoke_passes {
+            Some(SpokePasses { segments: Some(segments), .. }) => segments.grow_if_needed(device, queue),
             _ => Ok(false),
         }
     }
 
     /// `(stored, needed)` per spoke of the last radial frame (blocking; empty without the radial passes).
     pub fn read_segment_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<[u32; 2]>> {
-        let Some(RadialPasses { segments: Some(segments), .. }) = &self.radial else { return Ok(Vec::new()) };
+        let Some(SpokePasses { segments: Some(segments), .. }) = &self.spoke_passes else { return Ok(Vec::new()) };
         let bytes = segments.config.count_bytes();
         Ok(bytemuck::cast_slice(&super::read_buffer(device, queue, &segments.counts, bytes)?).to_vec())
     }

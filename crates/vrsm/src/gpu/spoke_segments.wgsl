@@ -1,4 +1,4 @@
-// spoke_segments.wgsl — the radial method's shadow data for radial_inscatter.wgsl: each spoke's segments
+// spoke_segments.wgsl — the radial method's shadow data for spoke_inscatter.wgsl: each spoke's segments
 // (segment.wgsl), walked by walk.wgsl.
 
 // Leave an overflowing spoke dark past its last segment instead of marching its rays (--overflow drop).

@@ -1,4 +1,4 @@
-// spoke_tree.wgsl — the min-max method's shadow data for radial_inscatter.wgsl: the radial map's texels
+// spoke_tree.wgsl — the min-max method's shadow data for spoke_inscatter.wgsl: the radial map's texels
 // (the leaves) and the tree nodes above them (minmax_tree.wgsl), descended by tree_walk.wgsl.
 
 @group(0) @binding(3) var<storage, read> radial_map: array<vec2<f32>>;

@@ -6,10 +6,10 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
-use crate::radial::angular_range::AngularRange;
+use crate::spokes::angular_range::AngularRange;
 use crate::settings::RenderSettings;
 
 #[repr(C)]
@@ -87,7 +87,7 @@ impl FrameUniforms {
         camera: &CameraFrame,
         light: &LightFrame,
         settings: &RenderSettings,
-        radial: Option<(&EpipolarFrame, AngularRange)>,
+        radial: Option<(&SpokeGeometry, AngularRange)>,
     ) -> Self {
         let view = glam::camera::rh::view::look_at_mat4(camera.position, camera.position + camera.forward, camera.up);
         let proj = glam::camera::rh::proj::directx::perspective(
@@ -100,7 +100,7 @@ impl FrameUniforms {
         let (epi, range) = match radial {
             Some((epi, range)) => (epi, range),
             None => {
-                epi_fallback = EpipolarFrame::new(camera.position, light);
+                epi_fallback = SpokeGeometry::new(camera.position, light);
                 (&epi_fallback, AngularRange::FULL)
             }
         };

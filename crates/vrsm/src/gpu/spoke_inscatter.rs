@@ -1,8 +1,8 @@
 //! Radial in-scatter pass (paper Section 3.5, Algorithm 1): per pixel, the segment walk (or, for the
 //! rival `minmax`, the descent of the spoke's min-max tree) with the far-clip and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
-//! of [`crate::radial::RadialFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
-//! [`crate::radial::walk::walk_segments`]). Rays that must be marched go to the list of the
-//! [`super::radial_march`] pass. The integrator and the overflow treatment are compiled in as
+//! of [`crate::spokes::SpokeFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
+//! [`crate::spokes::walk::walk_segments`]). Rays that must be marched go to the list of the
+//! [`super::fallback_march`] pass. The integrator and the overflow treatment are compiled in as
 //! pipeline-overridable constants. It owns its statistics counter and the airlight table.
 
 use anyhow::Result;
@@ -14,7 +14,7 @@ use super::Timer;
 use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_ROWS};
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
-const OWNER: &str = "radial_inscatter";
+const OWNER: &str = "spoke_inscatter";
 /// The bindings with the radial method's segments (spoke_segments.wgsl); also group 0 of the epipolar
 /// sampling pass, which calls the same `inscatter()`.
 pub(crate) const SEGMENT_BINDINGS: &[BindingDecl] = &[
@@ -75,16 +75,16 @@ pub fn airlight_wgsl() -> String {
     )
 }
 
-pub struct RadialInscatterConfig {
+pub struct SpokeInscatterConfig {
     pub width: u32,
     pub height: u32,
     pub integrator: Integrator,
     pub walker: SpokeWalker,
-    /// Count the shadow reads, segments or tree nodes ([`RadialInscatterPass::read_shadow_reads`]); compiled out when false.
+    /// Count the shadow reads, segments or tree nodes ([`SpokeInscatterPass::read_shadow_reads`]); compiled out when false.
     pub statistics: bool,
 }
 
-pub struct RadialInscatterInputs<'a> {
+pub struct SpokeInscatterInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub t_hit: &'a wgpu::TextureView,
     pub spokes: &'a wgpu::Buffer,
@@ -120,8 +120,8 @@ impl AirlightBuffer {
     }
 }
 
-pub struct RadialInscatterPass {
-    config: RadialInscatterConfig,
+pub struct SpokeInscatterPass {
+    config: SpokeInscatterConfig,
     layout: DeclaredLayout,
     /// The frame variants ([`super::VariantPipelines`], compiled on first use).
     pipelines: super::VariantPipelines,
@@ -130,8 +130,8 @@ pub struct RadialInscatterPass {
     airlight: AirlightBuffer,
 }
 
-impl RadialInscatterPass {
-    pub fn new(device: &wgpu::Device, config: RadialInscatterConfig) -> Result<Self> {
+impl SpokeInscatterPass {
+    pub fn new(device: &wgpu::Device, config: SpokeInscatterConfig) -> Result<Self> {
         let bindings = match config.walker {
             SpokeWalker::Segments { .. } => SEGMENT_BINDINGS,
             SpokeWalker::Tree => TREE_BINDINGS,
@@ -153,9 +153,9 @@ impl RadialInscatterPass {
                 parts.extend([super::minmax_tree::TREE_LAYOUT_WGSL, TREE_WALK_WGSL, include_str!("spoke_tree.wgsl")])
             }
         }
-        parts.push(include_str!("radial_inscatter.wgsl"));
+        parts.push(include_str!("spoke_inscatter.wgsl"));
         let pipelines = super::VariantPipelines::new(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
-        let stats = super::storage_buffer(device, "radial_inscatter::stats", 4);
+        let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);
         Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })
     }
 
@@ -169,7 +169,7 @@ impl RadialInscatterPass {
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
         timer: Timer,
-        inputs: &RadialInscatterInputs,
+        inputs: &SpokeInscatterInputs,
     ) {
         let tex = wgpu::BindingResource::TextureView;
         let shadow = match (&inputs.shadow, self.config.walker) {
@@ -177,7 +177,7 @@ impl RadialInscatterPass {
                 [*segments, *counts, *offsets]
             }
             (SpokeShadow::Tree { radial_map, tree, params }, SpokeWalker::Tree) => [*radial_map, *tree, *params],
-            _ => panic!("radial_inscatter: the inputs' shadow data does not match the pass's walker"),
+            _ => panic!("spoke_inscatter: the inputs' shadow data does not match the pass's walker"),
         };
         let bind = self.layout.bind(
             device,

@@ -410,7 +410,7 @@ mod tests {
             let map = RadialShadowMap {
                 spokes,
                 steps,
-                angular: crate::radial::angular_range::AngularRange::FULL,
+                angular: crate::spokes::angular_range::AngularRange::FULL,
                 radial_ranges: (0..spokes).map(|i| if i % 7 == 3 { (0.0, 0.0) } else { (0.0, 1.0) }).collect(),
                 front,
                 back,

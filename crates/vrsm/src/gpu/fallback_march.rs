@@ -9,7 +9,7 @@ use anyhow::Result;
 use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{Timer, MARCH_WGSL};
 
-const OWNER: &str = "radial_march";
+const OWNER: &str = "fallback_march";
 /// Group 0 of `main`: the march.
 const MARCH_BINDINGS: &[BindingDecl] = &[
     decl("frame", Binding::Uniform),
@@ -22,19 +22,19 @@ const MARCH_BINDINGS: &[BindingDecl] = &[
 const SIZE_BINDINGS: &[BindingDecl] =
     &[decl("size_list", Binding::Storage), decl("dispatch", Binding::StorageReadWrite)];
 
-pub struct RadialMarchConfig {
+pub struct FallbackMarchConfig {
     pub width: u32,
     pub height: u32,
 }
 
-impl RadialMarchConfig {
+impl FallbackMarchConfig {
     /// Bytes of the list: its length, then one packed pixel per entry (every pixel at most once).
     pub fn list_bytes(&self) -> u64 {
         4 + 4 * self.width as u64 * self.height as u64
     }
 }
 
-pub struct RadialMarchInputs<'a> {
+pub struct FallbackMarchInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub front_map: &'a wgpu::TextureView,
     pub t_hit: &'a wgpu::TextureView,
@@ -44,7 +44,7 @@ pub struct RadialMarchInputs<'a> {
     pub variant: super::Variant,
 }
 
-pub struct RadialMarchPass {
+pub struct FallbackMarchPass {
     march_layout: DeclaredLayout,
     size_layout: DeclaredLayout,
     /// The frame variants ([`super::VariantPipelines`], compiled on first use).
@@ -55,20 +55,20 @@ pub struct RadialMarchPass {
     dispatch: wgpu::Buffer,
 }
 
-impl RadialMarchPass {
-    pub fn new(device: &wgpu::Device, config: RadialMarchConfig) -> Result<Self> {
+impl FallbackMarchPass {
+    pub fn new(device: &wgpu::Device, config: FallbackMarchConfig) -> Result<Self> {
         let march_layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, MARCH_BINDINGS);
-        let size_layout = DeclaredLayout::new(device, "radial_march::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
-        let parts = [MARCH_WGSL, include_str!("radial_march.wgsl")];
+        let size_layout = DeclaredLayout::new(device, "fallback_march::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
+        let parts = [MARCH_WGSL, include_str!("fallback_march.wgsl")];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
         let march_pipelines =
             super::VariantPipelines::new(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
         let size_pipeline =
             compute_pipeline_at(device, OWNER, "dispatch_size", &[None, Some(&size_layout)], &parts, &[])?;
-        let march_list = super::storage_buffer(device, "radial_march::list", config.list_bytes());
+        let march_list = super::storage_buffer(device, "fallback_march::list", config.list_bytes());
         let dispatch = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("radial_march::dispatch"),
+            label: Some("fallback_march::dispatch"),
             size: 16,
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
             mapped_at_creation: false,
@@ -81,7 +81,7 @@ impl RadialMarchPass {
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
         timer: Timer,
-        inputs: &RadialMarchInputs,
+        inputs: &FallbackMarchInputs,
     ) {
         let tex = wgpu::BindingResource::TextureView;
         let march = self.march_layout.bind(

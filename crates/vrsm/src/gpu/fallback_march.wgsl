@@ -1,4 +1,4 @@
-// radial_march.wgsl — the radial method's fallback: the rays the radial_inscatter pass could not walk
+// fallback_march.wgsl — the radial method's fallback: the rays the spoke_inscatter pass could not walk
 // (no usable spoke, or a capped spoke) are marched against the shadow map here, in a dispatch sized on the
 // GPU by the length of their list (twin of the CPU's fallback to traditional::march).
 

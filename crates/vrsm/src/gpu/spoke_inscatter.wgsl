@@ -1,9 +1,9 @@
-// radial_inscatter.wgsl — paper Section 3.5, Algorithm 1: per pixel, find the ray's spoke and versine and
+// spoke_inscatter.wgsl — paper Section 3.5, Algorithm 1: per pixel, find the ray's spoke and versine and
 // walk the spoke's segments (spoke_segments.wgsl) or descend its min-max tree (spoke_tree.wgsl) over the
 // ray's frustum- and depth-clipped range; each lit range is the difference of two tabulated tails (twin of
-// RadialFrame::inscatter). Rays that must be marched (no usable
+// SpokeFrame::inscatter). Rays that must be marched (no usable
 // spoke, or a capped spoke unless DROP_OVERFLOW) are appended to `march_list` and marched by the
-// radial_march pass, so that no lane group waits for one lane's march.
+// fallback_march pass, so that no lane group waits for one lane's march.
 
 // Algorithm 1's weighting sigma_s * l * r_diff * 2 instead of the exact integral (--integrator paper).
 override PAPER_INTEGRATOR: bool = false;
@@ -83,7 +83,7 @@ struct PixelInscatter {
     fell_back: bool,
 }
 
-// In-scatter per unit intensity along one primary ray (twin of RadialFrame::inscatter); rays to be
+// In-scatter per unit intensity along one primary ray (twin of SpokeFrame::inscatter); rays to be
 // marched come back with fell_back set.
 fn inscatter(r: PrimaryRay) -> PixelInscatter {
     var p = PixelInscatter(vec3<f32>(0.0), 0u, false);

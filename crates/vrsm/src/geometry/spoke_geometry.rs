@@ -24,7 +24,7 @@ use super::LightFrame;
 
 /// How far the epipole may lie from the shadow map (in NDC units) before the spoke parametrisation loses
 /// precision in f32; beyond it the camera is treated as lying in the light's plane (see
-/// [`EpipolarFrame::degeneracy`]).
+/// [`SpokeGeometry::degeneracy`]).
 pub const MAX_EPIPOLE_DISTANCE: f32 = 256.0;
 
 /// Why a frame cannot use the spoke parametrisation.
@@ -52,7 +52,7 @@ impl Degeneracy {
 
 /// The epipolar system of one camera position and one light.
 #[derive(Clone, Debug)]
-pub struct EpipolarFrame {
+pub struct SpokeGeometry {
     pub eye: Vec3,
     /// Camera position in light clip space (homogeneous).
     pub eye_clip: Vec4,
@@ -76,7 +76,7 @@ pub struct RaySpoke {
     pub w_dir: f32,
 }
 
-impl EpipolarFrame {
+impl SpokeGeometry {
     /// A directional light's baseline is its direction reversed (towards the light at infinity), of
     /// infinite length.
     pub fn new(eye: Vec3, light: &LightFrame) -> Self {
@@ -185,7 +185,7 @@ mod tests {
         let light = paper_light();
         let mut rng = SplitMix64::new(3);
         for eye in [Vec3::new(2.0, 3.0, 9.0), light.position - light.forward * 2.0 + Vec3::new(0.3, 0.0, 0.0)] {
-            let epi = EpipolarFrame::new(eye, &light);
+            let epi = SpokeGeometry::new(eye, &light);
             for _ in 0..200 {
                 let d = rng.unit_vector();
                 let dc = light.clip_of_direction(d);
@@ -212,7 +212,7 @@ mod tests {
         let eyes = [Vec3::new(2.0, 3.0, 9.0), light.position - light.forward * 3.0 + Vec3::new(0.0, 0.5, 0.0)];
         let mut seen_negative = false;
         for eye in eyes {
-            let epi = EpipolarFrame::new(eye, &light);
+            let epi = SpokeGeometry::new(eye, &light);
             seen_negative |= epi.eye_clip.w < 0.0;
             for _ in 0..500 {
                 let d = rng.unit_vector();
@@ -233,7 +233,7 @@ mod tests {
     #[test]
     fn versine_increases_and_cos_beta_decreases_along_light_rays() {
         let light = paper_light();
-        let epi = EpipolarFrame::new(Vec3::new(2.0, 3.0, 9.0), &light);
+        let epi = SpokeGeometry::new(Vec3::new(2.0, 3.0, 9.0), &light);
         let mut rng = SplitMix64::new(5);
         for _ in 0..500 {
             let u = rng.unit_vector();
@@ -255,22 +255,22 @@ mod tests {
     #[test]
     fn degenerate_placements_are_detected() {
         let light = paper_light();
-        let at_light = EpipolarFrame::new(light.position, &light);
+        let at_light = SpokeGeometry::new(light.position, &light);
         assert_eq!(at_light.degeneracy(&light), Some(Degeneracy::CameraAtLight));
         // A point in the light's plane: perpendicular to the light's forward axis.
         let side = light.forward.cross(Vec3::Y).normalize();
-        let in_plane = EpipolarFrame::new(light.position + side * 3.0, &light);
+        let in_plane = SpokeGeometry::new(light.position + side * 3.0, &light);
         assert_eq!(in_plane.degeneracy(&light), Some(Degeneracy::CameraInLightPlane));
-        let normal = EpipolarFrame::new(Vec3::new(2.0, 3.0, 9.0), &light);
+        let normal = SpokeGeometry::new(Vec3::new(2.0, 3.0, 9.0), &light);
         assert_eq!(normal.degeneracy(&light), None);
         // A directional light: no plane and no position for the camera to be in, wherever it stands near
         // the box (also at the near face's centre), but a camera kilometres beside it is reported.
         let sun = LightFrame::new(&builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap().lights[0]);
         let side = sun.forward.cross(Vec3::Y).normalize();
         for eye in [sun.position, sun.position + side * 30.0, sun.position - sun.forward * 1e3] {
-            assert_eq!(EpipolarFrame::new(eye, &sun).degeneracy(&sun), None, "{eye}");
+            assert_eq!(SpokeGeometry::new(eye, &sun).degeneracy(&sun), None, "{eye}");
         }
-        let far = EpipolarFrame::new(sun.position + side * 1e4, &sun);
+        let far = SpokeGeometry::new(sun.position + side * 1e4, &sun);
         assert_eq!(far.degeneracy(&sun), Some(Degeneracy::FarBesideBox));
         assert!(Degeneracy::FarBesideBox.describe().contains("directional"));
     }

@@ -1,9 +1,11 @@
-//! The radial method (paper Section 3): angular range (3.1), radial ranges (3.2), radial shadow map (3.3),
-//! shadow segments (3.4) and the per-pixel segment walk (3.5); and its rival `minmax`, which descends a
-//! min-max tree of each spoke instead of walking segments ([`minmax`]).
+//! What every method that walks spokes shares (paper Section 3): angular range (3.1), radial ranges (3.2),
+//! radial shadow map (3.3); then what its plan ([`crate::method::Plan::Spokes`]) builds per spoke: the
+//! radial method's shadow segments (3.4) and segment walk (3.5), or the `minmax` rival's min-max trees and
+//! their descent ([`minmax`]). Epipolar sampling walks the same segments at its samples.
 //!
-//! [`RadialFrame::prepare`] runs the per-frame passes once; [`RadialFrame::inscatter`] evaluates one pixel:
-//! the set-up shared by both methods (spoke, radial range, clipped range, versine, tail), then the walk.
+//! [`SpokeFrame::prepare`] runs the per-frame passes once; [`SpokeFrame::inscatter`] evaluates one ray:
+//! the set-up shared by every spoke method (spoke, radial range, clipped range, versine, tail), then the
+//! walk.
 
 pub mod angular_range;
 pub mod minmax;
@@ -11,7 +13,7 @@ pub mod radial_map;
 pub mod segments;
 pub mod walk;
 
-use crate::geometry::epipolar::{near_epipole, Degeneracy, EpipolarFrame};
+use crate::geometry::spoke_geometry::{near_epipole, Degeneracy, SpokeGeometry};
 use crate::geometry::{CameraFrame, LightFrame, PrimaryRay};
 use std::sync::Arc;
 
@@ -19,7 +21,8 @@ use glam::Vec3;
 
 use crate::airlight::{tail_ray, AirlightTable};
 use crate::medium::Medium;
-use crate::settings::{Integrator, Method, Overflow, RenderSettings};
+use crate::method::{Plan, SpokeData, Stage, WalkAt};
+use crate::settings::{Choice, Integrator, Overflow, RenderSettings};
 use crate::shadow_map::ShadowMaps;
 use crate::spot_cone::cone_tail;
 use crate::traditional;
@@ -29,13 +32,17 @@ use minmax::MinMaxTrees;
 use radial_map::RadialShadowMap;
 use segments::SpokeSegments;
 
-/// Per-frame state of the radial method.
-pub struct RadialFrame {
-    pub epi: EpipolarFrame,
+/// Per-frame state of a spoke method.
+pub struct SpokeFrame {
+    pub epi: SpokeGeometry,
+    /// What the plan builds per spoke.
+    pub data: SpokeData,
+    /// Where the plan walks.
+    pub walk_at: WalkAt,
     pub map: Option<RadialShadowMap>,
-    /// Radial method only.
+    /// [`SpokeData::Segments`].
     pub segments: Option<SpokeSegments>,
-    /// Min-max method only.
+    /// [`SpokeData::Trees`].
     pub trees: Option<MinMaxTrees>,
     pub settings: RenderSettings,
     /// The tabulated interval integral for the medium's phase function.
@@ -55,33 +62,44 @@ pub struct PixelInscatter {
     pub fell_back: bool,
 }
 
-impl RadialFrame {
-    /// Runs Sections 3.1–3.4 for this frame (the trees instead of the segments for min-max); `Err` when the camera placement makes the spoke
-    /// parametrisation unusable.
+impl SpokeFrame {
+    /// Runs Sections 3.1–3.4 for this frame (what `settings.method`'s plan builds per spoke), reporting
+    /// each stage to `lap` as it ends; `Err` when the camera placement makes the spoke parametrisation
+    /// unusable. Panics for a method that does not walk spokes.
     pub fn prepare(
         camera: &CameraFrame,
         light: &LightFrame,
         maps: &ShadowMaps,
         medium: &Medium,
         settings: &RenderSettings,
+        lap: &mut dyn FnMut(Stage),
     ) -> Result<Self, Degeneracy> {
-        let epi = EpipolarFrame::new(camera.position, light);
+        let Plan::Spokes { data, at: walk_at } = settings.method.plan() else {
+            panic!("SpokeFrame::prepare for {}, which does not walk spokes", settings.method.name())
+        };
+        let epi = SpokeGeometry::new(camera.position, light);
         if let Some(d) = epi.degeneracy(light) {
             return Err(d);
         }
         let (mut segments, mut trees) = (None, None);
         let map = angular_range(camera, light, &epi).map(|range| {
             let map = RadialShadowMap::build(light, &epi, maps, range, settings.spokes, settings.steps);
-            if settings.method == Method::MinMax {
-                trees = Some(MinMaxTrees::build(&map));
-            } else {
-                let capacity = segments::SegmentCapacity::of(settings);
-                segments = Some(SpokeSegments::build(&map, settings.segment_shape, capacity));
+            lap(Stage::RadialMap);
+            match data {
+                SpokeData::Trees => {
+                    trees = Some(MinMaxTrees::build(&map));
+                    lap(Stage::Trees);
+                }
+                SpokeData::Segments => {
+                    let capacity = segments::SegmentCapacity::of(settings);
+                    segments = Some(SpokeSegments::build(&map, settings.segment_shape, capacity));
+                    lap(Stage::Segments);
+                }
             }
             map
         });
         let airlight = AirlightTable::shared(medium.g);
-        Ok(Self { epi, map, segments, trees, settings: *settings, airlight })
+        Ok(Self { epi, data, walk_at, map, segments, trees, settings: *settings, airlight })
     }
 
     /// In-scatter per unit intensity along one primary ray (Section 3.5).

@@ -1,14 +1,14 @@
 //! The radial shadow map (paper Section 3.3): the front- and back-face shadow maps re-sampled along the
 //! spokes. Row `i` is spoke `i` of the angular range; texel `j` of a row is the light ray at radial distance
 //! `r_min + (j + ½)/steps · (r_max - r_min)` from the epipole. Each texel stores the secondary value of the
-//! front and back hit on that light ray as versine β (= 1 − cos β; see [`crate::geometry::epipolar`]),
+//! front and back hit on that light ray as versine β (= 1 − cos β; see [`crate::geometry::spoke_geometry`]),
 //! `+∞` where the light ray meets no occluder (the paper's lit state).
 
 use glam::Vec2;
 use rayon::prelude::*;
 
 use super::angular_range::{radial_range, AngularRange};
-use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::LightFrame;
 use crate::shadow_map::ShadowMaps;
 
@@ -30,7 +30,7 @@ pub const NO_OCCLUDER: f32 = f32::INFINITY;
 impl RadialShadowMap {
     pub fn build(
         light: &LightFrame,
-        epi: &EpipolarFrame,
+        epi: &SpokeGeometry,
         maps: &ShadowMaps,
         angular: AngularRange,
         spokes: u32,
@@ -68,7 +68,7 @@ impl RadialShadowMap {
 
 /// Per spoke `[r_min, r_max, direction.x, direction.y]` (Section 3.2); `r_min = r_max = 0` marks a spoke
 /// that misses the shadow map. The CPU and GPU radial maps both read this table.
-pub fn spoke_table(epi: &EpipolarFrame, angular: &AngularRange, spokes: u32) -> Vec<[f32; 4]> {
+pub fn spoke_table(epi: &SpokeGeometry, angular: &AngularRange, spokes: u32) -> Vec<[f32; 4]> {
     (0..spokes)
         .map(|i| {
             let a = angular.spoke_angle(i, spokes);
@@ -82,7 +82,7 @@ pub fn spoke_table(epi: &EpipolarFrame, angular: &AngularRange, spokes: u32) -> 
 /// Front and back versine β of the light ray through shadow-map point `ndc`. The depth comes from the
 /// nearest shadow-map texel, the direction from `ndc` itself, so that the point lies in the spoke's
 /// epipolar plane. A missing or nearer back face gives no slack (back = front).
-pub fn radial_texel(light: &LightFrame, epi: &EpipolarFrame, maps: &ShadowMaps, ndc: Vec2) -> (f32, f32) {
+pub fn radial_texel(light: &LightFrame, epi: &SpokeGeometry, maps: &ShadowMaps, ndc: Vec2) -> (f32, f32) {
     let Some((front, back)) = maps.sample(ndc) else { return (NO_OCCLUDER, NO_OCCLUDER) };
     if !front.is_finite() {
         return (NO_OCCLUDER, NO_OCCLUDER);

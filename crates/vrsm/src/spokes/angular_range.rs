@@ -12,7 +12,7 @@ use std::f32::consts::{PI, TAU};
 
 use glam::Vec2;
 
-use crate::geometry::epipolar::EpipolarFrame;
+use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
 
 /// An arc of spoke angles `[start, start + width]` (radians, `width` in `(0, 2π]`).
@@ -118,7 +118,7 @@ fn wrap(a: f32) -> f32 {
 
 /// The spoke angles needed for this camera and light (Section 3.1), or `None` if no camera ray can meet
 /// the light frustum.
-pub fn angular_range(camera: &CameraFrame, light: &LightFrame, epi: &EpipolarFrame) -> Option<AngularRange> {
+pub fn angular_range(camera: &CameraFrame, light: &LightFrame, epi: &SpokeGeometry) -> Option<AngularRange> {
     let mut angles = Vec::with_capacity(4);
     let mut through_baseline = false;
     for d in camera.corner_rays() {
@@ -150,7 +150,7 @@ pub const VIEW_SPOKES_MAX: u32 = 16384;
 /// is the spacing, and the count is the range's width over it, rounded up to a multiple of 64 and kept in
 /// `[VIEW_SPOKES_MIN, VIEW_SPOKES_MAX]`. `None` when the placement has no usable spokes.
 pub fn view_spokes(camera: &CameraFrame, light: &LightFrame) -> Option<u32> {
-    let epi = EpipolarFrame::new(camera.position, light);
+    let epi = SpokeGeometry::new(camera.position, light);
     if epi.degeneracy(light).is_some() {
         return None;
     }
@@ -211,11 +211,11 @@ mod tests {
     use crate::scene::{builtin, Camera};
     use glam::Vec3;
 
-    fn frames(eye: Vec3, target: Vec3, fov: f32) -> (CameraFrame, LightFrame, EpipolarFrame) {
+    fn frames(eye: Vec3, target: Vec3, fov: f32) -> (CameraFrame, LightFrame, SpokeGeometry) {
         let scene = builtin::paper();
         let light = LightFrame::new(&scene.lights[0]);
         let camera = CameraFrame::new(&Camera { position: eye, target, fov_y_deg: fov, ..scene.camera });
-        let epi = EpipolarFrame::new(eye, &light);
+        let epi = SpokeGeometry::new(eye, &light);
         (camera, light, epi)
     }
 
@@ -237,7 +237,7 @@ mod tests {
     }
 
     /// Every pixel ray whose spoke exists falls inside the computed range.
-    fn assert_covers(camera: &CameraFrame, light: &LightFrame, epi: &EpipolarFrame, range: &AngularRange) {
+    fn assert_covers(camera: &CameraFrame, light: &LightFrame, epi: &SpokeGeometry, range: &AngularRange) {
         for py in (0..camera.height).step_by(37) {
             for px in (0..camera.width).step_by(37) {
                 let d = camera.pixel_ray(px, py);

@@ -153,8 +153,8 @@ pub fn walk_tree<V: Value>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::radial::segments::{build_spoke_segments, Segment};
-    use crate::radial::walk::walk_segments;
+    use crate::spokes::segments::{build_spoke_segments, Segment};
+    use crate::spokes::walk::walk_segments;
     use crate::rng::SplitMix64;
     use crate::settings::SegmentShape;
 
