@@ -526,7 +526,8 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
         Method::Traditional => [40, 110, 200],
         Method::Reference => [90, 90, 90],
     };
-    let mut methods: Vec<Method> = Method::ALL.into_iter().filter(|&m| report.rows.iter().any(|r| r.method == m)).collect();
+    let mut methods: Vec<Method> =
+        Method::ALL.into_iter().filter(|&m| report.rows.iter().any(|r| r.method == m)).collect();
     methods.sort_by_key(|&m| table_rank(m));
     let by_steps: Vec<Series> = methods
         .iter()

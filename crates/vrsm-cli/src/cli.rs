@@ -499,7 +499,8 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     };
     let base = args.maps.apply(DEFAULTS);
     base.validate()?;
-    let epipolar_spokes = args.maps.spokes.apply(RenderSettings { method: Method::EpipolarSampling, ..base }, &scene).spokes;
+    let epipolar_spokes =
+        args.maps.spokes.apply(RenderSettings { method: Method::EpipolarSampling, ..base }, &scene).spokes;
     let base = args.maps.spokes.apply(base, &scene);
     for &steps in &args.steps {
         RenderSettings { steps, ..base }.validate()?;

@@ -237,7 +237,7 @@ mod tests {
         let chart =
             Chart { x0: 0, y0: 0, width: 400, height: 300, title: "t", x_label: "steps", y_label: "ms", log_x: true };
         c.chart(&chart, &[Series { label: "radial", color: [200, 0, 0], points: vec![(128.0, 2.0), (1024.0, 5.0)] }]);
-        assert!(c.pixels.iter().any(|p| *p == [200, 0, 0]), "series colour drawn");
+        assert!(c.pixels.contains(&[200, 0, 0]), "series colour drawn");
         assert!(c.pixels.iter().filter(|p| **p == [30, 30, 30]).count() > 100, "axes and text drawn");
         assert_eq!(format_tick(1234.5), "1234");
         assert_eq!(format_tick(2.345), "2.35");

@@ -1,7 +1,7 @@
 //! The command line: defaults, round trips, and every kind of bad input (message, non-zero exit, no
 //! output file, no panic).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn vrsm(dir: &Path, args: &[&str]) -> Output {
@@ -183,7 +183,7 @@ fn user_mesh_renders_in_the_default_setup() {
     std::fs::write(dir.path().join("tet.obj"), obj).unwrap();
     let out = vrsm(dir.path(), &["render", "--mesh", "tet.obj", "--size", "64x36", "--out", "tet.png"]);
     assert!(out.status.success(), "{}", text(&out));
-    assert!(PathBuf::from(dir.path().join("tet.png")).is_file());
+    assert!(dir.path().join("tet.png").is_file());
 }
 
 #[test]

@@ -12,11 +12,11 @@ use crate::bvh::Bvh;
 use crate::bvh::Hit;
 use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
-use crate::spokes::SpokeFrame;
-use crate::scene::{validate_image_size, Light, Scene};
 use crate::method::{Method, Plan, SpokeData, Stage, WalkAt};
+use crate::scene::{validate_image_size, Light, Scene};
 use crate::settings::{Choice, RenderSettings};
 use crate::shadow_map::ShadowMaps;
+use crate::spokes::SpokeFrame;
 use crate::stats::{LightStats, PassTiming, PixelCounts, RenderOutput, RenderStats, SegmentStats};
 use crate::{reference, traditional};
 
@@ -130,7 +130,7 @@ struct LightImages {
 /// How one light's frame evaluates its pixels.
 enum Pixels<'a> {
     /// The spoke frame of a spoke method.
-    Spokes(SpokeFrame),
+    Spokes(Box<SpokeFrame>),
     /// The march, with its spacing.
     March(&'a ShadowMaps, traditional::Spacing),
     /// The exact reference.
@@ -156,7 +156,8 @@ fn render_light(
         true => LightFrame::for_spokes(light, camera.position),
         false => LightFrame::new(light),
     };
-    let maps = settings.method.plan().uses_shadow_maps().then(|| ShadowMaps::render(scene, &light, settings.shadow_map));
+    let maps =
+        settings.method.plan().uses_shadow_maps().then(|| ShadowMaps::render(scene, &light, settings.shadow_map));
     if maps.is_some() {
         lap(Stage::LightDepth);
     }
@@ -167,7 +168,7 @@ fn render_light(
     let pixels = match (settings.method.plan(), &maps) {
         (Plan::Spokes { .. }, Some(maps)) => {
             match SpokeFrame::prepare(camera, &light, maps, &scene.medium, settings, lap) {
-                Ok(frame) => Pixels::Spokes(frame),
+                Ok(frame) => Pixels::Spokes(Box::new(frame)),
                 Err(degeneracy) => {
                     fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
                     method = Method::Traditional;

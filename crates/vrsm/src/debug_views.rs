@@ -9,10 +9,10 @@ use glam::{Vec2, Vec3};
 use crate::cpu::render;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::image_io::Image;
-use crate::spokes::SpokeFrame;
 use crate::scene::Scene;
 use crate::settings::{choice, Aov, Choice, RenderSettings};
 use crate::shadow_map::ShadowMaps;
+use crate::spokes::SpokeFrame;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DebugView {

@@ -32,10 +32,10 @@ use crate::airlight::{inscatter_tail, tail_ray};
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{primary_ray, CameraFrame, LightFrame, PrimaryRay};
 use crate::medium::{Medium, RayLight};
-use crate::spokes::angular_range::AngularRange;
-use crate::spokes::SpokeFrame;
 use crate::settings::RenderSettings;
 use crate::shadow_map::ShadowMaps;
+use crate::spokes::angular_range::AngularRange;
+use crate::spokes::SpokeFrame;
 use crate::spot_cone::cone_tail;
 
 /// One slice's screen line: samples `j = 0..samples` at `start + j/(samples − 1) · (end − start)`, in pixel
@@ -233,7 +233,7 @@ pub fn sample_break(a: SampleKey, b: SampleKey, threshold: f32) -> bool {
 /// The half-width of sample `j`'s refinement interval: its largest power-of-two divisor below `step`
 /// (samples `j ± refine_half(j)` are its neighbours a level up), or 0 for samples on the step grid.
 pub fn refine_half(j: u32, step: u32) -> u32 {
-    if j % step == 0 {
+    if j.is_multiple_of(step) {
         return 0;
     }
     1 << j.trailing_zeros()
@@ -254,7 +254,7 @@ pub struct SourceRule {
 /// bends the in-scatter. `prev`/`next` are the adjacent samples' keys (ignored at the ends).
 pub fn is_source(j: u32, samples: u32, rule: &SourceRule, neighbours: [SampleKey; 5]) -> bool {
     let [before, prev, key, next, after] = neighbours;
-    j % rule.step == 0
+    j.is_multiple_of(rule.step)
         || j + 1 == samples
         || (j > 0 && sample_break(prev, key, rule.depth_threshold))
         || (j + 1 < samples && sample_break(key, next, rule.depth_threshold))
@@ -554,9 +554,9 @@ pub fn interpolate_along_line<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::spokes::angular_range::angular_range;
     use crate::rng::SplitMix64;
     use crate::scene::builtin;
+    use crate::spokes::angular_range::angular_range;
 
     fn paper_frames(width: u32, height: u32) -> (CameraFrame, LightFrame, SpokeGeometry, AngularRange) {
         let mut scene = builtin::paper();

@@ -2,12 +2,13 @@
 //!
 //! Reference implementation of *Volumetric Radial Shadow Maps* (Jakab & Szécsi): single-scattering light
 //! shafts from a frustum-confined point light in a homogeneous medium, rendered five ways that compute the
-//! same physical quantity (see [`medium`] for the model):
+//! same physical quantity (see [`medium`] for the model); [`method`] holds each method's plan:
 //!
-//! * [`reference`] — ground truth: exact geometric visibility and exact lit intervals per camera ray;
+//! * [`reference`](mod@reference) — ground truth: exact geometric visibility and exact lit intervals per camera ray;
 //! * [`traditional`] — the paper's baseline (Section 4): a frustum-clipped ray march against a shadow map;
-//! * [`radial`] — the paper's method (Sections 3.1–3.5): radial shadow map, shadow segments, segment walk;
-//!   and its rival `minmax`, 1D min-max trees over the same spokes ([`radial::minmax`]);
+//! * [`spokes`] — what every spoke method shares (Sections 3.1–3.3: angular and radial ranges, the radial
+//!   shadow map), the paper's method (Sections 3.4–3.5: shadow segments and their walk), and its rival
+//!   `minmax`, 1D min-max trees over the same spokes ([`spokes::minmax`]);
 //! * [`epipolar_sampling`] — the radial walk at a few samples along each spoke's screen line, interpolated
 //!   to the pixels (epipolar sampling on radial segments).
 //!
@@ -17,7 +18,7 @@
 //! renderer never imports the CPU renderer.
 //!
 //! The crate is organised along the paper's pipeline. Geometry that several methods need lives once in
-//! [`geometry`] (frames and projection, frustum clipping, the epipolar spoke mapping) and [`medium`]
+//! [`geometry`] (frames and projection, frustum clipping, the spokes' geometry) and [`medium`]
 //! (phase function, transmittance, the exact interval integral). The design notes are `docs/design.md`.
 //!
 //! The library has no windowing, UI, command-line or progress-bar dependency; the `vrsm` command is the

@@ -11,8 +11,8 @@ use vrsm::gpu::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, De
 use vrsm::gpu::{GpuContext, Timer};
 use vrsm::image_io::Image;
 use vrsm::metrics::psnr;
-use vrsm::spokes::angular_range::AngularRange;
 use vrsm::rng::SplitMix64;
+use vrsm::spokes::angular_range::AngularRange;
 use vrsm::Choice as _;
 use vrsm::{Aov, Method, RenderSettings};
 use wgpu::util::DeviceExt;
@@ -510,7 +510,19 @@ fn wgsl_math_matches_cpu_twins() {
     }
     // angular_fraction and spoke_index
     let cases: Vec<[Vec4; 4]> = (0..n)
-        .map(|_| [Vec4::new(rng.range(-3.1, 3.1), rng.range(0.1, 6.28), rng.range(-3.14, 3.14), 1024.0), z, z, z])
+        .map(|_| {
+            [
+                Vec4::new(
+                    rng.range(-3.1, 3.1),
+                    rng.range(0.1, std::f32::consts::TAU),
+                    rng.range(-std::f32::consts::PI, std::f32::consts::PI),
+                    1024.0,
+                ),
+                z,
+                z,
+                z,
+            ]
+        })
         .collect();
     for (c, g) in cases.iter().zip(run_twins(&ctx, 7, &cases)) {
         let range = AngularRange { start: c[0].x, width: c[0].y };

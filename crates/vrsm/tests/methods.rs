@@ -378,7 +378,9 @@ fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
     assert!(epi.eye_clip.w.abs() < 1e-4, "w_E = {}", epi.eye_clip.w);
     let tilted = LightFrame::for_spokes(&scene.lights[0], scene.camera.position);
     assert!(tilted.is_tilted() && !frame.is_tilted());
-    assert!(vrsm::geometry::spoke_geometry::SpokeGeometry::new(scene.camera.position, &tilted).degeneracy(&tilted).is_none());
+    assert!(vrsm::geometry::spoke_geometry::SpokeGeometry::new(scene.camera.position, &tilted)
+        .degeneracy(&tilted)
+        .is_none());
     for cone in [None, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 })] {
         scene.lights[0].cone = cone;
         let reference = inscatter(&scene, Method::Reference, 256);

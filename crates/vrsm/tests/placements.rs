@@ -35,7 +35,7 @@ const TOLERANCE: f64 = 0.03;
 /// at half the intensity (the multi-light case of issue 13); a directional light gets the paper's spot
 /// light, so that the kinds mix.
 fn with_second_light(mut scene: vrsm::scene::Scene, seed: u64) -> vrsm::scene::Scene {
-    if seed % 3 == 0 {
+    if seed.is_multiple_of(3) {
         let mut light = scene.lights[0].clone();
         if light.is_directional() {
             light = vrsm::scene::builtin::paper().lights[0].clone();

@@ -155,7 +155,7 @@ pub fn check_device_limits(
             bail!("{what} {v} exceeds this GPU's largest texture ({max_dim})");
         }
     }
-    let max_bytes = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+    let max_bytes = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
     for (what, bytes) in storage_bytes {
         if *bytes > max_bytes {
             bail!("{what} needs {bytes} bytes, more than this GPU allows in one storage buffer ({max_bytes})");

@@ -131,7 +131,7 @@ pub struct EpipolarSamplingPass {
     direct_list: wgpu::Buffer,
     direct_dispatch: wgpu::Buffer,
     params: wgpu::Buffer,
-    /// The slice lines, written by [`EpipolarSamplingPass::set_lines`].
+    /// The slice lines, written by [`EpipolarSamplingPass::set_frame`].
     pub lines: wgpu::Buffer,
     /// Per sample `[depth, in-scatter × glow_scale (-1e30 where unusable), end state (bits), unshadowed]`;
     /// the in-scatter is the first channel's.

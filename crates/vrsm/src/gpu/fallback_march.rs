@@ -58,7 +58,8 @@ pub struct FallbackMarchPass {
 impl FallbackMarchPass {
     pub fn new(device: &wgpu::Device, config: FallbackMarchConfig) -> Result<Self> {
         let march_layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, MARCH_BINDINGS);
-        let size_layout = DeclaredLayout::new(device, "fallback_march::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
+        let size_layout =
+            DeclaredLayout::new(device, "fallback_march::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
         let parts = [MARCH_WGSL, include_str!("fallback_march.wgsl")];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];

@@ -13,10 +13,10 @@ use super::composite::{CompositeConfig, CompositeInputs, CompositePass};
 use super::scene_buffers::SceneBuffers;
 use super::shafts::{FramePlan, LightShafts};
 use super::{GpuContext, Timer};
-use crate::spokes::segments::Segment;
-use crate::scene::Scene;
 use crate::method::{Method, Stage};
+use crate::scene::Scene;
 use crate::settings::RenderSettings;
+use crate::spokes::segments::Segment;
 use crate::stats::{LightStats, PassTiming, RenderOutput, RenderStats};
 
 /// Intermediate results read back for tests and debug views.

@@ -11,8 +11,8 @@ use anyhow::Result;
 
 use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
-use crate::spokes::segments::{Segment, SegmentCapacity};
 use crate::settings::{SegmentBuild, SegmentShape};
+use crate::spokes::segments::{Segment, SegmentCapacity};
 
 const OWNER: &str = "segments";
 const BINDINGS: &[BindingDecl] = &[

@@ -22,14 +22,14 @@ use glam::Mat4;
 
 use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, DepthToDistancePass};
 use super::epipolar_sampling::{EpipolarSamplingConfig, EpipolarSamplingInputs, EpipolarSamplingPass};
+use super::fallback_march::{FallbackMarchConfig, FallbackMarchInputs, FallbackMarchPass};
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
 use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
+use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
+use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::spoke_inscatter::{
     SpokeInscatterConfig, SpokeInscatterInputs, SpokeInscatterPass, SpokeShadow, SpokeWalker,
 };
-use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
-use super::fallback_march::{FallbackMarchConfig, FallbackMarchInputs, FallbackMarchPass};
-use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
 use super::Timer;
@@ -37,10 +37,10 @@ use crate::epipolar_sampling::{screen_epipole, slice_lines};
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
-use crate::spokes::angular_range::{angular_range, AngularRange};
-use crate::scene::{Camera, Light};
 use crate::method::{Method, Plan, SpokeData, Stage, WalkAt};
+use crate::scene::{Camera, Light};
 use crate::settings::{Choice, RenderSettings, SegmentSource};
+use crate::spokes::angular_range::{angular_range, AngularRange};
 use crate::stats::{PixelCounts, SegmentStats};
 use crate::traditional::Spacing;
 
@@ -215,10 +215,9 @@ impl LightShafts {
                             integrator: settings.integrator,
                             walker: match data {
                                 SpokeData::Trees => SpokeWalker::Tree,
-                                SpokeData::Segments => SpokeWalker::Segments {
-                                    shape: settings.segment_shape,
-                                    overflow: settings.overflow,
-                                },
+                                SpokeData::Segments => {
+                                    SpokeWalker::Segments { shape: settings.segment_shape, overflow: settings.overflow }
+                                }
                             },
                             statistics,
                         },
@@ -344,15 +343,14 @@ impl LightShafts {
     ) {
         let front_map = self.light_depth.front.create_view(&Default::default());
         let frame = &self.frame;
-        let missing = || -> ! {
-            panic!("LightShafts for {} has no {} pass", self.settings.method.name(), step.name())
-        };
+        let missing = || -> ! { panic!("LightShafts for {} has no {} pass", self.settings.method.name(), step.name()) };
         let passes = || self.spoke_passes.as_ref().unwrap_or_else(|| missing());
         match step {
             Stage::RadialMap => {
                 let map = passes().map.as_ref().unwrap_or_else(|| missing());
                 let back_map = self.light_depth.back.create_view(&Default::default());
-                let inputs = RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
+                let inputs =
+                    RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
                 map.encode(device, encoder, timer, &inputs);
             }
             Stage::Segments => {

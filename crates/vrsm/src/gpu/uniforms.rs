@@ -9,8 +9,8 @@ use bytemuck::{Pod, Zeroable};
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
-use crate::spokes::angular_range::AngularRange;
 use crate::settings::RenderSettings;
+use crate::spokes::angular_range::AngularRange;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

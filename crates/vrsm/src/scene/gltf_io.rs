@@ -1245,13 +1245,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let bin: Vec<u8> = TRIANGLE.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
         std::fs::write(dir.path().join("tri angle.bin"), &bin).unwrap();
-        let json = format!(
-            r#"{{"asset": {{"version": "2.0"}}, "nodes": [{{"mesh": 0}}],
-            "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}}}]}}],
-            "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-                           "min": [0, 0, 0], "max": [1, 1, 0]}}],
-            "bufferViews": [{{"buffer": 0, "byteLength": 36}}],
-            "buffers": [{{"byteLength": 36, "uri": "tri%20angle.bin"}}]}}"#
+        let json = String::from(
+            r#"{"asset": {"version": "2.0"}, "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                           "min": [0, 0, 0], "max": [1, 1, 0]}],
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "buffers": [{"byteLength": 36, "uri": "tri%20angle.bin"}]}"#,
         );
         let path = dir.path().join("t.gltf");
         std::fs::write(&path, &json).unwrap();

@@ -98,7 +98,8 @@ pub fn node_decides(node: [f32; 2], q: f32, lit: bool) -> Option<bool> {
 /// Descends the tree of one spoke (`front`, `back`: its texels; `tree`: its stored nodes) over `[u0, u1]`
 /// (`u0 <= u1`) for a ray of versine `q`. The first texel extends below 0 and the last above 1, as the
 /// first and last segments do. `reads` counts the nodes visited, leaves included. Twin of `walk_tree`
-/// in tree_walk.wgsl.
+/// in tree_walk.wgsl, whose arguments it mirrors.
+#[allow(clippy::too_many_arguments)]
 pub fn walk_tree<V: Value>(
     front: &[f32],
     back: &[f32],
@@ -153,10 +154,10 @@ pub fn walk_tree<V: Value>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::spokes::segments::{build_spoke_segments, Segment};
-    use crate::spokes::walk::walk_segments;
     use crate::rng::SplitMix64;
     use crate::settings::SegmentShape;
+    use crate::spokes::segments::{build_spoke_segments, Segment};
+    use crate::spokes::walk::walk_segments;
 
     /// Random runs of occluders (with slack up to `slack`) and lit gaps.
     fn random_row(rng: &mut SplitMix64, steps: usize, slack: f32) -> (Vec<f32>, Vec<f32>) {
