@@ -606,7 +606,7 @@ mod tests {
         s.medium.g = 0.31;
         assert_ne!(base, reference_key(&s, 64, 36));
         let mut s = scene.clone();
-        s.lights[0].position.x += 1e-3;
+        s.lights[0].pose_mut().position.x += 1e-3;
         assert_ne!(base, reference_key(&s, 64, 36));
         let mut s = scene.clone();
         s.meshes[2].triangles[0][0].y += 1e-4;
@@ -617,7 +617,7 @@ mod tests {
         s.lights.push(s.lights[0].clone());
         assert_ne!(base, reference_key(&s, 64, 36));
         let mut s = scene.clone();
-        s.lights[0].range = Some(12.0);
+        s.lights[0].as_spot_mut().expect("the paper's light is a spot light").range = Some(12.0);
         assert_ne!(base, reference_key(&s, 64, 36));
     }
 

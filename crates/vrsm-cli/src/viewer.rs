@@ -18,7 +18,7 @@ use winit::window::{Window, WindowId};
 use vrsm::debug_views::{render_view, DebugView};
 use vrsm::gpu::{GpuContext, GpuSceneRenderer};
 use vrsm::image_io::rgb8_to_rgba8;
-use vrsm::scene::Scene;
+use vrsm::scene::{Light, Scene};
 use vrsm::{Choice, Method, RenderSettings, SegmentShape, SegmentStorage};
 
 /// The controls, shown in the help overlay.
@@ -417,8 +417,8 @@ impl Viewer {
             c + r * Vec3::new(el.cos() * az.cos(), el.sin(), el.cos() * az.sin())
         };
         if self.light_key && button == MouseButton::Left {
-            let l = &mut self.opts.scene.lights[self.selected_light];
-            l.position = rotate(l.position, l.target);
+            let pose = self.opts.scene.lights[self.selected_light].pose_mut();
+            pose.position = rotate(pose.position, pose.target);
         } else {
             let cam = &mut self.opts.scene.camera;
             match button {
@@ -632,38 +632,43 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
     }
     let selected = edit.selected_light.min(scene.lights.len() - 1);
     let light = &mut scene.lights[selected];
-    let mut intensity = light.intensity.max_element();
-    if ui.add(egui::Slider::new(&mut intensity, 0.0..=5000.0).logarithmic(true).text("intensity")).changed() {
-        let old = light.intensity.max_element().max(1e-6);
-        light.intensity *= intensity / old;
+    // The emission in the kind's unit: a spot light's intensity, the sun's irradiance.
+    let unit = if light.is_directional() { "irradiance" } else { "intensity" };
+    let mut emission = light.emission().max_element();
+    if ui.add(egui::Slider::new(&mut emission, 0.0..=5000.0).logarithmic(true).text(unit)).changed() {
+        let old = light.emission().max_element().max(1e-6);
+        *light.emission_mut() *= emission / old;
     }
-    if light.is_directional() {
-        // The sun's elevation and azimuth; the box keeps its centre (target) and depth.
-        let direction = (light.target - light.position).normalize();
-        let (mut elevation, mut azimuth) =
-            ((-direction.y).asin().to_degrees(), direction.z.atan2(direction.x).to_degrees());
-        let changed = ui.add(egui::Slider::new(&mut elevation, 1.0..=89.0).text("sun elevation°")).changed()
-            | ui.add(egui::Slider::new(&mut azimuth, -180.0..=180.0).text("sun azimuth°")).changed();
-        if changed {
-            let (e, a) = (elevation.to_radians(), azimuth.to_radians());
-            let direction = glam::Vec3::new(e.cos() * a.cos(), -e.sin(), e.cos() * a.sin());
-            light.position = light.target - direction * (0.5 * light.far);
+    match light {
+        Light::Directional(sun) => {
+            // The sun's elevation and azimuth; the box keeps its centre (target) and depth.
+            let direction = (sun.pose.target - sun.pose.position).normalize();
+            let (mut elevation, mut azimuth): (f32, f32) =
+                ((-direction.y).asin().to_degrees(), direction.z.atan2(direction.x).to_degrees());
+            let changed = ui.add(egui::Slider::new(&mut elevation, 1.0..=89.0).text("sun elevation°")).changed()
+                | ui.add(egui::Slider::new(&mut azimuth, -180.0..=180.0).text("sun azimuth°")).changed();
+            if changed {
+                let (e, a) = (elevation.to_radians(), azimuth.to_radians());
+                let direction = glam::Vec3::new(e.cos() * a.cos(), -e.sin(), e.cos() * a.sin());
+                sun.pose.position = sun.pose.target - direction * (0.5 * sun.depth);
+            }
         }
-        return finish_panel(ui, edit, info);
-    }
-    ui.add(egui::Slider::new(&mut light.fov_y_deg, 5.0..=120.0).text("light fov"));
-    // The spot cone: off, or outer and inner half-angles (inner at most outer, both below 90°).
-    let mut has_cone = light.cone.is_some();
-    if ui.checkbox(&mut has_cone, "spot cone").changed() {
-        light.cone = has_cone.then_some(vrsm::scene::SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
-    }
-    if let Some(cone) = &mut light.cone {
-        ui.add(egui::Slider::new(&mut cone.outer_deg, 1.0..=89.0).text("cone outer°"));
-        ui.add(egui::Slider::new(&mut cone.inner_deg, 0.5..=89.0).text("cone inner°"));
-        cone.inner_deg = cone.inner_deg.min(cone.outer_deg);
-    }
-    for (axis, name) in ["x", "y", "z"].iter().enumerate() {
-        ui.add(egui::Slider::new(&mut light.position[axis], -20.0..=20.0).text(format!("light {name}")));
+        Light::Spot(spot) => {
+            ui.add(egui::Slider::new(&mut spot.fov_y_deg, 5.0..=120.0).text("light fov"));
+            // The spot cone: off, or outer and inner half-angles (inner at most outer, both below 90°).
+            let mut has_cone = spot.cone.is_some();
+            if ui.checkbox(&mut has_cone, "spot cone").changed() {
+                spot.cone = has_cone.then_some(vrsm::scene::SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
+            }
+            if let Some(cone) = &mut spot.cone {
+                ui.add(egui::Slider::new(&mut cone.outer_deg, 1.0..=89.0).text("cone outer°"));
+                ui.add(egui::Slider::new(&mut cone.inner_deg, 0.5..=89.0).text("cone inner°"));
+                cone.inner_deg = cone.inner_deg.min(cone.outer_deg);
+            }
+            for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+                ui.add(egui::Slider::new(&mut spot.pose.position[axis], -20.0..=20.0).text(format!("light {name}")));
+            }
+        }
     }
     finish_panel(ui, edit, info);
 }

@@ -7,7 +7,7 @@
 use glam::{Mat4, Vec3};
 use vrsm::gpu::{Casters, LightShafts, SceneDepth, ShaftFrame, Timer};
 use vrsm::medium::Medium;
-use vrsm::scene::{Camera, Light, LightKind};
+use vrsm::scene::{Camera, Light, LightPose, SpotLight};
 use vrsm::RenderSettings;
 use wgpu::util::DeviceExt;
 
@@ -64,11 +64,8 @@ fn main() -> anyhow::Result<()> {
         width,
         height,
     };
-    let light = Light {
-        kind: LightKind::Spot,
-        position: Vec3::new(-9.0, 4.0, 0.0),
-        target: Vec3::new(0.0, 1.0, 0.0),
-        up: Vec3::Y,
+    let light = Light::Spot(SpotLight {
+        pose: LightPose { position: Vec3::new(-9.0, 4.0, 0.0), target: Vec3::new(0.0, 1.0, 0.0), up: Vec3::Y },
         fov_y_deg: 40.0,
         aspect: 1.0,
         near: 0.5,
@@ -76,7 +73,7 @@ fn main() -> anyhow::Result<()> {
         intensity: Vec3::splat(400.0),
         cone: None,
         range: None,
-    };
+    });
     let medium = Medium::grey(0.08, 0.01, 0.3);
 
     // The application's depth pass with its own projection.

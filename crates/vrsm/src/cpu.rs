@@ -215,7 +215,7 @@ fn render_light(
                         Visibility::ShadowMap(m) => m.surface_visibility(&light, x, n_dot_l),
                     };
                     let radiance = mesh.albedo / std::f32::consts::PI
-                        * light.intensity
+                        * light.emission
                         // A point before a directional light's near face (unlit) has a negative path,
                         // whose transmittance may overflow: 0 · ∞ would be NaN.
                         * scene.medium.transmittance(light.light_path(x).max(0.0))
@@ -285,7 +285,7 @@ fn render_light(
                         v
                     }
                 };
-                inscatter.push(light.intensity * value);
+                inscatter.push(light.emission * value);
             }
             progress.advance(1);
             (inscatter, counts, direct)

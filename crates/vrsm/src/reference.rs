@@ -242,11 +242,8 @@ mod tests {
 
     /// A light looking down at (0, 6, 0) whose near plane (depth 3.5) cuts through the triangles' layer.
     fn overhead_light() -> LightFrame {
-        LightFrame::new(&crate::scene::Light {
-            kind: crate::scene::LightKind::Spot,
-            position: Vec3::new(0.0, 6.0, 0.0),
-            target: Vec3::ZERO,
-            up: Vec3::Z,
+        LightFrame::new(&crate::scene::Light::Spot(crate::scene::SpotLight {
+            pose: crate::scene::LightPose { position: Vec3::new(0.0, 6.0, 0.0), target: Vec3::ZERO, up: Vec3::Z },
             fov_y_deg: 150.0,
             aspect: 1.0,
             near: 3.5,
@@ -254,7 +251,7 @@ mod tests {
             intensity: Vec3::ONE,
             cone: None,
             range: None,
-        })
+        }))
     }
 
     /// `lit_intervals` against shadow rays towards the light at 400 points of each of 200 random rays
@@ -303,19 +300,17 @@ mod tests {
     /// The directional light's prisms, with the near face cutting through the triangles' layer.
     #[test]
     fn directional_shadow_intervals_agree_with_shadow_rays() {
-        let light = crate::scene::Light {
-            kind: crate::scene::LightKind::Directional { width: 30.0, height: 30.0 },
-            position: Vec3::new(0.0, 3.5, 0.0),
-            target: Vec3::new(0.3, 0.0, 0.2),
-            up: Vec3::Z,
-            fov_y_deg: 0.0,
-            aspect: 1.0,
-            near: 0.0,
-            far: 30.0,
-            intensity: Vec3::ONE,
-            cone: None,
-            range: None,
-        };
+        let light = crate::scene::Light::Directional(crate::scene::DirectionalLight {
+            pose: crate::scene::LightPose {
+                position: Vec3::new(0.0, 3.5, 0.0),
+                target: Vec3::new(0.3, 0.0, 0.2),
+                up: Vec3::Z,
+            },
+            width: 30.0,
+            height: 30.0,
+            depth: 30.0,
+            irradiance: Vec3::ONE,
+        });
         let (shadowed, clipped) = agrees_with_shadow_rays(&LightFrame::new(&light), 19);
         assert!(shadowed > 1000 && clipped > 100, "{shadowed} shadowed, {clipped} clipped");
     }

@@ -257,7 +257,7 @@ mod tests {
         }
 
         let mut scene = builtin::paper();
-        scene.lights[0].near = 4.0; // the cuboid with the hole begins at depth 3.1
+        scene.lights[0].as_spot_mut().expect("the paper's light is a spot light").near = 4.0; // the cuboid with the hole begins at depth 3.1
         let light = LightFrame::new(&scene.lights[0]);
         let maps = ShadowMaps::render(&scene, &light, res);
         let (mut capped, mut mismatched) = (0, 0);

@@ -58,7 +58,8 @@ mod tests {
     #[test]
     fn falloff_integrals_match_brute_force() {
         let mut scene = builtin::paper();
-        scene.lights[0].cone = Some(SpotCone { inner_deg: 6.0, outer_deg: 14.0 });
+        scene.lights[0].as_spot_mut().expect("the paper's light is a spot light").cone =
+            Some(SpotCone { inner_deg: 6.0, outer_deg: 14.0 });
         scene.medium.g = 0.5;
         let light = LightFrame::new(&scene.lights[0]);
         let table = AirlightTable::build(scene.medium.g);

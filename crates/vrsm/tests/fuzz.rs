@@ -113,7 +113,7 @@ fn scene_parser_never_panics() {
                 for l in &scene.lights {
                     let frame = vrsm::geometry::LightFrame::new(l);
                     let finite = frame.light_clip_from_world.is_finite() && frame.world_from_light_clip.is_finite();
-                    assert!(finite && l.intensity.is_finite(), "case {case}: accepted an invalid light {l:?}");
+                    assert!(finite && l.emission().is_finite(), "case {case}: accepted an invalid light {l:?}");
                 }
             }
             Ok(Err(_)) => rejected += 1,
@@ -172,7 +172,7 @@ fn gltf_parser_never_panics() {
                 std::fs::write(&path, &data).unwrap();
                 match std::panic::catch_unwind(|| SceneDesc::load(&path)) {
                     Err(_) => panic!("case {case} ({name}): the import panicked"),
-                    Ok(Ok((_, scene))) => assert!(scene.camera.position.is_finite() && scene.lights[0].far > 0.0),
+                    Ok(Ok((_, scene))) => assert!(scene.camera.position.is_finite() && scene.lights[0].reach() > 0.0),
                     Ok(Err(_)) => {}
                 }
             }

@@ -57,7 +57,7 @@ fn gpu_and_cpu_agree_with_a_soft_spot_cone() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    scene.lights[0].cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
+    scene.lights[0].as_spot_mut().unwrap().cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
@@ -71,7 +71,7 @@ fn gpu_and_cpu_agree_with_a_coloured_medium() {
     scene.medium.sigma_a = Vec3::new(0.0, 0.01, 0.04);
     gpu_and_cpu_agree(&ctx, &scene);
     // With a soft cone too: the coloured variant integrates the falloff.
-    scene.lights[0].cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
+    scene.lights[0].as_spot_mut().unwrap().cone = Some(vrsm::scene::SpotCone { inner_deg: 8.0, outer_deg: 16.0 });
     gpu_and_cpu_agree(&ctx, &scene);
 }
 
@@ -128,8 +128,8 @@ fn gpu_and_cpu_agree_with_a_directional_light() {
     let mut far = vrsm::scene::builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
     (far.camera.width, far.camera.height) = (64, 36);
     let shift = Vec3::new(4000.0, 0.0, -3000.0);
-    far.lights[0].position += shift;
-    far.lights[0].target += shift;
+    far.lights[0].pose_mut().position += shift;
+    far.lights[0].pose_mut().target += shift;
     for method in Method::gpu_methods() {
         let settings = RenderSettings { method, ..RenderSettings::default() };
         let out = vrsm::gpu::render_gpu(&ctx, &far, &settings, 0.0).unwrap().output;
@@ -144,7 +144,7 @@ fn gpu_and_cpu_agree_for_a_camera_in_the_light_plane() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    let l = &scene.lights[0];
+    let l = *scene.lights[0].pose();
     let side = (l.target - l.position).normalize().cross(Vec3::Y).normalize();
     scene.camera.position = l.position + side * 4.0;
     scene.camera.target = l.target;
@@ -163,7 +163,7 @@ fn gpu_and_cpu_agree_for_a_solid_cut_by_the_near_plane() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    scene.lights[0].near = 4.0;
+    scene.lights[0].as_spot_mut().unwrap().near = 4.0;
     gpu_and_cpu_agree(&ctx, &scene);
     // A directional light whose box's near face runs through the cuboid (tests/methods.rs has both).
     scene.lights[0] = placements::directional_light_cutting_the_cuboid(&scene.lights[0]);
@@ -178,7 +178,7 @@ fn gpu_and_cpu_agree_for_a_spot_light_with_a_range() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 320;
     scene.camera.height = 180;
-    scene.lights[0].range = Some(11.0);
+    scene.lights[0].as_spot_mut().unwrap().range = Some(11.0);
     gpu_and_cpu_agree(&ctx, &scene);
     let settings = RenderSettings::default();
     let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output;

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use glam::Vec3;
 use vrsm::scene::gltf_io::{self, to_glb, to_gltf, EXPORTED_CONE_FALLOFF};
-use vrsm::scene::{builtin, mesh_io, LightKind, Scene, SceneDesc};
+use vrsm::scene::{builtin, mesh_io, Light, Scene, SceneDesc};
 
 const FAST: Duration = Duration::from_secs(1);
 
@@ -201,14 +201,12 @@ fn assert_same_scene(what: &str, a: &Scene, b: &Scene) {
     assert_eq!(a.lights.len(), b.lights.len(), "{what}");
     for (k, (l, m)) in a.lights.iter().zip(&b.lights).enumerate() {
         let what = format!("{what}: light {k}");
-        let axis = |l: &vrsm::scene::Light| (l.target - l.position).normalize();
+        let axis = |l: &vrsm::scene::Light| (l.pose().target - l.pose().position).normalize();
         assert!(close(axis(l), axis(m), 1e-5), "{what}: {} against {}", axis(l), axis(m));
-        assert!(close(l.intensity, m.intensity, 1e-5), "{what}: {} against {}", l.intensity, m.intensity);
-        if matches!(l.kind, LightKind::Directional { .. }) {
-            assert!(matches!(m.kind, LightKind::Directional { .. }), "{what}");
-            continue;
-        }
-        assert!(close(l.position, m.position, 1e-5) && (l.far - m.far).abs() <= 1e-5 * l.far, "{what}");
+        assert!(close(l.emission(), m.emission(), 1e-5), "{what}: {} against {}", l.emission(), m.emission());
+        assert_eq!(l.kind(), m.kind(), "{what}");
+        let (Light::Spot(l), Light::Spot(m)) = (l, m) else { continue };
+        assert!(close(l.pose.position, m.pose.position, 1e-5) && (l.far - m.far).abs() <= 1e-5 * l.far, "{what}");
         let cone = m.cone.expect("an exported spot has a cone");
         let (inner, outer) = match l.cone {
             Some(c) => (c.inner_deg, c.outer_deg),

@@ -150,14 +150,14 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     assert!(checked > 20, "the view must cross the light frustum ({checked} pixels checked)");
     // A hard spot cone: `LightFrame::contains` includes it, so the bisection finds the cone's interval.
     let mut coned = scene.clone();
-    coned.lights[0].cone = Some(SpotCone { inner_deg: 12.0, outer_deg: 12.0 });
+    coned.lights[0].as_spot_mut().unwrap().cone = Some(SpotCone { inner_deg: 12.0, outer_deg: 12.0 });
     assert!(closed_form_checks(&coned).0 > 10, "the view must cross the cone");
     // The medium between the light and its near plane is lit: a camera beside the light looking across the
     // space just in front of it, with the near plane pushed beyond everything its rays cross there.
-    let l = scene.lights[0].clone();
+    let l = *scene.lights[0].pose();
     let forward = (l.target - l.position).normalize();
     let side = forward.cross(Vec3::Y).normalize();
-    scene.lights[0].near = 3.0;
+    scene.lights[0].as_spot_mut().unwrap().near = 3.0;
     scene.camera.position = l.position + forward * 1.5 + side * 4.0;
     scene.camera.target = l.position + forward * 1.5;
     scene.camera.fov_y_deg = 20.0;
@@ -175,7 +175,7 @@ fn unoccluded_ray_matches_closed_form_in_every_method() {
     sun.camera.width = 64;
     sun.camera.height = 36;
     assert!(closed_form_checks(&sun).0 > 40, "the view must lie in the sun's box");
-    let l = sun.lights[0].clone();
+    let l = *sun.lights[0].pose();
     let direction = (l.target - l.position).normalize();
     sun.camera.position = l.position - direction * 5.0 + Vec3::new(0.0, 3.0, 0.0);
     sun.camera.target = l.position + direction * 3.0;
@@ -226,13 +226,13 @@ fn closed_form_checks(scene: &Scene) -> (u32, u32) {
                 refine(samples[last], samples[last + 1], true)
             };
             let closed = if light.is_directional() {
-                scene.medium.sigma_s / (4.0 * PI) * (t1 - t0) * scene.lights[0].intensity
+                scene.medium.sigma_s / (4.0 * PI) * (t1 - t0) * scene.lights[0].emission()
             } else {
                 let to_light = light.position - camera.position;
                 let t_c = to_light.dot(d);
                 let h = (to_light - t_c * d).length();
                 let phi = |t: f32| ((t - t_c) / h).atan();
-                scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.lights[0].intensity
+                scene.medium.sigma_s / (4.0 * PI * h) * (phi(t1) - phi(t0)) * scene.lights[0].emission()
             };
             for (method, image) in &outputs {
                 let got = image.get(px, py);
@@ -264,7 +264,7 @@ fn soft_spot_cone_matches_reference_in_every_method() {
     scene.camera.height = 108;
     let with_cone = |inner_deg: f32, outer_deg: f32| {
         let mut s = scene.clone();
-        s.lights[0].cone = Some(SpotCone { inner_deg, outer_deg });
+        s.lights[0].as_spot_mut().unwrap().cone = Some(SpotCone { inner_deg, outer_deg });
         s
     };
     let soft = with_cone(8.0, 16.0);
@@ -295,7 +295,7 @@ fn a_gltf_spot_light_scene_matches_the_reference_without_fallback() {
     // with a medium, a camera of its own and a pillar in the shaft.
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spot-import.toml");
     let (_, mut scene) = vrsm::scene::SceneDesc::load(&path).expect("the example imports");
-    assert!(scene.lights[0].cone.is_some_and(|c| c.inner_deg < c.outer_deg), "the file's soft cone is used");
+    assert!(scene.lights[0].cone().is_some_and(|c| c.inner_deg < c.outer_deg), "the file's soft cone is used");
     scene.camera.width = 192;
     scene.camera.height = 108;
     let reference = inscatter(&scene, Method::Reference, 256);
@@ -320,7 +320,7 @@ fn a_coloured_medium_is_three_grey_ones() {
     scene.camera.height = 108;
     scene.medium.sigma_s = Vec3::new(0.09, 0.06, 0.03);
     scene.medium.sigma_a = Vec3::new(0.0, 0.01, 0.04);
-    scene.lights[0].cone = Some(SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
+    scene.lights[0].as_spot_mut().unwrap().cone = Some(SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
     let grey = |c: usize| {
         let mut s = scene.clone();
         s.medium = vrsm::medium::Medium::grey(scene.medium.sigma_s[c], scene.medium.sigma_a[c], scene.medium.g);
@@ -366,7 +366,7 @@ fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
     let mut scene = paper_small();
     scene.camera.width = 192;
     scene.camera.height = 108;
-    let l = &scene.lights[0];
+    let l = scene.lights[0].pose();
     let forward = (l.target - l.position).normalize();
     let side = forward.cross(Vec3::Y).normalize();
     // In the plane through the light perpendicular to its axis (w_E = 0 up to rounding), looking at the
@@ -382,7 +382,7 @@ fn a_camera_in_the_light_plane_is_rendered_by_the_radial_method() {
         .degeneracy(&tilted)
         .is_none());
     for cone in [None, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 })] {
-        scene.lights[0].cone = cone;
+        scene.lights[0].as_spot_mut().unwrap().cone = cone;
         let reference = inscatter(&scene, Method::Reference, 256);
         assert!(mean(&reference) > 0.0);
         for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling] {
@@ -462,7 +462,7 @@ fn matches_reference(name: &str, scene: &Scene, method: Method, reference: &Imag
 #[test]
 fn a_solid_cut_by_the_near_plane_casts_its_shadow_in_every_method() {
     let mut spot = paper_small();
-    spot.lights[0].near = 4.0;
+    spot.lights[0].as_spot_mut().unwrap().near = 4.0;
     let mut sun = paper_small();
     sun.lights[0] = placements::directional_light_cutting_the_cuboid(&spot.lights[0]);
     for (name, scene) in [("near plane at 4", spot), ("near face through the cuboid", sun)] {
@@ -484,7 +484,7 @@ fn a_solid_cut_by_the_near_plane_casts_its_shadow_in_every_method() {
 #[test]
 fn a_spot_light_range_is_a_sphere_in_every_method() {
     let mut scene = paper_small();
-    scene.lights[0].range = Some(11.0);
+    scene.lights[0].as_spot_mut().unwrap().range = Some(11.0);
     let reference = inscatter(&scene, Method::Reference, 256);
     let unbounded = inscatter(&paper_small(), Method::Reference, 256);
     let cut = mean(&reference) / mean(&unbounded);
@@ -499,7 +499,7 @@ fn a_spot_light_range_is_a_sphere_in_every_method() {
     let without = render(&paper_small(), &settings).unwrap();
     let (lit_with, lit_without) = (with.image(Aov::Surface), without.image(Aov::Surface));
     let camera = CameraFrame::new(&scene.camera);
-    let light = scene.lights[0].position;
+    let light = scene.lights[0].pose().position;
     let bvh = vrsm::bvh::Bvh::new(scene.triangles());
     let (mut darkened, mut lit) = (0, 0);
     for (i, (a, b)) in lit_with.pixels.iter().zip(&lit_without.pixels).enumerate() {
@@ -546,8 +546,8 @@ fn a_far_directional_box_renders_finite() {
     scene.camera.width = 64;
     scene.camera.height = 36;
     let shift = Vec3::new(4000.0, 0.0, -3000.0);
-    scene.lights[0].position += shift;
-    scene.lights[0].target += shift;
+    scene.lights[0].pose_mut().position += shift;
+    scene.lights[0].pose_mut().target += shift;
     for method in [Method::Reference, Method::Traditional, Method::Radial, Method::MinMax, Method::EpipolarSampling] {
         let out = render(&scene, &RenderSettings { method, ..RenderSettings::default() }).unwrap();
         for aov in [Aov::Combined, Aov::Inscatter, Aov::Surface] {
@@ -587,7 +587,7 @@ fn spot_lights_and_a_directional_light_add_up_and_match_the_reference() {
 fn a_camera_in_one_lights_plane_among_several_is_walked() {
     let mut scene = two_lights();
     // The camera in the second light's plane: that light's maps are tilted, the first's are not.
-    let l = &scene.lights[1];
+    let l = scene.lights[1].pose();
     let side = (l.target - l.position).normalize().cross(Vec3::Y).normalize();
     scene.camera.position = l.position - side * 5.0;
     scene.camera.target = Vec3::new(-1.0, 1.0, 0.5);
@@ -604,7 +604,7 @@ fn a_camera_in_one_lights_plane_among_several_is_walked() {
 #[test]
 fn camera_at_the_light_falls_back_and_says_so() {
     let mut scene = paper_small();
-    scene.camera.position = scene.lights[0].position;
+    scene.camera.position = scene.lights[0].pose().position;
     let out = render(&scene, &RenderSettings::default()).unwrap();
     assert_eq!(out.stats.method, Method::Traditional);
     assert!(out.stats.fallback.as_deref().unwrap_or_default().contains("at the light"));

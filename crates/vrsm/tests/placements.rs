@@ -41,9 +41,10 @@ fn with_second_light(mut scene: vrsm::scene::Scene, seed: u64) -> vrsm::scene::S
             light = vrsm::scene::builtin::paper().lights[0].clone();
         } else {
             let turn = glam::Quat::from_rotation_y(120f32.to_radians());
-            light.position = light.target + turn * (light.position - light.target);
+            let pose = light.pose_mut();
+            pose.position = pose.target + turn * (pose.position - pose.target);
         }
-        light.intensity *= 0.5;
+        *light.emission_mut() *= 0.5;
         scene.lights.push(light);
     }
     scene

@@ -190,8 +190,11 @@ pub struct LightFrame {
     pub map_forward: Vec3,
     pub near: f32,
     pub far: f32,
-    /// Radiant intensity inside the frustum (W/sr per channel), on the axis.
-    pub intensity: Vec3,
+    /// A directional light's box across (width, height); zero for a spot light.
+    pub box_size: Vec2,
+    /// The light's emission in its kind's unit ([`Light::emission`]): a spot light's radiant intensity on
+    /// the axis (W/sr), a directional light's irradiance (W/m²), per channel.
+    pub emission: Vec3,
     /// The spot cone around `forward`, if any.
     pub cone: Option<Cone>,
     /// No light farther than this from `position` (a spot light's range), if any.
@@ -209,36 +212,46 @@ pub const TILTED_CAMERA_ANGLE_DEG: f32 = 80.0;
 
 impl LightFrame {
     pub fn new(light: &Light) -> Self {
-        let forward = (light.target - light.position).normalize();
-        let view = glam::camera::rh::view::look_at_mat4(light.position, light.target, light.up.normalize());
-        let proj = match light.kind {
-            LightKind::Spot => glam::camera::rh::proj::directx::perspective(
-                light.fov_y_deg.to_radians(),
-                light.aspect,
-                light.near,
-                light.far,
+        let pose = light.pose();
+        let forward = (pose.target - pose.position).normalize();
+        let up = pose.up.normalize();
+        let view = glam::camera::rh::view::look_at_mat4(pose.position, pose.target, up);
+        // The projection, and what the rest of the frame needs of the kind.
+        let (proj, fov_y, aspect, near, far, box_size, cone, range) = match light {
+            Light::Spot(l) => (
+                glam::camera::rh::proj::directx::perspective(l.fov_y_deg.to_radians(), l.aspect, l.near, l.far),
+                l.fov_y_deg.to_radians(),
+                l.aspect,
+                l.near,
+                l.far,
+                Vec2::ZERO,
+                l.cone.map(|c| Cone {
+                    cos_outer: c.outer_deg.to_radians().cos(),
+                    cos_inner: c.inner_deg.to_radians().cos(),
+                }),
+                l.range,
             ),
-            LightKind::Directional { width, height } => {
-                let (x, y) = (0.5 * width, 0.5 * height);
-                glam::camera::rh::proj::directx::orthographic(-x, x, -y, y, 0.0, light.far)
+            Light::Directional(l) => {
+                let (x, y) = (0.5 * l.width, 0.5 * l.height);
+                let proj = glam::camera::rh::proj::directx::orthographic(-x, x, -y, y, 0.0, l.depth);
+                (proj, 0.0, l.width / l.height, 0.0, l.depth, Vec2::new(l.width, l.height), None, None)
             }
         };
         let light_clip_from_world = proj * view;
         Self {
-            kind: light.kind,
-            position: light.position,
-            up: light.up.normalize(),
-            fov_y: light.fov_y_deg.to_radians(),
-            aspect: light.aspect,
+            kind: light.kind(),
+            position: pose.position,
+            up,
+            fov_y,
+            aspect,
             forward,
             map_forward: forward,
-            near: light.near,
-            far: light.far,
-            intensity: light.intensity,
-            cone: light
-                .cone
-                .map(|c| Cone { cos_outer: c.outer_deg.to_radians().cos(), cos_inner: c.inner_deg.to_radians().cos() }),
-            range: if light.is_directional() { None } else { light.range },
+            near,
+            far,
+            box_size,
+            emission: light.emission(),
+            cone,
+            range,
             light_clip_from_world,
             world_from_light_clip: light_clip_from_world.inverse(),
             lit_clip_from_world: light_clip_from_world,
@@ -318,8 +331,8 @@ impl LightFrame {
             LightKind::Spot => {
                 glam::camera::rh::proj::directx::perspective_infinite(self.fov_y, self.aspect, self.near)
             }
-            LightKind::Directional { width, height } => {
-                let (x, y, far) = (0.5 * width, 0.5 * height, self.far * DIRECTIONAL_DEPTH_REACH);
+            LightKind::Directional => {
+                let (x, y, far) = (0.5 * self.box_size.x, 0.5 * self.box_size.y, self.far * DIRECTIONAL_DEPTH_REACH);
                 glam::camera::rh::proj::directx::orthographic(-x, x, -y, y, 0.0, far)
             }
         };
@@ -328,7 +341,7 @@ impl LightFrame {
 
     /// Whether this is a directional light.
     pub fn is_directional(&self) -> bool {
-        matches!(self.kind, LightKind::Directional { .. })
+        self.kind == LightKind::Directional
     }
 
     /// The distance light travels through the medium to reach `p`: from the point light, or from the
@@ -337,7 +350,7 @@ impl LightFrame {
     pub fn light_path(&self, p: Vec3) -> f32 {
         match self.kind {
             LightKind::Spot => (p - self.position).length(),
-            LightKind::Directional { .. } => (p - self.position).dot(self.forward),
+            LightKind::Directional => (p - self.position).dot(self.forward),
         }
     }
 
@@ -354,7 +367,7 @@ impl LightFrame {
     pub fn to_light(&self, p: Vec3) -> Vec3 {
         match self.kind {
             LightKind::Spot => (self.position - p).normalize_or_zero(),
-            LightKind::Directional { .. } => -self.forward,
+            LightKind::Directional => -self.forward,
         }
     }
 
@@ -363,7 +376,7 @@ impl LightFrame {
     pub fn spreading(&self, p: Vec3) -> f32 {
         match self.kind {
             LightKind::Spot => self.falloff(p) / (p - self.position).length_squared(),
-            LightKind::Directional { .. } => 1.0,
+            LightKind::Directional => 1.0,
         }
     }
 
@@ -371,7 +384,7 @@ impl LightFrame {
     pub fn texel_footprint(&self, path: f32, resolution: u32) -> f32 {
         match self.kind {
             LightKind::Spot => path * 2.0 * self.tan_half_fov_y() / resolution as f32,
-            LightKind::Directional { width, height } => width.max(height) / resolution as f32,
+            LightKind::Directional => self.box_size.max_element() / resolution as f32,
         }
     }
 
@@ -379,7 +392,7 @@ impl LightFrame {
     pub fn ray_light(&self, origin: Vec3, dir: Vec3) -> RayLight {
         match self.kind {
             LightKind::Spot => ray_light(origin, dir, self.position),
-            LightKind::Directional { .. } => {
+            LightKind::Directional => {
                 RayLight::Directional { s_eye: self.light_path(origin), cos_travel: self.forward.dot(dir) }
             }
         }
@@ -441,7 +454,7 @@ impl LightFrame {
                 let far_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 1.0, 1.0);
                 (self.position, (far_point.xyz() / far_point.w - self.position).normalize())
             }
-            LightKind::Directional { .. } => {
+            LightKind::Directional => {
                 let near_point = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 0.0, 1.0);
                 (near_point.xyz() / near_point.w, self.forward)
             }

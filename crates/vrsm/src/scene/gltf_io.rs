@@ -24,8 +24,8 @@ use gltf::mesh::Mode;
 
 use super::mesh_io::{IndexedMesh, LoadBudget};
 use super::{
-    CameraDesc, Coefficient, DirectionalLightDesc, DirectionalTag, LightDesc, LightsDesc, MediumDesc, Mesh, Scene,
-    SpotLightDesc, MAX_IMAGE_SIDE, MAX_LIGHTS,
+    CameraDesc, Coefficient, DirectionalLightDesc, DirectionalTag, Light, LightDesc, LightsDesc, MediumDesc, Mesh,
+    Scene, SpotLightDesc, MAX_IMAGE_SIDE, MAX_LIGHTS,
 };
 
 /// A perspective camera from the file, in world space.
@@ -1031,30 +1031,32 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
     let mut lights = Vec::new();
     for (k, l) in scene.lights.iter().enumerate() {
         let name = if scene.lights.len() == 1 { "light".to_string() } else { format!("light {k}") };
-        let peak = l.intensity.max_element().max(f32::MIN_POSITIVE);
-        if l.is_directional() {
+        let peak = l.emission().max_element().max(f32::MIN_POSITIVE);
+        let colour = (l.emission() / peak).to_array();
+        let pose = l.pose();
+        nodes.push(json!({"name": name, "matrix": looking(pose.position, pose.target, pose.up),
+                          "extensions": {"KHR_lights_punctual": {"light": k}}}));
+        let spot = match l {
             // KHR_lights_punctual has no box: an import fits one to the scene.
-            lights.push(json!({"name": name, "type": "directional", "color": (l.intensity / peak).to_array(),
-                "intensity": peak}));
-            nodes.push(json!({"name": name, "matrix": looking(l.position, l.target, l.up),
-                              "extensions": {"KHR_lights_punctual": {"light": k}}}));
-            continue;
-        }
-        let (inner, outer) = match l.cone {
+            Light::Directional(_) => {
+                lights.push(json!({"name": name, "type": "directional", "color": colour, "intensity": peak}));
+                continue;
+            }
+            Light::Spot(spot) => spot,
+        };
+        let (inner, outer) = match spot.cone {
             Some(cone) => (cone.inner_deg.to_radians(), cone.outer_deg.to_radians()),
             None => {
-                let half = (0.5 * l.fov_y_deg).to_radians().tan();
-                let inscribed = half.min(half * l.aspect).atan();
+                let half = (0.5 * spot.fov_y_deg).to_radians().tan();
+                let inscribed = half.min(half * spot.aspect).atan();
                 (inscribed, inscribed)
             }
         };
         // KHR_lights_punctual requires inner < outer; vrsm's hard edge (inner = outer) keeps a sliver of falloff.
         let inner = inner.min(outer - EXPORTED_CONE_FALLOFF).max(0.0);
-        lights.push(json!({"name": name, "type": "spot", "color": (l.intensity / peak).to_array(), "intensity": peak,
+        lights.push(json!({"name": name, "type": "spot", "color": colour, "intensity": peak,
             // glTF has no far plane: a light without a range is bounded by a sphere of its far distance.
-            "range": l.range.unwrap_or(l.far), "spot": {"innerConeAngle": inner, "outerConeAngle": outer}}));
-        nodes.push(json!({"name": name, "matrix": looking(l.position, l.target, l.up),
-                          "extensions": {"KHR_lights_punctual": {"light": k}}}));
+            "range": spot.range.unwrap_or(spot.far), "spot": {"innerConeAngle": inner, "outerConeAngle": outer}}));
     }
     let mut buffer = json!({"byteLength": bin.len()});
     if let Some(uri) = buffer_uri {
@@ -1183,9 +1185,10 @@ mod tests {
             assert!(notes.is_empty(), "{notes:?}");
             assert!((l.cone_inner_deg.unwrap() as f32 - 8.0).abs() < 1e-4);
             assert!((l.cone_outer_deg.unwrap() as f32 - 16.0).abs() < 1e-4);
-            assert!((v3(l.intensity) - scene.lights[0].intensity).length() < 1e-3);
-            assert!((v3(l.position) - scene.lights[0].position).length() < 1e-5);
-            assert!((l.far as f32 - scene.lights[0].far).abs() < 1e-4);
+            let spot = scene.lights[0].as_spot().expect("the scene's light is a spot light");
+            assert!((v3(l.intensity) - spot.intensity).length() < 1e-3);
+            assert!((v3(l.position) - spot.pose.position).length() < 1e-5);
+            assert!((l.far as f32 - spot.far).abs() < 1e-4);
         }
     }
 
@@ -1199,7 +1202,7 @@ mod tests {
         let back = parse_gltf(to_gltf(&scene).as_bytes(), None, "paper.gltf").unwrap();
         let lights = back.lights_desc(&mut Vec::new());
         let l = lights.lights()[0].as_spot().expect("a spot light");
-        let half = scene.lights[0].fov_y_deg as f64 / 2.0;
+        let half = scene.lights[0].as_spot().expect("the paper's light is a spot light").fov_y_deg as f64 / 2.0;
         assert!((l.cone_outer_deg.unwrap() - half).abs() < 1e-3 && (l.cone_inner_deg.unwrap() - half).abs() < 1e-3);
         // The frustum around the cone holds it, with a degree to spare.
         assert!((l.fov_y_deg - (2.0 * half + 1.0)).abs() < 1e-3);
@@ -1265,7 +1268,7 @@ mod tests {
         assert!(notes[0].contains("no light"), "{notes:?}");
         let desc = SceneDesc::importing("t.gltf");
         let built = desc.build(dir.path()).unwrap();
-        assert_eq!(built.lights[0].position, v3(light.position));
+        assert_eq!(built.lights[0].pose().position, v3(light.position));
         assert!(built.warnings().iter().any(|w| w.contains("no light")));
         // The file is shorter than it says.
         std::fs::write(dir.path().join("tri angle.bin"), &bin[..30]).unwrap();

@@ -39,47 +39,152 @@ pub struct Camera {
     pub height: u32,
 }
 
-/// A light: a point light confined to a perspective frustum (a spot light, with radiant intensity uniform
-/// inside it), or a directional light confined to an orthographic box ([`LightKind`]).
+/// A light of one of the kinds vrsm renders. Each kind is its own type with only its own fields, and its
+/// emission in its own unit: a spot light's radiant intensity, the sun's irradiance.
+///
+/// Adding a kind: its type and variant here (with its arms in [`Light`]'s accessors), its table in the
+/// scene file ([`LightDesc`]), its [`LightKind`], the projection and light path of
+/// [`crate::geometry::LightFrame`], and the places the compiler then points to; on the GPU, its
+/// `LIGHT_KIND_*` constant and its arms of the per-kind functions in `gpu/light_kind.wgsl`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Light {
-    /// Spot (the frustum's apex at `position`) or directional (the box's near face centred at `position`).
-    pub kind: LightKind,
+pub enum Light {
+    Spot(SpotLight),
+    Directional(DirectionalLight),
+}
+
+/// The kinds of [`Light`], without their fields: what selects a kind's code on both renderers (on the GPU,
+/// the `LIGHT_KIND` override constant of every pipeline that depends on it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum LightKind {
+    #[default]
+    Spot,
+    Directional,
+}
+
+/// Where a light is and where it faces, for every kind.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightPose {
+    /// A spot light's apex; a directional light's box's near-face centre.
     pub position: Vec3,
+    /// A point on the light's axis: the axis is `target − position`.
     pub target: Vec3,
+    /// The maps' up direction (normalised).
     pub up: Vec3,
+}
+
+/// A point light at `pose.position` confined to the perspective frustum towards `pose.target`, with
+/// radiant intensity uniform inside it (or inside its spot cone).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpotLight {
+    pub pose: LightPose,
     pub fov_y_deg: f32,
     pub aspect: f32,
     pub near: f32,
     pub far: f32,
-    /// Radiant intensity I (RGB) on the light's axis; a directional light's irradiance E across its box.
+    /// Radiant intensity I (W/sr per channel) on the light's axis.
     pub intensity: Vec3,
     /// A spot cone around the axis: no light outside it. `None`: the whole frustum is lit.
     pub cone: Option<SpotCone>,
-    /// A spot light's range: no light farther than this from `position` (a sphere around the light, as
-    /// KHR_lights_punctual's `range`). `None`: the far plane alone bounds the light. Always `None` for a
-    /// directional light.
+    /// No light farther than this from the light (a sphere around it, as KHR_lights_punctual's `range`).
+    /// `None`: the far plane alone bounds the light.
     pub range: Option<f32>,
 }
 
-/// What kind of light a [`Light`] is.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub enum LightKind {
-    /// A point light at `position` shining into the frustum towards `target` (`fov_y_deg`, `aspect`,
-    /// `near`, `far`).
-    #[default]
-    Spot,
-    /// Parallel light travelling along `target − position`, confined to a box `width × height` across
-    /// (`up` along its height) whose near face is centred at `position` and which reaches `far` (its depth)
-    /// along the direction; the light enters the medium at the near face. `intensity` is the irradiance,
-    /// `near` is 0, `aspect` is `width / height` and `fov_y_deg` is unused (0).
-    Directional { width: f32, height: f32 },
+/// The sun: parallel light travelling along `pose.target − pose.position`, confined to a box `width ×
+/// height` across (`pose.up` along its height) whose near face is centred at `pose.position` and which
+/// reaches `depth` along the direction; the light enters the medium at the near face.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DirectionalLight {
+    pub pose: LightPose,
+    pub width: f32,
+    pub height: f32,
+    pub depth: f32,
+    /// Irradiance E (W/m² per channel) across the box, on a surface facing the light.
+    pub irradiance: Vec3,
 }
 
 impl Light {
+    /// The light's kind.
+    pub fn kind(&self) -> LightKind {
+        match self {
+            Light::Spot(_) => LightKind::Spot,
+            Light::Directional(_) => LightKind::Directional,
+        }
+    }
+
     /// Whether this is a directional light.
     pub fn is_directional(&self) -> bool {
-        matches!(self.kind, LightKind::Directional { .. })
+        self.kind() == LightKind::Directional
+    }
+
+    /// Where the light is and where it faces.
+    pub fn pose(&self) -> &LightPose {
+        match self {
+            Light::Spot(l) => &l.pose,
+            Light::Directional(l) => &l.pose,
+        }
+    }
+
+    /// [`Light::pose`], to move the light.
+    pub fn pose_mut(&mut self) -> &mut LightPose {
+        match self {
+            Light::Spot(l) => &mut l.pose,
+            Light::Directional(l) => &mut l.pose,
+        }
+    }
+
+    /// The emission, in the kind's unit: a spot light's intensity (W/sr), a directional light's
+    /// irradiance (W/m²). The renderers multiply it by the kind's spreading ([`crate::geometry::LightFrame::spreading`]).
+    pub fn emission(&self) -> Vec3 {
+        match self {
+            Light::Spot(l) => l.intensity,
+            Light::Directional(l) => l.irradiance,
+        }
+    }
+
+    /// [`Light::emission`], to change it.
+    pub fn emission_mut(&mut self) -> &mut Vec3 {
+        match self {
+            Light::Spot(l) => &mut l.intensity,
+            Light::Directional(l) => &mut l.irradiance,
+        }
+    }
+
+    /// The spot light, if this is one.
+    pub fn as_spot(&self) -> Option<&SpotLight> {
+        match self {
+            Light::Spot(l) => Some(l),
+            Light::Directional(_) => None,
+        }
+    }
+
+    /// [`Light::as_spot`], to change it.
+    pub fn as_spot_mut(&mut self) -> Option<&mut SpotLight> {
+        match self {
+            Light::Spot(l) => Some(l),
+            Light::Directional(_) => None,
+        }
+    }
+
+    /// The directional light, if this is one.
+    pub fn as_directional(&self) -> Option<&DirectionalLight> {
+        match self {
+            Light::Directional(l) => Some(l),
+            Light::Spot(_) => None,
+        }
+    }
+
+    /// The spot cone, if the light is a spot light with one.
+    pub fn cone(&self) -> Option<SpotCone> {
+        self.as_spot().and_then(|l| l.cone)
+    }
+
+    /// How far along its axis the light reaches: a spot light's far plane, a directional light's depth.
+    pub fn reach(&self) -> f32 {
+        match self {
+            Light::Spot(l) => l.far,
+            Light::Directional(l) => l.depth,
+        }
     }
 }
 
@@ -720,11 +825,8 @@ impl SpotLightDesc {
     /// The light it describes (validated).
     fn build(&self) -> Light {
         let l = self;
-        Light {
-            kind: LightKind::Spot,
-            position: v3(l.position),
-            target: v3(l.target),
-            up: v3(l.up).normalize(),
+        Light::Spot(SpotLight {
+            pose: LightPose { position: v3(l.position), target: v3(l.target), up: v3(l.up).normalize() },
             fov_y_deg: l.fov_y_deg as f32,
             aspect: l.aspect as f32,
             near: l.near as f32,
@@ -734,7 +836,7 @@ impl SpotLightDesc {
                 .cone_outer_deg
                 .map(|outer| SpotCone { inner_deg: l.cone_inner_deg.unwrap_or(outer) as f32, outer_deg: outer as f32 }),
             range: l.range.map(|r| r as f32),
-        }
+        })
     }
 }
 
@@ -768,19 +870,13 @@ impl DirectionalLightDesc {
         let l = self;
         let direction = v3(l.direction).normalize();
         let target = v3(l.target);
-        Light {
-            kind: LightKind::Directional { width: l.width as f32, height: l.height as f32 },
-            position: target - direction * (0.5 * l.depth as f32),
-            target,
-            up: v3(l.up).normalize(),
-            fov_y_deg: 0.0,
-            aspect: (l.width / l.height) as f32,
-            near: 0.0,
-            far: l.depth as f32,
-            intensity: v3(l.irradiance),
-            cone: None,
-            range: None,
-        }
+        Light::Directional(DirectionalLight {
+            pose: LightPose { position: target - direction * (0.5 * l.depth as f32), target, up: v3(l.up).normalize() },
+            width: l.width as f32,
+            height: l.height as f32,
+            depth: l.depth as f32,
+            irradiance: v3(l.irradiance),
+        })
     }
 }
 
@@ -996,7 +1092,7 @@ mod tests {
         let inverted = paper_with(|d| (d.light.cone_outer_deg, d.light.cone_inner_deg) = (Some(10.0), Some(20.0)));
         assert!(err(inverted).contains("must not exceed"));
         let hard = paper_with(|d| d.light.cone_outer_deg = Some(20.0)).unwrap();
-        assert_eq!(hard.lights[0].cone, Some(SpotCone { inner_deg: 20.0, outer_deg: 20.0 }));
+        assert_eq!(hard.lights[0].cone(), Some(SpotCone { inner_deg: 20.0, outer_deg: 20.0 }));
     }
 
     #[test]
@@ -1036,11 +1132,11 @@ mod tests {
                    up = [0.0, 0.0, 1.0]\nwidth = 8.0\nheight = 4.0\ndepth = 10.0\nirradiance = [1.0, 2.0, 3.0]";
         let desc = SceneDesc::from_toml(&with(sun), "sun.toml").unwrap();
         let scene = desc.build(Path::new(".")).unwrap();
-        let l = &scene.lights[0];
-        assert_eq!(l.kind, LightKind::Directional { width: 8.0, height: 4.0 });
+        let l = scene.lights[0].as_directional().expect("a directional light");
+        assert_eq!((l.width, l.height), (8.0, 4.0));
         // The near face is half the depth before the centre, against the (normalised) direction.
-        assert!((l.position - Vec3::new(1.0, 7.0, 3.0)).length() < 1e-6 && l.far == 10.0 && l.near == 0.0);
-        assert_eq!((l.intensity, l.aspect, l.cone), (Vec3::new(1.0, 2.0, 3.0), 2.0, None));
+        assert!((l.pose.position - Vec3::new(1.0, 7.0, 3.0)).length() < 1e-6 && l.depth == 10.0);
+        assert_eq!(l.irradiance, Vec3::new(1.0, 2.0, 3.0));
         // It round-trips, and `kind = "spot"` is the default.
         assert_eq!(SceneDesc::from_toml(&desc.to_toml(), "dump").unwrap(), desc);
         assert!(desc.to_toml().contains("kind = \"directional\"") && !paper.contains("kind"));
@@ -1119,7 +1215,7 @@ mod example_file {
         assert!(!scene.meshes[1].triangles.is_empty() && scene.meshes.iter().all(|m| m.closed));
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/spot.toml");
         let (_, spot) = SceneDesc::load(&path).expect("scenes/spot.toml is valid");
-        assert_eq!(spot.lights[0].cone, Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 }));
+        assert_eq!(spot.lights[0].cone(), Some(SpotCone { inner_deg: 8.0, outer_deg: 16.0 }));
         assert_eq!(spot.meshes, scene.meshes);
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/coloured.toml");
         let (_, coloured) = SceneDesc::load(&path).expect("scenes/coloured.toml is valid");
@@ -1141,7 +1237,7 @@ mod example_file {
         let (desc, gltf) = SceneDesc::load(&scenes.join("spot.gltf")).unwrap();
         assert_eq!(desc, SceneDesc::importing("spot.gltf"));
         assert_eq!(gltf.meshes.len(), spot.meshes.len());
-        assert_eq!(gltf.lights[0].cone.map(|c| (c.inner_deg.round(), c.outer_deg.round())), Some((8.0, 16.0)));
+        assert_eq!(gltf.lights[0].cone().map(|c| (c.inner_deg.round(), c.outer_deg.round())), Some((8.0, 16.0)));
         assert!(gltf.notes.is_empty(), "{:?}", gltf.notes);
         // The TOML import: the file's meshes and light, its own camera, medium and extra mesh.
         let (desc, import) = SceneDesc::load(&scenes.join("spot-import.toml")).unwrap();

@@ -253,7 +253,7 @@ mod tests {
     #[test]
     fn camera_inside_light_frustum_looking_along_it_needs_full_circle() {
         let scene = builtin::paper();
-        let l = &scene.lights[0];
+        let l = scene.lights[0].pose();
         let fwd = (l.target - l.position).normalize();
         let eye = l.position + fwd * 3.0;
         let (camera, light, epi) = frames(eye, eye + fwd, 50.0);
@@ -279,7 +279,7 @@ mod tests {
     fn camera_looking_at_the_light_needs_full_circle() {
         let scene = builtin::paper();
         let eye = Vec3::new(6.0, 2.2, 7.5);
-        let (camera, light, epi) = frames(eye, scene.lights[0].position, 40.0);
+        let (camera, light, epi) = frames(eye, scene.lights[0].pose().position, 40.0);
         let range = angular_range(&camera, &light, &epi).unwrap();
         // The camera arc is full; what remains is the arc the shadow map subtends from the epipole.
         let e = epi.epipole;

@@ -10,7 +10,7 @@
 use glam::Vec3;
 use vrsm::geometry::LightFrame;
 use vrsm::rng::SplitMix64;
-use vrsm::scene::{builtin, Light, LightKind, Scene};
+use vrsm::scene::{builtin, DirectionalLight, Light, LightPose, Scene};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Class {
@@ -70,34 +70,31 @@ pub const SUN_CLASSES: [Class; 4] =
 /// The paper stage's spot light made directional: along the same axis, through a 14 × 14 × 30 box centred
 /// on the spot's target.
 pub fn directional_light(spot: &Light) -> Light {
-    let direction = (spot.target - spot.position).normalize();
-    box_light(spot, spot.target - direction * 15.0, 30.0)
+    let pose = spot.pose();
+    let direction = (pose.target - pose.position).normalize();
+    box_light(spot, pose.target - direction * 15.0, 30.0)
 }
 
 /// The spot light made directional through a 14 × 14 × 20 box whose near face runs through the cuboid with
 /// the hole (its centre lies about 4.4 along the spot's axis), so that the near face cuts a solid.
 #[allow(dead_code)] // not every test binary that includes this module uses it
 pub fn directional_light_cutting_the_cuboid(spot: &Light) -> Light {
-    let direction = (spot.target - spot.position).normalize();
-    box_light(spot, spot.position + direction * 4.4, 20.0)
+    let pose = spot.pose();
+    let direction = (pose.target - pose.position).normalize();
+    box_light(spot, pose.position + direction * 4.4, 20.0)
 }
 
 /// A 14 × 14 box along the spot light's axis with its near face centred at `near_face`, `depth` deep.
 fn box_light(spot: &Light, near_face: Vec3, depth: f32) -> Light {
-    let direction = (spot.target - spot.position).normalize();
-    Light {
-        kind: LightKind::Directional { width: 14.0, height: 14.0 },
-        position: near_face,
-        target: near_face + direction * (0.5 * depth),
-        fov_y_deg: 0.0,
-        aspect: 1.0,
-        near: 0.0,
-        far: depth,
-        intensity: spot.intensity / 40.0,
-        cone: None,
-        range: None,
-        ..spot.clone()
-    }
+    let pose = spot.pose();
+    let direction = (pose.target - pose.position).normalize();
+    Light::Directional(DirectionalLight {
+        pose: LightPose { position: near_face, target: near_face + direction * (0.5 * depth), up: pose.up },
+        width: 14.0,
+        height: 14.0,
+        depth,
+        irradiance: spot.emission() / 40.0,
+    })
 }
 
 /// Whether `p` lies inside a closed mesh of `scene`.
@@ -127,15 +124,15 @@ fn raw_placement(seed: u64, class: Class) -> Scene {
     }
     if !class.is_directional() && seed % 5 == 2 {
         let mut range_rng = SplitMix64::new(seed ^ 0x5eed_5a1d_0f00_0001);
-        let l = &mut scene.lights[0];
-        l.range = Some((l.target - l.position).length() * range_rng.range(0.6, 1.3));
+        let spot = scene.lights[0].as_spot_mut().expect("a spot light's class");
+        spot.range = Some((spot.pose.target - spot.pose.position).length() * range_rng.range(0.6, 1.3));
     }
     if class == Class::AcrossNearPlane {
         // The cuboid with the hole spans depths of about 3.1 to 5.6 from the light.
-        scene.lights[0].near = rng.range(3.3, 5.0);
+        scene.lights[0].as_spot_mut().expect("a spot light's class").near = rng.range(3.3, 5.0);
     }
-    let l = scene.lights[0].clone();
-    let frame = LightFrame::new(&l);
+    let frame = LightFrame::new(&scene.lights[0]);
+    let l = *scene.lights[0].pose();
     let fwd = frame.forward;
     let side = fwd.cross(Vec3::Y).normalize();
     let up = side.cross(fwd);
