@@ -218,6 +218,7 @@ pub struct TableRow {
 }
 
 /// The row of row variable `rv` (`u` or `z`), at `√rv / (1 + √rv)`.
+/// WGSL twin: `airlight_row` in airlight.wgsl.
 pub fn airlight_row(rv: f32) -> TableRow {
     let sr = rv.max(0.0).sqrt();
     let last = (AIRLIGHT_ROWS - 1) as f32;
@@ -227,6 +228,7 @@ pub fn airlight_row(rv: f32) -> TableRow {
 }
 
 /// One bilinear lookup at fractional column `fc`, kept within columns `lo..=hi`.
+/// WGSL twin: `airlight_lookup` in airlight.wgsl.
 fn airlight_lookup(table: &[f32], fc: f32, lo: usize, hi: usize, r: TableRow) -> f32 {
     let fc = fc.clamp(lo as f32, hi as f32);
     let i = (fc as usize).clamp(lo, hi - 1);
@@ -262,7 +264,8 @@ pub struct PointTail {
     pub inv_1pu: f32,
 }
 
-/// The per-ray constants of [`inscatter_tail`] (twin of WGSL `tail_ray`).
+/// The per-ray constants of [`inscatter_tail`].
+/// WGSL twin: `tail_ray` in airlight.wgsl.
 pub fn tail_ray(medium: &Channel, ray: &RayLight) -> TailRay {
     let (t_c, h) = match *ray {
         RayLight::Point { t_c, h } => (t_c, h),
@@ -284,8 +287,9 @@ pub fn tail_ray(medium: &Channel, ray: &RayLight) -> TailRay {
     })
 }
 
-/// `G(t)`: the unoccluded in-scatter per unit intensity from ray distance `t` to infinity (twin of WGSL
-/// `inscatter_tail`). A lit interval `[t0, t1]` is `G(t0) − G(t1)`.
+/// `G(t)`: the unoccluded in-scatter per unit intensity from ray distance `t` to infinity. A lit
+/// interval `[t0, t1]` is `G(t0) − G(t1)`.
+/// WGSL twin: `inscatter_tail` in airlight.wgsl.
 pub fn inscatter_tail(table: &[f32], ray: &TailRay, t: f32) -> f32 {
     let ray = match ray {
         TailRay::Point(ray) => ray,

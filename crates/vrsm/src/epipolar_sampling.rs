@@ -38,22 +38,23 @@ use crate::spokes::angular_range::AngularRange;
 use crate::spokes::SpokeFrame;
 use crate::spot_cone::cone_tail;
 
-/// One slice's screen line: samples `j = 0..samples` at `start + j/(samples − 1) · (end − start)`, in pixel
-/// units (pixel centres at `i + ½`), within the rectangle of the pixel centres. `samples == 0` marks a
-/// slice whose line misses the screen. Laid out for the GPU (`SliceLine` in `epipolar_sampling.wgsl`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct SliceLine {
-    pub start: [f32; 2],
-    pub end: [f32; 2],
-    pub samples: u32,
-    pub _pad: [u32; 3],
+crate::gpu::layout::shader_struct! {
+    /// One slice's screen line: samples `j = 0..samples` at `start + j/(samples − 1) · (end − start)`, in
+    /// pixel units (pixel centres at `i + ½`), within the rectangle of the pixel centres. `samples == 0`
+    /// marks a slice whose line misses the screen. Shared with the GPU (its WGSL declaration is generated).
+    #[derive(Default)]
+    pub struct SliceLine {
+        pub start: [f32; 2],
+        pub end: [f32; 2],
+        pub samples: u32,
+    }
 }
 
 impl SliceLine {
-    pub const EMPTY: SliceLine = SliceLine { start: [0.0; 2], end: [0.0; 2], samples: 0, _pad: [0; 3] };
+    pub const EMPTY: SliceLine = SliceLine { start: [0.0; 2], end: [0.0; 2], samples: 0 };
 
     /// Screen position of sample `j`.
+    /// WGSL twin: `sample_position` in epipolar_sampling.wgsl.
     pub fn sample_position(&self, j: u32) -> Vec2 {
         let (a, b) = (Vec2::from(self.start), Vec2::from(self.end));
         a + (b - a) * (j as f32 / (self.samples - 1).max(1) as f32)
@@ -149,14 +150,15 @@ fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_s
     }
     let (start, end) = (origin + s0 * dir, origin + s1 * dir);
     let samples = ((s1 - s0).ceil() as u32 + 1).clamp(2, max_samples.max(2));
-    SliceLine { start: start.as_vec2().to_array(), end: end.as_vec2().to_array(), samples, _pad: [0; 3] }
+    SliceLine { start: start.as_vec2().to_array(), end: end.as_vec2().to_array(), samples }
 }
 
 /// What the samples interpolate is the in-scatter times `h`, the ray's distance from the light. Near the
 /// light a ray's in-scatter grows as `1/h`, the glow (the medium is lit right up to the light: its near plane
 /// limits shadow casting only), and linear interpolation between samples would overestimate that convex
 /// curve, while `L·h` is the integral over the lit angle (`dt/|x − L|² = dφ/h`) and varies slowly.
-/// A directional light has no glow: its scale is 1 (twin of WGSL `glow_scale`).
+/// A directional light has no glow: its scale is 1.
+/// WGSL twin: `glow_scale` in epipolar_math.wgsl.
 pub fn glow_scale(ray: &RayLight) -> f32 {
     match *ray {
         RayLight::Point { h, .. } => h,
@@ -169,6 +171,7 @@ pub const EPIPOLE_GAP: f32 = 0.5;
 
 /// Whether two camera depths belong to different surfaces: they differ by more than `threshold` times
 /// the nearer one.
+/// WGSL twin: `depth_break` in epipolar_math.wgsl.
 pub fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
     (t_a - t_b).abs() > threshold * t_a.min(t_b)
 }
@@ -177,6 +180,7 @@ pub fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
 /// the ray is inside the light frustum before its hit; otherwise 1, plus 2 when the end point is lit by
 /// the front shadow map, plus 4 when the frustum (not the surface) ends the ray. Where it changes between
 /// neighbouring samples the ray's end crosses a shadow or frustum boundary.
+/// WGSL twin: `end_state` in epipolar_sampling.wgsl.
 pub fn end_state(maps: &ShadowMaps, ray: &PrimaryRay, t_hit: f32) -> u32 {
     let Some((t_min, t_max)) = ray.interval else { return 0 };
     // Just inside the interval, so that an end on the frustum's border samples the map inside it.
@@ -206,6 +210,7 @@ pub struct SampleKey {
 /// The in-scatter of the sample's ray as if nothing cast shadows, frustum-clipped (two tabulated tails),
 /// summed over the medium's channels, times [`glow_scale`]: it carries the glow and the frustum's cut-offs,
 /// the parts of the in-scatter that bend along a line without any break in depth or shadow.
+/// WGSL twin: `unshadowed` in epipolar_sampling.wgsl.
 pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay) -> f32 {
     let Some((t_min, t_max)) = ray.interval else { return 0.0 };
     let value = medium.per_channel(|_, m| {
@@ -220,18 +225,21 @@ pub fn unshadowed(table: &[f32], medium: &Medium, ray: &PrimaryRay) -> f32 {
 
 /// Whether the unshadowed in-scatter at `mid` departs from the line between its neighbours a level up by
 /// more than `threshold` of its value: linear interpolation there would miss a bend.
+/// WGSL twin: `bends` in epipolar_math.wgsl.
 pub fn bends(before: f32, mid: f32, after: f32, threshold: f32) -> bool {
     (mid - 0.5 * (before + after)).abs() > threshold * mid.abs()
 }
 
 /// Whether the in-scatter may bend or jump between two neighbouring samples: a depth break or a change of
 /// end state.
+/// WGSL twin: `sample_break` in epipolar_math.wgsl.
 pub fn sample_break(a: SampleKey, b: SampleKey, threshold: f32) -> bool {
     a.state != b.state || depth_break(a.t, b.t, threshold)
 }
 
 /// The half-width of sample `j`'s refinement interval: its largest power-of-two divisor below `step`
 /// (samples `j ± refine_half(j)` are its neighbours a level up), or 0 for samples on the step grid.
+/// WGSL twin: `refine_half` in epipolar_math.wgsl.
 pub fn refine_half(j: u32, step: u32) -> u32 {
     if j.is_multiple_of(step) {
         return 0;
@@ -252,6 +260,7 @@ pub struct SourceRule {
 /// [`bends`] between its neighbours a level up (`before`/`after`, at `j ∓ refine_half(j)`, the latter
 /// clamped to the last sample), so that the sources thicken by bisection where the glow or the frustum
 /// bends the in-scatter. `prev`/`next` are the adjacent samples' keys (ignored at the ends).
+/// WGSL twin: `is_source` in epipolar_sampling.wgsl.
 pub fn is_source(j: u32, samples: u32, rule: &SourceRule, neighbours: [SampleKey; 5]) -> bool {
     let [before, prev, key, next, after] = neighbours;
     j.is_multiple_of(rule.step)
@@ -281,6 +290,7 @@ pub struct Tap {
 /// range), and on each the two samples bracketing the pixel's projection onto the slice's line. A pixel
 /// more than one sample beyond a line's end gets nothing from that slice. `full` wraps the last slice
 /// round to the first.
+/// WGSL twin: `slice_taps` in epipolar_sampling.wgsl.
 pub fn unwarp_taps(lines: &[SliceLine], samples_per_slice: u32, fraction: f32, full: bool, pixel: Vec2) -> [Tap; 4] {
     let spokes = lines.len() as i32;
     let f = fraction * spokes as f32 - 0.5;
@@ -333,6 +343,7 @@ pub fn screen_epipole(camera: &CameraFrame, light: &LightFrame) -> Option<Vec2> 
 pub const MAX_TAP_SPREAD: f32 = 0.25;
 
 /// Whether samples ranging over `[lo, hi]` are too far apart to interpolate ([`MAX_TAP_SPREAD`]).
+/// WGSL twin: `spread_too_far` in epipolar_math.wgsl.
 pub fn spread_too_far(lo: f32, hi: f32) -> bool {
     hi - lo > MAX_TAP_SPREAD * hi
 }
@@ -456,6 +467,7 @@ impl EpipolarSamples {
     /// samples, or `None` when the pixel must walk its spoke itself: no usable sample near it, samples that
     /// differ by more than [`MAX_TAP_SPREAD`] (the usable ones, or all valid ones where some were dropped),
     /// or the pixel within [`EPIPOLE_DIRECT_RADIUS`] of the screen epipole.
+    /// WGSL twin: `unwarp_pixel` in epipolar_sampling.wgsl.
     pub fn unwarp(
         &self,
         frame: &SpokeFrame,
@@ -534,6 +546,7 @@ pub fn sample_depth(t_hit: &[f32], width: u32, height: u32, p: Vec2) -> f32 {
 /// by more than [`MAX_TAP_SPREAD`]: the in-scatter changes faster there than the sources resolve (a steep
 /// ramp inside a shaft, where the line between them would overshoot), so the pixels that would read the
 /// sample walk their spokes themselves.
+/// WGSL twin: `interpolate` in epipolar_sampling.wgsl.
 pub fn interpolate_along_line<
     V: Copy + std::ops::Add<Output = V> + std::ops::Sub<Output = V> + std::ops::Mul<f32, Output = V>,
 >(

@@ -74,12 +74,14 @@ pub fn rgb8_to_rgba8(rgb: &[u8]) -> Vec<u8> {
 }
 
 /// ACES filmic tone curve fit (K. Narkowicz, 2015): `x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14)`.
+/// WGSL twin: `aces_filmic` in shared.wgsl.
 pub fn aces_filmic(x: f32) -> f32 {
     let x = x.max(0.0);
     (x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
 }
 
 /// The sRGB transfer function.
+/// WGSL twin: `encode_srgb` in shared.wgsl.
 pub fn encode_srgb(x: f32) -> f32 {
     if x <= 0.003_130_8 {
         12.92 * x

@@ -55,6 +55,7 @@ impl Medium {
     }
 
     /// Channel `c` (0 red, 1 green, 2 blue).
+    /// WGSL twin: `frame_channel` in shared.wgsl.
     pub fn channel(&self, c: usize) -> Channel {
         Channel { sigma_s: self.sigma_s[c], sigma_a: self.sigma_a[c], g: self.g }
     }
@@ -69,6 +70,7 @@ impl Medium {
     }
 
     /// Transmittance `exp(-σ_t s)` per channel over a distance `s`.
+    /// WGSL twin: `frame_transmittance` in shared.wgsl.
     pub fn transmittance(&self, distance: f32) -> Vec3 {
         (-self.sigma_t() * distance).exp()
     }
@@ -90,12 +92,14 @@ impl Channel {
 }
 
 /// Henyey–Greenstein phase function, normalised over the sphere: `(1 - g²) / (4π (1 + g² - 2gμ)^{3/2})`.
+/// WGSL twin: `phase_hg` in shared.wgsl.
 pub fn phase_hg(cos_theta: f32, g: f32) -> f32 {
     let denom = 1.0 + g * g - 2.0 * g * cos_theta;
     (1.0 - g * g) / (4.0 * PI * denom * denom.sqrt())
 }
 
 /// Transmittance `exp(-σ_t s)` over a distance `s`.
+/// WGSL twin: `transmittance` in shared.wgsl.
 pub fn transmittance(sigma_t: f32, distance: f32) -> f32 {
     (-sigma_t * distance).exp()
 }
@@ -115,6 +119,7 @@ pub enum RayLight {
 pub const MIN_LIGHT_DISTANCE: f32 = 1e-4;
 
 /// The closest approach of the ray `eye + t dir` (unit `dir`) to the light.
+/// WGSL twin: `ray_light` in shared.wgsl.
 pub fn ray_light(eye: Vec3, dir: Vec3, light: Vec3) -> RayLight {
     let to_light = light - eye;
     let t_c = to_light.dot(dir);
@@ -125,6 +130,7 @@ pub fn ray_light(eye: Vec3, dir: Vec3, light: Vec3) -> RayLight {
 impl RayLight {
     /// The light path to `x(t)`: the distance `|x(t) - L|`, or a directional light's `s_eye + t cos_travel`
     /// (what the shadow maps store).
+    /// WGSL twin: `light_distance` in light_kind.wgsl.
     pub fn light_distance(&self, t: f32) -> f32 {
         match *self {
             RayLight::Point { t_c, h } => (h * h + (t - t_c) * (t - t_c)).sqrt(),
@@ -136,6 +142,7 @@ impl RayLight {
 /// The in-scatter integrand per unit intensity at ray parameter `t`, without visibility:
 /// `T(t) σ_s p(μ) T_L / |x - L|²`, or `T(t) σ_s p(μ) T_L` for a directional light. The traditional march
 /// samples this.
+/// WGSL twin: `inscatter_density` in shared.wgsl.
 pub fn inscatter_density(medium: &Channel, ray: &RayLight, t: f32) -> f32 {
     match *ray {
         RayLight::Point { t_c, h } => {
@@ -149,14 +156,15 @@ pub fn inscatter_density(medium: &Channel, ray: &RayLight, t: f32) -> f32 {
     }
 }
 
-/// [`inscatter_density`] of a directional light (twin of WGSL `directional_density`).
+/// [`inscatter_density`] of a directional light.
+/// WGSL twin: `directional_density` in shared.wgsl.
 pub fn directional_density(medium: &Channel, s_eye: f32, cos_travel: f32, t: f32) -> f32 {
     let s = s_eye + t * cos_travel;
     medium.sigma_s * phase_hg(-cos_travel, medium.g) * transmittance(medium.sigma_t(), t + s)
 }
 
-/// `χ(x) = (1 − e^{−x}) / x`, with `χ(0) = 1`: a Taylor series below 0.1, where the quotient cancels (twin
-/// of WGSL `exp_ratio`).
+/// `χ(x) = (1 − e^{−x}) / x`, with `χ(0) = 1`: a Taylor series below 0.1, where the quotient cancels.
+/// WGSL twin: `exp_ratio` in shared.wgsl.
 pub fn exp_ratio(x: f32) -> f32 {
     if x.abs() < 0.1 {
         // Σ (−x)ⁿ / (n + 1)!, to n = 6 (the next term is below 3e-12).
@@ -181,7 +189,8 @@ pub struct DirectionalTail {
     pub k: f32,
 }
 
-/// The per-ray constants of [`directional_tail_value`] (twin of WGSL `tail_ray`'s directional half).
+/// The per-ray constants of [`directional_tail_value`].
+/// WGSL twin: `directional_tail` in airlight.wgsl.
 pub fn directional_tail(medium: &Channel, s_eye: f32, cos_travel: f32) -> DirectionalTail {
     let sigma_t = medium.sigma_t();
     let t_anchor = if s_eye < 0.0 && cos_travel > 0.0 { -s_eye / cos_travel } else { 0.0 };
@@ -191,8 +200,9 @@ pub fn directional_tail(medium: &Channel, s_eye: f32, cos_travel: f32) -> Direct
     DirectionalTail { t_anchor, scale, k: sigma_t * (1.0 + cos_travel).max(0.0) }
 }
 
-/// `G(t)` of a [`DirectionalTail`] (twin of WGSL `inscatter_tail`'s directional half). Before the anchor the
-/// ray is outside the box's half-space and gathers nothing: `G` is 0 there.
+/// `G(t)` of a [`DirectionalTail`]. Before the anchor the ray is outside the box's half-space and gathers
+/// nothing: `G` is 0 there.
+/// WGSL twin: `directional_tail_value` in airlight.wgsl.
 pub fn directional_tail_value(tail: &DirectionalTail, t: f32) -> f32 {
     let dt = (t - tail.t_anchor).max(0.0);
     -tail.scale * dt * exp_ratio(tail.k * dt)
@@ -225,6 +235,7 @@ pub fn inscatter_interval(medium: &Channel, ray: &RayLight, t0: f32, t1: f32) ->
 
 /// [`inscatter_interval`] with the intensity scaled by `weight(t)` (a spot cone's falloff), which must be
 /// smooth over the interval: the same Gauss–Legendre rule in φ integrates the product.
+/// WGSL twin: `inscatter_interval_weighted` in spot_cone.wgsl.
 pub fn inscatter_interval_weighted(
     medium: &Channel,
     ray: &RayLight,

@@ -90,7 +90,8 @@ impl ShadowMaps {
     /// bilinearly by its position among their centres, so that a shadow edge on a surface is a ramp one
     /// texel wide instead of a staircase of texels. A slope-scaled bias of about 1.5 texels hides the lit
     /// surface's self-shadowing, also for the neighbouring texels, which lie within a texel of the point.
-    /// Outside the light frustum the surface is unlit. Twin of `surface_visibility` in `camera.wgsl`.
+    /// Outside the light frustum the surface is unlit.
+    /// WGSL twin: `surface_visibility` in camera.wgsl.
     pub fn surface_visibility(&self, light: &LightFrame, point: Vec3, n_dot_l: f32) -> f32 {
         // Lit only inside the lit frustum and the range; the map is the projection's.
         if !light.clip_inside(light.lit_clip_of_point(point)) || !light.in_range(point) {

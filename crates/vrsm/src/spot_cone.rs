@@ -30,9 +30,9 @@ pub fn cone_interval(medium: &Channel, ray: &PrimaryRay, t0: f32, t1: f32) -> f3
 }
 
 /// `F(t)`: the in-scatter per unit intensity with the cone's falloff from `t` to the end of the ray's
-/// interval, the radial walk's boundary function for a ray that reaches into a soft cone's band (twin of
-/// WGSL `cone_tail`). Without a band it is the table's tail (up to a constant, which the walk's differences
-/// cancel).
+/// interval, the radial walk's boundary function for a ray that reaches into a soft cone's band. Without
+/// a band it is the table's tail (up to a constant, which the walk's differences cancel).
+/// WGSL twin: `cone_tail` in spot_cone.wgsl.
 pub fn cone_tail(table: &[f32], tail: &TailRay, medium: &Channel, ray: &PrimaryRay, t: f32) -> f32 {
     let Some(band) = &ray.band else { return inscatter_tail(table, tail, t) };
     let Some((_, t_max)) = ray.interval else { return 0.0 };

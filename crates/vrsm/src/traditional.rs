@@ -26,6 +26,7 @@ pub enum Spacing {
 
 /// In-scatter per unit intensity along `ray`, per channel, with `steps` shadow-map samples spaced by
 /// `spacing` (each sample's visibility is shared by the channels).
+/// WGSL twin: `march` in march.wgsl.
 pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing) -> Vec3 {
     let Some((t_min, t_max)) = ray.interval else { return Vec3::ZERO };
     // A directional light's integrand has no peak: equal steps in t serve it.

@@ -16,6 +16,7 @@ use crate::medium::RayLight;
 /// The interval `[t_min, t_max]` of ray parameters inside the lit pyramid, intersected with
 /// `[t_lo, t_hi]`; `None` when that is empty. `near_bound` adds `z >= 0`: a directional light's box starts
 /// at its near face (its clip space is orthographic, `w = 1`, so the other bounds do not imply it).
+/// WGSL twin: `clip_ray_to_light_frustum` in shared.wgsl.
 pub fn clip_ray_to_light_frustum(
     eye_clip: Vec4,
     dir_clip: Vec4,
@@ -54,7 +55,8 @@ pub fn clip_ray_to_light_frustum(
 
 /// The interval `[t_min, t_max]` of ray parameters within distance `range` of the light, intersected with
 /// `[t_lo, t_hi]`, from the ray's closest approach to the light (parameter `t_c`, distance `h`); `None` when
-/// that is empty. Twin of WGSL `clip_ray_to_sphere`.
+/// that is empty.
+/// WGSL twin: `clip_ray_to_sphere` in shared.wgsl.
 pub fn clip_ray_to_sphere(t_c: f32, h: f32, range: f32, t_lo: f32, t_hi: f32) -> Option<(f32, f32)> {
     if !(h < range) {
         return None;
@@ -74,6 +76,7 @@ pub fn clip_ray_to_sphere(t_c: f32, h: f32, range: f32, t_lo: f32, t_hi: f32) ->
 /// that lie on the cone's front nappe. A direction inside the cone's angle (`dir·axis > cos_half`) makes
 /// `g` rise from −∞ to +∞: one root, and the ray stays inside beyond it; one pointing out of the opposite
 /// nappe's angle is the mirror case; any other direction is inside between two front roots, or nowhere.
+/// WGSL twin: `clip_ray_to_cone` in shared.wgsl.
 pub fn clip_ray_to_cone(rel: Vec3, dir: Vec3, axis: Vec3, cos_half: f32, t_lo: f32, t_hi: f32) -> Option<(f32, f32)> {
     // In τ = t − t_s from the ray's closest approach to the apex, `near` (at distance h) is perpendicular to
     // `dir`, so B = 2 α β and the discriminant B² − 4 A C = 4 c² (α² + A h²) has no large terms that cancel

@@ -41,14 +41,15 @@ pub struct ConeBand {
 }
 
 impl ConeBand {
-    /// The cone's factor on the intensity at ray parameter `t` (twin of WGSL `band_falloff`).
+    /// The cone's factor on the intensity at ray parameter `t`.
+    /// WGSL twin: `band_falloff` in shared.wgsl.
     pub fn falloff(&self, t: f32) -> f32 {
         self.cone.falloff(cos_to_axis(self.rel + t * self.dir, self.axis))
     }
 }
 
-/// Cosine of the angle between `v` (from the light) and the unit `axis`; 1 for `v = 0`, the light itself
-/// (twin of WGSL `cos_to_axis`).
+/// Cosine of the angle between `v` (from the light) and the unit `axis`; 1 for `v = 0`, the light itself.
+/// WGSL twin: `cos_to_axis` in shared.wgsl.
 pub fn cos_to_axis(v: Vec3, axis: Vec3) -> f32 {
     let length = v.length();
     if length > 0.0 {
@@ -59,6 +60,7 @@ pub fn cos_to_axis(v: Vec3, axis: Vec3) -> f32 {
 }
 
 /// The primary ray from `origin` (`origin_clip` in light clip space) along unit `dir`, ending at `t_hit`.
+/// WGSL twin: `primary_ray` in shared.wgsl.
 pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec3, t_hit: f32) -> PrimaryRay {
     let dir_clip = light.clip_of_direction(dir);
     // The lit frustum bounds the interval; the projection's coordinates serve the maps and the spokes.
@@ -131,6 +133,7 @@ impl CameraFrame {
     }
 
     /// Unit direction through the film point `(x, y)` in pixel units (pixel centres at `i + 0.5`).
+    /// WGSL twin: `ray_through` in shared.wgsl.
     pub fn ray_through(&self, x: f32, y: f32) -> Vec3 {
         let ndc_x = 2.0 * x / self.width as f32 - 1.0;
         let ndc_y = 1.0 - 2.0 * y / self.height as f32;
@@ -141,6 +144,7 @@ impl CameraFrame {
     }
 
     /// Unit direction through the centre of pixel `(px, py)`.
+    /// WGSL twin: `pixel_ray` in shared.wgsl.
     pub fn pixel_ray(&self, px: u32, py: u32) -> Vec3 {
         self.ray_through(px as f32 + 0.5, py as f32 + 0.5)
     }
@@ -347,6 +351,7 @@ impl LightFrame {
     /// The distance light travels through the medium to reach `p`: from the point light, or from the
     /// directional light's near face along its direction (negative before it). The shadow maps store it
     /// for the first faces, and the light-path attenuation is `exp(−σ_t · light_path)`.
+    /// WGSL twin: `light_path` in light_kind.wgsl.
     pub fn light_path(&self, p: Vec3) -> f32 {
         match self.kind {
             LightKind::Spot => (p - self.position).length(),
@@ -357,13 +362,15 @@ impl LightFrame {
     /// The light path ([`Self::light_path`]) of the point where the shadow maps' light ray through NDC point
     /// `ndc` crosses the projection's near plane: the front map's value where that ray starts inside a
     /// closed solid the near plane cuts (0 for a directional light, whose near plane is its box's near
-    /// face). Twin of WGSL `near_plane_path`.
+    /// face).
+    /// WGSL twin: `near_plane_path` in light_kind.wgsl.
     pub fn near_plane_path(&self, ndc: Vec2) -> f32 {
         let p = self.world_from_light_clip * Vec4::new(ndc.x, ndc.y, 0.0, 1.0);
         self.light_path(p.xyz() / p.w).max(0.0)
     }
 
     /// The unit direction from `p` towards the light.
+    /// WGSL twin: `to_light` in light_kind.wgsl.
     pub fn to_light(&self, p: Vec3) -> Vec3 {
         match self.kind {
             LightKind::Spot => (self.position - p).normalize_or_zero(),
@@ -373,6 +380,7 @@ impl LightFrame {
 
     /// The light reaching `p` per unit intensity, before visibility and attenuation: the point light's
     /// `falloff / |p − L|²`, or 1 (irradiance) for a directional light.
+    /// WGSL twin: `light_spreading` in light_kind.wgsl.
     pub fn spreading(&self, p: Vec3) -> f32 {
         match self.kind {
             LightKind::Spot => self.falloff(p) / (p - self.position).length_squared(),
@@ -381,6 +389,7 @@ impl LightFrame {
     }
 
     /// The world size of a shadow-map texel of `resolution` at light path `path` (its larger side).
+    /// WGSL twin: `texel_footprint` in light_kind.wgsl.
     pub fn texel_footprint(&self, path: f32, resolution: u32) -> f32 {
         match self.kind {
             LightKind::Spot => path * 2.0 * self.tan_half_fov_y() / resolution as f32,
@@ -389,6 +398,7 @@ impl LightFrame {
     }
 
     /// A camera ray's relation to the light ([`RayLight`]).
+    /// WGSL twin: `ray_light_of` in light_kind.wgsl.
     pub fn ray_light(&self, origin: Vec3, dir: Vec3) -> RayLight {
         match self.kind {
             LightKind::Spot => ray_light(origin, dir, self.position),
@@ -431,11 +441,13 @@ impl LightFrame {
     }
 
     /// Whether `p` is within the light's range (always, without one).
+    /// WGSL twin: `in_range` in shared.wgsl.
     pub fn in_range(&self, p: Vec3) -> bool {
         self.range.is_none_or(|range| (p - self.position).length_squared() <= range * range)
     }
 
     /// The cone's factor on the intensity at world point `p`: 1 without a cone.
+    /// WGSL twin: `light_falloff` in shared.wgsl.
     pub fn falloff(&self, p: Vec3) -> f32 {
         self.cone.map_or(1.0, |c| c.falloff(cos_to_axis(p - self.position, self.forward)))
     }
@@ -447,7 +459,8 @@ impl LightFrame {
 
     /// The light ray through NDC point `ndc` of the shadow map: where it starts (the point light, or the
     /// point of the directional light's near face) and its unit direction. A point at light path `s` along
-    /// it is `origin + s · direction` (twin of WGSL `light_ray_through_ndc`).
+    /// it is `origin + s · direction`.
+    /// WGSL twin: `light_ray_through_ndc` in light_kind.wgsl.
     pub fn light_ray_through_ndc(&self, ndc: Vec2) -> (Vec3, Vec3) {
         match self.kind {
             LightKind::Spot => {
@@ -471,7 +484,8 @@ pub struct Cone {
 
 impl Cone {
     /// The intensity factor at cosine `cos_axis` from the axis: `clamp((cos − cos_outer) / (cos_inner −
-    /// cos_outer), 0, 1)²`, a step at `cos_outer` for a hard cone (twin of WGSL `cone_falloff`).
+    /// cos_outer), 0, 1)²`, a step at `cos_outer` for a hard cone.
+    /// WGSL twin: `cone_falloff` in shared.wgsl.
     pub fn falloff(&self, cos_axis: f32) -> f32 {
         if cos_axis < self.cos_outer {
             return 0.0;
@@ -493,6 +507,7 @@ impl Cone {
 /// Whether homogeneous light-clip coordinates lie inside the lit pyramid up to the far plane (inclusive
 /// bounds). A point light's volume has no near bound (see [`clip`]); a directional light's box has one,
 /// its near face (`near_bound`), where the light enters.
+/// WGSL twin: `clip_inside_frustum` in camera.wgsl.
 pub fn clip_inside_frustum(c: Vec4, near_bound: bool) -> bool {
     c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z <= c.w && (!near_bound || c.z >= 0.0)
 }
@@ -509,6 +524,7 @@ pub struct TexelGrid {
 
 impl TexelGrid {
     /// Texel index `(column, row)` containing NDC point `ndc`, or `None` outside [-1, 1]².
+    /// WGSL twin: `texel_of_ndc` in shared.wgsl.
     pub fn texel_of_ndc(&self, ndc: Vec2) -> Option<(u32, u32)> {
         let res = self.resolution as f32;
         let u = (ndc.x * 0.5 + 0.5) * res;

@@ -113,6 +113,7 @@ impl SpokeGeometry {
 
     /// The spoke of a camera ray with clip-space direction `dir_clip`; `None` for a ray along the baseline,
     /// whose image is the epipole itself.
+    /// WGSL twin: `ray_spoke` in shared.wgsl.
     pub fn ray_spoke(&self, dir_clip: Vec4) -> Option<RaySpoke> {
         let v = self.spoke_vector(dir_clip);
         let k = v.length();
@@ -130,6 +131,7 @@ impl SpokeGeometry {
     }
 
     /// versine β of a world point: `1 - cos β = ½ |normalize(X - E) - b|²`.
+    /// WGSL twin: `point_versine` in radial_texel.wgsl.
     pub fn point_versine(&self, point: Vec3) -> f32 {
         versine(self.baseline, (point - self.eye).normalize_or_zero())
     }
@@ -147,24 +149,27 @@ pub const NEAR_EPIPOLE_TEXELS: f32 = 8.0;
 /// radial texels (`span / steps` each) of the epipole, where the radial map cannot resolve it: its points
 /// and its occluders lie on light rays a fraction of a texel apart, whose versines differ by far more
 /// than the ray's margin (a ray looking at the sun through an occluder, whose every point is just
-/// downstream of it). The methods that walk spokes march such a ray instead (twin of WGSL
-/// `near_epipole`).
+/// downstream of it). The methods that walk spokes march such a ray instead.
+/// WGSL twin: `near_epipole` in shared.wgsl.
 pub fn near_epipole(r_a: f32, r_b: f32, span: f32, steps: u32) -> bool {
     r_a.max(r_b) < NEAR_EPIPOLE_TEXELS * span / steps as f32
 }
 
 /// `1 - dot(a, b)` for unit vectors, computed as `½ |a - b|²` (no cancellation when a ≈ b).
+/// WGSL twin: `versine` in shared.wgsl.
 pub fn versine(a: Vec3, b: Vec3) -> f32 {
     0.5 * (a - b).length_squared()
 }
 
 impl RaySpoke {
     /// Radial distance from the epipole of the ray point at parameter `t`.
+    /// WGSL twin: `radial_from_t` in shared.wgsl.
     pub fn radial_from_t(&self, t: f32) -> f32 {
         self.k * t / (self.w_eye + t * self.w_dir)
     }
 
     /// Ray parameter of the point at radial distance `r` (inverse of [`Self::radial_from_t`]).
+    /// WGSL twin: `t_from_radial` in shared.wgsl.
     pub fn t_from_radial(&self, r: f32) -> f32 {
         r * self.w_eye / (self.k - r * self.w_dir)
     }

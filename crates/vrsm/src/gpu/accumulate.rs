@@ -6,18 +6,21 @@
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline_at, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, compute_pipeline_at, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 
 const OWNER: &str = "accumulate";
-const BINDINGS: &[BindingDecl] = &[
-    decl("params", Binding::Uniform),
-    decl("surface", Binding::Texture),
-    decl("inscatter", Binding::Texture),
-    decl("sums", Binding::StorageReadWrite),
-    decl("surface_out", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
-    decl("inscatter_out", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
-];
+bind_group! {
+    /// The accumulate pass's bindings.
+    pub struct AccumulateBindings {
+        params: Uniform,
+        surface_map: Texture,
+        inscatter_map: Texture,
+        sums: StorageReadWrite,
+        surface_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+    }
+}
 
 pub struct AccumulateConfig {
     pub width: u32,
@@ -65,7 +68,7 @@ pub struct AccumulatePass {
 
 impl AccumulatePass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: AccumulateConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, AccumulateBindings::BINDINGS);
         let parts = [include_str!("accumulate.wgsl")];
         let pipeline = |entry: &str| compute_pipeline_at(device, OWNER, entry, &[Some(&layout)], &parts, &[]);
         let pipelines = [pipeline("start")?, pipeline("add")?, pipeline("finish")?];
@@ -87,17 +90,16 @@ impl AccumulatePass {
         timer: Timer,
         inputs: &AccumulateInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let bind = self.layout.bind(
+        let bind = self.layout.bind_group(
             device,
-            &[
-                self.params.as_entire_binding(),
-                tex(inputs.surface),
-                tex(inputs.inscatter),
-                self.sums.as_entire_binding(),
-                tex(&self.surface.create_view(&Default::default())),
-                tex(&self.inscatter.create_view(&Default::default())),
-            ],
+            &AccumulateBindings {
+                params: &self.params,
+                surface_map: inputs.surface,
+                inscatter_map: inputs.inscatter,
+                sums: &self.sums,
+                surface_out: &self.surface.create_view(&Default::default()),
+                inscatter_out: &self.inscatter.create_view(&Default::default()),
+            },
         );
         let pipeline = &self.pipelines[inputs.turn as usize];
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);

@@ -8,6 +8,7 @@ struct TableRow {
 }
 
 // The row of row variable rv (u or z), at sqrt(rv) / (1 + sqrt(rv)).
+// twin: crate::airlight::airlight_row
 fn airlight_row(rv: f32) -> TableRow {
     let sr = sqrt(max(rv, 0.0));
     let last = f32(AIRLIGHT_ROWS - 1u);
@@ -17,6 +18,7 @@ fn airlight_row(rv: f32) -> TableRow {
 }
 
 // One bilinear lookup at fractional column fc, kept within columns lo..=hi.
+// twin: crate::airlight::airlight_lookup
 fn airlight_lookup(fc_in: f32, lo: u32, hi: u32, r: TableRow) -> f32 {
     let fc = clamp(fc_in, f32(lo), f32(hi));
     let i = clamp(u32(fc), lo, hi - 1u);
@@ -46,7 +48,8 @@ struct TailRay {
     k: f32,
 }
 
-// A directional light's tail constants, `ray` = (s_eye, cos_travel) (twin of medium::directional_tail).
+// A directional light's tail constants, `ray` = (s_eye, cos_travel).
+// twin: crate::medium::directional_tail
 fn directional_tail(m: Medium, ray: vec2<f32>) -> TailRay {
     let sigma_t = m.sigma_s + m.sigma_a;
     var t_anchor = 0.0;
@@ -59,14 +62,16 @@ fn directional_tail(m: Medium, ray: vec2<f32>) -> TailRay {
     return TailRay(0.0, 0.0, 0.0, sigma_t, scale, 0.0, TableRow(0u, 0.0), 0.0, t_anchor, k);
 }
 
-// G(t) of a directional light's tail (twin of medium::directional_tail_value).
+// G(t) of a directional light's tail.
+// twin: crate::medium::directional_tail_value
 fn directional_tail_value(ray: TailRay, t: f32) -> f32 {
     let dt = max(t - ray.t_anchor, 0.0);
     return -ray.scale * dt * exp_ratio(ray.k * dt);
 }
 
+// twin: crate::airlight::tail_ray
 fn tail_ray(m: Medium, ray: vec2<f32>) -> TailRay {
-    if (DIRECTIONAL_LIGHT) {
+    if (light_is_directional()) {
         return directional_tail(m, ray);
     }
     let sigma_t = m.sigma_s + m.sigma_a;
@@ -75,8 +80,9 @@ fn tail_ray(m: Medium, ray: vec2<f32>) -> TailRay {
 }
 
 // G(t): the unoccluded in-scatter per unit intensity from ray distance t on.
+// twin: crate::airlight::inscatter_tail
 fn inscatter_tail(ray: TailRay, t: f32) -> f32 {
-    if (DIRECTIONAL_LIGHT) {
+    if (light_is_directional()) {
         return directional_tail_value(ray, t);
     }
     let s = (t - ray.t_c) * ray.inv_h;

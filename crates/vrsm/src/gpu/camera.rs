@@ -6,15 +6,22 @@
 use anyhow::Result;
 
 use super::light_depth::DISTANCE_FORMAT;
-use super::pass::{checked, decl, pipeline_layout, shader_module, Binding, BindingDecl, DeclaredLayout};
+use super::pass::{bind_group, checked, pipeline_layout, shader_module, BindGroupDecl, DeclaredLayout};
 use super::scene_buffers::SceneBuffers;
 use super::Timer;
+use crate::scene::LightKind;
 
 const OWNER: &str = "camera";
 pub const SURFACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-const BINDINGS: &[BindingDecl] = &[decl("frame", Binding::Uniform), decl("front_map", Binding::Texture)];
+bind_group! {
+    /// The pass's bindings.
+    pub struct CameraBindings {
+        frame: Uniform,
+        front_map: Texture,
+    }
+}
 
 pub struct CameraConfig {
     pub width: u32,
@@ -27,11 +34,13 @@ pub struct CameraInputs<'a> {
     pub scene: &'a SceneBuffers,
     /// Where rays that hit nothing end (the clear value of `t_hit`).
     pub camera_far: f32,
+    /// The light's kind: the pipeline compiled for it shades the surfaces.
+    pub light: LightKind,
 }
 
 pub struct CameraPass {
     layout: DeclaredLayout,
-    pipeline: wgpu::RenderPipeline,
+    pipelines: super::Variants<LightKind, wgpu::RenderPipeline>,
     /// Distance along each pixel's ray to the nearest surface.
     pub t_hit: wgpu::Texture,
     /// `T(t_hit) L_surf` per pixel.
@@ -41,39 +50,46 @@ pub struct CameraPass {
 
 impl CameraPass {
     pub fn new(device: &wgpu::Device, config: &CameraConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, BINDINGS);
-        let pipeline = checked(device, OWNER, &[&layout], || {
-            let module = shader_module(device, OWNER, &[include_str!("camera.wgsl")]);
-            let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&layout)]);
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("camera::pipeline"),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(SceneBuffers::vertex_layout())],
-                },
-                primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-                depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(DISTANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, CameraBindings::BINDINGS);
+        let declared = layout.clone();
+        let build = move |device: &wgpu::Device, kind: LightKind| {
+            let module = shader_module(device, OWNER, &[Some(&declared)], &[include_str!("camera.wgsl")])?;
+            checked(device, OWNER, &[&declared], || {
+                let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&declared)]);
+                let constants = [super::light_kind_constant(kind)];
+                let compilation_options =
+                    || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some("camera::pipeline"),
+                    layout: Some(&pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: compilation_options(),
+                        buffers: &[Some(SceneBuffers::vertex_layout())],
+                    },
+                    primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                    depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs_main"),
+                        compilation_options: compilation_options(),
+                        targets: &[Some(DISTANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
             })
-        })?;
+        };
+        let pipelines = super::Variants::new(device, OWNER, LightKind::default(), build)?;
         let make = |label, format, usage| super::texture_2d(device, label, config.width, config.height, format, usage);
         let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
             | wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC;
         Ok(Self {
             layout,
-            pipeline,
+            pipelines,
             t_hit: make("camera::t_hit", DISTANCE_FORMAT, usage),
             surface: make("camera::surface", SURFACE_FORMAT, usage),
             depth: make("camera::depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
@@ -87,9 +103,7 @@ impl CameraPass {
         timer: Timer,
         inputs: &CameraInputs,
     ) {
-        let bind = self
-            .layout
-            .bind(device, &[inputs.frame.as_entire_binding(), wgpu::BindingResource::TextureView(inputs.front_map)]);
+        let bind = self.layout.bind_group(device, &CameraBindings { frame: inputs.frame, front_map: inputs.front_map });
         let query = timer.begin(OWNER, encoder);
         let t_view = self.t_hit.create_view(&Default::default());
         let s_view = self.surface.create_view(&Default::default());
@@ -121,7 +135,7 @@ impl CameraPass {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipeline);
+            pass.set_pipeline(&self.pipelines.get(device, inputs.light));
             pass.set_bind_group(0, &bind, &[]);
             pass.set_vertex_buffer(0, inputs.scene.vertices.slice(..));
             let total = inputs.scene.closed_vertices + inputs.scene.open_vertices;

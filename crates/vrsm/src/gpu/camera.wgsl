@@ -28,37 +28,24 @@ struct FsOut {
     @location(1) surface: vec4<f32>,
 }
 
-// Twin of geometry::clip_inside_frustum.
+// twin: crate::geometry::clip_inside_frustum
 fn clip_inside_frustum(c: vec4<f32>, near_bound: bool) -> bool {
     return c.w > 0.0 && abs(c.x) <= c.w && abs(c.y) <= c.w && c.z <= c.w && (!near_bound || c.z >= 0.0);
 }
 
-// The light path to a point (twin of LightFrame::light_path).
-fn light_path(point: vec3<f32>) -> f32 {
-    if (frame.directional != 0.0) {
-        return dot(point - frame.light_position, frame.light_forward);
-    }
-    return length(point - frame.light_position);
-}
-
 // Filtered shadow test of a surface point, in [0, 1]: percentage-closer filtering over the 2x2 texels
-// around it, weighted bilinearly, with a slope-scaled bias of about 1.5 texels (twin of
-// ShadowMaps::surface_visibility).
+// around it, weighted bilinearly, with a slope-scaled bias of about 1.5 texels.
+// twin: crate::shadow_map::ShadowMaps::surface_visibility
 fn surface_visibility(point: vec3<f32>, n_dot_l: f32) -> f32 {
     // Lit only inside the lit frustum and the range; the map is the projection's.
-    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0), frame.directional != 0.0)
+    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0), light_is_directional())
         || !in_range(frame, point)) {
         return 0.0;
     }
     let c = frame.light_clip_from_world * vec4<f32>(point, 1.0);
-    let dist = light_path(point);
+    let dist = light_path(frame, point);
     let res = f32(frame.shadow_map);
-    // The texel's world size (twin of LightFrame::texel_footprint).
-    var footprint = dist * 2.0 * frame.tan_half_light_fov / res;
-    if (frame.directional != 0.0) {
-        footprint = frame.light_box_extent / res;
-    }
-    let bias = 1.5 * footprint / max(n_dot_l, 0.1);
+    let bias = 1.5 * texel_footprint(frame, dist) / max(n_dot_l, 0.1);
     let ndc = c.xy / c.w;
     let uv = vec2<f32>((ndc.x * 0.5 + 0.5) * res - 0.5, (0.5 - ndc.y * 0.5) * res - 0.5);
     let base = floor(uv);
@@ -84,22 +71,15 @@ fn fs_main(in: VsOut) -> FsOut {
     if (dot(n, dir) > 0.0) {
         n = -n;
     }
-    // Towards the light, and the light arriving per unit intensity (twins of LightFrame::to_light and
-    // LightFrame::spreading): 1 / |x - L|^2 times the cone's falloff, or 1 for a directional light.
-    let to_light = frame.light_position - in.world;
-    let dist = length(to_light);
-    var l = to_light / dist;
-    var spreading = light_falloff(frame, in.world) / (dist * dist);
-    if (frame.directional != 0.0) {
-        l = -frame.light_forward;
-        spreading = 1.0;
-    }
+    // Towards the light, and the light arriving per unit emission (light_kind.wgsl).
+    let l = to_light(frame, in.world);
+    let spreading = light_spreading(frame, in.world);
     let n_dot_l = dot(n, l);
     var radiance = vec3<f32>(0.0);
     if (n_dot_l > 0.0) {
         let visibility = surface_visibility(in.world, n_dot_l);
         radiance = in.albedo / PI * frame.light_intensity
-            * frame_transmittance(frame, max(light_path(in.world), 0.0)) * (visibility * spreading * n_dot_l);
+            * frame_transmittance(frame, max(light_path(frame, in.world), 0.0)) * (visibility * spreading * n_dot_l);
     }
     var out: FsOut;
     out.t_hit = t_hit;

@@ -4,18 +4,21 @@
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, compute_pipeline, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 
 const OWNER: &str = "composite";
-const BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("surface", Binding::Texture),
-    decl("inscatter", Binding::Texture),
-    decl("combined", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
-    decl("display", Binding::StorageTexture(wgpu::TextureFormat::Rgba8Unorm)),
-    decl("exposure", Binding::Uniform),
-];
+bind_group! {
+    /// The composite pass's bindings.
+    pub struct CompositeBindings {
+        frame: Uniform,
+        surface_map: Texture,
+        inscatter_map: Texture,
+        combined_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        display_out: StorageTexture(wgpu::TextureFormat::Rgba8Unorm),
+        exposure_scale: Uniform,
+    }
+}
 
 pub struct CompositeConfig {
     pub width: u32,
@@ -41,7 +44,7 @@ pub struct CompositePass {
 
 impl CompositePass {
     pub fn new(device: &wgpu::Device, config: CompositeConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, CompositeBindings::BINDINGS);
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("composite.wgsl")], &[])?;
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
@@ -64,17 +67,16 @@ impl CompositePass {
         timer: Timer,
         inputs: &CompositeInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let bind = self.layout.bind(
+        let bind = self.layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                tex(inputs.surface),
-                tex(inputs.inscatter),
-                tex(&self.combined.create_view(&Default::default())),
-                tex(&self.display.create_view(&Default::default())),
-                self.exposure.as_entire_binding(),
-            ],
+            &CompositeBindings {
+                frame: inputs.frame,
+                surface_map: inputs.surface,
+                inscatter_map: inputs.inscatter,
+                combined_out: &self.combined.create_view(&Default::default()),
+                display_out: &self.display.create_view(&Default::default()),
+                exposure_scale: &self.exposure,
+            },
         );
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));

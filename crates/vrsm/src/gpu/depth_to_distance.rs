@@ -5,16 +5,19 @@
 use anyhow::Result;
 use glam::Mat4;
 
-use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, compute_pipeline, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 
 const OWNER: &str = "depth_to_distance";
-const BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("depth", Binding::DepthTexture),
-    decl("distance", Binding::StorageTexture(wgpu::TextureFormat::R32Float)),
-    decl("world_from_camera_clip", Binding::Uniform),
-];
+bind_group! {
+    /// The pass's bindings.
+    pub struct DepthToDistanceBindings {
+        frame: Uniform,
+        depth_map: DepthTexture,
+        distance_out: StorageTexture(wgpu::TextureFormat::R32Float),
+        world_from_camera_clip: Uniform,
+    }
+}
 
 pub struct DepthToDistanceConfig {
     pub width: u32,
@@ -38,7 +41,7 @@ pub struct DepthToDistancePass {
 
 impl DepthToDistancePass {
     pub fn new(device: &wgpu::Device, config: DepthToDistanceConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, DepthToDistanceBindings::BINDINGS);
         let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("depth_to_distance.wgsl")], &[])?;
         let usage = wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING;
         let distance = super::texture_2d(
@@ -69,15 +72,14 @@ impl DepthToDistancePass {
         timer: Timer,
         inputs: &DepthToDistanceInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let bind = self.layout.bind(
+        let bind = self.layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                tex(inputs.depth),
-                tex(&self.distance.create_view(&Default::default())),
-                self.world_from_camera_clip.as_entire_binding(),
-            ],
+            &DepthToDistanceBindings {
+                frame: inputs.frame,
+                depth_map: inputs.depth,
+                distance_out: &self.distance.create_view(&Default::default()),
+                world_from_camera_clip: &self.world_from_camera_clip,
+            },
         );
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));

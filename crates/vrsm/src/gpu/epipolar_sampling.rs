@@ -8,11 +8,11 @@
 //! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the radial
 //! in-scatter pass's layout, so that `inscatter()` is the radial method's own function.
 
+use super::layout::{shader_struct, ShaderStruct};
 use anyhow::Result;
-use bytemuck::{Pod, Zeroable};
 
-use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
-use super::spoke_inscatter::{airlight_wgsl, AirlightBuffer, LIT_RANGES_WGSL, SEGMENT_BINDINGS, WALK_WGSL};
+use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
+use super::spoke_inscatter::{airlight_wgsl, AirlightBuffer, SegmentWalkBindings, LIT_RANGES_WGSL, WALK_WGSL};
 use super::Timer;
 use crate::epipolar_sampling::SliceLine;
 use crate::settings::{Integrator, Overflow, SegmentShape};
@@ -20,25 +20,30 @@ use crate::settings::{Integrator, Overflow, SegmentShape};
 const OWNER: &str = "epipolar_sampling";
 /// The pure functions of the pass (included by it and by the twin tests).
 pub const EPIPOLAR_MATH_WGSL: &str = include_str!("epipolar_math.wgsl");
-/// Group 1: the samples.
-const SAMPLE_BINDINGS: &[BindingDecl] = &[
-    decl("params", Binding::Uniform),
-    decl("lines", Binding::Storage),
-    decl("front_map", Binding::Texture),
-    decl("samples", Binding::StorageReadWrite),
-    decl("sources", Binding::StorageReadWrite),
-    decl("epi_stats", Binding::StorageReadWrite),
-    decl("source_masks", Binding::StorageReadWrite),
-    decl("direct_list", Binding::StorageReadWrite),
-    decl("sample_gb", Binding::StorageReadWrite),
-];
-/// Group 2 of `list_groups`: a list's length to workgroups.
-const SIZE_BINDINGS: &[BindingDecl] =
-    &[decl("source_count", Binding::Storage), decl("source_workgroups", Binding::StorageReadWrite)];
+bind_group! {
+    /// Group 1: the samples.
+    pub struct EpipolarSampleBindings {
+        epi: Uniform,
+        lines: Storage,
+        front_map: Texture,
+        samples: StorageReadWrite,
+        sources: StorageReadWrite,
+        epi_stats: StorageReadWrite,
+        source_masks: StorageReadWrite,
+        direct_list: StorageReadWrite,
+        sample_gb: StorageReadWrite,
+    }
+}
+bind_group! {
+    /// Group 2 of `list_groups`: a list's length to workgroups.
+    pub struct EpipolarSizeBindings {
+        source_count: Storage,
+        source_workgroups: StorageReadWrite,
+    }
+}
 
-/// The pass's uniform block (`EpipolarParams` in the WGSL; its layout is tested against it).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+shader_struct! {
+/// The pass's uniform block (`params` in epipolar_sampling.wgsl).
 pub struct EpipolarParams {
     pub samples_per_slice: u32,
     pub step: u32,
@@ -48,10 +53,10 @@ pub struct EpipolarParams {
     pub slots: u32,
     /// Step intervals per slice: `ceil(samples_per_slice / step)`.
     pub intervals: u32,
-    pub _pad1: u32,
-    /// [`crate::epipolar_sampling::screen_epipole`], or `1e30` where there is none.
+    /// [`crate::epipolar_sampling::screen_epipole`], or `1e30` where there is none: the pixels within
+    /// `EPIPOLE_DIRECT_RADIUS` of it walk themselves.
     pub screen_epipole: [f32; 2],
-    pub _pad2: [f32; 2],
+}
 }
 
 pub struct EpipolarSamplingConfig {
@@ -105,7 +110,7 @@ pub struct EpipolarSamplingInputs<'a> {
     /// Receives the pixels to be marched (the radial march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
     /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
-    pub variant: super::Variant,
+    pub variant: super::VariantKey,
 }
 
 /// What the last frame's statistics counted.
@@ -152,13 +157,24 @@ pub struct EpipolarSamplingPass {
 
 impl EpipolarSamplingPass {
     pub fn new(device: &wgpu::Device, config: EpipolarSamplingConfig) -> Result<Self> {
-        let radial_layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, SEGMENT_BINDINGS);
-        let sample_layout =
-            DeclaredLayout::new(device, "epipolar_sampling::samples", wgpu::ShaderStages::COMPUTE, SAMPLE_BINDINGS);
-        let size_layout =
-            DeclaredLayout::new(device, "epipolar_sampling::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
+        let radial_layout =
+            DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, SegmentWalkBindings::BINDINGS);
+        let sample_layout = DeclaredLayout::new(
+            device,
+            "epipolar_sampling::samples",
+            wgpu::ShaderStages::COMPUTE,
+            EpipolarSampleBindings::BINDINGS,
+        );
+        let size_layout = DeclaredLayout::new(
+            device,
+            "epipolar_sampling::size",
+            wgpu::ShaderStages::COMPUTE,
+            EpipolarSizeBindings::BINDINGS,
+        );
         let airlight_source = airlight_wgsl();
+        let structs = EpipolarParams::wgsl() + &SliceLine::wgsl();
         let parts = [
+            structs.as_str(),
             airlight_source.as_str(),
             LIT_RANGES_WGSL,
             super::segments::SEGMENT_WGSL,
@@ -176,7 +192,8 @@ impl EpipolarSamplingPass {
             ("EPIPOLAR_STATS", config.statistics as u32 as f64),
         ];
         let samples = [Some(&radial_layout), Some(&sample_layout)];
-        let variants = |entry: &str| super::VariantPipelines::new(device, OWNER, entry, &samples, &parts, &constants);
+        let variants =
+            |entry: &str| super::VariantPipelines::compute(device, OWNER, entry, &samples, &parts, &constants);
         let variant_pipelines = [
             variants("keys")?,
             variants("walk_sources")?,
@@ -192,8 +209,7 @@ impl EpipolarSamplingPass {
             [pipeline("find_sources", &samples)?, pipeline("list_groups", &[None, None, Some(&size_layout)])?];
         let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
-        let params =
-            super::uniform_buffer(device, "epipolar_sampling::params", std::mem::size_of::<EpipolarParams>() as u64);
+        let params = super::uniform_buffer(device, "epipolar_sampling::params", EpipolarParams::size() as u64);
         let indirect = |label: &str| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -205,7 +221,7 @@ impl EpipolarSamplingPass {
         let dispatch = indirect("epipolar_sampling::dispatch");
         let direct_dispatch = indirect("epipolar_sampling::direct_dispatch");
         Ok(Self {
-            lines: buffer("lines", config.slices as u64 * std::mem::size_of::<SliceLine>() as u64),
+            lines: buffer("lines", config.slices as u64 * SliceLine::stride() as u64),
             samples: buffer("samples", slots * 16),
             sample_gb: buffer("sample_gb", slots * 8),
             sources: buffer("sources", 4 + slots * 4),
@@ -237,17 +253,15 @@ impl EpipolarSamplingPass {
             slices: c.slices,
             slots: c.slots() as u32,
             intervals: c.intervals(),
-            _pad1: 0,
             screen_epipole: screen_epipole.map_or([1e30; 2], |e| e.to_array()),
-            _pad2: [0.0; 2],
         }
     }
 
     /// Writes this frame's slice lines ([`crate::epipolar_sampling::slice_lines`]) and uniforms.
     pub fn set_frame(&self, queue: &wgpu::Queue, lines: &[SliceLine], screen_epipole: Option<glam::Vec2>) {
         debug_assert_eq!(lines.len(), self.config.slices as usize, "one line per slice");
-        queue.write_buffer(&self.lines, 0, bytemuck::cast_slice(lines));
-        queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params(screen_epipole)));
+        queue.write_buffer(&self.lines, 0, &SliceLine::slice_bytes(lines));
+        queue.write_buffer(&self.params, 0, &self.params(screen_epipole).to_bytes());
     }
 
     pub fn encode(
@@ -257,41 +271,43 @@ impl EpipolarSamplingPass {
         timer: Timer,
         inputs: &EpipolarSamplingInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let radial = self.radial_layout.bind(
+        let radial = self.radial_layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                tex(inputs.t_hit),
-                inputs.spokes.as_entire_binding(),
-                inputs.segments.as_entire_binding(),
-                inputs.counts.as_entire_binding(),
-                inputs.offsets.as_entire_binding(),
-                self.airlight.buffer.as_entire_binding(),
-                tex(inputs.output),
-                self.radial_stats.as_entire_binding(),
-                inputs.march_list.as_entire_binding(),
-            ],
+            &SegmentWalkBindings {
+                frame: inputs.frame,
+                t_hit_map: inputs.t_hit,
+                spokes: inputs.spokes,
+                segments: inputs.segments,
+                counts: inputs.counts,
+                offsets: inputs.offsets,
+                airlight: &self.airlight.buffer,
+                inscatter_out: inputs.output,
+                stats: &self.radial_stats,
+                march_list: inputs.march_list,
+            },
         );
-        let samples = self.sample_layout.bind(
+        let samples = self.sample_layout.bind_group(
             device,
-            &[
-                self.params.as_entire_binding(),
-                self.lines.as_entire_binding(),
-                tex(inputs.front_map),
-                self.samples.as_entire_binding(),
-                self.sources.as_entire_binding(),
-                self.stats.as_entire_binding(),
-                self.source_masks.as_entire_binding(),
-                self.direct_list.as_entire_binding(),
-                self.sample_gb.as_entire_binding(),
-            ],
+            &EpipolarSampleBindings {
+                epi: &self.params,
+                lines: &self.lines,
+                front_map: inputs.front_map,
+                samples: &self.samples,
+                sources: &self.sources,
+                epi_stats: &self.stats,
+                source_masks: &self.source_masks,
+                direct_list: &self.direct_list,
+                sample_gb: &self.sample_gb,
+            },
         );
-        let size =
-            self.size_layout.bind(device, &[self.sources.as_entire_binding(), self.dispatch.as_entire_binding()]);
-        let direct_size = self
-            .size_layout
-            .bind(device, &[self.direct_list.as_entire_binding(), self.direct_dispatch.as_entire_binding()]);
+        let size = self.size_layout.bind_group(
+            device,
+            &EpipolarSizeBindings { source_count: &self.sources, source_workgroups: &self.dispatch },
+        );
+        let direct_size = self.size_layout.bind_group(
+            device,
+            &EpipolarSizeBindings { source_count: &self.direct_list, source_workgroups: &self.direct_dispatch },
+        );
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(&self.sources, 0, Some(4));
         encoder.clear_buffer(&self.source_masks, 0, None);
@@ -305,7 +321,7 @@ impl EpipolarSamplingPass {
             self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.variant));
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
-        dispatch_steps(encoder, timer, "epipolar_keys", &[(keys, both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_keys", &[(&keys, both, per_sample)]);
         dispatch_steps(encoder, timer, "epipolar_sources", &[(&p[0], both, per_sample)]);
         dispatch_steps(
             encoder,
@@ -313,18 +329,18 @@ impl EpipolarSamplingPass {
             "epipolar_walk",
             &[
                 (&p[1], &[(2, &size)], Workgroups::Direct([1, 1, 1])),
-                (walk_sources, both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
+                (&walk_sources, both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
             ],
         );
-        dispatch_steps(encoder, timer, "epipolar_interpolate", &[(interpolate, both, per_sample)]);
-        dispatch_steps(encoder, timer, "epipolar_unwarp", &[(unwarp, both, pixels)]);
+        dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&interpolate, both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_unwarp", &[(&unwarp, both, pixels)]);
         dispatch_steps(
             encoder,
             timer,
             "epipolar_direct",
             &[
                 (&p[1], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
-                (walk_direct, both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
+                (&walk_direct, both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
             ],
         );
     }
@@ -340,50 +356,5 @@ impl EpipolarSamplingPass {
             direct_pixels: stats[1] as u64,
             direct_segments: stats[2] as u64,
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The uniform block's members in the WGSL, in order, at the Rust fields' offsets.
-    #[test]
-    fn params_layout_matches_wgsl() {
-        // The pass's WGSL needs the shared parts; each struct parses alone.
-        let source = include_str!("epipolar_sampling.wgsl");
-        let start = source.find("struct EpipolarParams").expect("EpipolarParams in WGSL");
-        let end = start + source[start..].find('}').expect("struct ends") + 1;
-        let module = naga::front::wgsl::parse_str(&source[start..end]).expect("the struct parses");
-        let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("EpipolarParams")).expect("struct");
-        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("not a struct") };
-        assert_eq!(*span as usize, std::mem::size_of::<EpipolarParams>());
-        macro_rules! offsets {
-            ($($field:ident),+ $(,)?) => { [$((stringify!($field), std::mem::offset_of!(EpipolarParams, $field))),+] };
-        }
-        let rust = offsets!(
-            samples_per_slice,
-            step,
-            depth_threshold,
-            bend_threshold,
-            slices,
-            slots,
-            intervals,
-            _pad1,
-            screen_epipole,
-            _pad2
-        );
-        assert_eq!(members.len(), rust.len());
-        for (member, (name, offset)) in members.iter().zip(rust) {
-            assert_eq!(member.name.as_deref(), Some(name));
-            assert_eq!(member.offset as usize, offset, "offset of {name}");
-        }
-        // SliceLine: 32 bytes in both.
-        let start = source.find("struct SliceLine").expect("SliceLine in WGSL");
-        let end = start + source[start..].find('}').expect("struct ends") + 1;
-        let module = naga::front::wgsl::parse_str(&source[start..end]).expect("the struct parses");
-        let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("SliceLine")).expect("struct");
-        let naga::TypeInner::Struct { span, .. } = &ty.inner else { panic!("not a struct") };
-        assert_eq!(*span as usize, std::mem::size_of::<SliceLine>());
     }
 }

@@ -14,30 +14,8 @@
 // Count the sources, direct pixels and their segments (the statistics).
 override EPIPOLAR_STATS: bool = true;
 
-struct EpipolarParams {
-    samples_per_slice: u32,
-    step: u32,
-    depth_threshold: f32,
-    bend_threshold: f32,
-    slices: u32,
-    slots: u32,
-    // step intervals per slice: ceil(samples_per_slice / step)
-    intervals: u32,
-    // pixels within EPIPOLE_DIRECT_RADIUS of screen_epipole walk themselves (1e30 when there is none)
-    _pad1: u32,
-    screen_epipole: vec2<f32>,
-    _pad2: vec2<f32>,
-}
-
-// Twin of SliceLine.
-struct SliceLine {
-    start: vec2<f32>,
-    end: vec2<f32>,
-    samples: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
+// `EpipolarParams` and `SliceLine` are declared once in Rust (gpu/epipolar_sampling.rs and
+// src/epipolar_sampling.rs); their WGSL declarations are generated from them and included before this file.
 
 struct SourceList {
     count: atomic<u32>,
@@ -76,6 +54,7 @@ const END_INSET: f32 = 1e-3;
 const MIN_UNWARP_WEIGHT: f32 = 1e-3;
 const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
 
+// twin: crate::epipolar_sampling::SliceLine::sample_position
 fn sample_position(line: SliceLine, j: u32) -> vec2<f32> {
     return line.start + (line.end - line.start) * (f32(j) / f32(max(line.samples - 1u, 1u)));
 }
@@ -87,6 +66,7 @@ fn depth_at(p: vec2<f32>) -> f32 {
     return textureLoad(t_hit_map, vec2<i32>(i32(x), i32(y)), 0).r;
 }
 
+// twin: crate::epipolar_sampling::end_state
 fn end_state(r: PrimaryRay, t_hit: f32) -> u32 {
     if (!r.valid) {
         return 0u;
@@ -101,11 +81,12 @@ fn end_state(r: PrimaryRay, t_hit: f32) -> u32 {
     return 1u + select(0u, 2u, lit) + select(0u, 4u, r.t_max < t_hit * (1.0 - 1e-4));
 }
 
+// twin: crate::epipolar_sampling::unshadowed
 fn unshadowed(r: PrimaryRay) -> f32 {
     if (!r.valid) {
         return 0.0;
     }
-    // Summed over the medium's channels (twin of epipolar_sampling::unshadowed).
+    // Summed over the medium's channels.
     let m = frame_channels(frame);
     let tails = tail_rays(m, r.light);
     var v: vec3<f32>;
@@ -117,6 +98,7 @@ fn unshadowed(r: PrimaryRay) -> f32 {
     return (v.x + v.y + v.z) * glow_scale(r.light);
 }
 
+// twin: crate::epipolar_sampling::is_source
 fn is_source(
     j: u32, samples: u32, before: SampleKey, prev: SampleKey, key: SampleKey, next: SampleKey, after: SampleKey,
 ) -> bool {
@@ -224,9 +206,10 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     }
 }
 
-// Twin of interpolate_along_line: between the nearest sources on either side, found in the sample's step
-// interval's source mask (its first sample, on the step grid, is always a source; past the interval's last
-// source the next is the next interval's first sample, or the line's last).
+// Between the nearest sources on either side, found in the sample's step interval's source mask (its first
+// sample, on the step grid, is always a source; past the interval's last source the next is the next
+// interval's first sample, or the line's last).
+// twin: crate::epipolar_sampling::interpolate_along_line
 @compute @workgroup_size(64)
 fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
     let index = list_index(wg, local);
@@ -266,7 +249,7 @@ fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     samples[index].y = select(a + w * (b - a), INVALID, a == INVALID || b == INVALID || steep);
 }
 
-// The two taps of one slice (twin of half of unwarp_taps): the samples bracketing the pixel's projection
+// The two taps of one slice (one half of unwarp_taps'): the samples bracketing the pixel's projection
 // onto the slice's line, with weights slice_weight (1 - psi) and slice_weight psi; weight 0 where there are
 // none. Written without arrays: a private array indexed in a loop is slow on some drivers.
 struct SliceTaps {
@@ -275,6 +258,7 @@ struct SliceTaps {
     w1: f32,
 }
 
+// twin: crate::epipolar_sampling::unwarp_taps
 fn slice_taps(slice_in: i32, slice_weight: f32, full: bool, pixel: vec2<f32>) -> SliceTaps {
     let none = SliceTaps(0u, 0.0, 0.0);
     let spokes = i32(epi.slices);
@@ -366,7 +350,7 @@ struct Unwarped {
     valid: bool,
 }
 
-// Twin of EpipolarSamples::unwarp.
+// twin: crate::epipolar_sampling::EpipolarSamples::unwarp
 fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
     let to_epipole = pixel - epi.screen_epipole;
     if (dot(to_epipole, to_epipole) < EPIPOLE_DIRECT_RADIUS * EPIPOLE_DIRECT_RADIUS) {

@@ -6,21 +6,27 @@
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::{Timer, MARCH_WGSL};
 
 const OWNER: &str = "fallback_march";
-/// Group 0 of `main`: the march.
-const MARCH_BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("front_map", Binding::Texture),
-    decl("t_hit", Binding::Texture),
-    decl("march_list", Binding::Storage),
-    decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
-];
-/// Group 1 of `dispatch_size`: the list's length to workgroups.
-const SIZE_BINDINGS: &[BindingDecl] =
-    &[decl("size_list", Binding::Storage), decl("dispatch", Binding::StorageReadWrite)];
+bind_group! {
+    /// Group 0 of `main`: the march.
+    pub struct FallbackMarchBindings {
+        frame: Uniform,
+        front_map: Texture,
+        t_hit_map: Texture,
+        march_list: Storage,
+        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+    }
+}
+bind_group! {
+    /// Group 1 of `dispatch_size`: the list's length to workgroups.
+    pub struct FallbackSizeBindings {
+        size_list: Storage,
+        workgroups_out: StorageReadWrite,
+    }
+}
 
 pub struct FallbackMarchConfig {
     pub width: u32,
@@ -41,7 +47,7 @@ pub struct FallbackMarchInputs<'a> {
     /// Receives the marched rays' in-scatter (the same image the walk writes the others into).
     pub output: &'a wgpu::TextureView,
     /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
-    pub variant: super::Variant,
+    pub variant: super::VariantKey,
 }
 
 pub struct FallbackMarchPass {
@@ -57,14 +63,19 @@ pub struct FallbackMarchPass {
 
 impl FallbackMarchPass {
     pub fn new(device: &wgpu::Device, config: FallbackMarchConfig) -> Result<Self> {
-        let march_layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, MARCH_BINDINGS);
-        let size_layout =
-            DeclaredLayout::new(device, "fallback_march::size", wgpu::ShaderStages::COMPUTE, SIZE_BINDINGS);
+        let march_layout =
+            DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, FallbackMarchBindings::BINDINGS);
+        let size_layout = DeclaredLayout::new(
+            device,
+            "fallback_march::size",
+            wgpu::ShaderStages::COMPUTE,
+            FallbackSizeBindings::BINDINGS,
+        );
         let parts = [MARCH_WGSL, include_str!("fallback_march.wgsl")];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
         let march_pipelines =
-            super::VariantPipelines::new(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
+            super::VariantPipelines::compute(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
         let size_pipeline =
             compute_pipeline_at(device, OWNER, "dispatch_size", &[None, Some(&size_layout)], &parts, &[])?;
         let march_list = super::storage_buffer(device, "fallback_march::list", config.list_bytes());
@@ -84,19 +95,19 @@ impl FallbackMarchPass {
         timer: Timer,
         inputs: &FallbackMarchInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let march = self.march_layout.bind(
+        let march = self.march_layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                tex(inputs.front_map),
-                tex(inputs.t_hit),
-                self.march_list.as_entire_binding(),
-                tex(inputs.output),
-            ],
+            &FallbackMarchBindings {
+                frame: inputs.frame,
+                front_map: inputs.front_map,
+                t_hit_map: inputs.t_hit,
+                march_list: &self.march_list,
+                inscatter_out: inputs.output,
+            },
         );
-        let size =
-            self.size_layout.bind(device, &[self.march_list.as_entire_binding(), self.dispatch.as_entire_binding()]);
+        let size = self
+            .size_layout
+            .bind_group(device, &FallbackSizeBindings { size_list: &self.march_list, workgroups_out: &self.dispatch });
         dispatch_steps(
             encoder,
             timer,
@@ -104,7 +115,7 @@ impl FallbackMarchPass {
             &[
                 (&self.size_pipeline, &[(1, &size)], Workgroups::Direct([1, 1, 1])),
                 (
-                    self.march_pipelines.get(device, inputs.variant),
+                    &self.march_pipelines.get(device, inputs.variant),
                     &[(0, &march)],
                     Workgroups::Indirect { buffer: &self.dispatch, offset: 0 },
                 ),

@@ -9,8 +9,9 @@ use std::ops::Range;
 
 use anyhow::Result;
 
-use super::pass::{checked, decl, pipeline_layout, shader_module, Binding, BindingDecl, DeclaredLayout};
+use super::pass::{bind_group, checked, pipeline_layout, shader_module, BindGroupDecl, DeclaredLayout};
 use super::Timer;
+use crate::scene::LightKind;
 
 const OWNER: &str = "light_depth";
 pub const DISTANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
@@ -18,7 +19,12 @@ const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// What the maps hold where a light ray meets no occluder (WGSL `NO_OCCLUDER`; the CPU uses `+∞`).
 pub const NO_OCCLUDER: f32 = 3.0e38;
 
-const BINDINGS: &[BindingDecl] = &[decl("frame", Binding::Uniform)];
+bind_group! {
+    /// The pass's bindings.
+    pub struct LightDepthBindings {
+        frame: Uniform,
+    }
+}
 
 /// Shadow casters: positions (`Float32x3` at offset 0 of each vertex) of non-indexed triangles, counter-
 /// clockwise outside; `closed` vertices form closed solids, `open` vertices open surfaces (see the README).
@@ -39,16 +45,24 @@ pub struct LightDepthConfig {
 pub struct LightDepthInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub casters: &'a Casters<'a>,
+    /// The light's kind: the pipelines compiled for it draw the maps.
+    pub light: LightKind,
+}
+
+/// The pass's pipelines for one light kind.
+#[derive(Clone)]
+struct LightDepthPipelines {
+    front: wgpu::RenderPipeline,
+    back: wgpu::RenderPipeline,
+    open: wgpu::RenderPipeline,
+    cap: wgpu::RenderPipeline,
 }
 
 /// The pass: its pipelines and the two shadow maps it writes.
 pub struct LightDepthPass {
     pub caster_stride: u64,
     layout: DeclaredLayout,
-    front_pipeline: wgpu::RenderPipeline,
-    back_pipeline: wgpu::RenderPipeline,
-    open_pipeline: wgpu::RenderPipeline,
-    cap_pipeline: wgpu::RenderPipeline,
+    pipelines: super::Variants<LightKind, LightDepthPipelines>,
     /// Distance of the nearest front face (facing the light) per texel.
     pub front: wgpu::Texture,
     /// Distance of the nearest back face per texel.
@@ -58,49 +72,58 @@ pub struct LightDepthPass {
 
 impl LightDepthPass {
     pub fn new(device: &wgpu::Device, config: &LightDepthConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, BINDINGS);
+        let layout =
+            DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, LightDepthBindings::BINDINGS);
         let stride = config.caster_stride;
-        let (front_pipeline, back_pipeline, open_pipeline, cap_pipeline) = checked(device, OWNER, &[&layout], || {
-            let module = shader_module(device, OWNER, &[include_str!("light_depth.wgsl")]);
-            let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&layout)]);
-            let pipeline = |label: &str, cull: Option<wgpu::Face>, fragment: &str| {
-                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(label),
-                    layout: Some(&pipeline_layout),
-                    vertex: wgpu::VertexState {
-                        module: &module,
-                        entry_point: Some("vs_main"),
-                        compilation_options: Default::default(),
-                        buffers: &[Some(wgpu::VertexBufferLayout {
-                            array_stride: stride,
-                            step_mode: wgpu::VertexStepMode::Vertex,
-                            attributes: &super::scene_buffers::SCENE_VERTEX_ATTRIBUTES[..1],
-                        })],
-                    },
-                    primitive: wgpu::PrimitiveState {
-                        front_face: wgpu::FrontFace::Ccw,
-                        cull_mode: cull,
-                        ..Default::default()
-                    },
-                    depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
-                    multisample: Default::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &module,
-                        entry_point: Some(fragment),
-                        compilation_options: Default::default(),
-                        targets: &[Some(DISTANCE_FORMAT.into())],
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                })
-            };
-            (
-                pipeline("light_depth::front_pipeline", Some(wgpu::Face::Back), "fs_main"),
-                pipeline("light_depth::back_pipeline", Some(wgpu::Face::Front), "fs_main"),
-                pipeline("light_depth::open_pipeline", None, "fs_main"),
-                pipeline("light_depth::cap_pipeline", Some(wgpu::Face::Front), "fs_cap"),
-            )
-        })?;
+        let declared = layout.clone();
+        let build = move |device: &wgpu::Device, kind: LightKind| {
+            let module = shader_module(device, OWNER, &[Some(&declared)], &[include_str!("light_depth.wgsl")])?;
+            checked(device, OWNER, &[&declared], || {
+                let layout = &declared;
+                let constants = [super::light_kind_constant(kind)];
+                let compilation_options =
+                    || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
+                let pipeline_layout = pipeline_layout(device, OWNER, &[Some(layout)]);
+                let pipeline = |label: &str, cull: Option<wgpu::Face>, fragment: &str| {
+                    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                        label: Some(label),
+                        layout: Some(&pipeline_layout),
+                        vertex: wgpu::VertexState {
+                            module: &module,
+                            entry_point: Some("vs_main"),
+                            compilation_options: compilation_options(),
+                            buffers: &[Some(wgpu::VertexBufferLayout {
+                                array_stride: stride,
+                                step_mode: wgpu::VertexStepMode::Vertex,
+                                attributes: &super::scene_buffers::SCENE_VERTEX_ATTRIBUTES[..1],
+                            })],
+                        },
+                        primitive: wgpu::PrimitiveState {
+                            front_face: wgpu::FrontFace::Ccw,
+                            cull_mode: cull,
+                            ..Default::default()
+                        },
+                        depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
+                        multisample: Default::default(),
+                        fragment: Some(wgpu::FragmentState {
+                            module: &module,
+                            entry_point: Some(fragment),
+                            compilation_options: compilation_options(),
+                            targets: &[Some(DISTANCE_FORMAT.into())],
+                        }),
+                        multiview_mask: None,
+                        cache: None,
+                    })
+                };
+                LightDepthPipelines {
+                    front: pipeline("light_depth::front_pipeline", Some(wgpu::Face::Back), "fs_main"),
+                    back: pipeline("light_depth::back_pipeline", Some(wgpu::Face::Front), "fs_main"),
+                    open: pipeline("light_depth::open_pipeline", None, "fs_main"),
+                    cap: pipeline("light_depth::cap_pipeline", Some(wgpu::Face::Front), "fs_cap"),
+                }
+            })
+        };
+        let pipelines = super::Variants::new(device, OWNER, LightKind::default(), build)?;
         let resolution = config.resolution;
         let make = |label, format, usage| super::texture_2d(device, label, resolution, resolution, format, usage);
         let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
@@ -109,10 +132,7 @@ impl LightDepthPass {
         Ok(Self {
             caster_stride: stride,
             layout,
-            front_pipeline,
-            back_pipeline,
-            open_pipeline,
-            cap_pipeline,
+            pipelines,
             front: make("light_depth::front", DISTANCE_FORMAT, usage),
             back: make("light_depth::back", DISTANCE_FORMAT, usage),
             depth: make("light_depth::depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
@@ -126,12 +146,13 @@ impl LightDepthPass {
         timer: Timer,
         inputs: &LightDepthInputs,
     ) {
-        let bind = self.layout.bind(device, &[inputs.frame.as_entire_binding()]);
+        let bind = self.layout.bind_group(device, &LightDepthBindings { frame: inputs.frame });
         let casters = inputs.casters;
         let query = timer.begin(OWNER, encoder);
         let depth_view = self.depth.create_view(&Default::default());
+        let pipelines = self.pipelines.get(device, inputs.light);
         for (i, (texture, faces)) in
-            [(&self.front, &self.front_pipeline), (&self.back, &self.back_pipeline)].into_iter().enumerate()
+            [(&self.front, &pipelines.front), (&self.back, &pipelines.back)].into_iter().enumerate()
         {
             let view = texture.create_view(&Default::default());
             // The scope starts with the front pass and ends with the back pass.
@@ -169,12 +190,12 @@ impl LightDepthPass {
                 pass.draw(casters.closed.clone(), 0..1);
             }
             if !casters.open.is_empty() {
-                pass.set_pipeline(&self.open_pipeline);
+                pass.set_pipeline(&pipelines.open);
                 pass.draw(casters.open.clone(), 0..1);
             }
             // The front map's caps, after every front face is in the depth buffer.
             if i == 0 && !casters.closed.is_empty() {
-                pass.set_pipeline(&self.cap_pipeline);
+                pass.set_pipeline(&pipelines.cap);
                 pass.draw(casters.closed.clone(), 0..1);
             }
         }

@@ -21,11 +21,7 @@ fn vs_main(@location(0) position: vec3<f32>) -> VsOut {
 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) f32 {
-    // A uniform branch (twin of LightFrame::light_path).
-    if (frame.directional != 0.0) {
-        return dot(in.world - frame.light_position, frame.light_forward);
-    }
-    return length(in.world - frame.light_position);
+    return light_path(frame, in.world);
 }
 
 @fragment

@@ -1,4 +1,4 @@
-// lit_ranges.wgsl — what a walk along a spoke accumulates (twin of radial::walk::LitRanges and Walk):
+// lit_ranges.wgsl — what a walk along a spoke accumulates (twin of spokes::walk::LitRanges and Walk):
 // the sum over the ray's lit ranges [a, b] of boundary(a) - boundary(b), fed with the points where the ray
 // changes between lit and shadowed, the one place a walk evaluates `boundary`. Shared by the segment walk
 // (walk.wgsl) and the min-max tree descent (tree_walk.wgsl); the including shader defines `boundary` and
@@ -17,6 +17,7 @@ struct WalkState {
     lit: bool,
 }
 
+// twin: crate::spokes::walk::LitRanges::set
 fn set_lit(state: ptr<function, WalkState>, p: f32, now: bool, ctx: WalkContext) {
     if (now != (*state).lit) {
         let g = boundary(ctx, p);

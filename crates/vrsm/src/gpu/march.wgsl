@@ -7,11 +7,12 @@
 override MARCH_EQUIANGULAR: bool = false;
 
 // In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray.
+// twin: crate::traditional::march
 fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
     let m = frame_channels(frame);
     let ray = r.light;
     var s_range = vec2<f32>(r.t_min, r.t_max);
-    if (MARCH_EQUIANGULAR && !DIRECTIONAL_LIGHT) {
+    if (MARCH_EQUIANGULAR && !light_is_directional()) {
         s_range = atan((s_range - ray.x) / ray.y);
     }
     let ds = (s_range.y - s_range.x) / f32(steps);
@@ -21,7 +22,7 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
         // The sample's t and dt/ds.
         var t = s;
         var dt_ds = 1.0;
-        if (MARCH_EQUIANGULAR && !DIRECTIONAL_LIGHT) {
+        if (MARCH_EQUIANGULAR && !light_is_directional()) {
             let offset = ray.y * tan(s);
             t = ray.x + offset;
             dt_ds = (ray.y * ray.y + offset * offset) / ray.y;

@@ -5,18 +5,21 @@
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
 
 const OWNER: &str = "minmax_tree";
 /// The trees' layout, shared with the descent.
 pub const TREE_LAYOUT_WGSL: &str = include_str!("tree_layout.wgsl");
-const BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("radial_map", Binding::Storage),
-    decl("tree", Binding::StorageReadWrite),
-    decl("params", Binding::Uniform),
-];
+bind_group! {
+    /// The pass's bindings.
+    pub struct MinMaxTreeBindings {
+        frame: Uniform,
+        radial_map: Storage,
+        tree: StorageReadWrite,
+        params: Uniform,
+    }
+}
 /// Leaves per block of the first step (`BLOCK` in minmax_tree.wgsl).
 const BLOCK: u32 = 64;
 
@@ -55,7 +58,7 @@ pub struct MinMaxTreePass {
 
 impl MinMaxTreePass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: MinMaxTreeConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, MinMaxTreeBindings::BINDINGS);
         let parts = [TREE_LAYOUT_WGSL, include_str!("minmax_tree.wgsl")];
         let groups = [Some(&layout)];
         let blocks_pipeline = compute_pipeline_at(device, OWNER, "blocks", &groups, &parts, &[])?;
@@ -73,14 +76,14 @@ impl MinMaxTreePass {
         timer: Timer,
         inputs: &MinMaxTreeInputs,
     ) {
-        let bind = self.layout.bind(
+        let bind = self.layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                inputs.radial_map.as_entire_binding(),
-                self.tree.as_entire_binding(),
-                self.params.as_entire_binding(),
-            ],
+            &MinMaxTreeBindings {
+                frame: inputs.frame,
+                radial_map: inputs.radial_map,
+                tree: &self.tree,
+                params: &self.params,
+            },
         );
         let group: &[(u32, &wgpu::BindGroup)] = &[(0, &bind)];
         let blocks = self.config.leaves().div_ceil(BLOCK);

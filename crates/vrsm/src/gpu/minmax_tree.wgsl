@@ -1,5 +1,5 @@
 // minmax_tree.wgsl — the min-max trees of the rival method (Chen et al. 2011) over the radial map's
-// spokes (twin of radial::minmax::build_tree). `blocks`: one invocation per block of up to 64 leaves of a
+// spokes (twin of spokes::minmax::build_tree). `blocks`: one invocation per block of up to 64 leaves of a
 // spoke builds the levels inside its block; `top`: one invocation per spoke builds the levels above.
 // Node = (largest front, smallest back) versine; padding leaves past the spoke's end decide nothing.
 
@@ -17,6 +17,7 @@ fn combine(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(max(a.x, b.x), min(a.y, b.y));
 }
 
+// twin: crate::spokes::minmax::leaf
 fn leaf(i: u32, j: u32) -> vec2<f32> {
     if (j < frame.steps) {
         return radial_map[i * frame.steps + j];

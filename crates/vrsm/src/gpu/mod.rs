@@ -28,6 +28,7 @@ pub mod context;
 pub mod depth_to_distance;
 pub mod epipolar_sampling;
 pub mod fallback_march;
+pub mod layout;
 pub mod light_depth;
 pub mod minmax_tree;
 pub mod pass;
@@ -41,6 +42,8 @@ pub mod spoke_inscatter;
 pub mod traditional;
 pub mod uniforms;
 
+use crate::scene::LightKind;
+
 pub use context::GpuContext;
 pub use light_depth::Casters;
 pub use pass::Timer;
@@ -50,48 +53,98 @@ pub use shafts::{FramePlan, LightShafts, SceneDepth, ShaftFrame};
 
 /// The shared WGSL (uniforms and math) prepended to every pass's shader.
 pub const SHARED_WGSL: &str = include_str!("shared.wgsl");
+/// What depends on the light's kind, prepended to every pass's shader after [`SHARED_WGSL`].
+pub const LIGHT_KIND_WGSL: &str = include_str!("light_kind.wgsl");
 /// The shadow-map march shared by the traditional pass and the radial pass's fallback.
 pub const MARCH_WGSL: &str = include_str!("march.wgsl");
 
-/// Which compiled variant of an integrating pass a frame runs: the override constants `SOFT_CONE`,
-/// `COLOURED_MEDIUM` and `DIRECTIONAL_LIGHT` (`shared.wgsl`). A soft cone's falloff, or two more channels, in a walk's boundary
-/// function or a march's inner loop would slow every other frame (measured on lavapipe for the cone:
-/// `spoke_inscatter` 191 → 779 ms, the traditional march 12 %), so they are compiled out of them. Each
-/// is its own variant: with the falloff compiled into the coloured walk too, the paper scene's
-/// `spoke_inscatter` in a coloured medium took 2110–2993 ms on lavapipe instead of 200–260 grey.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Variant {
+/// Which compiled variant of a pipeline a frame runs, as a key: the light's kind (the `LIGHT_KIND` override
+/// of `light_kind.wgsl`, which every pipeline whose code depends on the kind is compiled for), and for the
+/// passes that integrate, a soft spot cone and a coloured medium (`SOFT_CONE`, `COLOURED_MEDIUM` of
+/// `shared.wgsl`). A soft cone's falloff, or two more channels, in a walk's boundary function or a march's
+/// inner loop would slow every other frame (measured on lavapipe for the cone: `spoke_inscatter` 191 →
+/// 779 ms, the traditional march 12 %), so they are compiled out of them. Each is its own variant: with
+/// the falloff compiled into the coloured walk too, the paper scene's `spoke_inscatter` in a coloured
+/// medium took 2110–2993 ms on lavapipe instead of 200–260 grey.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct VariantKey {
+    /// The light's kind.
+    pub light: LightKind,
     /// The light has a soft spot cone.
     pub soft_cone: bool,
     /// The medium's channels differ.
     pub coloured: bool,
-    /// The light is directional: its closed-form in-scatter replaces the table.
-    pub directional: bool,
 }
 
-impl Variant {
-    /// Its pipeline among [`VariantPipelines`]'.
-    pub fn index(self) -> usize {
-        self.soft_cone as usize + 2 * self.coloured as usize + 4 * self.directional as usize
+impl VariantKey {
+    /// The override constants that select this variant of an integrating pass.
+    pub fn constants(self) -> [(&'static str, f64); 3] {
+        [
+            light_kind_constant(self.light),
+            ("SOFT_CONE", self.soft_cone as u32 as f64),
+            ("COLOURED_MEDIUM", self.coloured as u32 as f64),
+        ]
     }
 }
 
-/// One entry point of a pass in its eight [`Variant`]s, each compiled when a frame first needs it. The plain
-/// one (grey medium, no soft cone) is compiled at once, which also checks the shader against the pass's
-/// layouts; the variants differ only in override constants, so they compile as it did. Compiling all four
-/// up front doubled the renderer's start-up on lavapipe (0.38 → 0.77 s for `radial`, 0.50 → 1.16 s for
-/// `epipolar`), for variants most frames never use.
-pub struct VariantPipelines {
-    owner: &'static str,
-    entry: String,
-    layouts: Vec<Option<pass::DeclaredLayout>>,
-    parts: Vec<String>,
-    constants: Vec<(String, f64)>,
-    compiled: [std::sync::OnceLock<wgpu::ComputePipeline>; 8],
+/// The `LIGHT_KIND` override constant of `kind` (`LIGHT_KIND_SPOT`, `LIGHT_KIND_DIRECTIONAL` in
+/// `light_kind.wgsl`; [`light_kind_constants_match_wgsl`](self) checks them).
+pub const fn light_kind_constant(kind: LightKind) -> (&'static str, f64) {
+    let value = match kind {
+        LightKind::Spot => 0.0,
+        LightKind::Directional => 1.0,
+    };
+    ("LIGHT_KIND", value)
 }
 
-impl VariantPipelines {
+/// Pipelines of one pass, one per key (a [`VariantKey`], or a [`LightKind`] for a pass that depends on the
+/// kind alone), each compiled when a frame first needs it. The first key's is compiled at once, which also
+/// checks the shader against the pass's layouts; the variants differ only in override constants, so they
+/// compile as it did. Compiling every variant up front doubled the renderer's start-up on lavapipe (0.38 →
+/// 0.77 s for `radial`, 0.50 → 1.16 s for `epipolar`), for variants most frames never use.
+pub struct Variants<K, P> {
+    owner: &'static str,
+    compiled: std::sync::Mutex<std::collections::HashMap<K, P>>,
+    #[allow(clippy::type_complexity)]
+    build: Box<dyn Fn(&wgpu::Device, K) -> anyhow::Result<P> + Send + Sync>,
+}
+
+impl<K: Copy + Eq + std::hash::Hash + std::fmt::Debug, P: Clone> Variants<K, P> {
+    /// The variants `build` compiles, with `first`'s compiled now.
     pub fn new(
+        device: &wgpu::Device,
+        owner: &'static str,
+        first: K,
+        build: impl Fn(&wgpu::Device, K) -> anyhow::Result<P> + Send + Sync + 'static,
+    ) -> anyhow::Result<Self> {
+        let made = build(device, first)?;
+        let compiled = std::sync::Mutex::new(std::collections::HashMap::from([(first, made)]));
+        Ok(Self { owner, compiled, build: Box::new(build) })
+    }
+
+    /// The pipeline(s) of `key`, compiled now if this is its first frame.
+    pub fn get(&self, device: &wgpu::Device, key: K) -> P {
+        let mut compiled = self.compiled.lock().expect("a variant's compilation does not panic");
+        compiled
+            .entry(key)
+            .or_insert_with(|| {
+                (self.build)(device, key).unwrap_or_else(|e| {
+                    panic!(
+                        "{}: variant {key:?} compiles as the first one did (only override constants differ): {e:#}",
+                        self.owner
+                    )
+                })
+            })
+            .clone()
+    }
+}
+
+/// One compute entry point of a pass in its [`VariantKey`]s.
+pub type VariantPipelines = Variants<VariantKey, wgpu::ComputePipeline>;
+
+impl VariantPipelines {
+    /// The compute pipelines of `entry` with `constants` and a variant's.
+    pub fn compute(
         device: &wgpu::Device,
         owner: &'static str,
         entry: &str,
@@ -99,41 +152,54 @@ impl VariantPipelines {
         parts: &[&str],
         constants: &[(&str, f64)],
     ) -> anyhow::Result<Self> {
-        let this = Self {
-            owner,
-            entry: entry.to_string(),
-            layouts: layouts.iter().map(|l| l.cloned()).collect(),
-            parts: parts.iter().map(|p| p.to_string()).collect(),
-            constants: constants.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-            compiled: Default::default(),
-        };
-        let plain = this.build(device, Variant::default())?;
-        this.compiled[0].set(plain).expect("nothing compiled yet");
-        Ok(this)
+        let entry = entry.to_string();
+        let layouts: Vec<Option<pass::DeclaredLayout>> = layouts.iter().map(|l| l.cloned()).collect();
+        let parts: Vec<String> = parts.iter().map(|p| p.to_string()).collect();
+        let constants: Vec<(String, f64)> = constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        Self::new(device, owner, VariantKey::default(), move |device, key| {
+            let mut all: Vec<(&str, f64)> = constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+            all.extend(key.constants());
+            let layouts: Vec<Option<&pass::DeclaredLayout>> = layouts.iter().map(Option::as_ref).collect();
+            let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
+            pass::compute_pipeline_at(device, owner, &entry, &layouts, &parts, &all)
+        })
     }
+}
 
-    fn build(&self, device: &wgpu::Device, variant: Variant) -> anyhow::Result<wgpu::ComputePipeline> {
-        let mut constants: Vec<(&str, f64)> = self.constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-        constants.push(("SOFT_CONE", variant.soft_cone as u32 as f64));
-        constants.push(("COLOURED_MEDIUM", variant.coloured as u32 as f64));
-        constants.push(("DIRECTIONAL_LIGHT", variant.directional as u32 as f64));
-        let layouts: Vec<Option<&pass::DeclaredLayout>> = self.layouts.iter().map(Option::as_ref).collect();
-        let parts: Vec<&str> = self.parts.iter().map(String::as_str).collect();
-        pass::compute_pipeline_at(device, self.owner, &self.entry, &layouts, &parts, &constants)
-    }
+/// One compute entry point of a pass that depends on the light's kind alone, per kind.
+pub type KindPipelines = Variants<LightKind, wgpu::ComputePipeline>;
 
-    /// The pipeline of `variant`, compiled now if this is its first frame.
-    pub fn get(&self, device: &wgpu::Device, variant: Variant) -> &wgpu::ComputePipeline {
-        self.compiled[variant.index()].get_or_init(|| {
-            self.build(device, variant)
-                .expect("a variant compiles as the plain one did (only override constants differ)")
+impl KindPipelines {
+    /// The compute pipelines of `entry` with `constants` and a kind's.
+    pub fn compute_per_kind(
+        device: &wgpu::Device,
+        owner: &'static str,
+        entry: &str,
+        layouts: &[Option<&pass::DeclaredLayout>],
+        parts: &[&str],
+        constants: &[(&str, f64)],
+    ) -> anyhow::Result<Self> {
+        let entry = entry.to_string();
+        let layouts: Vec<Option<pass::DeclaredLayout>> = layouts.iter().map(|l| l.cloned()).collect();
+        let parts: Vec<String> = parts.iter().map(|p| p.to_string()).collect();
+        let constants: Vec<(String, f64)> = constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        Self::new(device, owner, LightKind::default(), move |device, kind| {
+            let mut all: Vec<(&str, f64)> = constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+            all.push(light_kind_constant(kind));
+            let layouts: Vec<Option<&pass::DeclaredLayout>> = layouts.iter().map(Option::as_ref).collect();
+            let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
+            pass::compute_pipeline_at(device, owner, &entry, &layouts, &parts, &all)
         })
     }
 }
 
 /// The WGSL source of a pass: the shared WGSL followed by `parts`.
 pub fn shader_source(parts: &[&str]) -> String {
-    let mut source = String::from(SHARED_WGSL);
+    use layout::ShaderStruct;
+    let mut source = uniforms::FrameUniforms::wgsl();
+    source.push_str(SHARED_WGSL);
+    source.push('\n');
+    source.push_str(LIGHT_KIND_WGSL);
     for p in parts {
         source.push('\n');
         source.push_str(p);

@@ -57,6 +57,111 @@ impl BindingDecl {
     }
 }
 
+/// A resource a bind group holds: a whole buffer, or a texture view.
+pub trait Resource<'a> {
+    fn resource(self) -> wgpu::BindingResource<'a>;
+}
+
+impl<'a> Resource<'a> for &'a wgpu::Buffer {
+    fn resource(self) -> wgpu::BindingResource<'a> {
+        self.as_entire_binding()
+    }
+}
+
+impl<'a> Resource<'a> for &'a wgpu::TextureView {
+    fn resource(self) -> wgpu::BindingResource<'a> {
+        wgpu::BindingResource::TextureView(self)
+    }
+}
+
+/// A bind group declared once by [`bind_group!`]: its table and its resources in table order.
+pub trait BindGroupDecl<'a> {
+    /// The declared table: a name and a kind per binding, numbered by position.
+    const BINDINGS: &'static [BindingDecl];
+    /// The resources, in the table's order.
+    fn resources(&self) -> Vec<wgpu::BindingResource<'a>>;
+}
+
+/// Declares one bind group of a pass, once: a struct with one named field per binding (a buffer or a
+/// texture view, by its kind), in binding order. It yields the declared table ([`BindGroupDecl::BINDINGS`],
+/// from which [`DeclaredLayout::new`] makes the layout, and whose names [`shader_module`] checks against
+/// the WGSL's globals) and the bind-group entries in order ([`DeclaredLayout::bind`]). A pass fills the
+/// struct by name, so two resources of one type cannot be swapped by position.
+macro_rules! bind_group {
+    (
+        $(#[$meta:meta])*
+        $vis:vis struct $name:ident {
+            $($(#[$field_meta:meta])* $field:ident : $kind:ident $(($arg:expr))?),+ $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        $vis struct $name<'a> {
+            $($(#[$field_meta])* pub $field: $crate::gpu::pass::bind_group!(@resource 'a $kind)),+
+        }
+
+        impl<'a> $crate::gpu::pass::BindGroupDecl<'a> for $name<'a> {
+            const BINDINGS: &'static [$crate::gpu::pass::BindingDecl] = &[
+                $($crate::gpu::pass::decl(stringify!($field), $crate::gpu::pass::Binding::$kind $(($arg))?)),+
+            ];
+            fn resources(&self) -> Vec<wgpu::BindingResource<'a>> {
+                vec![$($crate::gpu::pass::Resource::resource(self.$field)),+]
+            }
+        }
+    };
+    (@resource $lt:lifetime Uniform) => { &$lt wgpu::Buffer };
+    (@resource $lt:lifetime Storage) => { &$lt wgpu::Buffer };
+    (@resource $lt:lifetime StorageReadWrite) => { &$lt wgpu::Buffer };
+    (@resource $lt:lifetime Texture) => { &$lt wgpu::TextureView };
+    (@resource $lt:lifetime DepthTexture) => { &$lt wgpu::TextureView };
+    (@resource $lt:lifetime StorageTexture) => { &$lt wgpu::TextureView };
+}
+pub(crate) use bind_group;
+
+/// Checks that every resource global of `source` (`@group(g) @binding(b) var name`) in a group the
+/// pipeline declares has the name its declared table gives binding `b` of group `g`, and that every
+/// declared binding is in the shader: so a pass whose table and WGSL disagree, even on names alone, fails
+/// when it is created. Groups the pipeline leaves out (`None`, or past the tables) belong to other entry
+/// points of the same module.
+pub fn check_binding_names(owner: &str, tables: &[Option<&[BindingDecl]>], source: &str) -> Result<()> {
+    let module = match naga::front::wgsl::parse_str(source) {
+        Ok(module) => module,
+        // wgpu reports a shader that does not parse, with its location, when the module is created.
+        Err(_) => return Ok(()),
+    };
+    let mut found = std::collections::HashSet::new();
+    for (_, global) in module.global_variables.iter() {
+        let (Some(binding), Some(name)) = (&global.binding, &global.name) else { continue };
+        // A group this pipeline leaves out belongs to another entry point of the module.
+        let Some(table) = tables.get(binding.group as usize).copied().flatten() else { continue };
+        let declared = table.get(binding.binding as usize);
+        match declared {
+            Some(d) if d.name == name => {
+                found.insert((binding.group, binding.binding));
+            }
+            Some(d) => bail!(
+                "{owner}: @group({}) @binding({}) is `{name}` in the shader but `{}` in the declared table",
+                binding.group,
+                binding.binding,
+                d.name
+            ),
+            None => bail!(
+                "{owner}: the shader's `{name}` (@group({}) @binding({})) is not in the declared table",
+                binding.group,
+                binding.binding
+            ),
+        }
+    }
+    for (g, table) in tables.iter().enumerate() {
+        let Some(table) = table else { continue };
+        for (b, d) in table.iter().enumerate() {
+            if !found.contains(&(g as u32, b as u32)) {
+                bail!("{owner}: the declared `{}` (@group({g}) @binding({b})) is not in the shader", d.name);
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The declared bind-group layout of a pass: the table it was made from and the wgpu layout.
 #[derive(Clone)]
 pub struct DeclaredLayout {
@@ -78,6 +183,16 @@ impl DeclaredLayout {
             entries: &entries,
         });
         Self { owner, bindings, layout }
+    }
+
+    /// The bind group of `group`'s resources (its declaration must be this layout's table).
+    pub fn bind_group<'a, G: BindGroupDecl<'a>>(&self, device: &wgpu::Device, group: &G) -> wgpu::BindGroup {
+        debug_assert!(
+            G::BINDINGS.iter().map(|b| b.name).eq(self.bindings.iter().map(|b| b.name)),
+            "{}: bound with another declaration",
+            self.owner
+        );
+        self.bind(device, &group.resources())
     }
 
     /// A bind group with `resources` in the order of the declared table.
@@ -133,12 +248,21 @@ pub fn checked<T>(
     Ok(made)
 }
 
-/// The shader module of `owner`: the shared WGSL followed by `parts`.
-pub fn shader_module(device: &wgpu::Device, owner: &str, parts: &[&str]) -> wgpu::ShaderModule {
-    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+/// The shader module of `owner`: the shared WGSL followed by `parts`, its binding names checked against
+/// the declared `layouts` ([`check_binding_names`]).
+pub fn shader_module(
+    device: &wgpu::Device,
+    owner: &str,
+    layouts: &[Option<&DeclaredLayout>],
+    parts: &[&str],
+) -> Result<wgpu::ShaderModule> {
+    let source = super::shader_source(parts);
+    let tables: Vec<Option<&[BindingDecl]>> = layouts.iter().map(|l| l.map(|l| l.bindings)).collect();
+    check_binding_names(owner, &tables, &source)?;
+    Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(&format!("{owner}::shader")),
-        source: wgpu::ShaderSource::Wgsl(super::shader_source(parts).into()),
-    })
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    }))
 }
 
 /// The pipeline layout of `owner` from its declared layouts (group 0, 1, ...; `None` leaves a group out).
@@ -178,8 +302,8 @@ pub fn compute_pipeline_at(
     constants: &[(&str, f64)],
 ) -> Result<wgpu::ComputePipeline> {
     let declared: Vec<&DeclaredLayout> = layouts.iter().flatten().copied().collect();
+    let module = shader_module(device, owner, layouts, parts)?;
     checked(device, owner, &declared, || {
-        let module = shader_module(device, owner, parts);
         let layout = pipeline_layout(device, owner, layouts);
         device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&format!("{owner}::{entry}")),
@@ -272,4 +396,47 @@ pub fn dispatch_steps(encoder: &mut wgpu::CommandEncoder, timer: Timer, owner: &
         }
     }
     timer.end(encoder, query);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    bind_group! {
+        /// A test group.
+        struct TestBindings {
+            frame: Uniform,
+            t_hit_map: Texture,
+            inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        }
+    }
+
+    const SHADER: &str = "@group(0) @binding(0) var<uniform> frame: vec4<f32>;
+        @group(0) @binding(1) var t_hit_map: texture_2d<f32>;
+        @group(0) @binding(2) var inscatter_out: texture_storage_2d<rgba32float, write>;";
+
+    #[test]
+    fn a_declared_group_yields_its_table_in_field_order() {
+        let names: Vec<&str> = TestBindings::BINDINGS.iter().map(|b| b.name).collect();
+        assert_eq!(names, ["frame", "t_hit_map", "inscatter_out"]);
+        assert_eq!(TestBindings::BINDINGS[2].binding, Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float));
+        check_binding_names("test", &[Some(TestBindings::BINDINGS)], SHADER).expect("the names agree");
+    }
+
+    #[test]
+    fn binding_names_that_disagree_with_the_shader_are_refused() {
+        let renamed = SHADER.replace("var t_hit_map", "var t_hit");
+        let e = check_binding_names("test", &[Some(TestBindings::BINDINGS)], &renamed).unwrap_err().to_string();
+        assert!(e.contains("`t_hit` in the shader but `t_hit_map` in the declared table"), "{e}");
+        let missing =
+            SHADER.replace("@group(0) @binding(2) var inscatter_out", "var<private> inscatter_out_unbound: i32; //");
+        let e = check_binding_names("test", &[Some(TestBindings::BINDINGS)], &missing).unwrap_err().to_string();
+        assert!(e.contains("the declared `inscatter_out` (@group(0) @binding(2)) is not in the shader"), "{e}");
+        let extra = format!("{SHADER}\n@group(0) @binding(3) var<storage> more: array<f32>;");
+        let e = check_binding_names("test", &[Some(TestBindings::BINDINGS)], &extra).unwrap_err().to_string();
+        assert!(e.contains("`more` (@group(0) @binding(3)) is not in the declared table"), "{e}");
+        // Another entry point's group.
+        let other = format!("{SHADER}\n@group(1) @binding(0) var<storage> more: array<f32>;");
+        check_binding_names("test", &[Some(TestBindings::BINDINGS)], &other).expect("group 1 is not this pipeline's");
+    }
 }

@@ -4,19 +4,23 @@
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline, decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
+use crate::scene::LightKind;
 
 const OWNER: &str = "radial_map";
 /// One radial texel from the shadow maps (included here and by the segments pass built from the maps).
 pub const RADIAL_TEXEL_WGSL: &str = include_str!("radial_texel.wgsl");
-const BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("front_map", Binding::Texture),
-    decl("back_map", Binding::Texture),
-    decl("spokes", Binding::Storage),
-    decl("radial_map", Binding::StorageReadWrite),
-];
+bind_group! {
+    /// The pass's bindings.
+    pub struct RadialMapBindings {
+        frame: Uniform,
+        front_map: Texture,
+        back_map: Texture,
+        spokes: Storage,
+        radial_map: StorageReadWrite,
+    }
+}
 
 pub struct RadialMapConfig {
     pub spokes: u32,
@@ -35,23 +39,25 @@ pub struct RadialMapInputs<'a> {
     pub front_map: &'a wgpu::TextureView,
     pub back_map: &'a wgpu::TextureView,
     pub spokes: &'a wgpu::Buffer,
+    /// The light's kind: the pipeline compiled for it samples the maps.
+    pub light: LightKind,
 }
 
 pub struct RadialMapPass {
     pub config: RadialMapConfig,
     layout: DeclaredLayout,
-    pipeline: wgpu::ComputePipeline,
+    pipelines: super::KindPipelines,
     /// `(front, back)` versine per texel, spoke-major (`spokes × steps`).
     pub radial_map: wgpu::Buffer,
 }
 
 impl RadialMapPass {
     pub fn new(device: &wgpu::Device, config: RadialMapConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, RadialMapBindings::BINDINGS);
         let parts = [RADIAL_TEXEL_WGSL, include_str!("radial_map.wgsl")];
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &parts, &[])?;
+        let pipelines = super::KindPipelines::compute_per_kind(device, OWNER, "main", &[Some(&layout)], &parts, &[])?;
         let radial_map = super::storage_buffer(device, "radial_map::texels", config.bytes());
-        Ok(Self { config, layout, pipeline, radial_map })
+        Ok(Self { config, layout, pipelines, radial_map })
     }
 
     pub fn encode(
@@ -61,18 +67,18 @@ impl RadialMapPass {
         timer: Timer,
         inputs: &RadialMapInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let bind = self.layout.bind(
+        let bind = self.layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                tex(inputs.front_map),
-                tex(inputs.back_map),
-                inputs.spokes.as_entire_binding(),
-                self.radial_map.as_entire_binding(),
-            ],
+            &RadialMapBindings {
+                frame: inputs.frame,
+                front_map: inputs.front_map,
+                back_map: inputs.back_map,
+                spokes: inputs.spokes,
+                radial_map: &self.radial_map,
+            },
         );
         let workgroups = [groups(self.config.steps, 64), self.config.spokes, 1];
-        dispatch(encoder, timer, OWNER, &self.pipeline, &[&bind], Workgroups::Direct(workgroups));
+        let pipeline = self.pipelines.get(device, inputs.light);
+        dispatch(encoder, timer, OWNER, &pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 }

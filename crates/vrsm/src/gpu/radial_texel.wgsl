@@ -1,24 +1,9 @@
 // radial_texel.wgsl — one texel of the radial shadow map (paper Section 3.3; twin of
-// radial::radial_map::radial_texel): the front and back versine beta of the light ray through a
+// spokes::radial_map::radial_texel): the front and back versine beta of the light ray through a
 // shadow-map point. Shared by the radial map pass and the segments pass built straight from the shadow
 // maps; the including shader declares `frame`, `front_map` and `back_map`.
 
-// The light ray through a shadow-map point: where it starts (the light, or a directional light's near
-// face) and its unit direction (twin of LightFrame::light_ray_through_ndc).
-struct LightRay {
-    origin: vec3<f32>,
-    dir: vec3<f32>,
-}
-
-fn light_ray_through_ndc(ndc: vec2<f32>) -> LightRay {
-    if (frame.directional != 0.0) {
-        let p = frame.world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
-        return LightRay(p.xyz / p.w, frame.light_forward);
-    }
-    let p = frame.world_from_light_clip * vec4<f32>(ndc, 1.0, 1.0);
-    return LightRay(frame.light_position, normalize(p.xyz / p.w - frame.light_position));
-}
-
+// twin: crate::geometry::spoke_geometry::SpokeGeometry::point_versine
 fn point_versine(p: vec3<f32>) -> f32 {
     let d = p - frame.eye;
     let l = length(d);
@@ -26,6 +11,7 @@ fn point_versine(p: vec3<f32>) -> f32 {
     return versine(frame.baseline, dir);
 }
 
+// twin: crate::spokes::radial_map::radial_texel
 fn radial_texel(ndc: vec2<f32>) -> vec2<f32> {
     let texel = texel_of_ndc(ndc, frame.shadow_map);
     if (texel.z == 0) {
@@ -36,7 +22,7 @@ fn radial_texel(ndc: vec2<f32>) -> vec2<f32> {
         return vec2<f32>(NO_OCCLUDER);
     }
     let back = textureLoad(back_map, texel.xy, 0).r;
-    let ray = light_ray_through_ndc(ndc);
+    let ray = light_ray_through_ndc(frame, ndc);
     let front_v = point_versine(ray.origin + front * ray.dir);
     var back_v = front_v;
     if (back < 1e38 && back > front) {

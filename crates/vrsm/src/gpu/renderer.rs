@@ -231,12 +231,13 @@ impl<'c> GpuSceneRenderer<'c> {
         let front_maps: Vec<wgpu::TextureView> =
             self.shafts.iter().map(|s| s.light_depth.front.create_view(&Default::default())).collect();
         let (camera, composite, accumulate) = (&self.camera, &self.composite, &self.accumulate);
-        let camera_inputs: Vec<CameraInputs> = (self.shafts.iter().zip(&front_maps))
-            .map(|(shafts, front_map)| CameraInputs {
+        let camera_inputs: Vec<CameraInputs> = (self.shafts.iter().zip(&front_maps).zip(&self.plans))
+            .map(|((shafts, front_map), plan)| CameraInputs {
                 frame: &shafts.frame,
                 front_map,
                 scene: &self.scene_buffers,
                 camera_far: scene.camera.far,
+                light: plan.variant.light,
             })
             .collect();
         // With several lights the composite reads their sum.
@@ -262,7 +263,7 @@ impl<'c> GpuSceneRenderer<'c> {
             passes.push((
                 name(Stage::LightDepth.name()),
                 Some(k),
-                Box::new(move |e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(device, e, t, casters)),
+                Box::new(move |e: &mut wgpu::CommandEncoder, t| shafts.encode_light_depth(device, e, t, plan, casters)),
             ));
             // The camera pass shades the surfaces with this light (t_hit is the same for every light).
             let camera_inputs = &camera_inputs[k];

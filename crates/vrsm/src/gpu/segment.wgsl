@@ -1,5 +1,5 @@
 // segment.wgsl — one shadow segment in the segment buffer (paper Section 3.4; twin of
-// radial::segments::Segment): its end (fraction of the radial range), its versine at the end (NO_OCCLUDER:
+// spokes::segments::Segment): its end (fraction of the radial range), its versine at the end (NO_OCCLUDER:
 // lit) and, for two-angle segments, the change of versine per unit of the fraction. Segment k takes words
 // [k * segment_words(), (k + 1) * segment_words()) of the buffer. The including shader declares
 // `segments: array<f32>`.
@@ -30,7 +30,8 @@ fn load_segment(k: u32) -> Segment {
     return s;
 }
 
-// The versine of a segment at u, held constant beyond [0, end] (twin of radial::segments::segment_versine).
+// The versine of a segment at u, held constant beyond [0, end].
+// twin: crate::spokes::segments::segment_versine
 fn segment_versine(end: f32, versine: f32, slope: f32, u: f32) -> f32 {
     if (slope == 0.0) {
         return versine;

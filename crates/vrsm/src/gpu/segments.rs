@@ -9,23 +9,27 @@
 
 use anyhow::Result;
 
-use super::pass::{compute_pipeline_at, decl, dispatch_steps, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
+use crate::scene::LightKind;
 use crate::settings::{SegmentBuild, SegmentShape};
 use crate::spokes::segments::{Segment, SegmentCapacity};
 
 const OWNER: &str = "segments";
-const BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("spokes", Binding::Storage),
-    decl("radial_map", Binding::Storage),
-    decl("segments", Binding::StorageReadWrite),
-    decl("counts", Binding::StorageReadWrite),
-    decl("offsets", Binding::StorageReadWrite),
-    decl("params", Binding::Uniform),
-    decl("front_map", Binding::Texture),
-    decl("back_map", Binding::Texture),
-];
+bind_group! {
+    /// The pass's bindings.
+    pub struct SegmentsBindings {
+        frame: Uniform,
+        spokes: Storage,
+        radial_map: Storage,
+        segments: StorageReadWrite,
+        counts: StorageReadWrite,
+        offsets: StorageReadWrite,
+        params: Uniform,
+        front_map: Texture,
+        back_map: Texture,
+    }
+}
 
 /// The segment buffer's layout, shared with the walk.
 pub const SEGMENT_WGSL: &str = include_str!("segment.wgsl");
@@ -95,14 +99,16 @@ pub struct SegmentsInputs<'a> {
     pub radial_map: Option<&'a wgpu::Buffer>,
     pub front_map: &'a wgpu::TextureView,
     pub back_map: &'a wgpu::TextureView,
+    /// The light's kind: the pipelines compiled for it sample the maps.
+    pub light: LightKind,
 }
 
 pub struct SegmentsPass {
     pub config: SegmentsConfig,
     layout: DeclaredLayout,
-    count_pipeline: wgpu::ComputePipeline,
+    count_pipelines: super::KindPipelines,
     scan_pipeline: wgpu::ComputePipeline,
-    write_pipeline: wgpu::ComputePipeline,
+    write_pipelines: super::KindPipelines,
     /// `(end, versine)` per segment, and the slope after them for two-angle segments; spoke `i` stores `counts[i].0` of them from `offsets[i]` on.
     pub segments: wgpu::Buffer,
     /// Segments `segments` holds.
@@ -118,7 +124,7 @@ pub struct SegmentsPass {
 
 impl SegmentsPass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: SegmentsConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, SegmentsBindings::BINDINGS);
         let adaptive = matches!(config.capacity, SegmentCapacity::Adaptive(_));
         let constants = [
             ("ADAPTIVE", adaptive as u32 as f64),
@@ -131,9 +137,11 @@ impl SegmentsPass {
             SegmentBuild::Workgroup => ("count_wide", "main_wide"),
             SegmentBuild::Invocation => ("count", "main"),
         };
-        let count_pipeline = compute_pipeline_at(device, OWNER, count, &groups, &parts, &constants)?;
+        let per_kind =
+            |entry| super::KindPipelines::compute_per_kind(device, OWNER, entry, &groups, &parts, &constants);
+        let count_pipelines = per_kind(count)?;
         let scan_pipeline = compute_pipeline_at(device, OWNER, "scan", &groups, &parts, &constants)?;
-        let write_pipeline = compute_pipeline_at(device, OWNER, write, &groups, &parts, &constants)?;
+        let write_pipelines = per_kind(write)?;
         let capacity = config.initial_slots();
         let params = super::uniform_buffer(device, "segments::params", 16);
         queue.write_buffer(&params, 0, bytemuck::cast_slice(&[capacity as u32, 0, 0, 0]));
@@ -146,9 +154,9 @@ impl SegmentsPass {
             no_radial_map: super::storage_buffer(device, "segments::no_radial_map", 16),
             config,
             layout,
-            count_pipeline,
+            count_pipelines,
             scan_pipeline,
-            write_pipeline,
+            write_pipelines,
         })
     }
 
@@ -159,19 +167,19 @@ impl SegmentsPass {
         timer: Timer,
         inputs: &SegmentsInputs,
     ) {
-        let bind = self.layout.bind(
+        let bind = self.layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                inputs.spokes.as_entire_binding(),
-                inputs.radial_map.unwrap_or(&self.no_radial_map).as_entire_binding(),
-                self.segments.as_entire_binding(),
-                self.counts.as_entire_binding(),
-                self.offsets.as_entire_binding(),
-                self.params.as_entire_binding(),
-                wgpu::BindingResource::TextureView(inputs.front_map),
-                wgpu::BindingResource::TextureView(inputs.back_map),
-            ],
+            &SegmentsBindings {
+                frame: inputs.frame,
+                spokes: inputs.spokes,
+                radial_map: inputs.radial_map.unwrap_or(&self.no_radial_map),
+                segments: &self.segments,
+                counts: &self.counts,
+                offsets: &self.offsets,
+                params: &self.params,
+                front_map: inputs.front_map,
+                back_map: inputs.back_map,
+            },
         );
         let spokes = self.config.spokes;
         let per_spoke = match self.config.build {
@@ -180,18 +188,19 @@ impl SegmentsPass {
             SegmentBuild::Invocation => Workgroups::Direct([groups(spokes, 64), 1, 1]),
         };
         let group: &[(u32, &wgpu::BindGroup)] = &[(0, &bind)];
+        let write_pipeline = self.write_pipelines.get(device, inputs.light);
         match self.config.capacity {
             SegmentCapacity::Fixed(_) => {
-                dispatch_steps(encoder, timer, OWNER, &[(&self.write_pipeline, group, per_spoke)]);
+                dispatch_steps(encoder, timer, OWNER, &[(&write_pipeline, group, per_spoke)]);
             }
             SegmentCapacity::Adaptive(_) => dispatch_steps(
                 encoder,
                 timer,
                 OWNER,
                 &[
-                    (&self.count_pipeline, group, per_spoke),
+                    (&self.count_pipelines.get(device, inputs.light), group, per_spoke),
                     (&self.scan_pipeline, group, Workgroups::Direct([1, 1, 1])),
-                    (&self.write_pipeline, group, per_spoke),
+                    (&write_pipeline, group, per_spoke),
                 ],
             ),
         }

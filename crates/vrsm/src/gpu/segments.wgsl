@@ -1,9 +1,9 @@
 // segments.wgsl — paper Section 3.4: each spoke of the radial shadow map run-length encoded into shadow
 // segments of constant versine, or two-angle segments (TWO_ANGLE, segment.wgsl), by one invocation per spoke
 // as in the paper or by one workgroup per spoke (the `_wide` entry points; twin of
-// radial::segments::build_spoke_segments). Adaptive storage runs three entry points: `count` (segments
+// spokes::segments::build_spoke_segments). Adaptive storage runs three entry points: `count` (segments
 // each spoke needs), `scan` (an exclusive prefix sum over the counts in one workgroup: every spoke's
-// offset, and whether it ends within the capacity; twin of radial::segments::adaptive_layout) and `main`
+// offset, and whether it ends within the capacity; twin of spokes::segments::adaptive_layout) and `main`
 // (every spoke that fits writes its segments at its offset). Fixed storage (the paper's) runs `main` only,
 // with at most max_segments per spoke. With FROM_SHADOW_MAPS (the default) each texel is sampled straight
 // from the shadow maps (radial_texel.wgsl) instead of being read from the radial map, which the frame then
@@ -37,7 +37,7 @@ var<private> limit: u32;
 var<private> stored: u32;
 var<private> needed: u32;
 
-// The run a segment is being built from (twin of radial::segments::Run): lit texels, or texels with an
+// The run a segment is being built from (twin of spokes::segments::Run): lit texels, or texels with an
 // occluder that some constant in [flat_lo, flat_hi] fits (flat_ok) or, for two-angle segments, that the
 // line through line_pivot at the centre of texel line_first with any slope in [slope_lo, slope_hi] fits
 // over every texel's footprint (line_ok).
@@ -66,8 +66,8 @@ fn fit_offset(lo: f32, hi: f32, pivot: f32, x: f32, t: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(max(lo, b), min(hi, a));
 }
 
-// Keeps the run's line within texel t over its whole footprint, d texels after the pivot: at both edges
-// (twin of Line::fit_texel).
+// Keeps the run's line within texel t over its whole footprint, d texels after the pivot: at both edges.
+// twin: crate::spokes::segments::Line::fit_texel
 fn fit_texel(run: ptr<function, Run>, d: f32, t: vec2<f32>) {
     let near = fit_offset((*run).slope_lo, (*run).slope_hi, (*run).line_pivot, d - 0.5, t);
     let far = fit_offset(near.x, near.y, (*run).line_pivot, d + 0.5, t);
@@ -75,6 +75,7 @@ fn fit_texel(run: ptr<function, Run>, d: f32, t: vec2<f32>) {
     (*run).slope_hi = far.y;
 }
 
+// twin: crate::spokes::segments::Run::start
 fn start_run(j: u32, t: vec2<f32>) -> Run {
     let lit = !(t.x < 1e38);
     var run = Run(lit, !lit, t.x, t.y, TWO_ANGLE && !lit, j, 0.5 * (t.x + t.y), -UNBOUNDED, UNBOUNDED);
@@ -85,6 +86,7 @@ fn start_run(j: u32, t: vec2<f32>) -> Run {
 }
 
 // Extends the run by texel j; false (and the run unchanged) when the texel needs a new segment.
+// twin: crate::spokes::segments::Run::extend
 fn extend_run(run: ptr<function, Run>, j: u32, t: vec2<f32>) -> bool {
     let object = t.x < 1e38;
     if ((*run).lit || !object) {
@@ -105,7 +107,8 @@ fn extend_run(run: ptr<function, Run>, j: u32, t: vec2<f32>) -> bool {
     return true;
 }
 
-// The slope kept for a finished two-angle run: the flattest admissible one (twin of two_angle_slope).
+// The slope kept for a finished two-angle run: the flattest admissible one.
+// twin: crate::spokes::segments::two_angle_slope
 fn two_angle_slope(lo: f32, hi: f32) -> f32 {
     return clamp(0.0, lo, hi);
 }
@@ -155,6 +158,7 @@ fn scan_texel(run: ptr<function, Run>, j: u32, t: vec2<f32>) {
 
 // One invocation per spoke, as in the paper: encodes spoke i into at most `limit` segments from
 // `spoke_base` on and counts what it needed.
+// twin: crate::spokes::segments::build_spoke_segments
 fn build_spoke_segments(i: u32) {
     stored = 0u;
     needed = 0u;
@@ -230,6 +234,7 @@ fn count_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_i
 const SCAN_THREADS: u32 = 256u;
 var<workgroup> partial: array<u32, 256>;
 
+// twin: crate::spokes::segments::adaptive_layout
 @compute @workgroup_size(256)
 fn scan(@builtin(local_invocation_index) t: u32) {
     let n = frame.spokes;

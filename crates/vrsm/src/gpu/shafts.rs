@@ -23,6 +23,7 @@ use glam::Mat4;
 use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, DepthToDistancePass};
 use super::epipolar_sampling::{EpipolarSamplingConfig, EpipolarSamplingInputs, EpipolarSamplingPass};
 use super::fallback_march::{FallbackMarchConfig, FallbackMarchInputs, FallbackMarchPass};
+use super::layout::ShaderStruct;
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
 use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
@@ -71,7 +72,7 @@ pub struct FramePlan {
     pub fallback: Option<String>,
     /// The passes' compiled variant: whether they integrate a soft spot cone's falloff and every channel
     /// of a coloured medium.
-    pub variant: super::Variant,
+    pub variant: super::VariantKey,
 }
 
 /// The passes of a method that walks spokes (made only when the settings ask for one), as its
@@ -236,7 +237,7 @@ impl LightShafts {
             settings: *settings,
             width,
             height,
-            frame: super::uniform_buffer(device, "shafts::frame", std::mem::size_of::<FrameUniforms>() as u64),
+            frame: super::uniform_buffer(device, "shafts::frame", FrameUniforms::size() as u64),
             spokes: super::storage_buffer(device, "shafts::spokes", settings.spokes as u64 * 16),
             light_depth: LightDepthPass::new(
                 device,
@@ -266,10 +267,10 @@ impl LightShafts {
             false => LightFrame::new(light),
         };
         let epi = SpokeGeometry::new(camera.position, &light);
-        let variant = super::Variant {
+        let variant = super::VariantKey {
+            light: light.kind,
             soft_cone: light.cone.is_some_and(|c| c.is_soft()),
             coloured: !medium.is_grey(),
-            directional: light.is_directional(),
         };
         let mut plan = FramePlan { method: self.settings.method, fallback: None, variant };
         if plan.method.uses_spokes() {
@@ -280,7 +281,7 @@ impl LightShafts {
         }
         let range = angular_range(&camera, &light, &epi).unwrap_or(AngularRange::FULL);
         let uniforms = FrameUniforms::build(medium, &camera, &light, &self.settings, Some((&epi, range)));
-        queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&uniforms));
+        queue.write_buffer(&self.frame, 0, &uniforms.to_bytes());
         let table = crate::spokes::radial_map::spoke_table(&epi, &range, self.settings.spokes);
         queue.write_buffer(&self.spokes, 0, bytemuck::cast_slice(&table));
         if let Some(passes) = &self.spoke_passes {
@@ -297,15 +298,17 @@ impl LightShafts {
         plan
     }
 
-    /// Encodes the light depth pass (front and back shadow maps).
+    /// Encodes the light depth pass (front and back shadow maps) for `plan`'s light.
     pub fn encode_light_depth(
         &self,
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
         timer: Timer,
+        plan: &FramePlan,
         casters: &Casters,
     ) {
-        self.light_depth.encode(device, encoder, timer, &LightDepthInputs { frame: &self.frame, casters });
+        let inputs = LightDepthInputs { frame: &self.frame, casters, light: plan.variant.light };
+        self.light_depth.encode(device, encoder, timer, &inputs);
     }
 
     /// Encodes the in-scatter passes of `plan.method` reading `t_hit` (R32Float) into `output`.
@@ -343,6 +346,7 @@ impl LightShafts {
     ) {
         let front_map = self.light_depth.front.create_view(&Default::default());
         let frame = &self.frame;
+        let light = plan.variant.light;
         let missing = || -> ! { panic!("LightShafts for {} has no {} pass", self.settings.method.name(), step.name()) };
         let passes = || self.spoke_passes.as_ref().unwrap_or_else(|| missing());
         match step {
@@ -350,7 +354,7 @@ impl LightShafts {
                 let map = passes().map.as_ref().unwrap_or_else(|| missing());
                 let back_map = self.light_depth.back.create_view(&Default::default());
                 let inputs =
-                    RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes };
+                    RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes, light };
                 map.encode(device, encoder, timer, &inputs);
             }
             Stage::Segments => {
@@ -363,6 +367,7 @@ impl LightShafts {
                     radial_map: passes.map.as_ref().map(|m| &m.radial_map),
                     front_map: &front_map,
                     back_map: &back_map,
+                    light,
                 };
                 segments.encode(device, encoder, timer, &inputs);
             }
@@ -456,7 +461,7 @@ impl LightShafts {
             );
         }
         let plan = self.prepare(queue, frame.camera, frame.light, frame.medium);
-        self.encode_light_depth(device, encoder, timer, &frame.casters);
+        self.encode_light_depth(device, encoder, timer, &plan, &frame.casters);
         let converted;
         let t_hit = match &frame.depth {
             SceneDepth::Distance(view) => *view,

@@ -1,68 +1,10 @@
-// shared.wgsl — the per-frame uniforms and the math every vrsm pass shares. Each function here has a CPU
-// twin of the same name (src/medium.rs, src/geometry/*, src/radial/angular_range.rs, src/image_io.rs),
-// and tests/gpu.rs runs both on the same inputs. Prepended to every pass's shader source.
+// shared.wgsl — the math every vrsm pass shares. A function with a CPU twin
+// (src/medium.rs, src/geometry/*, src/spokes/angular_range.rs, src/image_io.rs) has a marker naming the
+// twin's Rust path right above it; tests/twins.rs checks the markers and runs both on the same inputs or
+// names the tests that compare them. Prepended to every pass's shader source.
 
-// Layout mirrored by `FrameUniforms` in src/gpu/uniforms.rs (a test checks every member's name and offset).
-struct FrameUniforms {
-    camera_clip_from_world: mat4x4<f32>,
-    light_clip_from_world: mat4x4<f32>,
-    world_from_light_clip: mat4x4<f32>,
-    // the light's projection with its far plane at infinity, for the depth passes: shadow maps keep
-    // faces beyond the light's far distance (a back face there still bounds a solid)
-    light_depth_clip_from_world: mat4x4<f32>,
-    eye: vec3<f32>,
-    // where rays that hit nothing end
-    camera_far: f32,
-    camera_forward: vec3<f32>,
-    tan_half_fov_y: f32,
-    camera_right: vec3<f32>,
-    aspect: f32,
-    camera_up: vec3<f32>,
-    // 1 for a directional light (light_position is its box's near-face centre, light_forward its direction,
-    // light_far its depth), else 0; for per-texel and per-fragment code (the integrating passes compile
-    // DIRECTIONAL_LIGHT instead)
-    directional: f32,
-    light_position: vec3<f32>,
-    light_far: f32,
-    light_forward: vec3<f32>,
-    tan_half_light_fov: f32,
-    // radiant intensity (RGB)
-    light_intensity: vec3<f32>,
-    _pad1: f32,
-    // the camera position in light clip space (homogeneous)
-    eye_clip: vec4<f32>,
-    // normalize(L - E), or a directional light's direction reversed
-    baseline: vec3<f32>,
-    // a directional light's box across (the larger of width and height; 0 for a spot light)
-    light_box_extent: f32,
-    // the epipole (light NDC) and the angular range [angular_start, angular_start + angular_width]
-    epipole: vec2<f32>,
-    angular_start: f32,
-    angular_width: f32,
-    // a spot light's range (no light farther from it), NO_RANGE without one
-    light_range: f32,
-    _pad4: f32,
-    width: u32,
-    height: u32,
-    shadow_map: u32,
-    steps: u32,
-    spokes: u32,
-    max_segments: u32,
-    // cosines of the spot cone's outer and inner half-angles; NO_CONE without a cone
-    cone_cos_outer: f32,
-    cone_cos_inner: f32,
-    _pad: vec2<f32>,
-    // the medium per channel (RGB), and the phase function's asymmetry
-    sigma_s: vec3<f32>,
-    g: f32,
-    sigma_a: vec3<f32>,
-    // 1 where the maps' projection is tilted from the lit frustum, else 0
-    tilted: f32,
-    // the lit frustum and the camera in its clip space; light_clip_from_world is the maps' and spokes'
-    // projection, tilted from it for a camera in the light's plane (LightFrame::for_spokes)
-    lit_clip_from_world: mat4x4<f32>,
-    lit_eye_clip: vec4<f32>,
-}
+// `FrameUniforms`, the per-frame uniforms, is declared once in Rust (src/gpu/uniforms.rs); its WGSL
+// declaration is generated from it and prepended to every pass's source before this file.
 
 // cone_cos_outer of a light without a cone (uniforms::NO_CONE).
 const NO_CONE: f32 = -2.0;
@@ -79,11 +21,6 @@ override SOFT_CONE: bool = true;
 // compiles a variant without it for the frames whose medium is grey (most of them).
 override COLOURED_MEDIUM: bool = true;
 
-// Whether the light is directional (uniform `directional`): the ray's relation to the light is
-// (s_eye, cos_travel), not (t_c, h), and the in-scatter has a closed form. A pass that integrates compiles
-// the variant its frame's light needs, like SOFT_CONE.
-override DIRECTIONAL_LIGHT: bool = false;
-
 // Stored where a light ray meets no occluder (the CPU uses +inf).
 const NO_OCCLUDER: f32 = 3.0e38;
 const PI: f32 = 3.14159265358979;
@@ -97,16 +34,19 @@ struct Medium {
     g: f32,
 }
 
+// twin: crate::medium::phase_hg
 fn phase_hg(cos_theta: f32, g: f32) -> f32 {
     let denom = 1.0 + g * g - 2.0 * g * cos_theta;
     return (1.0 - g * g) / (4.0 * PI * denom * sqrt(denom));
 }
 
+// twin: crate::medium::transmittance
 fn transmittance(sigma_t: f32, distance: f32) -> f32 {
     return exp(-sigma_t * distance);
 }
 
 // The ray's closest approach to the light: (t_c, h).
+// twin: crate::medium::ray_light
 fn ray_light(eye: vec3<f32>, dir: vec3<f32>, light: vec3<f32>) -> vec2<f32> {
     let to_light = light - eye;
     let t_c = dot(to_light, dir);
@@ -114,21 +54,8 @@ fn ray_light(eye: vec3<f32>, dir: vec3<f32>, light: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(t_c, h);
 }
 
-// A directional light's (s_eye, cos_travel): the light path at the eye from the box's near face, and the
-// cosine between the light's direction and the ray's (twin of LightFrame::ray_light).
-fn ray_light_directional(eye: vec3<f32>, dir: vec3<f32>, near_face: vec3<f32>, direction: vec3<f32>) -> vec2<f32> {
-    return vec2<f32>(dot(eye - near_face, direction), dot(direction, dir));
-}
-
-// The light path to x(t): |x(t) - L|, or a directional light's s_eye + t cos_travel.
-fn light_distance(ray: vec2<f32>, t: f32) -> f32 {
-    if (DIRECTIONAL_LIGHT) {
-        return ray.x + t * ray.y;
-    }
-    return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
-}
-
-// (1 - e^-x) / x, 1 at 0: a Taylor series below 0.1, where the quotient cancels (twin of medium::exp_ratio).
+// (1 - e^-x) / x, 1 at 0: a Taylor series below 0.1, where the quotient cancels .
+// twin: crate::medium::exp_ratio
 fn exp_ratio(x: f32) -> f32 {
     if (abs(x) < 0.1) {
         let y = -x;
@@ -137,15 +64,16 @@ fn exp_ratio(x: f32) -> f32 {
     return (1.0 - exp(-x)) / x;
 }
 
-// T(t) sigma_s p(mu) T_L per unit irradiance for a directional light, `ray` = (s_eye, cos_travel) (twin of
-// the directional half of medium::inscatter_density).
+// T(t) sigma_s p(mu) T_L per unit irradiance for a directional light, `ray` = (s_eye, cos_travel).
+// twin: crate::medium::directional_density
 fn directional_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
     return m.sigma_s * phase_hg(-ray.y, m.g) * transmittance(m.sigma_s + m.sigma_a, t + ray.x + t * ray.y);
 }
 
 // T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h) (directional: see above).
+// twin: crate::medium::inscatter_density
 fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
-    if (DIRECTIONAL_LIGHT) {
+    if (light_is_directional()) {
         return directional_density(m, ray, t);
     }
     let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
@@ -157,6 +85,7 @@ fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
 // Liang-Barsky clip of eye_clip + t dir_clip to the lit pyramid (no near bound: the medium before the
 // near plane is lit; a directional light's box has one, near_bound) within [t_lo, t_hi]: (t_min, t_max, 1)
 // or (_, _, 0) when empty.
+// twin: crate::geometry::clip::clip_ray_to_light_frustum
 fn clip_ray_to_light_frustum(e: vec4<f32>, d: vec4<f32>, t_lo: f32, t_hi: f32, near_bound: bool) -> vec3<f32> {
     // The five bounds written out (a private array indexed in a loop is slow on some drivers).
     var r = vec3<f32>(t_lo, t_hi, 1.0);
@@ -184,6 +113,7 @@ fn clip_bound(r: vec3<f32>, a: f32, b: f32) -> vec3<f32> {
 }
 
 // 1 - dot(a, b) for unit vectors, as |a - b|^2 / 2.
+// twin: crate::geometry::spoke_geometry::versine
 fn versine(a: vec3<f32>, b: vec3<f32>) -> f32 {
     let d = a - b;
     return 0.5 * dot(d, d);
@@ -214,6 +144,7 @@ fn list_index(wg: vec3<u32>, local: u32) -> u32 {
     return (wg.y * MAX_GROUPS_X + wg.x) * LIST_GROUP + local;
 }
 
+// twin: crate::geometry::spoke_geometry::SpokeGeometry::ray_spoke
 fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> RaySpoke {
     var s: RaySpoke;
     let v = dir_clip.xy - dir_clip.w * epipole;
@@ -227,22 +158,26 @@ fn ray_spoke(eye_clip: vec4<f32>, epipole: vec2<f32>, dir_clip: vec4<f32>) -> Ra
 }
 
 // Whether a ray's image (radial distances r_a to r_b) stays within NEAR_EPIPOLE_TEXELS radial texels of
-// the epipole, where the radial map cannot resolve it: it is marched (twin of epipolar::near_epipole).
+// the epipole, where the radial map cannot resolve it: it is marched.
 const NEAR_EPIPOLE_TEXELS: f32 = 8.0;
 
+// twin: crate::geometry::spoke_geometry::near_epipole
 fn near_epipole(r_a: f32, r_b: f32, span: f32, steps: u32) -> bool {
     return max(r_a, r_b) < NEAR_EPIPOLE_TEXELS * span / f32(steps);
 }
 
+// twin: crate::geometry::spoke_geometry::RaySpoke::radial_from_t
 fn radial_from_t(s: RaySpoke, t: f32) -> f32 {
     return s.k * t / (s.w_eye + t * s.w_dir);
 }
 
+// twin: crate::geometry::spoke_geometry::RaySpoke::t_from_radial
 fn t_from_radial(s: RaySpoke, r: f32) -> f32 {
     return r * s.w_eye / (s.k - r * s.w_dir);
 }
 
 // Position of `angle` in the arc [start, start + width] as a fraction; outside clamps to the nearer end.
+// twin: crate::spokes::angular_range::AngularRange::angular_fraction
 fn angular_fraction(start: f32, width: f32, angle: f32) -> f32 {
     var o = angle - start;
     o = o - floor(o / TAU) * TAU;
@@ -255,11 +190,13 @@ fn angular_fraction(start: f32, width: f32, angle: f32) -> f32 {
     return select(0.0, 1.0, o - width < TAU - o);
 }
 
+// twin: crate::spokes::angular_range::AngularRange::spoke_index
 fn spoke_index(start: f32, width: f32, angle: f32, spokes: u32) -> u32 {
     return min(u32(angular_fraction(start, width, angle) * f32(spokes)), spokes - 1u);
 }
 
 // Texel (column, row) containing NDC point p, with z = 1 when inside the map.
+// twin: crate::geometry::TexelGrid::texel_of_ndc
 fn texel_of_ndc(p: vec2<f32>, resolution: u32) -> vec3<i32> {
     let res = f32(resolution);
     let u = (p.x * 0.5 + 0.5) * res;
@@ -269,18 +206,8 @@ fn texel_of_ndc(p: vec2<f32>, resolution: u32) -> vec3<i32> {
     return vec3<i32>(min(i32(max(u, 0.0)), last), min(i32(max(v, 0.0)), last), select(0, 1, inside));
 }
 
-// The light path where the maps' light ray through NDC point `ndc` crosses the projection's near plane:
-// the front map's cap over a closed solid that the near plane cuts (twin of LightFrame::near_plane_path).
-fn near_plane_path(u: FrameUniforms, ndc: vec2<f32>) -> f32 {
-    let p = u.world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
-    let q = p.xyz / p.w;
-    if (u.directional != 0.0) {
-        return max(dot(q - u.light_position, u.light_forward), 0.0);
-    }
-    return length(q - u.light_position);
-}
-
 // Unit direction through the film point (x, y) in pixel units.
+// twin: crate::geometry::CameraFrame::ray_through
 fn ray_through(u: FrameUniforms, x: f32, y: f32) -> vec3<f32> {
     let ndc_x = 2.0 * x / f32(u.width) - 1.0;
     let ndc_y = 1.0 - 2.0 * y / f32(u.height);
@@ -318,7 +245,8 @@ struct PrimaryRay {
     band: ConeBand,
 }
 
-// The intensity factor at cosine cos_axis from the cone's axis (twin of Cone::falloff).
+// The intensity factor at cosine cos_axis from the cone's axis.
+// twin: crate::geometry::Cone::falloff
 fn cone_falloff(cos_axis: f32, cos_outer: f32, cos_inner: f32) -> f32 {
     if (cos_axis < cos_outer) {
         return 0.0;
@@ -331,19 +259,21 @@ fn cone_falloff(cos_axis: f32, cos_outer: f32, cos_inner: f32) -> f32 {
     return x * x;
 }
 
-// The cone's factor at ray parameter t (twin of ConeBand::falloff).
+// The cone's factor at ray parameter t.
+// twin: crate::geometry::ConeBand::falloff
 fn band_falloff(b: ConeBand, t: f32) -> f32 {
     return cone_falloff(cos_to_axis(b.rel + t * b.dir, b.axis), b.cos_outer, b.cos_inner);
 }
 
-// Cosine of the angle between v (from the light) and the unit axis; 1 at the light (twin of
-// geometry::cos_to_axis).
+// Cosine of the angle between v (from the light) and the unit axis; 1 at the light.
+// twin: crate::geometry::cos_to_axis
 fn cos_to_axis(v: vec3<f32>, axis: vec3<f32>) -> f32 {
     let len = length(v);
     return select(1.0, dot(v, axis) / len, len > 0.0);
 }
 
-// The cone's factor at a world point, 1 without a cone (twin of LightFrame::falloff).
+// The cone's factor at a world point, 1 without a cone.
+// twin: crate::geometry::LightFrame::falloff
 fn light_falloff(u: FrameUniforms, point: vec3<f32>) -> f32 {
     if (u.cone_cos_outer == NO_CONE) {
         return 1.0;
@@ -352,7 +282,8 @@ fn light_falloff(u: FrameUniforms, point: vec3<f32>) -> f32 {
 }
 
 // The part of rel + t dir inside the solid cone of half-angle acos(cos_half) around axis, within
-// [t_lo, t_hi]: (t_min, t_max, 1) or (_, _, 0) (twin of geometry::clip::clip_ray_to_cone, which derives it).
+// [t_lo, t_hi]: (t_min, t_max, 1) or (_, _, 0) (the CPU twin's documentation derives it).
+// twin: crate::geometry::clip::clip_ray_to_cone
 fn clip_ray_to_cone(rel: vec3<f32>, dir: vec3<f32>, axis: vec3<f32>, cos_half: f32, t_lo: f32, t_hi: f32) -> vec3<f32> {
     // In tau = t - t_s from the ray's closest approach to the apex, where the discriminant does not cancel.
     let t_s = -dot(rel, dir);
@@ -402,7 +333,8 @@ fn clip_ray_to_cone(rel: vec3<f32>, dir: vec3<f32>, axis: vec3<f32>, cos_half: f
 }
 
 // The part of the ray within distance `range` of the light, within [t_lo, t_hi], from its closest approach
-// (t_c, h): (t_min, t_max, 1) or (_, _, 0) (twin of geometry::clip::clip_ray_to_sphere).
+// (t_c, h): (t_min, t_max, 1) or (_, _, 0).
+// twin: crate::geometry::clip::clip_ray_to_sphere
 fn clip_ray_to_sphere(t_c: f32, h: f32, range: f32, t_lo: f32, t_hi: f32) -> vec3<f32> {
     if (!(h < range)) {
         return vec3<f32>(0.0);
@@ -413,17 +345,20 @@ fn clip_ray_to_sphere(t_c: f32, h: f32, range: f32, t_lo: f32, t_hi: f32) -> vec
     return vec3<f32>(lo, hi, select(0.0, 1.0, lo < hi));
 }
 
-// Whether a world point is within the light's range (twin of LightFrame::in_range).
+// Whether a world point is within the light's range.
+// twin: crate::geometry::LightFrame::in_range
 fn in_range(u: FrameUniforms, point: vec3<f32>) -> bool {
     let d = point - u.light_position;
     return u.light_range == NO_RANGE || dot(d, d) <= u.light_range * u.light_range;
 }
 
 // Unit direction through the centre of a pixel.
+// twin: crate::geometry::CameraFrame::pixel_ray
 fn pixel_ray(u: FrameUniforms, pixel: vec2<u32>) -> vec3<f32> {
     return ray_through(u, f32(pixel.x) + 0.5, f32(pixel.y) + 0.5);
 }
 
+// twin: crate::geometry::primary_ray
 fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     var r: PrimaryRay;
     r.dir = dir;
@@ -433,21 +368,17 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     var clip: vec3<f32>;
     if (u.tilted != 0.0) {
         let lit_dir = u.lit_clip_from_world * vec4<f32>(r.dir, 0.0);
-        clip = clip_ray_to_light_frustum(u.lit_eye_clip, lit_dir, 0.0, t_hit, DIRECTIONAL_LIGHT);
+        clip = clip_ray_to_light_frustum(u.lit_eye_clip, lit_dir, 0.0, t_hit, light_is_directional());
     } else {
-        clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit, DIRECTIONAL_LIGHT);
+        clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit, light_is_directional());
     }
-    if (DIRECTIONAL_LIGHT) {
-        r.light = ray_light_directional(u.eye, r.dir, u.light_position, u.light_forward);
-    } else {
-        r.light = ray_light(u.eye, r.dir, u.light_position);
-    }
+    r.light = ray_light_of(u, r.dir);
     r.t_min = clip.x;
     r.t_max = clip.y;
     r.valid = clip.z > 0.0;
     r.in_band = false;
     // A uniform branch: the whole frame's light has a range or not.
-    if (!DIRECTIONAL_LIGHT && u.light_range != NO_RANGE && r.valid) {
+    if (!light_is_directional() && u.light_range != NO_RANGE && r.valid) {
         let sphere = clip_ray_to_sphere(r.light.x, r.light.y, u.light_range, r.t_min, r.t_max);
         r.t_min = sphere.x;
         r.t_max = sphere.y;
@@ -470,11 +401,13 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     return r;
 }
 
+// twin: crate::image_io::aces_filmic
 fn aces_filmic(x_in: f32) -> f32 {
     let x = max(x_in, 0.0);
     return clamp(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
 }
 
+// twin: crate::image_io::encode_srgb
 fn encode_srgb(x: f32) -> f32 {
     if (x <= 0.0031308) {
         return 12.92 * x;
@@ -482,12 +415,14 @@ fn encode_srgb(x: f32) -> f32 {
     return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
 }
 
-// Channel c (0 red, 1 green, 2 blue) of the frame's medium (twin of Medium::channel).
+// Channel c (0 red, 1 green, 2 blue) of the frame's medium.
+// twin: crate::medium::Medium::channel
 fn frame_channel(u: FrameUniforms, c: u32) -> Medium {
     return Medium(u.sigma_s[c], u.sigma_a[c], u.g);
 }
 
-// Per-channel transmittance exp(-sigma_t s) of the frame's medium (twin of Medium::transmittance).
+// Per-channel transmittance exp(-sigma_t s) of the frame's medium.
+// twin: crate::medium::Medium::transmittance
 fn frame_transmittance(u: FrameUniforms, distance: f32) -> vec3<f32> {
     return exp(-(u.sigma_s + u.sigma_a) * distance);
 }
@@ -509,7 +444,7 @@ fn frame_channels(u: FrameUniforms) -> Channels {
     return Channels(frame_channel(u, 0u), frame_channel(u, 1u), frame_channel(u, 2u));
 }
 
-// The in-scatter density of every channel (twin of Medium::per_channel over inscatter_density).
+// The in-scatter density of every channel (as Medium::per_channel over inscatter_density).
 fn inscatter_density_rgb(m: Channels, ray: vec2<f32>, t: f32) -> vec3<f32> {
     var v = vec3<f32>(inscatter_density(m.r, ray, t), 0.0, 0.0);
     if (COLOURED_MEDIUM) {

@@ -9,39 +9,44 @@ use anyhow::Result;
 
 use std::sync::Mutex;
 
-use super::pass::{decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_ROWS};
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "spoke_inscatter";
-/// The bindings with the radial method's segments (spoke_segments.wgsl); also group 0 of the epipolar
-/// sampling pass, which calls the same `inscatter()`.
-pub(crate) const SEGMENT_BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("t_hit", Binding::Texture),
-    decl("spokes", Binding::Storage),
-    decl("segments", Binding::Storage),
-    decl("counts", Binding::Storage),
-    decl("offsets", Binding::Storage),
-    decl("airlight", Binding::Storage),
-    decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
-    decl("stats", Binding::StorageReadWrite),
-    decl("march_list", Binding::StorageReadWrite),
-];
-/// The bindings with the min-max method's trees (spoke_tree.wgsl).
-const TREE_BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("t_hit", Binding::Texture),
-    decl("spokes", Binding::Storage),
-    decl("radial_map", Binding::Storage),
-    decl("tree", Binding::Storage),
-    decl("tree_params", Binding::Uniform),
-    decl("airlight", Binding::Storage),
-    decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
-    decl("stats", Binding::StorageReadWrite),
-    decl("march_list", Binding::StorageReadWrite),
-];
+bind_group! {
+    /// The bindings with the radial method's segments (spoke_segments.wgsl); also group 0 of the epipolar
+    /// sampling pass, which calls the same `inscatter()`.
+    pub(crate) struct SegmentWalkBindings {
+        frame: Uniform,
+        t_hit_map: Texture,
+        spokes: Storage,
+        segments: Storage,
+        counts: Storage,
+        offsets: Storage,
+        airlight: Storage,
+        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        stats: StorageReadWrite,
+        march_list: StorageReadWrite,
+    }
+}
+
+bind_group! {
+    /// The bindings with the min-max method's trees (spoke_tree.wgsl).
+    struct TreeWalkBindings {
+        frame: Uniform,
+        t_hit_map: Texture,
+        spokes: Storage,
+        radial_map: Storage,
+        tree: Storage,
+        tree_params: Uniform,
+        airlight: Storage,
+        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        stats: StorageReadWrite,
+        march_list: StorageReadWrite,
+    }
+}
 
 /// What a walk accumulates (included by the pass and by the twin tests).
 pub const LIT_RANGES_WGSL: &str = include_str!("lit_ranges.wgsl");
@@ -95,7 +100,7 @@ pub struct SpokeInscatterInputs<'a> {
     /// Receives the rays to be marched (the radial march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
     /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
-    pub variant: super::Variant,
+    pub variant: super::VariantKey,
 }
 
 /// The [`AirlightTable`] of one phase asymmetry on the GPU, rewritten only when the asymmetry changes.
@@ -133,8 +138,8 @@ pub struct SpokeInscatterPass {
 impl SpokeInscatterPass {
     pub fn new(device: &wgpu::Device, config: SpokeInscatterConfig) -> Result<Self> {
         let bindings = match config.walker {
-            SpokeWalker::Segments { .. } => SEGMENT_BINDINGS,
-            SpokeWalker::Tree => TREE_BINDINGS,
+            SpokeWalker::Segments { .. } => SegmentWalkBindings::BINDINGS,
+            SpokeWalker::Tree => TreeWalkBindings::BINDINGS,
         };
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, bindings);
         let mut constants = vec![
@@ -154,7 +159,7 @@ impl SpokeInscatterPass {
             }
         }
         parts.push(include_str!("spoke_inscatter.wgsl"));
-        let pipelines = super::VariantPipelines::new(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
+        let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);
         Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })
     }
@@ -171,34 +176,46 @@ impl SpokeInscatterPass {
         timer: Timer,
         inputs: &SpokeInscatterInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let shadow = match (&inputs.shadow, self.config.walker) {
-            (SpokeShadow::Segments { segments, counts, offsets }, SpokeWalker::Segments { .. }) => {
-                [*segments, *counts, *offsets]
+        let (frame, t_hit_map, spokes, inscatter_out) = (inputs.frame, inputs.t_hit, inputs.spokes, inputs.output);
+        let (airlight, stats, march_list) = (&self.airlight.buffer, &self.stats, inputs.march_list);
+        let bind = match (&inputs.shadow, self.config.walker) {
+            (&SpokeShadow::Segments { segments, counts, offsets }, SpokeWalker::Segments { .. }) => {
+                let group = SegmentWalkBindings {
+                    frame,
+                    t_hit_map,
+                    spokes,
+                    segments,
+                    counts,
+                    offsets,
+                    airlight,
+                    inscatter_out,
+                    stats,
+                    march_list,
+                };
+                self.layout.bind_group(device, &group)
             }
-            (SpokeShadow::Tree { radial_map, tree, params }, SpokeWalker::Tree) => [*radial_map, *tree, *params],
+            (&SpokeShadow::Tree { radial_map, tree, params }, SpokeWalker::Tree) => {
+                let group = TreeWalkBindings {
+                    frame,
+                    t_hit_map,
+                    spokes,
+                    radial_map,
+                    tree,
+                    tree_params: params,
+                    airlight,
+                    inscatter_out,
+                    stats,
+                    march_list,
+                };
+                self.layout.bind_group(device, &group)
+            }
             _ => panic!("spoke_inscatter: the inputs' shadow data does not match the pass's walker"),
         };
-        let bind = self.layout.bind(
-            device,
-            &[
-                inputs.frame.as_entire_binding(),
-                tex(inputs.t_hit),
-                inputs.spokes.as_entire_binding(),
-                shadow[0].as_entire_binding(),
-                shadow[1].as_entire_binding(),
-                shadow[2].as_entire_binding(),
-                self.airlight.buffer.as_entire_binding(),
-                tex(inputs.output),
-                self.stats.as_entire_binding(),
-                inputs.march_list.as_entire_binding(),
-            ],
-        );
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(inputs.march_list, 0, Some(4));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         let pipeline = self.pipelines.get(device, inputs.variant);
-        dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
+        dispatch(encoder, timer, OWNER, &pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 
     /// The shadow reads (segments or tree nodes) of the walks of the last frame (blocking).

@@ -83,8 +83,8 @@ struct PixelInscatter {
     fell_back: bool,
 }
 
-// In-scatter per unit intensity along one primary ray (twin of SpokeFrame::inscatter); rays to be
-// marched come back with fell_back set.
+// In-scatter per unit intensity along one primary ray; rays to be marched come back with fell_back set.
+// twin: crate::spokes::SpokeFrame::inscatter
 fn inscatter(r: PrimaryRay) -> PixelInscatter {
     var p = PixelInscatter(vec3<f32>(0.0), 0u, false);
     if (!r.valid) {

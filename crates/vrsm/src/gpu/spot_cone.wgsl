@@ -2,7 +2,8 @@
 // explains the split into band pieces and the core). Needs airlight.wgsl.
 
 // The in-scatter per unit intensity over [t0, t1] with the band's falloff in the integrand: Gauss-Legendre
-// in the angle phi, as medium::inscatter_interval_weighted (its twin, with the falloff as the weight).
+// in the angle phi, with the falloff as the weight.
+// twin: crate::medium::inscatter_interval_weighted
 fn inscatter_interval_weighted(m: Medium, ray: vec2<f32>, t0: f32, t1: f32, b: ConeBand) -> f32 {
     if (!(t1 > t0)) {
         return 0.0;
@@ -35,7 +36,8 @@ fn inscatter_interval_weighted(m: Medium, ray: vec2<f32>, t0: f32, t1: f32, b: C
 }
 
 // F(t): the in-scatter with the cone's falloff from t to the end of the ray's interval, the walk's
-// boundary function for a ray in a soft cone's band (twin of spot_cone::cone_tail).
+// boundary function for a ray in a soft cone's band.
+// twin: crate::spot_cone::cone_tail
 fn cone_tail(m: Medium, r: PrimaryRay, tail: TailRay, t: f32) -> f32 {
     if (!SOFT_CONE || !r.in_band) {
         return inscatter_tail(tail, t);
@@ -78,7 +80,7 @@ fn inscatter_tail_rgb(tails: TailRays, t: f32) -> vec3<f32> {
     return channels_or_first(v);
 }
 
-// cone_tail of every channel (twin of Medium::per_channel over spot_cone::cone_tail).
+// cone_tail of every channel (as Medium::per_channel over spot_cone::cone_tail).
 fn cone_tail_rgb(m: Channels, r: PrimaryRay, tails: TailRays, t: f32) -> vec3<f32> {
     var v = vec3<f32>(cone_tail(m.r, r, tails.r, t), 0.0, 0.0);
     if (COLOURED_MEDIUM) {

@@ -4,18 +4,21 @@
 
 use anyhow::Result;
 
-use super::pass::{decl, dispatch, Binding, BindingDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::{Timer, MARCH_WGSL};
 use crate::traditional::Spacing;
 
 const OWNER: &str = "traditional";
-const BINDINGS: &[BindingDecl] = &[
-    decl("frame", Binding::Uniform),
-    decl("front_map", Binding::Texture),
-    decl("t_hit", Binding::Texture),
-    decl("output", Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float)),
-    decl("stats", Binding::StorageReadWrite),
-];
+bind_group! {
+    /// The pass's bindings.
+    pub struct TraditionalBindings {
+        frame: Uniform,
+        front_map: Texture,
+        t_hit_map: Texture,
+        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        stats: StorageReadWrite,
+    }
+}
 
 pub struct TraditionalConfig {
     pub width: u32,
@@ -34,7 +37,7 @@ pub struct TraditionalInputs<'a> {
     /// Receives the in-scattered radiance (Rgba32Float).
     pub output: &'a wgpu::TextureView,
     /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
-    pub variant: super::Variant,
+    pub variant: super::VariantKey,
 }
 
 pub struct TraditionalPass {
@@ -48,13 +51,13 @@ pub struct TraditionalPass {
 
 impl TraditionalPass {
     pub fn new(device: &wgpu::Device, config: TraditionalConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, BINDINGS);
+        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, TraditionalBindings::BINDINGS);
         let parts = [MARCH_WGSL, include_str!("traditional.wgsl")];
         let constants = [
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
         ];
-        let pipelines = super::VariantPipelines::new(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
+        let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
         Ok(Self { config, layout, pipelines, stats })
     }
@@ -66,21 +69,20 @@ impl TraditionalPass {
         timer: Timer,
         inputs: &TraditionalInputs,
     ) {
-        let tex = wgpu::BindingResource::TextureView;
-        let bind = self.layout.bind(
+        let bind = self.layout.bind_group(
             device,
-            &[
-                inputs.frame.as_entire_binding(),
-                tex(inputs.front_map),
-                tex(inputs.t_hit),
-                tex(inputs.output),
-                self.stats.as_entire_binding(),
-            ],
+            &TraditionalBindings {
+                frame: inputs.frame,
+                front_map: inputs.front_map,
+                t_hit_map: inputs.t_hit,
+                inscatter_out: inputs.output,
+                stats: &self.stats,
+            },
         );
         encoder.clear_buffer(&self.stats, 0, None);
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         let pipeline = self.pipelines.get(device, inputs.variant);
-        dispatch(encoder, timer, OWNER, pipeline, &[&bind], Workgroups::Direct(workgroups));
+        dispatch(encoder, timer, OWNER, &pipeline, &[&bind], Workgroups::Direct(workgroups));
     }
 
     /// Rays marched in the last frame (blocking).

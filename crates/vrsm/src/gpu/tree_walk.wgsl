@@ -1,11 +1,11 @@
 // tree_walk.wgsl — the min-max tree descent of one camera ray over its spoke (twin of
-// radial::minmax::walk_tree): from the leaf under the ray's start, climb while the node above is decided
+// spokes::minmax::walk_tree): from the leaf under the ray's start, climb while the node above is decided
 // (lit: q <= its smallest back; shadowed: q > its largest front), jump to that node's end, and hand every
 // change between lit and shadowed to set_lit (lit_ranges.wgsl). The including shader defines `radial_map`
 // (the leaves), `tree` (the nodes above them, tree_layout.wgsl) and `boundary`.
 
-// 1: taken as lit, 0: as shadowed, -1: neither; where both would do the ray keeps its state `lit` (twin
-// of radial::minmax::node_decides).
+// 1: taken as lit, 0: as shadowed, -1: neither; where both would do the ray keeps its state `lit`.
+// twin: crate::spokes::minmax::node_decides
 fn node_decides(node: vec2<f32>, q: f32, lit: bool) -> i32 {
     let lit_ok = q <= node.y;
     let shadow_ok = q > node.x;
@@ -23,6 +23,7 @@ fn node_decides(node: vec2<f32>, q: f32, lit: bool) -> i32 {
 
 // Descends spoke i's tree (steps texels, leaves leaves) over [u0, u1] for a ray of versine q; reads
 // counts the nodes visited.
+// twin: crate::spokes::minmax::walk_tree
 fn walk_tree(i: u32, steps: u32, leaves: u32, u0: f32, u1: f32, q: f32, ctx: WalkContext) -> Walk {
     var w = Walk(vec3<f32>(0.0), 0u);
     var state = WalkState(vec3<f32>(0.0), false);

@@ -1,10 +1,10 @@
-//! The per-frame uniform block shared by every GPU pass. Its layout has one source of truth, this struct,
-//! mirrored by `FrameUniforms` in `shared.wgsl`; a test compares every member's name and offset through
-//! naga. [`FrameUniforms::build`] is the one function that fills it from the scene and the user's settings.
+//! The per-frame uniform block shared by every GPU pass. Its layout has one source of truth, this struct
+//! ([`shader_struct!`]): the shaders include the WGSL declaration made from it, and the upload bytes are
+//! laid out by WGSL's rules. [`FrameUniforms::build`] is the one function that fills it from the scene and the user's settings.
 //! Every slot has a name: settings that choose a code path (integrator, overflow) are not uniforms but
 //! pipeline-overridable constants of the passes that use them.
 
-use bytemuck::{Pod, Zeroable};
+use super::layout::shader_struct;
 
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
@@ -12,8 +12,8 @@ use crate::medium::Medium;
 use crate::settings::RenderSettings;
 use crate::spokes::angular_range::AngularRange;
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+shader_struct! {
+/// The per-frame uniforms (`frame` in every pass).
 pub struct FrameUniforms {
     pub camera_clip_from_world: [[f32; 4]; 4],
     pub light_clip_from_world: [[f32; 4]; 4],
@@ -26,17 +26,17 @@ pub struct FrameUniforms {
     pub camera_right: [f32; 3],
     pub aspect: f32,
     pub camera_up: [f32; 3],
-    /// 1 for a directional light, else 0 (for per-texel and per-fragment code; the integrating passes
-    /// compile the `DIRECTIONAL_LIGHT` variant instead). A directional light's `light_position` is its box's
-    /// near-face centre, `light_forward` its direction and `light_far` its depth.
-    pub directional: f32,
+    /// A spot light's range (no light farther from it), [`NO_RANGE`] without one.
+    pub light_range: f32,
+    /// A spot light's apex; a directional light's box's near-face centre, with `light_forward` its
+    /// direction and `light_far` its depth. The kind itself is no uniform: it selects the pipelines
+    /// ([`super::VariantKey`]).
     pub light_position: [f32; 3],
     pub light_far: f32,
     pub light_forward: [f32; 3],
     pub tan_half_light_fov: f32,
+    /// The light's emission in its kind's unit (a spot light's intensity, the sun's irradiance), RGB.
     pub light_intensity: [f32; 3],
-    /// Unused (the medium's coefficients are per channel, below).
-    pub _pad1: f32,
     pub eye_clip: [f32; 4],
     pub baseline: [f32; 3],
     /// A directional light's box across (the larger of its width and height), 0 for a spot light: the
@@ -45,9 +45,6 @@ pub struct FrameUniforms {
     pub epipole: [f32; 2],
     pub angular_start: f32,
     pub angular_width: f32,
-    /// A spot light's range (no light farther from it), [`NO_RANGE`] without one.
-    pub light_range: f32,
-    pub _pad4: f32,
     pub width: u32,
     pub height: u32,
     pub shadow_map: u32,
@@ -57,7 +54,6 @@ pub struct FrameUniforms {
     /// Cosines of the spot cone's outer and inner half-angles; [`NO_CONE`] for a light without a cone.
     pub cone_cos_outer: f32,
     pub cone_cos_inner: f32,
-    pub _pad: [f32; 2],
     /// The medium per channel: σ_s (RGB) with the phase function's g, and σ_a (RGB).
     pub sigma_s: [f32; 3],
     pub g: f32,
@@ -68,6 +64,7 @@ pub struct FrameUniforms {
     /// is the maps' and spokes' projection, tilted from it for a camera in the light's plane.
     pub lit_clip_from_world: [[f32; 4]; 4],
     pub lit_eye_clip: [f32; 4],
+}
 }
 
 /// `cone_cos_outer` of a light without a cone (below every cosine).
@@ -117,21 +114,18 @@ impl FrameUniforms {
             camera_right: camera.right.to_array(),
             aspect: camera.aspect,
             camera_up: camera.up.to_array(),
-            directional: light.is_directional() as u32 as f32,
+            light_range: light.range.unwrap_or(NO_RANGE),
             light_position: light.position.to_array(),
             light_far: light.far,
             light_forward: light.forward.to_array(),
             tan_half_light_fov: light.tan_half_fov_y(),
             light_intensity: light.emission.to_array(),
-            _pad1: 0.0,
             eye_clip: epi.eye_clip.to_array(),
             baseline: epi.baseline.to_array(),
             light_box_extent: light.box_size.max_element(),
             epipole: epi.epipole.to_array(),
             angular_start: range.start,
             angular_width: range.width,
-            light_range: light.range.unwrap_or(NO_RANGE),
-            _pad4: 0.0,
             width: camera.width,
             height: camera.height,
             shadow_map: settings.shadow_map,
@@ -140,82 +134,12 @@ impl FrameUniforms {
             max_segments: settings.max_segments,
             cone_cos_outer: light.cone.map_or(NO_CONE, |c| c.cos_outer),
             cone_cos_inner: light.cone.map_or(NO_CONE, |c| c.cos_inner),
-            _pad: [0.0; 2],
             sigma_s: m.sigma_s.to_array(),
             g: m.g,
             sigma_a: m.sigma_a.to_array(),
             tilted: light.is_tilted() as u32 as f32,
             lit_clip_from_world: light.lit_clip_from_world.to_cols_array_2d(),
             lit_eye_clip: light.lit_clip_of_point(camera.position).to_array(),
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Every member of the WGSL struct, in order, with the Rust field of the same name at the same offset.
-    #[test]
-    fn layout_matches_wgsl() {
-        let module = naga::front::wgsl::parse_str(include_str!("shared.wgsl")).expect("shared.wgsl parses");
-        let (_, ty) = module
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some("FrameUniforms"))
-            .expect("FrameUniforms in WGSL");
-        let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("not a struct") };
-        assert_eq!(*span as usize, std::mem::size_of::<FrameUniforms>(), "struct size");
-        macro_rules! offsets {
-            ($($field:ident),+ $(,)?) => { [$((stringify!($field), std::mem::offset_of!(FrameUniforms, $field))),+] };
-        }
-        let rust = offsets!(
-            camera_clip_from_world,
-            light_clip_from_world,
-            world_from_light_clip,
-            light_depth_clip_from_world,
-            eye,
-            camera_far,
-            camera_forward,
-            tan_half_fov_y,
-            camera_right,
-            aspect,
-            camera_up,
-            directional,
-            light_position,
-            light_far,
-            light_forward,
-            tan_half_light_fov,
-            light_intensity,
-            _pad1,
-            eye_clip,
-            baseline,
-            light_box_extent,
-            epipole,
-            angular_start,
-            angular_width,
-            light_range,
-            _pad4,
-            width,
-            height,
-            shadow_map,
-            steps,
-            spokes,
-            max_segments,
-            cone_cos_outer,
-            cone_cos_inner,
-            _pad,
-            sigma_s,
-            g,
-            sigma_a,
-            tilted,
-            lit_clip_from_world,
-            lit_eye_clip,
-        );
-        assert_eq!(members.len(), rust.len(), "member count");
-        for (member, (name, offset)) in members.iter().zip(rust) {
-            assert_eq!(member.name.as_deref(), Some(name));
-            assert_eq!(member.offset as usize, offset, "offset of {name}");
         }
     }
 }

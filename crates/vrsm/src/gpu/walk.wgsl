@@ -1,5 +1,5 @@
 // walk.wgsl — paper Section 3.5, Algorithm 1: the segment walk of one camera ray (twin of
-// radial::walk::walk_segments). The ray covers the fractions [u0, u1] of its spoke's radial range. A
+// spokes::walk::walk_segments). The ray covers the fractions [u0, u1] of its spoke's radial range. A
 // binary search on the segment ends finds the first segment overlapping it; the walk then visits the
 // segments in order and, at every point where the ray changes between lit and shadowed (the two ends
 // included), adds or subtracts `boundary(ctx, u)`, the tail of the in-scatter from u on. That is the one
@@ -12,11 +12,13 @@ fn segment_end(base: u32, k: u32, count: u32, capped: bool) -> f32 {
     return select(segment_end_at(base + k), NO_OCCLUDER, k + 1u == count && !capped);
 }
 
-// Where the line of a segment meets the ray's versine, within [a, b] (twin of radial::walk::crossing).
+// Where the line of a segment meets the ray's versine, within [a, b].
+// twin: crate::spokes::walk::crossing
 fn crossing(end: f32, versine: f32, slope: f32, ray_versine: f32, a: f32, b: f32) -> f32 {
     return clamp(end + (ray_versine - versine) / slope, a, b);
 }
 
+// twin: crate::spokes::walk::walk_segments
 fn walk_segments(base: u32, count: u32, capped: bool, u0: f32, u1: f32, ray_versine: f32, ctx: WalkContext) -> Walk {
     var w = Walk(vec3<f32>(0.0), 0u);
     var lo = 0u;

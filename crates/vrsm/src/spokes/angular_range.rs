@@ -63,6 +63,7 @@ impl AngularRange {
     }
 
     /// Position of `angle` in the arc as a fraction in `[0, 1]`; angles outside clamp to the nearer end.
+    /// WGSL twin: `angular_fraction` in shared.wgsl.
     pub fn angular_fraction(&self, angle: f32) -> f32 {
         let o = self.offset(angle);
         if o <= self.width {
@@ -80,6 +81,7 @@ impl AngularRange {
     }
 
     /// Index of the spoke nearest to `angle`.
+    /// WGSL twin: `spoke_index` in shared.wgsl.
     pub fn spoke_index(&self, angle: f32, spokes: u32) -> u32 {
         ((self.angular_fraction(angle) * spokes as f32) as u32).min(spokes - 1)
     }

@@ -29,12 +29,14 @@ pub struct MinMaxTrees {
 }
 
 /// Where level `l >= 1` of a tree with `leaves` leaves starts among its `leaves − 1` stored nodes (levels
-/// 1, 2, … follow each other, halving). Twin of `level_offset` in tree_walk.wgsl.
+/// 1, 2, … follow each other, halving).
+/// WGSL twin: `level_offset` in tree_layout.wgsl.
 pub fn level_offset(leaves: u32, level: u32) -> u32 {
     leaves - (leaves >> (level - 1))
 }
 
 /// A leaf of the padded tree: the texel's `[front, back]`, or nothing decided past the spoke's end.
+/// WGSL twin: `leaf` in minmax_tree.wgsl.
 fn leaf(front: &[f32], back: &[f32], j: usize) -> [f32; 2] {
     if j < front.len() {
         [front[j], back[j]]
@@ -85,7 +87,8 @@ pub fn build_tree(front: &[f32], back: &[f32], leaves: u32, tree: &mut [[f32; 2]
 
 /// Whether a node of `[max front, min back]` lets a ray of versine `q` be taken as lit (`Some(true)`), as
 /// shadowed (`Some(false)`), or neither. Where both would do (every texel hides the ray), the ray keeps
-/// its state `lit`, which saves a boundary. Twin of `node_decides` in tree_walk.wgsl.
+/// its state `lit`, which saves a boundary.
+/// WGSL twin: `node_decides` in tree_walk.wgsl.
 pub fn node_decides(node: [f32; 2], q: f32, lit: bool) -> Option<bool> {
     match (q <= node[1], q > node[0]) {
         (true, true) => Some(lit),
@@ -97,8 +100,9 @@ pub fn node_decides(node: [f32; 2], q: f32, lit: bool) -> Option<bool> {
 
 /// Descends the tree of one spoke (`front`, `back`: its texels; `tree`: its stored nodes) over `[u0, u1]`
 /// (`u0 <= u1`) for a ray of versine `q`. The first texel extends below 0 and the last above 1, as the
-/// first and last segments do. `reads` counts the nodes visited, leaves included. Twin of `walk_tree`
-/// in tree_walk.wgsl, whose arguments it mirrors.
+/// first and last segments do. `reads` counts the nodes visited, leaves included. Its arguments
+/// mirror its WGSL twin's.
+/// WGSL twin: `walk_tree` in tree_walk.wgsl.
 #[allow(clippy::too_many_arguments)]
 pub fn walk_tree<V: Value>(
     front: &[f32],

@@ -103,6 +103,7 @@ impl SpokeFrame {
     }
 
     /// In-scatter per unit intensity along one primary ray (Section 3.5).
+    /// WGSL twin: `inscatter` in spoke_inscatter.wgsl.
     pub fn inscatter(&self, maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay) -> PixelInscatter {
         let Some((t_min, t_max)) = ray.interval else { return PixelInscatter::default() };
         let Some(map) = &self.map else { return PixelInscatter::default() };

@@ -82,6 +82,7 @@ pub fn spoke_table(epi: &SpokeGeometry, angular: &AngularRange, spokes: u32) -> 
 /// Front and back versine β of the light ray through shadow-map point `ndc`. The depth comes from the
 /// nearest shadow-map texel, the direction from `ndc` itself, so that the point lies in the spoke's
 /// epipolar plane. A missing or nearer back face gives no slack (back = front).
+/// WGSL twin: `radial_texel` in radial_texel.wgsl.
 pub fn radial_texel(light: &LightFrame, epi: &SpokeGeometry, maps: &ShadowMaps, ndc: Vec2) -> (f32, f32) {
     let Some((front, back)) = maps.sample(ndc) else { return (NO_OCCLUDER, NO_OCCLUDER) };
     if !front.is_finite() {

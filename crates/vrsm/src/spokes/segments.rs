@@ -41,13 +41,14 @@ impl Segment {
     pub const EMPTY: Segment = Segment { end: 0.0, versine: 0.0, slope: 0.0 };
 
     /// β at fraction `u` of the radial range, held constant beyond the spoke's ends (`u < 0` in the first
-    /// segment, `u > end` in an uncapped last one). Twin of `segment_versine` in walk.wgsl.
+    /// segment, `u > end` in an uncapped last one). It is [`segment_versine`] of this segment.
     pub fn versine_at(&self, u: f32) -> f32 {
         segment_versine(self.end, self.versine, self.slope, u)
     }
 }
 
 /// β of a segment ending at `end` with `versine` there and `slope`, at `u` (clamped to `[0, end]`).
+/// WGSL twin: `segment_versine` in segment.wgsl.
 pub fn segment_versine(end: f32, versine: f32, slope: f32, u: f32) -> f32 {
     if slope == 0.0 {
         versine
@@ -85,7 +86,8 @@ pub struct SpokeSegments {
 
 /// The adaptive layout of spokes that need `needed` segments each within `capacity` segments: the
 /// exclusive prefix sum of the counts, and what each spoke may store (all it needs if it ends within the
-/// capacity, else nothing). Twin of the GPU's scan (`segments.wgsl`).
+/// capacity, else nothing).
+/// WGSL twin: `scan` in segments.wgsl.
 pub fn adaptive_layout(needed: &[u32], capacity: u64) -> (Vec<u32>, Vec<u32>) {
     let mut offsets = Vec::with_capacity(needed.len());
     let mut stored = Vec::with_capacity(needed.len());
@@ -165,6 +167,7 @@ impl SpokeSegments {
 /// Encodes one spoke (`front`, `back` versine rows) into `out` as segments of `shape`; returns
 /// `(stored, needed)`. One pass, greedy: each segment is extended while some value (constant) or some line
 /// through the run's pivot (two-angle) stays within `[front, back]` at every texel centre of the run.
+/// WGSL twin: `build_spoke_segments` in segments.wgsl.
 pub fn build_spoke_segments(front: &[f32], back: &[f32], shape: SegmentShape, out: &mut [Segment]) -> (u32, u32) {
     let steps = front.len();
     let mut stored = 0usize;
@@ -228,7 +231,8 @@ struct Line {
 impl Line {
     /// The slopes that keep the line within `[front, back]` over the whole footprint of the texel `d`
     /// texels after the pivot: at both its edges, `d ∓ ½` (a line's extremes over an interval are at its
-    /// ends). Twin of `fit_texel` in segments.wgsl.
+    /// ends).
+    /// WGSL twin: `fit_texel` in segments.wgsl.
     fn fit_texel(self, d: f32, front: f32, back: f32) -> Line {
         let fit = |(lo, hi): (f32, f32), x: f32| {
             // pivot + s·x within [front, back], for x ≠ 0.
@@ -245,6 +249,7 @@ impl Line {
 }
 
 impl Run {
+    /// WGSL twin: `start_run` in segments.wgsl.
     fn start(j: usize, texel: Option<(f32, f32)>, shape: SegmentShape) -> Run {
         let Some((f, b)) = texel else { return Run::Lit };
         let line = (shape == SegmentShape::TwoAngle).then(|| {
@@ -256,6 +261,7 @@ impl Run {
     }
 
     /// Extends the run by texel `j`; false (and the run unchanged) when the texel needs a new segment.
+    /// WGSL twin: `extend_run` in segments.wgsl.
     fn extend(&mut self, j: usize, texel: Option<(f32, f32)>) -> bool {
         match (*self, texel) {
             (Run::Lit, None) => true,
@@ -302,6 +308,7 @@ fn two_angle_pivot(front: f32, back: f32) -> f32 {
 /// as the run's own; the middle slope can overshoot to β ≈ 3 beside texels whose `[front, back]` is
 /// 1e-9 wide, where the rounding of `versine + slope · (u − end)` then decides the shadow test.) A run
 /// stored as a line spans at least two texels, so both bounds are finite.
+/// WGSL twin: `two_angle_slope` in segments.wgsl.
 fn two_angle_slope(lo: f32, hi: f32) -> f32 {
     debug_assert!(lo.is_finite() && hi.is_finite() && lo <= hi, "a line run has finite admissible slopes");
     0.0f32.clamp(lo, hi)

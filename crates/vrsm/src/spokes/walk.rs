@@ -26,6 +26,7 @@ pub struct Walk<V = f32> {
 /// Walks `segments` over `[u0, u1]` (`u0 <= u1`) for a ray of versine `ray_versine`. The first segment
 /// extends below 0 and, unless the spoke was capped, the last above 1, so rays reaching slightly past the
 /// sampled range (spoke quantisation) stay covered. A capped spoke's uncovered tail is dark.
+/// WGSL twin: `walk_segments` in walk.wgsl.
 pub fn walk_segments<V: Value>(
     segments: &[Segment],
     capped: bool,
@@ -105,6 +106,7 @@ impl<'b, V: Value, B: FnMut(f32) -> V> LitRanges<'b, V, B> {
     }
 
     /// From `p` on the ray is lit (`now`) or shadowed.
+    /// WGSL twin: `set_lit` in lit_ranges.wgsl.
     pub fn set(&mut self, p: f32, now: bool) {
         if now != self.lit {
             let g = (self.boundary)(p);
@@ -119,7 +121,8 @@ impl<'b, V: Value, B: FnMut(f32) -> V> LitRanges<'b, V, B> {
 }
 
 /// Where the line of a segment (ending at `end` with `versine` there and `slope`) meets β = `ray_versine`,
-/// within `[a, b]`. Twin of `crossing` in walk.wgsl.
+/// within `[a, b]`.
+/// WGSL twin: `crossing` in walk.wgsl.
 pub fn crossing(end: f32, versine: f32, slope: f32, ray_versine: f32, a: f32, b: f32) -> f32 {
     (end + (ray_versine - versine) / slope).clamp(a, b)
 }

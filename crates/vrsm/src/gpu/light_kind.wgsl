@@ -1,0 +1,105 @@
+// light_kind.wgsl — everything that depends on the light's kind, in one place: twins of LightFrame's
+// per-kind functions (src/geometry/mod.rs). The kind is the pipeline-overridable constant LIGHT_KIND, one of
+// the LIGHT_KIND_* constants (scene::LightKind; gpu::light_kind_constant gives their values): every pipeline
+// whose code depends on the kind is compiled for the frame's light (gpu::VariantKey), so no pass branches
+// on the kind at run time. A spot light's `light_position` is its apex; a directional light's is its box's
+// near-face centre, with `light_forward` its direction and `light_far` its depth.
+//
+// Adding a kind: its constant here, its arm in each function below, and gpu::light_kind_constant.
+
+const LIGHT_KIND_SPOT: u32 = 0u;
+const LIGHT_KIND_DIRECTIONAL: u32 = 1u;
+override LIGHT_KIND: u32 = LIGHT_KIND_SPOT;
+
+// Whether the light is directional: the ray's relation to the light is (s_eye, cos_travel), not (t_c, h),
+// the in-scatter has a closed form, and the lit box has a near bound.
+fn light_is_directional() -> bool {
+    return LIGHT_KIND == LIGHT_KIND_DIRECTIONAL;
+}
+
+// The light path to a point: from the point light, or from the directional light's near face along its
+// direction (negative before it).
+// twin: crate::geometry::LightFrame::light_path
+fn light_path(u: FrameUniforms, point: vec3<f32>) -> f32 {
+    if (light_is_directional()) {
+        return dot(point - u.light_position, u.light_forward);
+    }
+    return length(point - u.light_position);
+}
+
+// The light path where the maps' light ray through NDC point `ndc` crosses the projection's near plane:
+// the front map's cap over a closed solid that the near plane cuts.
+// twin: crate::geometry::LightFrame::near_plane_path
+fn near_plane_path(u: FrameUniforms, ndc: vec2<f32>) -> f32 {
+    let p = u.world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
+    return max(light_path(u, p.xyz / p.w), 0.0);
+}
+
+// The unit direction from `point` towards the light.
+// twin: crate::geometry::LightFrame::to_light
+fn to_light(u: FrameUniforms, point: vec3<f32>) -> vec3<f32> {
+    if (light_is_directional()) {
+        return -u.light_forward;
+    }
+    let d = u.light_position - point;
+    return d / length(d);
+}
+
+// The light reaching `point` per unit emission, before visibility and attenuation: the point light's cone
+// falloff / |x - L|^2, or 1 for a directional light.
+// twin: crate::geometry::LightFrame::spreading
+fn light_spreading(u: FrameUniforms, point: vec3<f32>) -> f32 {
+    if (light_is_directional()) {
+        return 1.0;
+    }
+    let dist = length(u.light_position - point);
+    return light_falloff(u, point) / (dist * dist);
+}
+
+// The world size of a shadow-map texel at light path `path`.
+// twin: crate::geometry::LightFrame::texel_footprint
+fn texel_footprint(u: FrameUniforms, path: f32) -> f32 {
+    let res = f32(u.shadow_map);
+    if (light_is_directional()) {
+        return u.light_box_extent / res;
+    }
+    return path * 2.0 * u.tan_half_light_fov / res;
+}
+
+// The light ray through a shadow-map point: where it starts (the light, or a directional light's near
+// face) and its unit direction.
+struct LightRay {
+    origin: vec3<f32>,
+    dir: vec3<f32>,
+}
+
+// twin: crate::geometry::LightFrame::light_ray_through_ndc
+fn light_ray_through_ndc(u: FrameUniforms, ndc: vec2<f32>) -> LightRay {
+    if (light_is_directional()) {
+        let p = u.world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
+        return LightRay(p.xyz / p.w, u.light_forward);
+    }
+    let p = u.world_from_light_clip * vec4<f32>(ndc, 1.0, 1.0);
+    return LightRay(u.light_position, normalize(p.xyz / p.w - u.light_position));
+}
+
+// A camera ray's relation to the light: its closest approach (t_c, h) to the point light, or a directional
+// light's (s_eye, cos_travel): the light path at the eye from the box's near face, and the cosine between
+// the light's direction and the ray's.
+// twin: crate::geometry::LightFrame::ray_light
+fn ray_light_of(u: FrameUniforms, dir: vec3<f32>) -> vec2<f32> {
+    if (light_is_directional()) {
+        return vec2<f32>(dot(u.eye - u.light_position, u.light_forward), dot(u.light_forward, dir));
+    }
+    return ray_light(u.eye, dir, u.light_position);
+}
+
+// The light path to x(t) from the ray's relation to the light: |x(t) - L|, or a directional light's
+// s_eye + t cos_travel.
+// twin: crate::medium::RayLight::light_distance
+fn light_distance(ray: vec2<f32>, t: f32) -> f32 {
+    if (light_is_directional()) {
+        return ray.x + t * ray.y;
+    }
+    return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
+}
