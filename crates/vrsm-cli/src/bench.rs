@@ -1,5 +1,5 @@
-//! `vrsm bench`: the paper's Table 1 (time of both methods against step count) on the machine at hand,
-//! with work counts and fidelity against the ground truth.
+//! `vrsm bench`: the paper's Table 1 (time of each method asked for, any but the reference, against step
+//! count) on the machine at hand, with work counts and fidelity against the ground truth.
 //!
 //! Every (method, steps) row is timed over `frames` frames after warm-up on one renderer and adapter in
 //! one run: the median, minimum and maximum whole-pipeline time (GPU timestamps summed over the passes

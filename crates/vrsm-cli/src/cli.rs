@@ -249,8 +249,8 @@ pub enum Command {
     View(Box<ViewArgs>),
     /// Render an image.
     Render(Box<RenderArgs>),
-    /// Reproduce the paper's Table 1: time per frame of both methods against step count, with error
-    /// against the ground truth.
+    /// Reproduce the paper's Table 1: time per frame of each method asked for (any but the reference;
+    /// radial and traditional by default) against step count, with error against the ground truth.
     Bench(Box<BenchArgs>),
     /// List the built-in scenes, print one as a scene file, or export a scene as glTF 2.0.
     Scenes {

@@ -1,6 +1,7 @@
-//! The CPU renderer: camera pass (nearest surface and its direct light), then one of the three methods
-//! for the in-scatter, composed as `L = T(t_hit) L_surf + L_in`. It is the readable twin of the GPU
-//! renderer ([`crate::gpu`]) and the only renderer of the `reference` method.
+//! The CPU renderer: camera pass (nearest surface and its direct light), then one of the five methods
+//! ([`crate::method::Method::ALL`], each run as its plan says) for the in-scatter, composed as
+//! `L = T(t_hit) L_surf + L_in`. It is the readable twin of the GPU renderer ([`crate::gpu`]) and the only
+//! renderer of the `reference` method.
 
 use std::time::Instant;
 

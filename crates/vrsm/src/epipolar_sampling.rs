@@ -358,7 +358,7 @@ pub struct EpipolarSamples {
     pub samples_per_slice: u32,
     pub depth: Vec<f32>,
     pub flags: Vec<u32>,
-    /// In-scatter per unit intensity (per medium channel) times [`glow_scale`] of the ray. A pixel divides by
+    /// In-scatter per unit emission (per medium channel) times [`glow_scale`] of the ray. A pixel divides by
     /// its own.
     pub value: Vec<Vec3>,
     /// Sources evaluated, and the segments their walks read.

@@ -1,8 +1,8 @@
 //! # vrsm — Volumetric Radial Shadow Maps
 //!
 //! Reference implementation of *Volumetric Radial Shadow Maps* (Jakab & Szécsi): single-scattering light
-//! shafts from a frustum-confined point light in a homogeneous medium, rendered five ways that compute the
-//! same physical quantity (see [`medium`] for the model); [`method`] holds each method's plan:
+//! shafts from frustum-confined point lights and the sun in a homogeneous medium, rendered five ways that
+//! compute the same physical quantity (see [`medium`] for the model); [`method`] holds each method's plan:
 //!
 //! * [`reference`](mod@reference) — ground truth: exact geometric visibility and exact lit intervals per camera ray;
 //! * [`traditional`] — the paper's baseline (Section 4): a frustum-clipped ray march against a shadow map;

@@ -215,7 +215,7 @@ fn complement(mut shadows: Vec<(f64, f64)>, t0: f64, t1: f64) -> Vec<(f32, f32)>
     lit
 }
 
-/// In-scatter per unit intensity along `ray` with exact visibility; also returns the number of lit
+/// In-scatter per unit emission along `ray` with exact visibility; also returns the number of lit
 /// intervals.
 pub fn inscatter(bvh: &Bvh, light: &LightFrame, medium: &Medium, ray: &PrimaryRay) -> (Vec3, u32) {
     let Some((t_min, t_max)) = ray.interval else { return (Vec3::ZERO, 0) };

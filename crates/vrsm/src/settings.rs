@@ -122,8 +122,8 @@ choice!(SegmentSource {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SegmentBuild {
     /// One invocation per spoke, sampling and scanning every texel in sequence, as in the paper (default:
-    /// 4.6 times faster than `Workgroup` on lavapipe, whose SIMD lanes already sample 8 spokes at once
-    /// and whose barriers are costly; docs/bench.md).
+    /// 4–5 times faster than `Workgroup` on lavapipe, whose SIMD lanes already sample 8 spokes at once
+    /// and whose barriers are costly; docs/history.md, "Building a spoke: one invocation or one workgroup").
     #[default]
     Invocation,
     /// One workgroup per spoke: its 64 invocations sample the spoke's texels in parallel, 64 at a time,
@@ -221,7 +221,7 @@ pub const MAX_SPOKES: u32 = 65535;
 pub const MAX_SEGMENTS: u32 = 4096;
 /// How many pixels apart `epipolar`'s slices leave the screen when the spoke count is chosen from the
 /// view: at 1080p on the paper scene, 4 gives the error of 1 (`rel_mean` 0.10 %) with a quarter of the
-/// walked samples, and 8 starts to cost error (docs/bench.md, "Slices: how far apart").
+/// walked samples, and 8 starts to cost error (docs/history.md, "Slices: how far apart").
 pub const EPIPOLAR_SLICE_SPACING: u32 = 4;
 /// Largest `epipolar_step`: the GPU keeps a 32-bit mask of the sources of each step interval.
 pub const MAX_EPIPOLAR_STEP: u32 = 32;

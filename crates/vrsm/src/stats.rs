@@ -112,7 +112,7 @@ impl SegmentStats {
     }
 }
 
-/// What one light of a frame did: its method (the traditional march when its radial frame is degenerate),
+/// What one light of a frame did: its method (the traditional march when its spoke frame is degenerate),
 /// its work and segments, and the time its passes took.
 #[derive(Clone, Debug, Serialize)]
 pub struct LightStats {

@@ -24,7 +24,7 @@ pub enum Spacing {
     Equiangular,
 }
 
-/// In-scatter per unit intensity along `ray`, per channel, with `steps` shadow-map samples spaced by
+/// In-scatter per unit emission along `ray`, per channel, with `steps` shadow-map samples spaced by
 /// `spacing` (each sample's visibility is shared by the channels).
 /// WGSL twin: `march` in march.wgsl.
 pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing) -> Vec3 {

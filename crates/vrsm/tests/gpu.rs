@@ -276,7 +276,8 @@ fn a_shader_that_disagrees_with_its_declared_bindings_fails_at_creation() {
     let shader = "@group(0) @binding(0) var<uniform> frame: FrameUniforms;\n\
                   @group(0) @binding(1) var<storage, read_write> output: array<f32>;\n\
                   @compute @workgroup_size(1) fn main() { output[0] = frame.camera_far; }";
-    let e = compute_pipeline(&ctx.device, "mismatch", &[&layout], &[shader], &[]).unwrap_err().to_string();
+    let source = vrsm::gpu::wgsl::assemble(&[], shader).unwrap();
+    let e = compute_pipeline(&ctx.device, "mismatch", &[&layout], &[&source], &[]).unwrap_err().to_string();
     assert!(e.starts_with("mismatch:") && e.contains("1 output"), "{e}");
     ctx.check_errors().unwrap();
 }

@@ -1,4 +1,5 @@
-//! End-to-end checks of the three methods on the CPU renderer.
+//! End-to-end checks of the five methods (`radial`, `traditional`, `minmax`, `epipolar` and the `reference`)
+//! on the CPU renderer.
 
 #[path = "common/placements.rs"]
 #[allow(dead_code)] // the placements themselves are tests/placements.rs's

@@ -200,7 +200,7 @@ twins![
         wgsl: "shared.wgsl",
         rust: "crate::medium::inscatter_density",
         covers: &[],
-        eval: "out.x = inscatter_density(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z);",
+        eval: "out.x = inscatter_density(Channel(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z);",
         check: |h| {
             let mut rng = math_rng();
             let cases: Vec<[Vec4; 4]> = (0..N)
@@ -222,7 +222,7 @@ twins![
         wgsl: "shared.wgsl",
         rust: "crate::medium::directional_density",
         covers: &[],
-        eval: "out.x = directional_density(Medium(a.x, a.y, a.z), b.xy, b.z);",
+        eval: "out.x = directional_density(Channel(a.x, a.y, a.z), b.xy, b.z);",
         check: |h| {
             let cases = directional_cases();
             for (c, g) in cases.iter().zip(h.run(&cases)) {
@@ -248,7 +248,7 @@ twins![
         wgsl: "airlight.wgsl",
         rust: "crate::medium::directional_tail",
         covers: &[],
-        eval: "let tail = directional_tail(Medium(a.x, a.y, a.z), b.xy);
+        eval: "let tail = directional_tail(Channel(a.x, a.y, a.z), b.xy);
         out = vec4<f32>(0.0, tail.t_anchor, tail.scale, tail.k);",
         check: |h| {
             let cases = directional_cases();
@@ -265,7 +265,7 @@ twins![
         wgsl: "airlight.wgsl",
         rust: "crate::medium::directional_tail_value",
         covers: &[],
-        eval: "out.x = directional_tail_value(directional_tail(Medium(a.x, a.y, a.z), b.xy), b.z);",
+        eval: "out.x = directional_tail_value(directional_tail(Channel(a.x, a.y, a.z), b.xy), b.z);",
         check: |h| {
             let cases = directional_cases();
             for (c, g) in cases.iter().zip(h.run(&cases)) {
@@ -609,7 +609,7 @@ twins![
             ("airlight_row", "airlight.wgsl", "crate::airlight::airlight_row"),
             ("airlight_lookup", "airlight.wgsl", "crate::airlight::airlight_lookup"),
         ],
-        eval: "out.x = inscatter_tail(tail_ray(Medium(a.x, a.y, a.z), vec2<f32>(b.x, b.y)), b.z);",
+        eval: "out.x = inscatter_tail(tail_ray(Channel(a.x, a.y, a.z), vec2<f32>(b.x, b.y)), b.z);",
         check: |h| {
             // The tabulated tail of the in-scatter (the radial method's interval integral), on rays from
             // h = 1e-3 to 30.
@@ -872,19 +872,12 @@ impl Harness<'_> {
         let TwinData { segments, two_angle, airlight, leaves, nodes } = *data;
         let device = &self.ctx.device;
         let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
-        let airlight_wgsl = vrsm::gpu::spoke_inscatter::airlight_wgsl();
         let main = main_wgsl(self.twin.eval);
-        let parts = [
-            airlight_wgsl.as_str(),
-            vrsm::gpu::spoke_inscatter::LIT_RANGES_WGSL,
-            vrsm::gpu::segments::SEGMENT_WGSL,
-            vrsm::gpu::spoke_inscatter::WALK_WGSL,
-            vrsm::gpu::minmax_tree::TREE_LAYOUT_WGSL,
-            vrsm::gpu::spoke_inscatter::TREE_WALK_WGSL,
-            vrsm::gpu::epipolar_sampling::EPIPOLAR_MATH_WGSL,
-            include_str!("twins.wgsl"),
-            main.as_str(),
-        ];
+        use vrsm::gpu::wgsl::{assemble, AIRLIGHT, EPIPOLAR_MATH, SPOT_CONE, TREE_WALK, WALK};
+        let extra = format!("{}\n{main}", include_str!("twins.wgsl"));
+        let source = assemble(&[&AIRLIGHT, &SPOT_CONE, &WALK, &TREE_WALK, &EPIPOLAR_MATH], &extra)
+            .unwrap_or_else(|e| panic!("{}: {e:#}", self.twin.test));
+        let parts = [source.as_str()];
         let constants = [("TWO_ANGLE", two_angle as u32 as f64)];
         let pipeline = compute_pipeline(device, "twins", &[&layout], &parts, &constants)
             .unwrap_or_else(|e| panic!("{}: {e:#}", self.twin.test));

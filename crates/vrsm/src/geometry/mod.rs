@@ -378,7 +378,7 @@ impl LightFrame {
         }
     }
 
-    /// The light reaching `p` per unit intensity, before visibility and attenuation: the point light's
+    /// The light reaching `p` per unit emission, before visibility and attenuation: the point light's
     /// `falloff / |p − L|²`, or 1 (irradiance) for a directional light.
     /// WGSL twin: `light_spreading` in light_kind.wgsl.
     pub fn spreading(&self, p: Vec3) -> f32 {

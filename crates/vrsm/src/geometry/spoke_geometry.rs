@@ -1,4 +1,5 @@
-//! The epipolar frame of a camera and the light: where a camera ray lands in the shadow map.
+//! The spoke geometry of a camera and the light ([`SpokeGeometry`]): where a camera ray lands in the shadow
+//! map.
 //!
 //! With `c_eye = light_clip_from_world (E, 1) = (xE, yE, zE, wE)` and a ray direction `c_dir =
 //! light_clip_from_world (d, 0)`, the ray's image is the half-line from the epipole `e = c_eye.xy / wE` along

@@ -69,7 +69,8 @@ pub struct AccumulatePass {
 impl AccumulatePass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: AccumulateConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, AccumulateBindings::BINDINGS);
-        let parts = [include_str!("accumulate.wgsl")];
+        let source = super::wgsl::assemble(&[&super::wgsl::ACCUMULATE], "")?;
+        let parts = [source.as_str()];
         let pipeline = |entry: &str| compute_pipeline_at(device, OWNER, entry, &[Some(&layout)], &parts, &[]);
         let pipelines = [pipeline("start")?, pipeline("add")?, pipeline("finish")?];
         let (w, h) = (config.width, config.height);

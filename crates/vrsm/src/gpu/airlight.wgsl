@@ -50,7 +50,7 @@ struct TailRay {
 
 // A directional light's tail constants, `ray` = (s_eye, cos_travel).
 // twin: crate::medium::directional_tail
-fn directional_tail(m: Medium, ray: vec2<f32>) -> TailRay {
+fn directional_tail(m: Channel, ray: vec2<f32>) -> TailRay {
     let sigma_t = m.sigma_s + m.sigma_a;
     var t_anchor = 0.0;
     if (ray.x < 0.0 && ray.y > 0.0) {
@@ -70,7 +70,7 @@ fn directional_tail_value(ray: TailRay, t: f32) -> f32 {
 }
 
 // twin: crate::airlight::tail_ray
-fn tail_ray(m: Medium, ray: vec2<f32>) -> TailRay {
+fn tail_ray(m: Channel, ray: vec2<f32>) -> TailRay {
     if (light_is_directional()) {
         return directional_tail(m, ray);
     }

@@ -53,7 +53,12 @@ impl CameraPass {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, CameraBindings::BINDINGS);
         let declared = layout.clone();
         let build = move |device: &wgpu::Device, kind: LightKind| {
-            let module = shader_module(device, OWNER, &[Some(&declared)], &[include_str!("camera.wgsl")])?;
+            let module = shader_module(
+                device,
+                OWNER,
+                &[Some(&declared)],
+                &[&super::wgsl::assemble(&[&super::wgsl::CAMERA], "")?],
+            )?;
             checked(device, OWNER, &[&declared], || {
                 let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&declared)]);
                 let constants = [super::light_kind_constant(kind)];

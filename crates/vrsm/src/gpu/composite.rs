@@ -45,7 +45,13 @@ pub struct CompositePass {
 impl CompositePass {
     pub fn new(device: &wgpu::Device, config: CompositeConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, CompositeBindings::BINDINGS);
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("composite.wgsl")], &[])?;
+        let pipeline = compute_pipeline(
+            device,
+            OWNER,
+            &[&layout],
+            &[&super::wgsl::assemble(&[&super::wgsl::COMPOSITE], "")?],
+            &[],
+        )?;
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
         let (w, h) = (config.width, config.height);

@@ -42,7 +42,13 @@ pub struct DepthToDistancePass {
 impl DepthToDistancePass {
     pub fn new(device: &wgpu::Device, config: DepthToDistanceConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, DepthToDistanceBindings::BINDINGS);
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[include_str!("depth_to_distance.wgsl")], &[])?;
+        let pipeline = compute_pipeline(
+            device,
+            OWNER,
+            &[&layout],
+            &[&super::wgsl::assemble(&[&super::wgsl::DEPTH_TO_DISTANCE], "")?],
+            &[],
+        )?;
         let usage = wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING;
         let distance = super::texture_2d(
             device,

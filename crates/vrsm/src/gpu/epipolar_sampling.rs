@@ -4,22 +4,20 @@
 //! timer scope per stage: `keys`; `find_sources`, which appends the walked samples to a list; `list_groups`
 //! (the walk's indirect dispatch from the list's length) and `walk_sources`; `interpolate`; `unwarp`, which
 //! puts the pixels without a usable sample onto a second list; and `list_groups` and `walk_direct` over that
-//! list. Pixels that must be marched go on to the radial march's list. It owns the slice lines, the sample
-//! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the radial
-//! in-scatter pass's layout, so that `inscatter()` is the radial method's own function.
+//! list. Pixels that must be marched go on to the fallback march's list. It owns the slice lines, the sample
+//! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the spoke
+//! in-scatter pass's segment layout, so that `inscatter()` is the radial method's own function.
 
 use super::layout::{shader_struct, ShaderStruct};
 use anyhow::Result;
 
 use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
-use super::spoke_inscatter::{airlight_wgsl, AirlightBuffer, SegmentWalkBindings, LIT_RANGES_WGSL, WALK_WGSL};
+use super::spoke_inscatter::{AirlightBuffer, SegmentWalkBindings};
 use super::Timer;
 use crate::epipolar_sampling::SliceLine;
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "epipolar_sampling";
-/// The pure functions of the pass (included by it and by the twin tests).
-pub const EPIPOLAR_MATH_WGSL: &str = include_str!("epipolar_math.wgsl");
 bind_group! {
     /// Group 1: the samples.
     pub struct EpipolarSampleBindings {
@@ -107,9 +105,9 @@ pub struct EpipolarSamplingInputs<'a> {
     pub offsets: &'a wgpu::Buffer,
     /// Receives the in-scattered radiance (Rgba32Float) of the pixels not marched.
     pub output: &'a wgpu::TextureView,
-    /// Receives the pixels to be marched (the radial march pass's list; cleared here).
+    /// Receives the pixels to be marched (the fallback march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
-    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
 
@@ -171,19 +169,8 @@ impl EpipolarSamplingPass {
             wgpu::ShaderStages::COMPUTE,
             EpipolarSizeBindings::BINDINGS,
         );
-        let airlight_source = airlight_wgsl();
-        let structs = EpipolarParams::wgsl() + &SliceLine::wgsl();
-        let parts = [
-            structs.as_str(),
-            airlight_source.as_str(),
-            LIT_RANGES_WGSL,
-            super::segments::SEGMENT_WGSL,
-            WALK_WGSL,
-            include_str!("spoke_segments.wgsl"),
-            include_str!("spoke_inscatter.wgsl"),
-            EPIPOLAR_MATH_WGSL,
-            include_str!("epipolar_sampling.wgsl"),
-        ];
+        let source = super::wgsl::assemble(&[&super::wgsl::EPIPOLAR_SAMPLING], "")?;
+        let parts = [source.as_str()];
         let constants = [
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
             ("COUNT_STATS", 0.0),

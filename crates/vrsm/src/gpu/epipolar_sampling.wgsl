@@ -87,7 +87,7 @@ fn unshadowed(r: PrimaryRay) -> f32 {
         return 0.0;
     }
     // Summed over the medium's channels.
-    let m = frame_channels(frame);
+    let m = frame_medium(frame);
     let tails = tail_rays(m, r.light);
     var v: vec3<f32>;
     if (r.in_band) {

@@ -1,13 +1,13 @@
-//! Radial fallback march: the rays the radial in-scatter pass could not walk (no usable spoke, or a
-//! capped spoke with `--overflow march`) are listed by that pass and marched here against the shadow map
-//! (twin of the CPU's fallback to [`crate::traditional::march`]). The dispatch is sized on the GPU from the
-//! list's length (indirect), so a march never holds up a lane group of walks. It owns the list and the
-//! indirect arguments.
+//! Fallback march of the spoke methods: the rays the spoke in-scatter (or epipolar sampling) pass could not
+//! walk (no usable spoke, or a capped spoke with `--overflow march`) are listed by that pass and marched
+//! here against the shadow map (twin of the CPU's fallback to [`crate::traditional::march`]). The dispatch
+//! is sized on the GPU from the list's length (indirect), so a march never holds up a lane group of walks.
+//! It owns the list and the indirect arguments.
 
 use anyhow::Result;
 
 use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
-use super::{Timer, MARCH_WGSL};
+use super::Timer;
 
 const OWNER: &str = "fallback_march";
 bind_group! {
@@ -46,7 +46,7 @@ pub struct FallbackMarchInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the marched rays' in-scatter (the same image the walk writes the others into).
     pub output: &'a wgpu::TextureView,
-    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
 
@@ -56,7 +56,8 @@ pub struct FallbackMarchPass {
     /// The frame variants ([`super::VariantPipelines`], compiled on first use).
     march_pipelines: super::VariantPipelines,
     size_pipeline: wgpu::ComputePipeline,
-    /// `[length, pixel (x | y << 16), ...]`: filled by the radial in-scatter pass, cleared by it too.
+    /// `[length, pixel (x | y << 16), ...]`: filled by the spoke in-scatter (or epipolar sampling) pass, cleared by
+    /// it too.
     pub march_list: wgpu::Buffer,
     dispatch: wgpu::Buffer,
 }
@@ -71,7 +72,8 @@ impl FallbackMarchPass {
             wgpu::ShaderStages::COMPUTE,
             FallbackSizeBindings::BINDINGS,
         );
-        let parts = [MARCH_WGSL, include_str!("fallback_march.wgsl")];
+        let source = super::wgsl::assemble(&[&super::wgsl::FALLBACK_MARCH], "")?;
+        let parts = [source.as_str()];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
         let march_pipelines =

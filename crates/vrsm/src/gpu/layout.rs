@@ -1,8 +1,9 @@
-//! WGSL struct layouts from one Rust declaration. [`shader_struct!`] declares a struct once, in Rust: it
+//! WGSL struct layouts from one Rust declaration. `shader_struct!` declares a struct once, in Rust: it
 //! yields the Rust struct (plain fields, no padding), the WGSL declaration that the shaders include
 //! ([`ShaderStruct::wgsl`]), and the bytes to upload ([`ShaderStruct::to_bytes`]), laid out by WGSL's
 //! alignment and size rules, so no hand-written padding field remains on either side. A test checks the
-//! offsets computed here against naga's layouter for every such struct ([`crate::gpu::shader_structs`]).
+//! offsets computed here against naga's layouter for every such struct
+//! (`generated_declarations_match_naga_layouts`).
 
 /// A value of a WGSL type of known alignment and size (WGSL's memory layout rules, which the uniform
 /// and storage address spaces share for the types used here).
@@ -90,7 +91,7 @@ pub fn member_offsets(members: &[(usize, usize)]) -> (Vec<usize>, usize, usize) 
     (offsets, round_up(end, align), align)
 }
 
-/// A struct declared by [`shader_struct!`].
+/// A struct declared by `shader_struct!`.
 pub trait ShaderStruct: Copy {
     /// The struct's WGSL name.
     const NAME: &'static str;

@@ -27,7 +27,8 @@ bind_group! {
 }
 
 /// Shadow casters: positions (`Float32x3` at offset 0 of each vertex) of non-indexed triangles, counter-
-/// clockwise outside; `closed` vertices form closed solids, `open` vertices open surfaces (see the README).
+/// clockwise outside; `closed` vertices form closed solids, `open` vertices open surfaces, which are drawn
+/// into both maps and give no slack (docs/design.md, section 3, "Slack and segments").
 pub struct Casters<'a> {
     pub buffer: &'a wgpu::Buffer,
     pub stride: u64,
@@ -77,7 +78,12 @@ impl LightDepthPass {
         let stride = config.caster_stride;
         let declared = layout.clone();
         let build = move |device: &wgpu::Device, kind: LightKind| {
-            let module = shader_module(device, OWNER, &[Some(&declared)], &[include_str!("light_depth.wgsl")])?;
+            let module = shader_module(
+                device,
+                OWNER,
+                &[Some(&declared)],
+                &[&super::wgsl::assemble(&[&super::wgsl::LIGHT_DEPTH], "")?],
+            )?;
             checked(device, OWNER, &[&declared], || {
                 let layout = &declared;
                 let constants = [super::light_kind_constant(kind)];

@@ -9,7 +9,7 @@ override MARCH_EQUIANGULAR: bool = false;
 // In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray.
 // twin: crate::traditional::march
 fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
-    let m = frame_channels(frame);
+    let m = frame_medium(frame);
     let ray = r.light;
     var s_range = vec2<f32>(r.t_min, r.t_max);
     if (MARCH_EQUIANGULAR && !light_is_directional()) {

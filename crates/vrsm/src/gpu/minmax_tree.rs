@@ -9,8 +9,6 @@ use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl
 use super::{groups, Timer};
 
 const OWNER: &str = "minmax_tree";
-/// The trees' layout, shared with the descent.
-pub const TREE_LAYOUT_WGSL: &str = include_str!("tree_layout.wgsl");
 bind_group! {
     /// The pass's bindings.
     pub struct MinMaxTreeBindings {
@@ -59,7 +57,8 @@ pub struct MinMaxTreePass {
 impl MinMaxTreePass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: MinMaxTreeConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, MinMaxTreeBindings::BINDINGS);
-        let parts = [TREE_LAYOUT_WGSL, include_str!("minmax_tree.wgsl")];
+        let source = super::wgsl::assemble(&[&super::wgsl::MINMAX_TREE], "")?;
+        let parts = [source.as_str()];
         let groups = [Some(&layout)];
         let blocks_pipeline = compute_pipeline_at(device, OWNER, "blocks", &groups, &parts, &[])?;
         let top_pipeline = compute_pipeline_at(device, OWNER, "top", &groups, &parts, &[])?;

@@ -1,25 +1,16 @@
 //! The wgpu renderer: the same pipeline as the CPU renderer, as GPU passes a reader of the paper
-//! recognises, one Rust module and one WGSL file each:
+//! recognises, one Rust module and one WGSL file each. The passes, with the paper's section and the CPU
+//! module each one twins, are listed once, in the pipeline table of `docs/design.md` ("2. The pipeline");
+//! which of them a method runs, and in what order, is its plan ([`crate::method::Plan::inscatter_stages`]),
+//! and a stage's [`crate::method::Stage::name`] is its pass's module.
 //!
-//! | pass | module | paper |
-//! |---|---|---|
-//! | light depth: front- and back-face distance maps | [`light_depth`] | 3.3 |
-//! | camera: nearest surface distance and its direct light | [`camera`] | — |
-//! | depth to distance (embedding: the application's depth buffer) | [`depth_to_distance`] | — |
-//! | angular and radial ranges | CPU, [`crate::spokes::angular_range`] | 3.1, 3.2 |
-//! | radial shadow map | [`radial_map`] | 3.3 |
-//! | shadow segments | [`segments`] | 3.4 |
-//! | radial in-scatter (segment walk, tabulated integral) | [`spoke_inscatter`] | 3.5 |
-//! | radial fallback march (listed rays, indirect dispatch) | [`fallback_march`] | — |
-//! | traditional in-scatter (ray march) | [`traditional`] | 4 |
-//! | composite | [`composite`] | — |
-//!
-//! Every pass is one struct that owns what it creates (its pipeline, its declared bind-group layout, its
-//! own buffers and textures), made by `new(device, &config)` and run by `encode(&self, encoder, timer,
-//! &Inputs)` with a named inputs struct from which it builds its bind group. Its WGSL sits beside it.
-//! Each pass runs in a debug group and, where the adapter has timestamp queries, a timer scope.
-//! [`LightShafts`] chains the light-depth and in-scatter passes for embedding in another wgpu
-//! application; [`GpuSceneRenderer`] adds the camera and composite passes around it for `vrsm render`.
+//! Every pass is one struct that owns what it creates (its pipeline or its [`Variants`], its declared
+//! bind-group layout, its own buffers and textures), made by `new(device, &config)` and run by
+//! `encode(&self, device, encoder, timer, &Inputs)` with a named inputs struct from which it fills the bind
+//! group that its `bind_group!` declares ([`pass`]). Its WGSL sits beside it. Each pass runs in a debug group
+//! and, where the adapter has timestamp queries, a timer scope. [`LightShafts`] chains the light-depth and
+//! in-scatter passes for embedding in another wgpu application; [`GpuSceneRenderer`] adds the camera,
+//! accumulate and composite passes around it for `vrsm render` (docs/design.md, "How a GPU pass is built").
 
 pub mod accumulate;
 pub mod camera;
@@ -41,6 +32,7 @@ pub mod shafts;
 pub mod spoke_inscatter;
 pub mod traditional;
 pub mod uniforms;
+pub mod wgsl;
 
 use crate::scene::LightKind;
 
@@ -50,13 +42,6 @@ pub use pass::Timer;
 pub use readback::{read_buffer, read_r32f, read_rgba32f, read_rgba8};
 pub use renderer::{render_gpu, render_gpu_with, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer};
 pub use shafts::{FramePlan, LightShafts, SceneDepth, ShaftFrame};
-
-/// The shared WGSL (uniforms and math) prepended to every pass's shader.
-pub const SHARED_WGSL: &str = include_str!("shared.wgsl");
-/// What depends on the light's kind, prepended to every pass's shader after [`SHARED_WGSL`].
-pub const LIGHT_KIND_WGSL: &str = include_str!("light_kind.wgsl");
-/// The shadow-map march shared by the traditional pass and the radial pass's fallback.
-pub const MARCH_WGSL: &str = include_str!("march.wgsl");
 
 /// Which compiled variant of a pipeline a frame runs, as a key: the light's kind (the `LIGHT_KIND` override
 /// of `light_kind.wgsl`, which every pipeline whose code depends on the kind is compiled for), and for the
@@ -193,18 +178,9 @@ impl KindPipelines {
     }
 }
 
-/// The WGSL source of a pass: the shared WGSL followed by `parts`.
+/// The WGSL source of a shader made of `parts` (each usually [`wgsl::assemble`]d from its pieces).
 pub fn shader_source(parts: &[&str]) -> String {
-    use layout::ShaderStruct;
-    let mut source = uniforms::FrameUniforms::wgsl();
-    source.push_str(SHARED_WGSL);
-    source.push('\n');
-    source.push_str(LIGHT_KIND_WGSL);
-    for p in parts {
-        source.push('\n');
-        source.push_str(p);
-    }
-    source
+    parts.join("\n")
 }
 
 /// A single-level 2D texture.

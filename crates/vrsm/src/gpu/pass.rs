@@ -74,7 +74,7 @@ impl<'a> Resource<'a> for &'a wgpu::TextureView {
     }
 }
 
-/// A bind group declared once by [`bind_group!`]: its table and its resources in table order.
+/// A bind group declared once by `bind_group!`: its table and its resources in table order.
 pub trait BindGroupDecl<'a> {
     /// The declared table: a name and a kind per binding, numbered by position.
     const BINDINGS: &'static [BindingDecl];

@@ -9,8 +9,6 @@ use super::{groups, Timer};
 use crate::scene::LightKind;
 
 const OWNER: &str = "radial_map";
-/// One radial texel from the shadow maps (included here and by the segments pass built from the maps).
-pub const RADIAL_TEXEL_WGSL: &str = include_str!("radial_texel.wgsl");
 bind_group! {
     /// The pass's bindings.
     pub struct RadialMapBindings {
@@ -54,7 +52,8 @@ pub struct RadialMapPass {
 impl RadialMapPass {
     pub fn new(device: &wgpu::Device, config: RadialMapConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, RadialMapBindings::BINDINGS);
-        let parts = [RADIAL_TEXEL_WGSL, include_str!("radial_map.wgsl")];
+        let source = super::wgsl::assemble(&[&super::wgsl::RADIAL_MAP], "")?;
+        let parts = [source.as_str()];
         let pipelines = super::KindPipelines::compute_per_kind(device, OWNER, "main", &[Some(&layout)], &parts, &[])?;
         let radial_map = super::storage_buffer(device, "radial_map::texels", config.bytes());
         Ok(Self { config, layout, pipelines, radial_map })

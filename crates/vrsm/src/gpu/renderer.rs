@@ -27,7 +27,7 @@ pub struct GpuIntermediates {
     pub back: Vec<f32>,
     /// Per pixel distance to the nearest surface.
     pub t_hit: Vec<f32>,
-    /// Radial shadow map texels `(front, back)` versine (radial method with an explicit radial map only).
+    /// Radial shadow map texels `(front, back)` versine (a spoke method with an explicit radial map only).
     pub radial_map: Vec<[f32; 2]>,
     /// Per spoke `(stored, needed)`, the segments of the buffer (lit ones with versine `NO_OCCLUDER`),
     /// and where each spoke's segments start (then the total needed).
@@ -207,7 +207,7 @@ impl<'c> GpuSceneRenderer<'c> {
         &self.composite.display
     }
 
-    /// The method the frame runs for its first light (the traditional march when the radial frame is
+    /// The method the frame runs for its first light (the traditional march when the spoke frame is
     /// degenerate).
     pub fn method(&self) -> Method {
         self.plans[0].method

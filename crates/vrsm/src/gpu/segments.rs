@@ -31,9 +31,6 @@ bind_group! {
     }
 }
 
-/// The segment buffer's layout, shared with the walk.
-pub const SEGMENT_WGSL: &str = include_str!("segment.wgsl");
-
 /// Workgroups per row of the grid of one workgroup per spoke (`SPOKE_GRID_X` in segments.wgsl).
 const SPOKE_GRID_X: u32 = 32768;
 
@@ -131,7 +128,8 @@ impl SegmentsPass {
             ("FROM_SHADOW_MAPS", config.from_shadow_maps as u32 as f64),
             ("TWO_ANGLE", (config.shape == SegmentShape::TwoAngle) as u32 as f64),
         ];
-        let parts = [super::radial_map::RADIAL_TEXEL_WGSL, SEGMENT_WGSL, include_str!("segments.wgsl")];
+        let source = super::wgsl::assemble(&[&super::wgsl::SEGMENTS], "")?;
+        let parts = [source.as_str()];
         let groups = [Some(&layout)];
         let (count, write) = match config.build {
             SegmentBuild::Workgroup => ("count_wide", "main_wide"),

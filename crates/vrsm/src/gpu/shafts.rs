@@ -68,10 +68,10 @@ pub struct ShaftFrame<'a> {
 #[derive(Clone, Debug)]
 pub struct FramePlan {
     pub method: Method,
-    /// Why the frame used the traditional march although the radial method was asked for.
+    /// Why the frame used the traditional march although a spoke method was asked for.
     pub fallback: Option<String>,
-    /// The passes' compiled variant: whether they integrate a soft spot cone's falloff and every channel
-    /// of a coloured medium.
+    /// The passes' compiled variant: the light's kind, and whether they integrate a soft spot cone's
+    /// falloff and every channel of a coloured medium.
     pub variant: super::VariantKey,
 }
 
@@ -538,7 +538,7 @@ impl LightShafts {
         }
     }
 
-    /// `(stored, needed)` per spoke of the last radial frame (blocking; empty without the radial passes).
+    /// `(stored, needed)` per spoke of the last spoke frame (blocking; empty without a segments pass).
     pub fn read_segment_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<[u32; 2]>> {
         let Some(SpokePasses { segments: Some(segments), .. }) = &self.spoke_passes else { return Ok(Vec::new()) };
         let bytes = segments.config.count_bytes();

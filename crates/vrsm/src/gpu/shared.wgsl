@@ -28,7 +28,7 @@ const TAU: f32 = 6.28318530717959;
 // Below this distance of the light from a ray's line the 1/d^2 singularity is cut off.
 const MIN_LIGHT_DISTANCE: f32 = 1e-4;
 
-struct Medium {
+struct Channel {
     sigma_s: f32,
     sigma_a: f32,
     g: f32,
@@ -66,13 +66,13 @@ fn exp_ratio(x: f32) -> f32 {
 
 // T(t) sigma_s p(mu) T_L per unit irradiance for a directional light, `ray` = (s_eye, cos_travel).
 // twin: crate::medium::directional_density
-fn directional_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
+fn directional_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
     return m.sigma_s * phase_hg(-ray.y, m.g) * transmittance(m.sigma_s + m.sigma_a, t + ray.x + t * ray.y);
 }
 
 // T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h) (directional: see above).
 // twin: crate::medium::inscatter_density
-fn inscatter_density(m: Medium, ray: vec2<f32>, t: f32) -> f32 {
+fn inscatter_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
     if (light_is_directional()) {
         return directional_density(m, ray, t);
     }
@@ -417,8 +417,8 @@ fn encode_srgb(x: f32) -> f32 {
 
 // Channel c (0 red, 1 green, 2 blue) of the frame's medium.
 // twin: crate::medium::Medium::channel
-fn frame_channel(u: FrameUniforms, c: u32) -> Medium {
-    return Medium(u.sigma_s[c], u.sigma_a[c], u.g);
+fn frame_channel(u: FrameUniforms, c: u32) -> Channel {
+    return Channel(u.sigma_s[c], u.sigma_a[c], u.g);
 }
 
 // Per-channel transmittance exp(-sigma_t s) of the frame's medium.
@@ -434,18 +434,18 @@ fn channels_or_first(v: vec3<f32>) -> vec3<f32> {
 
 // The frame medium's three channels, read once per ray or pass: inner loops take these, not the whole
 // uniform block (passing it by value per sample made lavapipe's traditional march 45 % slower).
-struct Channels {
-    r: Medium,
-    g: Medium,
-    b: Medium,
+struct Medium {
+    r: Channel,
+    g: Channel,
+    b: Channel,
 }
 
-fn frame_channels(u: FrameUniforms) -> Channels {
-    return Channels(frame_channel(u, 0u), frame_channel(u, 1u), frame_channel(u, 2u));
+fn frame_medium(u: FrameUniforms) -> Medium {
+    return Medium(frame_channel(u, 0u), frame_channel(u, 1u), frame_channel(u, 2u));
 }
 
 // The in-scatter density of every channel (as Medium::per_channel over inscatter_density).
-fn inscatter_density_rgb(m: Channels, ray: vec2<f32>, t: f32) -> vec3<f32> {
+fn inscatter_density_rgb(m: Medium, ray: vec2<f32>, t: f32) -> vec3<f32> {
     var v = vec3<f32>(inscatter_density(m.r, ray, t), 0.0, 0.0);
     if (COLOURED_MEDIUM) {
         v.y = inscatter_density(m.g, ray, t);

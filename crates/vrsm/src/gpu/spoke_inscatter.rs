@@ -1,5 +1,5 @@
-//! Radial in-scatter pass (paper Section 3.5, Algorithm 1): per pixel, the segment walk (or, for the
-//! rival `minmax`, the descent of the spoke's min-max tree) with the far-clip and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
+//! Spoke in-scatter pass (paper Section 3.5, Algorithm 1): per pixel, the segment walk of `radial` (or, for
+//! the rival `minmax`, the descent of the spoke's min-max tree) with the far-clip and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
 //! of [`crate::spokes::SpokeFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
 //! [`crate::spokes::walk::walk_segments`]). Rays that must be marched go to the list of the
 //! [`super::fallback_march`] pass. The integrator and the overflow treatment are compiled in as
@@ -11,7 +11,7 @@ use std::sync::Mutex;
 
 use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
-use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_HALF, AIRLIGHT_ROWS};
+use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_ROWS};
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "spoke_inscatter";
@@ -48,13 +48,6 @@ bind_group! {
     }
 }
 
-/// What a walk accumulates (included by the pass and by the twin tests).
-pub const LIT_RANGES_WGSL: &str = include_str!("lit_ranges.wgsl");
-/// The segment walk's WGSL (included by the pass and by the twin tests).
-pub const WALK_WGSL: &str = include_str!("walk.wgsl");
-/// The min-max tree descent's WGSL (included by the pass and by the twin tests).
-pub const TREE_WALK_WGSL: &str = include_str!("tree_walk.wgsl");
-
 /// What each ray walks along its spoke.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SpokeWalker {
@@ -68,16 +61,6 @@ pub enum SpokeWalker {
 pub enum SpokeShadow<'a> {
     Segments { segments: &'a wgpu::Buffer, counts: &'a wgpu::Buffer, offsets: &'a wgpu::Buffer },
     Tree { radial_map: &'a wgpu::Buffer, tree: &'a wgpu::Buffer, params: &'a wgpu::Buffer },
-}
-
-/// The airlight lookup's WGSL with the table's dimensions from [`crate::airlight`], and the soft spot
-/// cone's integrals that build on it (included by the passes and by the twin tests).
-pub fn airlight_wgsl() -> String {
-    format!(
-        "const AIRLIGHT_HALF: u32 = {AIRLIGHT_HALF}u;\nconst AIRLIGHT_COLUMNS: u32 = {AIRLIGHT_COLUMNS}u;\nconst AIRLIGHT_ROWS: u32 = {AIRLIGHT_ROWS}u;\n{}\n{}",
-        include_str!("airlight.wgsl"),
-        include_str!("spot_cone.wgsl")
-    )
 }
 
 pub struct SpokeInscatterConfig {
@@ -97,9 +80,9 @@ pub struct SpokeInscatterInputs<'a> {
     pub shadow: SpokeShadow<'a>,
     /// Receives the in-scattered radiance (Rgba32Float) of the rays walked.
     pub output: &'a wgpu::TextureView,
-    /// Receives the rays to be marched (the radial march pass's list; cleared here).
+    /// Receives the rays to be marched (the fallback march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
-    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
 
@@ -146,19 +129,16 @@ impl SpokeInscatterPass {
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
             ("COUNT_STATS", config.statistics as u32 as f64),
         ];
-        let airlight_source = airlight_wgsl();
-        let mut parts = vec![airlight_source.as_str(), LIT_RANGES_WGSL];
-        match config.walker {
+        let shadow_data = match config.walker {
             SpokeWalker::Segments { shape, overflow } => {
                 constants.push(("DROP_OVERFLOW", (overflow == Overflow::Drop) as u32 as f64));
                 constants.push(("TWO_ANGLE", (shape == SegmentShape::TwoAngle) as u32 as f64));
-                parts.extend([super::segments::SEGMENT_WGSL, WALK_WGSL, include_str!("spoke_segments.wgsl")]);
+                &super::wgsl::SPOKE_SEGMENTS
             }
-            SpokeWalker::Tree => {
-                parts.extend([super::minmax_tree::TREE_LAYOUT_WGSL, TREE_WALK_WGSL, include_str!("spoke_tree.wgsl")])
-            }
-        }
-        parts.push(include_str!("spoke_inscatter.wgsl"));
+            SpokeWalker::Tree => &super::wgsl::SPOKE_TREE,
+        };
+        let source = super::wgsl::assemble(&[shadow_data, &super::wgsl::SPOKE_INSCATTER], "")?;
+        let parts = [source.as_str()];
         let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);
         Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })

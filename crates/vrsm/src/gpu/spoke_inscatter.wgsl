@@ -29,7 +29,7 @@ struct MarchList {
 
 struct WalkContext {
     spoke: RaySpoke,
-    channels: Channels,
+    channels: Medium,
     tails: TailRays,
     // r_min, span of the spoke's radial range
     r_min: f32,
@@ -110,7 +110,7 @@ fn inscatter(r: PrimaryRay) -> PixelInscatter {
     }
     let ua = (ra - range.x) / span;
     let ub = (rb - range.x) / span;
-    let m = frame_channels(frame);
+    let m = frame_medium(frame);
     let ctx = WalkContext(s, m, tail_rays(m, r.light), range.x, span, r.t_min, r.t_max, r);
     let q = versine(frame.baseline, r.dir);
     let w = walk_spoke(i, min(ua, ub), max(ua, ub), q, ctx);

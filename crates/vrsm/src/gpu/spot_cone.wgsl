@@ -4,7 +4,7 @@
 // The in-scatter per unit intensity over [t0, t1] with the band's falloff in the integrand: Gauss-Legendre
 // in the angle phi, with the falloff as the weight.
 // twin: crate::medium::inscatter_interval_weighted
-fn inscatter_interval_weighted(m: Medium, ray: vec2<f32>, t0: f32, t1: f32, b: ConeBand) -> f32 {
+fn inscatter_interval_weighted(m: Channel, ray: vec2<f32>, t0: f32, t1: f32, b: ConeBand) -> f32 {
     if (!(t1 > t0)) {
         return 0.0;
     }
@@ -38,7 +38,7 @@ fn inscatter_interval_weighted(m: Medium, ray: vec2<f32>, t0: f32, t1: f32, b: C
 // F(t): the in-scatter with the cone's falloff from t to the end of the ray's interval, the walk's
 // boundary function for a ray in a soft cone's band.
 // twin: crate::spot_cone::cone_tail
-fn cone_tail(m: Medium, r: PrimaryRay, tail: TailRay, t: f32) -> f32 {
+fn cone_tail(m: Channel, r: PrimaryRay, tail: TailRay, t: f32) -> f32 {
     if (!SOFT_CONE || !r.in_band) {
         return inscatter_tail(tail, t);
     }
@@ -62,7 +62,7 @@ struct TailRays {
     b: TailRay,
 }
 
-fn tail_rays(m: Channels, ray: vec2<f32>) -> TailRays {
+fn tail_rays(m: Medium, ray: vec2<f32>) -> TailRays {
     let first = tail_ray(m.r, ray);
     if (!COLOURED_MEDIUM) {
         return TailRays(first, first, first);
@@ -81,7 +81,7 @@ fn inscatter_tail_rgb(tails: TailRays, t: f32) -> vec3<f32> {
 }
 
 // cone_tail of every channel (as Medium::per_channel over spot_cone::cone_tail).
-fn cone_tail_rgb(m: Channels, r: PrimaryRay, tails: TailRays, t: f32) -> vec3<f32> {
+fn cone_tail_rgb(m: Medium, r: PrimaryRay, tails: TailRays, t: f32) -> vec3<f32> {
     var v = vec3<f32>(cone_tail(m.r, r, tails.r, t), 0.0, 0.0);
     if (COLOURED_MEDIUM) {
         v.y = cone_tail(m.g, r, tails.g, t);

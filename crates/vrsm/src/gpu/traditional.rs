@@ -5,7 +5,7 @@
 use anyhow::Result;
 
 use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
-use super::{Timer, MARCH_WGSL};
+use super::Timer;
 use crate::traditional::Spacing;
 
 const OWNER: &str = "traditional";
@@ -26,7 +26,7 @@ pub struct TraditionalConfig {
     /// Count the rays marched ([`TraditionalPass::read_rays_marched`]); compiled out when false.
     pub statistics: bool,
     /// Where the samples go: uniform for the traditional method, equiangular where the pass is the
-    /// radial method's whole-frame fallback (compiled in as `MARCH_EQUIANGULAR`).
+    /// spoke methods' whole-frame fallback (compiled in as `MARCH_EQUIANGULAR`).
     pub spacing: Spacing,
 }
 
@@ -36,7 +36,7 @@ pub struct TraditionalInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the in-scattered radiance (Rgba32Float).
     pub output: &'a wgpu::TextureView,
-    /// The frame's compiled variant (a soft spot cone's falloff, a coloured medium).
+    /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
 
@@ -52,7 +52,8 @@ pub struct TraditionalPass {
 impl TraditionalPass {
     pub fn new(device: &wgpu::Device, config: TraditionalConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, TraditionalBindings::BINDINGS);
-        let parts = [MARCH_WGSL, include_str!("traditional.wgsl")];
+        let source = super::wgsl::assemble(&[&super::wgsl::TRADITIONAL], "")?;
+        let parts = [source.as_str()];
         let constants = [
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),

@@ -1,5 +1,5 @@
 //! The per-frame uniform block shared by every GPU pass. Its layout has one source of truth, this struct
-//! ([`shader_struct!`]): the shaders include the WGSL declaration made from it, and the upload bytes are
+//! (`shader_struct!`): the shaders include the WGSL declaration made from it, and the upload bytes are
 //! laid out by WGSL's rules. [`FrameUniforms::build`] is the one function that fills it from the scene and the user's settings.
 //! Every slot has a name: settings that choose a code path (integrator, overflow) are not uniforms but
 //! pipeline-overridable constants of the passes that use them.
@@ -77,8 +77,8 @@ pub const NO_RANGE: f32 = -1.0;
 pub const CAMERA_NEAR_FRACTION: f32 = 1e-5;
 
 impl FrameUniforms {
-    /// Fills the uniforms for one frame from the camera, light and medium. `radial` carries the epipolar frame and angular range when the
-    /// radial method runs.
+    /// Fills the uniforms for one frame from the camera, light and medium. `radial` carries the spoke geometry and angular range when a
+    /// spoke method runs.
     pub fn build(
         medium: &Medium,
         camera: &CameraFrame,

@@ -1,6 +1,7 @@
-//! The scene model: camera, frustum-confined point light, homogeneous medium and solid meshes.
+//! The scene model: camera, lights (a frustum-confined point light or the sun, up to [`MAX_LIGHTS`]),
+//! homogeneous medium and solid meshes.
 //!
-//! Scenes come from TOML files (see the README for the format), glTF 2.0 files ([`gltf_io`]) or the built-ins
+//! Scenes come from TOML files (docs/usage.md, "Scene files", gives the format), glTF 2.0 files ([`gltf_io`]) or the built-ins
 //! in [`builtin`]. A file is parsed into a [`SceneDesc`], which mirrors the file exactly (so `vrsm scenes
 //! --dump` round-trips), then validated field by field and built into a [`Scene`] of world-space triangles.
 //! A glTF file is a [`SceneDesc`] that imports it and overrides nothing; a TOML scene may import one and
@@ -45,7 +46,8 @@ pub struct Camera {
 /// Adding a kind: its type and variant here (with its arms in [`Light`]'s accessors), its table in the
 /// scene file ([`LightDesc`]), its [`LightKind`], the projection and light path of
 /// [`crate::geometry::LightFrame`], and the places the compiler then points to; on the GPU, its
-/// `LIGHT_KIND_*` constant and its arms of the per-kind functions in `gpu/light_kind.wgsl`.
+/// `LIGHT_KIND_*` constant and its arms of the per-kind functions in `gpu/light_kind.wgsl`. The files, and
+/// which of them the compiler does not point to, are listed in docs/design.md, "Adding a light kind".
 #[derive(Clone, Debug, PartialEq)]
 pub enum Light {
     Spot(SpotLight),

@@ -52,7 +52,7 @@ pub struct SpokeFrame {
 /// Result of one pixel.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PixelInscatter {
-    /// In-scatter per unit intensity, per medium channel.
+    /// In-scatter per unit emission (the light's intensity or irradiance), per medium channel.
     pub value: Vec3,
     /// Segments read by the walk (the radial method's shadow-information reads), or tree nodes visited by
     /// the descent (min-max).
@@ -102,7 +102,7 @@ impl SpokeFrame {
         Ok(Self { epi, data, walk_at, map, segments, trees, settings: *settings, airlight })
     }
 
-    /// In-scatter per unit intensity along one primary ray (Section 3.5).
+    /// In-scatter per unit emission along one primary ray (Section 3.5).
     /// WGSL twin: `inscatter` in spoke_inscatter.wgsl.
     pub fn inscatter(&self, maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay) -> PixelInscatter {
         let Some((t_min, t_max)) = ray.interval else { return PixelInscatter::default() };

@@ -103,7 +103,7 @@ pub fn inside_solid(scene: &Scene, p: Vec3) -> bool {
 }
 
 /// A random placement of class `class` from `seed`, with the camera outside every solid (the method's
-/// premise; see the README): placements inside one are drawn again from the next seed of the stream.
+/// premise; docs/usage.md, "Guarantees and limits"): placements inside one are drawn again from the next seed of the stream.
 pub fn placement(seed: u64, class: Class) -> Scene {
     for attempt in 0..64u64 {
         let scene = raw_placement(seed.wrapping_add(attempt << 32), class);
