@@ -32,6 +32,7 @@ use crate::airlight::{inscatter_tail, tail_ray};
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{primary_ray, CameraFrame, LightFrame, PrimaryRay};
 use crate::medium::{Medium, RayLight};
+use crate::scene::LightKind;
 use crate::settings::RenderSettings;
 use crate::shadow_map::ShadowMaps;
 use crate::spokes::angular_range::AngularRange;
@@ -333,7 +334,10 @@ pub const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
 /// off-screen positions are returned as they are.
 /// A directional light's is the image of its direction reversed (the sun's vanishing point).
 pub fn screen_epipole(camera: &CameraFrame, light: &LightFrame) -> Option<Vec2> {
-    let to_light = if light.is_directional() { -light.forward } else { light.position - camera.position };
+    let to_light = match light.kind {
+        LightKind::Spot => light.position - camera.position,
+        LightKind::Directional => -light.forward,
+    };
     camera.pixel_of_direction(to_light).or_else(|| camera.pixel_of_direction(-to_light)).filter(|p| p.is_finite())
 }
 

@@ -18,6 +18,7 @@ use glam::{DVec3, Vec3};
 use crate::bvh::{Bvh, Triangle};
 use crate::geometry::{LightFrame, PrimaryRay};
 use crate::medium::Medium;
+use crate::scene::LightKind;
 use crate::spot_cone::cone_interval;
 
 /// Revision of the light model the reference implements; part of every cache key of reference renders.
@@ -132,8 +133,9 @@ fn clip_beyond_near(v: [DVec3; 3], light: DVec3, forward: DVec3, near: f64) -> (
 /// segment that lies beyond the near plane (nearer geometry casts no shadow); 0 when `point` itself is
 /// nearer. For a directional light, the way back to the near face.
 fn shadow_ray_reach(light: &LightFrame, point: Vec3) -> f32 {
-    if light.is_directional() {
-        return light.light_path(point).max(0.0);
+    match light.kind {
+        LightKind::Directional => return light.light_path(point).max(0.0),
+        LightKind::Spot => {}
     }
     let to_light = light.position - point;
     let depth = -to_light.dot(light.forward);
@@ -279,7 +281,10 @@ mod tests {
                 }
                 let x = eye + t * dir;
                 let to_light = frame.to_light(x);
-                let whole_way = if frame.is_directional() { 100.0 } else { (frame.position - x).length() };
+                let whole_way = match frame.kind {
+                    LightKind::Spot => (frame.position - x).length(),
+                    LightKind::Directional => 100.0,
+                };
                 let shadowed = bvh.any_hit(x, to_light, 0.0, shadow_ray_reach(frame, x));
                 clipped += (shadowed != bvh.any_hit(x, to_light, 0.0, whole_way)) as u32;
                 shadowed_samples += shadowed as u32;

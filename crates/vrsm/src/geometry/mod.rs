@@ -64,7 +64,7 @@ pub fn cos_to_axis(v: Vec3, axis: Vec3) -> f32 {
 pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec3, t_hit: f32) -> PrimaryRay {
     let dir_clip = light.clip_of_direction(dir);
     // The lit frustum bounds the interval; the projection's coordinates serve the maps and the spokes.
-    let near_bound = light.is_directional();
+    let near_bound = light.kind.lit_from_near_face();
     let mut interval = if light.is_tilted() {
         let lit_dir = light.lit_clip_from_world * dir.extend(0.0);
         clip::clip_ray_to_light_frustum(light.lit_clip_of_point(origin), lit_dir, 0.0, t_hit, near_bound)
@@ -285,8 +285,9 @@ impl LightFrame {
     /// its axis, and widened (symmetrically) to hold the lit frustum's four edges. `None` where the lit
     /// frustum is too wide for that (its edges more than 89° from the tilted axis) or `eye` lies on the axis.
     pub fn tilted(&self, eye: Vec3) -> Option<Self> {
-        if self.is_directional() {
-            return None; // its epipole is always finite
+        match self.kind {
+            LightKind::Directional => return None, // its epipole is always finite
+            LightKind::Spot => {}
         }
         let to_eye = (eye - self.position).normalize_or_zero();
         let k = self.forward.cross(to_eye);
@@ -411,7 +412,7 @@ impl LightFrame {
     /// Whether homogeneous lit-clip coordinates lie inside the lit volume: the pyramid up to the far
     /// plane, and a directional light's box from its near face on ([`clip_inside_frustum`]).
     pub fn clip_inside(&self, c: Vec4) -> bool {
-        clip_inside_frustum(c, self.is_directional())
+        clip_inside_frustum(c, self.kind.lit_from_near_face())
     }
 
     /// Homogeneous coordinates of a world point in the lit frustum's clip space.

@@ -22,6 +22,7 @@
 use glam::{Vec2, Vec3, Vec4, Vec4Swizzles};
 
 use super::LightFrame;
+use crate::scene::LightKind;
 
 /// How far the epipole may lie from the shadow map (in NDC units) before the spoke parametrisation loses
 /// precision in f32; beyond it the camera is treated as lying in the light's plane (see
@@ -82,11 +83,12 @@ impl SpokeGeometry {
     /// infinite length.
     pub fn new(eye: Vec3, light: &LightFrame) -> Self {
         let eye_clip = light.clip_of_point(eye);
-        let (baseline, baseline_length) = if light.is_directional() {
-            (-light.forward, f32::INFINITY)
-        } else {
-            let to_light = light.position - eye;
-            (to_light / to_light.length(), to_light.length())
+        let (baseline, baseline_length) = match light.kind {
+            LightKind::Spot => {
+                let to_light = light.position - eye;
+                (to_light / to_light.length(), to_light.length())
+            }
+            LightKind::Directional => (-light.forward, f32::INFINITY),
         };
         Self { eye, eye_clip, epipole: eye_clip.xy() / eye_clip.w, baseline, baseline_length }
     }
@@ -99,9 +101,9 @@ impl SpokeGeometry {
         }
         let e = self.epipole;
         if !e.is_finite() || e.x.abs().max(e.y.abs()) > MAX_EPIPOLE_DISTANCE {
-            return Some(match light.is_directional() {
-                true => Degeneracy::FarBesideBox,
-                false => Degeneracy::CameraInLightPlane,
+            return Some(match light.kind {
+                LightKind::Spot => Degeneracy::CameraInLightPlane,
+                LightKind::Directional => Degeneracy::FarBesideBox,
             });
         }
         None

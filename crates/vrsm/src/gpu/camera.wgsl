@@ -38,7 +38,7 @@ fn clip_inside_frustum(c: vec4<f32>, near_bound: bool) -> bool {
 // twin: crate::shadow_map::ShadowMaps::surface_visibility
 fn surface_visibility(point: vec3<f32>, n_dot_l: f32) -> f32 {
     // Lit only inside the lit frustum and the range; the map is the projection's.
-    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0), light_is_directional())
+    if (!clip_inside_frustum(frame.lit_clip_from_world * vec4<f32>(point, 1.0), light_lit_from_near_face())
         || !in_range(frame, point)) {
         return 0.0;
     }

@@ -17,6 +17,23 @@ fn light_is_directional() -> bool {
     return LIGHT_KIND == LIGHT_KIND_DIRECTIONAL;
 }
 
+// Whether the lit volume starts at the light's near face (the directional box), so that a camera ray is
+// clipped there too; a spot light lights the medium before its near plane (LightKind::lit_from_near_face).
+fn light_lit_from_near_face() -> bool {
+    return light_is_directional();
+}
+
+// Whether the light can have a range (a sphere around a point light).
+fn light_has_range() -> bool {
+    return !light_is_directional();
+}
+
+// Whether the in-scatter along a camera ray peaks where the ray passes closest to the light, so that a march
+// steps in equal angles seen from it (traditional::Spacing::Equiangular); a directional light's does not.
+fn light_peaks_at_closest_approach() -> bool {
+    return !light_is_directional();
+}
+
 // The light path to a point: from the point light, or from the directional light's near face along its
 // direction (negative before it).
 // twin: crate::geometry::LightFrame::light_path

@@ -12,7 +12,7 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
     let m = frame_medium(frame);
     let ray = r.light;
     var s_range = vec2<f32>(r.t_min, r.t_max);
-    if (MARCH_EQUIANGULAR && !light_is_directional()) {
+    if (MARCH_EQUIANGULAR && light_peaks_at_closest_approach()) {
         s_range = atan((s_range - ray.x) / ray.y);
     }
     let ds = (s_range.y - s_range.x) / f32(steps);
@@ -22,7 +22,7 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
         // The sample's t and dt/ds.
         var t = s;
         var dt_ds = 1.0;
-        if (MARCH_EQUIANGULAR && !light_is_directional()) {
+        if (MARCH_EQUIANGULAR && light_peaks_at_closest_approach()) {
             let offset = ray.y * tan(s);
             t = ray.x + offset;
             dt_ds = (ray.y * ray.y + offset * offset) / ray.y;

@@ -73,7 +73,7 @@ impl VariantKey {
 }
 
 /// The `LIGHT_KIND` override constant of `kind` (`LIGHT_KIND_SPOT`, `LIGHT_KIND_DIRECTIONAL` in
-/// `light_kind.wgsl`; [`light_kind_constants_match_wgsl`](self) checks them).
+/// `light_kind.wgsl`; the test `light_kind_constants_match_wgsl` checks them).
 pub const fn light_kind_constant(kind: LightKind) -> (&'static str, f64) {
     let value = match kind {
         LightKind::Spot => 0.0,
@@ -244,4 +244,28 @@ pub fn groups(n: u32, size: u32) -> u32 {
 /// Workgroups of the 8×8 per-pixel compute passes over a `width × height` image.
 pub fn pixel_workgroups(width: u32, height: u32) -> [u32; 3] {
     [groups(width, 8), groups(height, 8), 1]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each kind's `LIGHT_KIND` value is its named constant in light_kind.wgsl, and the kinds' values differ.
+    #[test]
+    fn light_kind_constants_match_wgsl() {
+        let source = wgsl::assemble(&[], "").expect("the prelude assembles");
+        let module = naga::front::wgsl::parse_str(&source).expect("the prelude parses");
+        let value = |name: &str| -> f64 {
+            let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
+            match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::U32(v)) => v as f64,
+                ref e => panic!("{name}: {e:?}"),
+            }
+        };
+        let kinds = [(LightKind::Spot, "LIGHT_KIND_SPOT"), (LightKind::Directional, "LIGHT_KIND_DIRECTIONAL")];
+        for (kind, name) in kinds {
+            assert_eq!(light_kind_constant(kind), ("LIGHT_KIND", value(name)), "{kind:?}");
+        }
+        assert_ne!(light_kind_constant(LightKind::Spot).1, light_kind_constant(LightKind::Directional).1);
+    }
 }

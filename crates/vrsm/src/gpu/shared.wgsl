@@ -368,9 +368,9 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     var clip: vec3<f32>;
     if (u.tilted != 0.0) {
         let lit_dir = u.lit_clip_from_world * vec4<f32>(r.dir, 0.0);
-        clip = clip_ray_to_light_frustum(u.lit_eye_clip, lit_dir, 0.0, t_hit, light_is_directional());
+        clip = clip_ray_to_light_frustum(u.lit_eye_clip, lit_dir, 0.0, t_hit, light_lit_from_near_face());
     } else {
-        clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit, light_is_directional());
+        clip = clip_ray_to_light_frustum(u.eye_clip, r.dir_clip, 0.0, t_hit, light_lit_from_near_face());
     }
     r.light = ray_light_of(u, r.dir);
     r.t_min = clip.x;
@@ -378,7 +378,7 @@ fn primary_ray(u: FrameUniforms, dir: vec3<f32>, t_hit: f32) -> PrimaryRay {
     r.valid = clip.z > 0.0;
     r.in_band = false;
     // A uniform branch: the whole frame's light has a range or not.
-    if (!light_is_directional() && u.light_range != NO_RANGE && r.valid) {
+    if (light_has_range() && u.light_range != NO_RANGE && r.valid) {
         let sphere = clip_ray_to_sphere(r.light.x, r.light.y, u.light_range, r.t_min, r.t_max);
         r.t_min = sphere.x;
         r.t_max = sphere.y;

@@ -222,16 +222,31 @@ pub fn assemble(roots: &[&'static Piece], extra: &str) -> Result<String> {
     Ok(source)
 }
 
-/// Whether `source` declares `name` at module scope: a function, struct, alias, constant, override or
-/// variable (a textual test, so that it also works on a source that does not parse for want of the name).
+/// Whether `source` declares `name` at module scope (an unindented line): a function, struct, alias,
+/// constant, override or variable, after any attributes (`@group(0) @binding(1) var<...> name`). A textual
+/// test, so that it also works on a source that does not parse for want of the name.
 fn defines(source: &str, name: &str) -> bool {
-    source.lines().any(|line| {
-        let mut words =
-            line.trim_start().split(|c: char| !(c.is_alphanumeric() || c == '_' || c == '<' || c == '>' || c == ','));
-        let Some(keyword) = words.next() else { return false };
-        let keyword = keyword.split('<').next().unwrap_or(keyword);
-        matches!(keyword, "fn" | "struct" | "alias" | "const" | "override" | "var")
-            && words.find(|w| !w.is_empty()).is_some_and(|w| w == name)
+    let ident = |s: &str| -> String { s.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect() };
+    source.lines().filter(|l| !l.starts_with(char::is_whitespace)).any(|line| {
+        // Skip the attributes: `@name` or `@name(...)`.
+        let mut rest = line.trim_start();
+        while let Some(after) = rest.strip_prefix('@') {
+            let after = after.trim_start_matches(|c: char| c.is_alphanumeric() || c == '_');
+            rest = match after.strip_prefix('(') {
+                Some(args) => args.split_once(')').map_or("", |(_, r)| r),
+                None => after,
+            }
+            .trim_start();
+        }
+        let keyword = ident(rest);
+        if !matches!(keyword.as_str(), "fn" | "struct" | "alias" | "const" | "override" | "var") {
+            return false;
+        }
+        let mut after = rest[keyword.len()..].trim_start();
+        if let Some(space) = after.strip_prefix('<') {
+            after = space.split_once('>').map_or("", |(_, r)| r).trim_start();
+        }
+        ident(after) == name
     })
 }
 
@@ -266,5 +281,13 @@ mod tests {
     fn an_unmet_need_names_the_piece_and_the_name() {
         let e = assemble(&[&WALK], "var<private> segments: array<f32, 4>;").unwrap_err().to_string();
         assert!(e.contains("lit_ranges.wgsl needs `boundary`"), "{e}");
+        // A binding after its attributes counts; a local (indented) does not.
+        let radial = "@group(0) @binding(1) var front_map: texture_2d<f32>;\n@group(0) @binding(2) var back_map: texture_2d<f32>;";
+        let e = assemble(&[&RADIAL_TEXEL], radial).unwrap_err().to_string();
+        assert!(e.contains("radial_texel.wgsl needs `frame`"), "{e}");
+        let with_frame = format!("@group(0) @binding(0) var<uniform> frame: FrameUniforms;\n{radial}");
+        assemble(&[&RADIAL_TEXEL], &with_frame).expect("every need met");
+        let local = format!("fn f() {{\n    var frame = 1.0;\n}}\n{radial}");
+        assert!(assemble(&[&RADIAL_TEXEL], &local).is_err(), "a local is no module-scope definition");
     }
 }

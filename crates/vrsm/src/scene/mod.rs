@@ -63,6 +63,17 @@ pub enum LightKind {
     Directional,
 }
 
+impl LightKind {
+    /// Whether the lit volume starts at the light's near face (the directional box), so that a camera ray
+    /// is clipped there too; a spot light lights the medium before its near plane.
+    pub const fn lit_from_near_face(self) -> bool {
+        match self {
+            LightKind::Spot => false,
+            LightKind::Directional => true,
+        }
+    }
+}
+
 /// Where a light is and where it faces, for every kind.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightPose {
