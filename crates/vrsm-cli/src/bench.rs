@@ -431,18 +431,6 @@ pub fn table(report: &BenchReport) -> String {
     s
 }
 
-/// Where a method's rows go in the tables and the plot: the baseline first, then the rivals on the radial map,
-/// the paper's method, and epipolar sampling on its segments.
-const fn table_rank(method: Method) -> u8 {
-    match method {
-        Method::Traditional => 0,
-        Method::MinMax => 1,
-        Method::Radial => 2,
-        Method::EpipolarSampling => 3,
-        Method::Reference => 4,
-    }
-}
-
 /// Every measured method side by side, one line per method and step count, with its ratio to the
 /// traditional march at the same steps (wall clock) and its shadow reads per pixel (segments walked, tree
 /// nodes visited, or march samples).
@@ -451,7 +439,7 @@ fn methods_table(report: &BenchReport) -> String {
     s += "method      | steps | wall ms  | ratio   | rel_mean | rel_p99  | FLIP   | reads/px | walks/px\n";
     s += "------------|-------|----------|---------|----------|----------|--------|----------|---------\n";
     let mut rows: Vec<&BenchRow> = report.rows.iter().collect();
-    rows.sort_by_key(|r| (r.steps, table_rank(r.method)));
+    rows.sort_by_key(|r| (r.steps, r.method.report_rank()));
     for r in rows {
         let ratio =
             find(report, Method::Traditional, r.steps).map_or("-".into(), |t| format!("{:.2}x", t.ms_wall / r.ms_wall));
@@ -519,16 +507,13 @@ pub fn write_file(path: &Path, text: &[u8]) -> Result<()> {
 pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
     use crate::plot::{Canvas, Chart, Series};
     let mut canvas = Canvas::new(1200, 480);
-    let colours = |m: Method| match m {
-        Method::Radial => [214, 96, 40],
-        Method::MinMax => [60, 160, 90],
-        Method::EpipolarSampling => [150, 60, 180],
-        Method::Traditional => [40, 110, 200],
-        Method::Reference => [90, 90, 90],
-    };
+    // One colour per method, by its place in the reports.
+    const PALETTE: [[u8; 3]; 6] =
+        [[40, 110, 200], [60, 160, 90], [214, 96, 40], [150, 60, 180], [90, 90, 90], [200, 170, 40]];
+    let colours = |m: Method| PALETTE[m.report_rank() as usize % PALETTE.len()];
     let mut methods: Vec<Method> =
         Method::ALL.into_iter().filter(|&m| report.rows.iter().any(|r| r.method == m)).collect();
-    methods.sort_by_key(|&m| table_rank(m));
+    methods.sort_by_key(|&m| m.report_rank());
     let by_steps: Vec<Series> = methods
         .iter()
         .map(|&m| Series {

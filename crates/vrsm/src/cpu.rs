@@ -13,7 +13,7 @@ use crate::bvh::Bvh;
 use crate::bvh::Hit;
 use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
-use crate::method::{Method, Plan, SpokeData, Stage, WalkAt};
+use crate::method::{Method, Plan, Stage, WalkAt};
 use crate::scene::{validate_image_size, Light, Scene};
 use crate::settings::{Choice, RenderSettings};
 use crate::shadow_map::ShadowMaps;
@@ -263,10 +263,7 @@ fn render_light(
                             Some(v) => v,
                             None => {
                                 let p = frame.inscatter(m, &scene.medium, &ray);
-                                match frame.data {
-                                    SpokeData::Trees => counts.tree_nodes += p.reads as u64,
-                                    SpokeData::Segments => counts.segments_walked += p.reads as u64,
-                                }
+                                counts.add_spoke_reads(frame.data, p.reads as u64);
                                 if frame.walk_at == WalkAt::EpipolarSamples {
                                     counts.direct_pixels += 1;
                                     direct.push(py * width + px);

@@ -81,6 +81,18 @@ impl Method {
     pub const ALL: [Method; 5] =
         [Method::Radial, Method::Traditional, Method::MinMax, Method::EpipolarSampling, Method::Reference];
 
+    /// Where the method's rows go in reports (the bench's tables and plots): the baseline first, then the
+    /// rivals on the radial map, the paper's method, epipolar sampling on its segments, the reference.
+    pub const fn report_rank(self) -> u8 {
+        match self {
+            Method::Traditional => 0,
+            Method::MinMax => 1,
+            Method::Radial => 2,
+            Method::EpipolarSampling => 3,
+            Method::Reference => 4,
+        }
+    }
+
     /// The method's plan.
     pub const fn plan(self) -> Plan {
         match self {

@@ -124,6 +124,33 @@ impl<K: Copy + Eq + std::hash::Hash + std::fmt::Debug, P: Clone> Variants<K, P> 
     }
 }
 
+impl<K: Copy + Eq + std::hash::Hash + std::fmt::Debug + Send + Sync + 'static> Variants<K, wgpu::ComputePipeline> {
+    /// The compute pipelines of `entry` with `constants` and each key's (`key_constants`), `first`'s now.
+    #[allow(clippy::too_many_arguments)] // the two public constructors' arguments and their key
+    fn compute_keyed(
+        device: &wgpu::Device,
+        owner: &'static str,
+        entry: &str,
+        layouts: &[Option<&pass::DeclaredLayout>],
+        parts: &[&str],
+        constants: &[(&str, f64)],
+        first: K,
+        key_constants: fn(K) -> Vec<(&'static str, f64)>,
+    ) -> anyhow::Result<Self> {
+        let entry = entry.to_string();
+        let layouts: Vec<Option<pass::DeclaredLayout>> = layouts.iter().map(|l| l.cloned()).collect();
+        let parts: Vec<String> = parts.iter().map(|p| p.to_string()).collect();
+        let constants: Vec<(String, f64)> = constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        Self::new(device, owner, first, move |device, key| {
+            let mut all: Vec<(&str, f64)> = constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+            all.extend(key_constants(key));
+            let layouts: Vec<Option<&pass::DeclaredLayout>> = layouts.iter().map(Option::as_ref).collect();
+            let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
+            pass::compute_pipeline_at(device, owner, &entry, &layouts, &parts, &all)
+        })
+    }
+}
+
 /// One compute entry point of a pass in its [`VariantKey`]s.
 pub type VariantPipelines = Variants<VariantKey, wgpu::ComputePipeline>;
 
@@ -137,17 +164,8 @@ impl VariantPipelines {
         parts: &[&str],
         constants: &[(&str, f64)],
     ) -> anyhow::Result<Self> {
-        let entry = entry.to_string();
-        let layouts: Vec<Option<pass::DeclaredLayout>> = layouts.iter().map(|l| l.cloned()).collect();
-        let parts: Vec<String> = parts.iter().map(|p| p.to_string()).collect();
-        let constants: Vec<(String, f64)> = constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
-        Self::new(device, owner, VariantKey::default(), move |device, key| {
-            let mut all: Vec<(&str, f64)> = constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-            all.extend(key.constants());
-            let layouts: Vec<Option<&pass::DeclaredLayout>> = layouts.iter().map(Option::as_ref).collect();
-            let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
-            pass::compute_pipeline_at(device, owner, &entry, &layouts, &parts, &all)
-        })
+        let key_constants = |key: VariantKey| key.constants().to_vec();
+        Self::compute_keyed(device, owner, entry, layouts, parts, constants, VariantKey::default(), key_constants)
     }
 }
 
@@ -164,17 +182,8 @@ impl KindPipelines {
         parts: &[&str],
         constants: &[(&str, f64)],
     ) -> anyhow::Result<Self> {
-        let entry = entry.to_string();
-        let layouts: Vec<Option<pass::DeclaredLayout>> = layouts.iter().map(|l| l.cloned()).collect();
-        let parts: Vec<String> = parts.iter().map(|p| p.to_string()).collect();
-        let constants: Vec<(String, f64)> = constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
-        Self::new(device, owner, LightKind::default(), move |device, kind| {
-            let mut all: Vec<(&str, f64)> = constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-            all.push(light_kind_constant(kind));
-            let layouts: Vec<Option<&pass::DeclaredLayout>> = layouts.iter().map(Option::as_ref).collect();
-            let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
-            pass::compute_pipeline_at(device, owner, &entry, &layouts, &parts, &all)
-        })
+        let key_constants = |kind: LightKind| vec![light_kind_constant(kind)];
+        Self::compute_keyed(device, owner, entry, layouts, parts, constants, LightKind::default(), key_constants)
     }
 }
 

@@ -504,11 +504,15 @@ impl LightShafts {
                     (Some(inscatter), None) => {
                         // The walks' shadow reads: segments (radial) or tree nodes (min-max).
                         let reads = inscatter.read_shadow_reads(device, queue)? as u64;
+                        let mut counts = PixelCounts { rays_marched: marched, ..Default::default() };
+                        let Plan::Spokes { data, .. } = self.settings.method.plan() else {
+                            unreachable!("spoke passes are made for a spoke plan")
+                        };
+                        counts.add_spoke_reads(data, reads);
                         if passes.segments.is_none() {
-                            let counts = PixelCounts { tree_nodes: reads, rays_marched: marched, ..Default::default() };
                             return Ok((counts, None));
                         }
-                        PixelCounts { segments_walked: reads, rays_marched: marched, ..Default::default() }
+                        counts
                     }
                     (None, None) => unreachable!("the spoke passes walk per pixel or at epipolar samples"),
                 };
