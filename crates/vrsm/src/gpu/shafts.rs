@@ -379,14 +379,16 @@ impl LightShafts {
             Stage::SpokeWalk => {
                 let passes = passes();
                 let inscatter = passes.inscatter.as_ref().unwrap_or_else(|| missing());
-                let shadow = match (&passes.segments, &passes.tree, &passes.map) {
-                    (Some(s), _, _) => {
+                let Plan::Spokes { data, .. } = self.settings.method.plan() else { missing() };
+                let shadow = match data {
+                    SpokeData::Segments => {
+                        let s = passes.segments.as_ref().unwrap_or_else(|| missing());
                         SpokeShadow::Segments { segments: &s.segments, counts: &s.counts, offsets: &s.offsets }
                     }
-                    (None, Some(tree), Some(map)) => {
+                    SpokeData::Trees => {
+                        let (Some(tree), Some(map)) = (&passes.tree, &passes.map) else { missing() };
                         SpokeShadow::Tree { radial_map: &map.radial_map, tree: &tree.tree, params: &tree.params }
                     }
-                    _ => unreachable!("the spoke passes hold segments, or a tree and its radial map"),
                 };
                 let inputs = SpokeInscatterInputs {
                     frame,

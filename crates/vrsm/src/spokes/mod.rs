@@ -129,15 +129,21 @@ impl SpokeFrame {
         let q = self.epi.ray_versine(ray.dir);
         // The walk over the spoke's segments or its tree, with `boundary(u)` at every lit/shadow change.
         let walk = |boundary: &mut dyn FnMut(f32) -> Vec3| -> Option<walk::Walk<Vec3>> {
-            if let Some(trees) = &self.trees {
-                let (front, back) = map.row(i);
-                return Some(minmax::walk_tree(front, back, trees.tree(i), trees.leaves, u0, u1, q, boundary));
+            match self.data {
+                SpokeData::Trees => {
+                    let trees = self.trees.as_ref().expect("prepare builds the trees of a tree plan");
+                    let (front, back) = map.row(i);
+                    Some(minmax::walk_tree(front, back, trees.tree(i), trees.leaves, u0, u1, q, boundary))
+                }
+                SpokeData::Segments => {
+                    let segments = self.segments.as_ref().expect("prepare builds the segments of a segment plan");
+                    let (spoke_segments, capped) = segments.spoke(i);
+                    if capped && self.settings.overflow == Overflow::March {
+                        return None;
+                    }
+                    Some(walk::walk_segments(spoke_segments, capped, u0, u1, q, boundary))
+                }
             }
-            let (spoke_segments, capped) = self.segments.as_ref()?.spoke(i);
-            if capped && self.settings.overflow == Overflow::March {
-                return None;
-            }
-            Some(walk::walk_segments(spoke_segments, capped, u0, u1, q, boundary))
         };
         // A lit range [a, b] is boundary(a) − boundary(b): the tail of the in-scatter from t(a) on. Where t
         // decreases with u (camera behind the light's plane) the difference has the other sign.
