@@ -163,27 +163,6 @@ fn render_light(
         lap(Stage::LightDepth);
     }
 
-    // What this light's frame runs: the method's plan, or the march where its spokes are unusable.
-    let mut method = settings.method;
-    let mut fallback = None;
-    let pixels = match (settings.method.plan(), &maps) {
-        (Plan::Spokes { .. }, Some(maps)) => {
-            match SpokeFrame::prepare(camera, &light, maps, &scene.medium, settings, lap) {
-                Ok(frame) => Pixels::Spokes(Box::new(frame)),
-                Err(degeneracy) => {
-                    fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
-                    method = Method::Traditional;
-                    // A spoke frame that fell back marches as a spoke method's own fallback does.
-                    Pixels::March(maps, traditional::Spacing::Equiangular)
-                }
-            }
-        }
-        (Plan::March, Some(maps)) => Pixels::March(maps, traditional::Spacing::Uniform),
-        (Plan::Exact, None) => Pixels::Exact,
-        (Plan::Spokes { .. } | Plan::March, None) | (Plan::Exact, Some(_)) => {
-            unreachable!("the plan decides whether the shadow maps are rendered")
-        }
-    };
     let visibility = match &maps {
         Some(m) => Visibility::ShadowMap(m),
         None => Visibility::Exact,
@@ -229,6 +208,30 @@ fn render_light(
         })
         .collect();
     lap(Stage::Surface);
+
+    // The spokes after the surface light, so that the stages after the spoke data (the walk, or epipolar
+    // sampling) hold the tabulated integral's first build, as they use it.
+    // What this light's frame runs: the method's plan, or the march where its spokes are unusable.
+    let mut method = settings.method;
+    let mut fallback = None;
+    let pixels = match (settings.method.plan(), &maps) {
+        (Plan::Spokes { .. }, Some(maps)) => {
+            match SpokeFrame::prepare(camera, &light, maps, &scene.medium, settings, lap) {
+                Ok(frame) => Pixels::Spokes(Box::new(frame)),
+                Err(degeneracy) => {
+                    fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
+                    method = Method::Traditional;
+                    // A spoke frame that fell back marches as a spoke method's own fallback does.
+                    Pixels::March(maps, traditional::Spacing::Equiangular)
+                }
+            }
+        }
+        (Plan::March, Some(maps)) => Pixels::March(maps, traditional::Spacing::Uniform),
+        (Plan::Exact, None) => Pixels::Exact,
+        (Plan::Spokes { .. } | Plan::March, None) | (Plan::Exact, Some(_)) => {
+            unreachable!("the plan decides whether the shadow maps are rendered")
+        }
+    };
 
     // Epipolar sampling: the samples along the slices, walked and interpolated, before the pixels.
     let samples = match (&pixels, &maps) {
