@@ -117,24 +117,28 @@ choice!(SegmentSource {
     RadialMap => ("radial-map", "build the radial shadow map first, as in the paper"),
 });
 
-/// How the GPU's segments pass spreads a spoke's build (the paper's second future-work item). Both give
+/// How the GPU's segments pass spreads a spoke's build (the paper's second future-work item). All give
 /// the same segments.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SegmentBuild {
-    /// One invocation per spoke, sampling and scanning every texel in sequence, as in the paper (default:
-    /// 4–5 times faster than `Workgroup` on lavapipe, whose SIMD lanes already sample 8 spokes at once
-    /// and whose barriers are costly; docs/history.md, "Building a spoke: one invocation or one workgroup").
+    /// `Parallel` on a GPU, `Invocation` on a software adapter (lavapipe), whose SIMD lanes already build 8
+    /// spokes at once and on which workgroup barriers are costly (the parallel build's segments pass is
+    /// 5–20 times slower there; docs/bench.md).
     #[default]
+    Auto,
+    /// One workgroup of 64 per spoke: each invocation scans a chunk of at most 16 texels of a
+    /// 1024-texel window sampled once into workgroup memory, speculatively, and rounds repair the
+    /// speculation where a run crosses chunks (docs/design.md, "Building a spoke in parallel").
+    Parallel,
+    /// One invocation per spoke, sampling and scanning every texel in sequence, as in the paper (adaptive
+    /// storage scans twice: count, then write).
     Invocation,
-    /// One workgroup per spoke: its 64 invocations sample the spoke's texels in parallel, 64 at a time,
-    /// and one of them runs the greedy scan over them. Meant for GPUs, on which one invocation per spoke
-    /// occupies a few thousand lanes; not yet timed on one.
-    Workgroup,
 }
 
 choice!(SegmentBuild {
+    Auto => ("auto", "parallel on a GPU, invocation on a software adapter"),
+    Parallel => ("parallel", "one workgroup per spoke, 64 chunks scanned in parallel"),
     Invocation => ("invocation", "one invocation per spoke, as in the paper"),
-    Workgroup => ("workgroup", "one workgroup per spoke samples its texels in parallel"),
 });
 
 /// What a shadow segment stores (paper Section 3.4 and its first future-work item).
@@ -245,7 +249,7 @@ impl RenderSettings {
         segment_shape: SegmentShape::TwoAngle,
         segment_storage: SegmentStorage::Adaptive,
         segment_source: SegmentSource::ShadowMaps,
-        segment_build: SegmentBuild::Invocation,
+        segment_build: SegmentBuild::Auto,
         max_segments: 32,
         segment_budget_mib: 128,
         integrator: Integrator::Exact,

@@ -13,7 +13,6 @@ use vrsm::gpu::{GpuContext, Timer};
 use vrsm::image_io::Image;
 use vrsm::metrics::psnr;
 use vrsm::rng::SplitMix64;
-use vrsm::Choice as _;
 use vrsm::{Aov, Method, RenderSettings};
 use wgpu::util::DeviceExt;
 
@@ -282,107 +281,135 @@ fn a_shader_that_disagrees_with_its_declared_bindings_fails_at_creation() {
     ctx.check_errors().unwrap();
 }
 
-/// The segments pass against the CPU build, for both shapes and every storage: the same counts, offsets
-/// and segment ends, the same constant values, and two-angle values within rounding (the GPU may fuse a
-/// multiply-add that the CPU rounds twice).
+/// The builds the segments pass has (`Auto` picks one of them).
+const BUILDS: [vrsm::SegmentBuild; 2] = [vrsm::SegmentBuild::Parallel, vrsm::SegmentBuild::Invocation];
+
+/// The segments pass against the sequential CPU build, for both shapes, both builds and every storage,
+/// on spokes of one window (128 texels), of several (2500: the parallel build samples each window again to
+/// write it) and of a count that fills no chunk evenly (37): the same counts and segment ends, the same
+/// constant values, two-angle values within rounding (the GPU may fuse a multiply-add that the CPU rounds
+/// twice). Fixed storage puts spoke i at `i × max_segments`; adaptive storage gives every spoke that fits
+/// a range of its own and caps the others.
 #[test]
 fn segments_pass_matches_cpu() {
     let Some(ctx) = gpu() else { return };
     let device = &ctx.device;
-    let (spokes, steps, max_segments) = (96u32, 128u32, 16u32);
     let mut rng = SplitMix64::new(77);
-    // Random rows of objects (flat or sloped, with and without slack) and lit gaps.
-    let mut rows: Vec<[f32; 2]> = Vec::new();
-    for _ in 0..spokes {
-        let mut j = 0;
-        while j < steps {
-            let len = 1 + (rng.next_u64() % 24) as u32;
-            let object = rng.next_f32() < 0.6;
-            let base = rng.range(0.0, 1.5);
-            let slope = if rng.next_f32() < 0.5 { rng.range(-0.01, 0.01) } else { 0.0 };
-            for k in j..(j + len).min(steps) {
-                let f = base + slope * (k - j) as f32 + rng.range(0.0, 0.03);
-                rows.push(if object { [f, f + rng.range(0.0, 0.2)] } else { [3.0e38, 3.0e38] });
-            }
-            j += len;
-        }
-    }
-    let fixture = SegmentsFixture::new(&ctx, spokes, steps, max_segments, &rows);
-    use vrsm::spokes::segments::{adaptive_layout, build_spoke_segments, Segment, SegmentCapacity};
+    use vrsm::spokes::segments::{build_spoke_segments, Segment, SegmentCapacity};
     use vrsm::SegmentShape;
     let inf = |v: f32| if v >= 1e38 { f32::INFINITY } else { v };
-    for shape in [SegmentShape::Constant, SegmentShape::TwoAngle] {
-        // The unbounded CPU segments of every spoke.
-        let cpu: Vec<Vec<Segment>> = (0..spokes as usize)
-            .map(|i| {
-                let row = &rows[i * steps as usize..(i + 1) * steps as usize];
-                let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
-                let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
-                let mut out = vec![Segment::EMPTY; steps as usize];
-                let (stored, _) = build_spoke_segments(&front, &back, shape, &mut out);
-                out.truncate(stored as usize);
-                out
-            })
-            .collect();
-        let needed: Vec<u32> = cpu.iter().map(|s| s.len() as u32).collect();
-        let total: u64 = needed.iter().map(|&n| n as u64).sum();
-        if shape == SegmentShape::TwoAngle {
-            assert!(cpu.iter().flatten().any(|s| s.slope != 0.0), "the rows exercise sloped segments");
+    for (spokes, steps, max_run, max_segments) in [(96u32, 128u32, 24u32, 16u32), (12, 2500, 300, 16), (9, 37, 6, 4)] {
+        // Random rows of objects (flat or sloped, with and without slack) and lit gaps; long runs cross
+        // many chunks.
+        let mut rows: Vec<[f32; 2]> = Vec::new();
+        for _ in 0..spokes {
+            let mut j = 0;
+            while j < steps {
+                let len = 1 + (rng.next_u64() % max_run as u64) as u32;
+                let object = rng.next_f32() < 0.6;
+                let base = rng.range(0.0, 1.5);
+                let slope = if rng.next_f32() < 0.5 { rng.range(-0.01, 0.01) } else { 0.0 };
+                for k in j..(j + len).min(steps) {
+                    let f = base + slope * (k - j) as f32 + rng.range(0.0, 0.03);
+                    rows.push(if object { [f, f + rng.range(0.0, 0.2)] } else { [3.0e38, 3.0e38] });
+                }
+                j += len;
+            }
         }
-        // Fixed (the paper's cap), adaptive with room for all, adaptive with half the room.
-        let capacities = [
-            SegmentCapacity::Fixed(max_segments),
-            SegmentCapacity::Adaptive(1 << 20),
-            SegmentCapacity::Adaptive(total / 2),
-        ];
-        for (capacity, &build) in capacities.iter().flat_map(|c| vrsm::SegmentBuild::ALL.iter().map(move |b| (*c, b))) {
-            let config =
-                vrsm::gpu::segments::SegmentsConfig { spokes, steps, shape, capacity, from_shadow_maps: false, build };
-            let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
-            let counts = fixture.run(&pass);
-            let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
-            let offsets: Vec<u32> = bytemuck::cast_slice(&read(&pass.offsets, pass.config.offset_bytes())).to_vec();
-            let segs = pass.read_segments(device, &ctx.queue).unwrap();
-            let (expect_offsets, expect_stored) = match capacity {
-                SegmentCapacity::Fixed(max) => {
-                    ((0..spokes).map(|i| i * max).collect(), needed.iter().map(|&n| n.min(max)).collect())
-                }
-                SegmentCapacity::Adaptive(slots) => {
-                    let (offsets, stored) = adaptive_layout(&needed, slots);
-                    assert_eq!(offsets_total(&offsets, &needed), total);
-                    (offsets, stored)
-                }
-            };
-            let what = format!("{shape:?} {capacity:?} {build:?}");
-            let mut capped = 0;
-            for i in 0..spokes as usize {
-                assert_eq!(counts[i], [expect_stored[i], needed[i]], "{what} spoke {i}");
-                assert_eq!(offsets[i], expect_offsets[i], "{what} spoke {i} offset");
-                capped += (needed[i] > expect_stored[i]) as u32;
-                for k in 0..expect_stored[i] as usize {
-                    let (g, c) = (segs[offsets[i] as usize + k], cpu[i][k]);
-                    assert_eq!(g.end, c.end, "{what} spoke {i} segment {k} end");
-                    if c.slope == 0.0 {
-                        assert_eq!((inf(g.versine), g.slope), (c.versine, 0.0), "{what} spoke {i} segment {k}");
-                    } else {
-                        assert!((g.versine - c.versine).abs() <= 1e-6, "{what} spoke {i} segment {k}: {g:?} {c:?}");
-                        assert!((g.slope - c.slope).abs() <= 1e-6 * c.slope.abs().max(1.0), "{what} {g:?} {c:?}");
+        let fixture = SegmentsFixture::new(&ctx, spokes, steps, max_segments, &rows);
+        for shape in [SegmentShape::Constant, SegmentShape::TwoAngle] {
+            // The unbounded CPU segments of every spoke.
+            let cpu: Vec<Vec<Segment>> = (0..spokes as usize)
+                .map(|i| {
+                    let row = &rows[i * steps as usize..(i + 1) * steps as usize];
+                    let front: Vec<f32> = row.iter().map(|t| inf(t[0])).collect();
+                    let back: Vec<f32> = row.iter().map(|t| inf(t[1])).collect();
+                    let mut out = vec![Segment::EMPTY; steps as usize];
+                    let (stored, _) = build_spoke_segments(&front, &back, shape, &mut out);
+                    out.truncate(stored as usize);
+                    out
+                })
+                .collect();
+            let needed: Vec<u32> = cpu.iter().map(|s| s.len() as u32).collect();
+            let total: u64 = needed.iter().map(|&n| n as u64).sum();
+            if shape == SegmentShape::TwoAngle {
+                assert!(cpu.iter().flatten().any(|s| s.slope != 0.0), "the rows exercise sloped segments");
+            }
+            // Fixed (the paper's cap), adaptive with room for all, adaptive with half the room.
+            let capacities = [
+                SegmentCapacity::Fixed(max_segments),
+                SegmentCapacity::Adaptive(1 << 20),
+                SegmentCapacity::Adaptive(total / 2),
+            ];
+            for (capacity, &build) in capacities.iter().flat_map(|c| BUILDS.iter().map(move |b| (*c, b))) {
+                let config = vrsm::gpu::segments::SegmentsConfig {
+                    spokes,
+                    steps,
+                    shape,
+                    capacity,
+                    from_shadow_maps: false,
+                    build,
+                };
+                let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
+                let counts = fixture.run(&pass);
+                let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
+                let offsets: Vec<u32> = bytemuck::cast_slice(&read(&pass.offsets, pass.config.offset_bytes())).to_vec();
+                let segs = pass.read_segments(device, &ctx.queue).unwrap();
+                let what = format!("{spokes}×{steps} {shape:?} {capacity:?} {build:?}");
+                let mut capped = 0;
+                let mut ranges = Vec::new();
+                for i in 0..spokes as usize {
+                    let stored = counts[i][0];
+                    assert_eq!(counts[i][1], needed[i], "{what} spoke {i} needed");
+                    match capacity {
+                        SegmentCapacity::Fixed(max) => {
+                            assert_eq!(stored, needed[i].min(max), "{what} spoke {i}");
+                            assert_eq!(offsets[i], i as u32 * max, "{what} spoke {i} offset");
+                        }
+                        SegmentCapacity::Adaptive(_) => {
+                            // The buffer holds what it starts with (it grows between frames).
+                            let slots = pass.capacity;
+                            assert!(stored == 0 || stored == needed[i], "{what} spoke {i}: all or nothing");
+                            if stored > 0 {
+                                assert!(offsets[i] as u64 + stored as u64 <= slots, "{what} spoke {i} within");
+                                ranges.push((offsets[i], offsets[i] + stored));
+                            }
+                        }
+                    }
+                    capped += (needed[i] > stored) as u32;
+                    for k in 0..stored as usize {
+                        let (g, c) = (segs[offsets[i] as usize + k], cpu[i][k]);
+                        assert_eq!(g.end, c.end, "{what} spoke {i} segment {k} end");
+                        if c.slope == 0.0 {
+                            assert_eq!((inf(g.versine), g.slope), (c.versine, 0.0), "{what} spoke {i} segment {k}");
+                        } else {
+                            assert!((g.versine - c.versine).abs() <= 1e-6, "{what} spoke {i} segment {k}: {g:?} {c:?}");
+                            assert!((g.slope - c.slope).abs() <= 1e-6 * c.slope.abs().max(1.0), "{what} {g:?} {c:?}");
+                        }
                     }
                 }
-            }
-            match capacity {
-                SegmentCapacity::Adaptive(slots) if slots >= total => {
-                    assert_eq!(capped, 0);
-                    assert_eq!(offsets[spokes as usize] as u64, total, "the total the spokes need");
+                // The spokes' ranges do not overlap.
+                ranges.sort();
+                assert!(ranges.windows(2).all(|w| w[0].1 <= w[1].0), "{what}: ranges overlap");
+                match capacity {
+                    SegmentCapacity::Adaptive(_) => {
+                        assert_eq!(offsets[spokes as usize] as u64, total, "{what}: the total the spokes need");
+                        if pass.capacity >= total {
+                            assert_eq!(capped, 0, "{what}");
+                        } else {
+                            assert!(capped > 0 && capped < spokes, "{what} should exercise the cap ({capped} capped)");
+                        }
+                    }
+                    SegmentCapacity::Fixed(_) => assert!(capped > 0, "{what} should exercise the cap"),
                 }
-                _ => assert!(capped > 0 && capped < spokes, "{what} should exercise the cap ({capped} capped)"),
             }
         }
     }
 }
 
-/// An adaptive segment buffer that is too small for a frame grows for the next one: the first frame caps
-/// the spokes past its capacity, `grow_if_needed` enlarges it to what they needed, the next frame stores
+/// An adaptive segment buffer that is too small for a frame grows for a later one without a blocking
+/// read-back: the first frame caps the spokes past its capacity, `grow_if_needed` maps the total that
+/// frame copied and, once the GPU is done, enlarges the buffer to what they needed; the next frame stores
 /// every segment, and a steady view grows no more.
 #[test]
 fn adaptive_segment_buffer_grows_between_frames() {
@@ -396,36 +423,51 @@ fn adaptive_segment_buffer_grows_between_frames() {
         .map(|k| if k % 2 == 0 { [0.1 + 0.3 * ((k / 2) % 2) as f32; 2] } else { [3.0e38, 3.0e38] })
         .collect();
     let fixture = SegmentsFixture::new(&ctx, spokes, steps, 32, &rows);
-    let config = vrsm::gpu::segments::SegmentsConfig {
-        spokes,
-        steps,
-        shape: vrsm::SegmentShape::TwoAngle,
-        capacity: SegmentCapacity::Adaptive(1 << 20),
-        from_shadow_maps: false,
-        build: vrsm::SegmentBuild::Workgroup,
-    };
-    let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
-    let initial = pass.capacity;
-    assert_eq!(initial, spokes as u64 * 64);
-    let first = fixture.run(&pass);
-    let needed: u64 = first.iter().map(|c| c[1] as u64).sum();
-    assert!(needed > initial, "the rows need {needed} segments, more than the initial {initial}");
-    assert!(first.iter().any(|c| c[0] < c[1]), "the first frame caps some spokes");
-    assert!(pass.grow_if_needed(device, &ctx.queue).unwrap(), "the buffer grows");
-    assert!(pass.capacity >= needed, "{} < {needed}", pass.capacity);
-    let second = fixture.run(&pass);
-    assert!(second.iter().all(|c| c[0] == c[1]), "every spoke stores all its segments");
-    assert!(!pass.grow_if_needed(device, &ctx.queue).unwrap(), "a steady view does not grow again");
+    for build in BUILDS {
+        let config = vrsm::gpu::segments::SegmentsConfig {
+            spokes,
+            steps,
+            shape: vrsm::SegmentShape::TwoAngle,
+            capacity: SegmentCapacity::Adaptive(1 << 20),
+            from_shadow_maps: false,
+            build,
+        };
+        let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
+        let initial = pass.capacity;
+        assert_eq!(initial, spokes as u64 * 64);
+        // Grows once the total is back, without waiting for it: the test waits for the GPU itself.
+        let grow = |pass: &mut vrsm::gpu::segments::SegmentsPass| {
+            let before = vrsm::gpu::blocking_readbacks();
+            let mut grew = false;
+            for _ in 0..4 {
+                grew |= pass.grow_if_needed(device, &ctx.queue).unwrap();
+                device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            }
+            assert_eq!(vrsm::gpu::blocking_readbacks(), before, "growing reads nothing back blocking");
+            grew
+        };
+        let first = fixture.run_without_reading(&pass);
+        assert!(grow(&mut pass), "{build:?}: the buffer grows");
+        let first = fixture.counts(&pass, first);
+        let needed: u64 = first.iter().map(|c| c[1] as u64).sum();
+        assert!(needed > initial, "the rows need {needed} segments, more than the initial {initial}");
+        assert!(first.iter().any(|c| c[0] < c[1]), "the first frame caps some spokes");
+        assert!(pass.capacity >= needed, "{} < {needed}", pass.capacity);
+        let second = fixture.run(&pass);
+        assert!(second.iter().all(|c| c[0] == c[1]), "every spoke stores all its segments");
+        assert!(!grow(&mut pass), "a steady view does not grow again");
+    }
 }
 
 /// One workgroup per spoke covers more spokes than one row of its dispatch grid (32768): every spoke's
-/// count equals the one-invocation build's.
+/// count equals the one-invocation build's and the CPU's.
 #[test]
-fn workgroup_build_covers_every_spoke_of_a_large_map() {
+fn parallel_build_covers_every_spoke_of_a_large_map() {
     use vrsm::spokes::segments::SegmentCapacity;
     let Some(ctx) = gpu() else { return };
     let (spokes, steps) = (33000u32, 8u32);
-    // Spoke i holds i % 5 + 1 segments: lit and occupied texels alternate after a varying lead.
+    assert!(spokes > vrsm::gpu::segments::SPOKE_GRID_X);
+    // Occupied texels at the even j below a lead of i % 5, lit texels elsewhere.
     let rows: Vec<[f32; 2]> = (0..spokes * steps)
         .map(|k| {
             let (i, j) = (k / steps, k % steps);
@@ -446,12 +488,22 @@ fn workgroup_build_covers_every_spoke_of_a_large_map() {
             from_shadow_maps: false,
             build,
         };
-        fixture.run(&vrsm::gpu::segments::SegmentsPass::new(&ctx.device, &ctx.queue, config).unwrap())
+        let pass = vrsm::gpu::segments::SegmentsPass::new(&ctx.device, &ctx.queue, config).unwrap();
+        let per_spoke = if build == vrsm::SegmentBuild::Parallel { 64 } else { 1 };
+        assert!(pass.invocations() >= per_spoke * spokes as u64, "{build:?}: {} invocations", pass.invocations());
+        fixture.run(&pass)
     };
-    let (wide, narrow) = (counts(vrsm::SegmentBuild::Workgroup), counts(vrsm::SegmentBuild::Invocation));
-    assert_eq!(wide.len(), spokes as usize);
-    assert!(narrow[32768..].iter().any(|c| c[1] > 1), "the spokes past the first row have segments");
-    assert_eq!(wide, narrow);
+    let (parallel, serial) = (counts(vrsm::SegmentBuild::Parallel), counts(vrsm::SegmentBuild::Invocation));
+    assert_eq!(parallel.len(), spokes as usize);
+    assert!(parallel[32768..].iter().any(|c| c[1] > 1), "the spokes past the first row have segments");
+    assert_eq!(parallel, serial);
+    for (i, c) in parallel.iter().enumerate() {
+        let lead = (i % 5) as u32;
+        // Occupied texels at even j < lead, each its own segment with the lit gaps between.
+        let occupied = lead.div_ceil(2);
+        let expect = if occupied == 0 { 1 } else { 2 * occupied };
+        assert_eq!(c[1], expect, "spoke {i}");
+    }
 }
 
 /// The min-max tree pass builds exactly the CPU's trees (maxima and minima are exact) from random rows,
@@ -557,6 +609,19 @@ impl<'c> SegmentsFixture<'c> {
 
     /// Runs `pass` on the rows; returns `(stored, needed)` per spoke.
     fn run(&self, pass: &vrsm::gpu::segments::SegmentsPass) -> Vec<[u32; 2]> {
+        let copy = self.run_without_reading(pass);
+        self.counts(pass, copy)
+    }
+
+    /// `(stored, needed)` per spoke from the copy [`Self::run_without_reading`] made.
+    fn counts(&self, pass: &vrsm::gpu::segments::SegmentsPass, copy: wgpu::Buffer) -> Vec<[u32; 2]> {
+        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        let bytes = vrsm::gpu::read_buffer(device, queue, &copy, pass.config.count_bytes()).unwrap();
+        bytemuck::cast_slice::<u8, [u32; 2]>(&bytes).to_vec()
+    }
+
+    /// Runs `pass` on the rows and copies its counts aside (so that a later frame does not overwrite them).
+    fn run_without_reading(&self, pass: &vrsm::gpu::segments::SegmentsPass) -> wgpu::Buffer {
         let (device, queue) = (&self.ctx.device, &self.ctx.queue);
         let mut encoder = device.create_command_encoder(&Default::default());
         let inputs = vrsm::gpu::segments::SegmentsInputs {
@@ -568,15 +633,11 @@ impl<'c> SegmentsFixture<'c> {
             light: vrsm::scene::LightKind::Spot,
         };
         pass.encode(device, &mut encoder, Timer::NONE, &inputs);
+        let copy = vrsm::gpu::storage_buffer(device, "test::counts", pass.config.count_bytes());
+        encoder.copy_buffer_to_buffer(&pass.counts, 0, &copy, 0, pass.config.count_bytes());
         queue.submit([encoder.finish()]);
-        let bytes = vrsm::gpu::read_buffer(device, queue, &pass.counts, pass.config.count_bytes()).unwrap();
-        bytemuck::cast_slice::<u8, [u32; 2]>(&bytes).to_vec()
+        copy
     }
-}
-
-/// The total the layout covers: the last offset plus the last count.
-fn offsets_total(offsets: &[u32], needed: &[u32]) -> u64 {
-    offsets.last().map_or(0, |&o| o as u64 + *needed.last().unwrap() as u64)
 }
 
 /// Segments built straight from the shadow maps equal those built from the explicit radial map, bit for
@@ -597,9 +658,12 @@ fn segments_from_the_shadow_maps_equal_those_from_the_radial_map() {
         let (fi, ei) = (fused.intermediates.unwrap(), explicit.intermediates.unwrap());
         assert!(fi.radial_map.is_empty() && !ei.radial_map.is_empty(), "{name}: the fused frame builds no radial map");
         assert_eq!(fi.counts, ei.counts, "{name}: segment counts");
-        assert_eq!(fi.offsets, ei.offsets, "{name}: offsets");
-        let stored: usize = fi.counts.iter().map(|c| c[0] as usize).sum();
-        assert_eq!(fi.segments[..stored], ei.segments[..stored], "{name}: segments");
+        // Spokes take their ranges in the order they finish, so the offsets may differ; the segments not.
+        for (i, c) in fi.counts.iter().enumerate() {
+            let (f, e) = (fi.offsets[i] as usize, ei.offsets[i] as usize);
+            let n = c[0] as usize;
+            assert_eq!(fi.segments[f..f + n], ei.segments[e..e + n], "{name}: spoke {i}'s segments");
+        }
         assert_eq!(fused.output.inscatter, explicit.output.inscatter, "{name}: in-scatter");
     }
 }
@@ -789,4 +853,31 @@ fn sizes_past_the_device_limits_are_refused_before_gpu_work() {
         .unwrap_err();
     assert!(format!("{e}").contains("the radial shadow map needs"), "{e}");
     assert!(vrsm::gpu::context::check_device_limits(&ctx.device, 64, 64, 64, &[("x", 1024)]).is_ok());
+}
+
+/// A steady view in the viewer's renderer reads nothing back blocking, whatever the method: the adaptive
+/// segment buffer's growth maps its total without waiting, and the statistics are read only when asked.
+/// The view is the dragon-free paper scene at a size whose spokes need more than the 64 segments each the
+/// buffer starts with, so the first frames grow it.
+#[test]
+fn a_steady_viewer_frame_reads_nothing_back() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 320;
+    scene.camera.height = 180;
+    for method in Method::gpu_methods() {
+        let settings = RenderSettings { method, steps: 512, ..RenderSettings::default() }.with_view_spokes(&scene);
+        let mut renderer = vrsm::gpu::GpuSceneRenderer::for_display(&ctx, &scene, &settings, 0.0).unwrap();
+        // Warm-up: the segment buffer may grow.
+        for _ in 0..3 {
+            renderer.frame(false).unwrap();
+        }
+        let before = vrsm::gpu::blocking_readbacks();
+        for _ in 0..4 {
+            renderer.set_view(&scene.camera, &scene.lights, &scene.medium);
+            renderer.frame(false).unwrap();
+            assert!(!renderer.grew_segments, "{method:?}: a steady view does not grow");
+        }
+        assert_eq!(vrsm::gpu::blocking_readbacks(), before, "{method:?}: blocking read-backs in steady frames");
+    }
 }

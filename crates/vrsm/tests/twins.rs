@@ -812,10 +812,22 @@ const CHECKED_ELSEWHERE: &[(&[&str], &[&str])] = &[
         &["segments_from_the_shadow_maps_equal_those_from_the_radial_map", "gpu_and_cpu_agree_for_each_method"],
         &["light_ray_through_ndc", "point_versine", "radial_texel"],
     ),
-    // The segments pass against build_spoke_segments: counts, offsets and segments.
+    // The segments pass (both builds) against build_spoke_segments: counts, offsets and segments; the
+    // parallel build's pieces against build_spoke_segments_chunked's through it.
     (
-        &["segments_pass_matches_cpu"],
-        &["build_spoke_segments", "start_run", "extend_run", "fit_texel", "two_angle_slope", "scan"],
+        &["segments_pass_matches_cpu", "parallel_build_covers_every_spoke_of_a_large_map"],
+        &[
+            "build_spoke_segments",
+            "start_run",
+            "extend_run",
+            "fit_texel",
+            "two_angle_slope",
+            "build_spoke_segments_parallel",
+            "chunk_texels",
+            "run_identity",
+            "chunk_bounds",
+            "cross_chunk",
+        ],
     ),
     // The min-max tree pass against build_tree, node for node.
     (&["minmax_tree_pass_matches_cpu"], &["leaf"]),

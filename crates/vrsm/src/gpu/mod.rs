@@ -39,7 +39,7 @@ use crate::scene::LightKind;
 pub use context::GpuContext;
 pub use light_depth::Casters;
 pub use pass::Timer;
-pub use readback::{read_buffer, read_r32f, read_rgba32f, read_rgba8};
+pub use readback::{blocking_readbacks, read_buffer, read_r32f, read_rgba32f, read_rgba8};
 pub use renderer::{render_gpu, render_gpu_with, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer};
 pub use shafts::{FramePlan, LightShafts, SceneDepth, ShaftFrame};
 

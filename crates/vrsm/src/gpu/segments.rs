@@ -1,15 +1,20 @@
-//! Shadow segments pass (paper Section 3.4): one invocation per spoke, as in the paper, encodes the spoke
-//! into segments (twin of [`crate::spokes::segments::SpokeSegments::build`]). Adaptive storage (the
-//! default) counts each spoke's segments, lays them out by an exclusive prefix sum over the counts (a
-//! parallel scan in one workgroup) and writes every spoke's segments at its offset, within a capacity that
-//! starts small and grows, up to the memory budget, when a frame needed more
-//! ([`SegmentsPass::grow_if_needed`]). Fixed storage keeps the paper's `max_segments` per spoke. By default
-//! it samples each spoke straight from the shadow maps (the paper's third future-work item); it can read
-//! the explicit radial map instead. It owns the segment, count and offset buffers.
+//! Shadow segments pass (paper Section 3.4): encodes every spoke into segments (twin of
+//! [`crate::spokes::segments::SpokeSegments::build`]) in one dispatch. By default one workgroup of 64
+//! builds a spoke in parallel, the paper's second future-work item (`--segment-build parallel`;
+//! [`crate::spokes::segments::build_spoke_segments_chunked`], docs/design.md "Building a spoke in
+//! parallel"); `invocation` builds it in one invocation, as in the paper. Adaptive storage (the default)
+//! gives each spoke a range of one buffer, taken with one atomic add on a total, within a capacity that
+//! starts small and grows, up to the memory budget, when a frame needed more; the total is read back
+//! without waiting ([`SegmentsPass::grow_if_needed`]). Fixed storage keeps the paper's `max_segments` per
+//! spoke. By default it samples each spoke straight from the shadow maps (the paper's third future-work
+//! item); it can read the explicit radial map instead. It owns the segment, count and offset buffers.
+
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::Arc;
 
 use anyhow::Result;
 
-use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::{groups, Timer};
 use crate::scene::LightKind;
 use crate::settings::{SegmentBuild, SegmentShape};
@@ -32,7 +37,7 @@ bind_group! {
 }
 
 /// Workgroups per row of the grid of one workgroup per spoke (`SPOKE_GRID_X` in segments.wgsl).
-const SPOKE_GRID_X: u32 = 32768;
+pub const SPOKE_GRID_X: u32 = 32768;
 
 /// Segments an adaptive buffer starts with per spoke (it grows when a frame needs more).
 const INITIAL_SEGMENTS_PER_SPOKE: u64 = 64;
@@ -44,6 +49,7 @@ pub struct SegmentsConfig {
     pub capacity: SegmentCapacity,
     /// Sample the spokes straight from the shadow maps instead of reading the radial map.
     pub from_shadow_maps: bool,
+    /// How a spoke is built (`Auto` is resolved for the device when the pass is made).
     pub build: SegmentBuild,
 }
 
@@ -89,6 +95,16 @@ impl SegmentsConfig {
     }
 }
 
+/// The build `build` stands for on `device`: `Auto` is the parallel build on a GPU and the one-invocation
+/// build on a software adapter (see [`SegmentBuild::Auto`]).
+pub fn resolve_build(device: &wgpu::Device, build: SegmentBuild) -> SegmentBuild {
+    match build {
+        SegmentBuild::Auto if device.adapter_info().device_type == wgpu::DeviceType::Cpu => SegmentBuild::Invocation,
+        SegmentBuild::Auto => SegmentBuild::Parallel,
+        chosen => chosen,
+    }
+}
+
 pub struct SegmentsInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub spokes: &'a wgpu::Buffer,
@@ -103,9 +119,7 @@ pub struct SegmentsInputs<'a> {
 pub struct SegmentsPass {
     pub config: SegmentsConfig,
     layout: DeclaredLayout,
-    count_pipelines: super::KindPipelines,
-    scan_pipeline: wgpu::ComputePipeline,
-    write_pipelines: super::KindPipelines,
+    pipelines: super::KindPipelines,
     /// `(end, versine)` per segment, and the slope after them for two-angle segments; spoke `i` stores `counts[i].0` of them from `offsets[i]` on.
     pub segments: wgpu::Buffer,
     /// Segments `segments` holds.
@@ -117,7 +131,22 @@ pub struct SegmentsPass {
     params: wgpu::Buffer,
     /// Bound in place of the radial map when the pass samples the shadow maps.
     no_radial_map: wgpu::Buffer,
+    /// The total the spokes needed, copied here by a frame and mapped without waiting (adaptive storage).
+    total: TotalReadback,
 }
+
+/// The adaptive total's way back: a frame copies it into `staging` when no copy is in flight, the next
+/// [`SegmentsPass::grow_if_needed`] maps it without waiting, and a later one reads it once mapped.
+struct TotalReadback {
+    staging: wgpu::Buffer,
+    state: Arc<AtomicU8>,
+}
+
+/// [`TotalReadback::state`]: free for a copy, copy encoded (not yet mapped), being mapped, mapped.
+const TOTAL_FREE: u8 = 0;
+const TOTAL_COPIED: u8 = 1;
+const TOTAL_MAPPING: u8 = 2;
+const TOTAL_MAPPED: u8 = 3;
 
 impl SegmentsPass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: SegmentsConfig) -> Result<Self> {
@@ -131,15 +160,13 @@ impl SegmentsPass {
         let source = super::wgsl::assemble(&[&super::wgsl::SEGMENTS], "")?;
         let parts = [source.as_str()];
         let groups = [Some(&layout)];
-        let (count, write) = match config.build {
-            SegmentBuild::Workgroup => ("count_wide", "main_wide"),
-            SegmentBuild::Invocation => ("count", "main"),
+        let config = SegmentsConfig { build: resolve_build(device, config.build), ..config };
+        let entry = match config.build {
+            SegmentBuild::Parallel => "parallel",
+            SegmentBuild::Invocation => "main",
+            SegmentBuild::Auto => unreachable!("resolved above"),
         };
-        let per_kind =
-            |entry| super::KindPipelines::compute_per_kind(device, OWNER, entry, &groups, &parts, &constants);
-        let count_pipelines = per_kind(count)?;
-        let scan_pipeline = compute_pipeline_at(device, OWNER, "scan", &groups, &parts, &constants)?;
-        let write_pipelines = per_kind(write)?;
+        let pipelines = super::KindPipelines::compute_per_kind(device, OWNER, entry, &groups, &parts, &constants)?;
         let capacity = config.initial_slots();
         let params = super::uniform_buffer(device, "segments::params", 16);
         queue.write_buffer(&params, 0, bytemuck::cast_slice(&[capacity as u32, 0, 0, 0]));
@@ -150,11 +177,18 @@ impl SegmentsPass {
             offsets: super::storage_buffer(device, "segments::offsets", config.offset_bytes()),
             params,
             no_radial_map: super::storage_buffer(device, "segments::no_radial_map", 16),
+            total: TotalReadback {
+                staging: device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("segments::total_staging"),
+                    size: 4,
+                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                    mapped_at_creation: false,
+                }),
+                state: Arc::new(AtomicU8::new(TOTAL_FREE)),
+            },
             config,
             layout,
-            count_pipelines,
-            scan_pipeline,
-            write_pipelines,
+            pipelines,
         })
     }
 
@@ -182,40 +216,69 @@ impl SegmentsPass {
         let spokes = self.config.spokes;
         let per_spoke = match self.config.build {
             // A grid of SPOKE_GRID_X workgroups per row (segments.wgsl).
-            SegmentBuild::Workgroup => Workgroups::Direct([spokes.min(SPOKE_GRID_X), spokes.div_ceil(SPOKE_GRID_X), 1]),
+            SegmentBuild::Parallel => Workgroups::Direct([spokes.min(SPOKE_GRID_X), spokes.div_ceil(SPOKE_GRID_X), 1]),
             SegmentBuild::Invocation => Workgroups::Direct([groups(spokes, 64), 1, 1]),
+            SegmentBuild::Auto => unreachable!("resolved by SegmentsPass::new"),
         };
-        let group: &[(u32, &wgpu::BindGroup)] = &[(0, &bind)];
-        let write_pipeline = self.write_pipelines.get(device, inputs.light);
-        match self.config.capacity {
-            SegmentCapacity::Fixed(_) => {
-                dispatch_steps(encoder, timer, OWNER, &[(&write_pipeline, group, per_spoke)]);
-            }
-            SegmentCapacity::Adaptive(_) => dispatch_steps(
-                encoder,
-                timer,
-                OWNER,
-                &[
-                    (&self.count_pipelines.get(device, inputs.light), group, per_spoke),
-                    (&self.scan_pipeline, group, Workgroups::Direct([1, 1, 1])),
-                    (&write_pipeline, group, per_spoke),
-                ],
-            ),
+        let total_at = spokes as u64 * 4;
+        let adaptive = matches!(self.config.capacity, SegmentCapacity::Adaptive(_));
+        if adaptive {
+            // The spokes' allocator starts from zero.
+            encoder.clear_buffer(&self.offsets, total_at, Some(4));
+        }
+        let pipeline = self.pipelines.get(device, inputs.light);
+        dispatch_steps(encoder, timer, OWNER, &[(&pipeline, &[(0, &bind)], per_spoke)]);
+        // The total goes back for growth unless the buffer is at its largest or a copy is in flight.
+        let can_grow = adaptive && self.capacity < self.config.max_slots();
+        if can_grow
+            && (self.total.state)
+                .compare_exchange(TOTAL_FREE, TOTAL_COPIED, Ordering::AcqRel, Ordering::Acquire)
+                .is_ok()
+        {
+            encoder.copy_buffer_to_buffer(&self.offsets, total_at, &self.total.staging, 0, 4);
         }
     }
 
-    /// Adaptive storage: after a frame has completed, grows the buffer when that frame's spokes needed
-    /// more segments than it holds (up to the budget; the frame itself marched the spokes that did not
-    /// fit). Returns whether it grew. The buffer is never shrunk, so a steady view reallocates nothing.
+    /// Invocations the pass launches per frame: 64 per spoke (parallel) or one per spoke, rounded up to
+    /// whole workgroups of 64 (invocation).
+    pub fn invocations(&self) -> u64 {
+        let spokes = self.config.spokes as u64;
+        match self.config.build {
+            SegmentBuild::Parallel => spokes * 64,
+            SegmentBuild::Invocation => spokes.div_ceil(64) * 64,
+            SegmentBuild::Auto => unreachable!("resolved by SegmentsPass::new"),
+        }
+    }
+
+    /// Adaptive storage: after a frame has been submitted, grows the buffer when a frame's spokes needed
+    /// more segments than it holds (up to the budget; that frame marched the spokes that did not fit).
+    /// Never waits: the frame copied the total it needed, this maps the copy, and a later call reads it
+    /// once the GPU is done, so a frame's growth shows a frame or two later. Returns whether it grew. The
+    /// buffer is never shrunk, so a steady view reallocates nothing.
     pub fn grow_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
-        if matches!(self.config.capacity, SegmentCapacity::Fixed(_)) || self.capacity >= self.config.max_slots() {
+        let state = &self.total.state;
+        if state.compare_exchange(TOTAL_COPIED, TOTAL_MAPPING, Ordering::AcqRel, Ordering::Acquire).is_ok() {
+            let mapped = state.clone();
+            self.total.staging.map_async(wgpu::MapMode::Read, 0..4, move |r| {
+                // A failed map frees the copy for the next frame.
+                mapped.store(if r.is_ok() { TOTAL_MAPPED } else { TOTAL_FREE }, Ordering::Release);
+            });
+        }
+        if state.load(Ordering::Acquire) == TOTAL_MAPPING {
+            // Runs the callback if the GPU has finished the frame; does not wait for it.
+            device.poll(wgpu::PollType::Poll).map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
+        }
+        if state.load(Ordering::Acquire) != TOTAL_MAPPED {
             return Ok(false);
         }
-        // Only the total, the offset buffer's last entry.
-        let at = self.config.spokes as u64 * 4;
-        let bytes = super::readback::read_buffer_at(device, queue, &self.offsets, at, 4)?;
-        let total = bytemuck::cast_slice::<u8, u32>(&bytes)[0] as u64;
-        if total <= self.capacity {
+        let total = {
+            let view =
+                self.total.staging.get_mapped_range(0..4).map_err(|e| anyhow::anyhow!("segment total: {e:?}"))?;
+            bytemuck::cast_slice::<u8, u32>(&view)[0] as u64
+        };
+        self.total.staging.unmap();
+        state.store(TOTAL_FREE, Ordering::Release);
+        if total <= self.capacity || self.capacity >= self.config.max_slots() {
             return Ok(false);
         }
         // A quarter more than needed, so that a view that changes a little does not grow every frame.

@@ -13,7 +13,7 @@
 //!     depth: SceneDepth::Depth { view: &depth_view, world_from_camera_clip },
 //!     output: &inscatter_view, // Rgba32Float, STORAGE_BINDING
 //! }, Timer::NONE)?;
-//! // after the frame has completed (adaptive segment storage grows to what the view needs):
+//! // after the frame's submission (adaptive segment storage grows to what the view needs; never waits):
 //! shafts.grow_segments_if_needed(&device, &queue)?;
 //! ```
 
@@ -534,8 +534,9 @@ impl LightShafts {
         }
     }
 
-    /// After a frame has completed: grows the adaptive segment buffer when that frame needed more than it
-    /// holds (the frame marched the spokes that did not fit; see [`SegmentsPass::grow_if_needed`]). Call
+    /// After a frame has been submitted: grows the adaptive segment buffer when an earlier frame needed
+    /// more than it holds (that frame marched the spokes that did not fit). It never waits for the GPU: the
+    /// total comes back by a mapping that a later call finds done ([`SegmentsPass::grow_if_needed`]). Call
     /// it between frames; it returns whether the buffer grew.
     pub fn grow_segments_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
         match &mut self.spoke_passes {

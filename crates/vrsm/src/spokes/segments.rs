@@ -87,7 +87,6 @@ pub struct SpokeSegments {
 /// The adaptive layout of spokes that need `needed` segments each within `capacity` segments: the
 /// exclusive prefix sum of the counts, and what each spoke may store (all it needs if it ends within the
 /// capacity, else nothing).
-/// WGSL twin: `scan` in segments.wgsl.
 pub fn adaptive_layout(needed: &[u32], capacity: u64) -> (Vec<u32>, Vec<u32>) {
     let mut offsets = Vec::with_capacity(needed.len());
     let mut stored = Vec::with_capacity(needed.len());
@@ -200,6 +199,199 @@ pub fn build_spoke_segments(front: &[f32], back: &[f32], shape: SegmentShape, ou
     (stored as u32, needed)
 }
 
+/// Invocations that build one spoke together in the parallel build (`SPOKE_LANES` in segments.wgsl).
+pub const SPOKE_LANES: usize = 64;
+/// The most texels one invocation scans per window (`MAX_CHUNK` in segments.wgsl): a window is
+/// `SPOKE_LANES` chunks of [`chunk_texels`] texels.
+pub const MAX_CHUNK: usize = 16;
+
+/// Texels per chunk for a spoke of `steps` texels: enough for `SPOKE_LANES` chunks to cover it, at most
+/// [`MAX_CHUNK`] (longer spokes are built a window of `SPOKE_LANES × MAX_CHUNK` texels at a time).
+/// WGSL twin: `chunk_texels` in segments.wgsl.
+pub fn chunk_texels(steps: usize) -> usize {
+    steps.div_ceil(SPOKE_LANES).clamp(1, MAX_CHUNK)
+}
+
+/// What the chunked build did on one spoke.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ChunkedBuild {
+    pub stored: u32,
+    pub needed: u32,
+    /// Rounds the slowest window needed (the speculative scan and each repair): each round makes final
+    /// at least one more chunk, so at most `SPOKE_LANES`.
+    pub rounds: u32,
+}
+
+/// The parallel build of [`build_spoke_segments`] as the GPU's segments pass runs it, with the same
+/// result. A window of the spoke is cut into `SPOKE_LANES` chunks. Round 1 scans every chunk as if a
+/// segment began at its first texel (a speculation; exact for the first chunk, which continues the run the
+/// previous window left open). Each further round starts at the *frontier*, the first chunk whose entry
+/// is not its predecessor's exit (the run open at its end, known by where that run began): every chunk
+/// before it is final. The run open there is carried across every chunk it survives whole (the jump) to
+/// the chunk in which it ends, which rescans from it; every later chunk whose predecessor's exit changed
+/// rescans from that exit (repairing its speculation, which it meets again at its first lit↔object
+/// change). The rounds end when no chunk's entry differs from its predecessor's exit; then every entry is
+/// the one the sequential scan reaches the chunk with (docs/design.md, "Building a spoke in parallel"),
+/// and a last scan from it writes the chunk's segments.
+/// WGSL twin: `build_spoke_segments_parallel` in segments.wgsl.
+pub fn build_spoke_segments_chunked(
+    front: &[f32],
+    back: &[f32],
+    shape: SegmentShape,
+    out: &mut [Segment],
+) -> ChunkedBuild {
+    let steps = front.len();
+    let texel = |j: usize| front[j].is_finite().then(|| (front[j], back[j]));
+    // Scans texels [a, b) from `entry` (a segment starts at `a` when `None`), handing every segment that
+    // ends in them to `emit`; returns the run open at `b`.
+    let scan = |a: usize, b: usize, entry: Option<Run>, emit: &mut dyn FnMut(usize, &Run)| -> Run {
+        let mut run = entry;
+        for j in a..b {
+            run = Some(match run {
+                None => Run::start(j, texel(j), shape),
+                Some(mut current) => {
+                    if current.extend(j, texel(j)) {
+                        current
+                    } else {
+                        emit(j, &current);
+                        Run::start(j, texel(j), shape)
+                    }
+                }
+            });
+        }
+        run.expect("a chunk holds a texel")
+    };
+    let chunk = chunk_texels(steps);
+    let mut build = ChunkedBuild::default();
+    let mut push = |end_texel: usize, run: &Run| {
+        if (build.stored as usize) < out.len() {
+            out[build.stored as usize] = run.segment(end_texel, steps);
+            build.stored += 1;
+        }
+        build.needed += 1;
+    };
+    let mut carried: Option<Run> = None;
+    for w0 in (0..steps).step_by(SPOKE_LANES * chunk) {
+        let bounds: Vec<(usize, usize)> = (0..SPOKE_LANES)
+            .map(|k| (w0 + k * chunk, (w0 + (k + 1) * chunk).min(steps)))
+            .filter(|(a, b)| a < b)
+            .collect();
+        let mut entry: Vec<Option<Run>> = vec![None; bounds.len()];
+        entry[0] = carried;
+        let mut exit: Vec<Run> = bounds.iter().zip(&entry).map(|(&(a, b), &e)| scan(a, b, e, &mut |_, _| ())).collect();
+        let mut rounds = 1;
+        let id = |run: Option<Run>| run.map(|r| r.identity());
+        // The first chunk whose entry is not its predecessor's exit: every chunk before it is final.
+        let frontier =
+            |entry: &[Option<Run>], exit: &[Run]| (1..entry.len()).find(|&k| id(entry[k]) != id(Some(exit[k - 1])));
+        while let Some(f) = frontier(&entry, &exit) {
+            // The jump: the run open where the final chunks end crosses every chunk it survives whole,
+            // up to the chunk `m` in which it ends (the GPU combines per-chunk summaries for this).
+            let mut m = bounds.len();
+            let mut crossing = exit[f - 1];
+            let summaries: Vec<ChunkBounds> =
+                bounds.iter().map(|&(a, b)| chunk_bounds(&crossing, (a..b).map(|j| (j, texel(j))))).collect();
+            for k in f..bounds.len() {
+                entry[k] = Some(crossing);
+                match cross_chunk(crossing, &summaries[k]) {
+                    Some(run) => {
+                        crossing = run;
+                        exit[k] = run;
+                    }
+                    None => {
+                        m = k;
+                        break;
+                    }
+                }
+            }
+            // Then chunk m rescans from its final entry, and every later chunk whose predecessor's exit
+            // (of before this step) changed rescans from it.
+            let arriving: Vec<Run> = exit.clone();
+            for j in m..bounds.len() {
+                if j > m && id(entry[j]) != id(Some(arriving[j - 1])) {
+                    entry[j] = Some(arriving[j - 1]);
+                } else if j > m {
+                    continue;
+                }
+                let (a, b) = bounds[j];
+                exit[j] = scan(a, b, entry[j], &mut |_, _| ());
+            }
+            rounds += 1;
+        }
+        build.rounds = build.rounds.max(rounds);
+        for (&(a, b), &e) in bounds.iter().zip(&entry) {
+            carried = Some(scan(a, b, e, &mut push));
+        }
+    }
+    if let Some(run) = carried {
+        push(steps, &run);
+    }
+    build
+}
+
+/// What the texels of a chunk do to a given run that enters it: the bounds they put on its constant and
+/// on its line's slope, and whether one of them is of the other kind (lit where the run has an occluder,
+/// or the reverse), which ends the run. The bounds are intersections, so a run crossing chunks in order
+/// is bounded by them as by its texels one at a time.
+#[derive(Clone, Copy, Debug)]
+struct ChunkBounds {
+    flat: Flat,
+    slope_lo: f32,
+    slope_hi: f32,
+    other_kind: bool,
+}
+
+/// The bounds the texels `(j, texel)` of one chunk put on `run` (its pivot decides the slopes').
+/// WGSL twin: `chunk_bounds` in segments.wgsl.
+fn chunk_bounds(run: &Run, texels: impl Iterator<Item = (usize, Option<(f32, f32)>)>) -> ChunkBounds {
+    let mut bounds = ChunkBounds {
+        flat: Flat { lo: f32::NEG_INFINITY, hi: f32::INFINITY },
+        slope_lo: f32::NEG_INFINITY,
+        slope_hi: f32::INFINITY,
+        other_kind: false,
+    };
+    for (j, texel) in texels {
+        match (run, texel) {
+            (Run::Lit, None) => {}
+            (Run::Object { line, .. }, Some((f, b))) => {
+                bounds.flat = Flat { lo: bounds.flat.lo.max(f), hi: bounds.flat.hi.min(b) };
+                if let Some(l) = line {
+                    let free = Line { slope_lo: bounds.slope_lo, slope_hi: bounds.slope_hi, ..*l };
+                    let fitted = free.fit_texel((j - l.first) as f32, f, b);
+                    (bounds.slope_lo, bounds.slope_hi) = (fitted.slope_lo, fitted.slope_hi);
+                }
+            }
+            _ => bounds.other_kind = true,
+        }
+    }
+    bounds
+}
+
+/// `run` after crossing a chunk whose bounds are `bounds`, or `None` if it ends in the chunk (as its
+/// texel-by-texel extension would: the bounds only narrow, so it ends in the chunk iff it ends by its end).
+/// WGSL twin: `cross_chunk` in segments.wgsl.
+fn cross_chunk(run: Run, bounds: &ChunkBounds) -> Option<Run> {
+    if bounds.other_kind {
+        return None;
+    }
+    match run {
+        Run::Lit => Some(Run::Lit),
+        Run::Object { first, flat, line } => {
+            let flat = flat
+                .map(|c| Flat { lo: c.lo.max(bounds.flat.lo), hi: c.hi.min(bounds.flat.hi) })
+                .filter(|c| c.lo <= c.hi);
+            let line = line
+                .map(|l| Line {
+                    slope_lo: l.slope_lo.max(bounds.slope_lo),
+                    slope_hi: l.slope_hi.min(bounds.slope_hi),
+                    ..l
+                })
+                .filter(|l| l.slope_lo <= l.slope_hi);
+            (flat.is_some() || line.is_some()).then_some(Run::Object { first, flat, line })
+        }
+    }
+}
+
 /// The run a segment is being built from.
 #[derive(Clone, Copy, Debug)]
 enum Run {
@@ -207,7 +399,7 @@ enum Run {
     Lit,
     /// Texels with an occluder: `flat` while some constant fits them all, `line` while some line through
     /// the pivot does (two-angle runs only). The run ends when neither does.
-    Object { flat: Option<Flat>, line: Option<Line> },
+    Object { first: usize, flat: Option<Flat>, line: Option<Line> },
 }
 
 /// Every value in `[lo, hi]` lies within every texel's `[front, back]`.
@@ -249,6 +441,16 @@ impl Line {
 }
 
 impl Run {
+    /// What tells two computations of the run open at a texel apart: a run's state is a function of
+    /// where it began and of the texels since, and every lit run is the same.
+    /// WGSL twin: `run_identity` in segments.wgsl.
+    fn identity(&self) -> u32 {
+        match *self {
+            Run::Lit => u32::MAX,
+            Run::Object { first, .. } => first as u32,
+        }
+    }
+
     /// WGSL twin: `start_run` in segments.wgsl.
     fn start(j: usize, texel: Option<(f32, f32)>, shape: SegmentShape) -> Run {
         let Some((f, b)) = texel else { return Run::Lit };
@@ -257,7 +459,7 @@ impl Run {
                 Line { first: j, pivot: two_angle_pivot(f, b), slope_lo: f32::NEG_INFINITY, slope_hi: f32::INFINITY };
             unbounded.fit_texel(0.0, f, b)
         });
-        Run::Object { flat: Some(Flat { lo: f, hi: b }), line }
+        Run::Object { first: j, flat: Some(Flat { lo: f, hi: b }), line }
     }
 
     /// Extends the run by texel `j`; false (and the run unchanged) when the texel needs a new segment.
@@ -265,13 +467,13 @@ impl Run {
     fn extend(&mut self, j: usize, texel: Option<(f32, f32)>) -> bool {
         match (*self, texel) {
             (Run::Lit, None) => true,
-            (Run::Object { flat, line }, Some((f, b))) => {
+            (Run::Object { first, flat, line }, Some((f, b))) => {
                 let flat = flat.map(|c| Flat { lo: c.lo.max(f), hi: c.hi.min(b) }).filter(|c| c.lo <= c.hi);
                 let line = line.map(|l| l.fit_texel((j - l.first) as f32, f, b)).filter(|l| l.slope_lo <= l.slope_hi);
                 if flat.is_none() && line.is_none() {
                     return false;
                 }
-                *self = Run::Object { flat, line };
+                *self = Run::Object { first, flat, line };
                 true
             }
             _ => false,
@@ -285,13 +487,13 @@ impl Run {
         match *self {
             Run::Lit => Segment { end, versine: f32::INFINITY, slope: 0.0 },
             Run::Object { flat: Some(Flat { lo, hi }), .. } => Segment { end, versine: 0.5 * (lo + hi), slope: 0.0 },
-            Run::Object { flat: None, line: Some(Line { first, pivot, slope_lo, slope_hi }) } => {
+            Run::Object { flat: None, line: Some(Line { first, pivot, slope_lo, slope_hi }), .. } => {
                 let slope = two_angle_slope(slope_lo, slope_hi);
                 // The line at the run's last texel centre, extended half a texel to the segment's end.
                 let last = (end_texel - 1 - first) as f32;
                 Segment { end, versine: pivot + slope * last + 0.5 * slope, slope: slope * steps as f32 }
             }
-            Run::Object { flat: None, line: None } => unreachable!("a run ends before it fits neither"),
+            Run::Object { flat: None, line: None, .. } => unreachable!("a run ends before it fits neither"),
         }
     }
 }
@@ -383,6 +585,72 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Random rows of objects (flat or sloped, with and without slack) and lit gaps.
+    fn random_row(rng: &mut SplitMix64, steps: usize, max_run: u64) -> (Vec<f32>, Vec<f32>) {
+        let (mut front, mut back) = (vec![f32::INFINITY; steps], vec![f32::INFINITY; steps]);
+        let mut j = 0;
+        while j < steps {
+            let len = 1 + (rng.next_u64() % max_run) as usize;
+            let object = rng.next_f32() < 0.6;
+            let base = rng.range(0.0, 0.5);
+            let slope = if rng.next_f32() < 0.5 { rng.range(-0.02, 0.02) } else { 0.0 };
+            let slack = if rng.next_f32() < 0.2 { 0.0 } else { rng.range(0.0, 0.3) };
+            for k in j..(j + len).min(steps) {
+                if object {
+                    front[k] = base + slope * (k - j) as f32 + rng.range(0.0, 0.02);
+                    back[k] = front[k] + slack * rng.next_f32();
+                }
+            }
+            j += len;
+        }
+        (front, back)
+    }
+
+    /// The chunked build stores exactly the sequential build's segments, for both shapes, spokes of one
+    /// chunk to several windows, runs much longer than a chunk, and a capacity below what a spoke needs.
+    #[test]
+    fn chunked_build_equals_the_sequential_build() {
+        let mut rng = SplitMix64::new(4242);
+        for trial in 0..400 {
+            let shape = SegmentShape::ALL[trial % 2];
+            let steps = match trial % 4 {
+                0 => 1 + (rng.next_u64() % 64) as usize,
+                1 => 65 + (rng.next_u64() % 1000) as usize,
+                2 => 1024,
+                _ => 1025 + (rng.next_u64() % 3000) as usize,
+            };
+            let (front, back) = random_row(&mut rng, steps, [4, 24, 200][trial % 3]);
+            let cap = if trial % 5 == 0 { 1 + (rng.next_u64() % 8) as usize } else { steps };
+            let (mut sequential, mut chunked) = (vec![Segment::EMPTY; cap], vec![Segment::EMPTY; cap]);
+            let (stored, needed) = build_spoke_segments(&front, &back, shape, &mut sequential);
+            let build = build_spoke_segments_chunked(&front, &back, shape, &mut chunked);
+            assert_eq!((build.stored, build.needed), (stored, needed), "trial {trial} ({shape:?}, {steps} steps)");
+            assert_eq!(chunked, sequential, "trial {trial} ({shape:?}, {steps} steps)");
+            assert!((1..=SPOKE_LANES as u32).contains(&build.rounds), "trial {trial}: {} rounds", build.rounds);
+        }
+    }
+
+    /// Rounds: a row with a lit↔object change in every chunk needs two; the worst case, constant
+    /// segments of exactly two texels that a chain entering at an odd texel never meets, needs one round
+    /// per chunk.
+    #[test]
+    fn chunked_build_rounds_follow_resynchronisation() {
+        let steps = 1024;
+        // Objects of 3 texels and lit gaps of 5: a change every 8 texels, inside every 16-texel chunk.
+        let front: Vec<f32> = (0..steps).map(|j| if j % 8 < 3 { 0.2 } else { f32::INFINITY }).collect();
+        let mut out = vec![Segment::EMPTY; steps];
+        assert_eq!(build_spoke_segments_chunked(&front, &front, SegmentShape::Constant, &mut out).rounds, 2);
+        // Lit texel 0, then [j, j + 1.5]: texel j overlaps j + 1 but not j + 2, so every segment is two
+        // texels long. The true chain's segments start at odd texels, every speculation's (at a chunk's
+        // first texel, a multiple of 16) at even ones: they never meet.
+        let front: Vec<f32> = (0..steps).map(|j| if j == 0 { f32::INFINITY } else { j as f32 }).collect();
+        let back: Vec<f32> = front.iter().map(|f| f + 1.5).collect();
+        let build = build_spoke_segments_chunked(&front, &back, SegmentShape::Constant, &mut out);
+        let mut sequential = vec![Segment::EMPTY; steps];
+        assert_eq!(build.stored, build_spoke_segments(&front, &back, SegmentShape::Constant, &mut sequential).0);
+        assert_eq!(build.rounds, SPOKE_LANES as u32, "one round per chunk: the chain never meets a speculation");
     }
 
     #[test]
