@@ -353,9 +353,9 @@ fn load_window(spoke: vec4<f32>, i: u32, w0: u32, local: u32) {
     }
 }
 
-// Makes every chunk's entry the one the sequential scan reaches it with (twin of the rounds of
-// spokes::segments::build_spoke_segments_chunked): the speculative scan, then rounds of the jump and the
-// repair until no chunk's entry differs from its predecessor's exit. `carried` is the run the previous
+// Makes every chunk's entry the one the sequential scan reaches it with (the rounds of the CPU's
+// build_spoke_segments_chunked): the speculative scan, then rounds of the jump and the repair until no
+// chunk's entry differs from its predecessor's exit. `carried` is the run the previous
 // window left open (NO_RUN for the first). Returns how many segments end in this invocation's chunk.
 // Call in uniform control flow.
 fn settle_window(w0: u32, chunk: u32, chunks: u32, carried: Run, local: u32) -> u32 {
