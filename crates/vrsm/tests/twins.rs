@@ -786,6 +786,7 @@ const CHECKED_ELSEWHERE: &[(&[&str], &[&str])] = &[
             "frame_channel",
             "frame_transmittance",
             "march",
+            "march_sample",
             "inscatter",
             "clip_inside_frustum",
             "light_path",

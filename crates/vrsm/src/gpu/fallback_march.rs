@@ -18,6 +18,7 @@ bind_group! {
         t_hit_map: Texture,
         march_list: Storage,
         inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        front_sampler: Sampler,
     }
 }
 bind_group! {
@@ -60,6 +61,8 @@ pub struct FallbackMarchPass {
     /// it too.
     pub march_list: wgpu::Buffer,
     dispatch: wgpu::Buffer,
+    /// The shadow map's nearest sampler.
+    front_sampler: wgpu::Sampler,
 }
 
 impl FallbackMarchPass {
@@ -87,7 +90,8 @@ impl FallbackMarchPass {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
             mapped_at_creation: false,
         });
-        Ok(Self { march_layout, size_layout, march_pipelines, size_pipeline, march_list, dispatch })
+        let front_sampler = super::nearest_sampler(device, "fallback_march::front_sampler");
+        Ok(Self { march_layout, size_layout, march_pipelines, size_pipeline, march_list, dispatch, front_sampler })
     }
 
     pub fn encode(
@@ -105,6 +109,7 @@ impl FallbackMarchPass {
                 t_hit_map: inputs.t_hit,
                 march_list: &self.march_list,
                 inscatter_out: inputs.output,
+                front_sampler: &self.front_sampler,
             },
         );
         let size = self

@@ -7,6 +7,7 @@
 @group(0) @binding(2) var t_hit_map: texture_2d<f32>;
 @group(0) @binding(3) var<storage, read> march_list: MarchList;
 @group(0) @binding(4) var inscatter_out: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(5) var front_sampler: sampler;
 // dispatch_size's own group (the dispatch buffer is the march's indirect argument, so the march may not
 // bind it)
 @group(1) @binding(0) var<storage, read> size_list: MarchList;

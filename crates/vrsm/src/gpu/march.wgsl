@@ -1,15 +1,47 @@
-// march.wgsl — the traditional frustum-clipped ray march (twin of traditional::march). The including
-// shader declares `frame` and `front_map`.
+// march.wgsl — the traditional frustum-clipped ray march (twin of traditional::march), its step written for
+// its cost: one reciprocal for the projection, a nearest sample of the shadow map (no float-to-int
+// conversion: clamp-to-edge addressing does the clamp), one inverseSqrt for the light distance, the phase
+// angle and the falloff, one for the phase, and one exp per channel. The including shader declares `frame`,
+// `front_map` and `front_sampler` (nearest, clamp to edge).
 
 // Equal steps in the angle phi seen from the light (t - t_c = h tan phi) instead of in t: the radial
 // method's fallbacks (traditional::Spacing::Equiangular); the traditional method steps in t.
 // A directional light's integrand has no peak: it steps in t either way.
 override MARCH_EQUIANGULAR: bool = false;
 
+// Henyey–Greenstein's phase as scale · (a + b mu)^(-3/2) (twin of traditional::MarchPhase).
+struct MarchPhase {
+    scale: f32,
+    a: f32,
+    b: f32,
+}
+
+fn march_phase(g: f32) -> MarchPhase {
+    return MarchPhase((1.0 - g * g) / (4.0 * PI), 1.0 + g * g, -2.0 * g);
+}
+
+// The light distance at t and the integrand's geometric weight: phase(mu) / |x - L|^2 (point light) or
+// the constant phase(mu) (directional).
+// twin: crate::traditional::march_sample
+fn march_sample(ray: vec2<f32>, t: f32, phase: MarchPhase, g: f32) -> vec2<f32> {
+    if (light_is_directional()) {
+        return vec2<f32>(ray.x + t * ray.y, phase_hg(-ray.y, g));
+    }
+    let offset = t - ray.x;
+    let dist2 = ray.y * ray.y + offset * offset;
+    let inv_dist = inverseSqrt(dist2);
+    let mu = -offset * inv_dist;
+    let x = inverseSqrt(phase.a + phase.b * mu);
+    return vec2<f32>(dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist);
+}
+
 // In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray.
 // twin: crate::traditional::march
 fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
     let m = frame_medium(frame);
+    let sigma_s = vec3<f32>(m.r.sigma_s, m.g.sigma_s, m.b.sigma_s);
+    let sigma_t = sigma_s + vec3<f32>(m.r.sigma_a, m.g.sigma_a, m.b.sigma_a);
+    let phase = march_phase(m.r.g);
     let ray = r.light;
     var s_range = vec2<f32>(r.t_min, r.t_max);
     if (MARCH_EQUIANGULAR && light_peaks_at_closest_approach()) {
@@ -28,20 +60,24 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
             dt_ds = (ray.y * ray.y + offset * offset) / ray.y;
         }
         let c = frame.eye_clip + t * r.dir_clip;
-        let texel = texel_of_ndc(c.xy / c.w, frame.shadow_map);
-        if (texel.z == 0) {
+        let ndc = c.xy * (1.0 / c.w);
+        let uv = vec2<f32>(0.5 + 0.5 * ndc.x, 0.5 - 0.5 * ndc.y);
+        // Outside the map (rounding at the clipped frustum's sides) the sample is skipped, as the CPU's.
+        if (any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0))) {
             continue;
         }
-        if (light_distance(ray, t) <= textureLoad(front_map, texel.xy, 0).r) {
-            var falloff = 1.0;
+        let front = textureSampleLevel(front_map, front_sampler, uv, 0.0).r;
+        let sample = march_sample(ray, t, phase, m.r.g);
+        if (sample.x <= front) {
+            var w = sample.y * dt_ds;
             if (r.in_band) {
-                falloff = band_falloff(r.band, t);
+                w *= band_falloff(r.band, t);
             }
             // A grey medium sums one channel (a vec3 sum in this loop cost lavapipe's march 30 %).
             if (COLOURED_MEDIUM) {
-                sum += inscatter_density_rgb(m, ray, t) * (dt_ds * falloff);
+                sum += sigma_s * exp(-sigma_t * (t + sample.x)) * w;
             } else {
-                sum.x += inscatter_density(m.r, ray, t) * dt_ds * falloff;
+                sum.x += sigma_s.x * exp(-sigma_t.x * (t + sample.x)) * w;
             }
         }
     }

@@ -19,6 +19,8 @@ pub enum Binding {
     StorageReadWrite,
     /// A write-only storage texture.
     StorageTexture(wgpu::TextureFormat),
+    /// A non-filtering sampler (nearest fetches of non-filterable float textures).
+    Sampler,
 }
 
 /// One named binding of a pass; its position in the pass's table is its binding number.
@@ -47,6 +49,7 @@ impl BindingDecl {
             Binding::StorageReadWrite => buffer(wgpu::BufferBindingType::Storage { read_only: false }),
             Binding::Texture => texture(wgpu::TextureSampleType::Float { filterable: false }),
             Binding::DepthTexture => texture(wgpu::TextureSampleType::Depth),
+            Binding::Sampler => wgpu::BindingType::Sampler(wgpu::SamplerBindingType::NonFiltering),
             Binding::StorageTexture(format) => wgpu::BindingType::StorageTexture {
                 access: wgpu::StorageTextureAccess::WriteOnly,
                 format,
@@ -57,7 +60,7 @@ impl BindingDecl {
     }
 }
 
-/// A resource a bind group holds: a whole buffer, or a texture view.
+/// A resource a bind group holds: a whole buffer, a texture view or a sampler.
 pub trait Resource<'a> {
     fn resource(self) -> wgpu::BindingResource<'a>;
 }
@@ -71,6 +74,12 @@ impl<'a> Resource<'a> for &'a wgpu::Buffer {
 impl<'a> Resource<'a> for &'a wgpu::TextureView {
     fn resource(self) -> wgpu::BindingResource<'a> {
         wgpu::BindingResource::TextureView(self)
+    }
+}
+
+impl<'a> Resource<'a> for &'a wgpu::Sampler {
+    fn resource(self) -> wgpu::BindingResource<'a> {
+        wgpu::BindingResource::Sampler(self)
     }
 }
 
@@ -114,6 +123,7 @@ macro_rules! bind_group {
     (@resource $lt:lifetime Texture) => { &$lt wgpu::TextureView };
     (@resource $lt:lifetime DepthTexture) => { &$lt wgpu::TextureView };
     (@resource $lt:lifetime StorageTexture) => { &$lt wgpu::TextureView };
+    (@resource $lt:lifetime Sampler) => { &$lt wgpu::Sampler };
 }
 pub(crate) use bind_group;
 

@@ -1,16 +1,18 @@
 //! Blocking read-back of GPU buffers and textures, for tests, statistics and the command line's images.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 use anyhow::Result;
 
-/// Blocking read-backs since the process started (all devices): a frame that stalls on one shows here.
-static BLOCKING_READBACKS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    /// Blocking read-backs this thread has made: a frame that stalls on one shows here.
+    static BLOCKING_READBACKS: Cell<u64> = const { Cell::new(0) };
+}
 
-/// How many blocking read-backs (a map waited for) this process has made so far; tests take the
-/// difference over frames that must not stall.
+/// How many blocking read-backs (a map waited for) this thread has made so far; tests take the
+/// difference over frames that must not stall (per thread, so that other tests' read-backs do not count).
 pub fn blocking_readbacks() -> u64 {
-    BLOCKING_READBACKS.load(Ordering::Relaxed)
+    BLOCKING_READBACKS.with(Cell::get)
 }
 
 /// Reads the first `size` bytes of a buffer back (blocking).
@@ -40,7 +42,7 @@ pub fn read_buffer_at(
 }
 
 fn map_and_read(device: &wgpu::Device, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
-    BLOCKING_READBACKS.fetch_add(1, Ordering::Relaxed);
+    BLOCKING_READBACKS.with(|n| n.set(n.get() + 1));
     let (tx, rx) = std::sync::mpsc::channel();
     staging.map_async(wgpu::MapMode::Read, 0..size, move |r| {
         let _ = tx.send(r);

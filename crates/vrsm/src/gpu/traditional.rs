@@ -17,6 +17,7 @@ bind_group! {
         t_hit_map: Texture,
         inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
         stats: StorageReadWrite,
+        front_sampler: Sampler,
     }
 }
 
@@ -47,6 +48,8 @@ pub struct TraditionalPass {
     pipelines: super::VariantPipelines,
     /// `[rays marched]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
+    /// The shadow map's nearest sampler.
+    front_sampler: wgpu::Sampler,
 }
 
 impl TraditionalPass {
@@ -60,7 +63,8 @@ impl TraditionalPass {
         ];
         let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
-        Ok(Self { config, layout, pipelines, stats })
+        let front_sampler = super::nearest_sampler(device, "traditional::front_sampler");
+        Ok(Self { config, layout, pipelines, stats, front_sampler })
     }
 
     pub fn encode(
@@ -78,6 +82,7 @@ impl TraditionalPass {
                 t_hit_map: inputs.t_hit,
                 inscatter_out: inputs.output,
                 stats: &self.stats,
+                front_sampler: &self.front_sampler,
             },
         );
         encoder.clear_buffer(&self.stats, 0, None);

@@ -10,6 +10,7 @@ override COUNT_STATS: bool = true;
 
 // rays marched (each takes `steps` shadow-map reads)
 @group(0) @binding(4) var<storage, read_write> stats: array<atomic<u32>, 1>;
+@group(0) @binding(5) var front_sampler: sampler;
 
 var<workgroup> group_marched: atomic<u32>;
 

@@ -58,7 +58,7 @@ pub static PRELUDE: Piece =
 
 file_piece!(
     /// The traditional march, shared by the traditional pass and the spoke methods' fallback.
-    MARCH = "march.wgsl", requires [PRELUDE], needs ["frame", "front_map"]
+    MARCH = "march.wgsl", requires [PRELUDE], needs ["frame", "front_map", "front_sampler"]
 );
 file_piece!(
     /// One texel of the radial shadow map.
