@@ -881,3 +881,41 @@ fn a_steady_viewer_frame_reads_nothing_back() {
         assert_eq!(vrsm::gpu::blocking_readbacks(), before, "{method:?}: blocking read-backs in steady frames");
     }
 }
+
+/// The viewer's half-float targets change no method's error against the reference by more than 5 %
+/// (160×90, 256 steps: radial 2.42e-3 → 2.50e-3, traditional 1.61e-3 → 1.67e-3, epipolar 3.57e-3 →
+/// 3.60e-3), and differ from the 32-bit frame by the half floats' rounding only, without bias.
+#[test]
+fn half_float_targets_keep_the_error_against_the_reference() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    let reference = render(&scene, &RenderSettings { method: Method::Reference, ..RenderSettings::default() }).unwrap();
+    let reference = reference.image(Aov::Inscatter);
+    for method in Method::gpu_methods() {
+        let settings = RenderSettings { method, steps: 256, ..RenderSettings::default() }.with_view_spokes(&scene);
+        let frame = |targets| {
+            let mut r = vrsm::gpu::GpuSceneRenderer::with_targets(&ctx, &scene, &settings, 0.0, targets).unwrap();
+            r.frame(false).unwrap();
+            r.frame(false).unwrap();
+            r.output(0.0).unwrap()
+        };
+        let (full, half) = (frame(vrsm::gpu::FrameTargets::ReadBack), frame(vrsm::gpu::FrameTargets::Display));
+        let err = |o: &vrsm::RenderOutput| vrsm::metrics::rel_mean(&o.image(Aov::Inscatter), &reference).unwrap();
+        let (e_full, e_half) = (err(&full), err(&half));
+        let apart = vrsm::metrics::rel_mean(&half.image(Aov::Inscatter), &full.image(Aov::Inscatter)).unwrap();
+        // Rounded to nearest in the shader, so unbiased (a truncating store biased it by -3.5e-4).
+        let (h, f) = (half.image(Aov::Inscatter), full.image(Aov::Inscatter));
+        let sum = |i: &vrsm::image_io::Image| i.pixels.iter().map(|p| p.x as f64).sum::<f64>();
+        let bias = (sum(&h) - sum(&f)) / sum(&f);
+        assert!(bias.abs() <= 5e-5, "{method:?}: half targets biased by {bias:.2e}");
+        eprintln!(
+            "{method:?}: rel_mean against the reference {e_full:.3e} (32-bit), {e_half:.3e} (half); apart {apart:.2e}"
+        );
+        assert!(apart <= 5e-4, "{method:?}: half and full targets {apart:.2e} apart");
+        assert!((e_half - e_full).abs() <= 0.05 * e_full, "{method:?}: {e_half:.3e} against {e_full:.3e}");
+        let combined = vrsm::metrics::rel_mean(&half.image(Aov::Combined), &full.image(Aov::Combined)).unwrap();
+        assert!(combined <= 5e-4, "{method:?}: combined {combined:.2e} apart");
+    }
+}

@@ -787,6 +787,7 @@ const CHECKED_ELSEWHERE: &[(&[&str], &[&str])] = &[
             "frame_transmittance",
             "march",
             "march_sample",
+            "target_texel",
             "inscatter",
             "clip_inside_frustum",
             "light_path",

@@ -25,6 +25,8 @@ bind_group! {
 pub struct AccumulateConfig {
     pub width: u32,
     pub height: u32,
+    /// The render targets' formats ([`super::FrameTargets`]).
+    pub targets: super::FrameTargets,
 }
 
 /// Where a light stands among the frame's lights.
@@ -61,15 +63,22 @@ pub struct AccumulatePass {
     pipelines: [wgpu::ComputePipeline; 3],
     params: wgpu::Buffer,
     sums: wgpu::Buffer,
-    /// The lights' summed surface light and in-scatter (Rgba32Float), written by the last light's turn.
+    /// The lights' summed surface light and in-scatter (in the targets' format), written by the last
+    /// light's turn.
     pub surface: wgpu::Texture,
     pub inscatter: wgpu::Texture,
 }
 
 impl AccumulatePass {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: AccumulateConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, AccumulateBindings::BINDINGS);
-        let source = super::wgsl::assemble(&[&super::wgsl::ACCUMULATE], "")?;
+        let layout = DeclaredLayout::with_targets(
+            device,
+            OWNER,
+            wgpu::ShaderStages::COMPUTE,
+            AccumulateBindings::BINDINGS,
+            config.targets,
+        );
+        let source = super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::ACCUMULATE], "")?, config.targets);
         let parts = [source.as_str()];
         let pipeline = |entry: &str| compute_pipeline_at(device, OWNER, entry, &[Some(&layout)], &parts, &[]);
         let pipelines = [pipeline("start")?, pipeline("add")?, pipeline("finish")?];
@@ -79,7 +88,7 @@ impl AccumulatePass {
         let sums = super::storage_buffer(device, "accumulate::sums", w as u64 * h as u64 * 32);
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
-        let texture = |name: &str| super::texture_2d(device, name, w, h, wgpu::TextureFormat::Rgba32Float, usage);
+        let texture = |name: &str| super::texture_2d(device, name, w, h, config.targets.format(), usage);
         let (surface, inscatter) = (texture("accumulate::surface"), texture("accumulate::inscatter"));
         Ok(Self { config, layout, pipelines, params, sums, surface, inscatter })
     }

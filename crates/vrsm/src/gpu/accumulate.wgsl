@@ -52,6 +52,6 @@ fn finish(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = 2u * (gid.y * params.width + gid.x);
     let v = this_light(gid);
     let p = vec2<i32>(gid.xy);
-    textureStore(surface_out, p, vec4<f32>((sums[i] + v[0]).rgb, 1.0));
-    textureStore(inscatter_out, p, vec4<f32>((sums[i + 1u] + v[1]).rgb, 1.0));
+    textureStore(surface_out, p, target_texel((sums[i] + v[0]).rgb));
+    textureStore(inscatter_out, p, target_texel((sums[i + 1u] + v[1]).rgb));
 }

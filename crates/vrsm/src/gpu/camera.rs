@@ -1,6 +1,6 @@
 //! Camera pass: rasterises the scene from the camera into the distance to the nearest surface (`t_hit`,
 //! R32Float, cleared to the camera's far distance) and the attenuated surface radiance `T(t_hit) L_surf`
-//! (Rgba32Float), shadowed by the front-face shadow map (twin of the CPU renderer's surface term and
+//! (in the renderer's target format, [`super::FrameTargets`]), shadowed by the front-face shadow map (twin of the CPU renderer's surface term and
 //! [`crate::shadow_map::ShadowMaps::surface_visibility`]).
 
 use anyhow::Result;
@@ -12,7 +12,6 @@ use super::Timer;
 use crate::scene::LightKind;
 
 const OWNER: &str = "camera";
-pub const SURFACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 bind_group! {
@@ -26,6 +25,8 @@ bind_group! {
 pub struct CameraConfig {
     pub width: u32,
     pub height: u32,
+    /// The surface target's format ([`super::FrameTargets`]).
+    pub targets: super::FrameTargets,
 }
 
 pub struct CameraInputs<'a> {
@@ -52,12 +53,14 @@ impl CameraPass {
     pub fn new(device: &wgpu::Device, config: &CameraConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, CameraBindings::BINDINGS);
         let declared = layout.clone();
+        let targets = config.targets;
+        let surface_format = targets.format();
         let build = move |device: &wgpu::Device, kind: LightKind| {
             let module = shader_module(
                 device,
                 OWNER,
                 &[Some(&declared)],
-                &[&super::wgsl::assemble(&[&super::wgsl::CAMERA], "")?],
+                &[&super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::CAMERA], "")?, targets)],
             )?;
             checked(device, OWNER, &[&declared], || {
                 let pipeline_layout = pipeline_layout(device, OWNER, &[Some(&declared)]);
@@ -80,7 +83,7 @@ impl CameraPass {
                         module: &module,
                         entry_point: Some("fs_main"),
                         compilation_options: compilation_options(),
-                        targets: &[Some(DISTANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
+                        targets: &[Some(DISTANCE_FORMAT.into()), Some(surface_format.into())],
                     }),
                     multiview_mask: None,
                     cache: None,
@@ -96,7 +99,7 @@ impl CameraPass {
             layout,
             pipelines,
             t_hit: make("camera::t_hit", DISTANCE_FORMAT, usage),
-            surface: make("camera::surface", SURFACE_FORMAT, usage),
+            surface: make("camera::surface", config.targets.format(), usage),
             depth: make("camera::depth", DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT),
         })
     }

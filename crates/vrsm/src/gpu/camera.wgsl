@@ -83,6 +83,6 @@ fn fs_main(in: VsOut) -> FsOut {
     }
     var out: FsOut;
     out.t_hit = t_hit;
-    out.surface = vec4<f32>(radiance * frame_transmittance(frame, t_hit), 1.0);
+    out.surface = target_texel(radiance * frame_transmittance(frame, t_hit));
     return out;
 }

@@ -23,6 +23,8 @@ bind_group! {
 pub struct CompositeConfig {
     pub width: u32,
     pub height: u32,
+    /// The render targets' formats, and whether the combined image is written ([`super::FrameTargets`]).
+    pub targets: super::FrameTargets,
 }
 
 pub struct CompositeInputs<'a> {
@@ -35,7 +37,7 @@ pub struct CompositePass {
     config: CompositeConfig,
     layout: DeclaredLayout,
     pipeline: wgpu::ComputePipeline,
-    /// Linear `surface + inscatter` (Rgba32Float).
+    /// Linear `surface + inscatter` (Rgba32Float; one texel when the frames are only shown).
     pub combined: wgpu::Texture,
     /// The tone-mapped image (Rgba8Unorm holding sRGB-encoded values).
     pub display: wgpu::Texture,
@@ -44,18 +46,23 @@ pub struct CompositePass {
 
 impl CompositePass {
     pub fn new(device: &wgpu::Device, config: CompositeConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, CompositeBindings::BINDINGS);
-        let pipeline = compute_pipeline(
+        let targets = config.targets;
+        let layout = DeclaredLayout::with_targets(
             device,
             OWNER,
-            &[&layout],
-            &[&super::wgsl::assemble(&[&super::wgsl::COMPOSITE], "")?],
-            &[],
-        )?;
+            wgpu::ShaderStages::COMPUTE,
+            CompositeBindings::BINDINGS,
+            targets,
+        );
+        let source = super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::COMPOSITE], "")?, targets);
+        let constants = [("WRITE_COMBINED", targets.writes_combined() as u32 as f64)];
+        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[&source], &constants)?;
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
         let (w, h) = (config.width, config.height);
-        let combined = super::texture_2d(device, "composite::combined", w, h, wgpu::TextureFormat::Rgba32Float, usage);
+        // Without a combined image, a texel to bind in its place.
+        let (cw, ch) = if targets.writes_combined() { (w, h) } else { (1, 1) };
+        let combined = super::texture_2d(device, "composite::combined", cw, ch, targets.format(), usage);
         let display = super::texture_2d(device, "composite::display", w, h, wgpu::TextureFormat::Rgba8Unorm, usage);
         let exposure = super::uniform_buffer(device, "composite::exposure", 16);
         Ok(Self { config, layout, pipeline, combined, display, exposure })

@@ -7,6 +7,8 @@
 @group(0) @binding(3) var combined_out: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(4) var display_out: texture_storage_2d<rgba8unorm, write>;
 @group(0) @binding(5) var<uniform> exposure_scale: vec4<f32>;
+// Write the linear image (off for frames that are only shown: nothing reads it).
+override WRITE_COMBINED: bool = true;
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -15,7 +17,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let p = vec2<i32>(gid.xy);
     let linear = textureLoad(surface_map, p, 0).rgb + textureLoad(inscatter_map, p, 0).rgb;
-    textureStore(combined_out, p, vec4<f32>(linear, 1.0));
+    if (WRITE_COMBINED) {
+        textureStore(combined_out, p, vec4<f32>(linear, 1.0));
+    }
     let x = linear * exposure_scale.x;
     let display = vec3<f32>(encode_srgb(aces_filmic(x.r)), encode_srgb(aces_filmic(x.g)), encode_srgb(aces_filmic(x.b)));
     textureStore(display_out, p, vec4<f32>(display, 1.0));

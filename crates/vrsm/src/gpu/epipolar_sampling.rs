@@ -71,6 +71,8 @@ pub struct EpipolarSamplingConfig {
     pub overflow: Overflow,
     /// Count sources, direct pixels and their segments; compiled out when false.
     pub statistics: bool,
+    /// The render targets' formats ([`super::FrameTargets`]).
+    pub targets: super::FrameTargets,
 }
 
 impl EpipolarSamplingConfig {
@@ -155,8 +157,13 @@ pub struct EpipolarSamplingPass {
 
 impl EpipolarSamplingPass {
     pub fn new(device: &wgpu::Device, config: EpipolarSamplingConfig) -> Result<Self> {
-        let radial_layout =
-            DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, SegmentWalkBindings::BINDINGS);
+        let radial_layout = DeclaredLayout::with_targets(
+            device,
+            OWNER,
+            wgpu::ShaderStages::COMPUTE,
+            SegmentWalkBindings::BINDINGS,
+            config.targets,
+        );
         let sample_layout = DeclaredLayout::new(
             device,
             "epipolar_sampling::samples",
@@ -169,7 +176,8 @@ impl EpipolarSamplingPass {
             wgpu::ShaderStages::COMPUTE,
             EpipolarSizeBindings::BINDINGS,
         );
-        let source = super::wgsl::assemble(&[&super::wgsl::EPIPOLAR_SAMPLING], "")?;
+        let source =
+            super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::EPIPOLAR_SAMPLING], "")?, config.targets);
         let parts = [source.as_str()];
         let constants = [
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),

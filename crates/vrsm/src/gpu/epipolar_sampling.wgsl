@@ -412,7 +412,7 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
             u = unwarp_pixel(r, vec2<f32>(gid.xy) + vec2<f32>(0.5), t_pixel);
         }
         if (u.valid) {
-            textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(u.value * frame.light_intensity, 1.0));
+            textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(u.value * frame.light_intensity));
         } else {
             let slot = atomicAdd(&direct_list.count, 1u);
             direct_list.items[slot] = gid.x | (gid.y << 16u);
@@ -447,7 +447,7 @@ fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
             let slot = atomicAdd(&march_list.count, 1u);
             march_list.pixels[slot] = packed;
         } else {
-            textureStore(inscatter_out, vec2<i32>(pixel), vec4<f32>(p.value * frame.light_intensity, 1.0));
+            textureStore(inscatter_out, vec2<i32>(pixel), target_texel(p.value * frame.light_intensity));
         }
         if (EPIPOLAR_STATS) {
             atomicAdd(&group_direct_reads, p.reads);

@@ -32,6 +32,8 @@ bind_group! {
 pub struct FallbackMarchConfig {
     pub width: u32,
     pub height: u32,
+    /// The render targets' formats ([`super::FrameTargets`]).
+    pub targets: super::FrameTargets,
 }
 
 impl FallbackMarchConfig {
@@ -67,15 +69,21 @@ pub struct FallbackMarchPass {
 
 impl FallbackMarchPass {
     pub fn new(device: &wgpu::Device, config: FallbackMarchConfig) -> Result<Self> {
-        let march_layout =
-            DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, FallbackMarchBindings::BINDINGS);
+        let march_layout = DeclaredLayout::with_targets(
+            device,
+            OWNER,
+            wgpu::ShaderStages::COMPUTE,
+            FallbackMarchBindings::BINDINGS,
+            config.targets,
+        );
         let size_layout = DeclaredLayout::new(
             device,
             "fallback_march::size",
             wgpu::ShaderStages::COMPUTE,
             FallbackSizeBindings::BINDINGS,
         );
-        let source = super::wgsl::assemble(&[&super::wgsl::FALLBACK_MARCH], "")?;
+        let source =
+            super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::FALLBACK_MARCH], "")?, config.targets);
         let parts = [source.as_str()];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];

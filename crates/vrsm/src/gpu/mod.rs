@@ -224,6 +224,53 @@ pub fn storage_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Bu
     })
 }
 
+/// What a renderer's frames are for, which decides the formats of its render targets (the surface light,
+/// the in-scatter, the lights' sums) and whether the linear combined image is written (docs/design.md,
+/// "Render targets").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FrameTargets {
+    /// Read back after the frame (images written to files, fidelity measured against the reference):
+    /// 32-bit float targets and the combined image.
+    #[default]
+    ReadBack,
+    /// Shown only (the viewer): half-float targets, 8 bytes a pixel instead of 16, and no combined image;
+    /// the display transform reads the sum directly. Half floats keep 11 significant bits (a relative
+    /// rounding of at most 2^-11, below the methods' own error) and values up to 65504.
+    Display,
+}
+
+impl FrameTargets {
+    /// The format of the surface, in-scatter and sum targets.
+    pub fn format(self) -> wgpu::TextureFormat {
+        match self {
+            FrameTargets::ReadBack => wgpu::TextureFormat::Rgba32Float,
+            FrameTargets::Display => wgpu::TextureFormat::Rgba16Float,
+        }
+    }
+
+    /// The composite writes the linear combined image.
+    pub fn writes_combined(self) -> bool {
+        self == FrameTargets::ReadBack
+    }
+
+    /// Bytes of one pixel of a target.
+    pub fn texel_bytes(self) -> u64 {
+        match self {
+            FrameTargets::ReadBack => 16,
+            FrameTargets::Display => 8,
+        }
+    }
+}
+
+/// `x` rounded to the nearest half float's value (ties to even) by clearing 13 of its 23 mantissa bits:
+/// exact for the halves' normal range (from 2^-14 to 65504), 10 bits of mantissa below it.
+/// WGSL twin: `target_texel` in shared.wgsl.
+pub fn round_to_half(x: f32) -> f32 {
+    let bits = x.to_bits();
+    let odd = (bits >> 13) & 1;
+    f32::from_bits(bits.wrapping_add(0x0fff + odd) & 0xffff_e000)
+}
+
 /// A nearest, clamp-to-edge sampler: the march's shadow-map fetch (the addressing clamps, so the shader
 /// converts no coordinate to an integer).
 pub fn nearest_sampler(device: &wgpu::Device, label: &str) -> wgpu::Sampler {

@@ -195,6 +195,33 @@ impl DeclaredLayout {
         Self { owner, bindings, layout }
     }
 
+    /// [`DeclaredLayout::new`] for a pass that writes render targets: its `Rgba32Float` storage textures
+    /// take the format of `targets` (the WGSL's, by [`super::wgsl::for_targets`]).
+    pub fn with_targets(
+        device: &wgpu::Device,
+        owner: &'static str,
+        visibility: wgpu::ShaderStages,
+        bindings: &'static [BindingDecl],
+        targets: super::FrameTargets,
+    ) -> Self {
+        let entries: Vec<_> = (bindings.iter().enumerate())
+            .map(|(i, b)| {
+                let binding = match b.binding {
+                    Binding::StorageTexture(wgpu::TextureFormat::Rgba32Float) => {
+                        Binding::StorageTexture(targets.format())
+                    }
+                    other => other,
+                };
+                BindingDecl { binding, ..*b }.layout_entry(i as u32, visibility)
+            })
+            .collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(&format!("{owner}::layout")),
+            entries: &entries,
+        });
+        Self { owner, bindings, layout }
+    }
+
     /// The bind group of `group`'s resources (its declaration must be this layout's table).
     pub fn bind_group<'a, G: BindGroupDecl<'a>>(&self, device: &wgpu::Device, group: &G) -> wgpu::BindGroup {
         debug_assert!(

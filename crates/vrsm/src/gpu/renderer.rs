@@ -12,6 +12,7 @@ use super::camera::{CameraConfig, CameraInputs, CameraPass};
 use super::composite::{CompositeConfig, CompositeInputs, CompositePass};
 use super::scene_buffers::SceneBuffers;
 use super::shafts::{FramePlan, LightShafts};
+use super::FrameTargets;
 use super::{GpuContext, Timer};
 use crate::method::{Method, Stage};
 use crate::scene::Scene;
@@ -96,8 +97,10 @@ pub struct GpuSceneRenderer<'c> {
     accumulate: Option<AccumulatePass>,
     scene_buffers: SceneBuffers,
     camera: CameraPass,
-    /// The in-scatter passes' output (Rgba32Float).
+    /// The in-scatter passes' output (in the targets' format).
     inscatter: wgpu::Texture,
+    /// What the frames are for: the targets' formats.
+    targets: FrameTargets,
     composite: CompositePass,
     profiler: Option<wgpu_profiler::GpuProfiler>,
     /// The last frame grew an adaptive segment buffer (its overflowing spokes were marched).
@@ -108,13 +111,27 @@ pub struct GpuSceneRenderer<'c> {
 
 impl<'c> GpuSceneRenderer<'c> {
     pub fn new(ctx: &'c GpuContext, scene: &Scene, settings: &RenderSettings, exposure: f32) -> Result<Self> {
-        Self::create(ctx, scene, settings, exposure, true)
+        Self::create(ctx, scene, settings, exposure, true, FrameTargets::ReadBack)
     }
 
-    /// [`GpuSceneRenderer::new`] for showing frames only: the statistics counters are compiled out, and
+    /// [`GpuSceneRenderer::new`] with render targets for `targets`: with [`FrameTargets::Display`] the
+    /// frames are those the viewer shows (half-float targets, no combined image), still read back by
+    /// [`GpuSceneRenderer::output`] (to measure what half floats cost).
+    pub fn with_targets(
+        ctx: &'c GpuContext,
+        scene: &Scene,
+        settings: &RenderSettings,
+        exposure: f32,
+        targets: FrameTargets,
+    ) -> Result<Self> {
+        Self::create(ctx, scene, settings, exposure, true, targets)
+    }
+
+    /// [`GpuSceneRenderer::new`] for showing frames only: the statistics counters are compiled out, the
+    /// targets are half floats and no combined image is written ([`FrameTargets::Display`]), and
     /// [`GpuSceneRenderer::output`] fails.
     pub fn for_display(ctx: &'c GpuContext, scene: &Scene, settings: &RenderSettings, exposure: f32) -> Result<Self> {
-        Self::create(ctx, scene, settings, exposure, false)
+        Self::create(ctx, scene, settings, exposure, false, FrameTargets::Display)
     }
 
     fn create(
@@ -123,6 +140,7 @@ impl<'c> GpuSceneRenderer<'c> {
         settings: &RenderSettings,
         exposure: f32,
         statistics: bool,
+        targets: FrameTargets,
     ) -> Result<Self> {
         settings.method.check_gpu()?;
         let (width, height) = (scene.camera.width, scene.camera.height);
@@ -135,17 +153,19 @@ impl<'c> GpuSceneRenderer<'c> {
         let shafts = scene
             .lights
             .iter()
-            .map(|_| match statistics {
-                true => LightShafts::new(device, &ctx.queue, settings, width, height, stride),
-                false => LightShafts::without_statistics(device, &ctx.queue, settings, width, height, stride),
+            .map(|_| {
+                LightShafts::with_options(device, &ctx.queue, settings, width, height, stride, statistics, targets)
             })
             .collect::<Result<Vec<_>>>()
             .map_err(in_adapter)?;
-        let camera = CameraPass::new(device, &CameraConfig { width, height }).map_err(in_adapter)?;
-        let composite = CompositePass::new(device, CompositeConfig { width, height }).map_err(in_adapter)?;
+        let camera = CameraPass::new(device, &CameraConfig { width, height, targets }).map_err(in_adapter)?;
+        let composite = CompositePass::new(device, CompositeConfig { width, height, targets }).map_err(in_adapter)?;
         let accumulate = match scene.lights.len() {
             1 => None,
-            _ => Some(AccumulatePass::new(device, &ctx.queue, AccumulateConfig { width, height }).map_err(in_adapter)?),
+            _ => Some(
+                AccumulatePass::new(device, &ctx.queue, AccumulateConfig { width, height, targets })
+                    .map_err(in_adapter)?,
+            ),
         };
         ctx.check_errors()?;
         composite.set_exposure(&ctx.queue, exposure);
@@ -156,8 +176,7 @@ impl<'c> GpuSceneRenderer<'c> {
             .collect();
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
-        let inscatter =
-            super::texture_2d(device, "renderer::inscatter", width, height, wgpu::TextureFormat::Rgba32Float, usage);
+        let inscatter = super::texture_2d(device, "renderer::inscatter", width, height, targets.format(), usage);
         let profiler = if ctx.timestamps {
             Some(
                 wgpu_profiler::GpuProfiler::new(device, wgpu_profiler::GpuProfilerSettings::default())
@@ -176,6 +195,7 @@ impl<'c> GpuSceneRenderer<'c> {
             scene_buffers: SceneBuffers::new(device, scene),
             camera,
             inscatter,
+            targets,
             composite,
             profiler,
             grew_segments: false,
@@ -370,9 +390,17 @@ impl<'c> GpuSceneRenderer<'c> {
             Some(a) => (&a.surface, &a.inscatter),
             None => (&self.camera.surface, &self.inscatter),
         };
-        let inscatter = to_vec3(super::read_rgba32f(device, &ctx.queue, inscatter)?);
-        let surface = to_vec3(super::read_rgba32f(device, &ctx.queue, surface)?);
-        let combined = to_vec3(super::read_rgba32f(device, &ctx.queue, &self.composite.combined)?);
+        let read = |t: &wgpu::Texture| match self.targets {
+            FrameTargets::ReadBack => super::read_rgba32f(device, &ctx.queue, t),
+            FrameTargets::Display => super::readback::read_rgba16f(device, &ctx.queue, t),
+        };
+        let inscatter = to_vec3(read(inscatter)?);
+        let surface = to_vec3(read(surface)?);
+        let combined = match self.targets.writes_combined() {
+            true => to_vec3(read(&self.composite.combined)?),
+            // As the composite sums them.
+            false => surface.iter().zip(&inscatter).map(|(s, i)| *s + *i).collect(),
+        };
         let mut lights = Vec::with_capacity(self.shafts.len());
         for (k, (shafts, plan)) in self.shafts.iter().zip(&self.plans).enumerate() {
             let (counts, segments) = shafts.read_stats(device, &ctx.queue, plan)?;

@@ -33,6 +33,7 @@ use super::spoke_inscatter::{
 };
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
+use super::FrameTargets;
 use super::Timer;
 use crate::epipolar_sampling::{screen_epipole, slice_lines};
 use crate::geometry::spoke_geometry::SpokeGeometry;
@@ -122,7 +123,7 @@ impl LightShafts {
         height: u32,
         caster_stride: u64,
     ) -> Result<Self> {
-        Self::create(device, queue, settings, width, height, caster_stride, true)
+        Self::create(device, queue, settings, width, height, caster_stride, true, FrameTargets::ReadBack)
     }
 
     /// [`LightShafts::new`] with the statistics counters compiled out of the in-scatter passes, for an
@@ -135,9 +136,26 @@ impl LightShafts {
         height: u32,
         caster_stride: u64,
     ) -> Result<Self> {
-        Self::create(device, queue, settings, width, height, caster_stride, false)
+        Self::create(device, queue, settings, width, height, caster_stride, false, FrameTargets::ReadBack)
     }
 
+    /// The passes with the statistics counters compiled out (`statistics` false) or in, writing in-scatter
+    /// targets of the format `targets` gives (half floats for frames that are only shown).
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_options(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        settings: &RenderSettings,
+        width: u32,
+        height: u32,
+        caster_stride: u64,
+        statistics: bool,
+        targets: FrameTargets,
+    ) -> Result<Self> {
+        Self::create(device, queue, settings, width, height, caster_stride, statistics, targets)
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn create(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
@@ -146,6 +164,7 @@ impl LightShafts {
         height: u32,
         caster_stride: u64,
         statistics: bool,
+        targets: FrameTargets,
     ) -> Result<Self> {
         settings.validate()?;
         crate::scene::validate_image_size(width, height)?;
@@ -172,6 +191,7 @@ impl LightShafts {
             shape: settings.segment_shape,
             overflow: settings.overflow,
             statistics,
+            targets,
         };
         let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
         let tree_config = MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps };
@@ -221,6 +241,7 @@ impl LightShafts {
                                 }
                             },
                             statistics,
+                            targets,
                         },
                     )?),
                     WalkAt::EpipolarSamples => None,
@@ -229,7 +250,7 @@ impl LightShafts {
                     WalkAt::EpipolarSamples => Some(EpipolarSamplingPass::new(device, epipolar_config)?),
                     WalkAt::Pixels => None,
                 },
-                march: FallbackMarchPass::new(device, FallbackMarchConfig { width, height })?,
+                march: FallbackMarchPass::new(device, FallbackMarchConfig { width, height, targets })?,
             }),
             _ => None,
         };
@@ -252,6 +273,7 @@ impl LightShafts {
                     height,
                     statistics,
                     spacing: if settings.method.uses_spokes() { Spacing::Equiangular } else { Spacing::Uniform },
+                    targets,
                 },
             )?,
             statistics,

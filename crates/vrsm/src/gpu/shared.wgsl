@@ -427,6 +427,24 @@ fn frame_transmittance(u: FrameUniforms, distance: f32) -> vec3<f32> {
     return exp(-(u.sigma_s + u.sigma_a) * distance);
 }
 
+// The render targets are half floats (gpu::FrameTargets::Display; wgsl::for_targets sets this).
+const HALF_TARGETS: bool = false;
+
+// A render target's texel: with half-float targets, rounded to the nearest half (ties to even) here, so
+// that the store's conversion is exact on every GPU (a conversion may truncate instead: lavapipe's does,
+// which biased the in-scatter by -3.5e-4). Values below the halves' normal range keep 10 bits, which the
+// store may round either way.
+// twin: crate::gpu::round_to_half
+fn target_texel(v: vec3<f32>) -> vec4<f32> {
+    if (!HALF_TARGETS) {
+        return vec4<f32>(v, 1.0);
+    }
+    let bits = bitcast<vec3<u32>>(v);
+    let odd = (bits >> vec3<u32>(13u)) & vec3<u32>(1u);
+    let rounded = (bits + vec3<u32>(0x0fffu) + odd) & vec3<u32>(0xffffe000u);
+    return vec4<f32>(bitcast<vec3<f32>>(rounded), 1.0);
+}
+
 // The three channels' values, or the first one's in all three for a grey medium (COLOURED_MEDIUM off).
 fn channels_or_first(v: vec3<f32>) -> vec3<f32> {
     return select(vec3<f32>(v.x), v, COLOURED_MEDIUM);

@@ -70,6 +70,8 @@ pub struct SpokeInscatterConfig {
     pub walker: SpokeWalker,
     /// Count the shadow reads, segments or tree nodes ([`SpokeInscatterPass::read_shadow_reads`]); compiled out when false.
     pub statistics: bool,
+    /// The render targets' formats ([`super::FrameTargets`]).
+    pub targets: super::FrameTargets,
 }
 
 pub struct SpokeInscatterInputs<'a> {
@@ -124,7 +126,7 @@ impl SpokeInscatterPass {
             SpokeWalker::Segments { .. } => SegmentWalkBindings::BINDINGS,
             SpokeWalker::Tree => TreeWalkBindings::BINDINGS,
         };
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, bindings);
+        let layout = DeclaredLayout::with_targets(device, OWNER, wgpu::ShaderStages::COMPUTE, bindings, config.targets);
         let mut constants = vec![
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
             ("COUNT_STATS", config.statistics as u32 as f64),
@@ -137,7 +139,10 @@ impl SpokeInscatterPass {
             }
             SpokeWalker::Tree => &super::wgsl::SPOKE_TREE,
         };
-        let source = super::wgsl::assemble(&[shadow_data, &super::wgsl::SPOKE_INSCATTER], "")?;
+        let source = super::wgsl::for_targets(
+            super::wgsl::assemble(&[shadow_data, &super::wgsl::SPOKE_INSCATTER], "")?,
+            config.targets,
+        );
         let parts = [source.as_str()];
         let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);

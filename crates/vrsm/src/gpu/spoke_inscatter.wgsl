@@ -64,7 +64,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
             let slot = atomicAdd(&march_list.count, 1u);
             march_list.pixels[slot] = gid.x | (gid.y << 16u);
         } else {
-            textureStore(inscatter_out, vec2<i32>(gid.xy), vec4<f32>(p.value * frame.light_intensity, 1.0));
+            textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(p.value * frame.light_intensity));
         }
         if (COUNT_STATS) {
             atomicAdd(&group_reads, p.reads);

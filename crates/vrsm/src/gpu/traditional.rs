@@ -29,6 +29,8 @@ pub struct TraditionalConfig {
     /// Where the samples go: uniform for the traditional method, equiangular where the pass is the
     /// spoke methods' whole-frame fallback (compiled in as `MARCH_EQUIANGULAR`).
     pub spacing: Spacing,
+    /// The render targets' formats ([`super::FrameTargets`]).
+    pub targets: super::FrameTargets,
 }
 
 pub struct TraditionalInputs<'a> {
@@ -54,8 +56,14 @@ pub struct TraditionalPass {
 
 impl TraditionalPass {
     pub fn new(device: &wgpu::Device, config: TraditionalConfig) -> Result<Self> {
-        let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, TraditionalBindings::BINDINGS);
-        let source = super::wgsl::assemble(&[&super::wgsl::TRADITIONAL], "")?;
+        let layout = DeclaredLayout::with_targets(
+            device,
+            OWNER,
+            wgpu::ShaderStages::COMPUTE,
+            TraditionalBindings::BINDINGS,
+            config.targets,
+        );
+        let source = super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::TRADITIONAL], "")?, config.targets);
         let parts = [source.as_str()];
         let constants = [
             ("COUNT_STATS", config.statistics as u32 as f64),

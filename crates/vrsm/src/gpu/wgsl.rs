@@ -250,6 +250,20 @@ fn defines(source: &str, name: &str) -> bool {
     })
 }
 
+/// The render-target writes of an assembled shader in the format of `targets`: every
+/// `texture_storage_2d<rgba32float, write>` is a render target (the surface light, the in-scatter, a sum
+/// or the combined image), and `HALF_TARGETS` (shared.wgsl) rounds what is stored to halves.
+pub fn for_targets(source: String, targets: super::FrameTargets) -> String {
+    const FULL: &str = "texture_storage_2d<rgba32float, write>";
+    match targets.format() {
+        wgpu::TextureFormat::Rgba32Float => source,
+        wgpu::TextureFormat::Rgba16Float => source
+            .replace(FULL, "texture_storage_2d<rgba16float, write>")
+            .replace("const HALF_TARGETS: bool = false;", "const HALF_TARGETS: bool = true;"),
+        other => unreachable!("no target format {other:?}"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
