@@ -1,11 +1,19 @@
 //! `vrsm bench`: the paper's Table 1 (time of each method asked for, any but the reference, against step
 //! count) on the machine at hand, with work counts and fidelity against the ground truth.
 //!
-//! Every (method, steps) row is timed over `frames` frames after warm-up on one renderer and adapter in
-//! one run: the median, minimum and maximum whole-pipeline time (GPU timestamps summed over the passes
-//! where the adapter has them; wall clock otherwise and beside them), per-pass medians, shadow reads per
-//! pixel, segment statistics, and the in-scatter's PSNR and FLIP against the reference, which is rendered
-//! once per scene and size and cached on disk.
+//! Every (method, steps) row is timed over `frames` frames on one renderer and adapter in one run: the
+//! median, minimum and maximum frame time (a GPU timestamp scope around the whole frame, gaps and clears
+//! included, or the wall clock of a frame submitted at once), the sum of the pass scopes beside it, per-pass
+//! medians, shadow reads per pixel, segment statistics, and the in-scatter's PSNR and FLIP against the
+//! reference, which is rendered once per scene and size and cached on disk.
+//!
+//! So that clocks and caches favour no method, the rows of one step count are run together: first a
+//! warm-up of back-to-back frames, round-robin over the methods, until each has run at least `warmup`
+//! frames and `warmup_seconds` seconds of frames (and its segment buffer has stopped growing); then the
+//! timed frames, round-robin again, each round starting one method later. Timed GPU frames have the
+//! statistics counters compiled out; a row's counts and its image come from one extra untimed frame of a
+//! renderer with them. A timed frame holds no read-back: the segment buffers' growth check runs after its
+//! clock stops, and so do the timestamps' read-back.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -16,7 +24,7 @@ use serde::Serialize;
 use crate::flip::flip_mean;
 use crate::progress::{Progress, TerminalProgress};
 use vrsm::cpu::{render, render_with_progress};
-use vrsm::gpu::{GpuContext, GpuSceneRenderer};
+use vrsm::gpu::{FrameClock, GpuContext, GpuSceneRenderer};
 use vrsm::image_io::{read_linear, Image, OutputFile};
 use vrsm::metrics::image_errors;
 use vrsm::scene::Scene;
@@ -48,11 +56,15 @@ impl TimingStats {
 pub struct BenchRow {
     pub method: Method,
     pub steps: u32,
-    /// Median whole-pipeline time per frame (ms): GPU timestamps summed over passes where available,
-    /// else wall clock.
+    /// Median time per frame (ms): the GPU timestamp scope around the whole frame (gaps between passes and
+    /// clears included), the wall clock of a frame submitted at once (`--timing wall`), or the CPU
+    /// renderer's time.
     pub ms: f64,
     pub ms_min: f64,
     pub ms_max: f64,
+    /// Median over the frames of the sum of the pass times (ms); `ms − ms_passes` is what lies between
+    /// the passes.
+    pub ms_passes: f64,
     /// Median wall-clock time per frame (ms), per-frame CPU work and synchronisation included.
     pub ms_wall: f64,
     /// Median time per pass (ms).
@@ -84,7 +96,14 @@ pub struct BenchRow {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
+    /// The adapter's name (`cpu, N threads` for the CPU renderer).
     pub adapter: String,
+    /// wgpu's device type: `DiscreteGpu`, `IntegratedGpu`, `VirtualGpu`, `Cpu` (a software adapter such as
+    /// lavapipe), `Other`; `cpu` for the CPU renderer.
+    pub device_type: String,
+    /// The driver's name and its version information, as the adapter reports them.
+    pub driver: String,
+    pub driver_info: String,
     pub backend: String,
     pub renderer: String,
     pub timing: String,
@@ -104,6 +123,9 @@ pub struct BenchReport {
     pub max_segments: u32,
     pub segment_budget_mib: u32,
     pub frames: u32,
+    /// The warm-up per row: at least this many frames and this many seconds of them.
+    pub warmup_frames: u32,
+    pub warmup_seconds: f64,
     pub rows: Vec<BenchRow>,
 }
 
@@ -113,7 +135,10 @@ pub struct BenchOptions<'a> {
     pub steps: Vec<u32>,
     pub methods: Vec<Method>,
     pub frames: u32,
+    /// The fewest warm-up frames per row.
     pub warmup: u32,
+    /// The least time of back-to-back warm-up frames per row, in seconds.
+    pub warmup_seconds: f64,
     pub base: RenderSettings,
     /// The spoke count of the epipolar rows (`--spokes auto` chooses fewer for them).
     pub epipolar_spokes: u32,
@@ -122,9 +147,20 @@ pub struct BenchOptions<'a> {
     pub gpu: Option<&'a GpuContext>,
     pub cache_dir: PathBuf,
     pub progress: bool,
-    /// Time each GPU pass by the clock, submitting and waiting for it on its own, even where the adapter has
-    /// timestamp queries (lavapipe's timestamps miss some passes).
-    pub pass_wall_clock: bool,
+    /// How GPU frames are timed.
+    pub timing: BenchTiming,
+}
+
+/// How `vrsm bench` times GPU frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BenchTiming {
+    /// GPU timestamps: the frame's own scope is the frame time, the pass scopes its parts. An adapter without
+    /// timestamp queries, or a scope without a timestamp, is an error.
+    Timestamps,
+    /// The clock: each timed frame is submitted at once and timed from submission to completion (the same
+    /// for every method); the per-pass times come from as many more frames, each pass submitted and waited
+    /// for on its own.
+    Wall,
 }
 
 /// A stable 64-bit FNV-1a hash.
@@ -189,124 +225,221 @@ fn render_once(gpu: Option<&GpuContext>, scene: &Scene, settings: &RenderSetting
     }
 }
 
+/// One frame's times.
+struct Sample {
+    /// The frame time ([`BenchRow::ms`]).
+    frame_ms: f64,
+    wall_ms: f64,
+    passes: Vec<vrsm::PassTiming>,
+    /// The frame grew a segment buffer: the next frame differs (warm-up goes on).
+    grew: bool,
+}
+
+/// One method's renderer at one step count, run frame after frame.
+enum Runner<'a> {
+    /// The viewer's frames ([`GpuSceneRenderer::for_display`]): statistics counters compiled out, and the
+    /// display's render targets ([`vrsm::gpu::FrameTargets::Display`]); the row's counts and image come from
+    /// a read-back frame of [`vrsm::gpu::render_gpu`].
+    Gpu(Box<GpuSceneRenderer<'a>>),
+    /// The CPU renderer, whose statistics cost nothing worth compiling out; its last output is the row's.
+    Cpu { scene: &'a Scene, settings: RenderSettings, last: Option<Box<RenderOutput>> },
+}
+
+impl Runner<'_> {
+    /// A frame timed as `clock` says (the CPU renderer ignores it).
+    fn frame(&mut self, clock: FrameClock) -> Result<Sample> {
+        match self {
+            Runner::Gpu(r) => {
+                let t = r.frame_with(clock)?;
+                let grew = r.grew_segments;
+                let sum: f64 = t.passes.iter().map(|p| p.ms).sum();
+                let frame_ms = match clock {
+                    FrameClock::Timestamps => {
+                        if !t.untimed.is_empty() {
+                            bail!(
+                                "--timing timestamps: {} yielded no GPU timestamp on this adapter; use --timing wall",
+                                t.untimed.join(", ")
+                            );
+                        }
+                        t.frame_ms.context("--timing timestamps: the frame yielded no GPU timestamp")?
+                    }
+                    FrameClock::Wall => t.frame_ms.context("a wall-clock frame without its time")?,
+                    FrameClock::WallPerPass => sum,
+                };
+                Ok(Sample { frame_ms, wall_ms: t.wall_ms, passes: t.passes, grew })
+            }
+            Runner::Cpu { scene, settings, last } => {
+                let out = render(scene, settings)?;
+                let ms = out.stats.seconds * 1e3;
+                let passes = out.stats.passes.clone();
+                *last = Some(Box::new(out));
+                Ok(Sample { frame_ms: ms, wall_ms: ms, passes, grew: false })
+            }
+        }
+    }
+}
+
+/// The times of one row's timed frames.
+#[derive(Default)]
+struct RowTimes {
+    frame: Vec<f64>,
+    wall: Vec<f64>,
+    pass_sums: Vec<f64>,
+    passes: BTreeMap<String, Vec<f64>>,
+}
+
+impl RowTimes {
+    fn add_frame(&mut self, s: &Sample) {
+        self.frame.push(s.frame_ms);
+        self.wall.push(s.wall_ms);
+    }
+
+    fn add_passes(&mut self, s: Sample) {
+        self.pass_sums.push(s.passes.iter().map(|p| p.ms).sum());
+        for p in s.passes {
+            self.passes.entry(p.name).or_default().push(p.ms);
+        }
+    }
+}
+
+/// Warm-up frames a runner may take beyond its frames and seconds while its segment buffer still grows.
+const MAX_GROWTH_FRAMES: u32 = 32;
+
 /// Runs the benchmark.
 pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     if opts.frames == 0 {
         bail!("--frames must be at least 1");
     }
+    if !(opts.warmup_seconds >= 0.0 && opts.warmup_seconds <= 600.0) {
+        bail!("--warmup-seconds {}: must be between 0 and 600", opts.warmup_seconds);
+    }
     if opts.methods.contains(&Method::Reference) {
         bail!("--methods: the reference is the ground truth of the fidelity columns, not a benchmarked method");
     }
+    if let (Some(ctx), BenchTiming::Timestamps) = (opts.gpu, opts.timing) {
+        if !ctx.timestamps {
+            bail!("--timing timestamps: adapter {} has no timestamp queries; use --timing wall", ctx.describe());
+        }
+    }
     let (fw, fh) = opts.fidelity_size;
     let reference = reference_inscatter(&opts.scene, fw, fh, &opts.cache_dir, opts.progress)?;
-    let total = (opts.methods.len() * opts.steps.len()) as u64 * (opts.frames + opts.warmup) as u64;
+    let per_row = opts.frames as u64 * if opts.timing == BenchTiming::Wall { 2 } else { 1 } + 1;
+    let total = (opts.methods.len() * opts.steps.len()) as u64 * per_row;
     let progress = Progress::new("bench", total, opts.progress);
+    let (frame_clock, pass_clock) = match opts.timing {
+        BenchTiming::Timestamps => (FrameClock::Timestamps, None),
+        BenchTiming::Wall => (FrameClock::Wall, Some(FrameClock::WallPerPass)),
+    };
+    let settings_of = |method: Method, steps: u32| {
+        let spokes = if method == Method::EpipolarSampling { opts.epipolar_spokes } else { opts.base.spokes };
+        let settings = RenderSettings { method, steps, spokes, ..opts.base };
+        settings.validate().map(|()| settings)
+    };
+    // (method's place, step's place, row): sorted method by method at the end, as the reports list them.
     let mut rows = Vec::new();
-    let mut timing = String::from("wall clock (CPU renderer)");
-    for &method in &opts.methods {
-        for &steps in &opts.steps {
-            let spokes = if method == Method::EpipolarSampling { opts.epipolar_spokes } else { opts.base.spokes };
-            let settings = RenderSettings { method, steps, spokes, ..opts.base };
-            settings.validate()?;
-            let mut pipeline = Vec::new();
-            let mut wall = Vec::new();
-            let mut passes: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-            let output = match opts.gpu {
-                Some(ctx) => {
-                    let mut r = GpuSceneRenderer::new(ctx, &opts.scene, &settings, 0.0)?;
-                    let per_pass_wall_clock = opts.pass_wall_clock || !ctx.timestamps;
-                    for frame in 0..opts.warmup + opts.frames {
-                        let t = r.frame(per_pass_wall_clock)?;
-                        progress.inc(1);
-                        if frame < opts.warmup {
-                            continue;
-                        }
-                        wall.push(t.wall_ms);
-                        if t.passes.is_empty() {
-                            pipeline.push(t.wall_ms);
-                        } else {
-                            timing = t.source.to_string();
-                            pipeline.push(t.passes.iter().map(|p| p.ms).sum());
-                        }
-                        for p in t.passes {
-                            passes.entry(p.name).or_default().push(p.ms);
-                        }
-                    }
-                    if per_pass_wall_clock {
-                        timing = if ctx.timestamps {
-                            "wall clock per pass (each submitted and waited for on its own; --timing wall)".into()
-                        } else {
-                            "wall clock per pass (no timestamp queries on this adapter)".into()
-                        };
-                    }
-                    r.output(0.0)?
-                }
-                None => {
-                    let mut last = None;
-                    for frame in 0..opts.warmup + opts.frames {
-                        let out = render(&opts.scene, &settings)?;
-                        progress.inc(1);
-                        if frame >= opts.warmup {
-                            let ms = out.stats.seconds * 1e3;
-                            pipeline.push(ms);
-                            wall.push(ms);
-                            for p in &out.stats.passes {
-                                passes.entry(p.name.clone()).or_default().push(p.ms);
-                            }
-                        }
-                        last = Some(out);
-                    }
-                    last.expect("at least one frame")
-                }
-            };
-            // Fidelity at the fidelity size (the timed output when the sizes agree).
-            let image = if (output.width, output.height) == (fw, fh) {
-                output.image(Aov::Inscatter)
-            } else {
-                let mut small = opts.scene.clone();
-                small.camera.width = fw;
-                small.camera.height = fh;
-                render_once(opts.gpu, &small, &settings)?.image(Aov::Inscatter)
-            };
-            let t = TimingStats::of(&pipeline).expect("frames > 0");
-            let seg = output.stats.segments.clone();
-            let errors = image_errors(&image, &reference)?;
-            rows.push(BenchRow {
-                method: output.stats.method,
-                steps,
-                ms: t.median,
-                ms_min: t.min,
-                ms_max: t.max,
-                ms_wall: TimingStats::of(&wall).expect("frames > 0").median,
-                passes: passes.into_iter().map(|(k, v)| (k, TimingStats::of(&v).expect("non-empty").median)).collect(),
-                psnr_db: errors.psnr_db,
-                psnr_peak_db: errors.psnr_peak_db,
-                flip_mean: flip_mean(&image, &reference, 0.0)?,
-                rel_mean: errors.rel_mean,
-                rel_p99: errors.rel_p99,
-                reads_per_pixel: output.stats.reads_per_pixel,
-                segments_mean: seg.as_ref().map(|s| s.segments_mean),
-                segments_max: seg.as_ref().map(|s| s.segments_max),
-                capped_spokes: seg.as_ref().map(|s| s.capped_spokes),
-                segment_mib: seg.as_ref().map(|s| s.bytes as f64 / (1u64 << 20) as f64),
-                marched_pixels: seg.as_ref().map(|s| s.fallback_pixels),
-                fallback: output.stats.fallback.clone(),
-                walks_per_pixel: if output.stats.method == Method::EpipolarSampling {
-                    let c = &output.stats.counts;
-                    (c.epipolar_sources + c.direct_pixels) as f64 / (output.width as f64 * output.height as f64)
-                } else {
-                    1.0
-                },
+    for (si, &steps) in opts.steps.iter().enumerate() {
+        let settings: Vec<RenderSettings> =
+            opts.methods.iter().map(|&m| settings_of(m, steps)).collect::<Result<_>>()?;
+        let mut runners = Vec::with_capacity(settings.len());
+        for s in &settings {
+            runners.push(match opts.gpu {
+                Some(ctx) => Runner::Gpu(Box::new(GpuSceneRenderer::for_display(ctx, &opts.scene, s, 0.0)?)),
+                None => Runner::Cpu { scene: &opts.scene, settings: *s, last: None },
             });
+        }
+        // Warm-up: back-to-back frames, round-robin over the methods not yet warm.
+        let n = runners.len();
+        // (frames, seconds, grew): a GPU runner warms until its segment buffers have stopped growing.
+        let mut warm: Vec<(u32, f64, bool)> = runners.iter().map(|r| (0, 0.0, matches!(r, Runner::Gpu(_)))).collect();
+        loop {
+            let mut cold = 0;
+            for (runner, (frames, seconds, grew)) in runners.iter_mut().zip(&mut warm) {
+                let growing = *grew && *frames < opts.warmup.max(1) + MAX_GROWTH_FRAMES;
+                if *frames >= opts.warmup && *seconds >= opts.warmup_seconds && !growing {
+                    continue;
+                }
+                cold += 1;
+                let s = runner.frame(frame_clock)?;
+                *frames += 1;
+                *seconds += s.wall_ms / 1e3;
+                *grew = s.grew;
+            }
+            if cold == 0 {
+                break;
+            }
+        }
+        // Timed frames, round-robin, each round starting one method later.
+        let mut times: Vec<RowTimes> = (0..n).map(|_| RowTimes::default()).collect();
+        for f in 0..opts.frames as usize {
+            for i in 0..n {
+                let j = (f + i) % n;
+                let s = runners[j].frame(frame_clock)?;
+                times[j].add_frame(&s);
+                progress.inc(1);
+                match pass_clock {
+                    None => times[j].add_passes(s),
+                    Some(clock) => {
+                        times[j].add_passes(runners[j].frame(clock)?);
+                        progress.inc(1);
+                    }
+                }
+            }
+        }
+        // The counts and the image: one untimed frame with the statistics compiled in, renderer by renderer.
+        let lasts: Vec<Option<Box<RenderOutput>>> = runners
+            .into_iter()
+            .map(|r| match r {
+                Runner::Cpu { last, .. } => last,
+                Runner::Gpu(_) => None,
+            })
+            .collect();
+        for (mi, ((settings, times), last)) in settings.iter().zip(times).zip(lasts).enumerate() {
+            let output = match (last, opts.gpu) {
+                (Some(output), _) => *output,
+                (None, Some(ctx)) => vrsm::gpu::render_gpu(ctx, &opts.scene, settings, 0.0)?.output,
+                (None, None) => render(&opts.scene, settings)?,
+            };
+            progress.inc(1);
+            rows.push((mi, si, row(opts, settings, &output, times, &reference)?));
         }
     }
     progress.finish();
-    let (adapter, backend, renderer) = match opts.gpu {
-        Some(ctx) => (ctx.info.name.clone(), format!("{:?}", ctx.info.backend), "gpu".to_string()),
-        None => (format!("cpu, {} threads", rayon::current_num_threads()), "cpu".to_string(), "cpu".to_string()),
+    rows.sort_by_key(|(mi, si, _)| (*mi, *si));
+    let rows = rows.into_iter().map(|(_, _, r)| r).collect();
+    let timing = match (opts.gpu, opts.timing) {
+        (None, _) => "wall clock (CPU renderer)".to_string(),
+        (Some(_), BenchTiming::Timestamps) => {
+            "GPU timestamps (frame: one scope around the whole frame; passes: a scope each)".to_string()
+        }
+        (Some(_), BenchTiming::Wall) => {
+            "wall clock (frame: submitted at once, submission to completion; passes: each submitted and waited \
+             for on its own, in as many more frames)"
+                .to_string()
+        }
+    };
+    let (adapter, device_type, driver, driver_info, backend, renderer) = match opts.gpu {
+        Some(ctx) => (
+            ctx.info.name.clone(),
+            format!("{:?}", ctx.info.device_type),
+            ctx.info.driver.clone(),
+            ctx.info.driver_info.clone(),
+            format!("{:?}", ctx.info.backend),
+            "gpu".to_string(),
+        ),
+        None => (
+            format!("cpu, {} threads", rayon::current_num_threads()),
+            "cpu".to_string(),
+            String::new(),
+            String::new(),
+            "cpu".to_string(),
+            "cpu".to_string(),
+        ),
     };
     Ok(BenchReport {
         adapter,
+        device_type,
+        driver,
+        driver_info,
         backend,
         renderer,
         timing,
@@ -323,8 +456,73 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         max_segments: opts.base.max_segments,
         segment_budget_mib: opts.base.segment_budget_mib,
         frames: opts.frames,
+        warmup_frames: opts.warmup,
+        warmup_seconds: opts.warmup_seconds,
         rows,
     })
+}
+
+/// One row: its times, and the counts and fidelity of `output` (the untimed frame's).
+fn row(
+    opts: &BenchOptions,
+    settings: &RenderSettings,
+    output: &RenderOutput,
+    times: RowTimes,
+    reference: &Image,
+) -> Result<BenchRow> {
+    let (fw, fh) = opts.fidelity_size;
+    // Fidelity at the fidelity size (the counted output when the sizes agree).
+    let image = if (output.width, output.height) == (fw, fh) {
+        output.image(Aov::Inscatter)
+    } else {
+        let mut small = opts.scene.clone();
+        small.camera.width = fw;
+        small.camera.height = fh;
+        render_once(opts.gpu, &small, settings)?.image(Aov::Inscatter)
+    };
+    let t = TimingStats::of(&times.frame).expect("frames > 0");
+    let median = |v: &[f64]| TimingStats::of(v).map_or(0.0, |t| t.median);
+    let seg = output.stats.segments.clone();
+    let errors = image_errors(&image, reference)?;
+    Ok(BenchRow {
+        method: output.stats.method,
+        steps: settings.steps,
+        ms: t.median,
+        ms_min: t.min,
+        ms_max: t.max,
+        ms_passes: median(&times.pass_sums),
+        ms_wall: median(&times.wall),
+        passes: times.passes.into_iter().map(|(k, v)| (k, median(&v))).collect(),
+        psnr_db: errors.psnr_db,
+        psnr_peak_db: errors.psnr_peak_db,
+        flip_mean: flip_mean(&image, reference, 0.0)?,
+        rel_mean: errors.rel_mean,
+        rel_p99: errors.rel_p99,
+        reads_per_pixel: output.stats.reads_per_pixel,
+        segments_mean: seg.as_ref().map(|s| s.segments_mean),
+        segments_max: seg.as_ref().map(|s| s.segments_max),
+        capped_spokes: seg.as_ref().map(|s| s.capped_spokes),
+        segment_mib: seg.as_ref().map(|s| s.bytes as f64 / (1u64 << 20) as f64),
+        marched_pixels: seg.as_ref().map(|s| s.fallback_pixels),
+        fallback: output.stats.fallback.clone(),
+        walks_per_pixel: if output.stats.method == Method::EpipolarSampling {
+            let c = &output.stats.counts;
+            (c.epipolar_sources + c.direct_pixels) as f64 / (output.width as f64 * output.height as f64)
+        } else {
+            1.0
+        },
+    })
+}
+
+/// "name (backend, device type, driver driver_info)", or the CPU renderer's "cpu, N threads".
+fn adapter_line(report: &BenchReport) -> String {
+    if report.renderer == "cpu" {
+        return report.adapter.clone();
+    }
+    let driver: Vec<&str> =
+        [report.driver.trim(), report.driver_info.trim()].into_iter().filter(|s| !s.is_empty()).collect();
+    let driver = if driver.is_empty() { String::new() } else { format!(", driver {}", driver.join(" ")) };
+    format!("{} ({}, {}{driver})", report.adapter, report.backend, report.device_type)
 }
 
 fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
@@ -334,7 +532,7 @@ fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
 /// The report as a table laid out like the paper's Table 1, with ratio and error columns added.
 pub fn table(report: &BenchReport) -> String {
     let mut s = format!(
-        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes{}, {} segments, {}, {} frames\nadapter: {} ({}), renderer {}, timing: {}\nfidelity against the reference at {}x{}: PSNR against the reference's 99.9th-percentile peak, rel_p99 over the pixels above 1 % of its mean\n\n",
+        "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes{}, {} segments, {}, {} frames after a warm-up of {} frames and {} s per row, methods interleaved\nadapter: {}, renderer {}, timing: {}\nfidelity against the reference at {}x{}: PSNR against the reference's 99.9th-percentile peak, rel_p99 over the pixels above 1 % of its mean\n\n",
         report.scene,
         report.width,
         report.height,
@@ -352,8 +550,9 @@ pub fn table(report: &BenchReport) -> String {
             format!("adaptive segments within {} MiB", report.segment_budget_mib)
         },
         report.frames,
-        report.adapter,
-        report.backend,
+        report.warmup_frames,
+        report.warmup_seconds,
+        adapter_line(report),
         report.renderer,
         report.timing,
         report.fidelity_width,
@@ -403,11 +602,18 @@ pub fn table(report: &BenchReport) -> String {
     names.sort();
     names.dedup();
     if !names.is_empty() {
-        s += "\nper-pass medians (ms):\n";
+        s += "\nper-pass medians (ms; frame = the whole frame, passes = their sum):\n";
         for r in &report.rows {
             let parts: Vec<String> =
                 names.iter().filter_map(|n| r.passes.get(*n).map(|v| format!("{n} {v:.2}"))).collect();
-            s += &format!("  {:11} {:5}: {}\n", r.method.name(), r.steps, parts.join(", "));
+            s += &format!(
+                "  {:11} {:5}: frame {:.2}, passes {:.2}: {}\n",
+                r.method.name(),
+                r.steps,
+                r.ms,
+                r.ms_passes,
+                parts.join(", ")
+            );
         }
         // Several lights: their passes carry the light's index ("light_depth[1]"); the sum per light.
         let per_light = |r: &BenchRow| {
@@ -459,18 +665,54 @@ fn methods_table(report: &BenchReport) -> String {
     s
 }
 
-/// One CSV line per row.
-pub fn csv(report: &BenchReport) -> String {
-    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_wall,psnr_db,psnr_peak_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels,walks_per_pixel\n");
-    let opt = |v: Option<String>| v.unwrap_or_default();
-    for r in &report.rows {
+/// The rows as a Markdown table in the paper's Table 1 order (steps, then method), with the frame time,
+/// the sum of the passes, the ratio to the traditional march and the error; headed by the scene, size and
+/// adapter, so that rows from several runs can be pasted one under the other.
+pub fn markdown(report: &BenchReport) -> String {
+    let mut s = format!(
+        "{} {}x{} on {}; timing: {}\n\n",
+        report.scene,
+        report.width,
+        report.height,
+        adapter_line(report),
+        report.timing
+    );
+    s += "| scene | method | steps | frame ms (min–max) | passes ms | trad / method | rel_mean | FLIP | reads/px |\n";
+    s += "|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
+    let mut rows: Vec<&BenchRow> = report.rows.iter().collect();
+    rows.sort_by_key(|r| (r.steps, r.method.report_rank()));
+    for r in rows {
+        let ratio = find(report, Method::Traditional, r.steps).map_or("-".into(), |t| format!("{:.2}×", t.ms / r.ms));
         s += &format!(
-            "{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{},{:.4}\n",
+            "| {} | {} | {} | {:.3} ({:.3}–{:.3}) | {:.3} | {ratio} | {:.2e} | {:.4} | {:.1} |\n",
+            report.scene,
             r.method.name(),
             r.steps,
             r.ms,
             r.ms_min,
             r.ms_max,
+            r.ms_passes,
+            r.rel_mean,
+            r.flip_mean,
+            r.reads_per_pixel
+        );
+    }
+    s
+}
+
+/// One CSV line per row.
+pub fn csv(report: &BenchReport) -> String {
+    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_passes,ms_wall,psnr_db,psnr_peak_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels,walks_per_pixel\n");
+    let opt = |v: Option<String>| v.unwrap_or_default();
+    for r in &report.rows {
+        s += &format!(
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{},{:.4}\n",
+            r.method.name(),
+            r.steps,
+            r.ms,
+            r.ms_min,
+            r.ms_max,
+            r.ms_passes,
             r.ms_wall,
             r.psnr_db,
             r.psnr_peak_db,

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use crate::progress::TerminalProgress;
 use vrsm::cpu::render_with_progress;
 use vrsm::debug_views::DebugView;
+use vrsm::gpu::{AdapterChoiceError, AdapterRequest, GpuContext, SoftwareAdapters};
 use vrsm::image_io::{read_linear, OutputFile};
 use vrsm::scene::{builtin, gltf_io, validate_image_size, LoadBudget, Scene, SceneDesc};
 use vrsm::{
@@ -90,6 +91,10 @@ pub struct RenderArgs {
     pub aov: Aov,
     #[arg(long, value_enum, default_value_t = Renderer::Auto)]
     pub renderer: Renderer,
+    /// GPU: the adapter whose name contains NAME (case-insensitive; default: $WGPU_ADAPTER_NAME, else the
+    /// high-performance adapter). An error, listing the adapters, where none matches.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
     /// Print per-pass times (GPU timestamps where supported, wall clock otherwise).
     #[arg(long)]
     pub timings: bool,
@@ -189,16 +194,33 @@ pub struct BenchArgs {
     /// Methods to measure, comma-separated.
     #[arg(long, value_parser = choice::<Method>(), value_delimiter = ',', default_value = "radial,traditional")]
     pub methods: Vec<Method>,
-    /// Timed frames per row, after warm-up.
+    /// Timed frames per row, after warm-up (the rows of one step count are timed round-robin).
     #[arg(long, default_value_t = 20)]
     pub frames: u32,
-    /// Untimed warm-up frames per row.
-    #[arg(long, default_value_t = 3)]
+    /// The fewest untimed warm-up frames per row.
+    #[arg(long, default_value_t = 1)]
     pub warmup: u32,
+    /// The least time of back-to-back warm-up frames per row, in seconds (clocks ramp up), round-robin over
+    /// the methods; the GPU's warm-up also lasts until its segment buffers stop growing.
+    #[arg(long = "warmup-seconds", default_value_t = 1.0, allow_negative_numbers = true)]
+    pub warmup_seconds: f64,
     #[arg(long, value_enum, default_value_t = Renderer::Gpu)]
     pub renderer: Renderer,
-    /// GPU pass times: `timestamps` (where the adapter has them) or `wall`, each pass submitted and waited
-    /// for on its own and timed by the clock (lavapipe's timestamps miss some passes).
+    /// GPU: the adapter whose name contains NAME (case-insensitive; default: $WGPU_ADAPTER_NAME, else the
+    /// high-performance adapter). An error, listing the adapters, where none matches.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Bench a software adapter (lavapipe, llvmpipe, SwiftShader: the CPU emulating a GPU) even where a
+    /// hardware adapter exists; without it that is an error.
+    #[arg(long = "allow-software", conflicts_with = "require_hardware")]
+    pub allow_software: bool,
+    /// Refuse a software adapter even where it is the only one (scripts/gpu-table1.sh).
+    #[arg(long = "require-hardware")]
+    pub require_hardware: bool,
+    /// GPU times: `timestamps`, a timestamp scope around the whole frame and one per pass (an error where
+    /// the adapter has no timestamp queries or a scope yields none), or `wall`: each frame submitted at once
+    /// and timed by the clock, and as many more frames with each pass submitted and waited for on its own
+    /// for the per-pass times.
     #[arg(long, value_enum, default_value_t = Timing::Timestamps)]
     pub timing: Timing,
     #[command(flatten)]
@@ -215,6 +237,9 @@ pub struct BenchArgs {
     /// Write the rows as CSV.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Write the rows as a Markdown table (Table 1's order, with the adapter above it).
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
     /// Plot time against steps and error against time into a PNG.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -239,6 +264,10 @@ pub struct ViewArgs {
     /// Scene view size WIDTHxHEIGHT (default 960x540).
     #[arg(long, default_value = "960x540")]
     pub size: String,
+    /// The adapter whose name contains NAME (case-insensitive; default: $WGPU_ADAPTER_NAME, else the
+    /// high-performance adapter).
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
 }
@@ -369,7 +398,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         println!("{view:?} view {}x{} -> {}", image.width, image.height, args.out.display());
         return Ok(());
     }
-    let gpu = choose_gpu(args.renderer, args.method)?;
+    let request = AdapterRequest::named(args.adapter.as_deref(), SoftwareAdapters::Allow);
+    let gpu = choose_gpu(args.renderer, args.method, &request)?;
     let (output, timings) = match &gpu {
         Some(ctx) => {
             let r = vrsm::gpu::render_gpu(ctx, &scene, &settings, args.exposure)?;
@@ -396,25 +426,28 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
-/// Opens a GPU for `--renderer gpu|auto`, or `None` for the CPU renderer; says what it chose.
-fn choose_gpu(renderer: Renderer, method: Method) -> Result<Option<vrsm::gpu::GpuContext>> {
+/// Opens the GPU adapter `request` asks for under `--renderer gpu|auto`, or `None` for the CPU renderer;
+/// says what it chose. `auto` falls back to the CPU where there is no usable adapter, not where the one asked
+/// for by name does not exist or is refused ([`AdapterChoiceError`]).
+fn choose_gpu(renderer: Renderer, method: Method, request: &AdapterRequest) -> Result<Option<GpuContext>> {
     match renderer {
         Renderer::Cpu => Ok(None),
         Renderer::Gpu => {
             method.check_gpu().context("--renderer gpu")?;
-            let ctx = vrsm::gpu::GpuContext::new().context("--renderer gpu")?;
-            eprintln!("renderer: gpu, {}", ctx.describe());
+            let ctx = GpuContext::open(request).context("--renderer gpu")?;
+            eprintln!("renderer: gpu, {}", ctx.describe_with_driver());
             Ok(Some(ctx))
         }
         Renderer::Auto if method == Method::Reference => {
             eprintln!("renderer: cpu (auto: the reference method runs on the CPU)");
             Ok(None)
         }
-        Renderer::Auto => match vrsm::gpu::GpuContext::new() {
+        Renderer::Auto => match GpuContext::open(request) {
             Ok(ctx) => {
-                eprintln!("renderer: gpu (auto), {}", ctx.describe());
+                eprintln!("renderer: gpu (auto), {}", ctx.describe_with_driver());
                 Ok(Some(ctx))
             }
+            Err(e) if e.downcast_ref::<AdapterChoiceError>().is_some() => Err(e),
             Err(e) => {
                 eprintln!("renderer: cpu (auto: {e:#})");
                 Ok(None)
@@ -463,6 +496,7 @@ fn run_view(args: &ViewArgs) -> Result<()> {
         exposure: args.exposure,
         frames: args.frames,
         screenshot: args.screenshot.clone(),
+        adapter: AdapterRequest::named(args.adapter.as_deref(), SoftwareAdapters::Allow),
     })
 }
 
@@ -481,7 +515,7 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     if args.steps.is_empty() || args.methods.is_empty() {
         bail!("--steps and --methods need at least one value each");
     }
-    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
+    for path in [&args.json, &args.csv, &args.markdown, &args.plot].into_iter().flatten() {
         check_writable(path)?;
     }
     if let Some(plot) = &args.plot {
@@ -505,7 +539,30 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     for &steps in &args.steps {
         RenderSettings { steps, ..base }.validate()?;
     }
-    let gpu = choose_gpu(args.renderer, Method::Radial)?;
+    let software = match (args.allow_software, args.require_hardware) {
+        (true, _) => SoftwareAdapters::Allow,
+        (false, true) => SoftwareAdapters::Refuse,
+        (false, false) => SoftwareAdapters::RefuseBesideHardware,
+    };
+    let request = AdapterRequest::named(args.adapter.as_deref(), software);
+    let gpu = choose_gpu(args.renderer, Method::Radial, &request).map_err(|e| match software {
+        SoftwareAdapters::Allow => e,
+        _ if e.downcast_ref::<AdapterChoiceError>().is_some() => {
+            e.context("vrsm bench (--allow-software benches a software adapter anyway)")
+        }
+        _ => e,
+    })?;
+    if let Some(ctx) = &gpu {
+        // Printed before the first frame, so that a wrong adapter is seen at once.
+        eprintln!("bench adapter: {}", ctx.describe_with_driver());
+        if ctx.is_software() {
+            eprintln!(
+                "note: {} is a software adapter (the CPU emulating a GPU; no hardware adapter here): its times are \
+                 the CPU's",
+                ctx.info.name
+            );
+        }
+    }
     let cache_dir = args
         .cache_dir
         .clone()
@@ -518,13 +575,17 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
         methods: args.methods.clone(),
         frames: args.frames,
         warmup: args.warmup,
+        warmup_seconds: args.warmup_seconds,
         base,
         epipolar_spokes,
         fidelity_size,
         gpu: gpu.as_ref(),
         cache_dir,
         progress: std::io::stderr().is_terminal(),
-        pass_wall_clock: args.timing == Timing::Wall,
+        timing: match args.timing {
+            Timing::Timestamps => crate::bench::BenchTiming::Timestamps,
+            Timing::Wall => crate::bench::BenchTiming::Wall,
+        },
     };
     let report = crate::bench::run(&opts)?;
     print!("{}", crate::bench::table(&report));
@@ -533,6 +594,9 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     }
     if let Some(path) = &args.csv {
         crate::bench::write_text(path, &crate::bench::csv(&report))?;
+    }
+    if let Some(path) = &args.markdown {
+        crate::bench::write_text(path, &crate::bench::markdown(&report))?;
     }
     if let Some(path) = &args.plot {
         crate::bench::plot(&report, path)?;

@@ -42,6 +42,8 @@ pub struct ViewOptions {
     /// Render this many frames, write `screenshot` and exit.
     pub frames: Option<u32>,
     pub screenshot: Option<PathBuf>,
+    /// The adapter to open (`--adapter`, else `WGPU_ADAPTER_NAME`, else the high-performance one).
+    pub adapter: vrsm::gpu::AdapterRequest,
 }
 
 /// Settings edited in the panel; a change of any of them rebuilds the GPU pipeline.
@@ -135,7 +137,7 @@ impl Viewer {
             winit::dpi::PhysicalSize::new(cam.width.clamp(320, 1600) + 300, cam.height.clamp(720, 1000)),
         );
         let window = Arc::new(event_loop.create_window(attrs).map_err(|e| anyhow!("cannot create a window: {e}"))?);
-        let (ctx, surface) = GpuContext::with_surface(window.clone()).context("vrsm view")?;
+        let (ctx, surface) = GpuContext::with_surface_for(window.clone(), &self.opts.adapter).context("vrsm view")?;
         // The context lives for the rest of the process, so the pipeline may borrow it.
         let ctx: &'static GpuContext = Box::leak(Box::new(ctx));
         let size = window.inner_size();
@@ -218,10 +220,10 @@ impl Viewer {
         let scene = &self.opts.scene;
         renderer.set_view(&scene.camera, &scene.lights, &scene.medium);
         renderer.set_exposure(self.opts.exposure);
-        let timing = renderer.frame(false)?;
+        let timing = renderer.frame_with(vrsm::gpu::FrameClock::Timestamps)?;
         self.timings = timing.passes.iter().map(|p| (p.name.clone(), p.ms)).collect();
-        let total: f64 =
-            if timing.passes.is_empty() { timing.wall_ms } else { timing.passes.iter().map(|p| p.ms).sum() };
+        // The frame's own timestamp scope (gaps and clears included), else its wall clock.
+        let total = timing.frame_ms.unwrap_or(timing.wall_ms);
         self.last_total[(renderer.method() == Method::Traditional) as usize] = Some(total);
         self.frame_ms = self.last_frame.elapsed().as_secs_f64() * 1e3;
         self.last_frame = Instant::now();

@@ -258,12 +258,16 @@ fn small_bench_writes_every_field() {
         "2",
         "--warmup",
         "1",
+        "--warmup-seconds",
+        "0.1",
         "--renderer",
         "auto",
         "--json",
         "b.json",
         "--csv",
         "b.csv",
+        "--markdown",
+        "b.md",
         "--plot",
         "b.png",
         "--cache-dir",
@@ -275,10 +279,33 @@ fn small_bench_writes_every_field() {
     assert!(msg.contains("Step resolution") && msg.contains("Trad/Radial"), "{msg}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("b.json")).unwrap()).unwrap();
-    for key in
-        ["adapter", "backend", "renderer", "scene", "width", "height", "shadow_map", "spokes", "max_segments", "rows"]
-    {
+    for key in [
+        "adapter",
+        "device_type",
+        "driver",
+        "driver_info",
+        "backend",
+        "renderer",
+        "timing",
+        "scene",
+        "width",
+        "height",
+        "shadow_map",
+        "spokes",
+        "max_segments",
+        "warmup_frames",
+        "warmup_seconds",
+        "rows",
+    ] {
         assert!(!v[key].is_null(), "missing {key} in {v}");
+    }
+    // The adapter is printed before the first frame and recorded with its kind.
+    let gpu = v["renderer"] == "gpu";
+    if gpu {
+        let adapter = v["adapter"].as_str().unwrap();
+        assert!(msg.contains(&format!("bench adapter: {adapter}")), "{msg}");
+        let kinds = ["DiscreteGpu", "IntegratedGpu", "VirtualGpu", "Cpu", "Other"];
+        assert!(kinds.contains(&v["device_type"].as_str().unwrap()), "{v}");
     }
     assert_eq!(v["width"], 64);
     let rows = v["rows"].as_array().unwrap();
@@ -290,6 +317,8 @@ fn small_bench_writes_every_field() {
             "ms",
             "ms_min",
             "ms_max",
+            "ms_passes",
+            "ms_wall",
             "passes",
             "psnr_db",
             "psnr_peak_db",
@@ -304,6 +333,12 @@ fn small_bench_writes_every_field() {
         assert!(row["ms_min"].as_f64().unwrap() <= row["ms"].as_f64().unwrap());
         assert!(row["ms"].as_f64().unwrap() <= row["ms_max"].as_f64().unwrap());
         assert!(row["passes"].as_object().is_some_and(|p| !p.is_empty()));
+        // The frame's own timestamp scope encloses every pass scope, so no frame is shorter than its
+        // passes' sum, nor the median frame than the median sum.
+        if gpu && v["timing"].as_str().unwrap().starts_with("GPU timestamps") {
+            let (ms, passes) = (row["ms"].as_f64().unwrap(), row["ms_passes"].as_f64().unwrap());
+            assert!(passes > 0.0 && passes <= ms + 1e-3, "passes {passes} ms within the frame's {ms} ms: {row}");
+        }
         if row["method"] == "radial" {
             for key in ["segments_mean", "segments_max", "segment_mib", "capped_spokes", "marched_pixels"] {
                 assert!(row[key].is_number(), "missing {key} in {row}");
@@ -314,6 +349,9 @@ fn small_bench_writes_every_field() {
     assert_eq!(csv.lines().count(), 5);
     assert!(csv.lines().next().is_some_and(|header| header.ends_with(",walks_per_pixel")), "{csv}");
     assert!(image::open(dir.path().join("b.png")).is_ok());
+    let md = std::fs::read_to_string(dir.path().join("b.md")).unwrap();
+    assert!(md.contains(v["adapter"].as_str().unwrap()), "{md}");
+    assert_eq!(md.lines().filter(|l| l.starts_with("| paper |")).count(), 4, "{md}");
     // The reference is cached: a second run renders no new one.
     let cached = std::fs::read_dir(dir.path().join("cache")).unwrap().count();
     let again = vrsm(
@@ -328,6 +366,8 @@ fn small_bench_writes_every_field() {
             "1",
             "--warmup",
             "0",
+            "--warmup-seconds",
+            "0",
             "--renderer",
             "auto",
             "--timing",
@@ -341,11 +381,82 @@ fn small_bench_writes_every_field() {
 }
 
 #[test]
+fn a_named_adapter_that_does_not_exist_is_an_error_naming_it() {
+    let dir = tmp();
+    let d = dir.path();
+    // By the environment: `auto` does not fall back to the CPU when a named adapter is missing.
+    let out = Command::new(env!("CARGO_BIN_EXE_vrsm"))
+        .args(["render", "--size", "8x8", "--out", "x.png"])
+        .env("WGPU_ADAPTER_NAME", "no-such-adapter-42")
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let msg = text(&out);
+    assert!(!out.status.success(), "{msg}");
+    assert!(msg.contains("\"no-such-adapter-42\"") && msg.contains("the adapters here:"), "{msg}");
+    assert!(!msg.contains("panicked") && !d.join("x.png").exists(), "{msg}");
+    // By the option, for render and bench.
+    let render = ["render", "--renderer", "gpu", "--adapter", "no-such-adapter-42", "--size", "8x8", "--out", "x.png"];
+    assert_rejected(d, &render, "no-such-adapter-42", &[]);
+    let bench = ["bench", "--adapter", "no-such-adapter-42", "--size", "8x8", "--steps", "16", "--cache-dir", "c"];
+    assert_rejected(d, &bench, "no-such-adapter-42", &[]);
+}
+
+/// The adapter `vrsm bench` would use here: `(name, device type)` from a tiny bench that allows any, or
+/// `None` without an adapter.
+fn bench_adapter(dir: &Path) -> Option<(String, String)> {
+    let args = ["bench", "--allow-software", "--size", "8x8", "--steps", "8", "--methods", "traditional"];
+    let more = ["--frames", "1", "--warmup-seconds", "0", "--cache-dir", "c", "--json", "a.json"];
+    let out = vrsm(dir, &[&args[..], &more[..]].concat());
+    if !out.status.success() {
+        assert!(std::env::var_os("CI").is_none(), "CI must provide a GPU adapter (lavapipe):\n{}", text(&out));
+        return None;
+    }
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("a.json")).unwrap()).unwrap();
+    Some((v["adapter"].as_str()?.to_string(), v["device_type"].as_str()?.to_string()))
+}
+
+#[test]
+fn a_software_adapter_is_refused_for_the_gpu_table_unless_allowed() {
+    let dir = tmp();
+    let d = dir.path();
+    let Some((adapter, device_type)) = bench_adapter(d) else {
+        eprintln!("skipping: no GPU adapter");
+        return;
+    };
+    if device_type != "Cpu" {
+        eprintln!("skipping: {adapter} is a hardware adapter ({device_type})");
+        return;
+    }
+    let bench = ["bench", "--require-hardware", "--size", "8x8", "--steps", "8", "--cache-dir", "c"];
+    let out = vrsm(d, &bench);
+    let msg = text(&out);
+    assert!(!out.status.success() && !msg.contains("panicked"), "{msg}");
+    assert!(msg.contains(&adapter) && msg.contains("software adapter") && msg.contains("--allow-software"), "{msg}");
+    // The script refuses it before it renders anything, naming it.
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/gpu-table1.sh");
+    let out = Command::new("bash")
+        .arg(&script)
+        .args(["--no-build", "--quick", "--out"])
+        .arg(d.join("table"))
+        .env("VRSM_BIN", env!("CARGO_BIN_EXE_vrsm"))
+        .env("VRSM_CACHE", d.join("c"))
+        .output()
+        .unwrap();
+    let msg = text(&out);
+    assert_eq!(out.status.code(), Some(3), "{msg}");
+    assert!(msg.contains(&format!("the adapter {adapter}")) && msg.contains("--allow-software"), "{msg}");
+    assert!(!d.join("table/paper.json").exists(), "{msg}");
+}
+
+#[test]
 fn bench_rejects_bad_options() {
     let dir = tmp();
     assert_rejected(dir.path(), &["bench", "--frames", "0", "--size", "8x8", "--renderer", "cpu"], "--frames", &[]);
     assert_rejected(dir.path(), &["bench", "--json", "no/dir/b.json", "--renderer", "cpu"], "no such directory", &[]);
     assert_rejected(dir.path(), &["bench", "--steps", "0", "--renderer", "cpu"], "--steps", &[]);
+    let warmup = ["bench", "--warmup-seconds", "-1", "--size", "8x8", "--renderer", "cpu", "--cache-dir", "c"];
+    assert_rejected(dir.path(), &warmup, "--warmup-seconds", &["c"]);
     assert_rejected(
         dir.path(),
         &["bench", "--methods", "reference", "--size", "8x8", "--renderer", "cpu", "--cache-dir", "c"],

@@ -17,10 +17,85 @@ pub struct GpuContext {
     errors: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
+/// How [`GpuContext::open`] treats a software adapter (`DeviceType::Cpu`: lavapipe, llvmpipe, SwiftShader,
+/// WARP), the CPU emulating a GPU. Its times are a CPU's, so a benchmark that lands on one while a GPU sits
+/// unused (wgpu 30 reached it by name, or a container lacks the GPU's graphics driver) measures the wrong
+/// machine.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SoftwareAdapters {
+    /// Any adapter: rendering, the viewer and the tests (CI has only lavapipe).
+    #[default]
+    Allow,
+    /// A software adapter only where no hardware adapter exists (`vrsm bench` without `--allow-software`).
+    RefuseBesideHardware,
+    /// No software adapter at all (`vrsm bench --require-hardware`, `scripts/gpu-table1.sh`).
+    Refuse,
+}
+
+/// Which adapter [`GpuContext::open`] opens.
+#[derive(Clone, Debug, Default)]
+pub struct AdapterRequest {
+    /// The first adapter whose name contains this (case-insensitive; `vrsm --adapter`, else
+    /// `WGPU_ADAPTER_NAME`); an error listing the adapters that exist when none does. `None`: the
+    /// high-performance adapter (`PowerPreference::HighPerformance`, or `WGPU_POWER_PREF` where set).
+    pub name: Option<String>,
+    pub software: SoftwareAdapters,
+}
+
+impl AdapterRequest {
+    /// The adapter `WGPU_ADAPTER_NAME` names, if set and not empty; any adapter kind.
+    pub fn from_env() -> Self {
+        let name = std::env::var("WGPU_ADAPTER_NAME").ok().filter(|n| !n.trim().is_empty());
+        Self { name, software: SoftwareAdapters::Allow }
+    }
+
+    /// `name` where given, else `WGPU_ADAPTER_NAME`.
+    pub fn named(name: Option<&str>, software: SoftwareAdapters) -> Self {
+        let name = name.map(str::to_string).or(Self::from_env().name);
+        Self { name, software }
+    }
+}
+
+/// The adapter asked for cannot be had: no adapter has the name asked for, or the one chosen is a software
+/// adapter that [`SoftwareAdapters`] refuses. Unlike "no adapter at all", a caller that falls back to the
+/// CPU renderer when there is no GPU should not fall back on this: it was asked for something specific
+/// (`anyhow::Error::downcast_ref::<AdapterChoiceError>()` tells them apart).
+#[derive(Debug)]
+pub struct AdapterChoiceError(pub String);
+
+impl std::fmt::Display for AdapterChoiceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for AdapterChoiceError {}
+
+/// A software adapter: the CPU emulating a GPU.
+pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
+    info.device_type == wgpu::DeviceType::Cpu
+}
+
+/// "name (backend, device type, driver driver_info)", e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu,
+/// llvmpipe Mesa 22.3.6)".
+pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
+    let driver =
+        [info.driver.trim(), info.driver_info.trim()].into_iter().filter(|s| !s.is_empty()).collect::<Vec<_>>();
+    let driver = if driver.is_empty() { String::new() } else { format!(", {}", driver.join(" ")) };
+    format!("{} ({:?}, {:?}{driver})", info.name, info.backend, info.device_type)
+}
+
 impl GpuContext {
-    /// The adapter wgpu picks, honouring `WGPU_BACKEND` and `WGPU_ADAPTER_NAME`; an error if there is none.
+    /// The adapter `WGPU_ADAPTER_NAME` names, else the high-performance one, honouring `WGPU_BACKEND`; an
+    /// error if there is none, or if the named one does not exist.
     pub fn new() -> Result<Self> {
-        Self::open(None).map(|(ctx, _)| ctx)
+        Self::open(&AdapterRequest::from_env())
+    }
+
+    /// The adapter `request` asks for; an error naming the adapters that exist where it names none of them,
+    /// or naming the adapter where `request.software` refuses it.
+    pub fn open(request: &AdapterRequest) -> Result<Self> {
+        Self::open_with(request, None).map(|(ctx, _)| ctx)
     }
 
     /// Like [`GpuContext::new`], with an adapter that can present to a surface made for `window`, which is
@@ -30,21 +105,36 @@ impl GpuContext {
     where
         W: Into<wgpu::SurfaceTarget<'static>> + Clone,
     {
+        Self::with_surface_for(window, &AdapterRequest::from_env())
+    }
+
+    /// [`GpuContext::with_surface`] on the adapter `request` asks for.
+    pub fn with_surface_for<W>(window: W, request: &AdapterRequest) -> Result<(Self, wgpu::Surface<'static>)>
+    where
+        W: Into<wgpu::SurfaceTarget<'static>> + Clone,
+    {
         let make = |instance: &wgpu::Instance| instance.create_surface(window.clone());
-        let (ctx, surface) = Self::open(Some(&make))?;
+        let (ctx, surface) = Self::open_with(request, Some(&make))?;
         Ok((ctx, surface.expect("a surface was asked for")))
     }
 
     /// Opens the adapter; with `make_surface`, one that can present to the surface it makes.
-    fn open(make_surface: Option<&SurfaceMaker>) -> Result<(Self, Option<wgpu::Surface<'static>>)> {
+    fn open_with(
+        request: &AdapterRequest,
+        make_surface: Option<&SurfaceMaker>,
+    ) -> Result<(Self, Option<wgpu::Surface<'static>>)> {
         // WGPU_BACKEND decides when set; otherwise the primary backends (Vulkan, Metal, DX12) first, then GL,
         // so that a GL-only machine (llvmpipe) still gets an adapter without probing GL everywhere.
         let attempts = match wgpu::Backends::from_env() {
             Some(b) => vec![b],
             None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::GL],
         };
+        let wanted = request.name.as_deref().map(str::to_lowercase);
         let mut found = None;
         let mut last_error = String::from("no backend tried");
+        // Every adapter seen (that can present to the surface, where there is one), for the messages and
+        // for the question whether a hardware adapter exists.
+        let mut seen: Vec<wgpu::AdapterInfo> = Vec::new();
         for backends in attempts {
             let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
             desc.backends = backends;
@@ -59,18 +149,80 @@ impl GpuContext {
                 },
                 None => None,
             };
-            match pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(&instance, surface.as_ref())) {
-                Ok(adapter) => {
-                    found = Some((adapter, surface));
-                    break;
+            let adapters: Vec<wgpu::Adapter> = pollster::block_on(instance.enumerate_adapters(backends))
+                .into_iter()
+                .filter(|a| surface.as_ref().is_none_or(|s| a.is_surface_supported(s)))
+                .collect();
+            seen.extend(adapters.iter().map(|a| a.get_info()));
+            let chosen = match &wanted {
+                Some(name) => adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(name.as_str())),
+                None => {
+                    let options = wgpu::RequestAdapterOptions {
+                        power_preference: wgpu::PowerPreference::from_env()
+                            .unwrap_or(wgpu::PowerPreference::HighPerformance),
+                        compatible_surface: surface.as_ref(),
+                        force_fallback_adapter: false,
+                        ..Default::default()
+                    };
+                    match pollster::block_on(instance.request_adapter(&options)) {
+                        Ok(a) => Some(a),
+                        Err(e) => {
+                            last_error = e.to_string();
+                            None
+                        }
+                    }
                 }
-                Err(e) => last_error = e.to_string(),
+            };
+            if let Some(adapter) = chosen {
+                found = Some((adapter, surface));
+                break;
             }
         }
-        let (adapter, surface) = found.ok_or_else(|| {
-            anyhow!("no GPU adapter found ({last_error}); install a Vulkan driver (e.g. mesa-vulkan-drivers for lavapipe) or use --renderer cpu")
-        })?;
+        let list = || match seen.is_empty() {
+            true => "none".to_string(),
+            false => seen.iter().map(describe_adapter).collect::<Vec<_>>().join("; "),
+        };
+        let (adapter, surface) = match (found, &request.name) {
+            (Some(found), _) => found,
+            (None, Some(name)) => {
+                return Err(AdapterChoiceError(format!(
+                    "no GPU adapter's name contains \"{name}\" (asked for by --adapter or WGPU_ADAPTER_NAME); the \
+                     adapters here: {}",
+                    list()
+                ))
+                .into())
+            }
+            (None, None) => bail!(
+                "no GPU adapter found ({last_error}); install a Vulkan driver (e.g. mesa-vulkan-drivers for \
+                 lavapipe) or use --renderer cpu"
+            ),
+        };
         let info = adapter.get_info();
+        if is_software(&info) {
+            let hardware: Vec<String> = seen.iter().filter(|i| !is_software(i)).map(describe_adapter).collect();
+            match request.software {
+                SoftwareAdapters::Allow => {}
+                SoftwareAdapters::RefuseBesideHardware if hardware.is_empty() => {}
+                SoftwareAdapters::RefuseBesideHardware => {
+                    return Err(AdapterChoiceError(format!(
+                        "adapter {} is a software adapter (the CPU emulating a GPU), refused where a hardware \
+                         adapter exists: {}",
+                        describe_adapter(&info),
+                        hardware.join("; ")
+                    ))
+                    .into())
+                }
+                SoftwareAdapters::Refuse => {
+                    return Err(AdapterChoiceError(format!(
+                        "adapter {} is a software adapter (the CPU emulating a GPU), refused: its times would be \
+                         a CPU's (the adapters here: {})",
+                        describe_adapter(&info),
+                        list()
+                    ))
+                    .into())
+                }
+            }
+        }
         check_capabilities(&adapter)
             .map_err(|e| anyhow!("adapter {} ({:?}) cannot run vrsm's passes: {e}", info.name, info.backend))?;
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
@@ -110,6 +262,16 @@ impl GpuContext {
     /// "name (backend, device type)".
     pub fn describe(&self) -> String {
         format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+    }
+
+    /// [`GpuContext::describe`] with the driver: "name (backend, device type, driver driver_info)".
+    pub fn describe_with_driver(&self) -> String {
+        describe_adapter(&self.info)
+    }
+
+    /// The adapter is a software one ([`SoftwareAdapters`]).
+    pub fn is_software(&self) -> bool {
+        is_software(&self.info)
     }
 }
 

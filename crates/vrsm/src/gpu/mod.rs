@@ -36,11 +36,13 @@ pub mod wgsl;
 
 use crate::scene::LightKind;
 
-pub use context::GpuContext;
+pub use context::{AdapterChoiceError, AdapterRequest, GpuContext, SoftwareAdapters};
 pub use light_depth::Casters;
 pub use pass::Timer;
 pub use readback::{blocking_readbacks, read_buffer, read_r32f, read_rgba32f, read_rgba8};
-pub use renderer::{render_gpu, render_gpu_with, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer};
+pub use renderer::{
+    render_gpu, render_gpu_with, FrameClock, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer, FRAME_SCOPE,
+};
 pub use shafts::{FramePlan, LightShafts, SceneDepth, ShaftFrame};
 
 /// Which compiled variant of a pipeline a frame runs, as a key: the light's kind (the `LIGHT_KIND` override

@@ -1,6 +1,7 @@
 //! The GPU frame: sets up the resources for one render, encodes the passes in the paper's order, reads
 //! the images and statistics back, and reports per-pass times (GPU timestamps where the adapter supports
-//! them, otherwise wall-clock around separately submitted passes).
+//! them, otherwise wall-clock around separately submitted passes) and, with timestamps, the time of the
+//! whole frame from a scope that encloses every pass, clear and gap ([`FrameClock`]).
 
 use std::time::Instant;
 
@@ -64,23 +65,59 @@ pub fn render_gpu_with(
 ) -> Result<GpuRender> {
     let start = Instant::now();
     let mut renderer = GpuSceneRenderer::new(ctx, scene, settings, exposure)?;
-    let mut timing = renderer.frame(!ctx.timestamps)?;
+    let clock = FrameClock::for_adapter(ctx);
+    let mut timing = renderer.frame_with(clock)?;
     if renderer.grew_segments {
         // The first frame needed more segments than the buffer held; render again with all of them.
-        timing = renderer.frame(!ctx.timestamps)?;
+        timing = renderer.frame_with(clock)?;
     }
     let output = renderer.output(start.elapsed().as_secs_f64())?;
     let intermediates = if keep_intermediates { Some(renderer.intermediates()?) } else { None };
     Ok(GpuRender { output, intermediates, timings: timing.passes, timing_source: timing.source })
 }
 
+/// The label of the timestamp scope that encloses a whole frame ([`FrameTiming::frame_ms`]).
+pub const FRAME_SCOPE: &str = "frame";
+
+/// How [`GpuSceneRenderer::frame`] submits and times a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameClock {
+    /// One submission, with a timestamp scope around each pass and one around the whole frame where the
+    /// adapter has timestamp queries (none where it has not).
+    Timestamps,
+    /// One submission without timestamp queries; the frame's time is the wall clock from its submission to
+    /// its completion.
+    Wall,
+    /// Each pass submitted and waited for on its own and timed by the clock (no frame time: the frame is
+    /// not run as one).
+    WallPerPass,
+}
+
+impl FrameClock {
+    /// What [`render_gpu`] uses on `ctx`: timestamps where the adapter has them, else the clock per pass.
+    pub fn for_adapter(ctx: &GpuContext) -> Self {
+        if ctx.timestamps {
+            Self::Timestamps
+        } else {
+            Self::WallPerPass
+        }
+    }
+}
+
 /// Times of one frame.
 #[derive(Clone, Debug)]
 pub struct FrameTiming {
-    /// Per pass: GPU timestamps where supported, else wall clock around separately submitted passes.
+    /// Per pass: GPU timestamps ([`FrameClock::Timestamps`] on an adapter that has them), the wall clock of
+    /// separately submitted passes ([`FrameClock::WallPerPass`]), or none.
     pub passes: Vec<PassTiming>,
+    /// The whole frame, gaps between passes and clears included: its own timestamp scope
+    /// ([`FrameClock::Timestamps`]), or the wall clock from submission to completion ([`FrameClock::Wall`]).
+    pub frame_ms: Option<f64>,
+    /// [`FrameClock::Timestamps`]: the scopes (passes, or [`FRAME_SCOPE`]) that yielded no timestamp.
+    pub untimed: Vec<String>,
     pub source: &'static str,
-    /// Wall clock of the whole frame: per-frame CPU work, encoding, submission and completion.
+    /// Wall clock of the whole frame: per-frame CPU work, encoding, submission and completion (not the
+    /// segment buffers' growth check after it).
     pub wall_ms: f64,
 }
 
@@ -233,10 +270,19 @@ impl<'c> GpuSceneRenderer<'c> {
         self.plans[0].method
     }
 
-    /// Runs one frame. With `per_pass_wall_clock` (where there are no timestamp queries, or with `vrsm bench
-    /// --timing wall`) each pass is submitted and waited for on its own, so that its wall-clock time can be
-    /// taken. Afterwards an adaptive segment buffer grows if the frame needed more (`grew_segments`).
+    /// Runs one frame. With `per_pass_wall_clock` each pass is submitted and waited for on its own
+    /// ([`FrameClock::WallPerPass`]), else the frame is submitted at once with timestamps where the adapter
+    /// has them ([`FrameClock::Timestamps`]); [`GpuSceneRenderer::frame_with`] offers every [`FrameClock`].
     pub fn frame(&mut self, per_pass_wall_clock: bool) -> Result<FrameTiming> {
+        self.frame_with(match per_pass_wall_clock {
+            true => FrameClock::WallPerPass,
+            false => FrameClock::Timestamps,
+        })
+    }
+
+    /// Runs one frame, submitted and timed as `clock` says. Afterwards an adaptive segment buffer grows if
+    /// the frame needed more (`grew_segments`), outside the frame's wall clock.
+    pub fn frame_with(&mut self, clock: FrameClock) -> Result<FrameTiming> {
         let t0 = Instant::now();
         let ctx = self.ctx;
         let device = &ctx.device;
@@ -323,62 +369,119 @@ impl<'c> GpuSceneRenderer<'c> {
         };
         let mut timings = Vec::new();
         let mut light_ms = vec![0.0; lights];
+        let mut frame_ms = None;
         let source;
-        if per_pass_wall_clock {
-            source = "wall clock (separately submitted passes)";
-            for (name, light, encode) in &passes {
-                let p0 = Instant::now();
+        match clock {
+            FrameClock::WallPerPass => {
+                source = "wall clock (separately submitted passes)";
+                for (name, light, encode) in &passes {
+                    let p0 = Instant::now();
+                    let mut encoder = device
+                        .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
+                    encode(&mut encoder, Timer::NONE);
+                    ctx.queue.submit([encoder.finish()]);
+                    wait()?;
+                    let ms = p0.elapsed().as_secs_f64() * 1e3;
+                    if let Some(k) = light {
+                        light_ms[*k] += ms;
+                    }
+                    timings.push(PassTiming { name: name.clone(), ms });
+                }
+            }
+            FrameClock::Timestamps | FrameClock::Wall => {
+                let profiler = match clock {
+                    FrameClock::Timestamps => self.profiler.as_ref(),
+                    _ => None,
+                };
                 let mut encoder =
                     device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
-                encode(&mut encoder, Timer::NONE);
-                ctx.queue.submit([encoder.finish()]);
-                wait()?;
-                let ms = p0.elapsed().as_secs_f64() * 1e3;
-                if let Some(k) = light {
-                    light_ms[*k] += ms;
+                // The frame's own scope: its first timestamp in an empty compute pass before every pass and
+                // clear, its last in one after them all, so that it holds the gaps between passes too.
+                let frame_query = profiler.map(|p| p.begin_pass_query(FRAME_SCOPE, &mut encoder));
+                let frame_writes = frame_query.as_ref().and_then(|q| q.compute_pass_timestamp_writes());
+                let mark = |encoder: &mut wgpu::CommandEncoder, begin: bool| {
+                    if let Some(w) = &frame_writes {
+                        let (b, e) = match begin {
+                            true => (w.beginning_of_pass_write_index, None),
+                            false => (None, w.end_of_pass_write_index),
+                        };
+                        let writes = wgpu::ComputePassTimestampWrites {
+                            query_set: w.query_set,
+                            beginning_of_pass_write_index: b,
+                            end_of_pass_write_index: e,
+                        };
+                        encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                            label: Some("frame::timestamp"),
+                            timestamp_writes: Some(writes),
+                        });
+                    }
+                };
+                mark(&mut encoder, true);
+                for (_, _, encode) in &passes {
+                    encode(&mut encoder, Timer { profiler });
                 }
-                timings.push(PassTiming { name: name.clone(), ms });
+                mark(&mut encoder, false);
+                if let (Some(p), Some(q)) = (profiler, frame_query) {
+                    p.end_query(&mut encoder, q);
+                }
+                let timed = profiler.is_some();
+                if let (true, Some(p)) = (timed, self.profiler.as_mut()) {
+                    p.resolve_queries(&mut encoder);
+                }
+                let buffer = encoder.finish();
+                let s0 = Instant::now();
+                ctx.queue.submit([buffer]);
+                wait()?;
+                source = match (clock, timed) {
+                    (FrameClock::Wall, _) => "wall clock (the whole frame, one submission)",
+                    (_, true) => "GPU timestamps",
+                    (_, false) => "none (no timestamp queries on this adapter)",
+                };
+                if clock == FrameClock::Wall {
+                    frame_ms = Some(s0.elapsed().as_secs_f64() * 1e3);
+                }
             }
-        } else {
-            let mut encoder =
-                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame::encoder") });
-            for (_, _, encode) in &passes {
-                encode(&mut encoder, Timer { profiler: self.profiler.as_ref() });
-            }
-            if let Some(p) = self.profiler.as_mut() {
-                p.resolve_queries(&mut encoder);
-            }
-            ctx.queue.submit([encoder.finish()]);
-            wait()?;
-            source =
-                if self.profiler.is_some() { "GPU timestamps" } else { "none (no timestamp queries on this adapter)" };
         }
         drop(passes);
         drop(camera_inputs);
         ctx.check_errors()?;
+        // The frame's wall clock ends here: the segment buffers' growth check below (a read-back until they
+        // reach their size) and the timestamps' read-back are outside it, for every method alike.
+        let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
         self.light_ms = light_ms;
         self.grew_segments = false;
         for shafts in &mut self.shafts {
             self.grew_segments |= shafts.grow_segments_if_needed(device, &ctx.queue)?;
         }
-        let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        if let (false, Some(profiler)) = (per_pass_wall_clock, self.profiler.as_mut()) {
+        let mut untimed = Vec::new();
+        if let (FrameClock::Timestamps, Some(profiler)) = (clock, self.profiler.as_mut()) {
             profiler.end_frame().map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?;
             // The queries were resolved with the frame; poll until the profiler has mapped them.
+            let mut results = None;
             for _ in 0..100 {
                 device
                     .poll(wgpu::PollType::wait_indefinitely())
                     .map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
-                if let Some(results) = profiler.process_finished_frame(ctx.queue.get_timestamp_period()) {
-                    timings = results
-                        .into_iter()
-                        .filter_map(|r| r.time.map(|t| PassTiming { name: r.label, ms: (t.end - t.start) * 1e3 }))
-                        .collect();
+                results = profiler.process_finished_frame(ctx.queue.get_timestamp_period());
+                if results.is_some() {
                     break;
                 }
             }
+            let results = results.ok_or_else(|| {
+                anyhow::anyhow!("GPU profiler: the frame's timestamps never came back (adapter {})", ctx.info.name)
+            })?;
+            for r in results {
+                match (r.label == FRAME_SCOPE, r.time) {
+                    (true, Some(t)) => frame_ms = Some((t.end - t.start) * 1e3),
+                    (false, Some(t)) => timings.push(PassTiming { name: r.label, ms: (t.end - t.start) * 1e3 }),
+                    (_, None) => untimed.push(r.label),
+                }
+            }
+            if frame_ms.is_none() && !untimed.iter().any(|n| n == FRAME_SCOPE) {
+                untimed.push(FRAME_SCOPE.to_string());
+            }
         }
-        Ok(FrameTiming { passes: timings, source, wall_ms })
+        Ok(FrameTiming { passes: timings, frame_ms, untimed, source, wall_ms })
     }
 
     /// Reads the last frame's images and statistics back.
