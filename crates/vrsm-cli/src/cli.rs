@@ -131,8 +131,9 @@ pub struct MapArgs {
     /// shadow map built first (`radial-map`, the paper's pipeline).
     #[arg(long = "segments-from", value_parser = choice::<SegmentSource>(), default_value = DEFAULTS.segment_source.name())]
     pub segment_source: SegmentSource,
-    /// Radial, GPU: build each spoke with one invocation (`invocation`, the paper's) or with a workgroup
-    /// that samples its texels in parallel (`workgroup`). Both give the same segments.
+    /// Radial, GPU: build each spoke with a workgroup of 64 scanning its chunks in parallel (`parallel`),
+    /// or with one invocation (`invocation`, the paper's); `auto` is parallel on a GPU and invocation on a
+    /// software adapter. All give the same segments.
     #[arg(long = "segment-build", value_parser = choice::<SegmentBuild>(), default_value = DEFAULTS.segment_build.name())]
     pub segment_build: SegmentBuild,
     /// Radial, fixed storage: segment capacity per spoke.

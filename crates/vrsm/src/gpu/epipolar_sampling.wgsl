@@ -396,14 +396,17 @@ fn unwarp_pixel(r: PrimaryRay, pixel: vec2<f32>, t_pixel: f32) -> Unwarped {
 }
 
 var<workgroup> group_direct: atomic<u32>;
+var<workgroup> group_direct_first: u32;
 
-// The pixels interpolate; those without a valid sample go to the direct list, walked by walk_direct.
+// The pixels interpolate; those without a valid sample go to the direct list, walked by walk_direct (one
+// global atomic per workgroup appends them).
 @compute @workgroup_size(8, 8)
 fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
     if (local == 0u) {
         atomicStore(&group_direct, 0u);
     }
     workgroupBarrier();
+    var slot = NO_SLOT;
     if (gid.x < frame.width && gid.y < frame.height) {
         let t_pixel = textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r;
         let r = primary_ray(frame, pixel_ray(frame, gid.xy), t_pixel);
@@ -414,38 +417,48 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
         if (u.valid) {
             textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(u.value * frame.light_intensity));
         } else {
-            let slot = atomicAdd(&direct_list.count, 1u);
-            direct_list.items[slot] = gid.x | (gid.y << 16u);
-            if (EPIPOLAR_STATS) {
-                atomicAdd(&group_direct, 1u);
-            }
+            slot = atomicAdd(&group_direct, 1u);
         }
     }
     workgroupBarrier();
-    if (EPIPOLAR_STATS && local == 0u) {
-        atomicAdd(&epi_stats[1], atomicLoad(&group_direct));
+    if (local == 0u) {
+        let direct = atomicLoad(&group_direct);
+        if (direct > 0u) {
+            group_direct_first = atomicAdd(&direct_list.count, direct);
+        }
+        if (EPIPOLAR_STATS) {
+            atomicAdd(&epi_stats[1], direct);
+        }
+    }
+    workgroupBarrier();
+    if (slot != NO_SLOT) {
+        direct_list.items[group_direct_first + slot] = gid.x | (gid.y << 16u);
     }
 }
 
 var<workgroup> group_direct_reads: atomic<u32>;
+var<workgroup> group_direct_marched: atomic<u32>;
+var<workgroup> group_direct_marched_first: u32;
 
 // The pixels of the direct list walk their own spoke (the radial method's inscatter()); those that must be
-// marched go on to the radial march's list.
+// marched go on to the radial march's list (one global atomic per workgroup).
 @compute @workgroup_size(64)
 fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
     if (local == 0u) {
         atomicStore(&group_direct_reads, 0u);
+        atomicStore(&group_direct_marched, 0u);
     }
     workgroupBarrier();
     let n = list_index(wg, local);
+    var slot = NO_SLOT;
+    var packed = 0u;
     if (n < atomicLoad(&direct_list.count)) {
-        let packed = direct_list.items[n];
+        packed = direct_list.items[n];
         let pixel = vec2<u32>(packed & 0xffffu, packed >> 16u);
         let r = primary_ray(frame, pixel_ray(frame, pixel), textureLoad(t_hit_map, vec2<i32>(pixel), 0).r);
         let p = inscatter(r);
         if (p.fell_back) {
-            let slot = atomicAdd(&march_list.count, 1u);
-            march_list.pixels[slot] = packed;
+            slot = atomicAdd(&group_direct_marched, 1u);
         } else {
             textureStore(inscatter_out, vec2<i32>(pixel), target_texel(p.value * frame.light_intensity));
         }
@@ -454,7 +467,17 @@ fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
         }
     }
     workgroupBarrier();
-    if (EPIPOLAR_STATS && local == 0u) {
-        atomicAdd(&epi_stats[2], atomicLoad(&group_direct_reads));
+    if (local == 0u) {
+        let marched = atomicLoad(&group_direct_marched);
+        if (marched > 0u) {
+            group_direct_marched_first = atomicAdd(&march_list.count, marched);
+        }
+        if (EPIPOLAR_STATS) {
+            atomicAdd(&epi_stats[2], atomicLoad(&group_direct_reads));
+        }
+    }
+    workgroupBarrier();
+    if (slot != NO_SLOT) {
+        march_list.pixels[group_direct_marched_first + slot] = packed;
     }
 }

@@ -427,6 +427,9 @@ fn frame_transmittance(u: FrameUniforms, distance: f32) -> vec3<f32> {
     return exp(-(u.sigma_s + u.sigma_a) * distance);
 }
 
+// No slot in a workgroup's share of an append list.
+const NO_SLOT: u32 = 0xffffffffu;
+
 // The render targets are half floats (gpu::FrameTargets::Display; wgsl::for_targets sets this).
 const HALF_TARGETS: bool = false;
 

@@ -50,19 +50,23 @@ fn boundary(ctx: WalkContext, u: f32) -> vec3<f32> {
 
 // Per-workgroup statistics, added to the global counter once per workgroup (not once per pixel).
 var<workgroup> group_reads: atomic<u32>;
+// The workgroup's pixels to march, appended to the list with one global atomic per workgroup.
+var<workgroup> group_marched: atomic<u32>;
+var<workgroup> group_first: u32;
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) local: u32) {
     if (local == 0u) {
         atomicStore(&group_reads, 0u);
+        atomicStore(&group_marched, 0u);
     }
     workgroupBarrier();
+    var slot = NO_SLOT;
     if (gid.x < frame.width && gid.y < frame.height) {
         let r = primary_ray(frame, pixel_ray(frame, gid.xy), textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r);
         let p = inscatter(r);
         if (p.fell_back) {
-            let slot = atomicAdd(&march_list.count, 1u);
-            march_list.pixels[slot] = gid.x | (gid.y << 16u);
+            slot = atomicAdd(&group_marched, 1u);
         } else {
             textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(p.value * frame.light_intensity));
         }
@@ -71,8 +75,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
         }
     }
     workgroupBarrier();
-    if (COUNT_STATS && local == 0u) {
-        atomicAdd(&stats[0], atomicLoad(&group_reads));
+    if (local == 0u) {
+        let marched = atomicLoad(&group_marched);
+        if (marched > 0u) {
+            group_first = atomicAdd(&march_list.count, marched);
+        }
+        if (COUNT_STATS) {
+            atomicAdd(&stats[0], atomicLoad(&group_reads));
+        }
+    }
+    workgroupBarrier();
+    if (slot != NO_SLOT) {
+        march_list.pixels[group_first + slot] = gid.x | (gid.y << 16u);
     }
 }
 
