@@ -190,7 +190,8 @@ fn main() -> anyhow::Result<()> {
     queue.submit([encoder.finish()]);
     println!("method: {:?}{}", plan.method, plan.fallback.map(|f| format!(" ({f})")).unwrap_or_default());
     // Between frames: the adaptive segment buffer grows to what the view needs (an application calls this
-    // once a frame has completed; a frame that needed more marched the spokes that did not fit).
+    // after each submission; it never waits, so a frame's growth shows a frame or two later, and a frame
+    // that needed more marched the spokes that did not fit).
     if shafts.grow_segments_if_needed(&device, &queue)? {
         println!("the segment buffer grew for the next frame");
     }

@@ -90,14 +90,16 @@ struct LightRay {
     dir: vec3<f32>,
 }
 
+// It takes the three uniforms it reads, not the whole block: the radial texel calls it once per texel, and
+// a block passed by value is copied per call on some drivers.
 // twin: crate::geometry::LightFrame::light_ray_through_ndc
-fn light_ray_through_ndc(u: FrameUniforms, ndc: vec2<f32>) -> LightRay {
+fn light_ray_through_ndc(world_from_light_clip: mat4x4<f32>, light_position: vec3<f32>, light_forward: vec3<f32>, ndc: vec2<f32>) -> LightRay {
     if (light_is_directional()) {
-        let p = u.world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
-        return LightRay(p.xyz / p.w, u.light_forward);
+        let p = world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
+        return LightRay(p.xyz / p.w, light_forward);
     }
-    let p = u.world_from_light_clip * vec4<f32>(ndc, 1.0, 1.0);
-    return LightRay(u.light_position, normalize(p.xyz / p.w - u.light_position));
+    let p = world_from_light_clip * vec4<f32>(ndc, 1.0, 1.0);
+    return LightRay(light_position, normalize(p.xyz / p.w - light_position));
 }
 
 // A camera ray's relation to the light: its closest approach (t_c, h) to the point light, or a directional

@@ -6,8 +6,9 @@
 // twin: crate::geometry::spoke_geometry::SpokeGeometry::point_versine
 fn point_versine(p: vec3<f32>) -> f32 {
     let d = p - frame.eye;
-    let l = length(d);
-    let dir = select(vec3<f32>(0.0), d / l, l > 0.0);
+    let l2 = dot(d, d);
+    // One inverse square root normalises.
+    let dir = select(vec3<f32>(0.0), d * inverseSqrt(l2), l2 > 0.0);
     return versine(frame.baseline, dir);
 }
 
@@ -22,7 +23,7 @@ fn radial_texel(ndc: vec2<f32>) -> vec2<f32> {
         return vec2<f32>(NO_OCCLUDER);
     }
     let back = textureLoad(back_map, texel.xy, 0).r;
-    let ray = light_ray_through_ndc(frame, ndc);
+    let ray = light_ray_through_ndc(frame.world_from_light_clip, frame.light_position, frame.light_forward, ndc);
     let front_v = point_versine(ray.origin + front * ray.dir);
     var back_v = front_v;
     if (back < 1e38 && back > front) {
