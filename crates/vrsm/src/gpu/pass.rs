@@ -187,12 +187,8 @@ impl DeclaredLayout {
         visibility: wgpu::ShaderStages,
         bindings: &'static [BindingDecl],
     ) -> Self {
-        let entries: Vec<_> = bindings.iter().enumerate().map(|(i, b)| b.layout_entry(i as u32, visibility)).collect();
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some(&format!("{owner}::layout")),
-            entries: &entries,
-        });
-        Self { owner, bindings, layout }
+        // The table as declared: its Rgba32Float storage textures stay 32-bit.
+        Self::with_targets(device, owner, visibility, bindings, super::FrameTargets::ReadBack)
     }
 
     /// [`DeclaredLayout::new`] for a pass that writes render targets: its `Rgba32Float` storage textures

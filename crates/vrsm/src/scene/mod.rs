@@ -1017,8 +1017,10 @@ impl MeshDesc {
                     );
                 }
                 let indexed = mesh_io::load_mesh_within(&path, budget).with_context(|| format!("mesh {name}"))?;
-                let closed = indexed.is_closed();
                 let mut tris = indexed.triangles();
+                // Closed as rendered: the non-degenerate triangles with equal positions welded, as a glTF
+                // import decides it (a PLY whose seams repeat vertices is still a solid).
+                let closed = mesh_io::IndexedMesh::from_triangles(&tris).is_closed();
                 if let Some(fit) = self.fit {
                     primitives::fit_to_ground(&mut tris, fit as f32);
                 }
