@@ -228,7 +228,7 @@ pub fn storage_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Bu
 
 /// What a renderer's frames are for, which decides the formats of its render targets (the surface light,
 /// the in-scatter, the lights' sums) and whether the linear combined image is written (docs/design.md,
-/// "Render targets").
+/// "Render targets and traffic").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FrameTargets {
     /// Read back after the frame (images written to files, fidelity measured against the reference):
