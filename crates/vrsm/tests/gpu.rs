@@ -919,3 +919,21 @@ fn half_float_targets_keep_the_error_against_the_reference() {
         assert!(combined <= 5e-4, "{method:?}: combined {combined:.2e} apart");
     }
 }
+
+/// The lights of a scene share one airlight table (2 MB, uploaded once per phase asymmetry), and a
+/// two-light frame with it still equals the CPU's (see `gpu_and_cpu_agree_with_several_lights`).
+#[test]
+fn the_lights_share_one_airlight_table() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 96;
+    scene.camera.height = 54;
+    let mut second = scene.lights[0].clone();
+    second.pose_mut().position += Vec3::new(0.0, 1.0, 2.0);
+    scene.lights.push(second);
+    for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling] {
+        let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene);
+        let renderer = vrsm::gpu::GpuSceneRenderer::new(&ctx, &scene, &settings, 0.0).unwrap();
+        assert_eq!(renderer.airlight_tables(), 1, "{method:?}");
+    }
+}

@@ -9,6 +9,8 @@
 //! in-scatter pass's segment layout, so that `inscatter()` is the radial method's own function.
 
 use super::layout::{shader_struct, ShaderStruct};
+use std::sync::Arc;
+
 use anyhow::Result;
 
 use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
@@ -152,11 +154,21 @@ pub struct EpipolarSamplingPass {
     stats: wgpu::Buffer,
     /// The walks' segment count of group 0 (`spoke_inscatter`'s `stats` binding; unused by these entry points).
     radial_stats: wgpu::Buffer,
-    pub airlight: AirlightBuffer,
+    pub airlight: Arc<AirlightBuffer>,
 }
 
 impl EpipolarSamplingPass {
+    /// The pass with its own airlight table.
     pub fn new(device: &wgpu::Device, config: EpipolarSamplingConfig) -> Result<Self> {
+        Self::with_airlight(device, config, Arc::new(AirlightBuffer::new(device, OWNER)))
+    }
+
+    /// The pass reading a shared airlight table.
+    pub fn with_airlight(
+        device: &wgpu::Device,
+        config: EpipolarSamplingConfig,
+        airlight: Arc<AirlightBuffer>,
+    ) -> Result<Self> {
         let radial_layout = DeclaredLayout::with_targets(
             device,
             OWNER,
@@ -225,7 +237,7 @@ impl EpipolarSamplingPass {
             direct_dispatch,
             stats: buffer("stats", 12),
             radial_stats: buffer("radial_stats", 4),
-            airlight: AirlightBuffer::new(device, OWNER),
+            airlight,
             config,
             radial_layout,
             sample_layout,

@@ -187,11 +187,16 @@ impl<'c> GpuSceneRenderer<'c> {
         if scene.lights.is_empty() {
             anyhow::bail!("the scene has no light");
         }
+        // One airlight table for every light: they all see the scene's medium.
+        let airlight = std::sync::Arc::new(super::spoke_inscatter::AirlightBuffer::new(device, "renderer"));
         let shafts = scene
             .lights
             .iter()
             .map(|_| {
-                LightShafts::with_options(device, &ctx.queue, settings, width, height, stride, statistics, targets)
+                let airlight = Some(airlight.clone());
+                LightShafts::with_options(
+                    device, &ctx.queue, settings, width, height, stride, statistics, targets, airlight,
+                )
             })
             .collect::<Result<Vec<_>>>()
             .map_err(in_adapter)?;
@@ -252,6 +257,14 @@ impl<'c> GpuSceneRenderer<'c> {
         self.scene.camera = camera.clone();
         self.scene.lights = lights.to_vec();
         self.scene.medium = *medium;
+    }
+
+    /// How many airlight tables the lights' passes read (one, however many lights, for the spoke methods).
+    pub fn airlight_tables(&self) -> usize {
+        let mut tables: Vec<*const super::spoke_inscatter::AirlightBuffer> =
+            self.shafts.iter().filter_map(|s| s.airlight().map(std::sync::Arc::as_ptr)).collect();
+        tables.dedup();
+        tables.len()
     }
 
     /// Sets the display transform's exposure (stops) for the next frames.

@@ -17,6 +17,8 @@
 //! shafts.grow_segments_if_needed(&device, &queue)?;
 //! ```
 
+use std::sync::Arc;
+
 use anyhow::{bail, Result};
 use glam::Mat4;
 
@@ -28,6 +30,7 @@ use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepth
 use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
 use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
+use super::spoke_inscatter::AirlightBuffer;
 use super::spoke_inscatter::{
     SpokeInscatterConfig, SpokeInscatterInputs, SpokeInscatterPass, SpokeShadow, SpokeWalker,
 };
@@ -123,7 +126,7 @@ impl LightShafts {
         height: u32,
         caster_stride: u64,
     ) -> Result<Self> {
-        Self::create(device, queue, settings, width, height, caster_stride, true, FrameTargets::ReadBack)
+        Self::with_options(device, queue, settings, width, height, caster_stride, true, FrameTargets::ReadBack, None)
     }
 
     /// [`LightShafts::new`] with the statistics counters compiled out of the in-scatter passes, for an
@@ -136,11 +139,13 @@ impl LightShafts {
         height: u32,
         caster_stride: u64,
     ) -> Result<Self> {
-        Self::create(device, queue, settings, width, height, caster_stride, false, FrameTargets::ReadBack)
+        Self::with_options(device, queue, settings, width, height, caster_stride, false, FrameTargets::ReadBack, None)
     }
 
     /// The passes with the statistics counters compiled out (`statistics` false) or in, writing in-scatter
-    /// targets of the format `targets` gives (half floats for frames that are only shown).
+    /// targets of the format `targets` gives (half floats for frames that are only shown), and reading
+    /// `airlight` when given (a renderer shares one table between its lights; by default the passes make
+    /// their own).
     #[allow(clippy::too_many_arguments)]
     pub fn with_options(
         device: &wgpu::Device,
@@ -151,22 +156,10 @@ impl LightShafts {
         caster_stride: u64,
         statistics: bool,
         targets: FrameTargets,
-    ) -> Result<Self> {
-        Self::create(device, queue, settings, width, height, caster_stride, statistics, targets)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn create(
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        settings: &RenderSettings,
-        width: u32,
-        height: u32,
-        caster_stride: u64,
-        statistics: bool,
-        targets: FrameTargets,
+        airlight: Option<Arc<AirlightBuffer>>,
     ) -> Result<Self> {
         settings.validate()?;
+        let airlight = airlight.unwrap_or_else(|| Arc::new(AirlightBuffer::new(device, "shafts")));
         crate::scene::validate_image_size(width, height)?;
         settings.method.check_gpu()?;
         let plan = settings.method.plan();
@@ -228,7 +221,7 @@ impl LightShafts {
                     SpokeData::Segments => None,
                 },
                 inscatter: match at {
-                    WalkAt::Pixels => Some(SpokeInscatterPass::new(
+                    WalkAt::Pixels => Some(SpokeInscatterPass::with_airlight(
                         device,
                         SpokeInscatterConfig {
                             width,
@@ -243,11 +236,14 @@ impl LightShafts {
                             statistics,
                             targets,
                         },
+                        airlight.clone(),
                     )?),
                     WalkAt::EpipolarSamples => None,
                 },
                 epipolar: match at {
-                    WalkAt::EpipolarSamples => Some(EpipolarSamplingPass::new(device, epipolar_config)?),
+                    WalkAt::EpipolarSamples => {
+                        Some(EpipolarSamplingPass::with_airlight(device, epipolar_config, airlight.clone())?)
+                    }
                     WalkAt::Pixels => None,
                 },
                 march: FallbackMarchPass::new(device, FallbackMarchConfig { width, height, targets })?,
@@ -565,6 +561,12 @@ impl LightShafts {
             Some(SpokePasses { segments: Some(segments), .. }) => segments.grow_if_needed(device, queue),
             _ => Ok(false),
         }
+    }
+
+    /// The airlight table the spoke passes read (none for the march).
+    pub fn airlight(&self) -> Option<&Arc<AirlightBuffer>> {
+        let passes = self.spoke_passes.as_ref()?;
+        passes.inscatter.as_ref().map(|p| p.airlight()).or(passes.epipolar.as_ref().map(|e| &e.airlight))
     }
 
     /// `(stored, needed)` per spoke of the last spoke frame (blocking; empty without a segments pass).

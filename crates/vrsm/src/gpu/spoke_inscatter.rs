@@ -3,7 +3,8 @@
 //! of [`crate::spokes::SpokeFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
 //! [`crate::spokes::walk::walk_segments`]). Rays that must be marched go to the list of the
 //! [`super::fallback_march`] pass. The integrator and the overflow treatment are compiled in as
-//! pipeline-overridable constants. It owns its statistics counter and the airlight table.
+//! pipeline-overridable constants. It owns its statistics counter and reads the airlight table its
+//! renderer shares between the lights.
 
 use anyhow::Result;
 
@@ -11,6 +12,8 @@ use std::sync::Mutex;
 
 use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
+use std::sync::Arc;
+
 use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_ROWS};
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
@@ -88,7 +91,8 @@ pub struct SpokeInscatterInputs<'a> {
     pub variant: super::VariantKey,
 }
 
-/// The [`AirlightTable`] of one phase asymmetry on the GPU, rewritten only when the asymmetry changes.
+/// The [`AirlightTable`] of one phase asymmetry on the GPU, rewritten only when the asymmetry changes. A
+/// renderer makes one and shares it (`Arc`) between its lights, which all see the same medium.
 pub struct AirlightBuffer {
     pub buffer: wgpu::Buffer,
     table_g: Mutex<Option<u32>>,
@@ -117,11 +121,21 @@ pub struct SpokeInscatterPass {
     pipelines: super::VariantPipelines,
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
-    airlight: AirlightBuffer,
+    airlight: Arc<AirlightBuffer>,
 }
 
 impl SpokeInscatterPass {
+    /// The pass with its own airlight table.
     pub fn new(device: &wgpu::Device, config: SpokeInscatterConfig) -> Result<Self> {
+        Self::with_airlight(device, config, Arc::new(AirlightBuffer::new(device, OWNER)))
+    }
+
+    /// The pass reading a shared airlight table.
+    pub fn with_airlight(
+        device: &wgpu::Device,
+        config: SpokeInscatterConfig,
+        airlight: Arc<AirlightBuffer>,
+    ) -> Result<Self> {
         let bindings = match config.walker {
             SpokeWalker::Segments { .. } => SegmentWalkBindings::BINDINGS,
             SpokeWalker::Tree => TreeWalkBindings::BINDINGS,
@@ -146,7 +160,12 @@ impl SpokeInscatterPass {
         let parts = [source.as_str()];
         let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);
-        Ok(Self { config, layout, pipelines, stats, airlight: AirlightBuffer::new(device, OWNER) })
+        Ok(Self { config, layout, pipelines, stats, airlight })
+    }
+
+    /// The airlight table it reads.
+    pub fn airlight(&self) -> &Arc<AirlightBuffer> {
+        &self.airlight
     }
 
     /// Writes the airlight table of phase asymmetry `g` unless it is there already.
