@@ -45,11 +45,12 @@ impl MarchPhase {
 }
 
 /// One march sample at `t`: the light distance (for the shadow test) and the integrand's geometric weight,
-/// `phase(μ) / |x − L|²` for a point light or the constant `phase(μ)` of a directional light. A point
+/// `phase(μ) / |x − L|²` for a point light, or `directional_phase`, a directional light's phase, the same
+/// at every sample of the ray. A point
 /// light's distance, phase angle and falloff come from one inverse square root, its phase from one more.
 /// The in-scatter density is `σ_s · exp(−σ_t (t + distance)) · weight` ([`crate::medium::inscatter_density`]).
 /// WGSL twin: `march_sample` in march.wgsl.
-pub fn march_sample(light: &RayLight, t: f32, phase: &MarchPhase, g: f32) -> (f32, f32) {
+pub fn march_sample(light: &RayLight, t: f32, phase: &MarchPhase, directional_phase: f32) -> (f32, f32) {
     match *light {
         RayLight::Point { t_c, h } => {
             let offset = t - t_c;
@@ -60,7 +61,7 @@ pub fn march_sample(light: &RayLight, t: f32, phase: &MarchPhase, g: f32) -> (f3
             let x = 1.0 / (phase.a + phase.b * mu).sqrt();
             (dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist)
         }
-        RayLight::Directional { s_eye, cos_travel } => (s_eye + t * cos_travel, phase_hg(-cos_travel, g)),
+        RayLight::Directional { s_eye, cos_travel } => (s_eye + t * cos_travel, directional_phase),
     }
 }
 
@@ -81,6 +82,10 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
     };
     let ds = (s_max - s_min) / steps as f32;
     let phase = MarchPhase::new(medium.g);
+    let directional_phase = match ray.light {
+        RayLight::Directional { cos_travel, .. } => phase_hg(-cos_travel, medium.g),
+        RayLight::Point { .. } => 0.0,
+    };
     let mut sum = Vec3::ZERO;
     for k in 0..steps {
         let s = s_min + (k as f32 + 0.5) * ds;
@@ -94,7 +99,7 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
         };
         let c = ray.origin_clip + t * ray.dir_clip;
         let Some((front, _)) = maps.sample(c.xy() * (1.0 / c.w)) else { continue };
-        let (distance, weight) = march_sample(&ray.light, t, &phase, medium.g);
+        let (distance, weight) = march_sample(&ray.light, t, &phase, directional_phase);
         if distance <= front {
             let falloff = ray.band.map_or(1.0, |band| band.falloff(t));
             let w = weight * dt_ds * falloff;

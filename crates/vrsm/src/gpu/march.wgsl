@@ -21,11 +21,11 @@ fn march_phase(g: f32) -> MarchPhase {
 }
 
 // The light distance at t and the integrand's geometric weight: phase(mu) / |x - L|^2 (point light) or
-// the constant phase(mu) (directional).
+// `directional_phase`, a directional light's phase, constant along the ray.
 // twin: crate::traditional::march_sample
-fn march_sample(ray: vec2<f32>, t: f32, phase: MarchPhase, g: f32) -> vec2<f32> {
+fn march_sample(ray: vec2<f32>, t: f32, phase: MarchPhase, directional_phase: f32) -> vec2<f32> {
     if (light_is_directional()) {
-        return vec2<f32>(ray.x + t * ray.y, phase_hg(-ray.y, g));
+        return vec2<f32>(ray.x + t * ray.y, directional_phase);
     }
     let offset = t - ray.x;
     let dist2 = ray.y * ray.y + offset * offset;
@@ -43,6 +43,11 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
     let sigma_t = sigma_s + vec3<f32>(m.r.sigma_a, m.g.sigma_a, m.b.sigma_a);
     let phase = march_phase(m.r.g);
     let ray = r.light;
+    // A directional light's phase angle is the same at every sample.
+    var directional_phase = 0.0;
+    if (light_is_directional()) {
+        directional_phase = phase_hg(-ray.y, m.r.g);
+    }
     var s_range = vec2<f32>(r.t_min, r.t_max);
     if (MARCH_EQUIANGULAR && light_peaks_at_closest_approach()) {
         s_range = atan((s_range - ray.x) / ray.y);
@@ -67,7 +72,7 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
             continue;
         }
         let front = textureSampleLevel(front_map, front_sampler, uv, 0.0).r;
-        let sample = march_sample(ray, t, phase, m.r.g);
+        let sample = march_sample(ray, t, phase, directional_phase);
         if (sample.x <= front) {
             var w = sample.y * dt_ds;
             if (r.in_band) {

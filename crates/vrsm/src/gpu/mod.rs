@@ -254,14 +254,6 @@ impl FrameTargets {
     pub fn writes_combined(self) -> bool {
         self == FrameTargets::ReadBack
     }
-
-    /// Bytes of one pixel of a target.
-    pub fn texel_bytes(self) -> u64 {
-        match self {
-            FrameTargets::ReadBack => 16,
-            FrameTargets::Display => 8,
-        }
-    }
 }
 
 /// `x` rounded to the nearest half float's value (ties to even) by clearing 13 of its 23 mantissa bits:

@@ -66,20 +66,7 @@ pub fn read_rgba32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::
 /// Reads a 2D Rgba16Float texture back as rows of `[f32; 4]`.
 pub fn read_rgba16f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<[f32; 4]>> {
     let halves: Vec<u16> = bytemuck::cast_slice(&read_texture(device, queue, texture, 8)?).to_vec();
-    Ok(halves.chunks_exact(4).map(|h| [0, 1, 2, 3].map(|c| f32_of_f16(h[c]))).collect())
-}
-
-/// The value of an IEEE half float's bits (subnormals, infinities and NaN included).
-pub fn f32_of_f16(bits: u16) -> f32 {
-    let sign = if bits & 0x8000 != 0 { -1.0 } else { 1.0 };
-    let exponent = ((bits >> 10) & 0x1f) as i32;
-    let mantissa = (bits & 0x3ff) as f32;
-    sign * match exponent {
-        0 => mantissa * (-24f32).exp2(),
-        31 if mantissa == 0.0 => f32::INFINITY,
-        31 => f32::NAN,
-        e => (1.0 + mantissa / 1024.0) * ((e - 15) as f32).exp2(),
-    }
+    Ok(halves.chunks_exact(4).map(|h| [0, 1, 2, 3].map(|c| half::f16::from_bits(h[c]).to_f32())).collect())
 }
 
 /// Reads a 2D Rgba8 texture back as tightly packed RGBA bytes.
@@ -131,35 +118,17 @@ fn read_texture(
 
 #[cfg(test)]
 mod tests {
-    use super::f32_of_f16;
-
-    /// Rounding to halves gives the nearest half of every tested value in the normal range (ties to even).
+    /// Rounding to halves gives the value of the half nearest to `x` (ties to even, as the `half` crate's
+    /// conversion rounds) over the halves' normal range.
     #[test]
     fn values_round_to_the_nearest_half() {
-        let halves: Vec<f32> = (0x0400u16..0x7c00).map(f32_of_f16).collect();
         let mut rng = crate::rng::SplitMix64::new(5);
         for _ in 0..20000 {
-            let x = (rng.range(-14.0, 15.9)).exp2();
-            let r = super::super::round_to_half(x);
-            let k = halves.partition_point(|&h| h < x);
-            let (below, above) = (halves[k.saturating_sub(1)], halves[k.min(halves.len() - 1)]);
-            let nearest = if (x - below).abs() <= (above - x).abs() { below } else { above };
-            assert!(r == nearest || (x - below).abs() == (above - x).abs(), "{x}: {r} not {nearest}");
-            assert!(halves.binary_search_by(|h| h.total_cmp(&r)).is_ok(), "{x}: {r} is no half");
+            let x = rng.range(-14.0, 15.9).exp2() * if rng.next_f32() < 0.5 { -1.0 } else { 1.0 };
+            assert_eq!(super::super::round_to_half(x), half::f16::from_f32(x).to_f32(), "{x}");
         }
         // Ties go to the even mantissa.
         assert_eq!(super::super::round_to_half(1.0 + 1.5 / 1024.0), 1.0 + 2.0 / 1024.0);
         assert_eq!(super::super::round_to_half(1.0 + 0.5 / 1024.0), 1.0);
-    }
-
-    #[test]
-    fn half_floats_decode() {
-        assert_eq!(f32_of_f16(0x3c00), 1.0);
-        assert_eq!(f32_of_f16(0xc000), -2.0);
-        assert_eq!(f32_of_f16(0x7bff), 65504.0);
-        assert_eq!(f32_of_f16(0x0001), 2f32.powi(-24));
-        assert_eq!(f32_of_f16(0x3555), 0.33325195);
-        assert_eq!(f32_of_f16(0x7c00), f32::INFINITY);
-        assert!(f32_of_f16(0x7e00).is_nan());
     }
 }

@@ -263,6 +263,7 @@ impl<'c> GpuSceneRenderer<'c> {
     pub fn airlight_tables(&self) -> usize {
         let mut tables: Vec<*const super::spoke_inscatter::AirlightBuffer> =
             self.shafts.iter().filter_map(|s| s.airlight().map(std::sync::Arc::as_ptr)).collect();
+        tables.sort_unstable();
         tables.dedup();
         tables.len()
     }
