@@ -89,6 +89,17 @@ pub struct BenchRow {
     pub marched_pixels: Option<u64>,
     /// Set when the frame fell back to another method.
     pub fallback: Option<String>,
+    /// Per pass (GPU rows; the timed renderer's frame, run once more untimed): compute dispatches and
+    /// invocations launched, the indirect ones as the GPU sized them, and the bytes written to targets and
+    /// buffers (from the counts of the read-back frame, [`vrsm::gpu::traffic`]). The shape of the work,
+    /// comparable without a GPU.
+    pub work: BTreeMap<String, vrsm::gpu::PassWork>,
+    /// Compute dispatches per frame (the sum of `work`).
+    pub dispatches: u32,
+    /// Compute invocations per frame (the sum of `work`).
+    pub invocations: u64,
+    /// Bytes written per frame (the sum of `work`).
+    pub bytes_written: u64,
     /// Rays walked (or marched, or integrated) per pixel: 1 for the per-pixel methods; for epipolar, its
     /// walked samples and directly walked pixels over the pixels.
     pub walks_per_pixel: f64,
@@ -286,7 +297,11 @@ struct RowTimes {
     wall: Vec<f64>,
     pass_sums: Vec<f64>,
     passes: BTreeMap<String, Vec<f64>>,
+    work: WorkShape,
 }
+
+/// Dispatches and invocations per compute pass ([`BenchRow::work`]).
+type WorkShape = BTreeMap<String, vrsm::gpu::PassWork>;
 
 impl RowTimes {
     fn add_frame(&mut self, s: &Sample) {
@@ -385,21 +400,31 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
                 }
             }
         }
-        // The counts and the image: one untimed frame with the statistics compiled in, renderer by renderer.
-        let lasts: Vec<Option<Box<RenderOutput>>> = runners
-            .into_iter()
-            .map(|r| match r {
-                Runner::Cpu { last, .. } => last,
-                Runner::Gpu(_) => None,
-            })
-            .collect();
-        for (mi, ((settings, times), last)) in settings.iter().zip(times).zip(lasts).enumerate() {
+        // The counts and the image: one untimed frame with the statistics compiled in, renderer by renderer;
+        // the work's shape from one more untimed frame of the timed renderer.
+        let mut lasts: Vec<(Option<Box<RenderOutput>>, WorkShape)> = Vec::new();
+        for runner in runners {
+            lasts.push(match runner {
+                Runner::Cpu { last, .. } => (last, WorkShape::default()),
+                Runner::Gpu(mut r) => (None, r.frame_work()?),
+            });
+        }
+        for (mi, ((settings, mut times), (last, work))) in settings.iter().zip(times).zip(lasts).enumerate() {
+            times.work = work;
             let output = match (last, opts.gpu) {
                 (Some(output), _) => *output,
                 (None, Some(ctx)) => vrsm::gpu::render_gpu(ctx, &opts.scene, settings, 0.0)?.output,
                 (None, None) => render(&opts.scene, settings)?,
             };
             progress.inc(1);
+            if !times.work.is_empty() {
+                // The timed frames' targets are the viewer's.
+                let counts = vrsm::gpu::traffic::FrameCounts::of(&output.stats);
+                let targets = vrsm::gpu::FrameTargets::Display;
+                for (pass, bytes) in vrsm::gpu::traffic::bytes_written(&opts.scene, settings, targets, &counts) {
+                    times.work.entry(pass.to_string()).or_default().bytes_written = bytes;
+                }
+            }
             rows.push((mi, si, row(opts, settings, &output, times, &reference)?));
         }
     }
@@ -505,6 +530,10 @@ fn row(
         segment_mib: seg.as_ref().map(|s| s.bytes as f64 / (1u64 << 20) as f64),
         marched_pixels: seg.as_ref().map(|s| s.fallback_pixels),
         fallback: output.stats.fallback.clone(),
+        dispatches: times.work.values().map(|w| w.dispatches).sum(),
+        invocations: times.work.values().map(|w| w.invocations).sum(),
+        bytes_written: times.work.values().map(|w| w.bytes_written).sum(),
+        work: times.work,
         walks_per_pixel: if output.stats.method == Method::EpipolarSampling {
             let c = &output.stats.counts;
             (c.epipolar_sources + c.direct_pixels) as f64 / (output.width as f64 * output.height as f64)
@@ -615,6 +644,25 @@ pub fn table(report: &BenchReport) -> String {
                 parts.join(", ")
             );
         }
+        if report.rows.iter().any(|r| !r.work.is_empty()) {
+            s += "\nper-pass work (compute dispatches, invocations launched (indirect ones as the GPU sized them), MB written):\n";
+            for r in report.rows.iter().filter(|r| !r.work.is_empty()) {
+                let parts: Vec<String> = (r.work.iter())
+                    .map(|(n, w)| {
+                        format!("{n} {}/{}/{:.1}", w.dispatches, w.invocations, w.bytes_written as f64 * 1e-6)
+                    })
+                    .collect();
+                s += &format!(
+                    "  {:11} {:5}: {} dispatches, {:.2} M invocations, {:.1} MB written: {}\n",
+                    r.method.name(),
+                    r.steps,
+                    r.dispatches,
+                    r.invocations as f64 * 1e-6,
+                    r.bytes_written as f64 * 1e-6,
+                    parts.join(", ")
+                );
+            }
+        }
         // Several lights: their passes carry the light's index ("light_depth[1]"); the sum per light.
         let per_light = |r: &BenchRow| {
             let mut sums: BTreeMap<usize, f64> = BTreeMap::new();
@@ -677,14 +725,20 @@ pub fn markdown(report: &BenchReport) -> String {
         adapter_line(report),
         report.timing
     );
-    s += "| scene | method | steps | frame ms (min–max) | passes ms | trad / method | rel_mean | FLIP | reads/px |\n";
-    s += "|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
+    s += "| scene | method | steps | frame ms (min–max) | passes ms | trad / method | rel_mean | FLIP | reads/px | dispatches | M invocations | MB written |\n";
+    s += "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     let mut rows: Vec<&BenchRow> = report.rows.iter().collect();
     rows.sort_by_key(|r| (r.steps, r.method.report_rank()));
     for r in rows {
         let ratio = find(report, Method::Traditional, r.steps).map_or("-".into(), |t| format!("{:.2}×", t.ms / r.ms));
+        let work = match r.work.is_empty() {
+            true => "- | - | -".to_string(),
+            false => {
+                format!("{} | {:.2} | {:.1}", r.dispatches, r.invocations as f64 * 1e-6, r.bytes_written as f64 * 1e-6)
+            }
+        };
         s += &format!(
-            "| {} | {} | {} | {:.3} ({:.3}–{:.3}) | {:.3} | {ratio} | {:.2e} | {:.4} | {:.1} |\n",
+            "| {} | {} | {} | {:.3} ({:.3}–{:.3}) | {:.3} | {ratio} | {:.2e} | {:.4} | {:.1} | {work} |\n",
             report.scene,
             r.method.name(),
             r.steps,
@@ -694,7 +748,7 @@ pub fn markdown(report: &BenchReport) -> String {
             r.ms_passes,
             r.rel_mean,
             r.flip_mean,
-            r.reads_per_pixel
+            r.reads_per_pixel,
         );
     }
     s
@@ -702,11 +756,11 @@ pub fn markdown(report: &BenchReport) -> String {
 
 /// One CSV line per row.
 pub fn csv(report: &BenchReport) -> String {
-    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_passes,ms_wall,psnr_db,psnr_peak_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels,walks_per_pixel\n");
+    let mut s = String::from("method,steps,ms,ms_min,ms_max,ms_passes,ms_wall,psnr_db,psnr_peak_db,flip_mean,rel_mean,rel_p99,reads_per_pixel,segments_mean,segments_max,segment_mib,capped_spokes,marched_pixels,walks_per_pixel,dispatches,invocations,bytes_written\n");
     let opt = |v: Option<String>| v.unwrap_or_default();
     for r in &report.rows {
         s += &format!(
-            "{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{},{:.4}\n",
+            "{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.5},{:.4e},{:.4e},{:.3},{},{},{},{},{},{:.4},{},{},{}\n",
             r.method.name(),
             r.steps,
             r.ms,
@@ -726,6 +780,9 @@ pub fn csv(report: &BenchReport) -> String {
             opt(r.capped_spokes.map(|v| v.to_string())),
             opt(r.marched_pixels.map(|v| v.to_string())),
             r.walks_per_pixel,
+            r.dispatches,
+            r.invocations,
+            r.bytes_written,
         );
     }
     s

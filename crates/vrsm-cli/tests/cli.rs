@@ -344,10 +344,31 @@ fn small_bench_writes_every_field() {
                 assert!(row[key].is_number(), "missing {key} in {row}");
             }
         }
+        // The shape of the work: per compute pass, its dispatches and invocations (GPU rows).
+        if gpu {
+            let work = row["work"].as_object().unwrap();
+            let dispatches: u64 = work.values().map(|w| w["dispatches"].as_u64().unwrap()).sum();
+            assert_eq!(row["dispatches"].as_u64().unwrap(), dispatches, "{row}");
+            let pixels = 64 * v["height"].as_u64().unwrap();
+            let walk = if row["method"] == "traditional" { "traditional" } else { "composite" };
+            assert!(work[walk]["invocations"].as_u64().unwrap() >= pixels, "{walk} covers every pixel: {row}");
+            // Every pixel's in-scatter (half floats, 8 B) is written by one pass or another.
+            assert!(row["bytes_written"].as_u64().unwrap() >= pixels * 8, "{row}");
+            assert!(work["camera"]["bytes_written"].as_u64().unwrap() > 0, "the passes that draw: {row}");
+            if row["method"] == "radial" {
+                assert!(work["segments"]["invocations"].as_u64().unwrap() > 0, "{row}");
+                assert!(work["spoke_inscatter"]["invocations"].as_u64().unwrap() >= pixels, "{row}");
+            }
+        }
     }
     let csv = std::fs::read_to_string(dir.path().join("b.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5);
-    assert!(csv.lines().next().is_some_and(|header| header.ends_with(",walks_per_pixel")), "{csv}");
+    assert!(
+        csv.lines()
+            .next()
+            .is_some_and(|header| header.ends_with(",walks_per_pixel,dispatches,invocations,bytes_written")),
+        "{csv}"
+    );
     assert!(image::open(dir.path().join("b.png")).is_ok());
     let md = std::fs::read_to_string(dir.path().join("b.md")).unwrap();
     assert!(md.contains(v["adapter"].as_str().unwrap()), "{md}");

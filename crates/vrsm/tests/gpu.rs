@@ -276,7 +276,9 @@ fn a_shader_that_disagrees_with_its_declared_bindings_fails_at_creation() {
                   @group(0) @binding(1) var<storage, read_write> output: array<f32>;\n\
                   @compute @workgroup_size(1) fn main() { output[0] = frame.camera_far; }";
     let source = vrsm::gpu::wgsl::assemble(&[], shader).unwrap();
-    let e = compute_pipeline(&ctx.device, "mismatch", &[&layout], &[&source], &[]).unwrap_err().to_string();
+    let e = compute_pipeline(&ctx.device, &Default::default(), "mismatch", &[&layout], &[&source], &[])
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("mismatch:") && e.contains("1 output"), "{e}");
     ctx.check_errors().unwrap();
 }
@@ -350,7 +352,8 @@ fn segments_pass_matches_cpu() {
                     from_shadow_maps: false,
                     build,
                 };
-                let pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
+                let pass =
+                    vrsm::gpu::segments::SegmentsPass::new(device, &Default::default(), &ctx.queue, config).unwrap();
                 let counts = fixture.run(&pass);
                 let read = |b: &wgpu::Buffer, n: u64| vrsm::gpu::read_buffer(device, &ctx.queue, b, n).unwrap();
                 let offsets: Vec<u32> = bytemuck::cast_slice(&read(&pass.offsets, pass.config.offset_bytes())).to_vec();
@@ -432,7 +435,7 @@ fn adaptive_segment_buffer_grows_between_frames() {
             from_shadow_maps: false,
             build,
         };
-        let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &ctx.queue, config).unwrap();
+        let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &Default::default(), &ctx.queue, config).unwrap();
         let initial = pass.capacity;
         assert_eq!(initial, spokes as u64 * 64);
         // Grows once the total is back, without waiting for it: the test waits for the GPU itself.
@@ -488,7 +491,8 @@ fn parallel_build_covers_every_spoke_of_a_large_map() {
             from_shadow_maps: false,
             build,
         };
-        let pass = vrsm::gpu::segments::SegmentsPass::new(&ctx.device, &ctx.queue, config).unwrap();
+        let pass =
+            vrsm::gpu::segments::SegmentsPass::new(&ctx.device, &Default::default(), &ctx.queue, config).unwrap();
         let per_spoke = if build == vrsm::SegmentBuild::Parallel { 64 } else { 1 };
         assert!(pass.invocations() >= per_spoke * spokes as u64, "{build:?}: {} invocations", pass.invocations());
         fixture.run(&pass)
@@ -527,7 +531,7 @@ fn minmax_tree_pass_matches_cpu() {
             })
             .collect();
         let fixture = SegmentsFixture::new(&ctx, spokes, steps, 8, &rows);
-        let pass = MinMaxTreePass::new(device, queue, MinMaxTreeConfig { spokes, steps }).unwrap();
+        let pass = MinMaxTreePass::new(device, &Default::default(), queue, MinMaxTreeConfig { spokes, steps }).unwrap();
         let mut encoder = device.create_command_encoder(&Default::default());
         pass.encode(
             device,
@@ -873,12 +877,15 @@ fn a_steady_viewer_frame_reads_nothing_back() {
             renderer.frame(false).unwrap();
         }
         let before = vrsm::gpu::blocking_readbacks();
+        let groups = vrsm::gpu::bind_groups_created();
         for _ in 0..4 {
             renderer.set_view(&scene.camera, &scene.lights, &scene.medium);
             renderer.frame(false).unwrap();
             assert!(!renderer.grew_segments, "{method:?}: a steady view does not grow");
         }
         assert_eq!(vrsm::gpu::blocking_readbacks(), before, "{method:?}: blocking read-backs in steady frames");
+        // Bind groups are made when their resources change, not per frame.
+        assert_eq!(vrsm::gpu::bind_groups_created(), groups, "{method:?}: bind groups made in steady frames");
     }
 }
 
@@ -923,17 +930,32 @@ fn half_float_targets_keep_the_error_against_the_reference() {
 /// The lights of a scene share one airlight table (2 MB, uploaded once per phase asymmetry), and a
 /// two-light frame with it still equals the CPU's (see `gpu_and_cpu_agree_with_several_lights`).
 #[test]
-fn the_lights_share_one_airlight_table() {
+fn the_lights_share_one_airlight_table_and_their_pipelines() {
     let Some(ctx) = gpu() else { return };
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 96;
     scene.camera.height = 54;
     let mut second = scene.lights[0].clone();
     second.pose_mut().position += Vec3::new(0.0, 1.0, 2.0);
-    scene.lights.push(second);
-    for method in [Method::Radial, Method::MinMax, Method::EpipolarSampling] {
+    scene.lights.push(second.clone());
+    let mut three = scene.clone();
+    second.pose_mut().position += Vec3::new(1.0, 0.0, -1.0);
+    three.lights.push(second);
+    for method in Method::gpu_methods() {
         let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene);
-        let renderer = vrsm::gpu::GpuSceneRenderer::new(&ctx, &scene, &settings, 0.0).unwrap();
-        assert_eq!(renderer.airlight_tables(), 1, "{method:?}");
+        // Pipelines compiled by making a renderer and running a frame (variants compile on first use).
+        let compiled = |scene: &vrsm::scene::Scene| {
+            let before = vrsm::gpu::pipelines_compiled();
+            let mut renderer = vrsm::gpu::GpuSceneRenderer::new(&ctx, scene, &settings, 0.0).unwrap();
+            renderer.frame(false).unwrap();
+            if method.uses_spokes() {
+                assert_eq!(renderer.airlight_tables(), 1, "{method:?}");
+            }
+            vrsm::gpu::pipelines_compiled() - before
+        };
+        // Two lights and three (both with the sum over lights): a third light compiles nothing.
+        let (two, three) = (compiled(&scene), compiled(&three));
+        assert!(two > 0, "{method:?}: the renderer compiles its pipelines");
+        assert_eq!(two, three, "{method:?}: pipelines compiled for two lights and for three");
     }
 }

@@ -893,8 +893,9 @@ impl Harness<'_> {
             .unwrap_or_else(|e| panic!("{}: {e:#}", self.twin.test));
         let parts = [source.as_str()];
         let constants = [("TWO_ANGLE", two_angle as u32 as f64)];
-        let pipeline = compute_pipeline(device, "twins", &[&layout], &parts, &constants)
-            .unwrap_or_else(|e| panic!("{}: {e:#}", self.twin.test));
+        let pipeline =
+            compute_pipeline(device, &vrsm::gpu::PipelineCache::default(), "twins", &[&layout], &parts, &constants)
+                .unwrap_or_else(|e| panic!("{}: {e:#}", self.twin.test));
         let init = |label: &str, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
         };

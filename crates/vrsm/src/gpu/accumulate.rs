@@ -60,17 +60,22 @@ pub struct AccumulatePass {
     config: AccumulateConfig,
     layout: DeclaredLayout,
     /// `start`, `add`, `finish`.
-    pipelines: [wgpu::ComputePipeline; 3],
+    pipelines: [super::pass::ComputePipeline; 3],
     params: wgpu::Buffer,
     sums: wgpu::Buffer,
     /// The lights' summed surface light and in-scatter (in the targets' format), written by the last
     /// light's turn.
-    pub surface: wgpu::Texture,
-    pub inscatter: wgpu::Texture,
+    pub surface: super::ViewedTexture,
+    pub inscatter: super::ViewedTexture,
 }
 
 impl AccumulatePass {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: AccumulateConfig) -> Result<Self> {
+    pub fn new(
+        device: &wgpu::Device,
+        cache: &super::PipelineCache,
+        queue: &wgpu::Queue,
+        config: AccumulateConfig,
+    ) -> Result<Self> {
         let layout = DeclaredLayout::with_targets(
             device,
             OWNER,
@@ -80,7 +85,7 @@ impl AccumulatePass {
         );
         let source = super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::ACCUMULATE], "")?, config.targets);
         let parts = [source.as_str()];
-        let pipeline = |entry: &str| compute_pipeline_at(device, OWNER, entry, &[Some(&layout)], &parts, &[]);
+        let pipeline = |entry: &str| compute_pipeline_at(device, cache, OWNER, entry, &[Some(&layout)], &parts, &[]);
         let pipelines = [pipeline("start")?, pipeline("add")?, pipeline("finish")?];
         let (w, h) = (config.width, config.height);
         let params = super::uniform_buffer(device, "accumulate::params", 16);
@@ -107,8 +112,8 @@ impl AccumulatePass {
                 surface_map: inputs.surface,
                 inscatter_map: inputs.inscatter,
                 sums: &self.sums,
-                surface_out: &self.surface.create_view(&Default::default()),
-                inscatter_out: &self.inscatter.create_view(&Default::default()),
+                surface_out: &self.surface.view.clone(),
+                inscatter_out: &self.inscatter.view.clone(),
             },
         );
         let pipeline = &self.pipelines[inputs.turn as usize];

@@ -43,10 +43,10 @@ pub struct CameraPass {
     layout: DeclaredLayout,
     pipelines: super::Variants<LightKind, wgpu::RenderPipeline>,
     /// Distance along each pixel's ray to the nearest surface.
-    pub t_hit: wgpu::Texture,
+    pub t_hit: super::ViewedTexture,
     /// `T(t_hit) L_surf` per pixel.
-    pub surface: wgpu::Texture,
-    depth: wgpu::Texture,
+    pub surface: super::ViewedTexture,
+    depth: super::ViewedTexture,
 }
 
 impl CameraPass {
@@ -113,9 +113,9 @@ impl CameraPass {
     ) {
         let bind = self.layout.bind_group(device, &CameraBindings { frame: inputs.frame, front_map: inputs.front_map });
         let query = timer.begin(OWNER, encoder);
-        let t_view = self.t_hit.create_view(&Default::default());
-        let s_view = self.surface.create_view(&Default::default());
-        let d_view = self.depth.create_view(&Default::default());
+        let t_view = self.t_hit.view.clone();
+        let s_view = self.surface.view.clone();
+        let d_view = self.depth.view.clone();
         let clear = |c: wgpu::Color| wgpu::Operations { load: wgpu::LoadOp::Clear(c), store: wgpu::StoreOp::Store };
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {

@@ -36,16 +36,16 @@ pub struct CompositeInputs<'a> {
 pub struct CompositePass {
     config: CompositeConfig,
     layout: DeclaredLayout,
-    pipeline: wgpu::ComputePipeline,
+    pipeline: super::pass::ComputePipeline,
     /// Linear `surface + inscatter` (Rgba32Float; one texel when the frames are only shown).
-    pub combined: wgpu::Texture,
+    pub combined: super::ViewedTexture,
     /// The tone-mapped image (Rgba8Unorm holding sRGB-encoded values).
-    pub display: wgpu::Texture,
+    pub display: super::ViewedTexture,
     exposure: wgpu::Buffer,
 }
 
 impl CompositePass {
-    pub fn new(device: &wgpu::Device, config: CompositeConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: CompositeConfig) -> Result<Self> {
         let targets = config.targets;
         let layout = DeclaredLayout::with_targets(
             device,
@@ -56,7 +56,7 @@ impl CompositePass {
         );
         let source = super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::COMPOSITE], "")?, targets);
         let constants = [("WRITE_COMBINED", targets.writes_combined() as u32 as f64)];
-        let pipeline = compute_pipeline(device, OWNER, &[&layout], &[&source], &constants)?;
+        let pipeline = compute_pipeline(device, cache, OWNER, &[&layout], &[&source], &constants)?;
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
         let (w, h) = (config.width, config.height);
@@ -86,8 +86,8 @@ impl CompositePass {
                 frame: inputs.frame,
                 surface_map: inputs.surface,
                 inscatter_map: inputs.inscatter,
-                combined_out: &self.combined.create_view(&Default::default()),
-                display_out: &self.display.create_view(&Default::default()),
+                combined_out: &self.combined.view.clone(),
+                display_out: &self.display.view.clone(),
                 exposure_scale: &self.exposure,
             },
         );

@@ -33,17 +33,18 @@ pub struct DepthToDistanceInputs<'a> {
 pub struct DepthToDistancePass {
     config: DepthToDistanceConfig,
     layout: DeclaredLayout,
-    pipeline: wgpu::ComputePipeline,
+    pipeline: super::pass::ComputePipeline,
     /// Distance to the nearest surface per pixel (R32Float).
-    pub distance: wgpu::Texture,
+    pub distance: super::ViewedTexture,
     world_from_camera_clip: wgpu::Buffer,
 }
 
 impl DepthToDistancePass {
-    pub fn new(device: &wgpu::Device, config: DepthToDistanceConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: DepthToDistanceConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, DepthToDistanceBindings::BINDINGS);
         let pipeline = compute_pipeline(
             device,
+            cache,
             OWNER,
             &[&layout],
             &[&super::wgsl::assemble(&[&super::wgsl::DEPTH_TO_DISTANCE], "")?],
@@ -83,7 +84,7 @@ impl DepthToDistancePass {
             &DepthToDistanceBindings {
                 frame: inputs.frame,
                 depth_map: inputs.depth,
-                distance_out: &self.distance.create_view(&Default::default()),
+                distance_out: &self.distance.view.clone(),
                 world_from_camera_clip: &self.world_from_camera_clip,
             },
         );

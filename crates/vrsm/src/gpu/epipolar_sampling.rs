@@ -1,10 +1,10 @@
 //! Epipolar sampling pass (method `epipolar`; twin of [`crate::epipolar_sampling`]): the radial walk at a
 //! few samples along each slice's screen line, interpolated along the lines and then to the pixels with
-//! bilateral weights (Engelhardt & Dachsbacher 2010 on the paper's radial segments). Eight dispatches, one
-//! timer scope per stage: `keys`; `find_sources`, which appends the walked samples to a list; `list_groups`
-//! (the walk's indirect dispatch from the list's length) and `walk_sources`; `interpolate`; `unwarp`, which
-//! puts the pixels without a usable sample onto a second list; and `list_groups` and `walk_direct` over that
-//! list. Pixels that must be marched go on to the fallback march's list. It owns the slice lines, the sample
+//! bilateral weights (Engelhardt & Dachsbacher 2010 on the paper's radial segments). Six dispatches, one
+//! timer scope per stage: `keys`; `find_sources`, which appends the walked samples to a list; `walk_sources`;
+//! `interpolate`; `unwarp`, which puts the pixels without a usable sample onto a second list; and
+//! `walk_direct` over that list. A list's filling dispatch writes its walk's indirect arguments into the
+//! list's header, copied (12 bytes) to the walk's dispatch buffer, since the walk binds the list too. Pixels that must be marched go on to the fallback march's list. It owns the slice lines, the sample
 //! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the spoke
 //! in-scatter pass's segment layout, so that `inscatter()` is the radial method's own function.
 
@@ -15,7 +15,7 @@ use anyhow::Result;
 
 use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::spoke_inscatter::{AirlightBuffer, SegmentWalkBindings};
-use super::Timer;
+use super::{Timer, LIST_GROUPS, LIST_HEADER};
 use crate::epipolar_sampling::SliceLine;
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
@@ -32,13 +32,6 @@ bind_group! {
         source_masks: StorageReadWrite,
         direct_list: StorageReadWrite,
         sample_gb: StorageReadWrite,
-    }
-}
-bind_group! {
-    /// Group 2 of `list_groups`: a list's length to workgroups.
-    pub struct EpipolarSizeBindings {
-        source_count: Storage,
-        source_workgroups: StorageReadWrite,
     }
 }
 
@@ -95,7 +88,7 @@ impl EpipolarSamplingConfig {
 
     /// Bytes of the sample records, the source list and the masks together.
     pub fn bytes(&self) -> u64 {
-        self.slots() * (16 + 4) + 4 + self.mask_bytes()
+        self.slots() * (16 + 4) + LIST_HEADER + self.mask_bytes()
     }
 }
 
@@ -128,14 +121,14 @@ pub struct EpipolarSamplingPass {
     pub config: EpipolarSamplingConfig,
     radial_layout: DeclaredLayout,
     sample_layout: DeclaredLayout,
-    size_layout: DeclaredLayout,
-    /// `find_sources` and `list_groups`, which integrate nothing.
-    pipelines: [wgpu::ComputePipeline; 2],
+    /// `find_sources`, which integrates nothing.
+    find_sources: super::pass::ComputePipeline,
     /// `keys`, `walk_sources`, `walk_direct`, `interpolate` and `unwarp` in the frame variants
     /// ([`super::VariantPipelines`]): the entry points that evaluate or carry in-scatter.
     variant_pipelines: [super::VariantPipelines; 5],
-    /// `[count, pixel (x | y << 16), ...]`: the pixels without a valid sample.
+    /// `[count, walk_direct's workgroups (3), pixel (x | y << 16), ...]`: the pixels without a valid sample.
     direct_list: wgpu::Buffer,
+    /// `walk_direct`'s indirect arguments, copied from the direct list's header.
     direct_dispatch: wgpu::Buffer,
     params: wgpu::Buffer,
     /// The slice lines, written by [`EpipolarSamplingPass::set_frame`].
@@ -145,10 +138,11 @@ pub struct EpipolarSamplingPass {
     pub samples: wgpu::Buffer,
     /// Per sample, the second and third channels' in-scatter × glow_scale (written for a coloured medium).
     sample_gb: wgpu::Buffer,
-    /// `[count, sample index, ...]`.
+    /// `[count, walk_sources' workgroups (3), sample index, ...]`.
     pub sources: wgpu::Buffer,
     /// Per slice and step interval, a bit per source.
     source_masks: wgpu::Buffer,
+    /// `walk_sources`' indirect arguments, copied from the source list's header.
     dispatch: wgpu::Buffer,
     /// `[sources' segments, direct pixels, direct pixels' segments]`.
     stats: wgpu::Buffer,
@@ -159,13 +153,14 @@ pub struct EpipolarSamplingPass {
 
 impl EpipolarSamplingPass {
     /// The pass with its own airlight table.
-    pub fn new(device: &wgpu::Device, config: EpipolarSamplingConfig) -> Result<Self> {
-        Self::with_airlight(device, config, Arc::new(AirlightBuffer::new(device, OWNER)))
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: EpipolarSamplingConfig) -> Result<Self> {
+        Self::with_airlight(device, cache, config, Arc::new(AirlightBuffer::new(device, OWNER)))
     }
 
     /// The pass reading a shared airlight table.
     pub fn with_airlight(
         device: &wgpu::Device,
+        cache: &super::PipelineCache,
         config: EpipolarSamplingConfig,
         airlight: Arc<AirlightBuffer>,
     ) -> Result<Self> {
@@ -182,12 +177,6 @@ impl EpipolarSamplingPass {
             wgpu::ShaderStages::COMPUTE,
             EpipolarSampleBindings::BINDINGS,
         );
-        let size_layout = DeclaredLayout::new(
-            device,
-            "epipolar_sampling::size",
-            wgpu::ShaderStages::COMPUTE,
-            EpipolarSizeBindings::BINDINGS,
-        );
         let source =
             super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::EPIPOLAR_SAMPLING], "")?, config.targets);
         let parts = [source.as_str()];
@@ -200,7 +189,7 @@ impl EpipolarSamplingPass {
         ];
         let samples = [Some(&radial_layout), Some(&sample_layout)];
         let variants =
-            |entry: &str| super::VariantPipelines::compute(device, OWNER, entry, &samples, &parts, &constants);
+            |entry: &str| super::VariantPipelines::compute(device, cache, OWNER, entry, &samples, &parts, &constants);
         let variant_pipelines = [
             variants("keys")?,
             variants("walk_sources")?,
@@ -208,20 +197,25 @@ impl EpipolarSamplingPass {
             variants("interpolate")?,
             variants("unwarp")?,
         ];
-        let pipeline = |entry: &str, groups: &[Option<&DeclaredLayout>]| {
-            let plain = [("SOFT_CONE", 0.0), ("COLOURED_MEDIUM", 0.0)];
-            compute_pipeline_at(device, OWNER, entry, groups, &parts, &[&constants[..], &plain[..]].concat())
-        };
-        let pipelines =
-            [pipeline("find_sources", &samples)?, pipeline("list_groups", &[None, None, Some(&size_layout)])?];
+        let plain = [("SOFT_CONE", 0.0), ("COLOURED_MEDIUM", 0.0)];
+        let find_sources = compute_pipeline_at(
+            device,
+            cache,
+            OWNER,
+            "find_sources",
+            &samples,
+            &parts,
+            &[&constants[..], &plain[..]].concat(),
+        )?;
         let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
         let params = super::uniform_buffer(device, "epipolar_sampling::params", EpipolarParams::size() as u64);
         let indirect = |label: &str| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
-                size: 16,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+                size: 12,
+                // COPY_SRC: read back for the bench's count of invocations.
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::INDIRECT,
                 mapped_at_creation: false,
             })
         };
@@ -231,9 +225,9 @@ impl EpipolarSamplingPass {
             lines: buffer("lines", config.slices as u64 * SliceLine::stride() as u64),
             samples: buffer("samples", slots * 16),
             sample_gb: buffer("sample_gb", slots * 8),
-            sources: buffer("sources", 4 + slots * 4),
+            sources: buffer("sources", LIST_HEADER + slots * 4),
             source_masks: buffer("source_masks", config.mask_bytes()),
-            direct_list: buffer("direct_list", 4 + 4 * config.width as u64 * config.height as u64),
+            direct_list: buffer("direct_list", LIST_HEADER + 4 * config.width as u64 * config.height as u64),
             direct_dispatch,
             stats: buffer("stats", 12),
             radial_stats: buffer("radial_stats", 4),
@@ -241,8 +235,7 @@ impl EpipolarSamplingPass {
             config,
             radial_layout,
             sample_layout,
-            size_layout,
-            pipelines,
+            find_sources,
             variant_pipelines,
             params,
             dispatch,
@@ -307,49 +300,28 @@ impl EpipolarSamplingPass {
                 sample_gb: &self.sample_gb,
             },
         );
-        let size = self.size_layout.bind_group(
-            device,
-            &EpipolarSizeBindings { source_count: &self.sources, source_workgroups: &self.dispatch },
-        );
-        let direct_size = self.size_layout.bind_group(
-            device,
-            &EpipolarSizeBindings { source_count: &self.direct_list, source_workgroups: &self.direct_dispatch },
-        );
         encoder.clear_buffer(&self.stats, 0, None);
-        encoder.clear_buffer(&self.sources, 0, Some(4));
+        encoder.clear_buffer(&self.sources, 0, Some(LIST_HEADER));
         encoder.clear_buffer(&self.source_masks, 0, None);
-        encoder.clear_buffer(&self.direct_list, 0, Some(4));
-        encoder.clear_buffer(inputs.march_list, 0, Some(4));
+        encoder.clear_buffer(&self.direct_list, 0, Some(LIST_HEADER));
+        encoder.clear_buffer(inputs.march_list, 0, Some(LIST_HEADER));
         let groups = super::groups(self.config.slots() as u32, 64);
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
         let both: &[(u32, &wgpu::BindGroup)] = &[(0, &radial), (1, &samples)];
-        let p = &self.pipelines;
         let [keys, walk_sources, walk_direct, interpolate, unwarp] =
             self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.variant));
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
         dispatch_steps(encoder, timer, "epipolar_keys", &[(&keys, both, per_sample)]);
-        dispatch_steps(encoder, timer, "epipolar_sources", &[(&p[0], both, per_sample)]);
-        dispatch_steps(
-            encoder,
-            timer,
-            "epipolar_walk",
-            &[
-                (&p[1], &[(2, &size)], Workgroups::Direct([1, 1, 1])),
-                (&walk_sources, both, Workgroups::Indirect { buffer: &self.dispatch, offset: 0 }),
-            ],
-        );
+        dispatch_steps(encoder, timer, "epipolar_sources", &[(&self.find_sources, both, per_sample)]);
+        encoder.copy_buffer_to_buffer(&self.sources, LIST_GROUPS, &self.dispatch, 0, 12);
+        let walk = Workgroups::Indirect { buffer: &self.dispatch, offset: 0 };
+        dispatch_steps(encoder, timer, "epipolar_walk", &[(&walk_sources, both, walk)]);
         dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&interpolate, both, per_sample)]);
         dispatch_steps(encoder, timer, "epipolar_unwarp", &[(&unwarp, both, pixels)]);
-        dispatch_steps(
-            encoder,
-            timer,
-            "epipolar_direct",
-            &[
-                (&p[1], &[(2, &direct_size)], Workgroups::Direct([1, 1, 1])),
-                (&walk_direct, both, Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 }),
-            ],
-        );
+        encoder.copy_buffer_to_buffer(&self.direct_list, LIST_GROUPS, &self.direct_dispatch, 0, 12);
+        let walk = Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 };
+        dispatch_steps(encoder, timer, "epipolar_direct", &[(&walk_direct, both, walk)]);
     }
 
     /// The last frame's statistics (blocking).

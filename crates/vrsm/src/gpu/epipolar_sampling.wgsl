@@ -3,11 +3,9 @@
 // interpolated along the lines and then to the pixels. Entry points, in the order the pass runs them:
 //   keys          per sample: camera depth, end state and unshadowed in-scatter
 //   sources       per sample: is it walked? (steps, breaks, bends) -> appended to the source list
-//   list_groups   one invocation: the walk's indirect dispatch from the list's length
 //   walk_sources  per listed source: the radial walk, scaled by glow_scale
 //   interpolate   per other sample: linear between its nearest sources
 //   unwarp        per pixel: bilateral taps of the two nearest slices, else onto the direct list
-//   list_groups   again, for the direct list
 //   walk_direct   per listed pixel: the radial walk
 // Group 0 is the radial in-scatter pass's (spoke_inscatter.wgsl).
 
@@ -17,14 +15,13 @@ override EPIPOLAR_STATS: bool = true;
 // `EpipolarParams` and `SliceLine` are declared once in Rust (gpu/epipolar_sampling.rs and
 // src/epipolar_sampling.rs); their WGSL declarations are generated from them and included before this file.
 
+// A list and its walk's indirect dispatch (`groups`, raised by the workgroups that append, as
+// list_workgroups in shared.wgsl says; copied to the dispatch buffer, since the walk binds the list too).
 struct SourceList {
     count: atomic<u32>,
-    // sample indices (slice * samples_per_slice + j)
+    groups: array<atomic<u32>, 3>,
+    // sample indices (slice * samples_per_slice + j), or pixels (x | y << 16)
     items: array<u32>,
-}
-
-struct SourceCount {
-    count: u32,
 }
 
 @group(1) @binding(0) var<uniform> epi: EpipolarParams;
@@ -43,10 +40,6 @@ struct SourceCount {
 // per sample: the second and third channels' in-scatter times glow_scale (COLOURED_MEDIUM; the first is
 // the record's y)
 @group(1) @binding(8) var<storage, read_write> sample_gb: array<vec2<f32>>;
-// list_groups' own group (the workgroups are the walk's indirect argument, which it
-// may not bind): the source list or the direct list
-@group(2) @binding(0) var<storage, read> source_count: SourceCount;
-@group(2) @binding(1) var<storage, read_write> source_workgroups: array<u32, 3>;
 
 const INVALID: f32 = -1e30;
 const END_LIT_BIAS: f32 = 0.01;
@@ -136,16 +129,19 @@ fn key_at(index: u32) -> SampleKey {
     return SampleKey(record.x, bitcast<u32>(record.z), record.w);
 }
 
-@compute @workgroup_size(64)
-fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
-    let index = list_index(wg, local);
+// The workgroup's sources, appended to the list with one global atomic per workgroup.
+var<workgroup> group_sources: atomic<u32>;
+var<workgroup> group_sources_first: u32;
+
+// Is sample `index` a source (a break, a bend, or a step)? Its slice's mask records it.
+fn find_source(index: u32) -> bool {
     if (index >= epi.slots) {
-        return;
+        return false;
     }
     let line = lines[index / epi.samples_per_slice];
     let j = index % epi.samples_per_slice;
     if (j >= line.samples) {
-        return;
+        return false;
     }
     let base = index - j;
     let last = line.samples - 1u;
@@ -159,22 +155,40 @@ fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     }
     let prev = key_at(base + select(j - 1u, 0u, j == 0u));
     let next = key_at(base + min(j + 1u, last));
-    if (is_source(j, line.samples, before, prev, key, next, after)) {
-        let slot = atomicAdd(&sources.count, 1u);
-        sources.items[slot] = index;
-        let slice = index / epi.samples_per_slice;
-        atomicOr(&source_masks[slice * epi.intervals + j / epi.step], 1u << (j % epi.step));
+    if (!is_source(j, line.samples, before, prev, key, next, after)) {
+        return false;
     }
+    let slice = index / epi.samples_per_slice;
+    atomicOr(&source_masks[slice * epi.intervals + j / epi.step], 1u << (j % epi.step));
+    return true;
 }
 
-// One invocation: the workgroups of a walk over the list bound to group 2 (the sources, or the direct
-// pixels).
-@compute @workgroup_size(1)
-fn list_groups() {
-    let groups = list_workgroups(source_count.count);
-    source_workgroups[0] = groups.x;
-    source_workgroups[1] = groups.y;
-    source_workgroups[2] = groups.z;
+@compute @workgroup_size(64)
+fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) local: u32) {
+    if (local == 0u) {
+        atomicStore(&group_sources, 0u);
+    }
+    workgroupBarrier();
+    let index = list_index(wg, local);
+    var slot = NO_SLOT;
+    if (find_source(index)) {
+        slot = atomicAdd(&group_sources, 1u);
+    }
+    workgroupBarrier();
+    if (local == 0u) {
+        let found = atomicLoad(&group_sources);
+        if (found > 0u) {
+            group_sources_first = atomicAdd(&sources.count, found);
+            let groups = list_workgroups(group_sources_first + found);
+            atomicMax(&sources.groups[0], groups.x);
+            atomicMax(&sources.groups[1], groups.y);
+            atomicMax(&sources.groups[2], groups.z);
+        }
+    }
+    workgroupBarrier();
+    if (slot != NO_SLOT) {
+        sources.items[group_sources_first + slot] = index;
+    }
 }
 
 var<workgroup> group_source_reads: atomic<u32>;
@@ -425,6 +439,10 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
         let direct = atomicLoad(&group_direct);
         if (direct > 0u) {
             group_direct_first = atomicAdd(&direct_list.count, direct);
+            let groups = list_workgroups(group_direct_first + direct);
+            atomicMax(&direct_list.groups[0], groups.x);
+            atomicMax(&direct_list.groups[1], groups.y);
+            atomicMax(&direct_list.groups[2], groups.z);
         }
         if (EPIPOLAR_STATS) {
             atomicAdd(&epi_stats[1], direct);
@@ -471,6 +489,10 @@ fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
         let marched = atomicLoad(&group_direct_marched);
         if (marched > 0u) {
             group_direct_marched_first = atomicAdd(&march_list.count, marched);
+            let groups = list_workgroups(group_direct_marched_first + marched);
+            atomicMax(&march_list.groups[0], groups.x);
+            atomicMax(&march_list.groups[1], groups.y);
+            atomicMax(&march_list.groups[2], groups.z);
         }
         if (EPIPOLAR_STATS) {
             atomicAdd(&epi_stats[2], atomicLoad(&group_direct_reads));

@@ -1,12 +1,13 @@
 //! Fallback march of the spoke methods: the rays the spoke in-scatter (or epipolar sampling) pass could not
 //! walk (no usable spoke, or a capped spoke with `--overflow march`) are listed by that pass and marched
 //! here against the shadow map (twin of the CPU's fallback to [`crate::traditional::march`]). The dispatch
-//! is sized on the GPU from the list's length (indirect), so a march never holds up a lane group of walks.
-//! It owns the list and the indirect arguments.
+//! is indirect, sized by the pass that fills the list (in the list's header: `list_workgroups` in
+//! `shared.wgsl`), so a march never holds up a lane group of walks and no dispatch of its own sizes it. It
+//! owns the list.
 
 use anyhow::Result;
 
-use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 
 const OWNER: &str = "fallback_march";
@@ -21,13 +22,6 @@ bind_group! {
         front_sampler: Sampler,
     }
 }
-bind_group! {
-    /// Group 1 of `dispatch_size`: the list's length to workgroups.
-    pub struct FallbackSizeBindings {
-        size_list: Storage,
-        workgroups_out: StorageReadWrite,
-    }
-}
 
 pub struct FallbackMarchConfig {
     pub width: u32,
@@ -37,9 +31,10 @@ pub struct FallbackMarchConfig {
 }
 
 impl FallbackMarchConfig {
-    /// Bytes of the list: its length, then one packed pixel per entry (every pixel at most once).
+    /// Bytes of the list: its header (length, workgroups), then one packed pixel per entry (every pixel
+    /// at most once).
     pub fn list_bytes(&self) -> u64 {
-        4 + 4 * self.width as u64 * self.height as u64
+        super::LIST_HEADER + 4 * self.width as u64 * self.height as u64
     }
 }
 
@@ -55,20 +50,17 @@ pub struct FallbackMarchInputs<'a> {
 
 pub struct FallbackMarchPass {
     march_layout: DeclaredLayout,
-    size_layout: DeclaredLayout,
     /// The frame variants ([`super::VariantPipelines`], compiled on first use).
     march_pipelines: super::VariantPipelines,
-    size_pipeline: wgpu::ComputePipeline,
-    /// `[length, pixel (x | y << 16), ...]`: filled by the spoke in-scatter (or epipolar sampling) pass, cleared by
-    /// it too.
+    /// `[length, workgroups (3), pixel (x | y << 16), ...]`: filled (workgroups included) by the spoke
+    /// in-scatter (or epipolar sampling) pass, cleared by it too; the march's indirect argument.
     pub march_list: wgpu::Buffer,
-    dispatch: wgpu::Buffer,
     /// The shadow map's nearest sampler.
     front_sampler: wgpu::Sampler,
 }
 
 impl FallbackMarchPass {
-    pub fn new(device: &wgpu::Device, config: FallbackMarchConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: FallbackMarchConfig) -> Result<Self> {
         let march_layout = DeclaredLayout::with_targets(
             device,
             OWNER,
@@ -76,30 +68,31 @@ impl FallbackMarchPass {
             FallbackMarchBindings::BINDINGS,
             config.targets,
         );
-        let size_layout = DeclaredLayout::new(
-            device,
-            "fallback_march::size",
-            wgpu::ShaderStages::COMPUTE,
-            FallbackSizeBindings::BINDINGS,
-        );
         let source =
             super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::FALLBACK_MARCH], "")?, config.targets);
         let parts = [source.as_str()];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
-        let march_pipelines =
-            super::VariantPipelines::compute(device, OWNER, "main", &[Some(&march_layout)], &parts, &equiangular)?;
-        let size_pipeline =
-            compute_pipeline_at(device, OWNER, "dispatch_size", &[None, Some(&size_layout)], &parts, &[])?;
-        let march_list = super::storage_buffer(device, "fallback_march::list", config.list_bytes());
-        let dispatch = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("fallback_march::dispatch"),
-            size: 16,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+        let march_pipelines = super::VariantPipelines::compute(
+            device,
+            cache,
+            OWNER,
+            "main",
+            &[Some(&march_layout)],
+            &parts,
+            &equiangular,
+        )?;
+        let march_list = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("fallback_march::list"),
+            size: config.list_bytes(),
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::INDIRECT
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let front_sampler = super::nearest_sampler(device, "fallback_march::front_sampler");
-        Ok(Self { march_layout, size_layout, march_pipelines, size_pipeline, march_list, dispatch, front_sampler })
+        Ok(Self { march_layout, march_pipelines, march_list, front_sampler })
     }
 
     pub fn encode(
@@ -120,22 +113,9 @@ impl FallbackMarchPass {
                 front_sampler: &self.front_sampler,
             },
         );
-        let size = self
-            .size_layout
-            .bind_group(device, &FallbackSizeBindings { size_list: &self.march_list, workgroups_out: &self.dispatch });
-        dispatch_steps(
-            encoder,
-            timer,
-            OWNER,
-            &[
-                (&self.size_pipeline, &[(1, &size)], Workgroups::Direct([1, 1, 1])),
-                (
-                    &self.march_pipelines.get(device, inputs.variant),
-                    &[(0, &march)],
-                    Workgroups::Indirect { buffer: &self.dispatch, offset: 0 },
-                ),
-            ],
-        );
+        let pipeline = self.march_pipelines.get(device, inputs.variant);
+        let workgroups = Workgroups::Indirect { buffer: &self.march_list, offset: super::LIST_GROUPS };
+        dispatch_steps(encoder, timer, OWNER, &[(&pipeline, &[(0, &march)], workgroups)]);
     }
 
     /// The number of rays marched in the last frame (blocking).

@@ -9,13 +9,13 @@ use std::ops::Range;
 
 use anyhow::Result;
 
-use super::pass::{bind_group, checked, pipeline_layout, shader_module, BindGroupDecl, DeclaredLayout};
+use super::pass::{bind_group, checked, pipeline_layout, shader_module, BindGroupDecl, DeclaredLayout, PipelineKey};
 use super::Timer;
 use crate::scene::LightKind;
 
 const OWNER: &str = "light_depth";
 pub const DISTANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// What the maps hold where a light ray meets no occluder (WGSL `NO_OCCLUDER`; the CPU uses `+∞`).
 pub const NO_OCCLUDER: f32 = 3.0e38;
 
@@ -65,68 +65,69 @@ pub struct LightDepthPass {
     layout: DeclaredLayout,
     pipelines: super::Variants<LightKind, LightDepthPipelines>,
     /// Distance of the nearest front face (facing the light) per texel.
-    pub front: wgpu::Texture,
+    pub front: super::ViewedTexture,
     /// Distance of the nearest back face per texel.
-    pub back: wgpu::Texture,
-    depth: wgpu::Texture,
+    pub back: super::ViewedTexture,
+    depth: super::ViewedTexture,
 }
 
 impl LightDepthPass {
-    pub fn new(device: &wgpu::Device, config: &LightDepthConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: &LightDepthConfig) -> Result<Self> {
         let layout =
             DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::VERTEX_FRAGMENT, LightDepthBindings::BINDINGS);
         let stride = config.caster_stride;
         let declared = layout.clone();
+        let cache = cache.clone();
         let build = move |device: &wgpu::Device, kind: LightKind| {
-            let module = shader_module(
-                device,
-                OWNER,
-                &[Some(&declared)],
-                &[&super::wgsl::assemble(&[&super::wgsl::LIGHT_DEPTH], "")?],
-            )?;
-            checked(device, OWNER, &[&declared], || {
-                let layout = &declared;
-                let constants = [super::light_kind_constant(kind)];
-                let compilation_options =
-                    || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
-                let pipeline_layout = pipeline_layout(device, OWNER, &[Some(layout)]);
-                let pipeline = |label: &str, cull: Option<wgpu::Face>, fragment: &str| {
-                    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                        label: Some(label),
-                        layout: Some(&pipeline_layout),
-                        vertex: wgpu::VertexState {
-                            module: &module,
-                            entry_point: Some("vs_main"),
-                            compilation_options: compilation_options(),
-                            buffers: &[Some(wgpu::VertexBufferLayout {
-                                array_stride: stride,
-                                step_mode: wgpu::VertexStepMode::Vertex,
-                                attributes: &super::scene_buffers::SCENE_VERTEX_ATTRIBUTES[..1],
-                            })],
-                        },
-                        primitive: wgpu::PrimitiveState {
-                            front_face: wgpu::FrontFace::Ccw,
-                            cull_mode: cull,
-                            ..Default::default()
-                        },
-                        depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
-                        multisample: Default::default(),
-                        fragment: Some(wgpu::FragmentState {
-                            module: &module,
-                            entry_point: Some(fragment),
-                            compilation_options: compilation_options(),
-                            targets: &[Some(DISTANCE_FORMAT.into())],
-                        }),
-                        multiview_mask: None,
-                        cache: None,
-                    })
-                };
-                LightDepthPipelines {
-                    front: pipeline("light_depth::front_pipeline", Some(wgpu::Face::Back), "fs_main"),
-                    back: pipeline("light_depth::back_pipeline", Some(wgpu::Face::Front), "fs_main"),
-                    open: pipeline("light_depth::open_pipeline", None, "fs_main"),
-                    cap: pipeline("light_depth::cap_pipeline", Some(wgpu::Face::Front), "fs_cap"),
-                }
+            let source = super::wgsl::assemble(&[&super::wgsl::LIGHT_DEPTH], "")?;
+            let constants = [super::light_kind_constant(kind)];
+            // The vertex stride is part of the pipelines' descriptor.
+            let key = PipelineKey::new(OWNER, "vs_main", source.clone(), &constants, &[Some(&declared)], stride);
+            cache.get_or_create(key, || {
+                let module = shader_module(device, OWNER, &[Some(&declared)], &[&source])?;
+                checked(device, OWNER, &[&declared], || {
+                    let layout = &declared;
+                    let compilation_options =
+                        || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
+                    let pipeline_layout = pipeline_layout(device, OWNER, &[Some(layout)]);
+                    let pipeline = |label: &str, cull: Option<wgpu::Face>, fragment: &str| {
+                        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                            label: Some(label),
+                            layout: Some(&pipeline_layout),
+                            vertex: wgpu::VertexState {
+                                module: &module,
+                                entry_point: Some("vs_main"),
+                                compilation_options: compilation_options(),
+                                buffers: &[Some(wgpu::VertexBufferLayout {
+                                    array_stride: stride,
+                                    step_mode: wgpu::VertexStepMode::Vertex,
+                                    attributes: &super::scene_buffers::SCENE_VERTEX_ATTRIBUTES[..1],
+                                })],
+                            },
+                            primitive: wgpu::PrimitiveState {
+                                front_face: wgpu::FrontFace::Ccw,
+                                cull_mode: cull,
+                                ..Default::default()
+                            },
+                            depth_stencil: Some(super::depth_state(DEPTH_FORMAT)),
+                            multisample: Default::default(),
+                            fragment: Some(wgpu::FragmentState {
+                                module: &module,
+                                entry_point: Some(fragment),
+                                compilation_options: compilation_options(),
+                                targets: &[Some(DISTANCE_FORMAT.into())],
+                            }),
+                            multiview_mask: None,
+                            cache: None,
+                        })
+                    };
+                    LightDepthPipelines {
+                        front: pipeline("light_depth::front_pipeline", Some(wgpu::Face::Back), "fs_main"),
+                        back: pipeline("light_depth::back_pipeline", Some(wgpu::Face::Front), "fs_main"),
+                        open: pipeline("light_depth::open_pipeline", None, "fs_main"),
+                        cap: pipeline("light_depth::cap_pipeline", Some(wgpu::Face::Front), "fs_cap"),
+                    }
+                })
             })
         };
         let pipelines = super::Variants::new(device, OWNER, LightKind::default(), build)?;
@@ -155,12 +156,12 @@ impl LightDepthPass {
         let bind = self.layout.bind_group(device, &LightDepthBindings { frame: inputs.frame });
         let casters = inputs.casters;
         let query = timer.begin(OWNER, encoder);
-        let depth_view = self.depth.create_view(&Default::default());
+        let depth_view = self.depth.view.clone();
         let pipelines = self.pipelines.get(device, inputs.light);
         for (i, (texture, faces)) in
             [(&self.front, &pipelines.front), (&self.back, &pipelines.back)].into_iter().enumerate()
         {
-            let view = texture.create_view(&Default::default());
+            let view = texture.view.clone();
             // The scope starts with the front pass and ends with the back pass.
             let timestamps = query.as_ref().and_then(|q| q.render_pass_timestamp_writes()).map(|w| {
                 wgpu::RenderPassTimestampWrites {

@@ -46,8 +46,8 @@ pub struct MinMaxTreeInputs<'a> {
 pub struct MinMaxTreePass {
     pub config: MinMaxTreeConfig,
     layout: DeclaredLayout,
-    blocks_pipeline: wgpu::ComputePipeline,
-    top_pipeline: wgpu::ComputePipeline,
+    blocks_pipeline: super::pass::ComputePipeline,
+    top_pipeline: super::pass::ComputePipeline,
     /// `(max front, min back)` per node; spoke `i`'s levels from `i · (leaves − 1)` on.
     pub tree: wgpu::Buffer,
     /// `[leaves, 0, 0, 0]`, bound by the descent too.
@@ -55,13 +55,18 @@ pub struct MinMaxTreePass {
 }
 
 impl MinMaxTreePass {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: MinMaxTreeConfig) -> Result<Self> {
+    pub fn new(
+        device: &wgpu::Device,
+        cache: &super::PipelineCache,
+        queue: &wgpu::Queue,
+        config: MinMaxTreeConfig,
+    ) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, MinMaxTreeBindings::BINDINGS);
         let source = super::wgsl::assemble(&[&super::wgsl::MINMAX_TREE], "")?;
         let parts = [source.as_str()];
         let groups = [Some(&layout)];
-        let blocks_pipeline = compute_pipeline_at(device, OWNER, "blocks", &groups, &parts, &[])?;
-        let top_pipeline = compute_pipeline_at(device, OWNER, "top", &groups, &parts, &[])?;
+        let blocks_pipeline = compute_pipeline_at(device, cache, OWNER, "blocks", &groups, &parts, &[])?;
+        let top_pipeline = compute_pipeline_at(device, cache, OWNER, "top", &groups, &parts, &[])?;
         let tree = super::storage_buffer(device, "minmax_tree::tree", config.bytes());
         let params = super::uniform_buffer(device, "minmax_tree::params", 16);
         queue.write_buffer(&params, 0, bytemuck::cast_slice(&[config.leaves(), 0, 0, 0]));

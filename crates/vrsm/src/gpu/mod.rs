@@ -31,6 +31,7 @@ pub mod segments;
 pub mod shafts;
 pub mod spoke_inscatter;
 pub mod traditional;
+pub mod traffic;
 pub mod uniforms;
 pub mod wgsl;
 
@@ -38,7 +39,7 @@ use crate::scene::LightKind;
 
 pub use context::{AdapterChoiceError, AdapterRequest, GpuContext, SoftwareAdapters};
 pub use light_depth::Casters;
-pub use pass::Timer;
+pub use pass::{bind_groups_created, pipelines_compiled, PassWork, PipelineCache, Timer};
 pub use readback::{blocking_readbacks, read_buffer, read_r32f, read_rgba32f, read_rgba8};
 pub use renderer::{
     render_gpu, render_gpu_with, FrameClock, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer, FRAME_SCOPE,
@@ -126,11 +127,12 @@ impl<K: Copy + Eq + std::hash::Hash + std::fmt::Debug, P: Clone> Variants<K, P> 
     }
 }
 
-impl<K: Copy + Eq + std::hash::Hash + std::fmt::Debug + Send + Sync + 'static> Variants<K, wgpu::ComputePipeline> {
+impl<K: Copy + Eq + std::hash::Hash + std::fmt::Debug + Send + Sync + 'static> Variants<K, pass::ComputePipeline> {
     /// The compute pipelines of `entry` with `constants` and each key's (`key_constants`), `first`'s now.
     #[allow(clippy::too_many_arguments)] // the two public constructors' arguments and their key
     fn compute_keyed(
         device: &wgpu::Device,
+        cache: &pass::PipelineCache,
         owner: &'static str,
         entry: &str,
         layouts: &[Option<&pass::DeclaredLayout>],
@@ -143,23 +145,25 @@ impl<K: Copy + Eq + std::hash::Hash + std::fmt::Debug + Send + Sync + 'static> V
         let layouts: Vec<Option<pass::DeclaredLayout>> = layouts.iter().map(|l| l.cloned()).collect();
         let parts: Vec<String> = parts.iter().map(|p| p.to_string()).collect();
         let constants: Vec<(String, f64)> = constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        let cache = cache.clone();
         Self::new(device, owner, first, move |device, key| {
             let mut all: Vec<(&str, f64)> = constants.iter().map(|(k, v)| (k.as_str(), *v)).collect();
             all.extend(key_constants(key));
             let layouts: Vec<Option<&pass::DeclaredLayout>> = layouts.iter().map(Option::as_ref).collect();
             let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
-            pass::compute_pipeline_at(device, owner, &entry, &layouts, &parts, &all)
+            pass::compute_pipeline_at(device, &cache, owner, &entry, &layouts, &parts, &all)
         })
     }
 }
 
 /// One compute entry point of a pass in its [`VariantKey`]s.
-pub type VariantPipelines = Variants<VariantKey, wgpu::ComputePipeline>;
+pub type VariantPipelines = Variants<VariantKey, pass::ComputePipeline>;
 
 impl VariantPipelines {
-    /// The compute pipelines of `entry` with `constants` and a variant's.
+    /// The compute pipelines of `entry` with `constants` and a variant's, compiled once per `cache`.
     pub fn compute(
         device: &wgpu::Device,
+        cache: &pass::PipelineCache,
         owner: &'static str,
         entry: &str,
         layouts: &[Option<&pass::DeclaredLayout>],
@@ -167,17 +171,28 @@ impl VariantPipelines {
         constants: &[(&str, f64)],
     ) -> anyhow::Result<Self> {
         let key_constants = |key: VariantKey| key.constants().to_vec();
-        Self::compute_keyed(device, owner, entry, layouts, parts, constants, VariantKey::default(), key_constants)
+        Self::compute_keyed(
+            device,
+            cache,
+            owner,
+            entry,
+            layouts,
+            parts,
+            constants,
+            VariantKey::default(),
+            key_constants,
+        )
     }
 }
 
 /// One compute entry point of a pass that depends on the light's kind alone, per kind.
-pub type KindPipelines = Variants<LightKind, wgpu::ComputePipeline>;
+pub type KindPipelines = Variants<LightKind, pass::ComputePipeline>;
 
 impl KindPipelines {
-    /// The compute pipelines of `entry` with `constants` and a kind's.
+    /// The compute pipelines of `entry` with `constants` and a kind's, compiled once per `cache`.
     pub fn compute_per_kind(
         device: &wgpu::Device,
+        cache: &pass::PipelineCache,
         owner: &'static str,
         entry: &str,
         layouts: &[Option<&pass::DeclaredLayout>],
@@ -185,7 +200,7 @@ impl KindPipelines {
         constants: &[(&str, f64)],
     ) -> anyhow::Result<Self> {
         let key_constants = |kind: LightKind| vec![light_kind_constant(kind)];
-        Self::compute_keyed(device, owner, entry, layouts, parts, constants, LightKind::default(), key_constants)
+        Self::compute_keyed(device, cache, owner, entry, layouts, parts, constants, LightKind::default(), key_constants)
     }
 }
 
@@ -194,7 +209,30 @@ pub fn shader_source(parts: &[&str]) -> String {
     parts.join("\n")
 }
 
-/// A single-level 2D texture.
+/// A texture and its whole view, made once: a bind group that holds the view stays valid frame after
+/// frame ([`pass::DeclaredLayout::bind`] keeps it), where a view made per frame would make a new one.
+/// It dereferences to the texture.
+#[derive(Clone, Debug)]
+pub struct ViewedTexture {
+    pub texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+}
+
+impl std::ops::Deref for ViewedTexture {
+    type Target = wgpu::Texture;
+    fn deref(&self) -> &wgpu::Texture {
+        &self.texture
+    }
+}
+
+/// Bytes of the header of a list walked by an indirect dispatch (the fallback march's, epipolar
+/// sampling's): its length, then the walk's workgroups x, y, z, which the filling pass writes
+/// (`list_workgroups` in `shared.wgsl`); the entries follow.
+pub const LIST_HEADER: u64 = 16;
+/// Where a list's workgroups (the walk's indirect arguments) start in its header.
+pub const LIST_GROUPS: u64 = 4;
+
+/// A single-level 2D texture with its view.
 pub fn texture_2d(
     device: &wgpu::Device,
     label: &str,
@@ -202,8 +240,8 @@ pub fn texture_2d(
     height: u32,
     format: wgpu::TextureFormat,
     usage: wgpu::TextureUsages,
-) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
+) -> ViewedTexture {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
         mip_level_count: 1,
@@ -212,7 +250,9 @@ pub fn texture_2d(
         format,
         usage,
         view_formats: &[],
-    })
+    });
+    let view = texture.create_view(&Default::default());
+    ViewedTexture { texture, view }
 }
 
 /// A storage buffer of `size` bytes (at least 16: wgpu refuses empty bindings) that can be copied from

@@ -1,8 +1,173 @@
 //! What every GPU pass is made of: a declared bind-group layout (each binding named and typed, so that a
 //! shader that disagrees fails when the pass is created, naming the pass and the binding), a pipeline
-//! created inside an error scope, and a timer scope with a debug group around its work.
+//! created inside an error scope, and a timer scope with a debug group around its work. Pipelines are
+//! compiled once per [`PipelineCache`] (a renderer's lights share one), and a layout's bind groups are
+//! made again only when their resources change ([`DeclaredLayout::bind`]).
+
+use std::any::Any;
+use std::cell::{Cell, RefCell};
+use std::collections::{HashMap, VecDeque};
+use std::sync::{Arc, Mutex};
 
 use anyhow::{bail, Result};
+
+thread_local! {
+    /// Bind groups this thread has created: a steady frame that makes one shows here.
+    static BIND_GROUPS_CREATED: Cell<u64> = const { Cell::new(0) };
+    /// Pipelines (or sets of them) this thread has compiled.
+    static PIPELINES_COMPILED: Cell<u64> = const { Cell::new(0) };
+    /// The dispatches encoded while [`record_work`] runs.
+    static WORK: RefCell<Option<Vec<DispatchWork>>> = const { RefCell::new(None) };
+}
+
+/// One compute dispatch as it was encoded: its pass's scope, its workgroup size and its workgroups.
+#[derive(Clone, Debug)]
+pub struct DispatchWork {
+    pub scope: String,
+    pub workgroup_size: [u32; 3],
+    pub workgroups: WorkgroupCount,
+}
+
+/// A dispatch's workgroups: known when encoded, or on the GPU (indirect), read once the frame is done.
+#[derive(Clone, Debug)]
+pub enum WorkgroupCount {
+    Direct([u32; 3]),
+    Indirect { buffer: wgpu::Buffer, offset: u64 },
+}
+
+/// The shape of one pass's work in a frame: its compute dispatches and the invocations they launched
+/// (none for the passes that draw), and the bytes it writes to its targets and buffers
+/// ([`super::traffic::bytes_written`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct PassWork {
+    pub dispatches: u32,
+    pub invocations: u64,
+    pub bytes_written: u64,
+}
+
+/// Runs `encode` and returns the compute dispatches it encoded on this thread, in order.
+pub fn record_work<T>(encode: impl FnOnce() -> T) -> (T, Vec<DispatchWork>) {
+    let outer = WORK.with(|w| w.replace(Some(Vec::new())));
+    let made = encode();
+    let work = WORK.with(|w| w.replace(outer)).expect("recording");
+    (made, work)
+}
+
+/// `work`'s dispatches and invocations per pass scope, the indirect dispatches' workgroups read back
+/// (blocking: run it on a frame that is not timed, after its submission).
+pub fn resolve_work(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    work: &[DispatchWork],
+) -> Result<std::collections::BTreeMap<String, PassWork>> {
+    let mut passes = std::collections::BTreeMap::<String, PassWork>::new();
+    for d in work {
+        let [x, y, z] = match &d.workgroups {
+            WorkgroupCount::Direct(groups) => *groups,
+            WorkgroupCount::Indirect { buffer, offset } => {
+                let bytes = super::readback::read_buffer_at(device, queue, buffer, *offset, 12)?;
+                let groups: &[u32] = bytemuck::cast_slice(&bytes);
+                [groups[0], groups[1], groups[2]]
+            }
+        };
+        let [sx, sy, sz] = d.workgroup_size;
+        let pass = passes.entry(d.scope.clone()).or_default();
+        pass.dispatches += 1;
+        pass.invocations += [x, y, z, sx, sy, sz].iter().map(|&n| n as u64).product::<u64>();
+    }
+    Ok(passes)
+}
+
+/// A compute pipeline and its entry point's workgroup size (from the WGSL), so that a dispatch knows
+/// how many invocations it launches.
+#[derive(Clone, Debug)]
+pub struct ComputePipeline {
+    pub pipeline: wgpu::ComputePipeline,
+    pub workgroup_size: [u32; 3],
+}
+
+/// How many bind groups this thread has created so far; tests take the difference over frames whose
+/// resources did not change (per thread, so that other tests' passes do not count).
+pub fn bind_groups_created() -> u64 {
+    BIND_GROUPS_CREATED.with(Cell::get)
+}
+
+/// How many pipelines (or sets of pipelines made together) this thread has compiled so far, through any
+/// [`PipelineCache`].
+pub fn pipelines_compiled() -> u64 {
+    PIPELINES_COMPILED.with(Cell::get)
+}
+
+/// What a compiled pipeline is made from: its pass, entry point, WGSL, override constants and layouts,
+/// plus any other input of its descriptor (`extra`: a light-depth pipeline's vertex stride). Equal keys
+/// give interchangeable pipelines.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct PipelineKey {
+    owner: &'static str,
+    entry: String,
+    source: String,
+    /// Name and bits of each override constant.
+    constants: Vec<(String, u64)>,
+    layouts: Vec<Option<Vec<wgpu::BindGroupLayoutEntry>>>,
+    extra: u64,
+}
+
+impl PipelineKey {
+    pub fn new(
+        owner: &'static str,
+        entry: &str,
+        source: String,
+        constants: &[(&str, f64)],
+        layouts: &[Option<&DeclaredLayout>],
+        extra: u64,
+    ) -> Self {
+        Self {
+            owner,
+            entry: entry.to_string(),
+            source,
+            constants: constants.iter().map(|(name, value)| (name.to_string(), value.to_bits())).collect(),
+            layouts: layouts.iter().map(|l| l.map(|l| l.entries.clone())).collect(),
+            extra,
+        }
+    }
+}
+
+/// Compiled pipelines, each made once per [`PipelineKey`] and shared by every pass that asks for it: a
+/// renderer gives one cache to all its lights' passes (docs/design.md, "Shared per settings, owned per
+/// light"), so a scene with several lights compiles what a scene with one does. Cloning shares the cache.
+#[derive(Clone, Default)]
+pub struct PipelineCache {
+    compiled: Arc<Mutex<HashMap<PipelineKey, Box<dyn Any + Send + Sync>>>>,
+}
+
+impl PipelineCache {
+    /// The pipeline(s) of `key`, made by `create` if no pass asked for them before.
+    pub fn get_or_create<P: Clone + Send + Sync + 'static>(
+        &self,
+        key: PipelineKey,
+        create: impl FnOnce() -> Result<P>,
+    ) -> Result<P> {
+        let mut compiled = self.compiled.lock().expect("a pipeline's creation does not panic");
+        if let Some(made) = compiled.get(&key) {
+            let made = made.downcast_ref::<P>().expect("one key names one kind of pipeline");
+            return Ok(made.clone());
+        }
+        let made = create()?;
+        PIPELINES_COMPILED.with(|n| n.set(n.get() + 1));
+        compiled.insert(key, Box::new(made.clone()));
+        Ok(made)
+    }
+
+    /// How many pipelines (or sets of them, for a pass that makes several at once) were compiled.
+    pub fn len(&self) -> usize {
+        self.compiled.lock().expect("a pipeline's creation does not panic").len()
+    }
+
+    /// Nothing was compiled yet.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
 
 /// How a pass binds one resource.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -172,12 +337,47 @@ pub fn check_binding_names(owner: &str, tables: &[Option<&[BindingDecl]>], sourc
     Ok(())
 }
 
-/// The declared bind-group layout of a pass: the table it was made from and the wgpu layout.
+/// The declared bind-group layout of a pass: the table it was made from and the wgpu layout, and the bind
+/// groups made with it, so that a frame whose resources did not change makes none.
 #[derive(Clone)]
 pub struct DeclaredLayout {
     pub owner: &'static str,
     pub bindings: &'static [BindingDecl],
     pub layout: wgpu::BindGroupLayout,
+    /// The wgpu entries (part of its pipelines' [`PipelineKey`]).
+    entries: Vec<wgpu::BindGroupLayoutEntry>,
+    /// The most recently used bind groups, newest first, with the resources they hold.
+    bind_groups: Arc<Mutex<VecDeque<KeptBindGroup>>>,
+}
+
+/// A bind group and the resources it was made with.
+type KeptBindGroup = (Vec<Bound>, wgpu::BindGroup);
+
+/// How many bind groups a layout keeps: enough for a layout bound with a few sets of resources per frame
+/// (one per light, or per list), few enough that the resources an old group holds (a segment buffer before
+/// it grew, an application's depth texture before a resize) are let go soon.
+const KEPT_BIND_GROUPS: usize = 4;
+
+/// One resource of a bind group, as its cache key (a clone of the handle: wgpu compares handles by identity,
+/// and holding one keeps its identity from being reused).
+#[derive(Clone, PartialEq)]
+enum Bound {
+    Buffer { buffer: wgpu::Buffer, offset: u64, size: Option<wgpu::BufferSize> },
+    View(wgpu::TextureView),
+    Sampler(wgpu::Sampler),
+}
+
+impl Bound {
+    fn of(resource: &wgpu::BindingResource) -> Self {
+        match resource {
+            wgpu::BindingResource::Buffer(b) => {
+                Bound::Buffer { buffer: b.buffer.clone(), offset: b.offset, size: b.size }
+            }
+            wgpu::BindingResource::TextureView(view) => Bound::View((*view).clone()),
+            wgpu::BindingResource::Sampler(sampler) => Bound::Sampler((*sampler).clone()),
+            _ => unreachable!("a declared binding is a whole buffer, a texture view or a sampler"),
+        }
+    }
 }
 
 impl DeclaredLayout {
@@ -215,7 +415,7 @@ impl DeclaredLayout {
             label: Some(&format!("{owner}::layout")),
             entries: &entries,
         });
-        Self { owner, bindings, layout }
+        Self { owner, bindings, layout, entries, bind_groups: Default::default() }
     }
 
     /// The bind group of `group`'s resources (its declaration must be this layout's table).
@@ -228,7 +428,8 @@ impl DeclaredLayout {
         self.bind(device, &group.resources())
     }
 
-    /// A bind group with `resources` in the order of the declared table.
+    /// A bind group with `resources` in the order of the declared table: the one made before if these
+    /// resources were bound recently ([`KEPT_BIND_GROUPS`]), else a new one.
     pub fn bind(&self, device: &wgpu::Device, resources: &[wgpu::BindingResource]) -> wgpu::BindGroup {
         assert_eq!(
             resources.len(),
@@ -238,16 +439,28 @@ impl DeclaredLayout {
             resources.len(),
             self.bindings.len()
         );
+        let key: Vec<Bound> = resources.iter().map(Bound::of).collect();
+        let mut kept = self.bind_groups.lock().expect("a bind group's creation does not panic");
+        if let Some(at) = kept.iter().position(|(bound, _)| *bound == key) {
+            let entry = kept.remove(at).expect("the position is in the list");
+            let group = entry.1.clone();
+            kept.push_front(entry);
+            return group;
+        }
         let entries: Vec<wgpu::BindGroupEntry> = resources
             .iter()
             .enumerate()
             .map(|(i, r)| wgpu::BindGroupEntry { binding: i as u32, resource: r.clone() })
             .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("{}::bind_group", self.owner)),
             layout: &self.layout,
             entries: &entries,
-        })
+        });
+        BIND_GROUPS_CREATED.with(|n| n.set(n.get() + 1));
+        kept.push_front((key, group.clone()));
+        kept.truncate(KEPT_BIND_GROUPS);
+        group
     }
 
     /// "0 frame, 1 front_map, ..." for error messages.
@@ -313,40 +526,58 @@ pub fn pipeline_layout(
 }
 
 /// A compute pipeline for `owner` from the shared WGSL and `parts`, entry point `main`, with the declared
-/// `layouts` (group 0, 1, ...) and pipeline-overridable `constants`.
+/// `layouts` (group 0, 1, ...) and pipeline-overridable `constants`, compiled once per `cache`.
 pub fn compute_pipeline(
     device: &wgpu::Device,
+    cache: &PipelineCache,
     owner: &'static str,
     layouts: &[&DeclaredLayout],
     parts: &[&str],
     constants: &[(&str, f64)],
-) -> Result<wgpu::ComputePipeline> {
+) -> Result<ComputePipeline> {
     let groups: Vec<Option<&DeclaredLayout>> = layouts.iter().map(|l| Some(*l)).collect();
-    compute_pipeline_at(device, owner, "main", &groups, parts, constants)
+    compute_pipeline_at(device, cache, owner, "main", &groups, parts, constants)
 }
 
 /// [`compute_pipeline`] for entry point `entry`, with groups that may be left out (`None`).
 pub fn compute_pipeline_at(
     device: &wgpu::Device,
+    cache: &PipelineCache,
     owner: &'static str,
     entry: &str,
     layouts: &[Option<&DeclaredLayout>],
     parts: &[&str],
     constants: &[(&str, f64)],
-) -> Result<wgpu::ComputePipeline> {
-    let declared: Vec<&DeclaredLayout> = layouts.iter().flatten().copied().collect();
-    let module = shader_module(device, owner, layouts, parts)?;
-    checked(device, owner, &declared, || {
-        let layout = pipeline_layout(device, owner, layouts);
-        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(&format!("{owner}::{entry}")),
-            layout: Some(&layout),
-            module: &module,
-            entry_point: Some(entry),
-            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
-            cache: None,
-        })
+) -> Result<ComputePipeline> {
+    let source = super::shader_source(parts);
+    let key = PipelineKey::new(owner, entry, source.clone(), constants, layouts, 0);
+    cache.get_or_create(key, || {
+        let declared: Vec<&DeclaredLayout> = layouts.iter().flatten().copied().collect();
+        let module = shader_module(device, owner, layouts, parts)?;
+        let pipeline = checked(device, owner, &declared, || {
+            let layout = pipeline_layout(device, owner, layouts);
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(&format!("{owner}::{entry}")),
+                layout: Some(&layout),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+                cache: None,
+            })
+        })?;
+        // After the checked creation, which reports a shader that does not parse with its location.
+        Ok(ComputePipeline { pipeline, workgroup_size: workgroup_size(owner, entry, &source)? })
     })
+}
+
+/// The workgroup size of compute entry point `entry` of `source`.
+fn workgroup_size(owner: &str, entry: &str, source: &str) -> Result<[u32; 3]> {
+    let module =
+        naga::front::wgsl::parse_str(source).map_err(|e| anyhow::anyhow!("{owner}: {}", e.emit_to_string(source)))?;
+    match module.entry_points.iter().find(|e| e.name == entry) {
+        Some(e) => Ok(e.workgroup_size),
+        None => bail!("{owner}: the shader has no entry point `{entry}`"),
+    }
 }
 
 /// Optional per-pass GPU timing through wgpu-profiler's pass timestamp writes.
@@ -389,7 +620,7 @@ pub fn dispatch(
     encoder: &mut wgpu::CommandEncoder,
     timer: Timer,
     owner: &str,
-    pipeline: &wgpu::ComputePipeline,
+    pipeline: &ComputePipeline,
     bind_groups: &[&wgpu::BindGroup],
     workgroups: Workgroups,
 ) {
@@ -398,7 +629,7 @@ pub fn dispatch(
 }
 
 /// One dispatch of a multi-step pass: its pipeline, its bind groups by group index, its workgroups.
-pub type DispatchStep<'a> = (&'a wgpu::ComputePipeline, &'a [(u32, &'a wgpu::BindGroup)], Workgroups<'a>);
+pub type DispatchStep<'a> = (&'a ComputePipeline, &'a [(u32, &'a wgpu::BindGroup)], Workgroups<'a>);
 
 /// Runs several dispatches as one pass `owner`: each in its own compute pass (so that one may read what
 /// the one before wrote, e.g. its indirect arguments), all inside one debug group and timer scope.
@@ -419,10 +650,24 @@ pub fn dispatch_steps(encoder: &mut wgpu::CommandEncoder, timer: Timer, owner: &
         });
         let mut pass =
             encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(owner), timestamp_writes });
-        pass.set_pipeline(pipeline);
+        pass.set_pipeline(&pipeline.pipeline);
         for (i, group) in groups.iter() {
             pass.set_bind_group(*i, *group, &[]);
         }
+        WORK.with(|w| {
+            if let Some(work) = w.borrow_mut().as_mut() {
+                work.push(DispatchWork {
+                    scope: owner.to_string(),
+                    workgroup_size: pipeline.workgroup_size,
+                    workgroups: match workgroups {
+                        Workgroups::Direct(groups) => WorkgroupCount::Direct(*groups),
+                        Workgroups::Indirect { buffer, offset } => {
+                            WorkgroupCount::Indirect { buffer: (*buffer).clone(), offset: *offset }
+                        }
+                    },
+                });
+            }
+        });
         match workgroups {
             Workgroups::Direct([x, y, z]) => pass.dispatch_workgroups(*x, *y, *z),
             Workgroups::Indirect { buffer, offset } => pass.dispatch_workgroups_indirect(buffer, *offset),

@@ -50,11 +50,12 @@ pub struct RadialMapPass {
 }
 
 impl RadialMapPass {
-    pub fn new(device: &wgpu::Device, config: RadialMapConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: RadialMapConfig) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, RadialMapBindings::BINDINGS);
         let source = super::wgsl::assemble(&[&super::wgsl::RADIAL_MAP], "")?;
         let parts = [source.as_str()];
-        let pipelines = super::KindPipelines::compute_per_kind(device, OWNER, "main", &[Some(&layout)], &parts, &[])?;
+        let pipelines =
+            super::KindPipelines::compute_per_kind(device, cache, OWNER, "main", &[Some(&layout)], &parts, &[])?;
         let radial_map = super::storage_buffer(device, "radial_map::texels", config.bytes());
         Ok(Self { config, layout, pipelines, radial_map })
     }

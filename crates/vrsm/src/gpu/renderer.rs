@@ -135,7 +135,7 @@ pub struct GpuSceneRenderer<'c> {
     scene_buffers: SceneBuffers,
     camera: CameraPass,
     /// The in-scatter passes' output (in the targets' format).
-    inscatter: wgpu::Texture,
+    inscatter: super::ViewedTexture,
     /// What the frames are for: the targets' formats.
     targets: FrameTargets,
     composite: CompositePass,
@@ -187,25 +187,28 @@ impl<'c> GpuSceneRenderer<'c> {
         if scene.lights.is_empty() {
             anyhow::bail!("the scene has no light");
         }
-        // One airlight table for every light: they all see the scene's medium.
-        let airlight = std::sync::Arc::new(super::spoke_inscatter::AirlightBuffer::new(device, "renderer"));
+        // One set of pipelines and one airlight table for every light: they differ only in their maps,
+        // segments and uniforms, and all see the scene's medium.
+        let shared = super::shafts::SharedByLights::new(device);
         let shafts = scene
             .lights
             .iter()
             .map(|_| {
-                let airlight = Some(airlight.clone());
+                let shared = Some(&shared);
                 LightShafts::with_options(
-                    device, &ctx.queue, settings, width, height, stride, statistics, targets, airlight,
+                    device, &ctx.queue, settings, width, height, stride, statistics, targets, shared,
                 )
             })
             .collect::<Result<Vec<_>>>()
             .map_err(in_adapter)?;
         let camera = CameraPass::new(device, &CameraConfig { width, height, targets }).map_err(in_adapter)?;
-        let composite = CompositePass::new(device, CompositeConfig { width, height, targets }).map_err(in_adapter)?;
+        let cache = &shared.pipelines;
+        let composite =
+            CompositePass::new(device, cache, CompositeConfig { width, height, targets }).map_err(in_adapter)?;
         let accumulate = match scene.lights.len() {
             1 => None,
             _ => Some(
-                AccumulatePass::new(device, &ctx.queue, AccumulateConfig { width, height, targets })
+                AccumulatePass::new(device, cache, &ctx.queue, AccumulateConfig { width, height, targets })
                     .map_err(in_adapter)?,
             ),
         };
@@ -294,6 +297,15 @@ impl<'c> GpuSceneRenderer<'c> {
         })
     }
 
+    /// Runs one frame (submitted at once) and returns its compute work per pass scope: the dispatches and
+    /// the invocations they launched, the indirect dispatches' workgroups read back afterwards (blocking,
+    /// so not for a timed frame). The light-depth and camera passes draw, and are not in it.
+    pub fn frame_work(&mut self) -> Result<std::collections::BTreeMap<String, super::PassWork>> {
+        let (timing, work) = super::pass::record_work(|| self.frame_with(FrameClock::Wall));
+        timing?;
+        super::pass::resolve_work(&self.ctx.device, &self.ctx.queue, &work)
+    }
+
     /// Runs one frame, submitted and timed as `clock` says. Afterwards an adaptive segment buffer grows if
     /// the frame needed more (`grew_segments`), outside the frame's wall clock.
     pub fn frame_with(&mut self, clock: FrameClock) -> Result<FrameTiming> {
@@ -305,11 +317,10 @@ impl<'c> GpuSceneRenderer<'c> {
             .map(|(s, light)| s.prepare(&ctx.queue, &scene.camera, light, &scene.medium))
             .collect();
         let casters = self.scene_buffers.casters();
-        let t_hit = self.camera.t_hit.create_view(&Default::default());
-        let surface = self.camera.surface.create_view(&Default::default());
-        let inscatter = self.inscatter.create_view(&Default::default());
-        let front_maps: Vec<wgpu::TextureView> =
-            self.shafts.iter().map(|s| s.light_depth.front.create_view(&Default::default())).collect();
+        let t_hit = self.camera.t_hit.view.clone();
+        let surface = self.camera.surface.view.clone();
+        let inscatter = self.inscatter.view.clone();
+        let front_maps: Vec<wgpu::TextureView> = self.shafts.iter().map(|s| s.light_depth.front.view.clone()).collect();
         let (camera, composite, accumulate) = (&self.camera, &self.composite, &self.accumulate);
         let camera_inputs: Vec<CameraInputs> = (self.shafts.iter().zip(&front_maps).zip(&self.plans))
             .map(|((shafts, front_map), plan)| CameraInputs {
@@ -322,9 +333,7 @@ impl<'c> GpuSceneRenderer<'c> {
             .collect();
         // With several lights the composite reads their sum.
         let (sum_surface, sum_inscatter) = match accumulate {
-            Some(a) => {
-                (Some(a.surface.create_view(&Default::default())), Some(a.inscatter.create_view(&Default::default())))
-            }
+            Some(a) => (Some(a.surface.view.clone()), Some(a.inscatter.view.clone())),
             None => (None, None),
         };
         let composite_inputs = CompositeInputs {

@@ -149,7 +149,12 @@ const TOTAL_MAPPING: u8 = 2;
 const TOTAL_MAPPED: u8 = 3;
 
 impl SegmentsPass {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, config: SegmentsConfig) -> Result<Self> {
+    pub fn new(
+        device: &wgpu::Device,
+        cache: &super::PipelineCache,
+        queue: &wgpu::Queue,
+        config: SegmentsConfig,
+    ) -> Result<Self> {
         let layout = DeclaredLayout::new(device, OWNER, wgpu::ShaderStages::COMPUTE, SegmentsBindings::BINDINGS);
         let adaptive = matches!(config.capacity, SegmentCapacity::Adaptive(_));
         let constants = [
@@ -166,7 +171,8 @@ impl SegmentsPass {
             SegmentBuild::Invocation => "main",
             SegmentBuild::Auto => unreachable!("resolved above"),
         };
-        let pipelines = super::KindPipelines::compute_per_kind(device, OWNER, entry, &groups, &parts, &constants)?;
+        let pipelines =
+            super::KindPipelines::compute_per_kind(device, cache, OWNER, entry, &groups, &parts, &constants)?;
         let capacity = config.initial_slots();
         let params = super::uniform_buffer(device, "segments::params", 16);
         queue.write_buffer(&params, 0, bytemuck::cast_slice(&[capacity as u32, 0, 0, 0]));

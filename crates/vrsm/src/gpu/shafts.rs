@@ -79,6 +79,21 @@ pub struct FramePlan {
     pub variant: super::VariantKey,
 }
 
+/// What the lights of one renderer share, however many there are: the compiled pipelines (one per pass,
+/// entry point and variant) and the airlight table (one per phase asymmetry g: the lights see one medium).
+/// Each light owns only its maps, segments, lists and uniforms.
+#[derive(Clone)]
+pub struct SharedByLights {
+    pub pipelines: super::PipelineCache,
+    pub airlight: Arc<AirlightBuffer>,
+}
+
+impl SharedByLights {
+    pub fn new(device: &wgpu::Device) -> Self {
+        Self { pipelines: Default::default(), airlight: Arc::new(AirlightBuffer::new(device, "shafts")) }
+    }
+}
+
 /// The passes of a method that walks spokes (made only when the settings ask for one), as its
 /// [`Plan::Spokes`] says: what it builds per spoke, and where it walks.
 pub struct SpokePasses {
@@ -143,9 +158,9 @@ impl LightShafts {
     }
 
     /// The passes with the statistics counters compiled out (`statistics` false) or in, writing in-scatter
-    /// targets of the format `targets` gives (half floats for frames that are only shown), and reading
-    /// `airlight` when given (a renderer shares one table between its lights; by default the passes make
-    /// their own).
+    /// targets of the format `targets` gives (half floats for frames that are only shown), and with the
+    /// pipelines and airlight table of `shared` when given (a renderer's lights share them; by default the
+    /// light makes its own).
     #[allow(clippy::too_many_arguments)]
     pub fn with_options(
         device: &wgpu::Device,
@@ -156,10 +171,11 @@ impl LightShafts {
         caster_stride: u64,
         statistics: bool,
         targets: FrameTargets,
-        airlight: Option<Arc<AirlightBuffer>>,
+        shared: Option<&SharedByLights>,
     ) -> Result<Self> {
         settings.validate()?;
-        let airlight = airlight.unwrap_or_else(|| Arc::new(AirlightBuffer::new(device, "shafts")));
+        let shared = shared.cloned().unwrap_or_else(|| SharedByLights::new(device));
+        let (cache, airlight) = (&shared.pipelines, &shared.airlight);
         crate::scene::validate_image_size(width, height)?;
         settings.method.check_gpu()?;
         let plan = settings.method.plan();
@@ -211,18 +227,19 @@ impl LightShafts {
         )?;
         let spoke_passes = match (data, at) {
             (Some(data), Some(at)) => Some(SpokePasses {
-                map: if explicit_map { Some(RadialMapPass::new(device, map_config)?) } else { None },
+                map: if explicit_map { Some(RadialMapPass::new(device, cache, map_config)?) } else { None },
                 segments: match data {
-                    SpokeData::Segments => Some(SegmentsPass::new(device, queue, segments_config)?),
+                    SpokeData::Segments => Some(SegmentsPass::new(device, cache, queue, segments_config)?),
                     SpokeData::Trees => None,
                 },
                 tree: match data {
-                    SpokeData::Trees => Some(MinMaxTreePass::new(device, queue, tree_config)?),
+                    SpokeData::Trees => Some(MinMaxTreePass::new(device, cache, queue, tree_config)?),
                     SpokeData::Segments => None,
                 },
                 inscatter: match at {
                     WalkAt::Pixels => Some(SpokeInscatterPass::with_airlight(
                         device,
+                        cache,
                         SpokeInscatterConfig {
                             width,
                             height,
@@ -242,11 +259,11 @@ impl LightShafts {
                 },
                 epipolar: match at {
                     WalkAt::EpipolarSamples => {
-                        Some(EpipolarSamplingPass::with_airlight(device, epipolar_config, airlight.clone())?)
+                        Some(EpipolarSamplingPass::with_airlight(device, cache, epipolar_config, airlight.clone())?)
                     }
                     WalkAt::Pixels => None,
                 },
-                march: FallbackMarchPass::new(device, FallbackMarchConfig { width, height, targets })?,
+                march: FallbackMarchPass::new(device, cache, FallbackMarchConfig { width, height, targets })?,
             }),
             _ => None,
         };
@@ -258,12 +275,14 @@ impl LightShafts {
             spokes: super::storage_buffer(device, "shafts::spokes", settings.spokes as u64 * 16),
             light_depth: LightDepthPass::new(
                 device,
+                cache,
                 &LightDepthConfig { resolution: settings.shadow_map, caster_stride },
             )?,
-            depth_to_distance: DepthToDistancePass::new(device, DepthToDistanceConfig { width, height })?,
+            depth_to_distance: DepthToDistancePass::new(device, cache, DepthToDistanceConfig { width, height })?,
             spoke_passes,
             traditional: TraditionalPass::new(
                 device,
+                cache,
                 TraditionalConfig {
                     width,
                     height,
@@ -362,7 +381,7 @@ impl LightShafts {
         t_hit: &wgpu::TextureView,
         output: &wgpu::TextureView,
     ) {
-        let front_map = self.light_depth.front.create_view(&Default::default());
+        let front_map = self.light_depth.front.view.clone();
         let frame = &self.frame;
         let light = plan.variant.light;
         let missing = || -> ! { panic!("LightShafts for {} has no {} pass", self.settings.method.name(), step.name()) };
@@ -370,7 +389,7 @@ impl LightShafts {
         match step {
             Stage::RadialMap => {
                 let map = passes().map.as_ref().unwrap_or_else(|| missing());
-                let back_map = self.light_depth.back.create_view(&Default::default());
+                let back_map = self.light_depth.back.view.clone();
                 let inputs =
                     RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes, light };
                 map.encode(device, encoder, timer, &inputs);
@@ -378,7 +397,7 @@ impl LightShafts {
             Stage::Segments => {
                 let passes = passes();
                 let segments = passes.segments.as_ref().unwrap_or_else(|| missing());
-                let back_map = self.light_depth.back.create_view(&Default::default());
+                let back_map = self.light_depth.back.view.clone();
                 let inputs = SegmentsInputs {
                     frame,
                     spokes: &self.spokes,
@@ -489,7 +508,7 @@ impl LightShafts {
                 self.depth_to_distance.set_projection(queue, *world_from_camera_clip);
                 let inputs = DepthToDistanceInputs { frame: &self.frame, depth: view };
                 self.depth_to_distance.encode(device, encoder, timer, &inputs);
-                converted = self.depth_to_distance.distance.create_view(&Default::default());
+                converted = self.depth_to_distance.distance.view.clone();
                 &converted
             }
         };

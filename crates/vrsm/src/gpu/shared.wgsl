@@ -133,7 +133,11 @@ struct RaySpoke {
 const LIST_GROUP: u32 = 64u;
 const MAX_GROUPS_X: u32 = 65535u;
 
-// The workgroups that cover a list of `count` entries.
+// The workgroups that cover a list of `count` entries. A list carries its consumer's indirect dispatch in
+// its header (`groups`, after `count`), written by the pass that fills it: each workgroup that appends
+// entries [first, first + n) raises each component to list_workgroups(first + n) with atomicMax. Every
+// component grows with the length, so the maximum over the workgroups is the whole list's (the workgroup
+// that appended last holds the end), and no one-invocation dispatch sizes the consumer.
 fn list_workgroups(count: u32) -> vec3<u32> {
     let groups = (count + LIST_GROUP - 1u) / LIST_GROUP;
     return vec3<u32>(min(groups, MAX_GROUPS_X), (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X, 1u);

@@ -126,13 +126,14 @@ pub struct SpokeInscatterPass {
 
 impl SpokeInscatterPass {
     /// The pass with its own airlight table.
-    pub fn new(device: &wgpu::Device, config: SpokeInscatterConfig) -> Result<Self> {
-        Self::with_airlight(device, config, Arc::new(AirlightBuffer::new(device, OWNER)))
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: SpokeInscatterConfig) -> Result<Self> {
+        Self::with_airlight(device, cache, config, Arc::new(AirlightBuffer::new(device, OWNER)))
     }
 
     /// The pass reading a shared airlight table.
     pub fn with_airlight(
         device: &wgpu::Device,
+        cache: &super::PipelineCache,
         config: SpokeInscatterConfig,
         airlight: Arc<AirlightBuffer>,
     ) -> Result<Self> {
@@ -158,7 +159,8 @@ impl SpokeInscatterPass {
             config.targets,
         );
         let parts = [source.as_str()];
-        let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
+        let pipelines =
+            super::VariantPipelines::compute(device, cache, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);
         Ok(Self { config, layout, pipelines, stats, airlight })
     }
@@ -216,7 +218,7 @@ impl SpokeInscatterPass {
             _ => panic!("spoke_inscatter: the inputs' shadow data does not match the pass's walker"),
         };
         encoder.clear_buffer(&self.stats, 0, None);
-        encoder.clear_buffer(inputs.march_list, 0, Some(4));
+        encoder.clear_buffer(inputs.march_list, 0, Some(super::LIST_HEADER));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         let pipeline = self.pipelines.get(device, inputs.variant);
         dispatch(encoder, timer, OWNER, &pipeline, &[&bind], Workgroups::Direct(workgroups));

@@ -23,6 +23,8 @@ override COUNT_STATS: bool = true;
 
 struct MarchList {
     count: atomic<u32>,
+    // the fallback march's indirect dispatch (list_workgroups)
+    groups: array<atomic<u32>, 3>,
     // x | y << 16
     pixels: array<u32>,
 }
@@ -79,6 +81,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
         let marched = atomicLoad(&group_marched);
         if (marched > 0u) {
             group_first = atomicAdd(&march_list.count, marched);
+            let groups = list_workgroups(group_first + marched);
+            atomicMax(&march_list.groups[0], groups.x);
+            atomicMax(&march_list.groups[1], groups.y);
+            atomicMax(&march_list.groups[2], groups.z);
         }
         if (COUNT_STATS) {
             atomicAdd(&stats[0], atomicLoad(&group_reads));

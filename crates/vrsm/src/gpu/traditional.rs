@@ -55,7 +55,7 @@ pub struct TraditionalPass {
 }
 
 impl TraditionalPass {
-    pub fn new(device: &wgpu::Device, config: TraditionalConfig) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: TraditionalConfig) -> Result<Self> {
         let layout = DeclaredLayout::with_targets(
             device,
             OWNER,
@@ -69,7 +69,8 @@ impl TraditionalPass {
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
         ];
-        let pipelines = super::VariantPipelines::compute(device, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
+        let pipelines =
+            super::VariantPipelines::compute(device, cache, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
         let front_sampler = super::nearest_sampler(device, "traditional::front_sampler");
         Ok(Self { config, layout, pipelines, stats, front_sampler })
