@@ -511,7 +511,8 @@ fn parallel_build_covers_every_spoke_of_a_large_map() {
 }
 
 /// The min-max tree pass builds exactly the CPU's trees (maxima and minima are exact) from random rows,
-/// for a step count that is not a power of two (padded leaves) and one below a block of 64.
+/// for a step count that is not a power of two (padded leaves) and one below a block of 64; the GPU's map
+/// and nodes are texel-major (tree_layout.wgsl), the CPU's spoke-major.
 #[test]
 fn minmax_tree_pass_matches_cpu() {
     use vrsm::gpu::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
@@ -530,7 +531,8 @@ fn minmax_tree_pass_matches_cpu() {
                 }
             })
             .collect();
-        let fixture = SegmentsFixture::new(&ctx, spokes, steps, 8, &rows);
+        let texel_major = vrsm::gpu::radial_map::texel_major(&rows, spokes, steps);
+        let fixture = SegmentsFixture::new(&ctx, spokes, steps, 8, &texel_major);
         let pass = MinMaxTreePass::new(device, &Default::default(), queue, MinMaxTreeConfig { spokes, steps }).unwrap();
         let mut encoder = device.create_command_encoder(&Default::default());
         pass.encode(
@@ -541,8 +543,9 @@ fn minmax_tree_pass_matches_cpu() {
         );
         queue.submit([encoder.finish()]);
         let bytes = vrsm::gpu::read_buffer(device, queue, &pass.tree, pass.config.bytes()).unwrap();
-        let gpu_nodes: &[[f32; 2]] = bytemuck::cast_slice(&bytes);
         let leaves = steps.next_power_of_two();
+        let gpu_nodes =
+            vrsm::gpu::radial_map::spoke_major(bytemuck::cast_slice::<u8, [f32; 2]>(&bytes), spokes, leaves - 1);
         // The GPU's "no occluder" (3e38) and padding (±3.4e38) are the CPU's ±∞.
         let inf = |v: f32| {
             if v >= 1e38 {

@@ -716,7 +716,7 @@ twins![
             ("set_lit", "lit_ranges.wgsl", "crate::spokes::walk::LitRanges::set"),
         ],
         eval: "boundary_calls = 0u;
-        let w = walk_tree(u32(a.x), u32(a.y), u32(a.z), b.x, b.y, a.w, WalkContext(0.0));
+        let w = walk_tree(u32(a.x), u32(b.z), u32(a.y), u32(a.z), b.x, b.y, a.w, WalkContext(0.0));
         out = vec4<f32>(w.value.x, f32(w.reads), f32(boundary_calls), 0.0);",
         check: |h| {
             // Random spokes (with slack, lit gaps and a padded tree) and ray ranges: the same value (which
@@ -751,10 +751,13 @@ twins![
                     let u1 = u0 + rng.range(0.0, 0.7);
                     let q = rng.range(0.0, 0.6);
                     let a = Vec4::new(i, steps as f32, leaves as f32, q);
-                    [a, Vec4::new(u0, u1, 0.0, 0.0), Vec4::ZERO, Vec4::ZERO]
+                    [a, Vec4::new(u0, u1, spokes as f32, 0.0), Vec4::ZERO, Vec4::ZERO]
                 })
                 .collect();
-            let data = TwinData { leaves: &rows, nodes: &nodes, ..Default::default() };
+            // The GPU's map and nodes are texel-major (tree_layout.wgsl).
+            let leaves_gpu = vrsm::gpu::radial_map::texel_major(&rows, spokes, steps);
+            let nodes_gpu = vrsm::gpu::radial_map::texel_major(&nodes, spokes, leaves - 1);
+            let data = TwinData { leaves: &leaves_gpu, nodes: &nodes_gpu, ..Default::default() };
             for (c, g) in cases.iter().zip(h.run_with(&cases, &data)) {
                 let (front, back, tree) = &cpu_rows[c[0].x as usize];
                 let mut calls = 0u32;

@@ -97,7 +97,7 @@ impl MinMaxTreePass {
             timer,
             OWNER,
             &[
-                (&self.blocks_pipeline, group, Workgroups::Direct([groups(blocks, 64), spokes, 1])),
+                (&self.blocks_pipeline, group, Workgroups::Direct([groups(spokes, 64), blocks, 1])),
                 (&self.top_pipeline, group, Workgroups::Direct([groups(spokes, 64), 1, 1])),
             ],
         );

@@ -1,11 +1,12 @@
 // minmax_tree.wgsl — the min-max trees of the rival method (Chen et al. 2011) over the radial map's
 // spokes (twin of spokes::minmax::build_tree). `blocks`: one invocation per block of up to 64 leaves of a
 // spoke builds the levels inside its block; `top`: one invocation per spoke builds the levels above.
+// Neighbouring invocations build neighbouring spokes, whose nodes lie side by side.
 // Node = (largest front, smallest back) versine; padding leaves past the spoke's end decide nothing.
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 @group(0) @binding(1) var<storage, read> radial_map: array<vec2<f32>>;
-// per spoke: levels 1 ..= log2(leaves), leaves - 1 nodes
+// texel-major (tree_layout.wgsl), as is the radial map: levels 1 ..= log2(leaves) of every spoke
 @group(0) @binding(2) var<storage, read_write> tree: array<vec2<f32>>;
 @group(0) @binding(3) var<uniform> params: TreeParams;
 
@@ -20,14 +21,14 @@ fn combine(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
 // twin: crate::spokes::minmax::leaf
 fn leaf(i: u32, j: u32) -> vec2<f32> {
     if (j < frame.steps) {
-        return radial_map[i * frame.steps + j];
+        return radial_map[texel_major(i, j, frame.spokes)];
     }
     return vec2<f32>(-BIG, BIG);
 }
 
 // Node k of level l >= 1 of spoke i.
 fn node_at(i: u32, level: u32, k: u32) -> u32 {
-    return i * (params.leaves - 1u) + level_offset(params.leaves, level) + k;
+    return texel_major(i, level_offset(params.leaves, level) + k, frame.spokes);
 }
 
 // Builds the levels above leaves [first_leaf, first_leaf + width) up to their one root (width a power of
@@ -51,8 +52,8 @@ fn build_block(i: u32, first_leaf: u32, width: u32) {
 fn blocks(@builtin(global_invocation_id) gid: vec3<u32>) {
     let width = min(BLOCK, params.leaves);
     let per_spoke = params.leaves / width;
-    let i = gid.y;
-    let block = gid.x;
+    let i = gid.x;
+    let block = gid.y;
     if (i >= frame.spokes || block >= per_spoke || params.leaves < 2u) {
         return;
     }

@@ -1,5 +1,11 @@
 // radial_map.wgsl — paper Section 3.3: the shadow maps re-sampled along the spokes. One invocation per
-// texel (x: texel along the spoke, y: spoke); each stores (front, back) versine beta (radial_texel.wgsl).
+// texel; each stores (front, back) versine beta (radial_texel.wgsl). Spoke-major (texel j of spoke i at
+// i * steps + j, x: texel along the spoke) for the segments pass, which builds a spoke's segments with a
+// workgroup over its texels; texel-major (tree_layout.wgsl, x: spoke) for the min-max method, whose camera
+// rays read neighbouring spokes.
+
+// The map's layout.
+override TEXEL_MAJOR: bool = false;
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 @group(0) @binding(1) var front_map: texture_2d<f32>;
@@ -10,10 +16,16 @@
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let j = gid.x;
-    let i = gid.y;
+    var i = gid.y;
+    var j = gid.x;
+    var at = i * frame.steps + j;
+    if (TEXEL_MAJOR) {
+        i = gid.x;
+        j = gid.y;
+        at = texel_major(i, j, frame.spokes);
+    }
     if (j >= frame.steps || i >= frame.spokes) {
         return;
     }
-    radial_map[i * frame.steps + j] = spoke_texel(spokes[i], j);
+    radial_map[at] = spoke_texel(spokes[i], j);
 }

@@ -30,6 +30,7 @@ pub struct GpuIntermediates {
     /// Per pixel distance to the nearest surface.
     pub t_hit: Vec<f32>,
     /// Radial shadow map texels `(front, back)` versine (a spoke method with an explicit radial map only).
+    /// Spoke-major, as the CPU's (`spokes × steps`), whatever the GPU's layout.
     pub radial_map: Vec<[f32; 2]>,
     /// Per spoke `(stored, needed)`, the segments of the buffer (lit ones with versine `NO_OCCLUDER`),
     /// and where each spoke's segments start (then the total needed).
@@ -566,7 +567,12 @@ impl<'c> GpuSceneRenderer<'c> {
         if let (Some(radial), true) = (&shafts.spoke_passes, plan.method.uses_spokes()) {
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
             if let Some(map) = &radial.map {
-                i.radial_map = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();
+                let texels: Vec<[f32; 2]> = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();
+                // Spoke-major, as the CPU's map.
+                i.radial_map = match map.config.texel_major {
+                    false => texels,
+                    true => super::radial_map::spoke_major(&texels, map.config.spokes, map.config.steps),
+                };
             }
             if let Some(segments) = &radial.segments {
                 i.counts = shafts.read_segment_counts(device, &ctx.queue)?;

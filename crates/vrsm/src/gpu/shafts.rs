@@ -202,7 +202,8 @@ impl LightShafts {
             statistics,
             targets,
         };
-        let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
+        // The min-max trees read the map texel-major, the segments pass spoke-major.
+        let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps, texel_major: trees };
         let tree_config = MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps };
         let segments_config = SegmentsConfig {
             spokes: settings.spokes,

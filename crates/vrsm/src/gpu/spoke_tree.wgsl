@@ -11,5 +11,5 @@ fn spoke_walkable(i: u32) -> bool {
 }
 
 fn walk_spoke(i: u32, u0: f32, u1: f32, q: f32, ctx: WalkContext) -> Walk {
-    return walk_tree(i, frame.steps, tree_params.leaves, u0, u1, q, ctx);
+    return walk_tree(i, frame.spokes, frame.steps, tree_params.leaves, u0, u1, q, ctx);
 }

@@ -84,7 +84,7 @@ pub fn bytes_written(
     };
     let spokes = settings.spokes as u64;
     if plan.explicit_radial_map(settings.segment_source == SegmentSource::RadialMap) {
-        let config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps };
+        let config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps, texel_major: false };
         bytes.insert("radial_map", lights * config.bytes());
     }
     match data {

@@ -2,7 +2,7 @@
 // spokes::minmax::walk_tree): from the leaf under the ray's start, climb while the node above is decided
 // (lit: q <= its smallest back; shadowed: q > its largest front), jump to that node's end, and hand every
 // change between lit and shadowed to set_lit (lit_ranges.wgsl). The including shader defines `radial_map`
-// (the leaves), `tree` (the nodes above them, tree_layout.wgsl) and `boundary`.
+// (the leaves), `tree` (the nodes above them), both texel-major (tree_layout.wgsl), and `boundary`.
 
 // 1: taken as lit, 0: as shadowed, -1: neither; where both would do the ray keeps its state `lit`.
 // twin: crate::spokes::minmax::node_decides
@@ -21,25 +21,24 @@ fn node_decides(node: vec2<f32>, q: f32, lit: bool) -> i32 {
     return -1;
 }
 
-// Descends spoke i's tree (steps texels, leaves leaves) over [u0, u1] for a ray of versine q; reads
-// counts the nodes visited.
+// Descends spoke i's tree (of `spokes` spokes of steps texels, leaves leaves) over [u0, u1] for a ray of
+// versine q; reads counts the nodes visited.
 // twin: crate::spokes::minmax::walk_tree
-fn walk_tree(i: u32, steps: u32, leaves: u32, u0: f32, u1: f32, q: f32, ctx: WalkContext) -> Walk {
+fn walk_tree(i: u32, spokes: u32, steps: u32, leaves: u32, u0: f32, u1: f32, q: f32, ctx: WalkContext) -> Walk {
     var w = Walk(vec3<f32>(0.0), 0u);
     var state = WalkState(vec3<f32>(0.0), false);
     var p = u0;
     var j = min(u32(max(floor(u0 * f32(steps)), 0.0)), steps - 1u);
-    let tree_base = i * (leaves - 1u);
     loop {
         w.reads += 1u;
-        var lit = node_decides(radial_map[i * steps + j], q, state.lit) == 1;
+        var lit = node_decides(radial_map[texel_major(i, j, spokes)], q, state.lit) == 1;
         var level = 0u;
         loop {
             if ((leaves >> (level + 1u)) == 0u) {
                 break;
             }
             w.reads += 1u;
-            let node = tree[tree_base + level_offset(leaves, level + 1u) + (j >> (level + 1u))];
+            let node = tree[texel_major(i, level_offset(leaves, level + 1u) + (j >> (level + 1u)), spokes)];
             let decided = node_decides(node, q, state.lit);
             if (decided < 0) {
                 break;

@@ -151,7 +151,7 @@ pass_pieces! {
     FALLBACK_MARCH = "fallback_march.wgsl", requires [MARCH];
     LIGHT_DEPTH = "light_depth.wgsl", requires [PRELUDE];
     MINMAX_TREE = "minmax_tree.wgsl", requires [TREE_LAYOUT];
-    RADIAL_MAP = "radial_map.wgsl", requires [RADIAL_TEXEL];
+    RADIAL_MAP = "radial_map.wgsl", requires [RADIAL_TEXEL, TREE_LAYOUT];
     SEGMENTS = "segments.wgsl", requires [RADIAL_TEXEL, SEGMENT];
     TRADITIONAL = "traditional.wgsl", requires [MARCH];
 }
