@@ -87,7 +87,9 @@ fn a_gzipped_obj_of_134_million_triangles_fails_at_once() {
     let start = Instant::now();
     let e = format!("{:#}", mesh_io::load_mesh(&path).unwrap_err());
     eprintln!("{size}-byte OBJ bomb refused in {:?}", start.elapsed());
-    assert!(start.elapsed() < FAST, "{:?}", start.elapsed());
+    // It must parse the budget's 20M triangles before it can refuse (about 1 s here, more on a loaded
+    // machine); reading all 134M would take about seven times as long.
+    assert!(start.elapsed() < 3 * FAST, "{:?}", start.elapsed());
     assert!(e.contains("bomb.obj.gz") && e.contains("asks for 20000001 triangles"), "{e}");
     assert!(e.contains("at most 20000000 triangles") && e.contains("--max-triangles"), "{e}");
     // Every member is read: a smaller one within the budget loads whole.

@@ -5,9 +5,11 @@
 //! and a stage's [`crate::method::Stage::name`] is its pass's module.
 //!
 //! Every pass is one struct that owns what it creates (its pipeline or its [`Variants`], its declared
-//! bind-group layout, its own buffers and textures), made by `new(device, &config)` and run by
+//! bind-group layout, its own buffers and textures), made by `new(device, cache, config)` (its pipelines
+//! compiled through a [`PipelineCache`] that a renderer's lights share) and run by
 //! `encode(&self, device, encoder, timer, &Inputs)` with a named inputs struct from which it fills the bind
-//! group that its `bind_group!` declares ([`pass`]). Its WGSL sits beside it. Each pass runs in a debug group
+//! group that its `bind_group!` declares ([`pass`]; the bind group is made again only when a resource
+//! changes). Its WGSL sits beside it. Each pass runs in a debug group
 //! and, where the adapter has timestamp queries, a timer scope. [`LightShafts`] chains the light-depth and
 //! in-scatter passes for embedding in another wgpu application; [`GpuSceneRenderer`] adds the camera,
 //! accumulate and composite passes around it for `vrsm render` (docs/design.md, "How a GPU pass is built").

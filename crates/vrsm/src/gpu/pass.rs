@@ -157,16 +157,6 @@ impl PipelineCache {
         compiled.insert(key, Box::new(made.clone()));
         Ok(made)
     }
-
-    /// How many pipelines (or sets of them, for a pass that makes several at once) were compiled.
-    pub fn len(&self) -> usize {
-        self.compiled.lock().expect("a pipeline's creation does not panic").len()
-    }
-
-    /// Nothing was compiled yet.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
 }
 
 /// How a pass binds one resource.
@@ -429,7 +419,7 @@ impl DeclaredLayout {
     }
 
     /// A bind group with `resources` in the order of the declared table: the one made before if these
-    /// resources were bound recently ([`KEPT_BIND_GROUPS`]), else a new one.
+    /// resources were bound recently (the layout keeps its last four), else a new one.
     pub fn bind(&self, device: &wgpu::Device, resources: &[wgpu::BindingResource]) -> wgpu::BindGroup {
         assert_eq!(
             resources.len(),

@@ -137,7 +137,7 @@ const MAX_GROUPS_X: u32 = 65535u;
 // its header (`groups`, after `count`), written by the pass that fills it: each workgroup that appends
 // entries [first, first + n) raises each component to list_workgroups(first + n) with atomicMax. Every
 // component grows with the length, so the maximum over the workgroups is the whole list's (the workgroup
-// that appended last holds the end), and no one-invocation dispatch sizes the consumer.
+// whose block is last holds the end), and no one-invocation dispatch sizes the consumer.
 fn list_workgroups(count: u32) -> vec3<u32> {
     let groups = (count + LIST_GROUP - 1u) / LIST_GROUP;
     return vec3<u32>(min(groups, MAX_GROUPS_X), (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X, 1u);

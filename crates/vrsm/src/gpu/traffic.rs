@@ -79,7 +79,7 @@ pub fn bytes_written(
         false => settings.method.plan(),
     };
     let Plan::Spokes { data, at } = plan else {
-        bytes.insert("traditional", pixels * texel);
+        bytes.insert("traditional", lights * pixels * texel);
         return bytes;
     };
     let spokes = settings.spokes as u64;
@@ -152,5 +152,12 @@ mod tests {
         let march = bytes_written(&scene, &settings, FrameTargets::Display, &fell_back);
         assert_eq!(march["traditional"] as f64, 8.0 * pixels, "a frame that fell back to the march");
         assert!(!march.contains_key("segments"));
+        // Several lights: each light's passes write their targets, the sum is composited once.
+        let mut two = scene.clone();
+        two.lights.push(two.lights[0].clone());
+        let both = bytes_written(&two, &settings, FrameTargets::Display, &fell_back);
+        assert_eq!((both["traditional"], both["camera"]), (2 * march["traditional"], 2 * march["camera"]));
+        assert_eq!(both["composite"], march["composite"]);
+        assert_eq!(both["accumulate"] as f64, (32.0 + 2.0 * 8.0) * pixels);
     }
 }
