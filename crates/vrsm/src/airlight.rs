@@ -217,10 +217,10 @@ pub struct TableRow {
     pub frac: f32,
 }
 
-/// The row of row variable `rv` (`u` or `z`), at `√rv / (1 + √rv)`.
+/// The row of row variable `rv` (`u` or `z`) from its square root `sr >= 0`, at `sr / (1 + sr)` (the
+/// callers have the root: `√u` per ray, and `√z = √u e0 / √e0` from the column's inverse square root).
 /// WGSL twin: `airlight_row` in airlight.wgsl.
-pub fn airlight_row(rv: f32) -> TableRow {
-    let sr = rv.max(0.0).sqrt();
+pub fn airlight_row(sr: f32) -> TableRow {
     let last = (AIRLIGHT_ROWS - 1) as f32;
     let fr = (sr / (1.0 + sr) * last).clamp(0.0, last);
     let row = (fr as u32).min(AIRLIGHT_ROWS as u32 - 2);
@@ -262,6 +262,8 @@ pub struct PointTail {
     /// The first half's row (of `u`) and `1 / (1 + u)`.
     pub row: TableRow,
     pub inv_1pu: f32,
+    /// `√u`, for the second half's row.
+    pub sqrt_u: f32,
 }
 
 /// The per-ray constants of [`inscatter_tail`].
@@ -275,6 +277,7 @@ pub fn tail_ray(medium: &Channel, ray: &RayLight) -> TailRay {
     };
     let sigma_t = medium.sigma_t();
     let u = (sigma_t * h).max(0.0);
+    let sqrt_u = u.sqrt();
     TailRay::Point(PointTail {
         t_c,
         h,
@@ -282,8 +285,9 @@ pub fn tail_ray(medium: &Channel, ray: &RayLight) -> TailRay {
         sigma_t,
         scale: medium.sigma_s / h,
         u,
-        row: airlight_row(u),
+        row: airlight_row(sqrt_u),
         inv_1pu: 1.0 / (1.0 + u),
+        sqrt_u,
     })
 }
 
@@ -304,9 +308,11 @@ pub fn inscatter_tail(table: &[f32], ray: &TailRay, t: f32) -> f32 {
     } else {
         let e0 = s + root;
         let z = ray.u * e0;
-        let xi = 1.0 - 1.0 / e0.sqrt();
-        airlight_lookup(table, half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1, airlight_row(z))
-            / (e0 * (1.0 + z))
+        // One inverse square root gives the column (`1 − 1/√e0`) and the row's `√z = √u e0 / √e0`.
+        let inv_sqrt_e0 = 1.0 / e0.sqrt();
+        let xi = 1.0 - inv_sqrt_e0;
+        let row = airlight_row(ray.sqrt_u * e0 * inv_sqrt_e0);
+        airlight_lookup(table, half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1, row) / (e0 * (1.0 + z))
     };
     ray.scale * k * (-ray.sigma_t * (t + ray.h * root)).exp()
 }

@@ -962,3 +962,33 @@ fn the_lights_share_one_airlight_table_and_their_pipelines() {
         assert_eq!(two, three, "{method:?}: pipelines compiled for two lights and for three");
     }
 }
+
+/// With WebGPU's default limits (all that a browser grants without asking), the per-pixel methods render
+/// what they render with the adapter's own, bit for bit; epipolar sampling does not fit yet (its two
+/// groups bind 14 storage buffers per stage, against 8), and says so, naming the limit. When it is made to
+/// fit, this test fails until epipolar joins the others.
+#[test]
+fn the_per_pixel_methods_fit_webgpu_default_limits() {
+    let Some(ctx) = gpu() else { return };
+    let request = vrsm::gpu::AdapterRequest {
+        limits: vrsm::gpu::DeviceLimits::WebGpuDefaults,
+        ..vrsm::gpu::AdapterRequest::from_env()
+    };
+    let web = GpuContext::open(&request).unwrap();
+    assert_eq!(web.device.limits().max_storage_buffers_per_shader_stage, 8);
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    for method in Method::gpu_methods() {
+        let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene);
+        let rendered = vrsm::gpu::render_gpu(&web, &scene, &settings, 0.0);
+        if method == Method::EpipolarSampling {
+            let e = format!("{:#}", rendered.err().expect("epipolar binds more storage buffers than WebGPU grants"));
+            assert!(e.contains("epipolar_sampling") && e.contains("max_storage_buffers_per_shader_stage"), "{e}");
+            continue;
+        }
+        let web_image = rendered.unwrap().output.image(Aov::Inscatter);
+        let native = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.image(Aov::Inscatter);
+        assert!(web_image.pixels == native.pixels, "{method:?}: the same image with WebGPU's limits");
+    }
+}

@@ -7,10 +7,10 @@ struct TableRow {
     frac: f32,
 }
 
-// The row of row variable rv (u or z), at sqrt(rv) / (1 + sqrt(rv)).
+// The row of row variable rv (u or z) from its square root sr >= 0, at sr / (1 + sr) (the callers have
+// the root: sqrt(u) per ray, sqrt(z) from the column's inverse square root).
 // twin: crate::airlight::airlight_row
-fn airlight_row(rv: f32) -> TableRow {
-    let sr = sqrt(max(rv, 0.0));
+fn airlight_row(sr: f32) -> TableRow {
     let last = f32(AIRLIGHT_ROWS - 1u);
     let fr = clamp(sr / (1.0 + sr) * last, 0.0, last);
     let row = min(u32(fr), AIRLIGHT_ROWS - 2u);
@@ -42,6 +42,8 @@ struct TailRay {
     u: f32,
     row: TableRow,
     inv_1pu: f32,
+    // sqrt(u), for the second half's row
+    sqrt_u: f32,
     // a directional light's closed form (twin of medium::DirectionalTail): G(t) = -scale (t - t_anchor)
     // exp_ratio(k (t - t_anchor)), with `scale` above
     t_anchor: f32,
@@ -59,7 +61,7 @@ fn directional_tail(m: Channel, ray: vec2<f32>) -> TailRay {
     let exponent = -sigma_t * (ray.x + (1.0 + ray.y) * t_anchor);
     let scale = m.sigma_s * phase_hg(-ray.y, m.g) * exp(min(exponent, 80.0));
     let k = sigma_t * max(1.0 + ray.y, 0.0);
-    return TailRay(0.0, 0.0, 0.0, sigma_t, scale, 0.0, TableRow(0u, 0.0), 0.0, t_anchor, k);
+    return TailRay(0.0, 0.0, 0.0, sigma_t, scale, 0.0, TableRow(0u, 0.0), 0.0, 0.0, t_anchor, k);
 }
 
 // G(t) of a directional light's tail.
@@ -76,7 +78,9 @@ fn tail_ray(m: Channel, ray: vec2<f32>) -> TailRay {
     }
     let sigma_t = m.sigma_s + m.sigma_a;
     let u = max(sigma_t * ray.y, 0.0);
-    return TailRay(ray.x, ray.y, 1.0 / ray.y, sigma_t, m.sigma_s / ray.y, u, airlight_row(u), 1.0 / (1.0 + u), 0.0, 0.0);
+    let sqrt_u = sqrt(u);
+    let row = airlight_row(sqrt_u);
+    return TailRay(ray.x, ray.y, 1.0 / ray.y, sigma_t, m.sigma_s / ray.y, u, row, 1.0 / (1.0 + u), sqrt_u, 0.0, 0.0);
 }
 
 // G(t): the unoccluded in-scatter per unit intensity from ray distance t on.
@@ -95,8 +99,11 @@ fn inscatter_tail(ray: TailRay, t: f32) -> f32 {
     } else {
         let e0 = s + root;
         let z = ray.u * e0;
-        let xi = 1.0 - 1.0 / sqrt(e0);
-        k = airlight_lookup(half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1u, airlight_row(z)) / (e0 * (1.0 + z));
+        // One inverse square root gives the column (1 - 1/sqrt(e0)) and the row's sqrt(z) = sqrt(u) e0 / sqrt(e0).
+        let inv_sqrt_e0 = inverseSqrt(e0);
+        let xi = 1.0 - inv_sqrt_e0;
+        let row = airlight_row(ray.sqrt_u * e0 * inv_sqrt_e0);
+        k = airlight_lookup(half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1u, row) / (e0 * (1.0 + z));
     }
     return ray.scale * k * exp(-ray.sigma_t * (t + ray.h * root));
 }

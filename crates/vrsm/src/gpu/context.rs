@@ -40,19 +40,33 @@ pub struct AdapterRequest {
     /// high-performance adapter (`PowerPreference::HighPerformance`, or `WGPU_POWER_PREF` where set).
     pub name: Option<String>,
     pub software: SoftwareAdapters,
+    /// The limits the device is opened with.
+    pub limits: DeviceLimits,
+}
+
+/// The limits [`GpuContext::open`] asks the device for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DeviceLimits {
+    /// The adapter's own, so that large images and buffers work where the hardware allows.
+    #[default]
+    Adapter,
+    /// WebGPU's defaults (`wgpu::Limits::default()`: 8 storage buffers per shader stage, 4 bind groups,
+    /// 16 KiB of workgroup memory, 128 MiB storage bindings), all that a browser grants without asking:
+    /// a native test opens one to find a pass that would not run in a page.
+    WebGpuDefaults,
 }
 
 impl AdapterRequest {
     /// The adapter `WGPU_ADAPTER_NAME` names, if set and not empty; any adapter kind.
     pub fn from_env() -> Self {
         let name = std::env::var("WGPU_ADAPTER_NAME").ok().filter(|n| !n.trim().is_empty());
-        Self { name, software: SoftwareAdapters::Allow }
+        Self { name, software: SoftwareAdapters::Allow, limits: DeviceLimits::Adapter }
     }
 
     /// `name` where given, else `WGPU_ADAPTER_NAME`.
     pub fn named(name: Option<&str>, software: SoftwareAdapters) -> Self {
         let name = name.map(str::to_string).or(Self::from_env().name);
-        Self { name, software }
+        Self { name, software, limits: DeviceLimits::Adapter }
     }
 }
 
@@ -227,8 +241,10 @@ impl GpuContext {
             .map_err(|e| anyhow!("adapter {} ({:?}) cannot run vrsm's passes: {e}", info.name, info.backend))?;
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let required_features = if timestamps { wgpu::Features::TIMESTAMP_QUERY } else { wgpu::Features::empty() };
-        // Ask for the adapter's own limits so that large images and buffers work where the hardware allows.
-        let required_limits = adapter.limits();
+        let required_limits = match request.limits {
+            DeviceLimits::Adapter => adapter.limits(),
+            DeviceLimits::WebGpuDefaults => wgpu::Limits::default(),
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("vrsm::device"),
             required_features,

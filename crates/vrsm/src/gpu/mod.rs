@@ -39,7 +39,7 @@ pub mod wgsl;
 
 use crate::scene::LightKind;
 
-pub use context::{AdapterChoiceError, AdapterRequest, GpuContext, SoftwareAdapters};
+pub use context::{AdapterChoiceError, AdapterRequest, DeviceLimits, GpuContext, SoftwareAdapters};
 pub use light_depth::Casters;
 pub use pass::{bind_groups_created, pipelines_compiled, PassWork, PipelineCache, Timer};
 pub use readback::{blocking_readbacks, read_buffer, read_r32f, read_rgba32f, read_rgba8};
