@@ -4,7 +4,8 @@
 //! timer scope per stage: `keys`; `find_sources`, which appends the walked samples to a list; `walk_sources`;
 //! `interpolate`; `unwarp`, which puts the pixels without a usable sample onto a second list; and
 //! `walk_direct` over that list. A list's filling dispatch writes its walk's indirect arguments into the
-//! list's header, copied (12 bytes) to the walk's dispatch buffer, since the walk binds the list too. Pixels that must be marched go on to the fallback march's list. It owns the slice lines, the sample
+//! list's header, copied (12 bytes) to the walk's dispatch buffer, since the walk binds the list too.
+//! Pixels that must be marched go on to the fallback march's list. It owns the slice lines, the sample
 //! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the spoke
 //! in-scatter pass's segment layout, so that `inscatter()` is the radial method's own function.
 
