@@ -289,7 +289,10 @@ impl SegmentsPass {
         }
         // A quarter more than needed, so that a view that changes a little does not grow every frame.
         self.capacity = (total + total / 4).min(self.config.max_slots());
-        self.segments = super::storage_buffer(device, "segments::segments", self.config.segment_bytes(self.capacity));
+        let grown = super::storage_buffer(device, "segments::segments", self.config.segment_bytes(self.capacity));
+        // The bind groups the layouts keep still hold the old buffer: destroyed, its memory goes back as soon
+        // as the frames in flight are done with it (wgpu waits for them), not when those groups are evicted.
+        std::mem::replace(&mut self.segments, grown).destroy();
         queue.write_buffer(&self.params, 0, bytemuck::cast_slice(&[self.capacity as u32, 0, 0, 0]));
         Ok(true)
     }
