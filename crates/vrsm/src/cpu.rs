@@ -1,4 +1,4 @@
-//! The CPU renderer: camera pass (nearest surface and its direct light), then one of the five methods
+//! The CPU renderer: camera pass (nearest surface and its direct light), then one of the methods
 //! ([`crate::method::Method::ALL`], each run as its plan says) for the in-scatter, composed as
 //! `L = T(t_hit) L_surf + L_in`. It is the readable twin of the GPU renderer ([`crate::gpu`]) and the only
 //! renderer of the `reference` method.
@@ -13,7 +13,7 @@ use crate::bvh::Bvh;
 use crate::bvh::Hit;
 use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
-use crate::method::{Method, Plan, Stage, WalkAt};
+use crate::method::{MarchStart, Method, Plan, Stage, WalkAt};
 use crate::scene::{validate_image_size, Light, Scene};
 use crate::settings::{Choice, RenderSettings};
 use crate::shadow_map::ShadowMaps;
@@ -132,8 +132,8 @@ struct LightImages {
 enum Pixels<'a> {
     /// The spoke frame of a spoke method.
     Spokes(Box<SpokeFrame>),
-    /// The march, with its spacing.
-    March(&'a ShadowMaps, traditional::Spacing),
+    /// The march, with its spacing and where its samples sit in their steps.
+    March(&'a ShadowMaps, traditional::Spacing, MarchStart),
     /// The exact reference.
     Exact,
 }
@@ -222,13 +222,13 @@ fn render_light(
                     fallback = Some(format!("{}: rendered with the traditional march", degeneracy.describe()));
                     method = Method::Traditional;
                     // A spoke frame that fell back marches as a spoke method's own fallback does.
-                    Pixels::March(maps, traditional::Spacing::Equiangular)
+                    Pixels::March(maps, traditional::Spacing::Equiangular, MarchStart::Midpoint)
                 }
             }
         }
-        (Plan::March, Some(maps)) => Pixels::March(maps, traditional::Spacing::Uniform),
+        (Plan::March(start), Some(maps)) => Pixels::March(maps, traditional::Spacing::Uniform, start),
         (Plan::Exact, None) => Pixels::Exact,
-        (Plan::Spokes { .. } | Plan::March, None) | (Plan::Exact, Some(_)) => {
+        (Plan::Spokes { .. } | Plan::March(_), None) | (Plan::Exact, Some(_)) => {
             unreachable!("the plan decides whether the shadow maps are rendered")
         }
     };
@@ -276,9 +276,13 @@ fn render_light(
                             }
                         }
                     }
-                    Pixels::March(m, spacing) => {
+                    Pixels::March(m, spacing, start) => {
                         counts.rays_marched += ray.interval.is_some() as u64;
-                        traditional::march(m, &scene.medium, &ray, settings.steps, *spacing)
+                        let start = match start {
+                            MarchStart::Midpoint => 0.5,
+                            MarchStart::Jittered => traditional::march_jitter(px, py),
+                        };
+                        traditional::march(m, &scene.medium, &ray, settings.steps, *spacing, start)
                     }
                     Pixels::Exact => {
                         let (v, intervals) = reference::inscatter(bvh, &light, &scene.medium, &ray);

@@ -24,6 +24,10 @@ pub enum Method {
     Radial,
     /// Frustum-clipped ray march against the shadow map.
     Traditional,
+    /// The march at few steps with a per-pixel jittered start, as game engines ship it (Bevy's volumetric
+    /// fog): each pixel's samples are shifted along the ray by a fraction of a step from interleaved
+    /// gradient noise (Jimenez 2014), trading the march's banding for noise.
+    Jittered,
     /// The strongest rival on the same radial map: each ray descends a 1D min-max tree of its spoke (Chen
     /// et al. 2011) instead of walking segments.
     #[serde(rename = "minmax")]
@@ -40,6 +44,7 @@ pub enum Method {
 crate::settings::choice!(Method {
     Radial => ("radial", "the paper's method: radial shadow map and shadow segments"),
     Traditional => ("traditional", "frustum-clipped ray march against the shadow map"),
+    Jittered => ("jittered", "the march at few steps with a per-pixel jittered start (interleaved gradient noise)"),
     MinMax => ("minmax", "1D min-max trees over the radial map's spokes (Chen et al. 2011)"),
     EpipolarSampling => ("epipolar", "the radial walk at epipolar samples along each spoke's screen line, interpolated"),
     Reference => ("reference", "ground truth: exact visibility and exact lit intervals (CPU only)"),
@@ -64,11 +69,22 @@ pub enum WalkAt {
     EpipolarSamples,
 }
 
+/// Where a march puts each step's sample within its step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MarchStart {
+    /// At the step's midpoint (the midpoint rule): the same for every pixel.
+    Midpoint,
+    /// At a per-pixel fraction of the step, from interleaved gradient noise
+    /// ([`crate::traditional::march_jitter`]): neighbouring pixels sample the shadow map at different
+    /// depths, so the march's bands become noise.
+    Jittered,
+}
+
 /// What a method computes a frame's in-scatter from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Plan {
-    /// Marches each camera ray against the shadow map.
-    March,
+    /// Marches each camera ray against the shadow map, its samples placed in their steps as `start` says.
+    March(MarchStart),
     /// Re-samples the shadow maps along spokes (Sections 3.1–3.3), builds `data` per spoke and walks it
     /// `at` pixels or samples; a ray that cannot use its spoke is marched.
     Spokes { data: SpokeData, at: WalkAt },
@@ -78,18 +94,26 @@ pub enum Plan {
 
 impl Method {
     /// Every method, in the order the command line lists them.
-    pub const ALL: [Method; 5] =
-        [Method::Radial, Method::Traditional, Method::MinMax, Method::EpipolarSampling, Method::Reference];
+    pub const ALL: [Method; 6] = [
+        Method::Radial,
+        Method::Traditional,
+        Method::Jittered,
+        Method::MinMax,
+        Method::EpipolarSampling,
+        Method::Reference,
+    ];
 
     /// Where the method's rows go in reports (the bench's tables and plots): the baseline first, then the
-    /// rivals on the radial map, the paper's method, epipolar sampling on its segments, the reference.
+    /// engines' march, the rivals on the radial map, the paper's method, epipolar sampling on its segments,
+    /// the reference.
     pub const fn report_rank(self) -> u8 {
         match self {
             Method::Traditional => 0,
-            Method::MinMax => 1,
-            Method::Radial => 2,
-            Method::EpipolarSampling => 3,
-            Method::Reference => 4,
+            Method::Jittered => 1,
+            Method::MinMax => 2,
+            Method::Radial => 3,
+            Method::EpipolarSampling => 4,
+            Method::Reference => 5,
         }
     }
 
@@ -99,7 +123,8 @@ impl Method {
             Method::Radial => Plan::Spokes { data: SpokeData::Segments, at: WalkAt::Pixels },
             Method::MinMax => Plan::Spokes { data: SpokeData::Trees, at: WalkAt::Pixels },
             Method::EpipolarSampling => Plan::Spokes { data: SpokeData::Segments, at: WalkAt::EpipolarSamples },
-            Method::Traditional => Plan::March,
+            Method::Traditional => Plan::March(MarchStart::Midpoint),
+            Method::Jittered => Plan::March(MarchStart::Jittered),
             Method::Reference => Plan::Exact,
         }
     }
@@ -146,7 +171,7 @@ impl Plan {
         match self {
             Plan::Spokes { data: SpokeData::Trees, .. } => true,
             Plan::Spokes { data: SpokeData::Segments, .. } => segments_from_radial_map,
-            Plan::March | Plan::Exact => false,
+            Plan::March(_) | Plan::Exact => false,
         }
     }
 
@@ -170,7 +195,7 @@ impl Plan {
                 });
                 stages.push(Stage::FallbackMarch);
             }
-            Plan::March => stages.push(Stage::March),
+            Plan::March(_) => stages.push(Stage::March),
             Plan::Exact => stages.push(Stage::Exact),
         }
         stages
@@ -202,7 +227,7 @@ pub enum Stage {
     EpipolarSampling,
     /// GPU: the march of the rays a spoke method could not walk (indirect dispatch over a list).
     FallbackMarch,
-    /// The traditional ray march (paper Section 4).
+    /// The traditional ray march (paper Section 4), and the jittered march.
     March,
     /// The exact reference.
     Exact,
@@ -260,7 +285,7 @@ mod tests {
                 );
             }
         }
-        assert_eq!(Method::gpu_methods().collect::<Vec<_>>().len(), 4);
+        assert_eq!(Method::gpu_methods().collect::<Vec<_>>().len(), 5);
         assert!(Method::Reference.check_gpu().is_err() && Method::Radial.check_gpu().is_ok());
     }
 

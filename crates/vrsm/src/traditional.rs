@@ -7,6 +7,9 @@
 //! function takes one more, the transmittance one exponential per channel, and the shadow map one
 //! projective division and a nearest fetch.
 //!
+//! The `jittered` method marches the same way at few steps, each pixel's samples shifted within their
+//! steps by interleaved gradient noise ([`march_jitter`]), as engines do to turn banding into noise.
+//!
 //! The paper's steps are equal in `t` ([`Spacing::Uniform`]). The radial method's fallbacks march with
 //! equal steps in the angle seen from the light instead ([`Spacing::Equiangular`]), as they stand in for
 //! an exact integral: the medium is lit right up to the light, and a ray passing at distance `h` from it
@@ -65,10 +68,21 @@ pub fn march_sample(light: &RayLight, t: f32, phase: &MarchPhase, directional_ph
     }
 }
 
+/// Where pixel `(px, py)`'s jittered march puts each sample within its step, as a fraction of the step in
+/// `[0, 1)`: interleaved gradient noise (Jimenez 2014, "Next generation post processing in Call of Duty:
+/// Advanced Warfare"), whose neighbouring pixels take well-spread fractions, so that the bands a few
+/// steps leave become a fine noise that a small blur or temporal accumulation removes.
+/// WGSL twin: `march_jitter` in shared.wgsl.
+pub fn march_jitter(px: u32, py: u32) -> f32 {
+    let f = (0.067_110_56 * px as f32 + 0.005_837_15 * py as f32).fract();
+    (52.982_918 * f).fract()
+}
+
 /// In-scatter per unit emission along `ray`, per channel, with `steps` shadow-map samples spaced by
-/// `spacing` (each sample's visibility is shared by the channels).
+/// `spacing`, each at fraction `start` of its step (0.5, the midpoint rule, or [`march_jitter`]); each
+/// sample's visibility is shared by the channels.
 /// WGSL twin: `march` in march.wgsl.
-pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing) -> Vec3 {
+pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing, start: f32) -> Vec3 {
     let Some((t_min, t_max)) = ray.interval else { return Vec3::ZERO };
     // A directional light's integrand has no peak: equal steps in t serve it.
     let angle = match (spacing, ray.light) {
@@ -88,7 +102,7 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
     };
     let mut sum = Vec3::ZERO;
     for k in 0..steps {
-        let s = s_min + (k as f32 + 0.5) * ds;
+        let s = s_min + (k as f32 + start) * ds;
         // The sample's t and dt/ds.
         let (t, dt_ds) = match angle {
             None => (s, 1.0),
@@ -107,4 +121,28 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
         }
     }
     sum * ds
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The jitter is a fraction of a step, spread evenly over `[0, 1)` in every block of pixels, and
+    /// differs between neighbours.
+    #[test]
+    fn march_jitter_spreads_evenly_over_a_step() {
+        let mut deciles = [0u32; 10];
+        let mut neighbours_close = 0;
+        for py in 0..64 {
+            for px in 0..64 {
+                let j = march_jitter(px, py);
+                assert!((0.0..1.0).contains(&j), "({px}, {py}): {j}");
+                deciles[(j * 10.0) as usize] += 1;
+                neighbours_close += ((j - march_jitter(px + 1, py)).abs() < 0.05) as u32;
+            }
+        }
+        // 4096 values: about 410 per decile.
+        assert!(deciles.iter().all(|&n| (330..=490).contains(&n)), "{deciles:?}");
+        assert!(neighbours_close < 4096 / 10, "{neighbours_close} neighbours within 0.05");
+    }
 }

@@ -1,5 +1,5 @@
-//! End-to-end checks of the five methods (`radial`, `traditional`, `minmax`, `epipolar` and the `reference`)
-//! on the CPU renderer.
+//! End-to-end checks of the methods (`radial`, `traditional`, `jittered`, `minmax`, `epipolar` and the
+//! `reference`) on the CPU renderer.
 
 #[path = "common/placements.rs"]
 #[allow(dead_code)] // the placements themselves are tests/placements.rs's
@@ -40,6 +40,56 @@ fn mean_abs_error(a: &Image, b: &Image) -> f64 {
 
 fn mean(a: &Image) -> f64 {
     a.pixels.iter().map(|p| p.as_dvec3().element_sum() / 3.0).sum::<f64>() / a.pixels.len() as f64
+}
+
+/// Each pixel's mean over the `k × k` block around it (clamped at the edges): what a small blur or a few
+/// frames of accumulation leave of an image's noise.
+fn box_blur(a: &Image, k: u32) -> Image {
+    let (w, h) = (a.width, a.height);
+    let mut out = a.clone();
+    for y in 0..h {
+        for x in 0..w {
+            let (mut sum, mut n) = (Vec3::ZERO, 0.0);
+            for yy in y.saturating_sub(k / 2)..(y + k.div_ceil(2)).min(h) {
+                for xx in x.saturating_sub(k / 2)..(x + k.div_ceil(2)).min(w) {
+                    sum += a.get(xx, yy);
+                    n += 1.0;
+                }
+            }
+            out.pixels[(y * w + x) as usize] = sum / n;
+        }
+    }
+    out
+}
+
+/// The jittered march at few steps: nearer the reference's mean than the midpoint march (each pixel's
+/// estimate is unbiased over its jitter, where the midpoint rule's error has a sign), and its error is
+/// noise where the midpoint march's is bands, so that a small blur removes most of it and leaves the
+/// midpoint march's bands.
+#[test]
+fn the_jittered_march_turns_the_bands_of_few_steps_into_noise() {
+    let scene = paper_small();
+    let reference = inscatter(&scene, Method::Reference, 256);
+    let blurred_reference = box_blur(&reference, 4);
+    for steps in [8, 16] {
+        let midpoint = inscatter(&scene, Method::Traditional, steps);
+        let jittered = inscatter(&scene, Method::Jittered, steps);
+        let rel = |a: &Image, b: &Image| mean_abs_error(a, b) / mean(b);
+        let bias = (mean(&jittered) - mean(&reference)).abs() / mean(&reference);
+        let bias_m = (mean(&midpoint) - mean(&reference)).abs() / mean(&reference);
+        let (raw_m, raw_j) = (rel(&midpoint, &reference), rel(&jittered, &reference));
+        let (blur_m, blur_j) =
+            (rel(&box_blur(&midpoint, 4), &blurred_reference), rel(&box_blur(&jittered, 4), &blurred_reference));
+        eprintln!(
+            "{steps} steps: mean bias midpoint {bias_m:.2e}, jittered {bias:.2e}; rel_mean midpoint {raw_m:.3e}, jittered {raw_j:.3e}; \
+             after a 4x4 blur midpoint {blur_m:.3e}, jittered {blur_j:.3e}"
+        );
+        // Measured (320×180): bias 5.2e-2 / 3.4e-2 at 8 steps, 2.7e-2 / 1.4e-2 at 16; blurred error 0.70 and
+        // 0.76 of the midpoint's; the blur takes 70 % of the jittered error.
+        assert!(bias < bias_m, "{steps} steps: the jittered mean is off by {bias:.3}, the midpoint's by {bias_m:.3}");
+        assert!(blur_j < 0.85 * blur_m, "{steps} steps: blurred jittered {blur_j:.3e} vs midpoint {blur_m:.3e}");
+        assert!(blur_j < 0.4 * raw_j, "{steps} steps: a blur removes the jitter's noise ({raw_j:.3e} → {blur_j:.3e})");
+    }
 }
 
 #[test]

@@ -166,6 +166,32 @@ fn is_one(x: f32) -> bool {
 }
 
 twins![
+    twin_march_jitter {
+        wgsl: "shared.wgsl",
+        rust: "crate::traditional::march_jitter",
+        covers: &[],
+        eval: "out.x = march_jitter(vec2<u32>(a.xy));",
+        check: |h| {
+            let mut rng = math_rng();
+            // Pixels of images up to 8K, and the first rows and columns.
+            let cases: Vec<[Vec4; 4]> = (0..N)
+                .map(|k| match k % 4 {
+                    0 => first(Vec4::new((k / 4) as f32, 0.0, 0.0, 0.0)),
+                    1 => first(Vec4::new(0.0, (k / 4) as f32, 0.0, 0.0)),
+                    _ => first(Vec4::new(rng.range(0.0, 7680.0).floor(), rng.range(0.0, 4320.0).floor(), 0.0, 0.0)),
+                })
+                .collect();
+            for (c, g) in cases.iter().zip(h.run(&cases)) {
+                let cpu = vrsm::traditional::march_jitter(c[0].x as u32, c[0].y as u32);
+                // A fused multiply-add on the GPU may move the inner sum by an ulp, which the outer product
+                // scales by 53 (and a fraction near 1 may wrap to near 0).
+                let ulp = f32::EPSILON * (0.0672 * c[0].x + 0.0059 * c[0].y).max(1.0);
+                let d = (g.x - cpu).abs();
+                let tol = 2e-5 + 2.0 * 53.0 * ulp;
+                assert!(d <= tol || d >= 1.0 - tol, "march_jitter{:?}: {} vs {cpu}", c[0], g.x);
+            }
+        },
+    },
     twin_phase_hg {
         wgsl: "shared.wgsl",
         rust: "crate::medium::phase_hg",

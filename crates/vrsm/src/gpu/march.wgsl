@@ -35,9 +35,10 @@ fn march_sample(ray: vec2<f32>, t: f32, phase: MarchPhase, directional_phase: f3
     return vec2<f32>(dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist);
 }
 
-// In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray.
+// In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray, each sample at fraction
+// `start` of its step (0.5: the midpoint rule).
 // twin: crate::traditional::march
-fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
+fn march(r: PrimaryRay, steps: u32, start: f32) -> vec3<f32> {
     let m = frame_medium(frame);
     let sigma_s = vec3<f32>(m.r.sigma_s, m.g.sigma_s, m.b.sigma_s);
     let sigma_t = sigma_s + vec3<f32>(m.r.sigma_a, m.g.sigma_a, m.b.sigma_a);
@@ -55,7 +56,7 @@ fn march(r: PrimaryRay, steps: u32) -> vec3<f32> {
     let ds = (s_range.y - s_range.x) / f32(steps);
     var sum = vec3<f32>(0.0);
     for (var k = 0u; k < steps; k++) {
-        let s = s_range.x + (f32(k) + 0.5) * ds;
+        let s = s_range.x + (f32(k) + start) * ds;
         // The sample's t and dt/ds.
         var t = s;
         var dt_ds = 1.0;

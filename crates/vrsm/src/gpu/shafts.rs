@@ -42,7 +42,7 @@ use crate::epipolar_sampling::{screen_epipole, slice_lines};
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
-use crate::method::{Method, Plan, SpokeData, Stage, WalkAt};
+use crate::method::{MarchStart, Method, Plan, SpokeData, Stage, WalkAt};
 use crate::scene::{Camera, Light};
 use crate::settings::{Choice, RenderSettings, SegmentSource};
 use crate::spokes::angular_range::{angular_range, AngularRange};
@@ -180,9 +180,9 @@ impl LightShafts {
         settings.method.check_gpu()?;
         let plan = settings.method.plan();
         let explicit_map = plan.explicit_radial_map(settings.segment_source == SegmentSource::RadialMap);
-        let (data, at) = match plan {
-            Plan::Spokes { data, at } => (Some(data), Some(at)),
-            Plan::March => (None, None),
+        let (data, at, start) = match plan {
+            Plan::Spokes { data, at } => (Some(data), Some(at), MarchStart::Midpoint),
+            Plan::March(start) => (None, None, start),
             Plan::Exact => unreachable!("check_gpu refuses the plans the GPU does not run"),
         };
         let segments = data == Some(SpokeData::Segments);
@@ -289,6 +289,7 @@ impl LightShafts {
                     height,
                     statistics,
                     spacing: if settings.method.uses_spokes() { Spacing::Equiangular } else { Spacing::Uniform },
+                    start,
                     targets,
                 },
             )?,

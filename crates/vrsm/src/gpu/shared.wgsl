@@ -478,3 +478,12 @@ fn inscatter_density_rgb(m: Medium, ray: vec2<f32>, t: f32) -> vec3<f32> {
     }
     return channels_or_first(v);
 }
+
+// Where a jittered march puts pixel `pixel`'s samples within their steps (a fraction in [0, 1)):
+// interleaved gradient noise (Jimenez 2014).
+// twin: crate::traditional::march_jitter
+fn march_jitter(pixel: vec2<u32>) -> f32 {
+    let p = vec2<f32>(pixel);
+    let f = fract(0.06711056 * p.x + 0.00583715 * p.y);
+    return fract(52.982918 * f);
+}

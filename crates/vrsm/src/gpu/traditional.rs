@@ -1,11 +1,12 @@
 //! Traditional in-scatter pass (paper Section 4): per pixel, the frustum- and depth-clipped ray march
-//! against the front-face shadow map (twin of [`crate::traditional::march`]). It owns its counter of
-//! marched rays.
+//! against the front-face shadow map (twin of [`crate::traditional::march`]), for the traditional and the
+//! jittered method. It owns its counter of marched rays.
 
 use anyhow::Result;
 
 use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
+use crate::method::MarchStart;
 use crate::traditional::Spacing;
 
 const OWNER: &str = "traditional";
@@ -29,6 +30,9 @@ pub struct TraditionalConfig {
     /// Where the samples go: uniform for the traditional method, equiangular where the pass is the
     /// spoke methods' whole-frame fallback (compiled in as `MARCH_EQUIANGULAR`).
     pub spacing: Spacing,
+    /// Where the samples sit in their steps: the midpoint, or the jittered method's per-pixel fraction
+    /// (compiled in as `MARCH_JITTERED`).
+    pub start: MarchStart,
     /// The render targets' formats ([`super::FrameTargets`]).
     pub targets: super::FrameTargets,
 }
@@ -68,6 +72,7 @@ impl TraditionalPass {
         let constants = [
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
+            ("MARCH_JITTERED", (config.start == MarchStart::Jittered) as u32 as f64),
         ];
         let pipelines =
             super::VariantPipelines::compute(device, cache, OWNER, "main", &[Some(&layout)], &parts, &constants)?;

@@ -75,7 +75,7 @@ pub fn bytes_written(
     }
     let marched = counts.marched;
     let plan = match counts.fell_back {
-        true => Plan::March,
+        true => Plan::March(crate::method::MarchStart::Midpoint),
         false => settings.method.plan(),
     };
     let Plan::Spokes { data, at } = plan else {

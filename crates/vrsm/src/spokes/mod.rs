@@ -108,7 +108,7 @@ impl SpokeFrame {
         let Some((t_min, t_max)) = ray.interval else { return PixelInscatter::default() };
         let Some(map) = &self.map else { return PixelInscatter::default() };
         let fallback = || PixelInscatter {
-            value: traditional::march(maps, medium, ray, self.settings.steps, traditional::Spacing::Equiangular),
+            value: traditional::march(maps, medium, ray, self.settings.steps, traditional::Spacing::Equiangular, 0.5),
             reads: 0,
             fell_back: true,
         };
