@@ -155,6 +155,10 @@ pub struct MapArgs {
     /// than this fraction.
     #[arg(long = "epipolar-bend-threshold", default_value_t = DEFAULTS.epipolar_bend_threshold, allow_negative_numbers = true)]
     pub epipolar_bend_threshold: f32,
+    /// Froxel: the grid, COLUMNSxROWSxSLICES (screen tiles across and down, depth slices; default
+    /// 160x90x64, Wronski's).
+    #[arg(long = "froxel-grid", default_value = "160x90x64", value_parser = parse_froxel_grid)]
+    pub froxel_grid: [u32; 3],
 }
 
 impl MapArgs {
@@ -172,6 +176,7 @@ impl MapArgs {
             epipolar_step: self.epipolar_step,
             epipolar_depth_threshold: self.epipolar_depth_threshold,
             epipolar_bend_threshold: self.epipolar_bend_threshold,
+            froxel_grid: self.froxel_grid,
             spokes: match self.spokes {
                 Spokes::Count(n) => n,
                 Spokes::Auto => settings.spokes,
@@ -331,6 +336,16 @@ fn parse_spokes(s: &str) -> Result<Spokes, String> {
         return Ok(Spokes::Auto);
     }
     s.parse::<u32>().map(Spokes::Count).map_err(|_| format!("'{s}' is not a whole number or `auto`"))
+}
+
+/// Parses `--froxel-grid COLUMNSxROWSxSLICES` (the limits are [`RenderSettings::validate`]'s).
+fn parse_froxel_grid(s: &str) -> Result<[u32; 3], String> {
+    let parts: Vec<&str> = s.split(['x', 'X']).collect();
+    let numbers: Option<Vec<u32>> = parts.iter().map(|p| p.trim().parse::<u32>().ok()).collect();
+    match numbers.as_deref() {
+        Some(&[columns, rows, slices]) => Ok([columns, rows, slices]),
+        _ => Err(format!("'{s}': expected COLUMNSxROWSxSLICES, three whole numbers such as 160x90x64")),
+    }
 }
 
 /// Parses `WIDTHxHEIGHT`.

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use crate::bvh::Bvh;
 use crate::bvh::Hit;
 use crate::epipolar_sampling::{EpipolarFrameSamples, EpipolarSamples};
+use crate::froxel::{self, FroxelGrid};
 use crate::geometry::{primary_ray, CameraFrame, LightFrame};
 use crate::method::{MarchStart, Method, Plan, Stage, WalkAt};
 use crate::scene::{validate_image_size, Light, Scene};
@@ -134,6 +135,8 @@ enum Pixels<'a> {
     Spokes(Box<SpokeFrame>),
     /// The march, with its spacing and where its samples sit in their steps.
     March(&'a ShadowMaps, traditional::Spacing, MarchStart),
+    /// The froxel method's in-scatter per pixel (per unit emission), computed over the whole image first.
+    Froxels(Vec<Vec3>),
     /// The exact reference.
     Exact,
 }
@@ -227,8 +230,12 @@ fn render_light(
             }
         }
         (Plan::March(start), Some(maps)) => Pixels::March(maps, traditional::Spacing::Uniform, start),
+        (Plan::Froxels, Some(maps)) => {
+            let grid = FroxelGrid::fit(camera, &light, settings.froxel_grid);
+            Pixels::Froxels(froxel::render(&grid, camera, &light, maps, &scene.medium, t_hit))
+        }
         (Plan::Exact, None) => Pixels::Exact,
-        (Plan::Spokes { .. } | Plan::March(_), None) | (Plan::Exact, Some(_)) => {
+        (Plan::Spokes { .. } | Plan::March(_) | Plan::Froxels, None) | (Plan::Exact, Some(_)) => {
             unreachable!("the plan decides whether the shadow maps are rendered")
         }
     };
@@ -284,6 +291,7 @@ fn render_light(
                         };
                         traditional::march(m, &scene.medium, &ray, settings.steps, *spacing, start)
                     }
+                    Pixels::Froxels(values) => values[(py * width + px) as usize],
                     Pixels::Exact => {
                         let (v, intervals) = reference::inscatter(bvh, &light, &scene.medium, &ray);
                         counts.lit_intervals += intervals as u64;
@@ -299,6 +307,7 @@ fn render_light(
     lap(match &pixels {
         Pixels::Spokes(_) => Stage::SpokeWalk,
         Pixels::March(..) => Stage::March,
+        Pixels::Froxels(_) => Stage::Froxels,
         Pixels::Exact => Stage::Exact,
     });
 
@@ -310,13 +319,16 @@ fn render_light(
         counts.add(&c);
         direct.extend(d);
     }
+    if matches!(pixels, Pixels::Froxels(_)) {
+        counts.froxel_cells = settings.froxel_grid.iter().map(|&n| n as u64).product();
+    }
     if let Some(s) = &samples {
         counts.epipolar_sources += s.sources;
         counts.segments_walked += s.source_segments;
     }
     let spoke_frame = match &pixels {
         Pixels::Spokes(frame) => Some(frame),
-        Pixels::March(..) | Pixels::Exact => None,
+        Pixels::March(..) | Pixels::Froxels(_) | Pixels::Exact => None,
     };
     let segments = spoke_frame.and_then(|frame| {
         let seg = frame.segments.as_ref()?;

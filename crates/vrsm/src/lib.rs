@@ -29,6 +29,7 @@ pub mod bvh;
 pub mod cpu;
 pub mod debug_views;
 pub mod epipolar_sampling;
+pub mod froxel;
 pub mod geometry;
 pub mod gpu;
 pub mod image_io;

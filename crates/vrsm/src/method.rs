@@ -37,6 +37,10 @@ pub enum Method {
     /// sample walk their spoke themselves. Its name on the command line is `epipolar`.
     #[serde(rename = "epipolar")]
     EpipolarSampling,
+    /// Volumetric fog as engines ship it (Wronski 2014, Hillaire 2015): the in-scatter injected into a
+    /// camera-frustum grid of cells with PCF visibility, integrated front to back, and read at each
+    /// pixel's depth ([`crate::froxel`]); its cost does not depend on `steps`.
+    Froxel,
     /// Ground truth: exact visibility and exact lit intervals (CPU renderer only).
     Reference,
 }
@@ -45,6 +49,7 @@ crate::settings::choice!(Method {
     Radial => ("radial", "the paper's method: radial shadow map and shadow segments"),
     Traditional => ("traditional", "frustum-clipped ray march against the shadow map"),
     Jittered => ("jittered", "the march at few steps with a per-pixel jittered start (interleaved gradient noise)"),
+    Froxel => ("froxel", "volumetric fog on a camera-frustum grid (--froxel-grid), as engines ship it"),
     MinMax => ("minmax", "1D min-max trees over the radial map's spokes (Chen et al. 2011)"),
     EpipolarSampling => ("epipolar", "the radial walk at epipolar samples along each spoke's screen line, interpolated"),
     Reference => ("reference", "ground truth: exact visibility and exact lit intervals (CPU only)"),
@@ -88,32 +93,37 @@ pub enum Plan {
     /// Re-samples the shadow maps along spokes (Sections 3.1–3.3), builds `data` per spoke and walks it
     /// `at` pixels or samples; a ray that cannot use its spoke is marched.
     Spokes { data: SpokeData, at: WalkAt },
+    /// Injects the in-scatter into a camera-frustum grid, integrates it front to back and reads it per
+    /// pixel.
+    Froxels,
     /// Exact visibility and lit intervals against the scene's triangles (no shadow maps; CPU only).
     Exact,
 }
 
 impl Method {
     /// Every method, in the order the command line lists them.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Radial,
         Method::Traditional,
         Method::Jittered,
+        Method::Froxel,
         Method::MinMax,
         Method::EpipolarSampling,
         Method::Reference,
     ];
 
     /// Where the method's rows go in reports (the bench's tables and plots): the baseline first, then the
-    /// engines' march, the rivals on the radial map, the paper's method, epipolar sampling on its segments,
-    /// the reference.
+    /// engines' rivals (their march, their froxels), the rival on the radial map, the paper's method,
+    /// epipolar sampling on its segments, the reference.
     pub const fn report_rank(self) -> u8 {
         match self {
             Method::Traditional => 0,
             Method::Jittered => 1,
-            Method::MinMax => 2,
-            Method::Radial => 3,
-            Method::EpipolarSampling => 4,
-            Method::Reference => 5,
+            Method::Froxel => 2,
+            Method::MinMax => 3,
+            Method::Radial => 4,
+            Method::EpipolarSampling => 5,
+            Method::Reference => 6,
         }
     }
 
@@ -125,6 +135,7 @@ impl Method {
             Method::EpipolarSampling => Plan::Spokes { data: SpokeData::Segments, at: WalkAt::EpipolarSamples },
             Method::Traditional => Plan::March(MarchStart::Midpoint),
             Method::Jittered => Plan::March(MarchStart::Jittered),
+            Method::Froxel => Plan::Froxels,
             Method::Reference => Plan::Exact,
         }
     }
@@ -171,7 +182,7 @@ impl Plan {
         match self {
             Plan::Spokes { data: SpokeData::Trees, .. } => true,
             Plan::Spokes { data: SpokeData::Segments, .. } => segments_from_radial_map,
-            Plan::March(_) | Plan::Exact => false,
+            Plan::March(_) | Plan::Froxels | Plan::Exact => false,
         }
     }
 
@@ -196,6 +207,7 @@ impl Plan {
                 stages.push(Stage::FallbackMarch);
             }
             Plan::March(_) => stages.push(Stage::March),
+            Plan::Froxels => stages.push(Stage::Froxels),
             Plan::Exact => stages.push(Stage::Exact),
         }
         stages
@@ -229,6 +241,8 @@ pub enum Stage {
     FallbackMarch,
     /// The traditional ray march (paper Section 4), and the jittered march.
     March,
+    /// The froxel grid: injection, integration and the read per pixel.
+    Froxels,
     /// The exact reference.
     Exact,
     /// GPU, with several lights: one light's surface and in-scatter added to the sums.
@@ -252,6 +266,7 @@ impl Stage {
             Stage::EpipolarSampling => "epipolar_sampling",
             Stage::FallbackMarch => "fallback_march",
             Stage::March => "traditional",
+            Stage::Froxels => "froxel",
             Stage::Exact => "reference",
             Stage::Accumulate => "accumulate",
             Stage::Composite => "composite",
@@ -285,7 +300,7 @@ mod tests {
                 );
             }
         }
-        assert_eq!(Method::gpu_methods().collect::<Vec<_>>().len(), 5);
+        assert_eq!(Method::gpu_methods().collect::<Vec<_>>().len(), 6);
         assert!(Method::Reference.check_gpu().is_err() && Method::Radial.check_gpu().is_ok());
     }
 
@@ -303,6 +318,7 @@ mod tests {
             Stage::EpipolarSampling,
             Stage::FallbackMarch,
             Stage::March,
+            Stage::Froxels,
             Stage::Exact,
             Stage::Accumulate,
             Stage::Composite,

@@ -210,6 +210,9 @@ pub struct RenderSettings {
     /// departs from their mean by more than this fraction (bisection where the glow and the frustum bend
     /// the in-scatter).
     pub epipolar_bend_threshold: f32,
+    /// Froxel: the grid's tiles across and down the image and its depth slices
+    /// ([`crate::froxel::DEFAULT_FROXEL_GRID`] by default).
+    pub froxel_grid: [u32; 3],
 }
 
 impl Default for RenderSettings {
@@ -258,6 +261,7 @@ impl RenderSettings {
         epipolar_step: 16,
         epipolar_depth_threshold: 0.02,
         epipolar_bend_threshold: 0.005,
+        froxel_grid: crate::froxel::DEFAULT_FROXEL_GRID,
     };
 
     /// These settings with the spoke count chosen from `scene`'s view
@@ -327,6 +331,18 @@ impl RenderSettings {
         if !(b.is_finite() && b > 0.0) {
             bail!("--epipolar-bend-threshold {b}: must be a positive number");
         }
+        let [columns, rows, slices] = self.froxel_grid;
+        let axis = crate::froxel::MAX_FROXEL_AXIS;
+        if [columns, rows, slices].iter().any(|&n| n == 0 || n > axis) {
+            bail!("--froxel-grid {columns}x{rows}x{slices}: each of tiles across, tiles down and slices must be between 1 and {axis}");
+        }
+        let cells = columns as u64 * rows as u64 * slices as u64;
+        if cells > crate::froxel::MAX_FROXEL_CELLS {
+            bail!(
+                "--froxel-grid {columns}x{rows}x{slices} = {cells} cells exceeds the limit of {}",
+                crate::froxel::MAX_FROXEL_CELLS
+            );
+        }
         if self.method == Method::EpipolarSampling {
             let slots = self.spokes as u64 * self.epipolar_samples as u64;
             if slots > MAX_EPIPOLAR_SLOTS {
@@ -391,6 +407,10 @@ mod tests {
         assert!(step.validate().unwrap_err().to_string().contains("--epipolar-step 64: must be between 1 and 32"));
         let nan = RenderSettings { epipolar_depth_threshold: f32::NAN, ..RenderSettings::DEFAULT };
         assert!(nan.validate().unwrap_err().to_string().contains("--epipolar-depth-threshold NaN"));
+        let flat = RenderSettings { froxel_grid: [160, 0, 64], ..RenderSettings::DEFAULT };
+        assert!(flat.validate().unwrap_err().to_string().contains("--froxel-grid 160x0x64"));
+        let dense = RenderSettings { froxel_grid: [2048, 2048, 64], ..RenderSettings::DEFAULT };
+        assert!(dense.validate().unwrap_err().to_string().contains("cells exceeds the limit"));
         let huge = RenderSettings { spokes: 65535, steps: 65536, ..RenderSettings::DEFAULT };
         assert!(huge.validate().unwrap_err().to_string().contains("radial texels"));
     }

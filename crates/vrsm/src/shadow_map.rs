@@ -86,13 +86,21 @@ impl ShadowMaps {
     }
 
     /// Filtered shadow test of a surface point with cosine `n_dot_l` between its normal and the light
-    /// direction, in [0, 1]: percentage-closer filtering over the 2×2 texels around the point, weighted
-    /// bilinearly by its position among their centres, so that a shadow edge on a surface is a ramp one
-    /// texel wide instead of a staircase of texels. A slope-scaled bias of about 1.5 texels hides the lit
-    /// surface's self-shadowing, also for the neighbouring texels, which lie within a texel of the point.
-    /// Outside the light frustum the surface is unlit.
+    /// direction, in [0, 1] ([`ShadowMaps::shadow_visibility`]): a slope-scaled bias of about 1.5 texels
+    /// hides the lit surface's self-shadowing, also for the neighbouring texels, which lie within a texel of
+    /// the point.
     /// WGSL twin: `surface_visibility` in camera.wgsl.
     pub fn surface_visibility(&self, light: &LightFrame, point: Vec3, n_dot_l: f32) -> f32 {
+        let footprint = light.texel_footprint(light.light_path(point), self.grid.resolution);
+        self.shadow_visibility(light, point, 1.5 * footprint / n_dot_l.max(0.1))
+    }
+
+    /// Filtered shadow test of a point, in [0, 1], its light path compared with the front map less `bias`:
+    /// percentage-closer filtering over the 2×2 texels around the point, weighted bilinearly by its
+    /// position among their centres, so that a shadow edge is a ramp one texel wide instead of a staircase
+    /// of texels. Outside the lit frustum and the light's range the point is unlit.
+    /// WGSL twin: `shadow_visibility` in shadow_pcf.wgsl.
+    pub fn shadow_visibility(&self, light: &LightFrame, point: Vec3, bias: f32) -> f32 {
         // Lit only inside the lit frustum and the range; the map is the projection's.
         if !light.clip_inside(light.lit_clip_of_point(point)) || !light.in_range(point) {
             return 0.0;
@@ -100,8 +108,6 @@ impl ShadowMaps {
         let c = light.clip_of_point(point);
         let dist = light.light_path(point);
         let res = self.grid.resolution;
-        let footprint = light.texel_footprint(dist, res);
-        let bias = 1.5 * footprint / n_dot_l.max(0.1);
         let ndc = c.xy() / c.w;
         // Texel coordinates with the centres at whole numbers.
         let u = (ndc.x * 0.5 + 0.5) * res as f32 - 0.5;

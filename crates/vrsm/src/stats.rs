@@ -31,6 +31,8 @@ pub struct PixelCounts {
     pub epipolar_sources: u64,
     /// Epipolar: pixels without a valid sample, evaluated by the walk themselves.
     pub direct_pixels: u64,
+    /// Froxel: cells injected (each reads 2×2 shadow-map texels).
+    pub froxel_cells: u64,
 }
 
 impl PixelCounts {
@@ -43,9 +45,13 @@ impl PixelCounts {
     }
 
     /// Shadow-information reads: segments walked, tree nodes visited, `steps` samples per marched ray, lit
-    /// intervals.
+    /// intervals, 4 texels per froxel cell.
     pub fn reads(&self, steps: u32) -> u64 {
-        self.segments_walked + self.tree_nodes + self.rays_marched * steps as u64 + self.lit_intervals
+        self.segments_walked
+            + self.tree_nodes
+            + self.rays_marched * steps as u64
+            + self.lit_intervals
+            + 4 * self.froxel_cells
     }
 
     pub fn add(&mut self, other: &PixelCounts) {
@@ -55,6 +61,7 @@ impl PixelCounts {
         self.lit_intervals += other.lit_intervals;
         self.epipolar_sources += other.epipolar_sources;
         self.direct_pixels += other.direct_pixels;
+        self.froxel_cells += other.froxel_cells;
     }
 }
 

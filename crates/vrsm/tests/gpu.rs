@@ -90,6 +90,32 @@ fn gpu_and_cpu_agree_with_several_lights() {
     }
 }
 
+/// The engines' rivals (`froxel`, its jitter pattern fixed, and `jittered` at few steps) on the built-in
+/// scenes the other tests leave out: the fence, and the dragon where scripts/fetch-dragon.sh has fetched it
+/// (paper and sun run in every method's tests above). Measured: 86–108 dB.
+#[test]
+fn the_engine_rivals_agree_on_the_fence_and_the_dragon() {
+    let Some(ctx) = gpu() else { return };
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for name in ["fence", "dragon"] {
+        let Ok(mut scene) = vrsm::scene::builtin::desc(name).unwrap().build(&root) else {
+            eprintln!("{name}: not available here (scripts/fetch-dragon.sh), skipped");
+            continue;
+        };
+        scene.camera.width = 320;
+        scene.camera.height = 180;
+        for (method, steps) in [(Method::Froxel, 256), (Method::Jittered, 32)] {
+            let settings = RenderSettings { method, steps, ..RenderSettings::default() };
+            let cpu = render(&scene, &settings).unwrap().image(Aov::Inscatter);
+            let gpu = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.image(Aov::Inscatter);
+            let p = psnr(&gpu, &cpu).unwrap();
+            let rel = vrsm::metrics::rel_mean(&gpu, &cpu).unwrap();
+            eprintln!("{name} {method:?}: GPU vs CPU PSNR {p:.1} dB, rel_mean {rel:.2e}");
+            assert!(p >= 40.0 && rel <= 1e-3, "{name} {method:?}: PSNR {p:.1} dB, rel_mean {rel:.2e}");
+        }
+    }
+}
+
 /// A directional light alone (the `sun` scene) and with two spot lights (`scenes/spots-and-sun.toml`): every
 /// method's in-scatter, and the surface light, on both renderers.
 #[test]

@@ -92,6 +92,34 @@ fn the_jittered_march_turns_the_bands_of_few_steps_into_noise() {
     }
 }
 
+/// The froxel method against the reference on the built-in scenes, within the error its grid leaves
+/// (measured at 320×180 with the default 160×90×64 grid: rel_mean 7.9e-2 paper, 6.6e-2 fence, 1.3e-2
+/// sun), and nearer with a finer grid: its error is the grid's, not a bias of the model.
+#[test]
+fn froxels_approach_the_reference_as_their_grid_refines() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let rel = |a: &Image, b: &Image| mean_abs_error(a, b) / mean(b);
+    let froxels = |scene: &Scene, froxel_grid: [u32; 3]| {
+        let settings = RenderSettings { method: Method::Froxel, froxel_grid, ..RenderSettings::default() };
+        render(scene, &settings).expect("render").image(Aov::Inscatter)
+    };
+    for (name, bound) in [("paper", 0.10), ("fence", 0.09), ("sun", 0.025)] {
+        let mut scene = builtin::desc(name).unwrap().build(&root).unwrap();
+        scene.camera.width = 320;
+        scene.camera.height = 180;
+        let reference = inscatter(&scene, Method::Reference, 256);
+        let default = rel(&froxels(&scene, vrsm::froxel::DEFAULT_FROXEL_GRID), &reference);
+        eprintln!("{name}: froxel rel_mean {default:.3e}");
+        assert!(default <= bound, "{name}: froxel rel_mean {default:.3e} above {bound}");
+        if name == "paper" {
+            let coarse = rel(&froxels(&scene, [40, 23, 16]), &reference);
+            let fine = rel(&froxels(&scene, [320, 180, 128]), &reference);
+            eprintln!("{name}: 40x23x16 {coarse:.3e}, 320x180x128 {fine:.3e}");
+            assert!(fine < 0.7 * default && default < 0.8 * coarse, "{coarse:.3e} > {default:.3e} > {fine:.3e}");
+        }
+    }
+}
+
 #[test]
 fn radial_matches_reference_and_traditional_converges() {
     let scene = paper_small();

@@ -192,6 +192,84 @@ twins![
             }
         },
     },
+    twin_froxel_depth {
+        wgsl: "froxel_math.wgsl",
+        rust: "crate::froxel::froxel_depth",
+        covers: &[],
+        eval: "out.x = froxel_depth(a.x, a.y, u32(a.z), a.w); out.y = froxel_slice(a.x, a.y, u32(a.z), b.x);",
+        check: |h| {
+            let mut rng = math_rng();
+            let cases: Vec<[Vec4; 4]> = (0..N)
+                .map(|_| {
+                    let (z_min, slices) = (rng.range(0.0, 5.0), rng.range(1.0, 256.0).floor());
+                    let z_max = z_min + rng.range(0.1, 100.0);
+                    let z = rng.range(z_min - 2.0, z_max + 2.0);
+                    [
+                        Vec4::new(z_min, z_max, slices, rng.range(0.0, slices)),
+                        Vec4::new(z, 0.0, 0.0, 0.0),
+                        Vec4::ZERO,
+                        Vec4::ZERO,
+                    ]
+                })
+                .collect();
+            for (c, g) in cases.iter().zip(h.run(&cases)) {
+                let (a, z) = (c[0], c[1].x);
+                let depth = vrsm::froxel::froxel_depth(a.x, a.y, a.z as u32, a.w);
+                let slice = vrsm::froxel::froxel_slice(a.x, a.y, a.z as u32, z);
+                assert!(close(g.x, depth, 1e-5), "froxel_depth{a:?}: {} vs {depth}", g.x);
+                assert!((g.y - slice).abs() <= 1e-4 * a.z, "froxel_slice{a:?} {z}: {} vs {slice}", g.y);
+            }
+        },
+    },
+    twin_froxel_slice {
+        wgsl: "froxel_math.wgsl",
+        rust: "crate::froxel::froxel_slice",
+        covers: &[],
+        eval: "out.x = froxel_depth(a.x, a.y, u32(a.z), froxel_slice(a.x, a.y, u32(a.z), a.w));",
+        check: |h| {
+            // The slice of a depth inside the range is the inverse of the depth of a slice, on the GPU too.
+            let mut rng = math_rng();
+            let cases: Vec<[Vec4; 4]> = (0..N)
+                .map(|_| {
+                    let z_min = rng.range(0.0, 5.0);
+                    let z_max = z_min + rng.range(0.1, 100.0);
+                    first(Vec4::new(z_min, z_max, 64.0, rng.range(z_min, z_max)))
+                })
+                .collect();
+            for (c, g) in cases.iter().zip(h.run(&cases)) {
+                let a = c[0];
+                assert!((g.x - a.w).abs() <= 1e-4 * a.y, "froxel_slice{a:?}: depth {} back from {}", g.x, a.w);
+            }
+        },
+    },
+    twin_froxel_jitter {
+        wgsl: "froxel_math.wgsl",
+        rust: "crate::froxel::froxel_jitter",
+        covers: &[("march_jitter", "shared.wgsl", "crate::traditional::march_jitter")],
+        eval: "out.x = froxel_jitter(u32(a.x), u32(a.y), u32(a.z));",
+        check: |h| {
+            let mut rng = math_rng();
+            let cases: Vec<[Vec4; 4]> = (0..N)
+                .map(|_| {
+                    first(Vec4::new(
+                        rng.range(0.0, 2048.0).floor(),
+                        rng.range(0.0, 2048.0).floor(),
+                        rng.range(0.0, 512.0).floor(),
+                        0.0,
+                    ))
+                })
+                .collect();
+            for (c, g) in cases.iter().zip(h.run(&cases)) {
+                let a = c[0];
+                let cpu = vrsm::froxel::froxel_jitter(a.x as u32, a.y as u32, a.z as u32);
+                // As march_jitter's, and the slice's step of 0.618 · 512 loses bits of the fraction.
+                let ulp = f32::EPSILON * (0.0672 * a.x + 0.0059 * a.y + 0.618 * a.z).max(1.0);
+                let d = (g.x - cpu).abs();
+                let tol = 2e-5 + 2.0 * 53.0 * ulp;
+                assert!(d <= tol || d >= 1.0 - tol, "froxel_jitter{a:?}: {} vs {cpu}", g.x);
+            }
+        },
+    },
     twin_phase_hg {
         wgsl: "shared.wgsl",
         rust: "crate::medium::phase_hg",
@@ -824,6 +902,9 @@ const CHECKED_ELSEWHERE: &[(&[&str], &[&str])] = &[
             "light_spreading",
             "texel_footprint",
             "surface_visibility",
+            "shadow_visibility",
+            "froxel_density",
+            "froxel_apply",
         ],
     ),
     // A directional light's relation to a ray.
@@ -916,9 +997,9 @@ impl Harness<'_> {
         let device = &self.ctx.device;
         let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
         let main = main_wgsl(self.twin.eval);
-        use vrsm::gpu::wgsl::{assemble, AIRLIGHT, EPIPOLAR_MATH, SPOT_CONE, TREE_WALK, WALK};
+        use vrsm::gpu::wgsl::{assemble, AIRLIGHT, EPIPOLAR_MATH, FROXEL_MATH, SPOT_CONE, TREE_WALK, WALK};
         let extra = format!("{}\n{main}", include_str!("twins.wgsl"));
-        let source = assemble(&[&AIRLIGHT, &SPOT_CONE, &WALK, &TREE_WALK, &EPIPOLAR_MATH], &extra)
+        let source = assemble(&[&AIRLIGHT, &SPOT_CONE, &WALK, &TREE_WALK, &EPIPOLAR_MATH, &FROXEL_MATH], &extra)
             .unwrap_or_else(|e| panic!("{}: {e:#}", self.twin.test));
         let parts = [source.as_str()];
         let constants = [("TWO_ANGLE", two_angle as u32 as f64)];

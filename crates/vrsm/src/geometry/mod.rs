@@ -508,7 +508,7 @@ impl Cone {
 /// Whether homogeneous light-clip coordinates lie inside the lit pyramid up to the far plane (inclusive
 /// bounds). A point light's volume has no near bound (see [`clip`]); a directional light's box has one,
 /// its near face (`near_bound`), where the light enters.
-/// WGSL twin: `clip_inside_frustum` in camera.wgsl.
+/// WGSL twin: `clip_inside_frustum` in shadow_pcf.wgsl.
 pub fn clip_inside_frustum(c: Vec4, near_bound: bool) -> bool {
     c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z <= c.w && (!near_bound || c.z >= 0.0)
 }

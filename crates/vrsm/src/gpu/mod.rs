@@ -21,6 +21,7 @@ pub mod context;
 pub mod depth_to_distance;
 pub mod epipolar_sampling;
 pub mod fallback_march;
+pub mod froxel;
 pub mod layout;
 pub mod light_depth;
 pub mod minmax_tree;

@@ -25,6 +25,7 @@ use glam::Mat4;
 use super::depth_to_distance::{DepthToDistanceConfig, DepthToDistanceInputs, DepthToDistancePass};
 use super::epipolar_sampling::{EpipolarSamplingConfig, EpipolarSamplingInputs, EpipolarSamplingPass};
 use super::fallback_march::{FallbackMarchConfig, FallbackMarchInputs, FallbackMarchPass};
+use super::froxel::{FroxelConfig, FroxelInputs, FroxelPass};
 use super::layout::ShaderStruct;
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
 use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
@@ -124,6 +125,8 @@ pub struct LightShafts {
     pub spoke_passes: Option<SpokePasses>,
     /// Also a spoke method's whole-frame fallback (then with equiangular steps).
     pub traditional: TraditionalPass,
+    /// The froxel method's pass.
+    pub froxel: Option<FroxelPass>,
     /// The passes count their statistics.
     pub statistics: bool,
 }
@@ -183,6 +186,7 @@ impl LightShafts {
         let (data, at, start) = match plan {
             Plan::Spokes { data, at } => (Some(data), Some(at), MarchStart::Midpoint),
             Plan::March(start) => (None, None, start),
+            Plan::Froxels => (None, None, MarchStart::Midpoint),
             Plan::Exact => unreachable!("check_gpu refuses the plans the GPU does not run"),
         };
         let segments = data == Some(SpokeData::Segments);
@@ -213,6 +217,8 @@ impl LightShafts {
             from_shadow_maps: !explicit_map,
             build: settings.segment_build,
         };
+        let froxel_config = FroxelConfig { width, height, size: settings.froxel_grid, targets };
+        let froxels = plan == Plan::Froxels;
         let sized = |needed: bool, bytes: u64| if needed { bytes } else { 0 };
         super::context::check_device_limits(
             device,
@@ -224,6 +230,7 @@ impl LightShafts {
                 ("the segment buffer", sized(segments, segments_config.max_bytes())),
                 ("the min-max trees", sized(trees, tree_config.bytes())),
                 ("the epipolar samples", sized(epipolar, epipolar_config.bytes())),
+                ("the froxel grid", sized(froxels, froxel_config.bytes())),
             ],
         )?;
         let spoke_passes = match (data, at) {
@@ -293,6 +300,7 @@ impl LightShafts {
                     targets,
                 },
             )?,
+            froxel: if froxels { Some(FroxelPass::new(device, cache, froxel_config)?) } else { None },
             statistics,
         })
     }
@@ -323,6 +331,9 @@ impl LightShafts {
         queue.write_buffer(&self.frame, 0, &uniforms.to_bytes());
         let table = crate::spokes::radial_map::spoke_table(&epi, &range, self.settings.spokes);
         queue.write_buffer(&self.spokes, 0, bytemuck::cast_slice(&table));
+        if let Some(froxel) = &self.froxel {
+            froxel.set_grid(queue, &crate::froxel::FroxelGrid::fit(&camera, &light, self.settings.froxel_grid));
+        }
         if let Some(passes) = &self.spoke_passes {
             if let Some(inscatter) = &passes.inscatter {
                 inscatter.set_phase(queue, medium.g);
@@ -465,6 +476,11 @@ impl LightShafts {
                 let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
+            Stage::Froxels => {
+                let froxel = self.froxel.as_ref().unwrap_or_else(|| missing());
+                let inputs = FroxelInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
+                froxel.encode(device, encoder, timer, &inputs);
+            }
             Stage::Exact
             | Stage::Bvh
             | Stage::Camera
@@ -527,6 +543,10 @@ impl LightShafts {
     ) -> Result<(PixelCounts, Option<SegmentStats>)> {
         if !self.statistics {
             bail!("the statistics were compiled out of these passes (LightShafts::without_statistics)");
+        }
+        if let (Some(_), Method::Froxel) = (&self.froxel, plan.method) {
+            let cells = self.settings.froxel_grid.iter().map(|&n| n as u64).product();
+            return Ok((PixelCounts { froxel_cells: cells, ..Default::default() }, None));
         }
         match (&self.spoke_passes, plan.method.uses_spokes()) {
             (Some(passes), true) => {

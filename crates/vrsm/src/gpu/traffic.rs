@@ -78,9 +78,20 @@ pub fn bytes_written(
         true => Plan::March(crate::method::MarchStart::Midpoint),
         false => settings.method.plan(),
     };
-    let Plan::Spokes { data, at } = plan else {
-        bytes.insert("traditional", lights * pixels * texel);
-        return bytes;
+    let (data, at) = match plan {
+        Plan::Spokes { data, at } => (data, at),
+        Plan::March(_) => {
+            bytes.insert("traditional", lights * pixels * texel);
+            return bytes;
+        }
+        // Every cell twice (its density, then its sum in place), and the pixels.
+        Plan::Froxels => {
+            let cells = settings.froxel_grid.iter().map(|&n| n as u64).product::<u64>();
+            bytes.insert("froxel", lights * (cells * 2 * 16 + pixels * texel));
+            return bytes;
+        }
+        // The reference runs on the CPU only: no GPU pass writes anything.
+        Plan::Exact => return bytes,
     };
     let spokes = settings.spokes as u64;
     if plan.explicit_radial_map(settings.segment_source == SegmentSource::RadialMap) {

@@ -61,6 +61,10 @@ file_piece!(
     MARCH = "march.wgsl", requires [PRELUDE], needs ["frame", "front_map", "front_sampler"]
 );
 file_piece!(
+    /// The filtered shadow test of a point (surfaces and the froxels' medium).
+    SHADOW_PCF = "shadow_pcf.wgsl", requires [PRELUDE], needs ["frame", "front_map"]
+);
+file_piece!(
     /// One texel of the radial shadow map.
     RADIAL_TEXEL = "radial_texel.wgsl", requires [PRELUDE], needs ["frame", "front_map", "back_map"]
 );
@@ -134,6 +138,31 @@ file_piece!(
     needs []
 );
 
+/// The froxel grid's pure functions, with the depth scale from [`crate::froxel`].
+pub static FROXEL_MATH: Piece = Piece {
+    name: "froxel_math.wgsl",
+    source: || {
+        Cow::Owned(format!(
+            "const FROXEL_DEPTH_SCALE: f32 = {:?};\n{}",
+            crate::froxel::FROXEL_DEPTH_SCALE,
+            include_str!("froxel_math.wgsl")
+        ))
+    },
+    requires: &[&PRELUDE],
+    needs: &[],
+};
+/// The generated declaration of the froxel pass's uniform block.
+pub static FROXEL_STRUCTS: Piece = Piece {
+    name: "FroxelParams (gpu/froxel.rs)",
+    source: || Cow::Owned(super::froxel::FroxelParams::wgsl()),
+    requires: &[],
+    needs: &[],
+};
+file_piece!(
+    /// The froxel method's three passes.
+    FROXEL = "froxel.wgsl", requires [FROXEL_STRUCTS, FROXEL_MATH, SHADOW_PCF], needs []
+);
+
 /// The passes' own files, which nothing includes.
 macro_rules! pass_pieces {
     ($($name:ident = $file:literal, requires [$($req:expr),*]);+ $(;)?) => {
@@ -145,7 +174,7 @@ macro_rules! pass_pieces {
 }
 pass_pieces! {
     ACCUMULATE = "accumulate.wgsl", requires [PRELUDE];
-    CAMERA = "camera.wgsl", requires [PRELUDE];
+    CAMERA = "camera.wgsl", requires [SHADOW_PCF];
     COMPOSITE = "composite.wgsl", requires [PRELUDE];
     DEPTH_TO_DISTANCE = "depth_to_distance.wgsl", requires [PRELUDE];
     FALLBACK_MARCH = "fallback_march.wgsl", requires [MARCH];
@@ -163,6 +192,7 @@ pub static ALL: &[&Piece] = &[
     &LIGHT_KIND,
     &PRELUDE,
     &MARCH,
+    &SHADOW_PCF,
     &RADIAL_TEXEL,
     &SEGMENT,
     &AIRLIGHT,
@@ -177,6 +207,9 @@ pub static ALL: &[&Piece] = &[
     &EPIPOLAR_MATH,
     &EPIPOLAR_STRUCTS,
     &EPIPOLAR_SAMPLING,
+    &FROXEL_MATH,
+    &FROXEL_STRUCTS,
+    &FROXEL,
     &ACCUMULATE,
     &CAMERA,
     &COMPOSITE,
