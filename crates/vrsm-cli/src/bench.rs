@@ -14,6 +14,9 @@
 //! statistics counters compiled out; a row's counts and its image come from one extra untimed frame of a
 //! renderer with them. A timed frame holds no read-back: the segment buffers' growth check runs after its
 //! clock stops, and so do the timestamps' read-back.
+//!
+//! [`time_points`] times any group of (method, settings) points so; the bench's rows are the steps grid
+//! over it, and `vrsm bench --frontier` (`crate::frontier`) each method's knobs.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -105,8 +108,10 @@ pub struct BenchRow {
     pub walks_per_pixel: f64,
 }
 
+/// What a bench run says about itself: the adapter, the timing and the settings its rows share (the
+/// head of the JSON of `vrsm bench` and of `vrsm bench --frontier`).
 #[derive(Clone, Debug, Serialize)]
-pub struct BenchReport {
+pub struct BenchSetup {
     /// The adapter's name (`cpu, N threads` for the CPU renderer).
     pub adapter: String,
     /// wgpu's device type: `DiscreteGpu`, `IntegratedGpu`, `VirtualGpu`, `Cpu` (a software adapter such as
@@ -137,6 +142,12 @@ pub struct BenchReport {
     /// The warm-up per row: at least this many frames and this many seconds of them.
     pub warmup_frames: u32,
     pub warmup_seconds: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    #[serde(flatten)]
+    pub setup: BenchSetup,
     pub rows: Vec<BenchRow>,
 }
 
@@ -320,8 +331,9 @@ impl RowTimes {
 /// Warm-up frames a runner may take beyond its frames and seconds while its segment buffer still grows.
 const MAX_GROWTH_FRAMES: u32 = 32;
 
-/// Runs the benchmark.
-pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
+/// Refuses options no bench can run with: no timed frames, a warm-up out of range, the reference among the
+/// methods, GPU timestamps on an adapter without them.
+pub(crate) fn check_options(opts: &BenchOptions) -> Result<()> {
     if opts.frames == 0 {
         bail!("--frames must be at least 1");
     }
@@ -336,15 +348,133 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
             bail!("--timing timestamps: adapter {} has no timestamp queries; use --timing wall", ctx.describe());
         }
     }
+    Ok(())
+}
+
+/// The reference in-scatter at the fidelity size, from the cache or rendered.
+pub(crate) fn fidelity_reference(opts: &BenchOptions) -> Result<Image> {
     let (fw, fh) = opts.fidelity_size;
-    let reference = reference_inscatter(&opts.scene, fw, fh, &opts.cache_dir, opts.progress)?;
-    let per_row = opts.frames as u64 * if opts.timing == BenchTiming::Wall { 2 } else { 1 } + 1;
-    let total = (opts.methods.len() * opts.steps.len()) as u64 * per_row;
-    let progress = Progress::new("bench", total, opts.progress);
+    reference_inscatter(&opts.scene, fw, fh, &opts.cache_dir, opts.progress)
+}
+
+/// Progress steps one timed point takes: its timed frames (twice as many under `--timing wall`, whose
+/// per-pass times come from frames of their own) and its read-back frame.
+pub(crate) fn ticks_per_point(opts: &BenchOptions) -> u64 {
+    opts.frames as u64 * if opts.timing == BenchTiming::Wall { 2 } else { 1 } + 1
+}
+
+/// One timed point: its row, and the means of its frame times beside the row's medians.
+pub(crate) struct TimedRow {
+    pub row: BenchRow,
+    /// Mean frame time (ms) of the timed frames ([`BenchRow::ms`] is their median).
+    pub ms_mean: f64,
+    /// Mean wall-clock time (ms) of the timed frames ([`BenchRow::ms_wall`] is their median).
+    pub ms_wall_mean: f64,
+}
+
+/// Times `points` (each a method with its settings) together, as one group, and measures each: a warm-up
+/// of back-to-back frames, round-robin over the points not yet warm, until each has run `opts.warmup`
+/// frames and `opts.warmup_seconds` seconds of them (a GPU runner also until its segment buffers stop
+/// growing); then `opts.frames` timed frames each, round-robin, each round starting one point later; then
+/// the counts, the work's shape and the fidelity from untimed frames. The rows come back in the order of
+/// `points`.
+pub(crate) fn time_points(
+    opts: &BenchOptions,
+    points: &[RenderSettings],
+    reference: &Image,
+    progress: &Progress,
+) -> Result<Vec<TimedRow>> {
     let (frame_clock, pass_clock) = match opts.timing {
         BenchTiming::Timestamps => (FrameClock::Timestamps, None),
         BenchTiming::Wall => (FrameClock::Wall, Some(FrameClock::WallPerPass)),
     };
+    for s in points {
+        s.validate()?;
+    }
+    let mut runners = Vec::with_capacity(points.len());
+    for s in points {
+        runners.push(match opts.gpu {
+            Some(ctx) => Runner::Gpu(Box::new(GpuSceneRenderer::for_display(ctx, &opts.scene, s, 0.0)?)),
+            None => Runner::Cpu { scene: &opts.scene, settings: *s, last: None },
+        });
+    }
+    // Warm-up: back-to-back frames, round-robin over the points not yet warm.
+    let n = runners.len();
+    // (frames, seconds, grew): a GPU runner warms until its segment buffers have stopped growing.
+    let mut warm: Vec<(u32, f64, bool)> = runners.iter().map(|r| (0, 0.0, matches!(r, Runner::Gpu(_)))).collect();
+    loop {
+        let mut cold = 0;
+        for (runner, (frames, seconds, grew)) in runners.iter_mut().zip(&mut warm) {
+            let growing = *grew && *frames < opts.warmup.max(1) + MAX_GROWTH_FRAMES;
+            if *frames >= opts.warmup && *seconds >= opts.warmup_seconds && !growing {
+                continue;
+            }
+            cold += 1;
+            let s = runner.frame(frame_clock)?;
+            *frames += 1;
+            *seconds += s.wall_ms / 1e3;
+            *grew = s.grew;
+        }
+        if cold == 0 {
+            break;
+        }
+    }
+    // Timed frames, round-robin, each round starting one point later.
+    let mut times: Vec<RowTimes> = (0..n).map(|_| RowTimes::default()).collect();
+    for f in 0..opts.frames as usize {
+        for i in 0..n {
+            let j = (f + i) % n;
+            let s = runners[j].frame(frame_clock)?;
+            times[j].add_frame(&s);
+            progress.inc(1);
+            match pass_clock {
+                None => times[j].add_passes(s),
+                Some(clock) => {
+                    times[j].add_passes(runners[j].frame(clock)?);
+                    progress.inc(1);
+                }
+            }
+        }
+    }
+    // The counts and the image: one untimed frame with the statistics compiled in, renderer by renderer;
+    // the work's shape from one more untimed frame of the timed renderer.
+    let mut lasts: Vec<(Option<Box<RenderOutput>>, WorkShape)> = Vec::new();
+    for runner in runners {
+        lasts.push(match runner {
+            Runner::Cpu { last, .. } => (last, WorkShape::default()),
+            Runner::Gpu(mut r) => (None, r.frame_work()?),
+        });
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let mut rows = Vec::with_capacity(n);
+    for ((settings, mut times), (last, work)) in points.iter().zip(times).zip(lasts) {
+        times.work = work;
+        let output = match (last, opts.gpu) {
+            (Some(output), _) => *output,
+            (None, Some(ctx)) => vrsm::gpu::render_gpu(ctx, &opts.scene, settings, 0.0)?.output,
+            (None, None) => render(&opts.scene, settings)?,
+        };
+        progress.inc(1);
+        if !times.work.is_empty() {
+            // The timed frames' targets are the viewer's.
+            let counts = vrsm::gpu::traffic::FrameCounts::of(&output.stats);
+            let targets = vrsm::gpu::FrameTargets::Display;
+            for (pass, bytes) in vrsm::gpu::traffic::bytes_written(&opts.scene, settings, targets, &counts) {
+                times.work.entry(pass.to_string()).or_default().bytes_written = bytes;
+            }
+        }
+        let (ms_mean, ms_wall_mean) = (mean(&times.frame), mean(&times.wall));
+        rows.push(TimedRow { row: row(opts, settings, &output, times, reference)?, ms_mean, ms_wall_mean });
+    }
+    Ok(rows)
+}
+
+/// Runs the benchmark: for each step count, every method at it, timed together ([`time_points`]).
+pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
+    check_options(opts)?;
+    let reference = fidelity_reference(opts)?;
+    let total = (opts.methods.len() * opts.steps.len()) as u64 * ticks_per_point(opts);
+    let progress = Progress::new("bench", total, opts.progress);
     let settings_of = |method: Method, steps: u32| {
         let spokes = if method == Method::EpipolarSampling { opts.epipolar_spokes } else { opts.base.spokes };
         let settings = RenderSettings { method, steps, spokes, ..opts.base };
@@ -355,82 +485,18 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     for (si, &steps) in opts.steps.iter().enumerate() {
         let settings: Vec<RenderSettings> =
             opts.methods.iter().map(|&m| settings_of(m, steps)).collect::<Result<_>>()?;
-        let mut runners = Vec::with_capacity(settings.len());
-        for s in &settings {
-            runners.push(match opts.gpu {
-                Some(ctx) => Runner::Gpu(Box::new(GpuSceneRenderer::for_display(ctx, &opts.scene, s, 0.0)?)),
-                None => Runner::Cpu { scene: &opts.scene, settings: *s, last: None },
-            });
-        }
-        // Warm-up: back-to-back frames, round-robin over the methods not yet warm.
-        let n = runners.len();
-        // (frames, seconds, grew): a GPU runner warms until its segment buffers have stopped growing.
-        let mut warm: Vec<(u32, f64, bool)> = runners.iter().map(|r| (0, 0.0, matches!(r, Runner::Gpu(_)))).collect();
-        loop {
-            let mut cold = 0;
-            for (runner, (frames, seconds, grew)) in runners.iter_mut().zip(&mut warm) {
-                let growing = *grew && *frames < opts.warmup.max(1) + MAX_GROWTH_FRAMES;
-                if *frames >= opts.warmup && *seconds >= opts.warmup_seconds && !growing {
-                    continue;
-                }
-                cold += 1;
-                let s = runner.frame(frame_clock)?;
-                *frames += 1;
-                *seconds += s.wall_ms / 1e3;
-                *grew = s.grew;
-            }
-            if cold == 0 {
-                break;
-            }
-        }
-        // Timed frames, round-robin, each round starting one method later.
-        let mut times: Vec<RowTimes> = (0..n).map(|_| RowTimes::default()).collect();
-        for f in 0..opts.frames as usize {
-            for i in 0..n {
-                let j = (f + i) % n;
-                let s = runners[j].frame(frame_clock)?;
-                times[j].add_frame(&s);
-                progress.inc(1);
-                match pass_clock {
-                    None => times[j].add_passes(s),
-                    Some(clock) => {
-                        times[j].add_passes(runners[j].frame(clock)?);
-                        progress.inc(1);
-                    }
-                }
-            }
-        }
-        // The counts and the image: one untimed frame with the statistics compiled in, renderer by renderer;
-        // the work's shape from one more untimed frame of the timed renderer.
-        let mut lasts: Vec<(Option<Box<RenderOutput>>, WorkShape)> = Vec::new();
-        for runner in runners {
-            lasts.push(match runner {
-                Runner::Cpu { last, .. } => (last, WorkShape::default()),
-                Runner::Gpu(mut r) => (None, r.frame_work()?),
-            });
-        }
-        for (mi, ((settings, mut times), (last, work))) in settings.iter().zip(times).zip(lasts).enumerate() {
-            times.work = work;
-            let output = match (last, opts.gpu) {
-                (Some(output), _) => *output,
-                (None, Some(ctx)) => vrsm::gpu::render_gpu(ctx, &opts.scene, settings, 0.0)?.output,
-                (None, None) => render(&opts.scene, settings)?,
-            };
-            progress.inc(1);
-            if !times.work.is_empty() {
-                // The timed frames' targets are the viewer's.
-                let counts = vrsm::gpu::traffic::FrameCounts::of(&output.stats);
-                let targets = vrsm::gpu::FrameTargets::Display;
-                for (pass, bytes) in vrsm::gpu::traffic::bytes_written(&opts.scene, settings, targets, &counts) {
-                    times.work.entry(pass.to_string()).or_default().bytes_written = bytes;
-                }
-            }
-            rows.push((mi, si, row(opts, settings, &output, times, &reference)?));
+        for (mi, timed) in time_points(opts, &settings, &reference, &progress)?.into_iter().enumerate() {
+            rows.push((mi, si, timed.row));
         }
     }
     progress.finish();
     rows.sort_by_key(|(mi, si, _)| (*mi, *si));
     let rows = rows.into_iter().map(|(_, _, r)| r).collect();
+    Ok(BenchReport { setup: setup(opts), rows })
+}
+
+/// The adapter, the timing and the shared settings of a run with `opts`.
+pub(crate) fn setup(opts: &BenchOptions) -> BenchSetup {
     let timing = match (opts.gpu, opts.timing) {
         (None, _) => "wall clock (CPU renderer)".to_string(),
         (Some(_), BenchTiming::Timestamps) => {
@@ -460,7 +526,8 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
             "cpu".to_string(),
         ),
     };
-    Ok(BenchReport {
+    let (fidelity_width, fidelity_height) = opts.fidelity_size;
+    BenchSetup {
         adapter,
         device_type,
         driver,
@@ -471,8 +538,8 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         scene: opts.scene_name.clone(),
         width: opts.scene.camera.width,
         height: opts.scene.camera.height,
-        fidelity_width: fw,
-        fidelity_height: fh,
+        fidelity_width,
+        fidelity_height,
         shadow_map: opts.base.shadow_map,
         spokes: opts.base.spokes,
         epipolar_spokes: opts.epipolar_spokes,
@@ -483,8 +550,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         frames: opts.frames,
         warmup_frames: opts.warmup,
         warmup_seconds: opts.warmup_seconds,
-        rows,
-    })
+    }
 }
 
 /// One row: its times, and the counts and fidelity of `output` (the untimed frame's).
@@ -544,14 +610,14 @@ fn row(
 }
 
 /// "name (backend, device type, driver driver_info)", or the CPU renderer's "cpu, N threads".
-fn adapter_line(report: &BenchReport) -> String {
-    if report.renderer == "cpu" {
-        return report.adapter.clone();
+pub(crate) fn adapter_line(setup: &BenchSetup) -> String {
+    if setup.renderer == "cpu" {
+        return setup.adapter.clone();
     }
     let driver: Vec<&str> =
-        [report.driver.trim(), report.driver_info.trim()].into_iter().filter(|s| !s.is_empty()).collect();
+        [setup.driver.trim(), setup.driver_info.trim()].into_iter().filter(|s| !s.is_empty()).collect();
     let driver = if driver.is_empty() { String::new() } else { format!(", driver {}", driver.join(" ")) };
-    format!("{} ({}, {}{driver})", report.adapter, report.backend, report.device_type)
+    format!("{} ({}, {}{driver})", setup.adapter, setup.backend, setup.device_type)
 }
 
 fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
@@ -562,30 +628,30 @@ fn find(report: &BenchReport, method: Method, steps: u32) -> Option<&BenchRow> {
 pub fn table(report: &BenchReport) -> String {
     let mut s = format!(
         "vrsm bench: scene {}, {}x{}, shadow map {}², {} spokes{}, {} segments, {}, {} frames after a warm-up of {} frames and {} s per row, methods interleaved\nadapter: {}, renderer {}, timing: {}\nfidelity against the reference at {}x{}: PSNR against the reference's 99.9th-percentile peak, rel_p99 over the pixels above 1 % of its mean\n\n",
-        report.scene,
-        report.width,
-        report.height,
-        report.shadow_map,
-        report.spokes,
+        report.setup.scene,
+        report.setup.width,
+        report.setup.height,
+        report.setup.shadow_map,
+        report.setup.spokes,
         if report.rows.iter().any(|r| r.method == Method::EpipolarSampling) {
-            format!(" ({} slices for epipolar)", report.epipolar_spokes)
+            format!(" ({} slices for epipolar)", report.setup.epipolar_spokes)
         } else {
             String::new()
         },
-        report.segment_shape,
-        if report.segment_storage == "fixed" {
-            format!("max {} segments per spoke", report.max_segments)
+        report.setup.segment_shape,
+        if report.setup.segment_storage == "fixed" {
+            format!("max {} segments per spoke", report.setup.max_segments)
         } else {
-            format!("adaptive segments within {} MiB", report.segment_budget_mib)
+            format!("adaptive segments within {} MiB", report.setup.segment_budget_mib)
         },
-        report.frames,
-        report.warmup_frames,
-        report.warmup_seconds,
-        adapter_line(report),
-        report.renderer,
-        report.timing,
-        report.fidelity_width,
-        report.fidelity_height
+        report.setup.frames,
+        report.setup.warmup_frames,
+        report.setup.warmup_seconds,
+        adapter_line(&report.setup),
+        report.setup.renderer,
+        report.setup.timing,
+        report.setup.fidelity_width,
+        report.setup.fidelity_height
     );
     s += "Step resolution | Traditional ms (min-max)  | Radial ms (min-max)       | Trad/Radial | wall ms trad/radial | wall ratio | PSNR trad/radial dB | FLIP trad/radial | rel_mean trad/radial | rel_p99 trad/radial | reads/px trad/radial | segments mean/max, MiB, capped, marched px\n";
     s += "----------------|---------------------------|---------------------------|-------------|---------------------|------------|---------------------|------------------|----------------------|---------------------|----------------------|-------------------------------------------\n";
@@ -719,11 +785,11 @@ fn methods_table(report: &BenchReport) -> String {
 pub fn markdown(report: &BenchReport) -> String {
     let mut s = format!(
         "{} {}x{} on {}; timing: {}\n\n",
-        report.scene,
-        report.width,
-        report.height,
-        adapter_line(report),
-        report.timing
+        report.setup.scene,
+        report.setup.width,
+        report.setup.height,
+        adapter_line(&report.setup),
+        report.setup.timing
     );
     s += "| scene | method | steps | frame ms (min–max) | passes ms | trad / method | rel_mean | FLIP | reads/px | dispatches | M invocations | MB written |\n";
     s += "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
@@ -739,7 +805,7 @@ pub fn markdown(report: &BenchReport) -> String {
         };
         s += &format!(
             "| {} | {} | {} | {:.3} ({:.3}–{:.3}) | {:.3} | {ratio} | {:.2e} | {:.4} | {:.1} | {work} |\n",
-            report.scene,
+            report.setup.scene,
             r.method.name(),
             r.steps,
             r.ms,
@@ -802,26 +868,30 @@ pub fn write_file(path: &Path, text: &[u8]) -> Result<()> {
     std::fs::rename(&temp, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Time against steps for each method, and error (PSNR) against time, side by side.
-pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
-    use crate::plot::{Canvas, Chart, Series};
-    let mut canvas = Canvas::new(1200, 480);
-    // One colour per method, by its place in the reports.
+/// A method's colour in the plots, by its place in the reports ([`Method::report_rank`]).
+pub(crate) fn method_colour(m: Method) -> [u8; 3] {
     const PALETTE: [[u8; 3]; 6] =
         [[40, 110, 200], [60, 160, 90], [214, 96, 40], [150, 60, 180], [90, 90, 90], [200, 170, 40]];
-    let colours = |m: Method| PALETTE[m.report_rank() as usize % PALETTE.len()];
+    PALETTE[m.report_rank() as usize % PALETTE.len()]
+}
+
+/// Time against steps for each method, and error (PSNR) against time, side by side.
+pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
+    use crate::plot::{Canvas, Chart, Scale, Series};
+    let mut canvas = Canvas::new(1200, 480);
+    let colours = method_colour;
     let mut methods: Vec<Method> =
         Method::ALL.into_iter().filter(|&m| report.rows.iter().any(|r| r.method == m)).collect();
     methods.sort_by_key(|&m| m.report_rank());
     let by_steps: Vec<Series> = methods
         .iter()
-        .map(|&m| Series {
-            label: m.name(),
-            color: colours(m),
-            points: report.rows.iter().filter(|r| r.method == m).map(|r| (r.steps as f64, r.ms)).collect(),
+        .map(|&m| {
+            let points = report.rows.iter().filter(|r| r.method == m).map(|r| (r.steps as f64, r.ms)).collect();
+            Series::line(m.name(), colours(m), points)
         })
         .collect();
-    let title = format!("{} {}x{} on {}", report.scene, report.width, report.height, report.adapter);
+    let title =
+        format!("{} {}x{} on {}", report.setup.scene, report.setup.width, report.setup.height, report.setup.adapter);
     canvas.chart(
         &Chart {
             x0: 0,
@@ -831,26 +901,23 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
             title: &title,
             x_label: "steps",
             y_label: "ms per frame",
-            log_x: true,
+            x_scale: Scale::LogAtData,
+            y_scale: Scale::Linear,
         },
         &by_steps,
     );
     let by_time: Vec<Series> = methods
         .iter()
-        .map(|&m| Series {
-            label: m.name(),
-            color: colours(m),
-            points: {
-                // Joined in time order, so that a line never doubles back.
-                let mut points: Vec<(f64, f64)> = report
-                    .rows
-                    .iter()
-                    .filter(|r| r.method == m && r.psnr_db.is_finite())
-                    .map(|r| (r.ms, r.psnr_db))
-                    .collect();
-                points.sort_by(|a, b| a.0.total_cmp(&b.0));
-                points
-            },
+        .map(|&m| {
+            // Joined in time order, so that a line never doubles back.
+            let mut points: Vec<(f64, f64)> = report
+                .rows
+                .iter()
+                .filter(|r| r.method == m && r.psnr_db.is_finite())
+                .map(|r| (r.ms, r.psnr_db))
+                .collect();
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            Series::line(m.name(), colours(m), points)
         })
         .collect();
     canvas.chart(
@@ -862,7 +929,8 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<()> {
             title: "error against time",
             x_label: "ms per frame",
             y_label: "psnr db",
-            log_x: false,
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
         },
         &by_time,
     );

@@ -241,9 +241,17 @@ pub struct BenchArgs {
     /// Write the rows as a Markdown table (Table 1's order, with the adapter above it).
     #[arg(long)]
     pub markdown: Option<PathBuf>,
-    /// Plot time against steps and error against time into a PNG.
+    /// Plot time against steps and error against time into a PNG (with --frontier: error against time,
+    /// log-log, rel_mean and FLIP).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Sweep each method's knobs instead of the steps grid and report time against error per point, with
+    /// the Pareto-optimal points per method and over all: traditional its steps; radial and minmax steps
+    /// × spokes (the --spokes count, a half and a quarter); epipolar its samples per line × slices (its
+    /// count, a half and a double) at 512 steps. The knobs are swept, so --steps and --epipolar-samples
+    /// are refused with it, and so is --markdown.
+    #[arg(long, conflicts_with_all = ["steps", "epipolar_samples", "markdown"])]
+    pub frontier: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -537,8 +545,10 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     let epipolar_spokes =
         args.maps.spokes.apply(RenderSettings { method: Method::EpipolarSampling, ..base }, &scene).spokes;
     let base = args.maps.spokes.apply(base, &scene);
-    for &steps in &args.steps {
-        RenderSettings { steps, ..base }.validate()?;
+    if !args.frontier {
+        for &steps in &args.steps {
+            RenderSettings { steps, ..base }.validate()?;
+        }
     }
     let software = match (args.allow_software, args.require_hardware) {
         (true, _) => SoftwareAdapters::Allow,
@@ -588,6 +598,20 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
             Timing::Wall => crate::bench::BenchTiming::Wall,
         },
     };
+    if args.frontier {
+        let report = crate::frontier::run(&opts)?;
+        print!("{}", crate::frontier::table(&report));
+        if let Some(path) = &args.json {
+            crate::bench::write_text(path, &serde_json::to_string_pretty(&report)?)?;
+        }
+        if let Some(path) = &args.csv {
+            crate::bench::write_text(path, &crate::frontier::csv(&report))?;
+        }
+        if let Some(path) = &args.plot {
+            crate::frontier::plot(&report, path)?;
+        }
+        return Ok(());
+    }
     let report = crate::bench::run(&opts)?;
     print!("{}", crate::bench::table(&report));
     if let Some(path) = &args.json {

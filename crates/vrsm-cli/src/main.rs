@@ -7,6 +7,7 @@ use clap::Parser;
 mod bench;
 mod cli;
 mod flip;
+mod frontier;
 mod plot;
 mod progress;
 mod viewer;

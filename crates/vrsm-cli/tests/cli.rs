@@ -486,6 +486,170 @@ fn bench_rejects_bad_options() {
     );
 }
 
+/// The points of `method` that no point of `among` beats: at most as slow and as wrong, better in one.
+fn naive_pareto(points: &[serde_json::Value], i: usize, among: impl Fn(&serde_json::Value) -> bool) -> bool {
+    let (t, e) = (points[i]["ms"].as_f64().unwrap(), points[i]["rel_mean"].as_f64().unwrap());
+    !points.iter().filter(|q| among(q)).any(|q| {
+        let (qt, qe) = (q["ms"].as_f64().unwrap(), q["rel_mean"].as_f64().unwrap());
+        qt <= t && qe <= e && (qt < t || qe < e)
+    })
+}
+
+#[test]
+fn tiny_frontier_writes_every_field_and_marks_its_pareto_points() {
+    let dir = tmp();
+    let args = [
+        "bench",
+        "--frontier",
+        "--size",
+        "32x18",
+        "--shadow-map",
+        "128",
+        "--methods",
+        "traditional,radial,minmax,epipolar",
+        "--frames",
+        "1",
+        "--warmup",
+        "0",
+        "--warmup-seconds",
+        "0",
+        "--renderer",
+        "auto",
+        "--timing",
+        "wall",
+        "--json",
+        "f.json",
+        "--csv",
+        "f.csv",
+        "--plot",
+        "f.png",
+        "--cache-dir",
+        "cache",
+    ];
+    let out = vrsm(dir.path(), &args);
+    let msg = text(&out);
+    assert!(out.status.success(), "{msg}");
+    assert!(msg.contains("vrsm bench --frontier") && msg.contains("fastest at each error level"), "{msg}");
+    for level in ["10%", "3%", "1%", "0.3%", "0.1%"] {
+        assert!(msg.contains(&format!("rel_mean <= {level:>6}:")), "{level}: {msg}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("f.json")).unwrap()).unwrap();
+    for key in ["adapter", "device_type", "renderer", "timing", "scene", "width", "height", "spokes", "epipolar_spokes"]
+    {
+        assert!(!v[key].is_null(), "missing {key} in {v}");
+    }
+    let (spokes, epipolar_spokes) = (v["spokes"].as_u64().unwrap(), v["epipolar_spokes"].as_u64().unwrap());
+    let points = v["points"].as_array().unwrap();
+    // The sweep: 7 march steps, 3 spoke counts × 5 steps for radial and minmax, 3 slice counts × 4 sample
+    // counts for epipolar.
+    let count = |m: &str| points.iter().filter(|p| p["method"] == m).count();
+    assert_eq!([count("traditional"), count("minmax"), count("radial"), count("epipolar")], [7, 15, 15, 12]);
+    // In the reports' order, method by method.
+    let order: Vec<&str> = points.iter().map(|p| p["method"].as_str().unwrap()).collect();
+    let mut sorted = order.clone();
+    sorted.dedup();
+    assert_eq!(sorted, ["traditional", "minmax", "radial", "epipolar"]);
+    for p in points {
+        for key in [
+            "ms",
+            "ms_mean",
+            "ms_min",
+            "ms_max",
+            "ms_wall",
+            "ms_wall_mean",
+            "psnr_db",
+            "flip_mean",
+            "rel_mean",
+            "rel_p99",
+            "reads_per_pixel",
+            "walks_per_pixel",
+        ] {
+            assert!(p[key].is_number(), "missing {key} in {p}");
+        }
+        assert!(p["pareto_method"].is_boolean() && p["pareto_overall"].is_boolean(), "{p}");
+        assert!(p["ms_min"].as_f64().unwrap() <= p["ms"].as_f64().unwrap(), "{p}");
+        assert!(p["ms"].as_f64().unwrap() <= p["ms_max"].as_f64().unwrap(), "{p}");
+        let knobs = p["knobs"].as_object().unwrap();
+        let names: Vec<&str> = knobs.keys().map(String::as_str).collect();
+        match p["method"].as_str().unwrap() {
+            "traditional" => assert_eq!(names, ["steps"]),
+            "radial" | "minmax" => {
+                assert_eq!(names, ["spokes", "steps"]);
+                let s = knobs["spokes"].as_u64().unwrap();
+                assert!([spokes, spokes / 2, spokes / 4].contains(&s), "{p}");
+            }
+            "epipolar" => {
+                assert_eq!(names, ["epipolar_samples", "spokes", "steps"]);
+                assert_eq!(knobs["steps"], 512);
+                let s = knobs["spokes"].as_u64().unwrap();
+                assert!([epipolar_spokes / 2, epipolar_spokes, epipolar_spokes * 2].contains(&s), "{p}");
+            }
+            m => panic!("unexpected method {m}"),
+        }
+    }
+    // The flags, checked against the definition on the produced points.
+    for (i, p) in points.iter().enumerate() {
+        let own = naive_pareto(points, i, |q| q["method"] == p["method"]);
+        assert_eq!(p["pareto_method"].as_bool().unwrap(), own, "pareto within the method: {p}");
+        assert_eq!(p["pareto_overall"].as_bool().unwrap(), naive_pareto(points, i, |_| true), "overall: {p}");
+        // Optimal over all methods implies optimal within its own.
+        assert!(!p["pareto_overall"].as_bool().unwrap() || own, "{p}");
+    }
+    for m in ["traditional", "minmax", "radial", "epipolar"] {
+        assert!(points.iter().any(|p| p["method"] == m && p["pareto_method"] == true), "{m} has a frontier");
+    }
+    // The fastest point at each level is the fastest of those at or below it.
+    let fastest = v["fastest"].as_array().unwrap();
+    assert_eq!(fastest.len(), 5);
+    for f in fastest {
+        let level = f["rel_mean_at_most"].as_f64().unwrap();
+        let best = (points.iter().enumerate())
+            .filter(|(_, p)| p["rel_mean"].as_f64().unwrap() <= level)
+            .map(|(_, p)| p["ms"].as_f64().unwrap())
+            .fold(f64::INFINITY, f64::min);
+        match f["point"].as_u64() {
+            Some(i) => assert_eq!(points[i as usize]["ms"].as_f64().unwrap(), best, "{f}"),
+            None => assert!(best.is_infinite(), "{f}"),
+        }
+        assert_eq!(f["per_method"].as_object().unwrap().len(), 4, "{f}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("f.csv")).unwrap();
+    assert_eq!(csv.lines().count(), points.len() + 1);
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(header[..4], ["method", "steps", "spokes", "epipolar_samples"]);
+    assert_eq!(header[header.len() - 2..], ["pareto_method", "pareto_overall"]);
+    for (line, p) in csv.lines().skip(1).zip(points) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "{line}");
+        assert_eq!(cells[0], p["method"].as_str().unwrap());
+        assert_eq!(cells[cells.len() - 2], p["pareto_method"].to_string(), "{line}");
+        assert_eq!(cells[cells.len() - 1], p["pareto_overall"].to_string(), "{line}");
+        // A method without a spoke knob leaves its cell empty.
+        assert_eq!(cells[2].is_empty(), p["method"] == "traditional", "{line}");
+    }
+    let png = image::open(dir.path().join("f.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (1200, 540));
+}
+
+#[test]
+fn frontier_rejects_what_it_sweeps_and_the_reference() {
+    let dir = tmp();
+    let d = dir.path();
+    let base = ["bench", "--frontier", "--size", "8x8", "--renderer", "cpu", "--cache-dir", "c"];
+    for (extra, needle) in [
+        (&["--steps", "64"][..], "--steps"),
+        (&["--epipolar-samples", "64"][..], "--epipolar-samples"),
+        (&["--markdown", "f.md"][..], "--markdown"),
+    ] {
+        let args = [&base[..], extra].concat();
+        assert_rejected(d, &args, needle, &[]);
+        assert_rejected(d, &args, "--frontier", &[]);
+    }
+    assert_rejected(d, &[&base[..], &["--methods", "radial,reference"]].concat(), "reference", &["c"]);
+    assert_rejected(d, &[&base[..], &["--frames", "0"]].concat(), "--frames", &["c"]);
+}
+
 #[test]
 fn headless_debug_views_are_written() {
     let dir = tmp();
