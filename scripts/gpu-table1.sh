@@ -72,9 +72,12 @@ common=(bench --renderer gpu --methods traditional,minmax,radial,epipolar --step
 bench() {
   local scene="$1" fid="$2" status=0
   echo "gpu-table1.sh: $scene at $size, steps $steps, $frames frames" >&2
-  "$bin" "${common[@]}" --scene "$scene" --fidelity-size "$fid" --json "$out/$scene.json" --csv "$out/$scene.csv" \
-    --markdown "$out/$scene.md" > "$out/$scene.txt" 2> >(tee "$out/$scene.log" >&2) || status=$?
-  wait
+  # A pipeline, not a process substitution: bash waits for every part of a pipeline, so the log is whole
+  # when it is read below (a `tee` in a process substitution could still be writing it).
+  rm -f "$out/$scene.status"
+  { "$bin" "${common[@]}" --scene "$scene" --fidelity-size "$fid" --json "$out/$scene.json" --csv "$out/$scene.csv" \
+    --markdown "$out/$scene.md" 2>&1 > "$out/$scene.txt" || echo "$?" > "$out/$scene.status"; } | tee "$out/$scene.log" >&2
+  if [ -f "$out/$scene.status" ]; then status="$(cat "$out/$scene.status")"; rm -f "$out/$scene.status"; fi
   if [ "$status" != 0 ]; then
     if grep -q "software adapter" "$out/$scene.log"; then
       local adapter

@@ -28,7 +28,11 @@ fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T>
 }
 
 #[derive(Parser, Debug)]
-#[command(name = "vrsm", version, about = "Volumetric Radial Shadow Maps: light shafts, three ways")]
+#[command(
+    name = "vrsm",
+    version,
+    about = "Volumetric Radial Shadow Maps: light shafts by the paper's method, its rivals and the ground truth"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -155,10 +159,10 @@ pub struct MapArgs {
     /// than this fraction.
     #[arg(long = "epipolar-bend-threshold", default_value_t = DEFAULTS.epipolar_bend_threshold, allow_negative_numbers = true)]
     pub epipolar_bend_threshold: f32,
-    /// Froxel: the grid, COLUMNSxROWSxSLICES (screen tiles across and down, depth slices; default
-    /// 160x90x64, Wronski's).
-    #[arg(long = "froxel-grid", default_value = "160x90x64", value_parser = parse_froxel_grid)]
-    pub froxel_grid: [u32; 3],
+    /// Froxel: the grid, COLUMNSxROWSxSLICES (screen tiles across and down, depth slices), or `auto`: tiles
+    /// of 12 pixels and 64 slices (Wronski's 160x90x64 at 1920x1080).
+    #[arg(long = "froxel-grid", default_value = "auto", value_parser = parse_froxel_grid)]
+    pub froxel_grid: FroxelGrid,
 }
 
 impl MapArgs {
@@ -176,7 +180,6 @@ impl MapArgs {
             epipolar_step: self.epipolar_step,
             epipolar_depth_threshold: self.epipolar_depth_threshold,
             epipolar_bend_threshold: self.epipolar_bend_threshold,
-            froxel_grid: self.froxel_grid,
             spokes: match self.spokes {
                 Spokes::Count(n) => n,
                 Spokes::Auto => settings.spokes,
@@ -346,13 +349,33 @@ fn parse_spokes(s: &str) -> Result<Spokes, String> {
     s.parse::<u32>().map(Spokes::Count).map_err(|_| format!("'{s}' is not a whole number or `auto`"))
 }
 
-/// Parses `--froxel-grid COLUMNSxROWSxSLICES` (the limits are [`RenderSettings::validate`]'s).
-fn parse_froxel_grid(s: &str) -> Result<[u32; 3], String> {
+/// `--froxel-grid`: a size, or chosen from the image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FroxelGrid {
+    Auto,
+    Size([u32; 3]),
+}
+
+impl FroxelGrid {
+    /// `settings` with this grid (`auto`: from `scene`'s image).
+    pub fn apply(self, settings: RenderSettings, scene: &Scene) -> RenderSettings {
+        match self {
+            FroxelGrid::Auto => settings.with_view_froxels(scene),
+            FroxelGrid::Size(froxel_grid) => RenderSettings { froxel_grid, ..settings },
+        }
+    }
+}
+
+/// Parses `--froxel-grid auto|COLUMNSxROWSxSLICES` (the limits are [`RenderSettings::validate`]'s).
+fn parse_froxel_grid(s: &str) -> Result<FroxelGrid, String> {
+    if s == "auto" {
+        return Ok(FroxelGrid::Auto);
+    }
     let parts: Vec<&str> = s.split(['x', 'X']).collect();
     let numbers: Option<Vec<u32>> = parts.iter().map(|p| p.trim().parse::<u32>().ok()).collect();
     match numbers.as_deref() {
-        Some(&[columns, rows, slices]) => Ok([columns, rows, slices]),
-        _ => Err(format!("'{s}': expected COLUMNSxROWSxSLICES, three whole numbers such as 160x90x64")),
+        Some(&[columns, rows, slices]) => Ok(FroxelGrid::Size([columns, rows, slices])),
+        _ => Err(format!("'{s}': expected `auto` or COLUMNSxROWSxSLICES, three whole numbers such as 160x90x64")),
     }
 }
 
@@ -409,7 +432,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         scene.camera.width = w;
         scene.camera.height = h;
     }
-    let settings = args.maps.spokes.apply(settings, &scene);
+    let settings = args.maps.froxel_grid.apply(args.maps.spokes.apply(settings, &scene), &scene);
     settings.validate()?;
     // Claim the output before rendering, so an unwritable path fails fast and nothing partial remains.
     let out = OutputFile::create(&args.out)?;
@@ -513,7 +536,9 @@ fn run_view(args: &ViewArgs) -> Result<()> {
     let mut scene = scene_or_mesh(&args.scene, args.mesh.as_deref())?;
     scene.camera.width = w;
     scene.camera.height = h;
-    let settings = RenderSettings { method: args.method, ..RenderSettings::default() }.with_view_spokes(&scene);
+    let settings = RenderSettings { method: args.method, ..RenderSettings::default() }
+        .with_view_spokes(&scene)
+        .with_view_froxels(&scene);
     crate::viewer::run(crate::viewer::ViewOptions {
         scene,
         settings,
@@ -559,7 +584,7 @@ fn run_bench(args: &BenchArgs) -> Result<()> {
     base.validate()?;
     let epipolar_spokes =
         args.maps.spokes.apply(RenderSettings { method: Method::EpipolarSampling, ..base }, &scene).spokes;
-    let base = args.maps.spokes.apply(base, &scene);
+    let base = args.maps.froxel_grid.apply(args.maps.spokes.apply(base, &scene), &scene);
     if !args.frontier {
         for &steps in &args.steps {
             RenderSettings { steps, ..base }.validate()?;

@@ -29,11 +29,14 @@ pub enum Knob {
     Spokes,
     /// Epipolar: sample slots per slice line.
     EpipolarSamples,
+    /// Froxel: the grid's depth slices, its tiles across and down scaled with them from the base grid
+    /// (`--froxel-grid`, by default the image's: 12-pixel tiles at 64 slices; [`scaled_froxel_grid`]).
+    FroxelSlices,
 }
 
 impl Knob {
     /// Every knob, in the order of the table's and the CSV's columns.
-    pub const ALL: [Knob; 3] = [Knob::Steps, Knob::Spokes, Knob::EpipolarSamples];
+    pub const ALL: [Knob; 4] = [Knob::Steps, Knob::Spokes, Knob::EpipolarSamples, Knob::FroxelSlices];
 
     /// The knob's name in the JSON and the CSV.
     pub const fn name(self) -> &'static str {
@@ -41,6 +44,7 @@ impl Knob {
             Knob::Steps => "steps",
             Knob::Spokes => "spokes",
             Knob::EpipolarSamples => "epipolar_samples",
+            Knob::FroxelSlices => "froxel_slices",
         }
     }
 
@@ -50,6 +54,7 @@ impl Knob {
             Knob::Steps => "steps",
             Knob::Spokes => "spokes",
             Knob::EpipolarSamples => "samples",
+            Knob::FroxelSlices => "slices",
         }
     }
 
@@ -58,6 +63,7 @@ impl Knob {
             Knob::Steps => s.steps,
             Knob::Spokes => s.spokes,
             Knob::EpipolarSamples => s.epipolar_samples,
+            Knob::FroxelSlices => s.froxel_grid[2],
         }
     }
 
@@ -66,6 +72,7 @@ impl Knob {
             Knob::Steps => RenderSettings { steps: v, ..s },
             Knob::Spokes => RenderSettings { spokes: v, ..s },
             Knob::EpipolarSamples => RenderSettings { epipolar_samples: v, ..s },
+            Knob::FroxelSlices => RenderSettings { froxel_grid: scaled_froxel_grid(s.froxel_grid, v), ..s },
         }
     }
 }
@@ -80,6 +87,19 @@ pub const EPIPOLAR_STEPS: u32 = 512;
 /// Epipolar sampling's sample slots per slice line (a line shorter than that in pixels gets about one
 /// sample per pixel, so at small sizes the largest ones coincide).
 pub const EPIPOLAR_SAMPLES: [u32; 4] = [128, 256, 512, 1024];
+
+/// The jittered march's samples per ray: engines march a few dozen.
+pub const JITTERED_STEPS: [u32; 5] = [8, 16, 32, 64, 128];
+/// The froxel grid's depth slices (the image's grid has 64: from 24-pixel tiles at 32 to 6-pixel ones at
+/// 128).
+pub const FROXEL_SLICES: [u32; 5] = [32, 48, 64, 96, 128];
+
+/// Grid `base` scaled to `slices` slices, its tiles across and down in proportion (at 1080p, 160 × 90 ×
+/// 64 becomes 80 × 45 × 32 to 320 × 180 × 128).
+pub fn scaled_froxel_grid(base: [u32; 3], slices: u32) -> [u32; 3] {
+    let scale = |n: u32| ((n as u64 * slices as u64).div_ceil(base[2] as u64) as u32).max(1);
+    [scale(base[0]), scale(base[1]), slices]
+}
 
 /// `n` times each of `factors` (halves and doubles), at least 1 and at most [`vrsm::settings::MAX_SPOKES`],
 /// in increasing order without repeats.
@@ -101,6 +121,8 @@ fn scaled(n: u32, factors: &[f64]) -> Vec<u32> {
 pub fn knobs(method: Method, spokes: u32, epipolar_spokes: u32) -> Option<Vec<(Knob, Vec<u32>)>> {
     match method {
         Method::Traditional => Some(vec![(Knob::Steps, TRADITIONAL_STEPS.to_vec())]),
+        Method::Jittered => Some(vec![(Knob::Steps, JITTERED_STEPS.to_vec())]),
+        Method::Froxel => Some(vec![(Knob::FroxelSlices, FROXEL_SLICES.to_vec())]),
         Method::Radial | Method::MinMax => {
             Some(vec![(Knob::Spokes, scaled(spokes, &[0.25, 0.5, 1.0])), (Knob::Steps, SPOKE_STEPS.to_vec())])
         }
@@ -569,5 +591,20 @@ mod tests {
         assert_eq!(points.last().map(|p| (p.spokes, p.steps)), Some((1000, 1024)));
         assert_eq!(percent(0.003), "0.3%");
         assert_eq!(percent(0.1), "10%");
+    }
+
+    #[test]
+    fn the_froxel_sweep_scales_the_tiles_with_the_slices() {
+        let base = [160, 90, 64];
+        assert_eq!(scaled_froxel_grid(base, 64), base);
+        assert_eq!(scaled_froxel_grid(base, 32), [80, 45, 32]);
+        assert_eq!(scaled_froxel_grid(base, 128), [320, 180, 128]);
+        assert_eq!(scaled_froxel_grid([40, 23, 64], 32), [20, 12, 32]);
+        let froxel = knobs(Method::Froxel, 1000, 256).unwrap();
+        let start = RenderSettings { method: Method::Froxel, froxel_grid: [40, 23, 64], ..RenderSettings::DEFAULT };
+        let points = combinations(start, &froxel);
+        assert_eq!(points.len(), FROXEL_SLICES.len());
+        assert!(points.iter().all(|p| p.validate().is_ok()));
+        assert_eq!(points.iter().map(|p| Knob::FroxelSlices.get(p)).collect::<Vec<_>>(), FROXEL_SLICES);
     }
 }

@@ -592,7 +592,17 @@ fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
         ui.add(egui::Slider::new(&mut settings.epipolar_bend_threshold, 0.001..=0.5).logarithmic(true).text("bend"));
         settings.epipolar_step = settings.epipolar_step.min(settings.epipolar_samples);
     }
-    ui.add(egui::Slider::new(&mut settings.steps, 16..=2048).logarithmic(true).text("steps"));
+    if settings.method == Method::Froxel {
+        let [columns, rows, slices] = &mut settings.froxel_grid;
+        ui.add(egui::Slider::new(columns, 8..=640).logarithmic(true).text("froxel tiles across"));
+        ui.add(egui::Slider::new(rows, 8..=360).logarithmic(true).text("froxel tiles down"));
+        ui.add(egui::Slider::new(slices, 8..=256).logarithmic(true).text("froxel slices"));
+        // Within the grid's limit of cells: fewer slices where the tiles are many.
+        let most = vrsm::froxel::MAX_FROXEL_CELLS / (*columns as u64 * *rows as u64);
+        *slices = (*slices).min(most as u32).max(1);
+    }
+    // The jittered march is meant for a few steps.
+    ui.add(egui::Slider::new(&mut settings.steps, 4..=2048).logarithmic(true).text("steps"));
     ui.add(egui::Slider::new(&mut settings.spokes, 64..=16384).logarithmic(true).text("spokes"));
     ui.horizontal(|ui| {
         ui.label("segments");

@@ -31,8 +31,21 @@ use crate::shadow_map::ShadowMaps;
 /// last).
 pub const FROXEL_DEPTH_SCALE: f32 = 16.0;
 
-/// The grid's default size: Wronski's 160 × 90 × 64 (about 12 pixels a tile at 1080p).
+/// The grid's size for callers without a view: Wronski's 160 × 90 × 64, 12-pixel tiles at 1080p.
 pub const DEFAULT_FROXEL_GRID: [u32; 3] = [160, 90, 64];
+
+/// Pixels across a tile of the grid chosen from the image ([`view_grid`]): Wronski's 160 × 90 at 1080p
+/// (Unreal's default is 16, Frostbite's 8).
+pub const FROXEL_TILE_PIXELS: u32 = 12;
+
+/// Depth slices of the grid chosen from the image: Wronski's and Unreal's 64.
+pub const FROXEL_SLICES: u32 = 64;
+
+/// The grid of an image of `width × height`, as engines size it: tiles of [`FROXEL_TILE_PIXELS`] pixels
+/// and [`FROXEL_SLICES`] slices (160 × 90 × 64 at 1920 × 1080).
+pub fn view_grid(width: u32, height: u32) -> [u32; 3] {
+    [width.div_ceil(FROXEL_TILE_PIXELS), height.div_ceil(FROXEL_TILE_PIXELS), FROXEL_SLICES]
+}
 
 /// Most cells in a grid: each takes 16 bytes, and WebGPU binds at most 128 MiB in one storage buffer.
 pub const MAX_FROXEL_CELLS: u64 = 1 << 23;
@@ -179,10 +192,15 @@ pub fn integrate_column(
     for (slice, cell) in cells.iter_mut().enumerate() {
         let t_next = froxel_depth(grid.z_min, grid.z_max, grid.slices, slice as f32 + 1.0) / cos;
         let dt = t_next - t;
+        // The slice's transmittance, and χ from the same exponential (its series where σ_t Δt is small).
         let x = sigma_t * dt;
-        let chi = Vec3::new(exp_ratio(x.x), exp_ratio(x.y), exp_ratio(x.z));
+        let e = medium.transmittance(dt);
+        let chi = Vec3::from_array(std::array::from_fn(|c| match x[c].abs() < 0.1 {
+            true => exp_ratio(x[c]),
+            false => (1.0 - e[c]) / x[c],
+        }));
         sum += transmitted * *cell * dt * chi;
-        transmitted *= medium.transmittance(dt);
+        transmitted *= e;
         *cell = sum;
         t = t_next;
     }
@@ -312,6 +330,13 @@ mod tests {
             let want = closed(t) - closed(1.0 / cos);
             assert!((v.x - want).abs() <= 1e-5 * want.max(1.0), "slice {k}: {} vs {want}", v.x);
         }
+    }
+
+    #[test]
+    fn the_view_grid_is_wronskis_at_1080p() {
+        assert_eq!(view_grid(1920, 1080), DEFAULT_FROXEL_GRID);
+        assert_eq!(view_grid(480, 270), [40, 23, 64]);
+        assert_eq!(view_grid(1, 1), [1, 1, 64]);
     }
 
     #[test]

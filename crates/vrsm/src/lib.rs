@@ -1,11 +1,13 @@
 //! # vrsm — Volumetric Radial Shadow Maps
 //!
 //! Reference implementation of *Volumetric Radial Shadow Maps* (Jakab & Szécsi): single-scattering light
-//! shafts from frustum-confined point lights and the sun in a homogeneous medium, rendered five ways that
+//! shafts from frustum-confined point lights and the sun in a homogeneous medium, rendered seven ways that
 //! compute the same physical quantity (see [`medium`] for the model); [`method`] holds each method's plan:
 //!
 //! * [`reference`](mod@reference) — ground truth: exact geometric visibility and exact lit intervals per camera ray;
-//! * [`traditional`] — the paper's baseline (Section 4): a frustum-clipped ray march against a shadow map;
+//! * [`traditional`] — the paper's baseline (Section 4): a frustum-clipped ray march against a shadow map,
+//!   and `jittered`, the march at few steps with a per-pixel jittered start, as engines ship it;
+//! * [`froxel`] — volumetric fog on a camera-frustum grid, as engines ship it (Wronski 2014, Hillaire 2015);
 //! * [`spokes`] — what every spoke method shares (Sections 3.1–3.3: angular and radial ranges, the radial
 //!   shadow map), the paper's method (Sections 3.4–3.5: shadow segments and their walk), and its rival
 //!   `minmax`, 1D min-max trees over the same spokes ([`spokes::minmax`]);

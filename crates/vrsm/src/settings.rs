@@ -210,8 +210,9 @@ pub struct RenderSettings {
     /// departs from their mean by more than this fraction (bisection where the glow and the frustum bend
     /// the in-scatter).
     pub epipolar_bend_threshold: f32,
-    /// Froxel: the grid's tiles across and down the image and its depth slices
-    /// ([`crate::froxel::DEFAULT_FROXEL_GRID`] by default).
+    /// Froxel: the grid's tiles across and down the image and its depth slices.
+    /// [`RenderSettings::with_view_froxels`] chooses it from the image (what `vrsm` does by default); the
+    /// fixed default, [`crate::froxel::DEFAULT_FROXEL_GRID`], is the one of a 1080p image.
     pub froxel_grid: [u32; 3],
 }
 
@@ -290,6 +291,12 @@ impl RenderSettings {
             Some(spokes) => RenderSettings { spokes, ..self },
             None => self,
         }
+    }
+
+    /// These settings with the froxel grid chosen from `scene`'s image ([`crate::froxel::view_grid`]: tiles
+    /// of 12 pixels, 64 slices).
+    pub fn with_view_froxels(self, scene: &crate::scene::Scene) -> Self {
+        RenderSettings { froxel_grid: crate::froxel::view_grid(scene.camera.width, scene.camera.height), ..self }
     }
 
     /// Texels of the radial shadow map (`spokes × steps`).

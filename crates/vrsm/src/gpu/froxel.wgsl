@@ -30,7 +30,34 @@ fn froxel_density(p: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
     }
     let path = max(light_path(frame, p), 0.0);
     let weight = phase_hg(dot(to_light(frame, p), dir), frame.g) * light_spreading(frame, p) * v;
-    return frame.sigma_s * frame_transmittance(frame, path) * weight;
+    // A grey medium takes one exponential, not three.
+    if (COLOURED_MEDIUM) {
+        return frame.sigma_s * frame_transmittance(frame, path) * weight;
+    }
+    return vec3<f32>(frame.sigma_s.x * exp(-(frame.sigma_s.x + frame.sigma_a.x) * path) * weight);
+}
+
+// One slice of length dt of a column: its transmittance exp(-sigma_t dt) and chi(sigma_t dt) =
+// (1 - exp(-x)) / x, which shares that exponential (exp_ratio's series where x is small); per channel, or
+// the first channel's for a grey medium.
+fn froxel_slice_step(sigma_t: vec3<f32>, dt: f32) -> array<vec3<f32>, 2> {
+    let x = sigma_t * dt;
+    if (!COLOURED_MEDIUM) {
+        let e = exp(-x.x);
+        var chi = (1.0 - e) / x.x;
+        if (abs(x.x) < 0.1) {
+            chi = exp_ratio(x.x);
+        }
+        return array<vec3<f32>, 2>(vec3<f32>(e), vec3<f32>(chi));
+    }
+    let e = exp(-x);
+    var chi = (vec3<f32>(1.0) - e) / x;
+    for (var c = 0u; c < 3u; c++) {
+        if (abs(x[c]) < 0.1) {
+            chi[c] = exp_ratio(x[c]);
+        }
+    }
+    return array<vec3<f32>, 2>(e, chi);
 }
 
 // Pass 1: one invocation per cell.
@@ -60,11 +87,10 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var s = 0u; s < grid.slices; s++) {
         let t_next = froxel_depth(grid.z_min, grid.z_max, grid.slices, f32(s + 1u)) / cos;
         let dt = t_next - t;
-        let x = sigma_t * dt;
-        let chi = vec3<f32>(exp_ratio(x.x), exp_ratio(x.y), exp_ratio(x.z));
+        let step = froxel_slice_step(sigma_t, dt);
         let i = cell_index(gid.x, gid.y, s);
-        sum += transmitted * cells[i].xyz * dt * chi;
-        transmitted *= frame_transmittance(frame, dt);
+        sum += transmitted * cells[i].xyz * dt * step[1];
+        transmitted *= step[0];
         cells[i] = vec4<f32>(sum, 0.0);
         t = t_next;
     }
