@@ -128,6 +128,9 @@ fn bad_command_line_values_are_rejected() {
         (r(&["--epipolar-samples", "1"]), "at least 2 samples"),
         (r(&["--epipolar-depth-threshold", "NaN"]), "--epipolar-depth-threshold"),
         (r(&["--epipolar-bend-threshold", "-1"]), "--epipolar-bend-threshold"),
+        (r(&["--method", "froxel", "--froxel-grid", "160x90"]), "COLUMNSxROWSxSLICES"),
+        (r(&["--method", "froxel", "--froxel-grid", "160x0x64"]), "--froxel-grid 160x0x64"),
+        (r(&["--method", "froxel", "--froxel-grid", "2048x2048x64"]), "cells exceeds the limit"),
         (r(&["--method", "epipolar", "--spokes", "65535", "--epipolar-samples", "8192"]), "samples exceeds"),
     ];
     for (args, needle) in cases {
