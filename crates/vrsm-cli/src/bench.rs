@@ -287,6 +287,9 @@ impl Runner<'_> {
                     }
                     FrameClock::Wall => t.frame_ms.context("a wall-clock frame without its time")?,
                     FrameClock::WallPerPass => sum,
+                    FrameClock::Display => {
+                        bail!("the bench times its frames; a display frame reports an earlier one's")
+                    }
                 };
                 Ok(Sample { frame_ms, wall_ms: t.wall_ms, passes: t.passes, grew })
             }

@@ -539,13 +539,14 @@ fn run_view(args: &ViewArgs) -> Result<()> {
     let settings = RenderSettings { method: args.method, ..RenderSettings::default() }
         .with_view_spokes(&scene)
         .with_view_froxels(&scene);
-    crate::viewer::run(crate::viewer::ViewOptions {
+    vrsm_viewer::run(vrsm_viewer::ViewOptions {
         scene,
         settings,
         exposure: args.exposure,
         frames: args.frames,
         screenshot: args.screenshot.clone(),
         adapter: AdapterRequest::named(args.adapter.as_deref(), SoftwareAdapters::Allow),
+        offscreen: false,
     })
 }
 

@@ -10,7 +10,6 @@ mod flip;
 mod frontier;
 mod plot;
 mod progress;
-mod viewer;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();

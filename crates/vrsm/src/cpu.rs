@@ -3,7 +3,7 @@
 //! `L = T(t_hit) L_surf + L_in`. It is the readable twin of the GPU renderer ([`crate::gpu`]) and the only
 //! renderer of the `reference` method.
 
-use std::time::Instant;
+use web_time::Instant;
 
 use anyhow::{bail, Result};
 use glam::{Vec2, Vec3};

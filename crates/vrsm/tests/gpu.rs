@@ -9,8 +9,9 @@
 use glam::Vec3;
 use vrsm::cpu::render;
 use vrsm::gpu::pass::{compute_pipeline, decl, Binding, BindingDecl, DeclaredLayout};
-use vrsm::gpu::{GpuContext, Timer};
+use vrsm::gpu::{FrameClock, GpuContext, Timer};
 use vrsm::image_io::Image;
+use vrsm::method::Stage;
 use vrsm::metrics::psnr;
 use vrsm::rng::SplitMix64;
 use vrsm::{Aov, Method, RenderSettings};
@@ -1016,5 +1017,46 @@ fn the_per_pixel_methods_fit_webgpu_default_limits() {
         let web_image = rendered.unwrap().output.image(Aov::Inscatter);
         let native = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.image(Aov::Inscatter);
         assert!(web_image.pixels == native.pixels, "{method:?}: the same image with WebGPU's limits");
+    }
+}
+
+/// A display frame (`FrameClock::Display`, the viewer's and a page's) is submitted and not waited for: no
+/// blocking read-back, and its pass times, where the adapter has timestamps, come back with a later frame.
+/// The awaitable in-scatter read-back (a page's) gives the blocking one's pixels.
+#[test]
+fn display_frames_are_not_waited_for_and_their_times_come_later() {
+    let Some(ctx) = gpu() else { return };
+    let mut scene = vrsm::scene::builtin::paper();
+    scene.camera.width = 160;
+    scene.camera.height = 90;
+    let settings = RenderSettings { method: Method::Radial, ..RenderSettings::default() }.with_view_spokes(&scene);
+    let mut renderer = vrsm::gpu::GpuSceneRenderer::new(&ctx, &scene, &settings, 0.0).unwrap();
+    let before = vrsm::gpu::blocking_readbacks();
+    let mut timed = None;
+    for _ in 0..50 {
+        let timing = renderer.frame_with(FrameClock::Display).unwrap();
+        if !timing.passes.is_empty() {
+            timed = Some(timing);
+            break;
+        }
+        ctx.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    }
+    assert_eq!(vrsm::gpu::blocking_readbacks(), before, "a display frame blocks on nothing");
+    match (ctx.timestamps, timed) {
+        (true, Some(timing)) => {
+            let names: Vec<&str> = timing.passes.iter().map(|p| p.name.as_str()).collect();
+            for stage in [Stage::LightDepth, Stage::Camera, Stage::Composite] {
+                assert!(names.contains(&stage.name()), "{names:?}");
+            }
+            assert!(timing.frame_ms.is_some_and(|ms| ms > 0.0), "{timing:?}");
+        }
+        (true, None) => panic!("no display frame's timestamps came back in 50 frames"),
+        (false, timed) => assert!(timed.is_none(), "times without timestamp queries"),
+    }
+    let awaited = pollster::block_on(renderer.inscatter_async()).unwrap();
+    let blocking = renderer.output(0.0).unwrap().image(Aov::Inscatter);
+    assert_eq!(awaited.len(), blocking.pixels.len());
+    for (a, b) in awaited.iter().zip(&blocking.pixels) {
+        assert_eq!([a[0], a[1], a[2]], [b.x, b.y, b.z]);
     }
 }

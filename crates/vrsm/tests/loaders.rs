@@ -281,3 +281,51 @@ fn exports_pass_the_khronos_validator_and_import_as_they_were() {
     }
     eprintln!("{} exported files pass the Khronos glTF validator with no error and no warning", files.len());
 }
+
+/// A file given as bytes (a page's dropped file) becomes the scene its path does: a glTF file as `--scene`
+/// imports it, an OBJ (gzipped or not) as `--mesh` places it; a bomb is refused within the same budget, and
+/// a file vrsm cannot read, or a glTF whose buffer is another file, is named in the error.
+#[test]
+fn a_file_given_as_bytes_becomes_the_scene_its_path_does() {
+    let _turn = one_at_a_time();
+    let gltf = root().join("scenes/spot.gltf");
+    let (_, from_path) = SceneDesc::load(&gltf).unwrap();
+    let from_bytes = SceneDesc::scene_from_bytes("spot.gltf", &std::fs::read(&gltf).unwrap()).unwrap();
+    assert_same_scene("spot.gltf", &from_path, &from_bytes);
+    assert_eq!(from_path.medium, from_bytes.medium);
+
+    let dir = tempfile::tempdir().unwrap();
+    let obj = b"v -1 0 -1\nv 1 0 -1\nv 0 2 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\nf 2 4 3\nf 1 4 2\n";
+    let path = dir.path().join("tetra.obj");
+    std::fs::write(&path, obj).unwrap();
+    let from_path = builtin::with_mesh(&path).unwrap().build(Path::new(".")).unwrap();
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(obj).unwrap();
+    for (name, data) in [("tetra.obj", obj.to_vec()), ("tetra.obj.gz", gz.finish().unwrap())] {
+        let from_bytes = SceneDesc::scene_from_bytes(name, &data).unwrap();
+        let triangles = |s: &Scene| s.meshes.iter().map(|m| m.triangles.clone()).collect::<Vec<_>>();
+        assert_eq!(triangles(&from_path), triangles(&from_bytes), "{name}");
+        assert_eq!(from_bytes.meshes[1].name, name);
+        assert!(from_bytes.meshes[1].closed, "{name}: a closed mesh is a solid");
+    }
+
+    let bomb = dir.path().join("bomb.obj.gz");
+    write_obj_bomb(&bomb, 128, 1 << 20);
+    let e = format!("{:#}", SceneDesc::scene_from_bytes("bomb.obj.gz", &std::fs::read(&bomb).unwrap()).unwrap_err());
+    assert!(e.contains("bomb.obj.gz") && e.contains("at most 20000000 triangles"), "{e}");
+    for (name, data, says) in [
+        ("broken.obj", &b"v 0 0 0\nv 1 0 0\nf 1 2 7\n"[..], "broken.obj"),
+        ("notes.txt", b"hello", "unknown mesh format"),
+        ("empty.glb", b"", "empty.glb"),
+    ] {
+        let e = format!("{:#}", SceneDesc::scene_from_bytes(name, data).unwrap_err());
+        assert!(e.contains(says), "{name}: {e}");
+    }
+    // A buffer in a file of its own cannot be read from bytes.
+    let outside = std::fs::read_to_string(&gltf).unwrap();
+    let start = outside.find("data:application/octet-stream;base64,").unwrap();
+    let end = start + outside[start..].find('"').unwrap();
+    let outside = format!("{}beside.bin{}", &outside[..start], &outside[end..]);
+    let e = format!("{:#}", SceneDesc::scene_from_bytes("outside.gltf", outside.as_bytes()).unwrap_err());
+    assert!(e.contains("outside.gltf") && e.contains("beside.bin"), "{e}");
+}

@@ -6,6 +6,8 @@ type SurfaceMaker<'a> = dyn Fn(&wgpu::Instance) -> Result<wgpu::Surface<'static>
 
 /// A device ready for vrsm's passes.
 pub struct GpuContext {
+    /// Kept as long as the device: a browser stops presenting to a canvas whose instance is gone.
+    pub instance: wgpu::Instance,
     pub adapter: wgpu::Adapter,
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
@@ -99,6 +101,9 @@ pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
     format!("{} ({:?}, {:?}{driver})", info.name, info.backend, info.device_type)
 }
 
+/// [`GpuContext::info`]'s name where the adapter gives none (a browser's WebGPU adapter may not).
+pub const UNNAMED_ADAPTER: &str = "unnamed";
+
 impl GpuContext {
     /// The adapter `WGPU_ADAPTER_NAME` names, else the high-performance one, honouring `WGPU_BACKEND`; an
     /// error if there is none, or if the named one does not exist.
@@ -108,8 +113,16 @@ impl GpuContext {
 
     /// The adapter `request` asks for; an error naming the adapters that exist where it names none of them,
     /// or naming the adapter where `request.software` refuses it.
+    ///
+    /// This blocks until the device is open, which a browser cannot do: a page calls
+    /// [`GpuContext::open_async`].
     pub fn open(request: &AdapterRequest) -> Result<Self> {
-        Self::open_with(request, None).map(|(ctx, _)| ctx)
+        pollster::block_on(Self::open_async(request))
+    }
+
+    /// [`GpuContext::open`] without blocking: what a page (wasm32, WebGPU) awaits.
+    pub async fn open_async(request: &AdapterRequest) -> Result<Self> {
+        Self::open_with(request, None).await.map(|(ctx, _)| ctx)
     }
 
     /// Like [`GpuContext::new`], with an adapter that can present to a surface made for `window`, which is
@@ -127,15 +140,23 @@ impl GpuContext {
     where
         W: Into<wgpu::SurfaceTarget<'static>> + Clone,
     {
+        pollster::block_on(Self::with_surface_async(window, request))
+    }
+
+    /// [`GpuContext::with_surface_for`] without blocking: what a page awaits for its canvas.
+    pub async fn with_surface_async<W>(window: W, request: &AdapterRequest) -> Result<(Self, wgpu::Surface<'static>)>
+    where
+        W: Into<wgpu::SurfaceTarget<'static>> + Clone,
+    {
         let make = |instance: &wgpu::Instance| instance.create_surface(window.clone());
-        let (ctx, surface) = Self::open_with(request, Some(&make))?;
+        let (ctx, surface) = Self::open_with(request, Some(&make)).await?;
         Ok((ctx, surface.expect("a surface was asked for")))
     }
 
     /// Opens the adapter; with `make_surface`, one that can present to the surface it makes.
-    fn open_with(
+    async fn open_with(
         request: &AdapterRequest,
-        make_surface: Option<&SurfaceMaker>,
+        make_surface: Option<&SurfaceMaker<'_>>,
     ) -> Result<(Self, Option<wgpu::Surface<'static>>)> {
         // WGPU_BACKEND decides when set; otherwise the primary backends (Vulkan, Metal, DX12) first, then GL,
         // so that a GL-only machine (llvmpipe) still gets an adapter without probing GL everywhere.
@@ -163,7 +184,9 @@ impl GpuContext {
                 },
                 None => None,
             };
-            let adapters: Vec<wgpu::Adapter> = pollster::block_on(instance.enumerate_adapters(backends))
+            let adapters: Vec<wgpu::Adapter> = instance
+                .enumerate_adapters(backends)
+                .await
                 .into_iter()
                 .filter(|a| surface.as_ref().is_none_or(|s| a.is_surface_supported(s)))
                 .collect();
@@ -178,7 +201,7 @@ impl GpuContext {
                         force_fallback_adapter: false,
                         ..Default::default()
                     };
-                    match pollster::block_on(instance.request_adapter(&options)) {
+                    match instance.request_adapter(&options).await {
                         Ok(a) => Some(a),
                         Err(e) => {
                             last_error = e.to_string();
@@ -188,7 +211,7 @@ impl GpuContext {
                 }
             };
             if let Some(adapter) = chosen {
-                found = Some((adapter, surface));
+                found = Some((instance, adapter, surface));
                 break;
             }
         }
@@ -196,7 +219,7 @@ impl GpuContext {
             true => "none".to_string(),
             false => seen.iter().map(describe_adapter).collect::<Vec<_>>().join("; "),
         };
-        let (adapter, surface) = match (found, &request.name) {
+        let (instance, adapter, surface) = match (found, &request.name) {
             (Some(found), _) => found,
             (None, Some(name)) => {
                 return Err(AdapterChoiceError(format!(
@@ -211,7 +234,10 @@ impl GpuContext {
                  lavapipe) or use --renderer cpu"
             ),
         };
-        let info = adapter.get_info();
+        let mut info = adapter.get_info();
+        if info.name.trim().is_empty() {
+            info.name = UNNAMED_ADAPTER.to_string();
+        }
         if is_software(&info) {
             let hardware: Vec<String> = seen.iter().filter(|i| !is_software(i)).map(describe_adapter).collect();
             match request.software {
@@ -245,13 +271,15 @@ impl GpuContext {
             DeviceLimits::Adapter => adapter.limits(),
             DeviceLimits::WebGpuDefaults => wgpu::Limits::default(),
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("vrsm::device"),
-            required_features,
-            required_limits,
-            ..Default::default()
-        }))
-        .map_err(|e| anyhow!("could not open a device on {} ({:?}): {e}", info.name, info.backend))?;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("vrsm::device"),
+                required_features,
+                required_limits,
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| anyhow!("could not open a device on {} ({:?}): {e}", info.name, info.backend))?;
         let errors = std::sync::Arc::new(std::sync::Mutex::new(None));
         let sink = errors.clone();
         device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
@@ -260,7 +288,7 @@ impl GpuContext {
                 *slot = Some(e.to_string());
             }
         }));
-        Ok((Self { adapter, device, queue, info, timestamps, errors }, surface))
+        Ok((Self { instance, adapter, device, queue, info, timestamps, errors }, surface))
     }
 
     /// Fails with the first GPU error recorded since the last check (out of memory, device lost, ...).

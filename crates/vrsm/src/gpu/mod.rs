@@ -40,10 +40,10 @@ pub mod wgsl;
 
 use crate::scene::LightKind;
 
-pub use context::{AdapterChoiceError, AdapterRequest, DeviceLimits, GpuContext, SoftwareAdapters};
+pub use context::{AdapterChoiceError, AdapterRequest, DeviceLimits, GpuContext, SoftwareAdapters, UNNAMED_ADAPTER};
 pub use light_depth::Casters;
 pub use pass::{bind_groups_created, pipelines_compiled, PassWork, PipelineCache, Timer};
-pub use readback::{blocking_readbacks, read_buffer, read_r32f, read_rgba32f, read_rgba8};
+pub use readback::{blocking_readbacks, read_buffer, read_r32f, read_rgba32f, read_rgba8, read_texture_async};
 pub use renderer::{
     render_gpu, render_gpu_with, FrameClock, FrameTiming, GpuIntermediates, GpuRender, GpuSceneRenderer, FRAME_SCOPE,
 };

@@ -468,6 +468,13 @@ pub fn checked<T>(
     layouts: &[&DeclaredLayout],
     create: impl FnOnce() -> T,
 ) -> Result<T> {
+    check_stage_limits(device, owner, layouts)?;
+    // A page cannot wait for an error scope (WebGPU's popErrorScope is a promise). There a pass that fails
+    // validation is an uncaptured error, which the next `GpuContext::check_errors` reports (and the
+    // browser's console shows), without the declared bindings.
+    if cfg!(target_arch = "wasm32") {
+        return Ok(create());
+    }
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let made = create();
     if let Some(e) = pollster::block_on(scope.pop()) {
@@ -482,6 +489,49 @@ pub fn checked<T>(
         );
     }
     Ok(made)
+}
+
+/// Fails, naming `owner` and the limit, where its layouts bind more storage buffers or storage textures
+/// to one shader stage than `device` allows: said before wgpu is asked, so that a page (where wgpu's own
+/// error arrives later, uncaptured) fails as clearly as a native run.
+fn check_stage_limits(device: &wgpu::Device, owner: &str, layouts: &[&DeclaredLayout]) -> Result<()> {
+    let limits = device.limits();
+    let entries = || layouts.iter().flat_map(|l| l.entries.iter());
+    for (stage, name) in [
+        (wgpu::ShaderStages::VERTEX, "vertex"),
+        (wgpu::ShaderStages::FRAGMENT, "fragment"),
+        (wgpu::ShaderStages::COMPUTE, "compute"),
+    ] {
+        let count = |is: fn(&wgpu::BindingType) -> bool| {
+            entries().filter(|e| e.visibility.contains(stage) && is(&e.ty)).count() as u32
+        };
+        let buffers =
+            count(|t| matches!(t, wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { .. }, .. }));
+        let textures = count(|t| matches!(t, wgpu::BindingType::StorageTexture { .. }));
+        let web = wgpu::Limits::default();
+        for (used, max, web, limit) in [
+            (
+                buffers,
+                limits.max_storage_buffers_per_shader_stage,
+                web.max_storage_buffers_per_shader_stage,
+                "max_storage_buffers_per_shader_stage",
+            ),
+            (
+                textures,
+                limits.max_storage_textures_per_shader_stage,
+                web.max_storage_textures_per_shader_stage,
+                "max_storage_textures_per_shader_stage",
+            ),
+        ] {
+            if used > max {
+                bail!(
+                    "{owner}: its {name} stage binds {used} where this device allows {max} ({limit}; WebGPU's \
+                     default, all that a browser must grant, is {web})"
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The shader module of `owner`: the shared WGSL followed by `parts`, its binding names checked against

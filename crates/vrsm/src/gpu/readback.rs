@@ -1,4 +1,5 @@
-//! Blocking read-back of GPU buffers and textures, for tests, statistics and the command line's images.
+//! Read-back of GPU buffers and textures, for tests, statistics and the command line's images: blocking on
+//! native targets, awaited in a page ([`read_texture_async`]), where nothing may block.
 
 use std::cell::Cell;
 
@@ -43,19 +44,54 @@ pub fn read_buffer_at(
 
 fn map_and_read(device: &wgpu::Device, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
     BLOCKING_READBACKS.with(|n| n.set(n.get() + 1));
-    let (tx, rx) = std::sync::mpsc::channel();
-    staging.map_async(wgpu::MapMode::Read, 0..size, move |r| {
-        let _ = tx.send(r);
-    });
+    pollster::block_on(map_and_read_async(device, staging, size))
+}
+
+/// Maps `staging` and copies its first `size` bytes out. On native targets the device is waited for, so
+/// the map is done when this is first polled; in a browser the map completes in the page's event loop.
+async fn map_and_read_async(device: &wgpu::Device, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+    let mapped = MapDone::default();
+    let done = mapped.clone();
+    staging.map_async(wgpu::MapMode::Read, 0..size, move |r| done.finish(r));
+    // A no-op on WebGPU, where waiting is not allowed.
     device
         .poll(wgpu::PollType::wait_indefinitely())
         .map_err(|e| anyhow::anyhow!("GPU device lost or timed out while reading back: {e}"))?;
-    rx.recv()
-        .map_err(|_| anyhow::anyhow!("GPU read-back was cancelled"))?
-        .map_err(|e| anyhow::anyhow!("GPU read-back failed: {e}"))?;
+    mapped.await.map_err(|e| anyhow::anyhow!("GPU read-back failed: {e}"))?;
     let data = staging.get_mapped_range(0..size).map_err(|e| anyhow::anyhow!("GPU read-back failed: {e:?}"))?.to_vec();
     staging.unmap();
     Ok(data)
+}
+
+type MapResult = Result<(), wgpu::BufferAsyncError>;
+
+/// A future for one `map_async` callback: ready once the callback has run.
+#[derive(Clone, Default)]
+struct MapDone(std::sync::Arc<std::sync::Mutex<(Option<MapResult>, Option<std::task::Waker>)>>);
+
+impl MapDone {
+    fn finish(&self, result: MapResult) {
+        let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        slot.0 = Some(result);
+        if let Some(waker) = slot.1.take() {
+            waker.wake();
+        }
+    }
+}
+
+impl std::future::Future for MapDone {
+    type Output = MapResult;
+
+    fn poll(self: std::pin::Pin<&mut Self>, cx: &mut std::task::Context<'_>) -> std::task::Poll<MapResult> {
+        let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        match slot.0.take() {
+            Some(result) => std::task::Poll::Ready(result),
+            None => {
+                slot.1 = Some(cx.waker().clone());
+                std::task::Poll::Pending
+            }
+        }
+    }
 }
 
 /// Reads a 2D Rgba32Float texture back as rows of `[f32; 4]`.
@@ -65,8 +101,13 @@ pub fn read_rgba32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::
 
 /// Reads a 2D Rgba16Float texture back as rows of `[f32; 4]`.
 pub fn read_rgba16f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<[f32; 4]>> {
-    let halves: Vec<u16> = bytemuck::cast_slice(&read_texture(device, queue, texture, 8)?).to_vec();
-    Ok(halves.chunks_exact(4).map(|h| [0, 1, 2, 3].map(|c| half::f16::from_bits(h[c]).to_f32())).collect())
+    Ok(rgba16f_texels(&read_texture(device, queue, texture, 8)?))
+}
+
+/// Rgba16Float texels (as read back) widened to `[f32; 4]`.
+pub(crate) fn rgba16f_texels(bytes: &[u8]) -> Vec<[f32; 4]> {
+    let halves: Vec<u16> = bytemuck::cast_slice(bytes).to_vec();
+    halves.chunks_exact(4).map(|h| [0, 1, 2, 3].map(|c| half::f16::from_bits(h[c]).to_f32())).collect()
 }
 
 /// Reads a 2D Rgba8 texture back as tightly packed RGBA bytes.
@@ -81,6 +122,18 @@ pub fn read_r32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Tex
 
 /// Reads a 2D texture with `texel_bytes` per texel back as tightly packed rows.
 fn read_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    texel_bytes: u64,
+) -> Result<Vec<u8>> {
+    BLOCKING_READBACKS.with(|n| n.set(n.get() + 1));
+    pollster::block_on(read_texture_async(device, queue, texture, texel_bytes))
+}
+
+/// A 2D texture read back as tightly packed rows without blocking: what a page awaits (`texel_bytes` 16
+/// for Rgba32Float, 8 for Rgba16Float, 4 for Rgba8 and R32Float).
+pub async fn read_texture_async(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     texture: &wgpu::Texture,
@@ -107,7 +160,7 @@ fn read_texture(
         wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
     );
     queue.submit([encoder.finish()]);
-    let bytes = map_and_read(device, &staging, size)?;
+    let bytes = map_and_read_async(device, &staging, size).await?;
     let tight = w as usize * texel_bytes as usize;
     let mut out = Vec::with_capacity(tight * h as usize);
     for y in 0..h as usize {

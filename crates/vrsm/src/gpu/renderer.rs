@@ -3,7 +3,7 @@
 //! them, otherwise wall-clock around separately submitted passes) and, with timestamps, the time of the
 //! whole frame from a scope that encloses every pass, clear and gap ([`FrameClock`]).
 
-use std::time::Instant;
+use web_time::Instant;
 
 use anyhow::Result;
 use glam::Vec3;
@@ -92,6 +92,10 @@ pub enum FrameClock {
     /// Each pass submitted and waited for on its own and timed by the clock (no frame time: the frame is
     /// not run as one).
     WallPerPass,
+    /// For showing frames (the viewer, a page): one submission, never waited for, with timestamps where
+    /// the adapter has them, read when they come back: the timing returned is an earlier frame's, or has
+    /// no passes while none has come back yet. The only clock a browser can run, which cannot block.
+    Display,
 }
 
 impl FrameClock {
@@ -223,9 +227,12 @@ impl<'c> GpuSceneRenderer<'c> {
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
         let inscatter = super::texture_2d(device, "renderer::inscatter", width, height, targets.format(), usage);
+        // Display frames are not waited for, and a browser resolves their timestamps' maps a few frames
+        // later: room for that many before the profiler drops one.
+        let profiler_settings = wgpu_profiler::GpuProfilerSettings { max_num_pending_frames: 8, ..Default::default() };
         let profiler = if ctx.timestamps {
             Some(
-                wgpu_profiler::GpuProfiler::new(device, wgpu_profiler::GpuProfilerSettings::default())
+                wgpu_profiler::GpuProfiler::new(device, profiler_settings)
                     .map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?,
             )
         } else {
@@ -412,9 +419,9 @@ impl<'c> GpuSceneRenderer<'c> {
                     timings.push(PassTiming { name: name.clone(), ms });
                 }
             }
-            FrameClock::Timestamps | FrameClock::Wall => {
+            FrameClock::Timestamps | FrameClock::Wall | FrameClock::Display => {
                 let profiler = match clock {
-                    FrameClock::Timestamps => self.profiler.as_ref(),
+                    FrameClock::Timestamps | FrameClock::Display => self.profiler.as_ref(),
                     _ => None,
                 };
                 let mut encoder =
@@ -455,9 +462,12 @@ impl<'c> GpuSceneRenderer<'c> {
                 let buffer = encoder.finish();
                 let s0 = Instant::now();
                 ctx.queue.submit([buffer]);
-                wait()?;
+                if clock != FrameClock::Display {
+                    wait()?;
+                }
                 source = match (clock, timed) {
                     (FrameClock::Wall, _) => "wall clock (the whole frame, one submission)",
+                    (FrameClock::Display, true) => "GPU timestamps (of an earlier frame)",
                     (_, true) => "GPU timestamps",
                     (_, false) => "none (no timestamp queries on this adapter)",
                 };
@@ -478,22 +488,40 @@ impl<'c> GpuSceneRenderer<'c> {
             self.grew_segments |= shafts.grow_segments_if_needed(device, &ctx.queue)?;
         }
         let mut untimed = Vec::new();
-        if let (FrameClock::Timestamps, Some(profiler)) = (clock, self.profiler.as_mut()) {
+        let profiled = match clock {
+            FrameClock::Timestamps | FrameClock::Display => self.profiler.as_mut(),
+            FrameClock::Wall | FrameClock::WallPerPass => None,
+        };
+        if let Some(profiler) = profiled {
             profiler.end_frame().map_err(|e| anyhow::anyhow!("GPU profiler: {e}"))?;
-            // The queries were resolved with the frame; poll until the profiler has mapped them.
-            let mut results = None;
-            for _ in 0..100 {
-                device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
-                results = profiler.process_finished_frame(ctx.queue.get_timestamp_period());
-                if results.is_some() {
-                    break;
+            let period = ctx.queue.get_timestamp_period();
+            let results = match clock {
+                // Whatever frame's timestamps have come back, without waiting for this one's.
+                FrameClock::Display => {
+                    device.poll(wgpu::PollType::Poll).map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
+                    profiler.process_finished_frame(period).unwrap_or_default()
                 }
-            }
-            let results = results.ok_or_else(|| {
-                anyhow::anyhow!("GPU profiler: the frame's timestamps never came back (adapter {})", ctx.info.name)
-            })?;
+                // The queries were resolved with the frame; poll until the profiler has mapped them.
+                _ => {
+                    let mut results = None;
+                    for _ in 0..100 {
+                        device
+                            .poll(wgpu::PollType::wait_indefinitely())
+                            .map_err(|e| anyhow::anyhow!("GPU device lost: {e}"))?;
+                        results = profiler.process_finished_frame(period);
+                        if results.is_some() {
+                            break;
+                        }
+                    }
+                    results.ok_or_else(|| {
+                        anyhow::anyhow!(
+                            "GPU profiler: the frame's timestamps never came back (adapter {})",
+                            ctx.info.name
+                        )
+                    })?
+                }
+            };
+            let came_back = !results.is_empty();
             for r in results {
                 match (r.label == FRAME_SCOPE, r.time) {
                     (true, Some(t)) => frame_ms = Some((t.end - t.start) * 1e3),
@@ -501,7 +529,7 @@ impl<'c> GpuSceneRenderer<'c> {
                     (_, None) => untimed.push(r.label),
                 }
             }
-            if frame_ms.is_none() && !untimed.iter().any(|n| n == FRAME_SCOPE) {
+            if came_back && frame_ms.is_none() && !untimed.iter().any(|n| n == FRAME_SCOPE) {
                 untimed.push(FRAME_SCOPE.to_string());
             }
         }
@@ -550,6 +578,23 @@ impl<'c> GpuSceneRenderer<'c> {
             Vec::new(),
         );
         Ok(RenderOutput { width, height, inscatter, surface, combined: Some(combined), stats, epipolar: None })
+    }
+
+    /// The last frame's in-scatter (radiance, rows of `[r, g, b, a]`), read back without blocking: what a
+    /// page awaits to compare its image with a native one ([`GpuSceneRenderer::output`] blocks).
+    pub async fn inscatter_async(&self) -> Result<Vec<[f32; 4]>> {
+        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        let inscatter = self.accumulate.as_ref().map_or(&self.inscatter, |a| &a.inscatter);
+        let pixels = match self.targets {
+            FrameTargets::ReadBack => {
+                bytemuck::cast_slice(&super::read_texture_async(device, queue, inscatter, 16).await?).to_vec()
+            }
+            FrameTargets::Display => {
+                super::readback::rgba16f_texels(&super::read_texture_async(device, queue, inscatter, 8).await?)
+            }
+        };
+        self.ctx.check_errors()?;
+        Ok(pixels)
     }
 
     /// Reads the intermediate maps and buffers of the last frame.

@@ -149,14 +149,18 @@ pub fn load_mesh(path: &Path) -> Result<IndexedMesh> {
 
 /// A mesh file opened as a stream, gunzipped when it starts with gzip's magic.
 fn open_stream(path: &Path, origin: &str) -> Result<Box<dyn BufRead>> {
-    let mut file =
-        BufReader::new(std::fs::File::open(path).with_context(|| format!("cannot read mesh file {origin}"))?);
+    let file = BufReader::new(std::fs::File::open(path).with_context(|| format!("cannot read mesh file {origin}"))?);
+    gunzipped(file, origin)
+}
+
+/// `reader`, gunzipped when it starts with gzip's magic.
+fn gunzipped<'a>(mut reader: impl BufRead + 'a, origin: &str) -> Result<Box<dyn BufRead + 'a>> {
     let gzipped =
-        file.fill_buf().with_context(|| format!("cannot read mesh file {origin}"))?.starts_with(&[0x1f, 0x8b]);
+        reader.fill_buf().with_context(|| format!("cannot read mesh file {origin}"))?.starts_with(&[0x1f, 0x8b]);
     Ok(if gzipped {
-        Box::new(BufReader::with_capacity(1 << 16, flate2::bufread::MultiGzDecoder::new(file)))
+        Box::new(BufReader::with_capacity(1 << 16, flate2::bufread::MultiGzDecoder::new(reader)))
     } else {
-        Box::new(file)
+        Box::new(reader)
     })
 }
 
@@ -164,16 +168,33 @@ fn open_stream(path: &Path, origin: &str) -> Result<Box<dyn BufRead>> {
 /// that memory is bounded by the budget, never by what a file inflates to.
 pub fn load_mesh_within(path: &Path, budget: &mut LoadBudget) -> Result<IndexedMesh> {
     let origin = path.display().to_string();
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_ascii_lowercase();
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+    read_mesh(name, &origin, budget, || open_stream(path, &origin))
+}
+
+/// A mesh file's bytes (a page's dropped file): OBJ or PLY by `name`'s extension, optionally `.gz`, within
+/// `budget`, as [`load_mesh_within`] reads a path.
+pub fn parse_mesh_within(name: &str, data: &[u8], budget: &mut LoadBudget) -> Result<IndexedMesh> {
+    read_mesh(name, name, budget, || gunzipped(data, name))
+}
+
+/// The mesh in the file `name` (whose extension gives its format), read from the streams `open` gives.
+fn read_mesh<'a>(
+    name: &str,
+    origin: &str,
+    budget: &mut LoadBudget,
+    open: impl Fn() -> Result<Box<dyn BufRead + 'a>>,
+) -> Result<IndexedMesh> {
+    let name = name.to_ascii_lowercase();
     let stem = name.strip_suffix(".gz").unwrap_or(&name);
     if stem.ends_with(".ply") {
         // Read no more than the header declares (see `LineLimit`).
-        parse_ply_within(open_stream(path, &origin)?, &origin, budget)
+        parse_ply_within(open()?, origin, budget)
     } else if stem.ends_with(".obj") {
         // An OBJ declares nothing: a first pass counts what it holds against the budget in constant memory,
         // the second reads it into buffers of exactly that size.
-        let counts = count_obj(open_stream(path, &origin)?, &origin, budget)?;
-        read_obj(open_stream(path, &origin)?, &origin, counts)
+        let counts = count_obj(open()?, origin, budget)?;
+        read_obj(open()?, origin, counts)
     } else {
         bail!("{origin}: unknown mesh format (expected .obj, .ply, .obj.gz or .ply.gz)")
     }

@@ -683,16 +683,64 @@ impl SceneDesc {
     /// [`SceneDesc::build`], the files it reads sharing `budget`.
     pub fn build_within(&self, base_dir: &Path, mut budget: LoadBudget) -> Result<Scene> {
         self.validate()?;
-        let mut notes = Vec::new();
         let import_path = self.import.as_ref().map(|import| resolve_path(import, base_dir));
         let imported = match &import_path {
-            Some(path) => Some(gltf_io::load_gltf_within(path, &mut budget)?),
+            Some(path) => Some((gltf_io::load_gltf_within(path, &mut budget)?, path.display().to_string())),
             None => None,
         };
-        let from_import = |what: &str| {
-            let path = import_path.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-            format!("the {what} of the imported glTF file {path}")
+        let mut load_mesh = |path: &str, budget: &mut LoadBudget| {
+            let resolved = resolve_path(path, base_dir);
+            if !resolved.exists() && path == builtin::DRAGON_MODEL {
+                bail!(
+                    "the Stanford dragon model is missing ({}); fetch it with scripts/fetch-dragon.sh",
+                    resolved.display()
+                );
+            }
+            mesh_io::load_mesh_within(&resolved, budget)
         };
+        self.assemble(imported, &mut budget, &mut load_mesh)
+    }
+
+    /// The scene that a file given as bytes describes, read without a file system (a page's dropped or
+    /// picked file), within the default [`LoadBudget`]: a glTF or GLB file (`.gltf`, `.glb`) imported as
+    /// [`SceneDesc::load`] imports one (its buffers inside it: the files beside it cannot be read), or an
+    /// OBJ or PLY mesh (`.obj`, `.ply`, optionally `.gz`) on the paper's stage, as `--mesh` places one.
+    /// `name` is the file's name: its extension gives the format, and errors name it.
+    pub fn scene_from_bytes(name: &str, data: &[u8]) -> Result<Scene> {
+        let mut budget = LoadBudget::default();
+        if Self::is_gltf_path(Path::new(name)) {
+            let imported = gltf_io::parse_gltf_within(data, None, name, &mut budget)?;
+            let desc = Self::importing(name);
+            desc.validate()?;
+            let mut no_files = |path: &str, _: &mut LoadBudget| -> Result<mesh_io::IndexedMesh> {
+                bail!("{name} refers to the file {path}, which cannot be read here")
+            };
+            return desc.assemble(Some((imported, name.to_string())), &mut budget, &mut no_files);
+        }
+        let mut mesh = Some(mesh_io::parse_mesh_within(name, data, &mut budget)?);
+        let mut desc = builtin::desc("dragon")?;
+        desc.meshes[1].path = Some(name.to_string());
+        desc.meshes[1].name = Some(name.to_string());
+        desc.meshes[1].rotation_deg = [0.0; 3];
+        desc.validate()?;
+        let mut the_file = |_: &str, _: &mut LoadBudget| mesh.take().context("the scene reads one mesh file");
+        desc.assemble(None, &mut budget, &mut the_file)
+    }
+
+    /// Builds the validated scene from its glTF import (with the path that names it) and its meshes, whose
+    /// files `load_mesh` reads.
+    fn assemble(
+        &self,
+        imported: Option<(gltf_io::GltfScene, String)>,
+        budget: &mut LoadBudget,
+        load_mesh: &mut dyn FnMut(&str, &mut LoadBudget) -> Result<mesh_io::IndexedMesh>,
+    ) -> Result<Scene> {
+        let mut notes = Vec::new();
+        let (imported, import_path) = match imported {
+            Some((g, path)) => (Some(g), path),
+            None => (None, String::new()),
+        };
+        let from_import = |what: &str| format!("the {what} of the imported glTF file {import_path}");
         let c = match (&self.camera, &imported) {
             (Some(c), _) => c.clone(),
             (None, Some(g)) => {
@@ -722,7 +770,7 @@ impl SceneDesc {
             meshes.extend(g.meshes);
         }
         for (i, desc) in self.meshes.iter().enumerate() {
-            meshes.push(desc.build(i, base_dir, &mut budget)?);
+            meshes.push(desc.build(i, budget, load_mesh)?);
         }
         Ok(Scene {
             camera: Camera {
@@ -991,7 +1039,12 @@ impl MeshDesc {
         Ok(())
     }
 
-    fn build(&self, index: usize, base_dir: &Path, budget: &mut LoadBudget) -> Result<Mesh> {
+    fn build(
+        &self,
+        index: usize,
+        budget: &mut LoadBudget,
+        load_mesh: &mut dyn FnMut(&str, &mut LoadBudget) -> Result<mesh_io::IndexedMesh>,
+    ) -> Result<Mesh> {
         let name = self.name.clone().unwrap_or_else(|| format!("mesh[{index}]"));
         let (local, detected_closed) = match self.shape {
             Shape::Box => {
@@ -1009,14 +1062,8 @@ impl MeshDesc {
                 (primitives::plane(s[0] as f32, s[1] as f32), false)
             }
             Shape::File => {
-                let path = resolve_path(self.path.as_deref().unwrap_or_default(), base_dir);
-                if !path.exists() && self.path.as_deref() == Some(builtin::DRAGON_MODEL) {
-                    bail!(
-                        "the Stanford dragon model is missing ({}); fetch it with scripts/fetch-dragon.sh",
-                        path.display()
-                    );
-                }
-                let indexed = mesh_io::load_mesh_within(&path, budget).with_context(|| format!("mesh {name}"))?;
+                let path = self.path.as_deref().unwrap_or_default();
+                let indexed = load_mesh(path, budget).with_context(|| format!("mesh {name}"))?;
                 let mut tris = indexed.triangles();
                 // Closed as rendered: the non-degenerate triangles with equal positions welded, as a glTF
                 // import decides it (a PLY whose seams repeat vertices is still a solid).

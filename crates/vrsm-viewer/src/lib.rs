@@ -1,24 +1,36 @@
-//! `vrsm view`: an interactive window on the GPU pipeline. An egui panel sets the method and its
-//! parameters, the medium, the light and the exposure. The viewer shows per-pass GPU timings and the
-//! paper's debug views. Orbit and fly camera controls are listed in the help overlay (F1).
-//! `--frames N --screenshot FILE` renders N frames, writes the view and exits, for scripts and tests.
+//! The vrsm viewer: an interactive view of the GPU pipeline, in a window (`vrsm view`) or in a browser page
+//! (`crates/vrsm-web`, WebGPU). An egui panel sets the scene, the method and its parameters, the medium,
+//! the light and the exposure. The viewer shows per-pass GPU timings where the adapter grants timestamps,
+//! and the paper's debug views. Orbit and fly camera controls are listed in the help overlay (F1).
+//! Natively, `--frames N --screenshot FILE` renders N frames, writes the view and exits, for scripts and
+//! tests.
+//!
+//! The two platforms differ only in how the window and the GPU are had ([`run`] and `web::start`): a
+//! page cannot block, so the GPU is opened asynchronously and handed to the event loop as a
+//! [`ViewerEvent::GpuReady`], which the native viewer sends itself at once. A file dropped on the window
+//! (or the page) is shown with the same loaders and errors everywhere.
+
+mod panel;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::Instant;
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use glam::{Vec2, Vec3};
+use web_time::Instant;
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
-use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::event_loop::{ActiveEventLoop, EventLoop, EventLoopProxy};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
+use panel::{settings_panel, PanelEdit, PanelInfo};
 use vrsm::debug_views::{render_view, DebugView};
 use vrsm::gpu::{GpuContext, GpuSceneRenderer};
 use vrsm::image_io::rgb8_to_rgba8;
-use vrsm::scene::{Light, Scene};
+use vrsm::scene::Scene;
 use vrsm::{Choice, Method, RenderSettings, SegmentShape, SegmentStorage};
 
 /// The controls, shown in the help overlay.
@@ -44,7 +56,24 @@ pub struct ViewOptions {
     pub screenshot: Option<PathBuf>,
     /// The adapter to open (`--adapter`, else `WGPU_ADAPTER_NAME`, else the high-performance one).
     pub adapter: vrsm::gpu::AdapterRequest,
+    /// Paint each frame into a texture of the window's size instead of the window, never presenting: for
+    /// a page's browser test, since headless Chromium cannot read anything back from a device once it
+    /// has presented to a canvas (its `mapAsync` then aborts; see docs/design.md).
+    pub offscreen: bool,
 }
+
+/// What reaches the viewer's event loop from outside its window's events.
+pub enum ViewerEvent {
+    /// The GPU opened for the viewer's window: at once natively, when the browser's promises resolve in a
+    /// page.
+    GpuReady(Box<Result<(GpuContext, wgpu::Surface<'static>)>>),
+    /// A scene file dropped on the window or the page (or picked in it), read: shown, or its error named
+    /// in the panel.
+    SceneFile { name: String, scene: Result<Scene> },
+}
+
+/// The width of the settings panel, which the scene view leaves free.
+const PANEL_WIDTH: u32 = 300;
 
 /// Settings edited in the panel; a change of any of them rebuilds the GPU pipeline.
 #[derive(Clone, Copy, PartialEq)]
@@ -60,6 +89,9 @@ struct PipelineKey {
     height: u32,
     /// Epipolar: samples, step, depth and bend thresholds (the pass is built for them).
     epipolar: (u32, u32, f32, f32),
+    froxel_grid: [u32; 3],
+    /// Counts the scenes loaded: a new scene (new geometry, another number of lights) needs new passes.
+    scene: u32,
 }
 
 struct Gfx {
@@ -67,15 +99,21 @@ struct Gfx {
     ctx: &'static GpuContext,
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
+    /// What frames are painted into with [`ViewOptions::offscreen`] (else the window's surface).
+    offscreen: Option<wgpu::Texture>,
     egui_ctx: egui::Context,
     egui_state: egui_winit::State,
     egui_renderer: egui_wgpu::Renderer,
-    pipeline: Option<(PipelineKey, GpuSceneRenderer<'static>, egui::TextureId)>,
+    /// The shown pipeline: what it was made for, and the texture that shows its frames.
+    pipeline: Option<(PipelineKey, RenderSettings, GpuSceneRenderer<'static>, egui::TextureId)>,
     debug_texture: Option<egui::TextureHandle>,
 }
 
 struct Viewer {
     opts: ViewOptions,
+    /// Sends [`ViewerEvent`]s to the event loop.
+    proxy: EventLoopProxy<ViewerEvent>,
+    window: Option<Arc<Window>>,
     gfx: Option<Gfx>,
     error: Option<anyhow::Error>,
     frame: u32,
@@ -90,39 +128,27 @@ struct Viewer {
     light_key: bool,
     /// The light that the panel edits and L + drag swings.
     selected_light: usize,
+    /// The built-in scene shown, if it is one; the scenes loaded so far.
+    scene_name: Option<&'static str>,
+    scenes_loaded: u32,
+    /// The last frame is still on the GPU ([`Viewer::redraw`]).
+    in_flight: Arc<std::sync::atomic::AtomicBool>,
     keys: std::collections::HashSet<KeyCode>,
     shift: bool,
     screenshots: u32,
     status: String,
 }
 
+/// Runs the viewer in a window until it is closed (or has rendered `opts.frames`).
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run(opts: ViewOptions) -> Result<()> {
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         anyhow::bail!(
             "vrsm view needs a display (DISPLAY or WAYLAND_DISPLAY is unset); use `vrsm render --view ...` headless"
         );
     }
-    let event_loop = EventLoop::new().map_err(|e| anyhow!("cannot open the display: {e}"))?;
-    let mut viewer = Viewer {
-        opts,
-        gfx: None,
-        error: None,
-        frame: 0,
-        show_help: false,
-        view: None,
-        debug_dirty: true,
-        timings: Vec::new(),
-        last_total: [None, None],
-        frame_ms: 0.0,
-        last_frame: Instant::now(),
-        dragging: None,
-        light_key: false,
-        selected_light: 0,
-        keys: Default::default(),
-        shift: false,
-        screenshots: 0,
-        status: String::new(),
-    };
+    let event_loop = EventLoop::with_user_event().build().map_err(|e| anyhow!("cannot open the display: {e}"))?;
+    let mut viewer = Viewer::new(opts, &event_loop);
     event_loop.run_app(&mut viewer).map_err(|e| anyhow!("window event loop failed: {e}"))?;
     match viewer.error {
         Some(e) => Err(e),
@@ -131,13 +157,70 @@ pub fn run(opts: ViewOptions) -> Result<()> {
 }
 
 impl Viewer {
-    fn init(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
-        let cam = &self.opts.scene.camera;
-        let attrs = Window::default_attributes().with_title("vrsm — volumetric radial shadow maps").with_inner_size(
-            winit::dpi::PhysicalSize::new(cam.width.clamp(320, 1600) + 300, cam.height.clamp(720, 1000)),
-        );
+    fn new(opts: ViewOptions, event_loop: &EventLoop<ViewerEvent>) -> Self {
+        Self {
+            opts,
+            proxy: event_loop.create_proxy(),
+            window: None,
+            gfx: None,
+            error: None,
+            frame: 0,
+            show_help: false,
+            view: None,
+            debug_dirty: true,
+            timings: Vec::new(),
+            last_total: [None, None],
+            frame_ms: 0.0,
+            last_frame: Instant::now(),
+            dragging: None,
+            light_key: false,
+            selected_light: 0,
+            scene_name: None,
+            scenes_loaded: 0,
+            in_flight: Default::default(),
+            keys: Default::default(),
+            shift: false,
+            screenshots: 0,
+            status: String::new(),
+        }
+    }
+
+    /// Makes the window (a canvas that fills the page, in a browser) and starts opening the GPU for it.
+    fn open_window(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
+        let attrs = Window::default_attributes().with_title("vrsm — volumetric radial shadow maps");
+        // A page's style sizes its canvas.
+        #[cfg(target_arch = "wasm32")]
+        let attrs = web::window_attributes(attrs)?;
+        #[cfg(not(target_arch = "wasm32"))]
+        let attrs = {
+            let cam = &self.opts.scene.camera;
+            let (width, height) = (cam.width.clamp(320, 1600) + PANEL_WIDTH, cam.height.clamp(720, 1000));
+            attrs.with_inner_size(winit::dpi::PhysicalSize::new(width, height))
+        };
         let window = Arc::new(event_loop.create_window(attrs).map_err(|e| anyhow!("cannot create a window: {e}"))?);
-        let (ctx, surface) = GpuContext::with_surface_for(window.clone(), &self.opts.adapter).context("vrsm view")?;
+        self.window = Some(window.clone());
+        let (request, proxy) = (self.opts.adapter.clone(), self.proxy.clone());
+        let open = async move {
+            let ready = GpuContext::with_surface_async(window, &request).await;
+            // The loop is gone only when the viewer has quit.
+            let _ = proxy.send_event(ViewerEvent::GpuReady(Box::new(ready)));
+        };
+        #[cfg(target_arch = "wasm32")]
+        wasm_bindgen_futures::spawn_local(open);
+        #[cfg(not(target_arch = "wasm32"))]
+        pollster::block_on(open);
+        Ok(())
+    }
+
+    /// Configures the window's surface and the UI once the GPU is open.
+    fn gpu_ready(&mut self, ready: Result<(GpuContext, wgpu::Surface<'static>)>) -> Result<()> {
+        let window = self.window.clone().expect("the GPU is opened for a window");
+        #[allow(unused_mut)] // named by the page in a browser, where WebGPU may give no name
+        let (mut ctx, surface) = ready.map_err(|e| e.context("vrsm view"))?;
+        #[cfg(target_arch = "wasm32")]
+        if ctx.info.name == vrsm::gpu::UNNAMED_ADAPTER {
+            ctx.info.name = web::page_adapter().unwrap_or(ctx.info.name);
+        }
         // The context lives for the rest of the process, so the pipeline may borrow it.
         let ctx: &'static GpuContext = Box::leak(Box::new(ctx));
         let size = window.inner_size();
@@ -145,9 +228,18 @@ impl Viewer {
         let (Some(&first), Some(&alpha_mode)) = (caps.formats.first(), caps.alpha_modes.first()) else {
             anyhow::bail!("the adapter {} cannot present to this window", ctx.info.name);
         };
-        let format = caps.formats.iter().copied().find(|f| !f.is_srgb()).unwrap_or(first);
+        let format = match self.opts.offscreen {
+            true => wgpu::TextureFormat::Rgba8Unorm,
+            false => caps.formats.iter().copied().find(|f| !f.is_srgb()).unwrap_or(first),
+        };
+        // Copyable where it can be, for a page's capture of what it shows (`web::request_capture`). A
+        // WebGPU canvas can always be (wgpu lists only RENDER_ATTACHMENT among a canvas's usages).
+        let copyable = match cfg!(target_arch = "wasm32") {
+            true => wgpu::TextureUsages::COPY_SRC,
+            false => caps.usages & wgpu::TextureUsages::COPY_SRC,
+        };
         let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | copyable,
             format,
             width: size.width.max(1),
             height: size.height.max(1),
@@ -157,23 +249,92 @@ impl Viewer {
             view_formats: vec![],
             color_space: Default::default(),
         };
-        surface.configure(&ctx.device, &config);
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(egui_ctx.clone(), egui::ViewportId::ROOT, &window, None, None, None);
         let egui_renderer = egui_wgpu::Renderer::new(&ctx.device, format, Default::default());
-        eprintln!("vrsm view: {}", ctx.describe());
+        log(&format!("vrsm view: {}", ctx.describe()));
         self.gfx = Some(Gfx {
-            window,
+            window: window.clone(),
             ctx,
             surface,
             config,
+            offscreen: None,
             egui_ctx,
             egui_state,
             egui_renderer,
             pipeline: None,
             debug_texture: None,
         });
+        self.resize(size);
+        window.request_redraw();
         Ok(())
+    }
+
+    /// The scene view follows the window, less the panel.
+    fn resize(&mut self, size: winit::dpi::PhysicalSize<u32>) {
+        let Some(gfx) = self.gfx.as_mut() else { return };
+        gfx.config.width = size.width.max(1);
+        gfx.config.height = size.height.max(1);
+        match self.opts.offscreen {
+            false => gfx.surface.configure(&gfx.ctx.device, &gfx.config),
+            true => {
+                gfx.offscreen = Some(gfx.ctx.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("viewer::offscreen"),
+                    size: wgpu::Extent3d {
+                        width: gfx.config.width,
+                        height: gfx.config.height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: gfx.config.format,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                    view_formats: &[],
+                }))
+            }
+        }
+        self.opts.scene.camera.width = size.width.saturating_sub(PANEL_WIDTH).max(64);
+        self.opts.scene.camera.height = size.height.max(64);
+    }
+
+    /// Shows the built-in scene `name` at the current view's size, with the current settings.
+    fn load_scene(&mut self, name: &'static str) -> Result<()> {
+        let desc = vrsm::scene::builtin::desc(name)?;
+        let scene = desc.build(std::path::Path::new(".")).map_err(|e| e.context(format!("scene {name}")))?;
+        self.show_scene(scene);
+        self.scene_name = Some(name);
+        Ok(())
+    }
+
+    /// Shows a scene file's scene, or names its error in the panel (and the log).
+    fn show_file(&mut self, name: &str, scene: Result<Scene>) {
+        match scene {
+            Ok(scene) => {
+                let triangles: usize = scene.meshes.iter().map(|m| m.triangles.len()).sum();
+                self.status = format!("{name}: {triangles} triangles, {} lights", scene.lights.len());
+                log(&format!("vrsm view: loaded {}", self.status));
+                self.show_scene(scene);
+                self.scene_name = None;
+            }
+            Err(e) => {
+                self.status = format!("{name}: {e:#}");
+                log(&format!("vrsm view: could not load {}", self.status));
+            }
+        }
+    }
+
+    /// Shows `scene` from its own camera at the current view's size, with the current settings.
+    fn show_scene(&mut self, mut scene: Scene) {
+        scene.camera.width = self.opts.scene.camera.width;
+        scene.camera.height = self.opts.scene.camera.height;
+        self.opts.settings = RenderSettings { method: self.opts.settings.method, ..self.opts.settings }
+            .with_view_spokes(&scene)
+            .with_view_froxels(&scene);
+        self.opts.scene = scene;
+        self.scenes_loaded += 1;
+        self.selected_light = 0;
+        self.debug_dirty = true;
     }
 
     fn key(&self) -> PipelineKey {
@@ -189,15 +350,31 @@ impl Viewer {
             width: self.opts.scene.camera.width,
             height: self.opts.scene.camera.height,
             epipolar: (s.epipolar_samples, s.epipolar_step, s.epipolar_depth_threshold, s.epipolar_bend_threshold),
+            froxel_grid: s.froxel_grid,
+            scene: self.scenes_loaded,
         }
     }
 
     /// One frame: the scene through the GPU pipeline, the debug view if one is shown, the UI, the paint.
-    fn redraw(&mut self) -> Result<()> {
+    /// None while the last one is still on the GPU (false): frames are not waited for, and where no
+    /// surface paces them (offscreen) they would otherwise queue up faster than a slow adapter runs them.
+    fn redraw(&mut self) -> Result<bool> {
+        let gfx = self.gfx.as_ref().expect("initialised");
+        // Runs the callback below natively (a no-op in a page, whose browser runs it).
+        gfx.ctx.device.poll(wgpu::PollType::Poll).map_err(|e| anyhow!("GPU device lost: {e}"))?;
+        if self.in_flight.swap(true, std::sync::atomic::Ordering::AcqRel) {
+            return Ok(false);
+        }
+        let dt = self.last_frame.elapsed().as_secs_f32().min(0.1);
+        self.fly(dt);
         let scene_texture = self.render_scene()?;
         self.refresh_debug_view();
         let output = self.run_ui(scene_texture);
-        self.paint(output)
+        self.paint(output)?;
+        let in_flight = self.in_flight.clone();
+        let gfx = self.gfx.as_ref().expect("initialised");
+        gfx.ctx.queue.on_submitted_work_done(move || in_flight.store(false, std::sync::atomic::Ordering::Release));
+        Ok(true)
     }
 
     /// Renders the scene, rebuilding the GPU pipeline when a setting it was made for changed; returns the
@@ -207,24 +384,40 @@ impl Viewer {
         let gfx = self.gfx.as_mut().expect("initialised");
         let ctx = gfx.ctx;
         if gfx.pipeline.as_ref().map(|p| p.0) != Some(key) {
-            if let Some((_, _, id)) = gfx.pipeline.take() {
-                gfx.egui_renderer.free_texture(&id);
+            match GpuSceneRenderer::for_display(ctx, &self.opts.scene, &self.opts.settings, self.opts.exposure) {
+                Ok(r) => {
+                    if let Some((_, _, _, id)) = gfx.pipeline.take() {
+                        gfx.egui_renderer.free_texture(&id);
+                    }
+                    let view = r.display_texture().create_view(&Default::default());
+                    let id = gfx.egui_renderer.register_native_texture(&ctx.device, &view, wgpu::FilterMode::Linear);
+                    gfx.pipeline = Some((key, self.opts.settings, r, id));
+                    self.debug_dirty = true;
+                }
+                // Settings the device cannot run (epipolar beyond a browser's limits, say) are named in the
+                // panel, and the view goes back to those it was showing.
+                Err(e) => match &gfx.pipeline {
+                    Some((shown, settings, _, _)) if shown.scene == key.scene => {
+                        self.status = format!("{e:#}");
+                        self.opts.settings = *settings;
+                    }
+                    _ => return Err(e),
+                },
             }
-            let r = GpuSceneRenderer::for_display(ctx, &self.opts.scene, &self.opts.settings, self.opts.exposure)?;
-            let view = r.display_texture().create_view(&Default::default());
-            let id = gfx.egui_renderer.register_native_texture(&ctx.device, &view, wgpu::FilterMode::Linear);
-            gfx.pipeline = Some((key, r, id));
-            self.debug_dirty = true;
         }
-        let (_, renderer, scene_texture) = gfx.pipeline.as_mut().expect("built above");
+        let (_, _, renderer, scene_texture) = gfx.pipeline.as_mut().expect("built above");
         let scene = &self.opts.scene;
         renderer.set_view(&scene.camera, &scene.lights, &scene.medium);
         renderer.set_exposure(self.opts.exposure);
-        let timing = renderer.frame_with(vrsm::gpu::FrameClock::Timestamps)?;
-        self.timings = timing.passes.iter().map(|p| (p.name.clone(), p.ms)).collect();
-        // The frame's own timestamp scope (gaps and clears included), else its wall clock.
-        let total = timing.frame_ms.unwrap_or(timing.wall_ms);
-        self.last_total[(renderer.method() == Method::Traditional) as usize] = Some(total);
+        // Never waited for: the times shown are of a frame a little earlier.
+        let timing = renderer.frame_with(vrsm::gpu::FrameClock::Display)?;
+        if !timing.passes.is_empty() {
+            self.timings = timing.passes.iter().map(|p| (p.name.clone(), p.ms)).collect();
+        }
+        // The frame's own timestamp scope (gaps and clears included).
+        if let Some(total) = timing.frame_ms {
+            self.last_total[(renderer.method() == Method::Traditional) as usize] = Some(total);
+        }
         self.frame_ms = self.last_frame.elapsed().as_secs_f64() * 1e3;
         self.last_frame = Instant::now();
         Ok(*scene_texture)
@@ -267,6 +460,7 @@ impl Viewer {
             view: self.view,
             show_help: self.show_help,
             selected_light: self.selected_light,
+            scene_name: self.scene_name,
         };
         let info = PanelInfo {
             summary: renderer_summary(gfx),
@@ -274,6 +468,7 @@ impl Viewer {
             frame_ms: self.frame_ms,
             totals: self.last_total,
             status: self.status.clone(),
+            scenes: &vrsm::scene::builtin::NAMES,
         };
         let debug_texture = gfx.debug_texture.as_ref().map(|t| (t.id(), t.size_vec2()));
         let full = gfx.egui_ctx.run_ui(raw, |ui| {
@@ -313,6 +508,13 @@ impl Viewer {
         self.view = edit.view;
         self.show_help = edit.show_help;
         self.selected_light = edit.selected_light;
+        if let Some(name) = edit.scene_name.filter(|n| Some(*n) != self.scene_name) {
+            // A scene that cannot be had (the dragon without its file, in a page) is named in the panel.
+            match self.load_scene(name) {
+                Ok(()) => self.status.clear(),
+                Err(e) => self.status = format!("{e:#}"),
+            }
+        }
         full
     }
 
@@ -320,13 +522,19 @@ impl Viewer {
     fn paint(&mut self, full: egui::FullOutput) -> Result<()> {
         let gfx = self.gfx.as_mut().expect("initialised");
         let ctx = gfx.ctx;
-        let frame = match gfx.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(f) | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
-            other => {
+        let current = gfx.offscreen.is_none().then(|| gfx.surface.get_current_texture());
+        let frame = match current {
+            None => None,
+            Some(wgpu::CurrentSurfaceTexture::Success(f) | wgpu::CurrentSurfaceTexture::Suboptimal(f)) => Some(f),
+            Some(other) => {
                 gfx.surface.configure(&ctx.device, &gfx.config);
                 self.status = format!("could not get a frame from the window surface: {other:?}");
                 return Ok(());
             }
+        };
+        let texture = match (&frame, &gfx.offscreen) {
+            (Some(frame), _) => &frame.texture,
+            (None, offscreen) => offscreen.as_ref().expect("an offscreen frame when there is no surface frame"),
         };
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: [gfx.config.width, gfx.config.height],
@@ -341,7 +549,7 @@ impl Viewer {
         let mut encoder =
             ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("viewer::encoder") });
         let extra = gfx.egui_renderer.update_buffers(&ctx.device, &ctx.queue, &mut encoder, &jobs, &screen);
-        let target = frame.texture.create_view(&Default::default());
+        let target = texture.create_view(&Default::default());
         {
             let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("viewer::ui_pass"),
@@ -361,8 +569,16 @@ impl Viewer {
             });
             gfx.egui_renderer.render(&mut pass.forget_lifetime(), &jobs, &screen);
         }
+        #[cfg(target_arch = "wasm32")]
+        let capture = web::capture_if_requested(ctx, &mut encoder, texture);
         ctx.queue.submit(extra.into_iter().chain([encoder.finish()]));
-        ctx.queue.present(frame);
+        #[cfg(target_arch = "wasm32")]
+        if let Some(capture) = capture {
+            capture.finish();
+        }
+        if let Some(frame) = frame {
+            ctx.queue.present(frame);
+        }
         for id in &full.textures_delta.free {
             gfx.egui_renderer.free_texture(id);
         }
@@ -373,12 +589,12 @@ impl Viewer {
     /// Writes the current scene view (or debug view) as PNG.
     fn screenshot(&mut self, path: &std::path::Path) -> Result<()> {
         let gfx = self.gfx.as_ref().expect("initialised");
-        let (_, renderer, _) = gfx.pipeline.as_ref().ok_or_else(|| anyhow!("nothing rendered yet"))?;
+        let (_, _, renderer, _) = gfx.pipeline.as_ref().ok_or_else(|| anyhow!("nothing rendered yet"))?;
         let texture = renderer.display_texture();
         let bytes = vrsm::gpu::read_rgba8(&gfx.ctx.device, &gfx.ctx.queue, texture)?;
         let image = vrsm::image_io::Image::from_rgba8(texture.width(), texture.height(), &bytes);
         vrsm::image_io::OutputFile::create(path)?.commit_srgb8(&image)?;
-        eprintln!("screenshot -> {}", path.display());
+        log(&format!("screenshot -> {}", path.display()));
         Ok(())
     }
 
@@ -445,13 +661,52 @@ fn renderer_summary(gfx: &Gfx) -> String {
     gfx.ctx.describe()
 }
 
-impl ApplicationHandler for Viewer {
+/// The scene a file dropped on the native window holds: a TOML or glTF scene file, or an OBJ or PLY mesh
+/// on the paper's stage (as `vrsm render --scene` and `--mesh` read them).
+fn read_scene_file(path: &std::path::Path) -> Result<Scene> {
+    let name = path.to_string_lossy().to_ascii_lowercase();
+    let mesh = [".obj", ".ply", ".obj.gz", ".ply.gz"].iter().any(|ext| name.ends_with(ext));
+    match mesh {
+        true => vrsm::scene::builtin::with_mesh(path)?.build(std::path::Path::new(".")),
+        false => vrsm::scene::SceneDesc::load(path).map(|(_, scene)| scene),
+    }
+}
+
+/// A line for the user: the terminal natively, the browser's console in a page.
+fn log(line: &str) {
+    #[cfg(target_arch = "wasm32")]
+    web::log(line);
+    #[cfg(not(target_arch = "wasm32"))]
+    eprintln!("{line}");
+}
+
+impl Viewer {
+    /// Ends the viewer with `e`: [`run`] returns it natively; a page shows it in place of the canvas.
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: anyhow::Error) {
+        #[cfg(target_arch = "wasm32")]
+        web::show_error(&format!("{e:#}"));
+        self.error = Some(e);
+        event_loop.exit();
+    }
+}
+
+impl ApplicationHandler<ViewerEvent> for Viewer {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
-        if self.gfx.is_none() {
-            if let Err(e) = self.init(event_loop) {
-                self.error = Some(e);
-                event_loop.exit();
+        if self.window.is_none() {
+            if let Err(e) = self.open_window(event_loop) {
+                self.fail(event_loop, e);
             }
+        }
+    }
+
+    fn user_event(&mut self, event_loop: &ActiveEventLoop, event: ViewerEvent) {
+        match event {
+            ViewerEvent::GpuReady(ready) => {
+                if let Err(e) = self.gpu_ready(*ready) {
+                    self.fail(event_loop, e);
+                }
+            }
+            ViewerEvent::SceneFile { name, scene } => self.show_file(&name, scene),
         }
     }
 
@@ -460,23 +715,27 @@ impl ApplicationHandler for Viewer {
         let consumed = gfx.egui_state.on_window_event(&gfx.window, &event).consumed;
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
-            WindowEvent::Resized(size) => {
-                gfx.config.width = size.width.max(1);
-                gfx.config.height = size.height.max(1);
-                gfx.surface.configure(&gfx.ctx.device, &gfx.config);
-                // The scene view follows the window, less the panel.
-                self.opts.scene.camera.width = size.width.saturating_sub(300).max(64);
-                self.opts.scene.camera.height = size.height.max(64);
+            WindowEvent::Resized(size) => self.resize(size),
+            WindowEvent::DroppedFile(path) => {
+                let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                self.show_file(&name, read_scene_file(&path));
             }
             WindowEvent::RedrawRequested => {
-                let dt = self.last_frame.elapsed().as_secs_f32().min(0.1);
-                self.fly(dt);
-                if let Err(e) = self.redraw() {
-                    self.error = Some(e);
-                    event_loop.exit();
-                    return;
+                match self.redraw() {
+                    Ok(true) => self.frame += 1,
+                    Ok(false) => {
+                        self.gfx.as_ref().expect("drawn before").window.request_redraw();
+                        return;
+                    }
+                    Err(e) => {
+                        self.fail(event_loop, e);
+                        return;
+                    }
                 }
-                self.frame += 1;
+                if self.frame == 1 {
+                    // The browser test times the first frame by this line.
+                    log(&format!("vrsm view: first frame ({})", self.opts.settings.method.name()));
+                }
                 if let Some(n) = self.opts.frames {
                     if self.frame >= n {
                         if let Some(path) = self.opts.screenshot.clone() {
@@ -498,8 +757,12 @@ impl ApplicationHandler for Viewer {
                     match code {
                         KeyCode::ShiftLeft | KeyCode::ShiftRight => self.shift = down,
                         KeyCode::KeyL => self.light_key = down,
-                        KeyCode::Escape if down => event_loop.exit(),
+                        // A page is closed by its tab.
+                        KeyCode::Escape if down && !cfg!(target_arch = "wasm32") => event_loop.exit(),
                         KeyCode::F1 if down => self.show_help = !self.show_help,
+                        KeyCode::KeyP | KeyCode::F12 if down && cfg!(target_arch = "wasm32") => {
+                            self.status = "screenshots are the native viewer's (vrsm view)".to_string();
+                        }
                         KeyCode::KeyP | KeyCode::F12 if down => {
                             self.screenshots += 1;
                             let path = PathBuf::from(format!("vrsm-screenshot-{}.png", self.screenshots));
@@ -547,165 +810,4 @@ impl ApplicationHandler for Viewer {
             g.window.request_redraw();
         }
     }
-}
-
-/// What the settings panel edits; applied after the frame's UI has run.
-struct PanelEdit {
-    settings: RenderSettings,
-    scene: Scene,
-    exposure: f32,
-    view: Option<DebugView>,
-    show_help: bool,
-    selected_light: usize,
-}
-
-/// What the settings panel shows.
-struct PanelInfo {
-    summary: String,
-    timings: Vec<(String, f64)>,
-    frame_ms: f64,
-    /// The last whole-frame time of the radial and the traditional method.
-    totals: [Option<f64>; 2],
-    status: String,
-}
-
-/// The settings panel: method and its parameters, the medium, the light, exposure, view, timings.
-fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
-    let (settings, scene) = (&mut edit.settings, &mut edit.scene);
-    ui.heading("vrsm");
-    ui.label(&info.summary);
-    ui.separator();
-    ui.horizontal(|ui| {
-        for method in Method::gpu_methods() {
-            ui.selectable_value(&mut settings.method, method, method.name());
-        }
-    });
-    if settings.method == Method::EpipolarSampling {
-        let max_step = vrsm::settings::MAX_EPIPOLAR_STEP;
-        ui.add(egui::Slider::new(&mut settings.epipolar_samples, 16..=4096).logarithmic(true).text("samples per line"));
-        ui.add(egui::Slider::new(&mut settings.epipolar_step, 1..=max_step).text("walk every"));
-        ui.add(
-            egui::Slider::new(&mut settings.epipolar_depth_threshold, 0.001..=0.5)
-                .logarithmic(true)
-                .text("depth break"),
-        );
-        ui.add(egui::Slider::new(&mut settings.epipolar_bend_threshold, 0.001..=0.5).logarithmic(true).text("bend"));
-        settings.epipolar_step = settings.epipolar_step.min(settings.epipolar_samples);
-    }
-    if settings.method == Method::Froxel {
-        let [columns, rows, slices] = &mut settings.froxel_grid;
-        ui.add(egui::Slider::new(columns, 8..=640).logarithmic(true).text("froxel tiles across"));
-        ui.add(egui::Slider::new(rows, 8..=360).logarithmic(true).text("froxel tiles down"));
-        ui.add(egui::Slider::new(slices, 8..=256).logarithmic(true).text("froxel slices"));
-        // Within the grid's limit of cells: fewer slices where the tiles are many.
-        let most = vrsm::froxel::MAX_FROXEL_CELLS / (*columns as u64 * *rows as u64);
-        *slices = (*slices).min(most as u32).max(1);
-    }
-    // The jittered march is meant for a few steps.
-    ui.add(egui::Slider::new(&mut settings.steps, 4..=2048).logarithmic(true).text("steps"));
-    ui.add(egui::Slider::new(&mut settings.spokes, 64..=16384).logarithmic(true).text("spokes"));
-    ui.horizontal(|ui| {
-        ui.label("segments");
-        for shape in SegmentShape::ALL {
-            ui.selectable_value(&mut settings.segment_shape, *shape, shape.name());
-        }
-    });
-    ui.horizontal(|ui| {
-        ui.label("storage");
-        for storage in SegmentStorage::ALL {
-            ui.selectable_value(&mut settings.segment_storage, *storage, storage.name());
-        }
-    });
-    if settings.segment_storage == SegmentStorage::Fixed {
-        ui.add(egui::Slider::new(&mut settings.max_segments, 4..=256).logarithmic(true).text("max segments"));
-    }
-    ui.add(egui::Slider::new(&mut settings.shadow_map, 128..=4096).logarithmic(true).text("shadow map"));
-    ui.separator();
-    ui.label("medium");
-    // Like the intensity below: the slider sets the largest channel and keeps a coloured medium's ratios.
-    for (coefficient, label) in [(&mut scene.medium.sigma_s, "σ_s"), (&mut scene.medium.sigma_a, "σ_a")] {
-        let mut largest = coefficient.max_element();
-        if ui.add(egui::Slider::new(&mut largest, 0.0..=0.5).text(label)).changed() {
-            let old = coefficient.max_element();
-            *coefficient = if old > 0.0 { *coefficient * (largest / old) } else { glam::Vec3::splat(largest) };
-        }
-    }
-    ui.add(egui::Slider::new(&mut scene.medium.g, -0.9..=0.9).text("g"));
-    // Several lights: the one the sliders below (and L + drag) move.
-    if scene.lights.len() > 1 {
-        ui.horizontal_wrapped(|ui| {
-            ui.label("light");
-            for k in 0..scene.lights.len() {
-                ui.selectable_value(&mut edit.selected_light, k, format!("{k}"));
-            }
-        });
-    } else {
-        ui.label("light");
-    }
-    let selected = edit.selected_light.min(scene.lights.len() - 1);
-    let light = &mut scene.lights[selected];
-    // The emission in the kind's unit: a spot light's intensity, the sun's irradiance.
-    let unit = if light.is_directional() { "irradiance" } else { "intensity" };
-    let mut emission = light.emission().max_element();
-    if ui.add(egui::Slider::new(&mut emission, 0.0..=5000.0).logarithmic(true).text(unit)).changed() {
-        let old = light.emission().max_element().max(1e-6);
-        *light.emission_mut() *= emission / old;
-    }
-    match light {
-        Light::Directional(sun) => {
-            // The sun's elevation and azimuth; the box keeps its centre (target) and depth.
-            let direction = (sun.pose.target - sun.pose.position).normalize();
-            let (mut elevation, mut azimuth): (f32, f32) =
-                ((-direction.y).asin().to_degrees(), direction.z.atan2(direction.x).to_degrees());
-            let changed = ui.add(egui::Slider::new(&mut elevation, 1.0..=89.0).text("sun elevation°")).changed()
-                | ui.add(egui::Slider::new(&mut azimuth, -180.0..=180.0).text("sun azimuth°")).changed();
-            if changed {
-                let (e, a) = (elevation.to_radians(), azimuth.to_radians());
-                let direction = glam::Vec3::new(e.cos() * a.cos(), -e.sin(), e.cos() * a.sin());
-                sun.pose.position = sun.pose.target - direction * (0.5 * sun.depth);
-            }
-        }
-        Light::Spot(spot) => {
-            ui.add(egui::Slider::new(&mut spot.fov_y_deg, 5.0..=120.0).text("light fov"));
-            // The spot cone: off, or outer and inner half-angles (inner at most outer, both below 90°).
-            let mut has_cone = spot.cone.is_some();
-            if ui.checkbox(&mut has_cone, "spot cone").changed() {
-                spot.cone = has_cone.then_some(vrsm::scene::SpotCone { inner_deg: 10.0, outer_deg: 18.0 });
-            }
-            if let Some(cone) = &mut spot.cone {
-                ui.add(egui::Slider::new(&mut cone.outer_deg, 1.0..=89.0).text("cone outer°"));
-                ui.add(egui::Slider::new(&mut cone.inner_deg, 0.5..=89.0).text("cone inner°"));
-                cone.inner_deg = cone.inner_deg.min(cone.outer_deg);
-            }
-            for (axis, name) in ["x", "y", "z"].iter().enumerate() {
-                ui.add(egui::Slider::new(&mut spot.pose.position[axis], -20.0..=20.0).text(format!("light {name}")));
-            }
-        }
-    }
-    finish_panel(ui, edit, info);
-}
-
-/// The panel below the light's controls: exposure, debug views, timings and status.
-fn finish_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &PanelInfo) {
-    ui.add(egui::Slider::new(&mut edit.exposure, -6.0..=6.0).text("exposure (stops)"));
-    ui.separator();
-    ui.label("view");
-    ui.horizontal_wrapped(|ui| {
-        ui.selectable_value(&mut edit.view, None, "scene");
-        for v in DebugView::ALL {
-            ui.selectable_value(&mut edit.view, Some(*v), v.name());
-        }
-    });
-    ui.separator();
-    ui.label(format!("frame {:.1} ms", info.frame_ms));
-    for (name, ms) in &info.timings {
-        ui.monospace(format!("{name:<18}{ms:9.3} ms"));
-    }
-    if let [Some(radial), Some(trad)] = info.totals {
-        ui.label(format!("traditional / radial: {:.2}x", trad / radial));
-    }
-    if !info.status.is_empty() {
-        ui.colored_label(egui::Color32::LIGHT_RED, &info.status);
-    }
-    ui.checkbox(&mut edit.show_help, "help (F1)");
 }
