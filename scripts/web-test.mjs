@@ -16,6 +16,7 @@
 //    in-scatter (peak: the native image's largest value); fails below --min-psnr (40 dB). A method in
 //    --beyond-limits must instead fail in the page with the storage-buffer limit's error.
 // 5. Fails on any uncaught error, console error or WebGPU validation message in the page.
+// 6. Opens the page in a Chromium without WebGPU, which must say so in the page.
 // playwright-core drives Chromium; it is installed into .vrsm-cache/playwright when missing (no browser
 // download: the system's Chromium is used).
 import { execFileSync } from "node:child_process";
@@ -84,6 +85,9 @@ try {
   });
   page.on("pageerror", (e) => fail(`uncaught in the page: ${e.message}`));
 
+  // Per-pass GPU times, where the adapter has timestamps (the viewer says when the first come back).
+  let timesBack = false;
+  page.on("console", (m) => { timesBack ||= /^vrsm view: GPU times of \d+ passes came back/.test(m.text()); });
   const t0 = Date.now();
   const firstFrame = page.waitForEvent("console", { predicate: (m) => m.text().startsWith("vrsm view: first frame"), timeout: 120000 });
   // Offscreen: this headless Chromium cannot read back from a device that presented to a canvas.
@@ -109,6 +113,10 @@ try {
   if (!(scene.sd > 2 && scene.mean > 1)) fail("the scene view is blank in the page's frame");
   if (!(panel.sd > 5)) fail("the settings panel is not drawn (its column has no text or widgets)");
   if (!(Math.abs(panel.mean - scene.mean) > 1 || Math.abs(panel.sd - scene.sd) > 1)) fail("the panel's column looks like the scene's");
+
+  const timestamps = await page.evaluate(() => window.vrsmTimestamps);
+  console.log(`timestamp queries: ${timestamps ? "granted" : "not granted"}; per-pass GPU times shown: ${timesBack}`);
+  if (timestamps && !timesBack) fail("the adapter has timestamp queries, but no pass times came back to the panel");
 
   // Scene files, as a user picks them: a glTF scene is shown, a bad file's error is named.
   const loaded = async (file, expect) => {
@@ -160,6 +168,21 @@ try {
     const seconds = ((Date.now() - t) / 1000).toFixed(1);
     console.log(`  ${method.padEnd(12)} ${psnr === Infinity ? "identical" : psnr.toFixed(1) + " dB"}  (${seconds} s in the page)  ${verdict}`);
     if (!(psnr >= minPsnr)) fail(`${method}: PSNR ${psnr.toFixed(1)} dB against the native image`);
+  }
+  // A browser without WebGPU: a message in the page, not a blank canvas.
+  const plain = await chromium.launch({ executablePath: chromiumPath, headless: true,
+    args: ["--no-sandbox", "--disable-webgpu", "--disable-background-networking", "--no-first-run"] });
+  try {
+    const bare = await plain.newPage();
+    await bare.goto(url);
+    const shown = await bare.waitForFunction(() => {
+      const e = document.getElementById("vrsm-error");
+      return getComputedStyle(e).display !== "none" && e.textContent;
+    }, null, { timeout: 30000 }).then((h) => h.jsonValue());
+    console.log(`\nwithout WebGPU the page says: ${shown}`);
+    if (!/no WebGPU/.test(shown)) fail(`without WebGPU the page says: ${shown}`);
+  } finally {
+    await plain.close();
   }
   status = failures.length === 0 ? 0 : 1;
 } catch (e) {

@@ -328,9 +328,7 @@ impl Viewer {
     fn show_scene(&mut self, mut scene: Scene) {
         scene.camera.width = self.opts.scene.camera.width;
         scene.camera.height = self.opts.scene.camera.height;
-        self.opts.settings = RenderSettings { method: self.opts.settings.method, ..self.opts.settings }
-            .with_view_spokes(&scene)
-            .with_view_froxels(&scene);
+        self.opts.settings = self.opts.settings.with_view_spokes(&scene).with_view_froxels(&scene);
         self.opts.scene = scene;
         self.scenes_loaded += 1;
         self.selected_light = 0;
@@ -412,6 +410,10 @@ impl Viewer {
         // Never waited for: the times shown are of a frame a little earlier.
         let timing = renderer.frame_with(vrsm::gpu::FrameClock::Display)?;
         if !timing.passes.is_empty() {
+            if self.timings.is_empty() {
+                // The browser test looks for this line where the adapter has timestamps.
+                log(&format!("vrsm view: GPU times of {} passes came back", timing.passes.len()));
+            }
             self.timings = timing.passes.iter().map(|p| (p.name.clone(), p.ms)).collect();
         }
         // The frame's own timestamp scope (gaps and clears included).
