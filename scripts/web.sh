@@ -22,7 +22,7 @@ cd "$root"
 
 port=8080
 out="$root/target/web"
-profile=release
+profile=web
 mode=serve
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -40,7 +40,8 @@ missing() { echo "scripts/web.sh: $1" >&2; exit 3; }
 
 target=wasm32-unknown-unknown
 cargo_flags=(--target "$target" -p vrsm-web)
-[ "$profile" = release ] && cargo_flags+=(--release)
+# The `web` profile (Cargo.toml): release, optimised for size.
+[ "$profile" = web ] && cargo_flags+=(--profile web)
 # Its own target folder: a `cargo test` running this script holds target/'s lock.
 export CARGO_TARGET_DIR="$root/target/web-build"
 # rustup's cargo before a system one (Debian's cargo-web installs /usr/bin/cargo).
