@@ -2,7 +2,6 @@
 // vrsm's browser test: the page that scripts/web.sh builds, in headless Chromium with WebGPU.
 //
 //   node scripts/web-test.mjs --page DIR --vrsm PATH [--size WxH] [--min-psnr DB] [--screenshot FILE]
-//                             [--beyond-limits M1,M2]
 //
 // 1. Serves DIR on 127.0.0.1 (a port the system picks) and opens it in headless Chromium (CHROMIUM, else
 //    `chromium` on PATH) with WebGPU (SwiftShader where there is no GPU).
@@ -13,8 +12,8 @@
 //    broken OBJ and a file of no known format get their errors named in the page.
 // 4. For every GPU method, renders the paper scene's own view in the page (`render_inscatter`) and
 //    natively (`vrsm render --renderer gpu --scene paper --aov inscatter`), and prints their PSNR on the
-//    in-scatter (peak: the native image's largest value); fails below --min-psnr (40 dB). A method in
-//    --beyond-limits must instead fail in the page with the storage-buffer limit's error.
+//    in-scatter (peak: the native image's largest value); fails below --min-psnr (40 dB) or where the page
+//    cannot render it (a pass beyond the device's limits, say).
 // 5. Fails on any uncaught error, console error or WebGPU validation message in the page.
 // 6. Opens the page in a Chromium without WebGPU, which must say so in the page.
 // playwright-core drives Chromium; it is installed into .vrsm-cache/playwright when missing (no browser
@@ -34,8 +33,6 @@ if (!args.page || !args.vrsm) {
   process.exit(2);
 }
 const [width, height] = args.size.split("x").map(Number);
-// Methods that bind more storage buffers than a browser grants (a clear error in the page, not a render).
-const beyondLimits = (args["beyond-limits"] || "").split(",").filter((m) => m);
 const minPsnr = Number(args["min-psnr"]);
 const failures = [];
 let failed = () => {};
@@ -155,14 +152,9 @@ try {
       browserPixels = await page.evaluate(async ([m, w, h]) => Array.from(await window.vrsm.render_inscatter(m, w, h)), [method, width, height]);
     } catch (e) {
       const why = e.message.replace(/^page.evaluate: /, "").split("\n")[0];
-      if (beyondLimits.includes(method) && /max_storage_buffers_per_shader_stage/.test(why)) {
-        console.log(`  ${method.padEnd(12)} beyond this device's limits, as expected: ${why}`);
-      } else {
-        fail(`${method}: the page could not render it: ${why}`);
-      }
+      fail(`${method}: the page could not render it: ${why}`);
       continue;
     }
-    if (beyondLimits.includes(method)) fail(`${method}: rendered, though --beyond-limits says it does not fit: drop it there`);
     const psnr = comparePsnr(browserPixels, reference, width, height);
     const verdict = psnr >= minPsnr ? "ok" : `below ${minPsnr} dB`;
     const seconds = ((Date.now() - t) / 1000).toFixed(1);

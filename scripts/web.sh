@@ -97,8 +97,7 @@ case "$mode" in
       (export CARGO_TARGET_DIR="$root/target"; cargo build --release -q -p vrsm-cli)
     fi
     command -v node >/dev/null 2>&1 || missing "the browser test needs Node.js and npm (apt-get install nodejs npm)"
-    # epipolar binds 14 storage buffers per stage; browsers grant 8 to 10 (docs/design.md, "In a browser").
-    exec node scripts/web-test.mjs --page "$out" --vrsm "$vrsm" --beyond-limits epipolar ;;
+    exec node scripts/web-test.mjs --page "$out" --vrsm "$vrsm" ;;
 esac
 command -v python3 >/dev/null 2>&1 || missing "python3 is needed to serve the page"
 echo "scripts/web.sh: serving http://127.0.0.1:$port/ (Ctrl-C stops)" >&2

@@ -32,10 +32,6 @@ fn the_page_renders_every_method_as_the_native_renderer_does() {
     for method in Method::gpu_methods() {
         let line = stdout.lines().find(|l| l.split_whitespace().next() == Some(method.name()));
         let line = line.unwrap_or_else(|| panic!("no comparison for {} in:\n{stdout}", method.name()));
-        match method {
-            // 14 storage buffers per stage, beyond a browser's 8 to 10: a clear error in the page.
-            Method::EpipolarSampling => assert!(line.contains("max_storage_buffers_per_shader_stage"), "{line}"),
-            _ => assert!(line.trim_end().ends_with("ok"), "{line}"),
-        }
+        assert!(line.trim_end().ends_with("ok"), "{line}");
     }
 }

@@ -392,7 +392,7 @@ impl Viewer {
                     gfx.pipeline = Some((key, self.opts.settings, r, id));
                     self.debug_dirty = true;
                 }
-                // Settings the device cannot run (epipolar beyond a browser's limits, say) are named in the
+                // Settings the device cannot run (a pass beyond the device's limits, say) are named in the
                 // panel, and the view goes back to those it was showing.
                 Err(e) => match &gfx.pipeline {
                     Some((shown, settings, _, _)) if shown.scene == key.scene => {

@@ -990,12 +990,11 @@ fn the_lights_share_one_airlight_table_and_their_pipelines() {
     }
 }
 
-/// With WebGPU's default limits (all that a browser grants without asking), the per-pixel methods render
-/// what they render with the adapter's own, bit for bit; epipolar sampling does not fit yet (its two
-/// groups bind 14 storage buffers per stage, against 8), and says so, naming the limit. When it is made to
-/// fit, this test fails until epipolar joins the others.
+/// With WebGPU's default limits (all that a browser grants without asking), every GPU method renders what
+/// it renders with the adapter's own, bit for bit: no pass binds more than WebGPU's 8 storage buffers to a
+/// stage (epipolar sampling, the most, binds exactly 8).
 #[test]
-fn the_per_pixel_methods_fit_webgpu_default_limits() {
+fn every_method_fits_webgpu_default_limits() {
     let Some(ctx) = gpu() else { return };
     let request = vrsm::gpu::AdapterRequest {
         limits: vrsm::gpu::DeviceLimits::WebGpuDefaults,
@@ -1006,17 +1005,16 @@ fn the_per_pixel_methods_fit_webgpu_default_limits() {
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = 160;
     scene.camera.height = 90;
+    let mut coloured = scene.clone();
+    coloured.medium.sigma_s = Vec3::new(0.02, 0.05, 0.09);
     for method in Method::gpu_methods() {
-        let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene);
-        let rendered = vrsm::gpu::render_gpu(&web, &scene, &settings, 0.0);
-        if method == Method::EpipolarSampling {
-            let e = format!("{:#}", rendered.err().expect("epipolar binds more storage buffers than WebGPU grants"));
-            assert!(e.contains("epipolar_sampling") && e.contains("max_storage_buffers_per_shader_stage"), "{e}");
-            continue;
+        for scene in [&scene, &coloured] {
+            let settings = RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(scene);
+            let rendered = vrsm::gpu::render_gpu(&web, scene, &settings, 0.0);
+            let web_image = rendered.unwrap_or_else(|e| panic!("{method:?}: {e:#}")).output.image(Aov::Inscatter);
+            let native = vrsm::gpu::render_gpu(&ctx, scene, &settings, 0.0).unwrap().output.image(Aov::Inscatter);
+            assert!(web_image.pixels == native.pixels, "{method:?}: the same image with WebGPU's limits");
         }
-        let web_image = rendered.unwrap().output.image(Aov::Inscatter);
-        let native = vrsm::gpu::render_gpu(&ctx, &scene, &settings, 0.0).unwrap().output.image(Aov::Inscatter);
-        assert!(web_image.pixels == native.pixels, "{method:?}: the same image with WebGPU's limits");
     }
 }
 

@@ -964,7 +964,7 @@ const TWIN_BINDINGS: &[BindingDecl] = &[
     decl("outputs", Binding::StorageReadWrite),
     decl("params", Binding::Uniform),
     decl("segments", Binding::Storage),
-    decl("airlight", Binding::Storage),
+    decl("airlight", Binding::Texture),
     decl("radial_map", Binding::Storage),
     decl("tree", Binding::Storage),
 ];
@@ -1019,7 +1019,29 @@ impl Harness<'_> {
             init(label, bytemuck::cast_slice(&values), wgpu::BufferUsages::STORAGE)
         };
         let segment_buf = storage("twins::segments", segments);
-        let airlight_buf = storage("twins::airlight", airlight);
+        // The table as the renderers bind it (an R32Float texture), or one texel where a twin reads none.
+        let (columns, rows) = match airlight.is_empty() {
+            true => (1, 1),
+            false => (vrsm::airlight::AIRLIGHT_COLUMNS as u32, vrsm::airlight::AIRLIGHT_ROWS as u32),
+        };
+        let texels: Vec<f32> = if airlight.is_empty() { vec![0.0] } else { airlight.to_vec() };
+        assert_eq!(texels.len(), (columns * rows) as usize, "an airlight table is AIRLIGHT_COLUMNS x AIRLIGHT_ROWS");
+        let airlight_texture = device.create_texture_with_data(
+            &self.ctx.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("twins::airlight"),
+                size: wgpu::Extent3d { width: columns, height: rows, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            bytemuck::cast_slice(&texels),
+        );
+        let airlight_view = airlight_texture.create_view(&Default::default());
         let (leaf_buf, node_buf) = (pairs("twins::leaves", leaves), pairs("twins::nodes", nodes));
         let flat: Vec<[f32; 4]> = cases.iter().flat_map(|c| c.map(|v| v.to_array())).collect();
         let inputs = init("twins::inputs", bytemuck::cast_slice(&flat), wgpu::BufferUsages::STORAGE);
@@ -1039,7 +1061,7 @@ impl Harness<'_> {
                 outputs.as_entire_binding(),
                 params_buf.as_entire_binding(),
                 segment_buf.as_entire_binding(),
-                airlight_buf.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&airlight_view),
                 leaf_buf.as_entire_binding(),
                 node_buf.as_entire_binding(),
             ],

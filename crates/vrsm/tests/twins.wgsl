@@ -5,7 +5,7 @@
 // x: the number of cases
 @group(0) @binding(2) var<uniform> params: vec4<u32>;
 @group(0) @binding(3) var<storage, read> segments: array<f32>;
-@group(0) @binding(4) var<storage, read> airlight: array<f32>;
+@group(0) @binding(4) var airlight: texture_2d<f32>;
 // the leaves and nodes of the min-max trees fed to walk_tree
 @group(0) @binding(5) var<storage, read> radial_map: array<vec2<f32>>;
 @group(0) @binding(6) var<storage, read> tree: array<vec2<f32>>;

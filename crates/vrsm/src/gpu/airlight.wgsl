@@ -1,6 +1,8 @@
 // airlight.wgsl — the tabulated tail of the in-scatter (twin of airlight.rs; its module docs derive it).
-// The including shader declares `airlight: array<f32>`, AIRLIGHT_ROWS rows of AIRLIGHT_COLUMNS values
-// written from AirlightTable; the AIRLIGHT_* constants are prepended from the Rust constants.
+// The including shader declares `airlight: texture_2d<f32>`, an R32Float texture AIRLIGHT_COLUMNS wide and
+// AIRLIGHT_ROWS high written from AirlightTable (a texture rather than a storage buffer: the lookup's two rows
+// are neighbours in a GPU's texture tiling, and a WebGPU stage may bind only 8 storage buffers); the
+// AIRLIGHT_* constants are prepended from the Rust constants.
 
 struct TableRow {
     row: u32,
@@ -23,10 +25,12 @@ fn airlight_lookup(fc_in: f32, lo: u32, hi: u32, r: TableRow) -> f32 {
     let fc = clamp(fc_in, f32(lo), f32(hi));
     let i = clamp(u32(fc), lo, hi - 1u);
     let ac = fc - f32(i);
-    let r0 = r.row * AIRLIGHT_COLUMNS + i;
-    let r1 = r0 + AIRLIGHT_COLUMNS;
-    let a = airlight[r0] + ac * (airlight[r0 + 1u] - airlight[r0]);
-    let b = airlight[r1] + ac * (airlight[r1 + 1u] - airlight[r1]);
+    let a0 = textureLoad(airlight, vec2<u32>(i, r.row), 0).r;
+    let a1 = textureLoad(airlight, vec2<u32>(i + 1u, r.row), 0).r;
+    let b0 = textureLoad(airlight, vec2<u32>(i, r.row + 1u), 0).r;
+    let b1 = textureLoad(airlight, vec2<u32>(i + 1u, r.row + 1u), 0).r;
+    let a = a0 + ac * (a1 - a0);
+    let b = b0 + ac * (b1 - b0);
     return a + r.frac * (b - a);
 }
 

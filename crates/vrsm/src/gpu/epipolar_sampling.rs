@@ -7,7 +7,12 @@
 //! list's header, copied (12 bytes) to the walk's dispatch buffer, since the walk binds the list too.
 //! Pixels that must be marched go on to the fallback march's list. It owns the slice lines, the sample
 //! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the spoke
-//! in-scatter pass's segment layout, so that `inscatter()` is the radial method's own function.
+//! in-scatter pass's segment layout but its statistics, so that `inscatter()` is the radial method's own
+//! function.
+//!
+//! Its two groups bind 8 storage buffers to the compute stage, all that WebGPU grants by default: the
+//! second channels' in-scatter lies in the sample records' buffer (after the records), and the two lists,
+//! the source masks and the statistics share one buffer ([`EpipolarLists`]).
 
 use super::layout::{shader_struct, ShaderStruct};
 use std::sync::Arc;
@@ -15,12 +20,28 @@ use std::sync::Arc;
 use anyhow::Result;
 
 use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
-use super::spoke_inscatter::{AirlightBuffer, SegmentWalkBindings};
+use super::spoke_inscatter::AirlightTexture;
 use super::{Timer, LIST_GROUPS, LIST_HEADER};
 use crate::epipolar_sampling::SliceLine;
 use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "epipolar_sampling";
+bind_group! {
+    /// Group 0: the per-pixel spoke pass's segment bindings (`SegmentWalkBindings` of
+    /// [`super::spoke_inscatter`]) but its statistics, which this pass keeps in its lists' buffer.
+    pub struct EpipolarWalkBindings {
+        frame: Uniform,
+        t_hit_map: Texture,
+        spokes: Storage,
+        segments: Storage,
+        counts: Storage,
+        offsets: Storage,
+        airlight: Texture,
+        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
+        march_list: StorageReadWrite,
+    }
+}
+
 bind_group! {
     /// Group 1: the samples.
     pub struct EpipolarSampleBindings {
@@ -28,12 +49,21 @@ bind_group! {
         lines: Storage,
         front_map: Texture,
         samples: StorageReadWrite,
-        sources: StorageReadWrite,
-        epi_stats: StorageReadWrite,
-        source_masks: StorageReadWrite,
-        direct_list: StorageReadWrite,
-        sample_gb: StorageReadWrite,
+        lists: StorageReadWrite,
     }
+}
+
+/// Where the parts of the lists' buffer (`EpipolarLists` in epipolar_sampling.wgsl) lie, in bytes: the
+/// source list's header (count, then its walk's workgroups), the direct list's, the statistics, then the
+/// words: the source masks, the source list's items and the direct list's items.
+pub struct EpipolarLists;
+
+impl EpipolarLists {
+    pub const SOURCES: u64 = 0;
+    pub const DIRECT: u64 = LIST_HEADER;
+    /// Sources' segments, direct pixels, direct pixels' segments (and a word of padding).
+    pub const STATS: u64 = 2 * LIST_HEADER;
+    pub const WORDS: u64 = 2 * LIST_HEADER + 16;
 }
 
 shader_struct! {
@@ -47,6 +77,10 @@ pub struct EpipolarParams {
     pub slots: u32,
     /// Step intervals per slice: `ceil(samples_per_slice / step)`.
     pub intervals: u32,
+    /// The first word of the source list's items in the lists' words (after the masks).
+    pub source_items: u32,
+    /// The first word of the direct list's items.
+    pub direct_items: u32,
     /// [`crate::epipolar_sampling::screen_epipole`], or `1e30` where there is none: the pixels within
     /// `EPIPOLE_DIRECT_RADIUS` of it walk themselves.
     pub screen_epipole: [f32; 2],
@@ -87,9 +121,19 @@ impl EpipolarSamplingConfig {
         self.slices as u64 * self.intervals() as u64 * 4
     }
 
-    /// Bytes of the sample records, the source list and the masks together.
+    /// Words of the source masks.
+    pub fn mask_words(&self) -> u32 {
+        (self.mask_bytes() / 4) as u32
+    }
+
+    /// Bytes of the lists' buffer: headers, statistics, masks and both lists' items.
+    pub fn list_bytes(&self) -> u64 {
+        EpipolarLists::WORDS + self.mask_bytes() + 4 * (self.slots() + self.width as u64 * self.height as u64)
+    }
+
+    /// Bytes of the sample records (and the other channels' in-scatter after them) and the lists together.
     pub fn bytes(&self) -> u64 {
-        self.slots() * (16 + 4) + LIST_HEADER + self.mask_bytes()
+        self.slots() * 32 + self.list_bytes()
     }
 }
 
@@ -120,42 +164,35 @@ pub struct EpipolarCounts {
 
 pub struct EpipolarSamplingPass {
     pub config: EpipolarSamplingConfig,
-    radial_layout: DeclaredLayout,
+    walk_layout: DeclaredLayout,
     sample_layout: DeclaredLayout,
     /// `find_sources`, which integrates nothing.
     find_sources: super::pass::ComputePipeline,
     /// `keys`, `walk_sources`, `walk_direct`, `interpolate` and `unwarp` in the frame variants
     /// ([`super::VariantPipelines`]): the entry points that evaluate or carry in-scatter.
     variant_pipelines: [super::VariantPipelines; 5],
-    /// `[count, walk_direct's workgroups (3), pixel (x | y << 16), ...]`: the pixels without a valid sample.
-    direct_list: wgpu::Buffer,
     /// `walk_direct`'s indirect arguments, copied from the direct list's header.
     direct_dispatch: wgpu::Buffer,
     params: wgpu::Buffer,
     /// The slice lines, written by [`EpipolarSamplingPass::set_frame`].
     pub lines: wgpu::Buffer,
     /// Per sample `[depth, in-scatter × glow_scale (-1e30 where unusable), end state (bits), unshadowed]`;
-    /// the in-scatter is the first channel's.
+    /// the in-scatter is the first channel's. After the `slots` records, one per sample whose `xy` is the
+    /// second and third channels' in-scatter × glow_scale (written for a coloured medium).
     pub samples: wgpu::Buffer,
-    /// Per sample, the second and third channels' in-scatter × glow_scale (written for a coloured medium).
-    sample_gb: wgpu::Buffer,
-    /// `[count, walk_sources' workgroups (3), sample index, ...]`.
-    pub sources: wgpu::Buffer,
-    /// Per slice and step interval, a bit per source.
-    source_masks: wgpu::Buffer,
+    /// The source list (sample indices), the direct list (the pixels without a valid sample, x | y << 16),
+    /// the source masks (per slice and step interval, a bit per source) and the statistics
+    /// ([`EpipolarLists`]).
+    lists: wgpu::Buffer,
     /// `walk_sources`' indirect arguments, copied from the source list's header.
     dispatch: wgpu::Buffer,
-    /// `[sources' segments, direct pixels, direct pixels' segments]`.
-    stats: wgpu::Buffer,
-    /// The walks' segment count of group 0 (`spoke_inscatter`'s `stats` binding; unused by these entry points).
-    radial_stats: wgpu::Buffer,
-    pub airlight: Arc<AirlightBuffer>,
+    pub airlight: Arc<AirlightTexture>,
 }
 
 impl EpipolarSamplingPass {
     /// The pass with its own airlight table.
     pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: EpipolarSamplingConfig) -> Result<Self> {
-        Self::with_airlight(device, cache, config, Arc::new(AirlightBuffer::new(device, OWNER)))
+        Self::with_airlight(device, cache, config, Arc::new(AirlightTexture::new(device, OWNER)))
     }
 
     /// The pass reading a shared airlight table.
@@ -163,13 +200,13 @@ impl EpipolarSamplingPass {
         device: &wgpu::Device,
         cache: &super::PipelineCache,
         config: EpipolarSamplingConfig,
-        airlight: Arc<AirlightBuffer>,
+        airlight: Arc<AirlightTexture>,
     ) -> Result<Self> {
-        let radial_layout = DeclaredLayout::with_targets(
+        let walk_layout = DeclaredLayout::with_targets(
             device,
             OWNER,
             wgpu::ShaderStages::COMPUTE,
-            SegmentWalkBindings::BINDINGS,
+            EpipolarWalkBindings::BINDINGS,
             config.targets,
         );
         let sample_layout = DeclaredLayout::new(
@@ -183,12 +220,11 @@ impl EpipolarSamplingPass {
         let parts = [source.as_str()];
         let constants = [
             ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
-            ("COUNT_STATS", 0.0),
             ("DROP_OVERFLOW", (config.overflow == Overflow::Drop) as u32 as f64),
             ("TWO_ANGLE", (config.shape == SegmentShape::TwoAngle) as u32 as f64),
             ("EPIPOLAR_STATS", config.statistics as u32 as f64),
         ];
-        let samples = [Some(&radial_layout), Some(&sample_layout)];
+        let samples = [Some(&walk_layout), Some(&sample_layout)];
         let variants =
             |entry: &str| super::VariantPipelines::compute(device, cache, OWNER, entry, &samples, &parts, &constants);
         let variant_pipelines = [
@@ -224,17 +260,12 @@ impl EpipolarSamplingPass {
         let direct_dispatch = indirect("epipolar_sampling::direct_dispatch");
         Ok(Self {
             lines: buffer("lines", config.slices as u64 * SliceLine::stride() as u64),
-            samples: buffer("samples", slots * 16),
-            sample_gb: buffer("sample_gb", slots * 8),
-            sources: buffer("sources", LIST_HEADER + slots * 4),
-            source_masks: buffer("source_masks", config.mask_bytes()),
-            direct_list: buffer("direct_list", LIST_HEADER + 4 * config.width as u64 * config.height as u64),
+            samples: buffer("samples", slots * 32),
+            lists: buffer("lists", config.list_bytes()),
             direct_dispatch,
-            stats: buffer("stats", 12),
-            radial_stats: buffer("radial_stats", 4),
             airlight,
             config,
-            radial_layout,
+            walk_layout,
             sample_layout,
             find_sources,
             variant_pipelines,
@@ -254,6 +285,8 @@ impl EpipolarSamplingPass {
             slices: c.slices,
             slots: c.slots() as u32,
             intervals: c.intervals(),
+            source_items: c.mask_words(),
+            direct_items: c.mask_words() + c.slots() as u32,
             screen_epipole: screen_epipole.map_or([1e30; 2], |e| e.to_array()),
         }
     }
@@ -272,18 +305,17 @@ impl EpipolarSamplingPass {
         timer: Timer,
         inputs: &EpipolarSamplingInputs,
     ) {
-        let radial = self.radial_layout.bind_group(
+        let walk = self.walk_layout.bind_group(
             device,
-            &SegmentWalkBindings {
+            &EpipolarWalkBindings {
                 frame: inputs.frame,
                 t_hit_map: inputs.t_hit,
                 spokes: inputs.spokes,
                 segments: inputs.segments,
                 counts: inputs.counts,
                 offsets: inputs.offsets,
-                airlight: &self.airlight.buffer,
+                airlight: &self.airlight.view,
                 inscatter_out: inputs.output,
-                stats: &self.radial_stats,
                 march_list: inputs.march_list,
             },
         );
@@ -294,47 +326,40 @@ impl EpipolarSamplingPass {
                 lines: &self.lines,
                 front_map: inputs.front_map,
                 samples: &self.samples,
-                sources: &self.sources,
-                epi_stats: &self.stats,
-                source_masks: &self.source_masks,
-                direct_list: &self.direct_list,
-                sample_gb: &self.sample_gb,
+                lists: &self.lists,
             },
         );
-        encoder.clear_buffer(&self.stats, 0, None);
-        encoder.clear_buffer(&self.sources, 0, Some(LIST_HEADER));
-        encoder.clear_buffer(&self.source_masks, 0, None);
-        encoder.clear_buffer(&self.direct_list, 0, Some(LIST_HEADER));
+        // The headers, the statistics and the masks lie together at the buffer's start: one clear.
+        encoder.clear_buffer(&self.lists, 0, Some(EpipolarLists::WORDS + self.config.mask_bytes()));
         encoder.clear_buffer(inputs.march_list, 0, Some(LIST_HEADER));
         let groups = super::groups(self.config.slots() as u32, 64);
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
-        let both: &[(u32, &wgpu::BindGroup)] = &[(0, &radial), (1, &samples)];
+        let both: &[(u32, &wgpu::BindGroup)] = &[(0, &walk), (1, &samples)];
         let [keys, walk_sources, walk_direct, interpolate, unwarp] =
             self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.variant));
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
         dispatch_steps(encoder, timer, "epipolar_keys", &[(&keys, both, per_sample)]);
         dispatch_steps(encoder, timer, "epipolar_sources", &[(&self.find_sources, both, per_sample)]);
-        encoder.copy_buffer_to_buffer(&self.sources, LIST_GROUPS, &self.dispatch, 0, 12);
+        encoder.copy_buffer_to_buffer(&self.lists, EpipolarLists::SOURCES + LIST_GROUPS, &self.dispatch, 0, 12);
         let walk = Workgroups::Indirect { buffer: &self.dispatch, offset: 0 };
         dispatch_steps(encoder, timer, "epipolar_walk", &[(&walk_sources, both, walk)]);
         dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&interpolate, both, per_sample)]);
         dispatch_steps(encoder, timer, "epipolar_unwarp", &[(&unwarp, both, pixels)]);
-        encoder.copy_buffer_to_buffer(&self.direct_list, LIST_GROUPS, &self.direct_dispatch, 0, 12);
+        encoder.copy_buffer_to_buffer(&self.lists, EpipolarLists::DIRECT + LIST_GROUPS, &self.direct_dispatch, 0, 12);
         let walk = Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 };
         dispatch_steps(encoder, timer, "epipolar_direct", &[(&walk_direct, both, walk)]);
     }
 
     /// The last frame's statistics (blocking).
     pub fn read_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<EpipolarCounts> {
-        let stats = super::read_buffer(device, queue, &self.stats, 12)?;
-        let stats: &[u32] = bytemuck::cast_slice(&stats);
-        let sources = super::read_buffer(device, queue, &self.sources, 4)?;
+        let head = super::read_buffer(device, queue, &self.lists, EpipolarLists::WORDS)?;
+        let word = |at: u64| bytemuck::cast_slice::<u8, u32>(&head)[(at / 4) as usize] as u64;
         Ok(EpipolarCounts {
-            sources: bytemuck::cast_slice::<u8, u32>(&sources)[0] as u64,
-            source_segments: stats[0] as u64,
-            direct_pixels: stats[1] as u64,
-            direct_segments: stats[2] as u64,
+            sources: word(EpipolarLists::SOURCES),
+            source_segments: word(EpipolarLists::STATS),
+            direct_pixels: word(EpipolarLists::STATS + 4),
+            direct_segments: word(EpipolarLists::STATS + 8),
         })
     }
 }

@@ -7,7 +7,8 @@
 //   interpolate   per other sample: linear between its nearest sources
 //   unwarp        per pixel: bilateral taps of the two nearest slices, else onto the direct list
 //   walk_direct   per listed pixel: the radial walk
-// Group 0 is the radial in-scatter pass's (spoke_inscatter.wgsl).
+// Group 0 is the radial in-scatter pass's (spoke_inscatter.wgsl) but its statistics; the two groups bind 8
+// storage buffers, all that WebGPU grants a stage by default.
 
 // Count the sources, direct pixels and their segments (the statistics).
 override EPIPOLAR_STATS: bool = true;
@@ -15,37 +16,50 @@ override EPIPOLAR_STATS: bool = true;
 // `EpipolarParams` and `SliceLine` are declared once in Rust (gpu/epipolar_sampling.rs and
 // src/epipolar_sampling.rs); their WGSL declarations are generated from them and included before this file.
 
-// A list and its walk's indirect dispatch (`groups`, raised by the workgroups that append, as
+// A list's length and its walk's indirect dispatch (`groups`, raised by the workgroups that append, as
 // list_workgroups in shared.wgsl says; copied to the dispatch buffer, since the walk binds the list too).
-struct SourceList {
+struct ListHeader {
     count: atomic<u32>,
     groups: array<atomic<u32>, 3>,
-    // sample indices (slice * samples_per_slice + j), or pixels (x | y << 16)
-    items: array<u32>,
+}
+
+// The lists, the source masks and the statistics, in one buffer (EpipolarLists in Rust).
+struct EpipolarLists {
+    // sample indices (slice * samples_per_slice + j), from words[epi.source_items]
+    sources: ListHeader,
+    // pixels (x | y << 16) without a valid sample, from words[epi.direct_items]
+    direct: ListHeader,
+    // sources' segments, direct pixels, direct pixels' segments, (padding)
+    stats: array<atomic<u32>, 4>,
+    // the source masks (per slice and step interval j / step: bit j % step set for each source), then the
+    // two lists' items
+    words: array<atomic<u32>>,
 }
 
 @group(1) @binding(0) var<uniform> epi: EpipolarParams;
 @group(1) @binding(1) var<storage, read> lines: array<SliceLine>;
 @group(1) @binding(2) var front_map: texture_2d<f32>;
 // per sample: camera depth, in-scatter times glow_scale (INVALID where unusable), end state (as bits),
-// unshadowed in-scatter; one record, so that a pixel's tap is one read
+// unshadowed in-scatter; one record, so that a pixel's tap is one read. Then, from epi.slots on, per
+// sample: the second and third channels' in-scatter times glow_scale in xy (COLOURED_MEDIUM; the first is
+// the record's y), read with sample_gb
 @group(1) @binding(3) var<storage, read_write> samples: array<vec4<f32>>;
-@group(1) @binding(4) var<storage, read_write> sources: SourceList;
-// sources' segments, direct pixels, direct pixels' segments
-@group(1) @binding(5) var<storage, read_write> epi_stats: array<atomic<u32>, 3>;
-// per slice and step interval (j / step): bit j % step set for each source
-@group(1) @binding(6) var<storage, read_write> source_masks: array<atomic<u32>>;
-// pixels (x | y << 16) without a valid sample
-@group(1) @binding(7) var<storage, read_write> direct_list: SourceList;
-// per sample: the second and third channels' in-scatter times glow_scale (COLOURED_MEDIUM; the first is
-// the record's y)
-@group(1) @binding(8) var<storage, read_write> sample_gb: array<vec2<f32>>;
+@group(1) @binding(4) var<storage, read_write> lists: EpipolarLists;
 
 const INVALID: f32 = -1e30;
 const END_LIT_BIAS: f32 = 0.01;
 const END_INSET: f32 = 1e-3;
 const MIN_UNWARP_WEIGHT: f32 = 1e-3;
 const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
+
+// The second and third channels' in-scatter of sample `index` (a coloured medium's).
+fn sample_gb(index: u32) -> vec2<f32> {
+    return samples[epi.slots + index].xy;
+}
+
+fn set_sample_gb(index: u32, gb: vec2<f32>) {
+    samples[epi.slots + index] = vec4<f32>(gb, 0.0, 0.0);
+}
 
 // twin: crate::epipolar_sampling::SliceLine::sample_position
 fn sample_position(line: SliceLine, j: u32) -> vec2<f32> {
@@ -159,7 +173,7 @@ fn find_source(index: u32) -> bool {
         return false;
     }
     let slice = index / epi.samples_per_slice;
-    atomicOr(&source_masks[slice * epi.intervals + j / epi.step], 1u << (j % epi.step));
+    atomicOr(&lists.words[slice * epi.intervals + j / epi.step], 1u << (j % epi.step));
     return true;
 }
 
@@ -178,16 +192,16 @@ fn find_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     if (local == 0u) {
         let found = atomicLoad(&group_sources);
         if (found > 0u) {
-            group_sources_first = atomicAdd(&sources.count, found);
+            group_sources_first = atomicAdd(&lists.sources.count, found);
             let groups = list_workgroups(group_sources_first + found);
-            atomicMax(&sources.groups[0], groups.x);
-            atomicMax(&sources.groups[1], groups.y);
-            atomicMax(&sources.groups[2], groups.z);
+            atomicMax(&lists.sources.groups[0], groups.x);
+            atomicMax(&lists.sources.groups[1], groups.y);
+            atomicMax(&lists.sources.groups[2], groups.z);
         }
     }
     workgroupBarrier();
     if (slot != NO_SLOT) {
-        sources.items[group_sources_first + slot] = index;
+        atomicStore(&lists.words[epi.source_items + group_sources_first + slot], index);
     }
 }
 
@@ -200,15 +214,15 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     }
     workgroupBarrier();
     let n = list_index(wg, local);
-    if (n < atomicLoad(&sources.count)) {
-        let index = sources.items[n];
+    if (n < atomicLoad(&lists.sources.count)) {
+        let index = atomicLoad(&lists.words[epi.source_items + n]);
         let line = lines[index / epi.samples_per_slice];
         let r = sample_ray(line, index % epi.samples_per_slice, samples[index].x);
         let p = inscatter(r);
         let scaled = p.value * glow_scale(r.light);
         samples[index].y = select(scaled.x, INVALID, p.fell_back);
         if (COLOURED_MEDIUM) {
-            sample_gb[index] = scaled.yz;
+            set_sample_gb(index, scaled.yz);
         }
         if (EPIPOLAR_STATS) {
             atomicAdd(&group_source_reads, p.reads);
@@ -216,7 +230,7 @@ fn walk_sources(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     }
     workgroupBarrier();
     if (EPIPOLAR_STATS && local == 0u) {
-        atomicAdd(&epi_stats[0], atomicLoad(&group_source_reads));
+        atomicAdd(&lists.stats[0], atomicLoad(&group_source_reads));
     }
 }
 
@@ -234,7 +248,7 @@ fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     let line = lines[slice];
     let j = index % epi.samples_per_slice;
     let bit = j % epi.step;
-    let mask = atomicLoad(&source_masks[slice * epi.intervals + j / epi.step]);
+    let mask = atomicLoad(&lists.words[slice * epi.intervals + j / epi.step]);
     if (j >= line.samples || ((mask >> bit) & 1u) != 0u) {
         return;
     }
@@ -253,9 +267,9 @@ fn interpolate(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     var key_a = a;
     var key_b = b;
     if (COLOURED_MEDIUM) {
-        let ga = sample_gb[base + left];
-        let gb = sample_gb[base + right];
-        sample_gb[index] = ga + w * (gb - ga);
+        let ga = sample_gb(base + left);
+        let gb = sample_gb(base + right);
+        set_sample_gb(index, ga + w * (gb - ga));
         key_a += ga.x + ga.y;
         key_b += gb.x + gb.y;
     }
@@ -343,7 +357,7 @@ fn add_tap(sum: TapSum, index: u32, record: vec4<f32>, weight: f32, t_pixel: f32
     var spread = v;
     var gb = vec2<f32>(0.0);
     if (COLOURED_MEDIUM) {
-        gb = sample_gb[index];
+        gb = sample_gb(index);
         spread = v + gb.x + gb.y;
     }
     out.all_lo = min(sum.all_lo, spread);
@@ -438,19 +452,19 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
     if (local == 0u) {
         let direct = atomicLoad(&group_direct);
         if (direct > 0u) {
-            group_direct_first = atomicAdd(&direct_list.count, direct);
+            group_direct_first = atomicAdd(&lists.direct.count, direct);
             let groups = list_workgroups(group_direct_first + direct);
-            atomicMax(&direct_list.groups[0], groups.x);
-            atomicMax(&direct_list.groups[1], groups.y);
-            atomicMax(&direct_list.groups[2], groups.z);
+            atomicMax(&lists.direct.groups[0], groups.x);
+            atomicMax(&lists.direct.groups[1], groups.y);
+            atomicMax(&lists.direct.groups[2], groups.z);
         }
         if (EPIPOLAR_STATS) {
-            atomicAdd(&epi_stats[1], direct);
+            atomicAdd(&lists.stats[1], direct);
         }
     }
     workgroupBarrier();
     if (slot != NO_SLOT) {
-        direct_list.items[group_direct_first + slot] = gid.x | (gid.y << 16u);
+        atomicStore(&lists.words[epi.direct_items + group_direct_first + slot], gid.x | (gid.y << 16u));
     }
 }
 
@@ -470,8 +484,8 @@ fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
     let n = list_index(wg, local);
     var slot = NO_SLOT;
     var packed = 0u;
-    if (n < atomicLoad(&direct_list.count)) {
-        packed = direct_list.items[n];
+    if (n < atomicLoad(&lists.direct.count)) {
+        packed = atomicLoad(&lists.words[epi.direct_items + n]);
         let pixel = vec2<u32>(packed & 0xffffu, packed >> 16u);
         let r = primary_ray(frame, pixel_ray(frame, pixel), textureLoad(t_hit_map, vec2<i32>(pixel), 0).r);
         let p = inscatter(r);
@@ -495,7 +509,7 @@ fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
             atomicMax(&march_list.groups[2], groups.z);
         }
         if (EPIPOLAR_STATS) {
-            atomicAdd(&epi_stats[2], atomicLoad(&group_direct_reads));
+            atomicAdd(&lists.stats[2], atomicLoad(&group_direct_reads));
         }
     }
     workgroupBarrier();

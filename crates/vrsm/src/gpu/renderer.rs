@@ -272,7 +272,7 @@ impl<'c> GpuSceneRenderer<'c> {
 
     /// How many airlight tables the lights' passes read (one, however many lights, for the spoke methods).
     pub fn airlight_tables(&self) -> usize {
-        let mut tables: Vec<*const super::spoke_inscatter::AirlightBuffer> =
+        let mut tables: Vec<*const super::spoke_inscatter::AirlightTexture> =
             self.shafts.iter().filter_map(|s| s.airlight().map(std::sync::Arc::as_ptr)).collect();
         tables.sort_unstable();
         tables.dedup();

@@ -31,7 +31,7 @@ use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepth
 use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
 use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
-use super::spoke_inscatter::AirlightBuffer;
+use super::spoke_inscatter::AirlightTexture;
 use super::spoke_inscatter::{
     SpokeInscatterConfig, SpokeInscatterInputs, SpokeInscatterPass, SpokeShadow, SpokeWalker,
 };
@@ -86,12 +86,12 @@ pub struct FramePlan {
 #[derive(Clone)]
 pub struct SharedByLights {
     pub pipelines: super::PipelineCache,
-    pub airlight: Arc<AirlightBuffer>,
+    pub airlight: Arc<AirlightTexture>,
 }
 
 impl SharedByLights {
     pub fn new(device: &wgpu::Device) -> Self {
-        Self { pipelines: Default::default(), airlight: Arc::new(AirlightBuffer::new(device, "shafts")) }
+        Self { pipelines: Default::default(), airlight: Arc::new(AirlightTexture::new(device, "shafts")) }
     }
 }
 
@@ -605,7 +605,7 @@ impl LightShafts {
     }
 
     /// The airlight table the spoke passes read (none for the march).
-    pub fn airlight(&self) -> Option<&Arc<AirlightBuffer>> {
+    pub fn airlight(&self) -> Option<&Arc<AirlightTexture>> {
         let passes = self.spoke_passes.as_ref()?;
         passes.inscatter.as_ref().map(|p| p.airlight()).or(passes.epipolar.as_ref().map(|e| &e.airlight))
     }

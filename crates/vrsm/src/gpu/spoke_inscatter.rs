@@ -1,4 +1,4 @@
-//! Spoke in-scatter pass (paper Section 3.5, Algorithm 1): per pixel, the segment walk of `radial` (or, for
+//! Spoke in-scatter pass (paper Section 3.5, Algorithm 1; spoke_pixels.wgsl over spoke_inscatter.wgsl): per pixel, the segment walk of `radial` (or, for
 //! the rival `minmax`, the descent of the spoke's min-max tree) with the far-clip and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
 //! of [`crate::spokes::SpokeFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
 //! [`crate::spokes::walk::walk_segments`]). Rays that must be marched go to the list of the
@@ -19,8 +19,8 @@ use crate::settings::{Integrator, Overflow, SegmentShape};
 
 const OWNER: &str = "spoke_inscatter";
 bind_group! {
-    /// The bindings with the radial method's segments (spoke_segments.wgsl); also group 0 of the epipolar
-    /// sampling pass, which calls the same `inscatter()`.
+    /// The bindings with the radial method's segments (spoke_segments.wgsl). The epipolar sampling pass,
+    /// which calls the same `inscatter()`, binds the same group but the last (its statistics).
     pub(crate) struct SegmentWalkBindings {
         frame: Uniform,
         t_hit_map: Texture,
@@ -28,10 +28,10 @@ bind_group! {
         segments: Storage,
         counts: Storage,
         offsets: Storage,
-        airlight: Storage,
+        airlight: Texture,
         inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
-        stats: StorageReadWrite,
         march_list: StorageReadWrite,
+        stats: StorageReadWrite,
     }
 }
 
@@ -44,10 +44,10 @@ bind_group! {
         radial_map: Storage,
         tree: Storage,
         tree_params: Uniform,
-        airlight: Storage,
+        airlight: Texture,
         inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
-        stats: StorageReadWrite,
         march_list: StorageReadWrite,
+        stats: StorageReadWrite,
     }
 }
 
@@ -91,24 +91,49 @@ pub struct SpokeInscatterInputs<'a> {
     pub variant: super::VariantKey,
 }
 
-/// The [`AirlightTable`] of one phase asymmetry on the GPU, rewritten only when the asymmetry changes. A
+/// The [`AirlightTable`] of one phase asymmetry on the GPU, an R32Float texture of `AIRLIGHT_COLUMNS` ×
+/// `AIRLIGHT_ROWS` read with `textureLoad` (airlight.wgsl), rewritten only when the asymmetry changes. A
 /// renderer makes one and shares it (`Arc`) between its lights, which all see the same medium.
-pub struct AirlightBuffer {
-    pub buffer: wgpu::Buffer,
+pub struct AirlightTexture {
+    texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
     table_g: Mutex<Option<u32>>,
 }
 
-impl AirlightBuffer {
+impl AirlightTexture {
     pub fn new(device: &wgpu::Device, owner: &str) -> Self {
-        let bytes = (AIRLIGHT_COLUMNS * AIRLIGHT_ROWS * 4) as u64;
-        Self { buffer: super::storage_buffer(device, &format!("{owner}::airlight"), bytes), table_g: Mutex::new(None) }
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(&format!("{owner}::airlight")),
+            size: wgpu::Extent3d {
+                width: AIRLIGHT_COLUMNS as u32,
+                height: AIRLIGHT_ROWS as u32,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        Self { texture, view, table_g: Mutex::new(None) }
     }
 
     /// Writes the table of phase asymmetry `g` unless it is there already.
     pub fn set_phase(&self, queue: &wgpu::Queue, g: f32) {
         let mut current = self.table_g.lock().unwrap_or_else(|p| p.into_inner());
         if *current != Some(g.to_bits()) {
-            queue.write_buffer(&self.buffer, 0, AirlightTable::shared(g).bytes());
+            queue.write_texture(
+                self.texture.as_image_copy(),
+                AirlightTable::shared(g).bytes(),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(AIRLIGHT_COLUMNS as u32 * 4),
+                    rows_per_image: None,
+                },
+                self.texture.size(),
+            );
             *current = Some(g.to_bits());
         }
     }
@@ -121,13 +146,13 @@ pub struct SpokeInscatterPass {
     pipelines: super::VariantPipelines,
     /// `[segments read]`, cleared by every `encode`.
     pub stats: wgpu::Buffer,
-    airlight: Arc<AirlightBuffer>,
+    airlight: Arc<AirlightTexture>,
 }
 
 impl SpokeInscatterPass {
     /// The pass with its own airlight table.
     pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: SpokeInscatterConfig) -> Result<Self> {
-        Self::with_airlight(device, cache, config, Arc::new(AirlightBuffer::new(device, OWNER)))
+        Self::with_airlight(device, cache, config, Arc::new(AirlightTexture::new(device, OWNER)))
     }
 
     /// The pass reading a shared airlight table.
@@ -135,7 +160,7 @@ impl SpokeInscatterPass {
         device: &wgpu::Device,
         cache: &super::PipelineCache,
         config: SpokeInscatterConfig,
-        airlight: Arc<AirlightBuffer>,
+        airlight: Arc<AirlightTexture>,
     ) -> Result<Self> {
         let bindings = match config.walker {
             SpokeWalker::Segments { .. } => SegmentWalkBindings::BINDINGS,
@@ -155,7 +180,7 @@ impl SpokeInscatterPass {
             SpokeWalker::Tree => &super::wgsl::SPOKE_TREE,
         };
         let source = super::wgsl::for_targets(
-            super::wgsl::assemble(&[shadow_data, &super::wgsl::SPOKE_INSCATTER], "")?,
+            super::wgsl::assemble(&[shadow_data, &super::wgsl::SPOKE_PIXELS], "")?,
             config.targets,
         );
         let parts = [source.as_str()];
@@ -166,7 +191,7 @@ impl SpokeInscatterPass {
     }
 
     /// The airlight table it reads.
-    pub fn airlight(&self) -> &Arc<AirlightBuffer> {
+    pub fn airlight(&self) -> &Arc<AirlightTexture> {
         &self.airlight
     }
 
@@ -183,7 +208,7 @@ impl SpokeInscatterPass {
         inputs: &SpokeInscatterInputs,
     ) {
         let (frame, t_hit_map, spokes, inscatter_out) = (inputs.frame, inputs.t_hit, inputs.spokes, inputs.output);
-        let (airlight, stats, march_list) = (&self.airlight.buffer, &self.stats, inputs.march_list);
+        let (airlight, stats, march_list) = (&self.airlight.view, &self.stats, inputs.march_list);
         let bind = match (&inputs.shadow, self.config.walker) {
             (&SpokeShadow::Segments { segments, counts, offsets }, SpokeWalker::Segments { .. }) => {
                 let group = SegmentWalkBindings {

@@ -115,8 +115,12 @@ file_piece!(
     SPOKE_TREE = "spoke_tree.wgsl", requires [TREE_WALK], needs []
 );
 file_piece!(
-    /// The per-pixel spoke walk; its shadow data (`SPOKE_SEGMENTS` or `SPOKE_TREE`) is included beside it.
+    /// One ray's spoke walk; its shadow data (`SPOKE_SEGMENTS` or `SPOKE_TREE`) is included beside it.
     SPOKE_INSCATTER = "spoke_inscatter.wgsl", requires [AIRLIGHT, SPOT_CONE, LIT_RANGES], needs ["walk_spoke", "spoke_walkable"]
+);
+file_piece!(
+    /// The spoke methods' per-pixel pass: every pixel's walk, and its statistics.
+    SPOKE_PIXELS = "spoke_pixels.wgsl", requires [SPOKE_INSCATTER], needs []
 );
 file_piece!(
     /// Epipolar sampling's pure functions.
@@ -204,6 +208,7 @@ pub static ALL: &[&Piece] = &[
     &SPOKE_SEGMENTS,
     &SPOKE_TREE,
     &SPOKE_INSCATTER,
+    &SPOKE_PIXELS,
     &EPIPOLAR_MATH,
     &EPIPOLAR_STRUCTS,
     &EPIPOLAR_SAMPLING,
