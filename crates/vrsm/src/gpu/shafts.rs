@@ -189,9 +189,7 @@ impl LightShafts {
             Plan::Froxels => (None, None, MarchStart::Midpoint),
             Plan::Exact => unreachable!("check_gpu refuses the plans the GPU does not run"),
         };
-        let segments = data == Some(SpokeData::Segments);
         let trees = data == Some(SpokeData::Trees);
-        let epipolar = at == Some(WalkAt::EpipolarSamples);
         let epipolar_config = EpipolarSamplingConfig {
             width,
             height,
@@ -220,6 +218,16 @@ impl LightShafts {
         let froxel_config = FroxelConfig { width, height, size: settings.froxel_grid, targets };
         let froxels = plan == Plan::Froxels;
         let sized = |needed: bool, bytes: u64| if needed { bytes } else { 0 };
+        // What the plan builds per spoke and where it walks, by exhaustive matches: a new case says its size.
+        let spoke_data = match data {
+            Some(SpokeData::Segments) => ("the segment buffer", segments_config.max_bytes()),
+            Some(SpokeData::Trees) => ("the min-max trees", tree_config.bytes()),
+            None => ("no spoke data", 0),
+        };
+        let walk = match at {
+            Some(WalkAt::EpipolarSamples) => ("the epipolar samples", epipolar_config.bytes()),
+            Some(WalkAt::Pixels) | None => ("no walk data", 0),
+        };
         super::context::check_device_limits(
             device,
             width,
@@ -227,9 +235,8 @@ impl LightShafts {
             settings.shadow_map,
             &[
                 ("the radial shadow map", sized(explicit_map, map_config.bytes())),
-                ("the segment buffer", sized(segments, segments_config.max_bytes())),
-                ("the min-max trees", sized(trees, tree_config.bytes())),
-                ("the epipolar samples", sized(epipolar, epipolar_config.bytes())),
+                spoke_data,
+                walk,
                 ("the froxel grid", sized(froxels, froxel_config.bytes())),
             ],
         )?;
@@ -544,52 +551,50 @@ impl LightShafts {
         if !self.statistics {
             bail!("the statistics were compiled out of these passes (LightShafts::without_statistics)");
         }
-        if let (Some(_), Method::Froxel) = (&self.froxel, plan.method) {
-            let cells = self.settings.froxel_grid.iter().map(|&n| n as u64).product();
-            return Ok((PixelCounts { froxel_cells: cells, ..Default::default() }, None));
-        }
-        match (&self.spoke_passes, plan.method.uses_spokes()) {
-            (Some(passes), true) => {
-                let marched = passes.march.read_rays_marched(device, queue)? as u64;
-                let pixel = match (&passes.inscatter, &passes.epipolar) {
-                    (_, Some(epipolar)) => {
-                        let c = epipolar.read_counts(device, queue)?;
-                        PixelCounts {
-                            segments_walked: c.source_segments + c.direct_segments,
-                            rays_marched: marched,
-                            epipolar_sources: c.sources,
-                            direct_pixels: c.direct_pixels,
-                            ..Default::default()
-                        }
-                    }
-                    (Some(inscatter), None) => {
-                        // The walks' shadow reads: segments (radial) or tree nodes (min-max).
-                        let reads = inscatter.read_shadow_reads(device, queue)? as u64;
-                        let mut counts = PixelCounts { rays_marched: marched, ..Default::default() };
-                        let Plan::Spokes { data, .. } = self.settings.method.plan() else {
-                            unreachable!("spoke passes are made for a spoke plan")
-                        };
-                        counts.add_spoke_reads(data, reads);
-                        if passes.segments.is_none() {
-                            return Ok((counts, None));
-                        }
-                        counts
-                    }
-                    (None, None) => unreachable!("the spoke passes walk per pixel or at epipolar samples"),
-                };
-                let Some(segments) = &passes.segments else { unreachable!("min-max returned above") };
-                let counts = self.read_segment_counts(device, queue)?;
-                let stats = SegmentStats::from_counts(
-                    counts.iter().map(|c| (c[0], c[1])),
-                    segments.config.shape.segment_bytes(),
-                    marched,
-                );
-                Ok((pixel, Some(stats)))
+        // The frame's own plan: a spoke method's frame that fell back to the march read the march's counts.
+        match plan.method.plan() {
+            Plan::Froxels => {
+                let cells = self.settings.froxel_grid.iter().map(|&n| n as u64).product();
+                Ok((PixelCounts { froxel_cells: cells, ..Default::default() }, None))
             }
-            (None, _) | (Some(_), false) => {
+            Plan::March(_) => {
                 let marched = self.traditional.read_rays_marched(device, queue)?;
                 Ok((PixelCounts { rays_marched: marched as u64, ..Default::default() }, None))
             }
+            Plan::Spokes { data, at } => {
+                let passes = self.spoke_passes.as_ref().expect("spoke passes are made for a spoke plan");
+                let marched = passes.march.read_rays_marched(device, queue)? as u64;
+                let mut counts = PixelCounts { rays_marched: marched, ..Default::default() };
+                // The walks' shadow reads: segments (radial, epipolar) or tree nodes (min-max).
+                let reads = match at {
+                    WalkAt::Pixels => {
+                        let inscatter = passes.inscatter.as_ref().expect("a per-pixel walk has its pass");
+                        inscatter.read_shadow_reads(device, queue)? as u64
+                    }
+                    WalkAt::EpipolarSamples => {
+                        let epipolar = passes.epipolar.as_ref().expect("an epipolar walk has its pass");
+                        let c = epipolar.read_counts(device, queue)?;
+                        counts.epipolar_sources = c.sources;
+                        counts.direct_pixels = c.direct_pixels;
+                        c.source_segments + c.direct_segments
+                    }
+                };
+                counts.add_spoke_reads(data, reads);
+                let stats = match data {
+                    SpokeData::Segments => {
+                        let segments = passes.segments.as_ref().expect("segments are built for a segment plan");
+                        let spoke_counts = self.read_segment_counts(device, queue)?;
+                        Some(SegmentStats::from_counts(
+                            spoke_counts.iter().map(|c| (c[0], c[1])),
+                            segments.config.shape.segment_bytes(),
+                            marched,
+                        ))
+                    }
+                    SpokeData::Trees => None,
+                };
+                Ok((counts, stats))
+            }
+            Plan::Exact => unreachable!("check_gpu refuses the plans the GPU does not run"),
         }
     }
 

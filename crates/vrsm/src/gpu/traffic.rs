@@ -118,15 +118,15 @@ pub fn bytes_written(
             let slots = settings.spokes as u64 * settings.epipolar_samples as u64;
             let (sources, direct) = (counts.epipolar_sources, counts.direct_pixels);
             let masks = spokes * settings.epipolar_samples.div_ceil(settings.epipolar_step) as u64 * 4;
-            // The second and third channels of a coloured medium's samples.
-            let coloured = if scene.medium.is_grey() { 0 } else { 8 };
+            // The second and third channels of a coloured medium's samples (a second 16-byte record).
+            let coloured = if scene.medium.is_grey() { 0 } else { 16 };
             // One record per sample; the source list and the mask words; the sources' in-scatter; the
             // other samples' interpolation; every pixel's in-scatter but the direct ones', listed instead;
             // the direct pixels' walks (the marched ones listed once more for the march).
             bytes.insert("epipolar_keys", lights * slots * 16);
             bytes.insert("epipolar_sources", sources * 4 + lights * (LIST_HEADER + masks));
             bytes.insert("epipolar_walk", sources * (4 + coloured));
-            bytes.insert("epipolar_interpolate", (lights * slots).saturating_sub(sources) * 4);
+            bytes.insert("epipolar_interpolate", (lights * slots).saturating_sub(sources) * (4 + coloured));
             bytes.insert("epipolar_unwarp", (pixels * lights - direct) * texel + direct * 4 + lights * LIST_HEADER);
             bytes
                 .insert("epipolar_direct", direct.saturating_sub(marched) * texel + marched * 4 + lights * LIST_HEADER);
