@@ -131,9 +131,9 @@ impl EpipolarSamplingConfig {
         EpipolarLists::WORDS + self.mask_bytes() + 4 * (self.slots() + self.width as u64 * self.height as u64)
     }
 
-    /// Bytes of the sample records (and the other channels' in-scatter after them) and the lists together.
-    pub fn bytes(&self) -> u64 {
-        self.slots() * 32 + self.list_bytes()
+    /// Bytes of the samples' buffer: a record per sample, then the other channels' in-scatter per sample.
+    pub fn sample_bytes(&self) -> u64 {
+        self.slots() * 32
     }
 }
 
@@ -244,7 +244,6 @@ impl EpipolarSamplingPass {
             &parts,
             &[&constants[..], &plain[..]].concat(),
         )?;
-        let slots = config.slots();
         let buffer = |name: &str, bytes: u64| super::storage_buffer(device, &format!("{OWNER}::{name}"), bytes.max(4));
         let params = super::uniform_buffer(device, "epipolar_sampling::params", EpipolarParams::size() as u64);
         let indirect = |label: &str| {
@@ -260,7 +259,7 @@ impl EpipolarSamplingPass {
         let direct_dispatch = indirect("epipolar_sampling::direct_dispatch");
         Ok(Self {
             lines: buffer("lines", config.slices as u64 * SliceLine::stride() as u64),
-            samples: buffer("samples", slots * 32),
+            samples: buffer("samples", config.sample_bytes()),
             lists: buffer("lists", config.list_bytes()),
             direct_dispatch,
             airlight,
@@ -361,5 +360,33 @@ impl EpipolarSamplingPass {
             direct_pixels: word(EpipolarLists::STATS + 4),
             direct_segments: word(EpipolarLists::STATS + 8),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`EpipolarLists`]' offsets are those naga gives the WGSL struct of the same name.
+    #[test]
+    fn the_lists_offsets_match_the_wgsl_struct() {
+        let source = super::super::wgsl::assemble(&[&super::super::wgsl::EPIPOLAR_SAMPLING], "").unwrap();
+        let module = naga::front::wgsl::parse_str(&source).expect("epipolar_sampling.wgsl parses");
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).expect("the structs lay out");
+        let (_, ty) =
+            module.types.iter().find(|(_, t)| t.name.as_deref() == Some("EpipolarLists")).expect("the struct");
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else { panic!("EpipolarLists is a struct") };
+        let offsets: Vec<(&str, u64)> =
+            members.iter().map(|m| (m.name.as_deref().unwrap_or(""), m.offset as u64)).collect();
+        assert_eq!(
+            offsets,
+            [
+                ("sources", EpipolarLists::SOURCES),
+                ("direct", EpipolarLists::DIRECT),
+                ("stats", EpipolarLists::STATS),
+                ("words", EpipolarLists::WORDS)
+            ]
+        );
     }
 }

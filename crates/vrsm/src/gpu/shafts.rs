@@ -225,8 +225,11 @@ impl LightShafts {
             None => ("no spoke data", 0),
         };
         let walk = match at {
-            Some(WalkAt::EpipolarSamples) => ("the epipolar samples", epipolar_config.bytes()),
-            Some(WalkAt::Pixels) | None => ("no walk data", 0),
+            Some(WalkAt::EpipolarSamples) => [
+                ("the epipolar samples", epipolar_config.sample_bytes()),
+                ("the epipolar lists", epipolar_config.list_bytes()),
+            ],
+            Some(WalkAt::Pixels) | None => [("no walk data", 0); 2],
         };
         super::context::check_device_limits(
             device,
@@ -236,7 +239,8 @@ impl LightShafts {
             &[
                 ("the radial shadow map", sized(explicit_map, map_config.bytes())),
                 spoke_data,
-                walk,
+                walk[0],
+                walk[1],
                 ("the froxel grid", sized(froxels, froxel_config.bytes())),
             ],
         )?;
