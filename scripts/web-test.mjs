@@ -10,6 +10,8 @@
 //    blank, the panel's column unlike the scene's).
 // 3. Picks scene files as a user does: scenes/spot.gltf is shown (the frame changes and is not blank), a
 //    broken OBJ and a file of no known format get their errors named in the page.
+//    Opens the page on another method (`?method=epipolar`), whose frame is drawn, and on an unknown one,
+//    whose error the page shows.
 // 4. For every GPU method, renders the paper scene's own view in the page (`render_inscatter`) and
 //    natively (`vrsm render --renderer gpu --scene paper --aov inscatter`), and prints their PSNR on the
 //    in-scatter (peak: the native image's largest value); fails below --min-psnr (40 dB) or where the page
@@ -132,6 +134,33 @@ try {
   if (samePixels(shown, image)) fail("spot.gltf: the page still shows the paper scene");
   await loaded({ name: "broken.obj", mimeType: "text/plain", buffer: Buffer.from("v 0 0 0\nv 1 0 0\nf 1 2 7\n") }, /could not load broken\.obj: .*broken\.obj/);
   await loaded({ name: "notes.txt", mimeType: "text/plain", buffer: Buffer.from("hello") }, /could not load notes\.txt: .*unknown mesh format/);
+
+  // The viewer on the method the address names: epipolar sampling, which binds the most storage buffers
+  // (WebGPU's 8), draws its frames; an unknown name is an error in the page.
+  const epipolar = await browser.newPage({ viewport: { width: 960, height: 540 } });
+  epipolar.on("console", (m) => {
+    if (m.type() === "error" || /validation|uncaptured|GPU error/i.test(m.text())) fail(`?method=epipolar console: ${m.text()}`);
+  });
+  epipolar.on("pageerror", (e) => fail(`?method=epipolar: uncaught in the page: ${e.message}`));
+  const epipolarFrame = epipolar.waitForEvent("console", { predicate: (m) => m.text().startsWith("vrsm view: first frame"), timeout: 120000 });
+  await epipolar.goto(`${url}?offscreen&method=epipolar`);
+  const epipolarFirst = (await epipolarFrame).text();
+  if (!epipolarFirst.includes("(epipolar)")) fail(`?method=epipolar: ${epipolarFirst}`);
+  await epipolar.waitForTimeout(1000);
+  const epipolarImage = await capture(epipolar);
+  const epipolarScene = regionStats(epipolarImage, 0, epipolarImage.width - 300);
+  console.log(`the page's frame with ?method=epipolar: scene mean ${epipolarScene.mean.toFixed(1)} sd ${epipolarScene.sd.toFixed(1)}`);
+  if (!(epipolarScene.sd > 2 && epipolarScene.mean > 1)) fail("?method=epipolar: the scene view is blank");
+  await epipolar.close();
+  const unknown = await browser.newPage();
+  await unknown.goto(`${url}?method=nonsense`);
+  const unknownText = await unknown.waitForFunction(() => {
+    const e = document.getElementById("vrsm-error");
+    return e && e.textContent.includes("nonsense") ? e.textContent : null;
+  }, null, { timeout: 60000 }).then((h) => h.jsonValue(), () => null);
+  console.log(`?method=nonsense says: ${unknownText}`);
+  if (!unknownText || !/no GPU method is named "nonsense" \(methods: .*epipolar/.test(unknownText)) fail(`?method=nonsense: ${unknownText}`);
+  await unknown.close();
 
   // Every GPU method against the native renderer.
   const methods = await page.evaluate(() => window.vrsm.gpu_methods());

@@ -1,6 +1,7 @@
 //! vrsm in a browser page (`scripts/web.sh` builds and serves it). On start the page shows the viewer
-//! ([`vrsm_viewer::web::start`]) on the paper scene in its canvas (with `?offscreen`, in a texture that the
-//! test reads through [`request_capture`] and [`take_capture`]). For the browser test it exports
+//! ([`vrsm_viewer::web::start`]) on the paper scene in its canvas, with the method the address names
+//! (`?method=epipolar`; radial by default), or with `?offscreen` in a texture that the test reads through
+//! [`request_capture`] and [`take_capture`]. For the browser test it exports
 //! [`render_inscatter`], one method's in-scatter of a fixed view, which `scripts/web-test.mjs` compares
 //! with the native renderer's image of the same view.
 //!
@@ -25,10 +26,15 @@ pub fn start() {
         let stack = js_sys::Reflect::get(&error, &"stack".into()).ok().and_then(|s| s.as_string()).unwrap_or_default();
         vrsm_viewer::web::show_error(&format!("vrsm panicked: {info}\n{stack}"));
     }));
+    let query = web_sys::window().and_then(|w| w.location().search().ok()).unwrap_or_default();
+    let method = match query_value(&query, "method").map(|name| gpu_method(&name)) {
+        None => Method::Radial,
+        Some(Ok(method)) => method,
+        Some(Err(e)) => return vrsm_viewer::web::show_error(&format!("?method: {e:#}")),
+    };
     let scene = vrsm::scene::builtin::paper();
-    let settings = RenderSettings { method: Method::Radial, ..RenderSettings::default() }
-        .with_view_spokes(&scene)
-        .with_view_froxels(&scene);
+    let settings =
+        RenderSettings { method, ..RenderSettings::default() }.with_view_spokes(&scene).with_view_froxels(&scene);
     let opts = vrsm_viewer::ViewOptions {
         scene,
         settings,
@@ -37,7 +43,7 @@ pub fn start() {
         screenshot: None,
         adapter: AdapterRequest::default(),
         // `?offscreen`: for the browser test (see `ViewOptions::offscreen`).
-        offscreen: web_sys::window().and_then(|w| w.location().search().ok()).is_some_and(|q| q.contains("offscreen")),
+        offscreen: query.trim_start_matches('?').split('&').any(|p| p == "offscreen"),
     };
     if let Err(e) = vrsm_viewer::web::start(opts) {
         vrsm_viewer::web::show_error(&format!("{e:#}"));
@@ -100,11 +106,21 @@ async fn test_gpu() -> anyhow::Result<Rc<GpuContext>> {
     Ok(TEST_GPU.with(|c| c.get_or_init(|| ctx).clone()))
 }
 
+/// The value of `key` in the address's query (`?a=1&key=value`), if it has one.
+fn query_value(query: &str, key: &str) -> Option<String> {
+    query.trim_start_matches('?').split('&').find_map(|p| p.strip_prefix(key)?.strip_prefix('=')).map(str::to_string)
+}
+
+/// The GPU method of command-line name `name`, or an error naming the ones there are.
+fn gpu_method(name: &str) -> anyhow::Result<Method> {
+    Method::gpu_methods().find(|m| m.name() == name).ok_or_else(|| {
+        let names: Vec<&str> = Method::gpu_methods().map(|m| m.name()).collect();
+        anyhow::anyhow!("no GPU method is named {name:?} (methods: {})", names.join(", "))
+    })
+}
+
 async fn inscatter(method: &str, width: u32, height: u32) -> anyhow::Result<Vec<[f32; 4]>> {
-    let method = Method::ALL.into_iter().find(|m| m.name() == method).ok_or_else(|| {
-        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-        anyhow::anyhow!("no method is named {method:?} (methods: {})", names.join(", "))
-    })?;
+    let method = gpu_method(method)?;
     let mut scene = vrsm::scene::builtin::paper();
     scene.camera.width = width;
     scene.camera.height = height;
