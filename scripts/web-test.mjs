@@ -10,7 +10,8 @@
 //    blank, the panel's column unlike the scene's).
 // 3. Picks scene files as a user does: scenes/spot.gltf is shown (the frame changes and is not blank), a
 //    broken OBJ and a file of no known format get their errors named in the page.
-//    Opens the page on another method (`?method=epipolar`), whose frame is drawn, and on an unknown one,
+//    Opens the page on another method (`?method=epipolar`), whose frame is drawn; on the canvas itself
+//    (not offscreen), which must present its frames for 3 s without an error; and on an unknown method,
 //    whose error the page shows.
 // 4. For every GPU method, renders the paper scene's own view in the page (`render_inscatter`) and
 //    natively (`vrsm render --renderer gpu --scene paper --aov inscatter`), and prints their PSNR on the
@@ -34,6 +35,8 @@ if (!args.page || !args.vrsm) {
   console.error("usage: node scripts/web-test.mjs --page DIR --vrsm PATH [--size WxH] [--min-psnr DB] [--screenshot FILE]");
   process.exit(2);
 }
+// The page's folder as an absolute path (the server's check below compares with one).
+args.page = path.resolve(args.page);
 const [width, height] = args.size.split("x").map(Number);
 const minPsnr = Number(args["min-psnr"]);
 const failures = [];
@@ -152,6 +155,19 @@ try {
   console.log(`the page's frame with ?method=epipolar: scene mean ${epipolarScene.mean.toFixed(1)} sd ${epipolarScene.sd.toFixed(1)}`);
   if (!(epipolarScene.sd > 2 && epipolarScene.mean > 1)) fail("?method=epipolar: the scene view is blank");
   await epipolar.close();
+  // The canvas, as a user's page presents to it: its first frame and a few seconds of frames without an
+  // error. (Nothing is read back: this headless Chromium cannot map a buffer on a device that presented.)
+  const presented = await browser.newPage({ viewport: { width: 960, height: 540 } });
+  presented.on("console", (m) => {
+    if (m.type() === "error" || /validation|uncaptured|GPU error/i.test(m.text())) fail(`the canvas page's console: ${m.text()}`);
+  });
+  presented.on("pageerror", (e) => fail(`the canvas page: uncaught: ${e.message}`));
+  const presentedFrame = presented.waitForEvent("console", { predicate: (m) => m.text().startsWith("vrsm view: first frame"), timeout: 120000 });
+  await presented.goto(url);
+  await presentedFrame;
+  await presented.waitForTimeout(3000);
+  console.log("the canvas page presented its frames for 3 s without an error");
+  await presented.close();
   const unknown = await browser.newPage();
   await unknown.goto(`${url}?method=nonsense`);
   const unknownText = await unknown.waitForFunction(() => {
