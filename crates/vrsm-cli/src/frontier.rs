@@ -18,6 +18,7 @@ use crate::bench::{
     BenchSetup,
 };
 use crate::progress::Progress;
+use vrsm::method::{MarchStart, Plan, WalkAt};
 use vrsm::{Choice, Method, RenderSettings};
 
 /// A setting that trades a method's time for its error.
@@ -113,25 +114,26 @@ fn scaled(n: u32, factors: &[f64]) -> Vec<u32> {
 
 /// The knobs of `method` and the values the frontier sweeps them over (a knob with one value is fixed);
 /// its points are every combination, the last knob varying fastest. `spokes` is the centre of the
-/// spoke sweep of `radial` and `minmax` (the view's count under `--spokes auto`), `epipolar_spokes` that
-/// of epipolar sampling's slices. `None` for the reference, the ground truth the errors are measured
-/// against.
+/// spoke sweep of the methods that walk spokes at every pixel (`radial`, `minmax`; the view's count under
+/// `--spokes auto`), `epipolar_spokes` that of epipolar sampling's slices. `None` for the reference, the
+/// ground truth the errors are measured against.
 ///
-/// A new method does not compile until it gets its arm here.
+/// The knobs follow the method's plan, so a method with a plan of its own does not compile until it gets
+/// its arm here, and one with a new `SpokeData` sweeps as the other spoke methods do.
 pub fn knobs(method: Method, spokes: u32, epipolar_spokes: u32) -> Option<Vec<(Knob, Vec<u32>)>> {
-    match method {
-        Method::Traditional => Some(vec![(Knob::Steps, TRADITIONAL_STEPS.to_vec())]),
-        Method::Jittered => Some(vec![(Knob::Steps, JITTERED_STEPS.to_vec())]),
-        Method::Froxel => Some(vec![(Knob::FroxelSlices, FROXEL_SLICES.to_vec())]),
-        Method::Radial | Method::MinMax => {
+    match method.plan() {
+        Plan::March(MarchStart::Midpoint) => Some(vec![(Knob::Steps, TRADITIONAL_STEPS.to_vec())]),
+        Plan::March(MarchStart::Jittered) => Some(vec![(Knob::Steps, JITTERED_STEPS.to_vec())]),
+        Plan::Froxels => Some(vec![(Knob::FroxelSlices, FROXEL_SLICES.to_vec())]),
+        Plan::Spokes { at: WalkAt::Pixels, .. } => {
             Some(vec![(Knob::Spokes, scaled(spokes, &[0.25, 0.5, 1.0])), (Knob::Steps, SPOKE_STEPS.to_vec())])
         }
-        Method::EpipolarSampling => Some(vec![
+        Plan::Spokes { at: WalkAt::EpipolarSamples, .. } => Some(vec![
             (Knob::Steps, vec![EPIPOLAR_STEPS]),
             (Knob::Spokes, scaled(epipolar_spokes, &[0.5, 1.0, 2.0])),
             (Knob::EpipolarSamples, EPIPOLAR_SAMPLES.to_vec()),
         ]),
-        Method::Reference => None,
+        Plan::Exact => None,
     }
 }
 

@@ -331,7 +331,7 @@ fn render_light(
         Pixels::March(..) | Pixels::Froxels(_) | Pixels::Exact => None,
     };
     let segments = spoke_frame.and_then(|frame| {
-        let seg = frame.segments.as_ref()?;
+        let seg = frame.segments()?;
         let per_spoke = seg.stored.iter().copied().zip(seg.needed.iter().copied());
         Some(SegmentStats::from_counts(per_spoke, frame.settings.segment_shape.segment_bytes(), counts.rays_marched))
     });

@@ -93,7 +93,7 @@ pub fn render_view(scene: &Scene, settings: &RenderSettings, view: DebugView) ->
             let radial = RenderSettings { method: crate::method::Method::Radial, ..*settings };
             let frame = SpokeFrame::prepare(&camera, &light, &maps, &scene.medium, &radial, &mut |_| {})
                 .map_err(|d| anyhow::anyhow!("--view {view:?}: no radial frame: {}", d.describe()))?;
-            let (Some(map), Some(segments)) = (&frame.map, &frame.segments) else {
+            let (Some(map), Some(segments)) = (&frame.map, frame.segments()) else {
                 bail!("--view {view:?}: no camera ray meets the light frustum, so there are no spokes");
             };
             if view == DebugView::RadialMap {

@@ -14,6 +14,7 @@ use anyhow::{bail, Result};
 use serde::Serialize;
 
 use crate::settings::Choice;
+pub use crate::spokes::SpokeDataKind;
 
 /// How the in-scattered light is computed. All methods compute the same physical quantity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
@@ -55,13 +56,47 @@ crate::settings::choice!(Method {
     Reference => ("reference", "ground truth: exact visibility and exact lit intervals (CPU only)"),
 });
 
-/// What a spoke method builds from each spoke of the radial shadow map.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What a spoke method builds from each spoke of the radial shadow map. Each case is described once, by
+/// its [`SpokeDataKind`] in its own module ([`SpokeData::kind`]): its CPU build and walk, its GPU pass and
+/// the walk's view of it, its sizes and where its reads are counted. The renderers, the bench and the
+/// tests go through that description, never through a list of the cases.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SpokeData {
-    /// Shadow segments (Section 3.4), walked in Section 3.5.
+    /// Shadow segments (Section 3.4), walked in Section 3.5 ([`crate::spokes::segments`]).
     Segments,
-    /// A 1D min-max tree per spoke over the explicit radial map, descended instead of walked.
+    /// A 1D min-max tree per spoke over the explicit radial map, descended instead of walked
+    /// ([`crate::spokes::minmax`]).
     Trees,
+}
+
+impl SpokeData {
+    /// Every case.
+    pub const ALL: [SpokeData; 2] = [SpokeData::Segments, SpokeData::Trees];
+
+    /// The case's description, in its own module.
+    pub fn kind(self) -> &'static dyn SpokeDataKind {
+        match self {
+            SpokeData::Segments => &crate::spokes::segments::SEGMENT_DATA,
+            SpokeData::Trees => &crate::spokes::minmax::TREE_DATA,
+        }
+    }
+
+    /// The name of its build stage ([`Stage::SpokeBuild`]): its GPU pass's module.
+    pub const fn stage_name(self) -> &'static str {
+        match self {
+            SpokeData::Segments => "segments",
+            SpokeData::Trees => "minmax_tree",
+        }
+    }
+
+    /// Whether it is built from the explicit radial map whatever the settings say (else only when
+    /// `--segments-from radial-map` asks for it).
+    pub const fn needs_radial_map(self) -> bool {
+        match self {
+            SpokeData::Segments => false,
+            SpokeData::Trees => true,
+        }
+    }
 }
 
 /// Where a spoke method evaluates its walk.
@@ -180,8 +215,7 @@ impl Plan {
     /// are built from it rather than from the shadow maps directly).
     pub const fn explicit_radial_map(self, segments_from_radial_map: bool) -> bool {
         match self {
-            Plan::Spokes { data: SpokeData::Trees, .. } => true,
-            Plan::Spokes { data: SpokeData::Segments, .. } => segments_from_radial_map,
+            Plan::Spokes { data, .. } => data.needs_radial_map() || segments_from_radial_map,
             Plan::March(_) | Plan::Froxels | Plan::Exact => false,
         }
     }
@@ -196,10 +230,7 @@ impl Plan {
                 if self.explicit_radial_map(segments_from_radial_map) {
                     stages.push(Stage::RadialMap);
                 }
-                stages.push(match data {
-                    SpokeData::Segments => Stage::Segments,
-                    SpokeData::Trees => Stage::Trees,
-                });
+                stages.push(Stage::SpokeBuild(data));
                 stages.push(match at {
                     WalkAt::Pixels => Stage::SpokeWalk,
                     WalkAt::EpipolarSamples => Stage::EpipolarSampling,
@@ -228,10 +259,9 @@ pub enum Stage {
     Surface,
     /// The explicit radial shadow map (Section 3.3).
     RadialMap,
-    /// The shadow segments of every spoke (Section 3.4).
-    Segments,
-    /// The min-max trees of every spoke.
-    Trees,
+    /// What the plan builds per spoke ([`SpokeData`]): the shadow segments of every spoke (Section 3.4),
+    /// or the min-max trees.
+    SpokeBuild(SpokeData),
     /// The per-pixel segment walk or tree descent (Section 3.5); on the CPU with its fallback rays.
     SpokeWalk,
     /// Epipolar sampling: the samples, their walks, and the interpolation to pixels (on the CPU, the
@@ -260,8 +290,7 @@ impl Stage {
             Stage::LightDepth => "light_depth",
             Stage::Surface => "surface",
             Stage::RadialMap => "radial_map",
-            Stage::Segments => "segments",
-            Stage::Trees => "minmax_tree",
+            Stage::SpokeBuild(data) => data.stage_name(),
             Stage::SpokeWalk => "spoke_inscatter",
             Stage::EpipolarSampling => "epipolar_sampling",
             Stage::FallbackMarch => "fallback_march",
@@ -306,14 +335,12 @@ mod tests {
 
     #[test]
     fn stage_names_are_distinct() {
-        let all = [
+        let mut all = vec![
             Stage::Bvh,
             Stage::Camera,
             Stage::LightDepth,
             Stage::Surface,
             Stage::RadialMap,
-            Stage::Segments,
-            Stage::Trees,
             Stage::SpokeWalk,
             Stage::EpipolarSampling,
             Stage::FallbackMarch,
@@ -323,8 +350,19 @@ mod tests {
             Stage::Accumulate,
             Stage::Composite,
         ];
+        all.extend(SpokeData::ALL.map(Stage::SpokeBuild));
         for (i, s) in all.iter().enumerate() {
             assert!(all[..i].iter().all(|o| o.name() != s.name()), "{s:?}");
         }
+    }
+
+    #[test]
+    fn spoke_data_all_lists_every_case_in_order() {
+        // A new case does not compile here until it has its place in `ALL`.
+        let place = |d: SpokeData| match d {
+            SpokeData::Segments => 0,
+            SpokeData::Trees => 1,
+        };
+        assert!(SpokeData::ALL.iter().enumerate().all(|(i, &d)| place(d) == i));
     }
 }

@@ -38,10 +38,7 @@ pub struct PixelCounts {
 impl PixelCounts {
     /// Counts `reads` shadow reads of a spoke walk over `data`: segments walked, or tree nodes visited.
     pub fn add_spoke_reads(&mut self, data: crate::method::SpokeData, reads: u64) {
-        match data {
-            crate::method::SpokeData::Segments => self.segments_walked += reads,
-            crate::method::SpokeData::Trees => self.tree_nodes += reads,
-        }
+        data.kind().add_reads(self, reads);
     }
 
     /// Shadow-information reads: segments walked, tree nodes visited, `steps` samples per marched ray, lit

@@ -378,6 +378,7 @@ fn segments_pass_matches_cpu() {
                     capacity,
                     from_shadow_maps: false,
                     build,
+                    overflow: vrsm::Overflow::March,
                 };
                 let pass =
                     vrsm::gpu::segments::SegmentsPass::new(device, &Default::default(), &ctx.queue, config).unwrap();
@@ -461,6 +462,7 @@ fn adaptive_segment_buffer_grows_between_frames() {
             capacity: SegmentCapacity::Adaptive(1 << 20),
             from_shadow_maps: false,
             build,
+            overflow: vrsm::Overflow::March,
         };
         let mut pass = vrsm::gpu::segments::SegmentsPass::new(device, &Default::default(), &ctx.queue, config).unwrap();
         let initial = pass.capacity;
@@ -517,6 +519,7 @@ fn parallel_build_covers_every_spoke_of_a_large_map() {
             capacity: SegmentCapacity::Fixed(8),
             from_shadow_maps: false,
             build,
+            overflow: vrsm::Overflow::March,
         };
         let pass =
             vrsm::gpu::segments::SegmentsPass::new(&ctx.device, &Default::default(), &ctx.queue, config).unwrap();

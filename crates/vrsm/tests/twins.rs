@@ -997,7 +997,8 @@ impl Harness<'_> {
         let device = &self.ctx.device;
         let layout = DeclaredLayout::new(device, "twins", wgpu::ShaderStages::COMPUTE, TWIN_BINDINGS);
         let main = main_wgsl(self.twin.eval);
-        use vrsm::gpu::wgsl::{assemble, AIRLIGHT, EPIPOLAR_MATH, FROXEL_MATH, SPOT_CONE, TREE_WALK, WALK};
+        use vrsm::gpu::minmax_tree::TREE_WALK;
+        use vrsm::gpu::wgsl::{assemble, AIRLIGHT, EPIPOLAR_MATH, FROXEL_MATH, SPOT_CONE, WALK};
         let extra = format!("{}\n{main}", include_str!("twins.wgsl"));
         let source = assemble(&[&AIRLIGHT, &SPOT_CONE, &WALK, &TREE_WALK, &EPIPOLAR_MATH, &FROXEL_MATH], &extra)
             .unwrap_or_else(|e| panic!("{}: {e:#}", self.twin.test));

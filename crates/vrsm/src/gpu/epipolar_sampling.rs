@@ -6,11 +6,11 @@
 //! `walk_direct` over that list. A list's filling dispatch writes its walk's indirect arguments into the
 //! list's header, copied (12 bytes) to the walk's dispatch buffer, since the walk binds the list too.
 //! Pixels that must be marched go on to the fallback march's list. It owns the slice lines, the sample
-//! records, both lists, the source masks, its statistics and an airlight table. Group 0 is the spoke
-//! in-scatter pass's segment layout but its statistics, so that `inscatter()` is the radial method's own
-//! function.
+//! records, both lists, the source masks, its statistics and an airlight table. Groups 0 and 1 are the spoke
+//! in-scatter pass's (the walk's bindings and the spoke data's, [`super::spoke_data`]), so that `inscatter()`
+//! is the radial method's own function; group 2 is its own.
 //!
-//! Its two groups bind 8 storage buffers to the compute stage, all that WebGPU grants by default: the
+//! Its groups bind 8 storage buffers to the compute stage, all that WebGPU grants by default: the
 //! second channels' in-scatter lies in the sample records' buffer (after the records), and the two lists,
 //! the source masks and the statistics share one buffer ([`EpipolarLists`]).
 
@@ -20,30 +20,15 @@ use std::sync::Arc;
 use anyhow::Result;
 
 use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
-use super::spoke_inscatter::AirlightTexture;
+use super::spoke_data::SpokeDataPass;
+use super::spoke_inscatter::{AirlightTexture, SpokeWalkBindings, SpokeWalkShader};
 use super::{Timer, LIST_GROUPS, LIST_HEADER};
 use crate::epipolar_sampling::SliceLine;
-use crate::settings::{Integrator, Overflow, SegmentShape};
+use crate::settings::Integrator;
 
 const OWNER: &str = "epipolar_sampling";
 bind_group! {
-    /// Group 0: the per-pixel spoke pass's segment bindings (`SegmentWalkBindings` of
-    /// [`super::spoke_inscatter`]) but its statistics, which this pass keeps in its lists' buffer.
-    pub struct EpipolarWalkBindings {
-        frame: Uniform,
-        t_hit_map: Texture,
-        spokes: Storage,
-        segments: Storage,
-        counts: Storage,
-        offsets: Storage,
-        airlight: Texture,
-        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
-        march_list: StorageReadWrite,
-    }
-}
-
-bind_group! {
-    /// Group 1: the samples.
+    /// Group 2: the samples (group 0 is the spoke walks' `SpokeWalkBindings`, group 1 the spoke data's).
     pub struct EpipolarSampleBindings {
         epi: Uniform,
         lines: Storage,
@@ -97,8 +82,6 @@ pub struct EpipolarSamplingConfig {
     pub depth_threshold: f32,
     pub bend_threshold: f32,
     pub integrator: Integrator,
-    pub shape: SegmentShape,
-    pub overflow: Overflow,
     /// Count sources, direct pixels and their segments; compiled out when false.
     pub statistics: bool,
     /// The render targets' formats ([`super::FrameTargets`]).
@@ -142,9 +125,10 @@ pub struct EpipolarSamplingInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     pub front_map: &'a wgpu::TextureView,
     pub spokes: &'a wgpu::Buffer,
-    pub segments: &'a wgpu::Buffer,
-    pub counts: &'a wgpu::Buffer,
-    pub offsets: &'a wgpu::Buffer,
+    /// What the samples' and the direct pixels' rays walk: the pass the walk was made for.
+    pub data: &'a dyn SpokeDataPass,
+    /// The frame's explicit radial map, if it makes one (the data's walk may read it).
+    pub radial_map: Option<&'a wgpu::Buffer>,
     /// Receives the in-scattered radiance (Rgba32Float) of the pixels not marched.
     pub output: &'a wgpu::TextureView,
     /// Receives the pixels to be marched (the fallback march pass's list; cleared here).
@@ -164,7 +148,7 @@ pub struct EpipolarCounts {
 
 pub struct EpipolarSamplingPass {
     pub config: EpipolarSamplingConfig,
-    walk_layout: DeclaredLayout,
+    walk: SpokeWalkShader,
     sample_layout: DeclaredLayout,
     /// `find_sources`, which integrates nothing.
     find_sources: super::pass::ComputePipeline,
@@ -190,41 +174,41 @@ pub struct EpipolarSamplingPass {
 }
 
 impl EpipolarSamplingPass {
-    /// The pass with its own airlight table.
-    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: EpipolarSamplingConfig) -> Result<Self> {
-        Self::with_airlight(device, cache, config, Arc::new(AirlightTexture::new(device, OWNER)))
+    /// The pass walking `data`, with its own airlight table.
+    pub fn new(
+        device: &wgpu::Device,
+        cache: &super::PipelineCache,
+        config: EpipolarSamplingConfig,
+        data: &dyn SpokeDataPass,
+    ) -> Result<Self> {
+        Self::with_airlight(device, cache, config, data, Arc::new(AirlightTexture::new(device, OWNER)))
     }
 
-    /// The pass reading a shared airlight table.
+    /// The pass walking `data` (read through its group 1), reading a shared airlight table.
     pub fn with_airlight(
         device: &wgpu::Device,
         cache: &super::PipelineCache,
         config: EpipolarSamplingConfig,
+        data: &dyn SpokeDataPass,
         airlight: Arc<AirlightTexture>,
     ) -> Result<Self> {
-        let walk_layout = DeclaredLayout::with_targets(
+        let walk = SpokeWalkShader::new(
             device,
             OWNER,
-            wgpu::ShaderStages::COMPUTE,
-            EpipolarWalkBindings::BINDINGS,
             config.targets,
-        );
+            config.integrator,
+            &super::wgsl::EPIPOLAR_SAMPLING,
+            data,
+        )?;
         let sample_layout = DeclaredLayout::new(
             device,
             "epipolar_sampling::samples",
             wgpu::ShaderStages::COMPUTE,
             EpipolarSampleBindings::BINDINGS,
         );
-        let source =
-            super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::EPIPOLAR_SAMPLING], "")?, config.targets);
-        let parts = [source.as_str()];
-        let constants = [
-            ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
-            ("DROP_OVERFLOW", (config.overflow == Overflow::Drop) as u32 as f64),
-            ("TWO_ANGLE", (config.shape == SegmentShape::TwoAngle) as u32 as f64),
-            ("EPIPOLAR_STATS", config.statistics as u32 as f64),
-        ];
-        let samples = [Some(&walk_layout), Some(&sample_layout)];
+        let parts = [walk.source.as_str()];
+        let constants = [&walk.constants[..], &[("EPIPOLAR_STATS", config.statistics as u32 as f64)]].concat();
+        let samples = [Some(&walk.layout), Some(data.walk_layout()), Some(&sample_layout)];
         let variants =
             |entry: &str| super::VariantPipelines::compute(device, cache, OWNER, entry, &samples, &parts, &constants);
         let variant_pipelines = [
@@ -264,7 +248,7 @@ impl EpipolarSamplingPass {
             direct_dispatch,
             airlight,
             config,
-            walk_layout,
+            walk,
             sample_layout,
             find_sources,
             variant_pipelines,
@@ -304,20 +288,15 @@ impl EpipolarSamplingPass {
         timer: Timer,
         inputs: &EpipolarSamplingInputs,
     ) {
-        let walk = self.walk_layout.bind_group(
-            device,
-            &EpipolarWalkBindings {
-                frame: inputs.frame,
-                t_hit_map: inputs.t_hit,
-                spokes: inputs.spokes,
-                segments: inputs.segments,
-                counts: inputs.counts,
-                offsets: inputs.offsets,
-                airlight: &self.airlight.view,
-                inscatter_out: inputs.output,
-                march_list: inputs.march_list,
-            },
-        );
+        let group = SpokeWalkBindings {
+            frame: inputs.frame,
+            t_hit_map: inputs.t_hit,
+            spokes: inputs.spokes,
+            airlight: &self.airlight.view,
+            inscatter_out: inputs.output,
+            march_list: inputs.march_list,
+        };
+        let (walk, data) = self.walk.bind(device, &group, inputs.data, inputs.radial_map);
         let samples = self.sample_layout.bind_group(
             device,
             &EpipolarSampleBindings {
@@ -333,21 +312,21 @@ impl EpipolarSamplingPass {
         encoder.clear_buffer(inputs.march_list, 0, Some(LIST_HEADER));
         let groups = super::groups(self.config.slots() as u32, 64);
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
-        let both: &[(u32, &wgpu::BindGroup)] = &[(0, &walk), (1, &samples)];
+        let bound: &[(u32, &wgpu::BindGroup)] = &[(0, &walk), (1, &data), (2, &samples)];
         let [keys, walk_sources, walk_direct, interpolate, unwarp] =
             self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.variant));
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
-        dispatch_steps(encoder, timer, "epipolar_keys", &[(&keys, both, per_sample)]);
-        dispatch_steps(encoder, timer, "epipolar_sources", &[(&self.find_sources, both, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_keys", &[(&keys, bound, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_sources", &[(&self.find_sources, bound, per_sample)]);
         encoder.copy_buffer_to_buffer(&self.lists, EpipolarLists::SOURCES + LIST_GROUPS, &self.dispatch, 0, 12);
         let walk = Workgroups::Indirect { buffer: &self.dispatch, offset: 0 };
-        dispatch_steps(encoder, timer, "epipolar_walk", &[(&walk_sources, both, walk)]);
-        dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&interpolate, both, per_sample)]);
-        dispatch_steps(encoder, timer, "epipolar_unwarp", &[(&unwarp, both, pixels)]);
+        dispatch_steps(encoder, timer, "epipolar_walk", &[(&walk_sources, bound, walk)]);
+        dispatch_steps(encoder, timer, "epipolar_interpolate", &[(&interpolate, bound, per_sample)]);
+        dispatch_steps(encoder, timer, "epipolar_unwarp", &[(&unwarp, bound, pixels)]);
         encoder.copy_buffer_to_buffer(&self.lists, EpipolarLists::DIRECT + LIST_GROUPS, &self.direct_dispatch, 0, 12);
         let walk = Workgroups::Indirect { buffer: &self.direct_dispatch, offset: 0 };
-        dispatch_steps(encoder, timer, "epipolar_direct", &[(&walk_direct, both, walk)]);
+        dispatch_steps(encoder, timer, "epipolar_direct", &[(&walk_direct, bound, walk)]);
     }
 
     /// The last frame's statistics (blocking).
@@ -370,7 +349,8 @@ mod tests {
     /// [`EpipolarLists`]' offsets are those naga gives the WGSL struct of the same name.
     #[test]
     fn the_lists_offsets_match_the_wgsl_struct() {
-        let source = super::super::wgsl::assemble(&[&super::super::wgsl::EPIPOLAR_SAMPLING], "").unwrap();
+        use super::super::wgsl::{assemble, EPIPOLAR_SAMPLING, SPOKE_SEGMENTS};
+        let source = assemble(&[&SPOKE_SEGMENTS, &EPIPOLAR_SAMPLING], "").unwrap();
         let module = naga::front::wgsl::parse_str(&source).expect("epipolar_sampling.wgsl parses");
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).expect("the structs lay out");

@@ -7,8 +7,8 @@
 //   interpolate   per other sample: linear between its nearest sources
 //   unwarp        per pixel: bilateral taps of the two nearest slices, else onto the direct list
 //   walk_direct   per listed pixel: the radial walk
-// Group 0 is the radial in-scatter pass's (spoke_inscatter.wgsl) but its statistics; the two groups bind 8
-// storage buffers, all that WebGPU grants a stage by default.
+// Groups 0 and 1 are the spoke walks' (spoke_inscatter.wgsl) and the spoke data's (spoke_segments.wgsl);
+// with group 2, its own, they bind 8 storage buffers, all that WebGPU grants a stage by default.
 
 // Count the sources, direct pixels and their segments (the statistics).
 override EPIPOLAR_STATS: bool = true;
@@ -36,15 +36,15 @@ struct EpipolarLists {
     words: array<atomic<u32>>,
 }
 
-@group(1) @binding(0) var<uniform> epi: EpipolarParams;
-@group(1) @binding(1) var<storage, read> lines: array<SliceLine>;
-@group(1) @binding(2) var front_map: texture_2d<f32>;
+@group(2) @binding(0) var<uniform> epi: EpipolarParams;
+@group(2) @binding(1) var<storage, read> lines: array<SliceLine>;
+@group(2) @binding(2) var front_map: texture_2d<f32>;
 // per sample: camera depth, in-scatter times glow_scale (INVALID where unusable), end state (as bits),
 // unshadowed in-scatter; one record, so that a pixel's tap is one read. Then, from epi.slots on, per
 // sample: the second and third channels' in-scatter times glow_scale in xy (COLOURED_MEDIUM; the first is
 // the record's y), read with sample_gb
-@group(1) @binding(3) var<storage, read_write> samples: array<vec4<f32>>;
-@group(1) @binding(4) var<storage, read_write> lists: EpipolarLists;
+@group(2) @binding(3) var<storage, read_write> samples: array<vec4<f32>>;
+@group(2) @binding(4) var<storage, read_write> lists: EpipolarLists;
 
 const INVALID: f32 = -1e30;
 const END_LIT_BIAS: f32 = 0.01;

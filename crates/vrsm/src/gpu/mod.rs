@@ -32,6 +32,7 @@ pub mod renderer;
 pub mod scene_buffers;
 pub mod segments;
 pub mod shafts;
+pub mod spoke_data;
 pub mod spoke_inscatter;
 pub mod traditional;
 pub mod traffic;

@@ -609,9 +609,9 @@ impl<'c> GpuSceneRenderer<'c> {
             t_hit: red(&self.camera.t_hit)?,
             ..Default::default()
         };
-        if let (Some(radial), true) = (&shafts.spoke_passes, plan.method.uses_spokes()) {
+        if let (Some(spoke), true) = (&shafts.spoke_passes, plan.method.uses_spokes()) {
             let read = |b: &wgpu::Buffer, n: u64| super::read_buffer(device, &ctx.queue, b, n);
-            if let Some(map) = &radial.map {
+            if let Some(map) = &spoke.map {
                 let texels: Vec<[f32; 2]> = bytemuck::cast_slice(&read(&map.radial_map, map.config.bytes())?).to_vec();
                 // Spoke-major, as the CPU's map.
                 i.radial_map = match map.config.texel_major {
@@ -619,12 +619,12 @@ impl<'c> GpuSceneRenderer<'c> {
                     true => super::radial_map::spoke_major(&texels, map.config.spokes, map.config.steps),
                 };
             }
-            if let Some(segments) = &radial.segments {
+            if let Some(segments) = spoke.data.segments() {
                 i.counts = shafts.read_segment_counts(device, &ctx.queue)?;
                 i.segments = segments.read_segments(device, &ctx.queue)?;
                 i.offsets = bytemuck::cast_slice(&read(&segments.offsets, segments.config.offset_bytes())?).to_vec();
             }
-            if let Some(epipolar) = &radial.epipolar {
+            if let Some(epipolar) = &spoke.epipolar {
                 let bytes = read(&epipolar.samples, epipolar.config.slots() * 16)?;
                 let records: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
                 i.epipolar_depth = records.iter().map(|r| r[0]).collect();

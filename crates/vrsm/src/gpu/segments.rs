@@ -15,9 +15,9 @@ use std::sync::Arc;
 use anyhow::Result;
 
 use super::pass::{bind_group, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
+use super::spoke_data::{SpokeBuildInputs, SpokeDataPass};
 use super::{groups, Timer};
-use crate::scene::LightKind;
-use crate::settings::{SegmentBuild, SegmentShape};
+use crate::settings::{Overflow, RenderSettings, SegmentBuild, SegmentShape};
 use crate::spokes::segments::{Segment, SegmentCapacity};
 
 const OWNER: &str = "segments";
@@ -36,6 +36,15 @@ bind_group! {
     }
 }
 
+bind_group! {
+    /// The segments as the walks read them: group 1 of the spoke walks (spoke_segments.wgsl).
+    pub struct SegmentWalkBindings {
+        segments: Storage,
+        counts: Storage,
+        offsets: Storage,
+    }
+}
+
 /// Workgroups per row of the grid of one workgroup per spoke (`SPOKE_GRID_X` in segments.wgsl).
 pub const SPOKE_GRID_X: u32 = 32768;
 
@@ -51,9 +60,24 @@ pub struct SegmentsConfig {
     pub from_shadow_maps: bool,
     /// How a spoke is built (`Auto` is resolved for the device when the pass is made).
     pub build: SegmentBuild,
+    /// How the walks treat a capped spoke's rays (the walk's `DROP_OVERFLOW`).
+    pub overflow: Overflow,
 }
 
 impl SegmentsConfig {
+    /// The pass `settings` ask for, sampling the shadow maps unless `from_radial_map`.
+    pub fn of(settings: &RenderSettings, from_radial_map: bool) -> Self {
+        Self {
+            spokes: settings.spokes,
+            steps: settings.steps,
+            shape: settings.segment_shape,
+            capacity: SegmentCapacity::of(settings),
+            from_shadow_maps: !from_radial_map,
+            build: settings.segment_build,
+            overflow: settings.overflow,
+        }
+    }
+
     /// Segments the buffer holds at first: `spokes × max_segments` (fixed), or a start that grows up to
     /// the budget (adaptive; never more than one per texel).
     pub fn initial_slots(&self) -> u64 {
@@ -105,20 +129,14 @@ pub fn resolve_build(device: &wgpu::Device, build: SegmentBuild) -> SegmentBuild
     }
 }
 
-pub struct SegmentsInputs<'a> {
-    pub frame: &'a wgpu::Buffer,
-    pub spokes: &'a wgpu::Buffer,
-    /// The radial map; `None` when the pass samples the shadow maps.
-    pub radial_map: Option<&'a wgpu::Buffer>,
-    pub front_map: &'a wgpu::TextureView,
-    pub back_map: &'a wgpu::TextureView,
-    /// The light's kind: the pipelines compiled for it sample the maps.
-    pub light: LightKind,
-}
+/// What the pass reads each frame (the spoke builds' inputs).
+pub type SegmentsInputs<'a> = SpokeBuildInputs<'a>;
 
 pub struct SegmentsPass {
     pub config: SegmentsConfig,
     layout: DeclaredLayout,
+    /// The walks' group 1 ([`SegmentWalkBindings`]).
+    walk_layout: DeclaredLayout,
     pipelines: super::KindPipelines,
     /// `(end, versine)` per segment, and the slope after them for two-angle segments; spoke `i` stores `counts[i].0` of them from `offsets[i]` on.
     pub segments: wgpu::Buffer,
@@ -194,6 +212,12 @@ impl SegmentsPass {
             },
             config,
             layout,
+            walk_layout: DeclaredLayout::new(
+                device,
+                "segments::walk",
+                wgpu::ShaderStages::COMPUTE,
+                SegmentWalkBindings::BINDINGS,
+            ),
             pipelines,
         })
     }
@@ -310,5 +334,45 @@ impl SegmentsPass {
                 words.chunks_exact(3).map(|w| Segment { end: w[0], versine: w[1], slope: w[2] }).collect()
             }
         })
+    }
+}
+
+impl SpokeDataPass for SegmentsPass {
+    fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Timer,
+        inputs: &SpokeBuildInputs,
+    ) {
+        SegmentsPass::encode(self, device, encoder, timer, inputs);
+    }
+
+    fn walk_piece(&self) -> &'static super::wgsl::Piece {
+        &super::wgsl::SPOKE_SEGMENTS
+    }
+
+    fn walk_constants(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("DROP_OVERFLOW", (self.config.overflow == Overflow::Drop) as u32 as f64),
+            ("TWO_ANGLE", (self.config.shape == SegmentShape::TwoAngle) as u32 as f64),
+        ]
+    }
+
+    fn walk_layout(&self) -> &DeclaredLayout {
+        &self.walk_layout
+    }
+
+    fn walk_bind_group(&self, device: &wgpu::Device, _radial_map: Option<&wgpu::Buffer>) -> wgpu::BindGroup {
+        let group = SegmentWalkBindings { segments: &self.segments, counts: &self.counts, offsets: &self.offsets };
+        self.walk_layout.bind_group(device, &group)
+    }
+
+    fn grow_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
+        SegmentsPass::grow_if_needed(self, device, queue)
+    }
+
+    fn segments(&self) -> Option<&SegmentsPass> {
+        Some(self)
     }
 }

@@ -28,13 +28,10 @@ use super::fallback_march::{FallbackMarchConfig, FallbackMarchInputs, FallbackMa
 use super::froxel::{FroxelConfig, FroxelInputs, FroxelPass};
 use super::layout::ShaderStruct;
 use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepthPass};
-use super::minmax_tree::{MinMaxTreeConfig, MinMaxTreeInputs, MinMaxTreePass};
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
-use super::segments::{SegmentsConfig, SegmentsInputs, SegmentsPass};
+use super::spoke_data::{SpokeBuildInputs, SpokeDataPass, SpokePassContext};
 use super::spoke_inscatter::AirlightTexture;
-use super::spoke_inscatter::{
-    SpokeInscatterConfig, SpokeInscatterInputs, SpokeInscatterPass, SpokeShadow, SpokeWalker,
-};
+use super::spoke_inscatter::{SpokeInscatterConfig, SpokeInscatterInputs, SpokeInscatterPass};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
 use super::FrameTargets;
@@ -43,7 +40,7 @@ use crate::epipolar_sampling::{screen_epipole, slice_lines};
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{CameraFrame, LightFrame};
 use crate::medium::Medium;
-use crate::method::{MarchStart, Method, Plan, SpokeData, Stage, WalkAt};
+use crate::method::{MarchStart, Method, Plan, Stage, WalkAt};
 use crate::scene::{Camera, Light};
 use crate::settings::{Choice, RenderSettings, SegmentSource};
 use crate::spokes::angular_range::{angular_range, AngularRange};
@@ -100,10 +97,8 @@ impl SharedByLights {
 pub struct SpokePasses {
     /// The explicit radial map ([`Plan::explicit_radial_map`]).
     pub map: Option<RadialMapPass>,
-    /// [`SpokeData::Segments`].
-    pub segments: Option<SegmentsPass>,
-    /// [`SpokeData::Trees`].
-    pub tree: Option<MinMaxTreePass>,
+    /// What the plan builds per spoke ([`crate::method::SpokeData::kind`]'s pass).
+    pub data: Box<dyn SpokeDataPass>,
     /// [`WalkAt::Pixels`]: the walk at every pixel.
     pub inscatter: Option<SpokeInscatterPass>,
     /// [`WalkAt::EpipolarSamples`]: the walk at the samples, and the interpolation.
@@ -189,7 +184,6 @@ impl LightShafts {
             Plan::Froxels => (None, None, MarchStart::Midpoint),
             Plan::Exact => unreachable!("check_gpu refuses the plans the GPU does not run"),
         };
-        let trees = data == Some(SpokeData::Trees);
         let epipolar_config = EpipolarSamplingConfig {
             width,
             height,
@@ -199,31 +193,18 @@ impl LightShafts {
             depth_threshold: settings.epipolar_depth_threshold,
             bend_threshold: settings.epipolar_bend_threshold,
             integrator: settings.integrator,
-            shape: settings.segment_shape,
-            overflow: settings.overflow,
             statistics,
             targets,
         };
-        // The min-max trees read the map texel-major, the segments pass spoke-major.
-        let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps, texel_major: trees };
-        let tree_config = MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps };
-        let segments_config = SegmentsConfig {
-            spokes: settings.spokes,
-            steps: settings.steps,
-            shape: settings.segment_shape,
-            capacity: crate::spokes::segments::SegmentCapacity::of(settings),
-            from_shadow_maps: !explicit_map,
-            build: settings.segment_build,
-        };
+        // Data that needs the map whatever the settings (the min-max trees) reads it texel-major, the
+        // segments pass spoke-major.
+        let texel_major = data.is_some_and(|d| d.needs_radial_map());
+        let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps, texel_major };
         let froxel_config = FroxelConfig { width, height, size: settings.froxel_grid, targets };
         let froxels = plan == Plan::Froxels;
         let sized = |needed: bool, bytes: u64| if needed { bytes } else { 0 };
-        // What the plan builds per spoke and where it walks, by exhaustive matches: a new case says its size.
-        let spoke_data = match data {
-            Some(SpokeData::Segments) => ("the segment buffer", segments_config.max_bytes()),
-            Some(SpokeData::Trees) => ("the min-max trees", tree_config.bytes()),
-            None => ("no spoke data", 0),
-        };
+        // What the plan builds per spoke (its own description says its size) and where it walks.
+        let spoke_data = data.map_or(("no spoke data", 0), |d| d.kind().largest_buffer(settings));
         let walk = match at {
             Some(WalkAt::EpipolarSamples) => [
                 ("the epipolar samples", epipolar_config.sample_bytes()),
@@ -245,45 +226,37 @@ impl LightShafts {
             ],
         )?;
         let spoke_passes = match (data, at) {
-            (Some(data), Some(at)) => Some(SpokePasses {
-                map: if explicit_map { Some(RadialMapPass::new(device, cache, map_config)?) } else { None },
-                segments: match data {
-                    SpokeData::Segments => Some(SegmentsPass::new(device, cache, queue, segments_config)?),
-                    SpokeData::Trees => None,
-                },
-                tree: match data {
-                    SpokeData::Trees => Some(MinMaxTreePass::new(device, cache, queue, tree_config)?),
-                    SpokeData::Segments => None,
-                },
-                inscatter: match at {
-                    WalkAt::Pixels => Some(SpokeInscatterPass::with_airlight(
-                        device,
-                        cache,
-                        SpokeInscatterConfig {
-                            width,
-                            height,
-                            integrator: settings.integrator,
-                            walker: match data {
-                                SpokeData::Trees => SpokeWalker::Tree,
-                                SpokeData::Segments => {
-                                    SpokeWalker::Segments { shape: settings.segment_shape, overflow: settings.overflow }
-                                }
-                            },
-                            statistics,
-                            targets,
-                        },
-                        airlight.clone(),
-                    )?),
-                    WalkAt::EpipolarSamples => None,
-                },
-                epipolar: match at {
-                    WalkAt::EpipolarSamples => {
-                        Some(EpipolarSamplingPass::with_airlight(device, cache, epipolar_config, airlight.clone())?)
-                    }
-                    WalkAt::Pixels => None,
-                },
-                march: FallbackMarchPass::new(device, cache, FallbackMarchConfig { width, height, targets })?,
-            }),
+            (Some(data), Some(at)) => {
+                let gpu = SpokePassContext { device, queue, cache, settings, explicit_radial_map: explicit_map };
+                let data = data.kind().gpu_pass(&gpu)?;
+                let inscatter_config =
+                    SpokeInscatterConfig { width, height, integrator: settings.integrator, statistics, targets };
+                Some(SpokePasses {
+                    map: if explicit_map { Some(RadialMapPass::new(device, cache, map_config)?) } else { None },
+                    inscatter: match at {
+                        WalkAt::Pixels => Some(SpokeInscatterPass::with_airlight(
+                            device,
+                            cache,
+                            inscatter_config,
+                            &*data,
+                            airlight.clone(),
+                        )?),
+                        WalkAt::EpipolarSamples => None,
+                    },
+                    epipolar: match at {
+                        WalkAt::EpipolarSamples => Some(EpipolarSamplingPass::with_airlight(
+                            device,
+                            cache,
+                            epipolar_config,
+                            &*data,
+                            airlight.clone(),
+                        )?),
+                        WalkAt::Pixels => None,
+                    },
+                    march: FallbackMarchPass::new(device, cache, FallbackMarchConfig { width, height, targets })?,
+                    data,
+                })
+            }
             _ => None,
         };
         Ok(Self {
@@ -418,11 +391,10 @@ impl LightShafts {
                     RadialMapInputs { frame, front_map: &front_map, back_map: &back_map, spokes: &self.spokes, light };
                 map.encode(device, encoder, timer, &inputs);
             }
-            Stage::Segments => {
+            Stage::SpokeBuild(_) => {
                 let passes = passes();
-                let segments = passes.segments.as_ref().unwrap_or_else(|| missing());
                 let back_map = self.light_depth.back.view.clone();
-                let inputs = SegmentsInputs {
+                let inputs = SpokeBuildInputs {
                     frame,
                     spokes: &self.spokes,
                     radial_map: passes.map.as_ref().map(|m| &m.radial_map),
@@ -430,32 +402,17 @@ impl LightShafts {
                     back_map: &back_map,
                     light,
                 };
-                segments.encode(device, encoder, timer, &inputs);
-            }
-            Stage::Trees => {
-                let passes = passes();
-                let (Some(tree), Some(map)) = (&passes.tree, &passes.map) else { missing() };
-                tree.encode(device, encoder, timer, &MinMaxTreeInputs { frame, radial_map: &map.radial_map });
+                passes.data.encode(device, encoder, timer, &inputs);
             }
             Stage::SpokeWalk => {
                 let passes = passes();
                 let inscatter = passes.inscatter.as_ref().unwrap_or_else(|| missing());
-                let Plan::Spokes { data, .. } = self.settings.method.plan() else { missing() };
-                let shadow = match data {
-                    SpokeData::Segments => {
-                        let s = passes.segments.as_ref().unwrap_or_else(|| missing());
-                        SpokeShadow::Segments { segments: &s.segments, counts: &s.counts, offsets: &s.offsets }
-                    }
-                    SpokeData::Trees => {
-                        let (Some(tree), Some(map)) = (&passes.tree, &passes.map) else { missing() };
-                        SpokeShadow::Tree { radial_map: &map.radial_map, tree: &tree.tree, params: &tree.params }
-                    }
-                };
                 let inputs = SpokeInscatterInputs {
                     frame,
                     t_hit,
                     spokes: &self.spokes,
-                    shadow,
+                    data: &*passes.data,
+                    radial_map: passes.map.as_ref().map(|m| &m.radial_map),
                     output,
                     march_list: &passes.march.march_list,
                     variant: plan.variant,
@@ -464,15 +421,14 @@ impl LightShafts {
             }
             Stage::EpipolarSampling => {
                 let passes = passes();
-                let (Some(epipolar), Some(s)) = (&passes.epipolar, &passes.segments) else { missing() };
+                let epipolar = passes.epipolar.as_ref().unwrap_or_else(|| missing());
                 let inputs = EpipolarSamplingInputs {
                     frame,
                     t_hit,
                     front_map: &front_map,
                     spokes: &self.spokes,
-                    segments: &s.segments,
-                    counts: &s.counts,
-                    offsets: &s.offsets,
+                    data: &*passes.data,
+                    radial_map: passes.map.as_ref().map(|m| &m.radial_map),
                     output,
                     march_list: &passes.march.march_list,
                     variant: plan.variant,
@@ -584,9 +540,9 @@ impl LightShafts {
                     }
                 };
                 counts.add_spoke_reads(data, reads);
-                let stats = match data {
-                    SpokeData::Segments => {
-                        let segments = passes.segments.as_ref().expect("segments are built for a segment plan");
+                // Statistics of the segments, where the data is segments.
+                let stats = match passes.data.segments() {
+                    Some(segments) => {
                         let spoke_counts = self.read_segment_counts(device, queue)?;
                         Some(SegmentStats::from_counts(
                             spoke_counts.iter().map(|c| (c[0], c[1])),
@@ -594,7 +550,7 @@ impl LightShafts {
                             marched,
                         ))
                     }
-                    SpokeData::Trees => None,
+                    None => None,
                 };
                 Ok((counts, stats))
             }
@@ -604,12 +560,13 @@ impl LightShafts {
 
     /// After a frame has been submitted: grows the adaptive segment buffer when an earlier frame needed
     /// more than it holds (that frame marched the spokes that did not fit). It never waits for the GPU: the
-    /// total comes back by a mapping that a later call finds done ([`SegmentsPass::grow_if_needed`]). Call
-    /// it between frames; it returns whether the buffer grew.
+    /// total comes back by a mapping that a later call finds done
+    /// ([`super::segments::SegmentsPass::grow_if_needed`]). Call it between frames; it returns whether the
+    /// buffer grew.
     pub fn grow_segments_if_needed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
         match &mut self.spoke_passes {
-            Some(SpokePasses { segments: Some(segments), .. }) => segments.grow_if_needed(device, queue),
-            _ => Ok(false),
+            Some(passes) => passes.data.grow_if_needed(device, queue),
+            None => Ok(false),
         }
     }
 
@@ -621,7 +578,7 @@ impl LightShafts {
 
     /// `(stored, needed)` per spoke of the last spoke frame (blocking; empty without a segments pass).
     pub fn read_segment_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<[u32; 2]>> {
-        let Some(SpokePasses { segments: Some(segments), .. }) = &self.spoke_passes else { return Ok(Vec::new()) };
+        let Some(segments) = self.spoke_passes.as_ref().and_then(|p| p.data.segments()) else { return Ok(Vec::new()) };
         let bytes = segments.config.count_bytes();
         Ok(bytemuck::cast_slice(&super::read_buffer(device, queue, &segments.counts, bytes)?).to_vec())
     }

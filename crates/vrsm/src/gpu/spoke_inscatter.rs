@@ -1,5 +1,7 @@
-//! Spoke in-scatter pass (paper Section 3.5, Algorithm 1; spoke_pixels.wgsl over spoke_inscatter.wgsl): per pixel, the segment walk of `radial` (or, for
-//! the rival `minmax`, the descent of the spoke's min-max tree) with the far-clip and depth constraints, each lit range the difference of two tabulated tails ([`crate::airlight`]; twin
+//! Spoke in-scatter pass (paper Section 3.5, Algorithm 1; spoke_pixels.wgsl over spoke_inscatter.wgsl): per
+//! pixel, the walk over its spoke's data ([`super::spoke_data`]: the segment walk of `radial`, or, for the
+//! rival `minmax`, the descent of the spoke's min-max tree) with the far-clip and depth constraints, each
+//! lit range the difference of two tabulated tails ([`crate::airlight`]; twin
 //! of [`crate::spokes::SpokeFrame::inscatter`]; the walk itself, `walk.wgsl`, is the twin of
 //! [`crate::spokes::walk::walk_segments`]). Rays that must be marched go to the list of the
 //! [`super::fallback_march`] pass. The integrator and the overflow treatment are compiled in as
@@ -14,63 +16,88 @@ use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroup
 use super::Timer;
 use std::sync::Arc;
 
+use super::spoke_data::SpokeDataPass;
 use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_ROWS};
-use crate::settings::{Integrator, Overflow, SegmentShape};
+use crate::settings::Integrator;
 
 const OWNER: &str = "spoke_inscatter";
 bind_group! {
-    /// The bindings with the radial method's segments (spoke_segments.wgsl). The epipolar sampling pass,
-    /// which calls the same `inscatter()`, binds the same group but the last (its statistics).
-    pub(crate) struct SegmentWalkBindings {
+    /// Group 0 of both passes that walk spokes (spoke_inscatter.wgsl): this per-pixel pass and epipolar
+    /// sampling, which calls the same `inscatter()`. Group 1 is the spoke data's
+    /// ([`super::spoke_data::SpokeDataPass::walk_layout`]).
+    pub(crate) struct SpokeWalkBindings {
         frame: Uniform,
         t_hit_map: Texture,
         spokes: Storage,
-        segments: Storage,
-        counts: Storage,
-        offsets: Storage,
         airlight: Texture,
         inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
         march_list: StorageReadWrite,
-        stats: StorageReadWrite,
+    }
+}
+
+/// What both passes that walk spokes are made of besides their own group: group 0 ([`SpokeWalkBindings`]),
+/// the shader of their entry points' piece with the spoke data's walk piece beside it, and the constants
+/// of the integrator and the data's walk. It remembers which data it was made for.
+pub(crate) struct SpokeWalkShader {
+    pub layout: DeclaredLayout,
+    pub source: String,
+    pub constants: Vec<(&'static str, f64)>,
+    /// The owner of the data's walk layout (checked against each frame's data).
+    data_owner: &'static str,
+}
+
+impl SpokeWalkShader {
+    pub fn new(
+        device: &wgpu::Device,
+        owner: &'static str,
+        targets: super::FrameTargets,
+        integrator: Integrator,
+        entry_points: &'static super::wgsl::Piece,
+        data: &dyn SpokeDataPass,
+    ) -> Result<Self> {
+        let layout = DeclaredLayout::with_targets(
+            device,
+            owner,
+            wgpu::ShaderStages::COMPUTE,
+            SpokeWalkBindings::BINDINGS,
+            targets,
+        );
+        let source = super::wgsl::for_targets(super::wgsl::assemble(&[data.walk_piece(), entry_points], "")?, targets);
+        let mut constants = vec![("PAPER_INTEGRATOR", (integrator == Integrator::Paper) as u32 as f64)];
+        constants.extend(data.walk_constants());
+        Ok(Self { layout, source, constants, data_owner: data.walk_layout().owner })
+    }
+
+    /// Group 0 with `group`'s resources, and the data's group 1; panics, naming `owner`, for data other
+    /// than the shader was made for.
+    pub fn bind(
+        &self,
+        device: &wgpu::Device,
+        group: &SpokeWalkBindings,
+        data: &dyn SpokeDataPass,
+        radial_map: Option<&wgpu::Buffer>,
+    ) -> (wgpu::BindGroup, wgpu::BindGroup) {
+        assert_eq!(
+            data.walk_layout().owner,
+            self.data_owner,
+            "{}: the frame's spoke data is not the one the pass was made for",
+            self.layout.owner
+        );
+        (self.layout.bind_group(device, group), data.walk_bind_group(device, radial_map))
     }
 }
 
 bind_group! {
-    /// The bindings with the min-max method's trees (spoke_tree.wgsl).
-    struct TreeWalkBindings {
-        frame: Uniform,
-        t_hit_map: Texture,
-        spokes: Storage,
-        radial_map: Storage,
-        tree: Storage,
-        tree_params: Uniform,
-        airlight: Texture,
-        inscatter_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
-        march_list: StorageReadWrite,
+    /// Group 2 of the per-pixel pass (spoke_pixels.wgsl).
+    struct SpokePixelStatsBindings {
         stats: StorageReadWrite,
     }
-}
-
-/// What each ray walks along its spoke.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum SpokeWalker {
-    /// The radial method: the spoke's segments of `shape`; `overflow` treats capped spokes.
-    Segments { shape: SegmentShape, overflow: Overflow },
-    /// The min-max method: the radial map's texels and the trees above them.
-    Tree,
-}
-
-/// The buffers a [`SpokeWalker`] reads.
-pub enum SpokeShadow<'a> {
-    Segments { segments: &'a wgpu::Buffer, counts: &'a wgpu::Buffer, offsets: &'a wgpu::Buffer },
-    Tree { radial_map: &'a wgpu::Buffer, tree: &'a wgpu::Buffer, params: &'a wgpu::Buffer },
 }
 
 pub struct SpokeInscatterConfig {
     pub width: u32,
     pub height: u32,
     pub integrator: Integrator,
-    pub walker: SpokeWalker,
     /// Count the shadow reads, segments or tree nodes ([`SpokeInscatterPass::read_shadow_reads`]); compiled out when false.
     pub statistics: bool,
     /// The render targets' formats ([`super::FrameTargets`]).
@@ -81,8 +108,10 @@ pub struct SpokeInscatterInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub t_hit: &'a wgpu::TextureView,
     pub spokes: &'a wgpu::Buffer,
-    /// What the walker reads; must match the config's [`SpokeWalker`].
-    pub shadow: SpokeShadow<'a>,
+    /// What the rays walk: the pass the walk was made for ([`SpokeInscatterPass::with_airlight`]).
+    pub data: &'a dyn SpokeDataPass,
+    /// The frame's explicit radial map, if it makes one (the data's walk may read it).
+    pub radial_map: Option<&'a wgpu::Buffer>,
     /// Receives the in-scattered radiance (Rgba32Float) of the rays walked.
     pub output: &'a wgpu::TextureView,
     /// Receives the rays to be marched (the fallback march pass's list; cleared here).
@@ -141,7 +170,8 @@ impl AirlightTexture {
 
 pub struct SpokeInscatterPass {
     config: SpokeInscatterConfig,
-    layout: DeclaredLayout,
+    walk: SpokeWalkShader,
+    stats_layout: DeclaredLayout,
     /// The frame variants ([`super::VariantPipelines`], compiled on first use).
     pipelines: super::VariantPipelines,
     /// `[segments read]`, cleared by every `encode`.
@@ -150,44 +180,38 @@ pub struct SpokeInscatterPass {
 }
 
 impl SpokeInscatterPass {
-    /// The pass with its own airlight table.
-    pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: SpokeInscatterConfig) -> Result<Self> {
-        Self::with_airlight(device, cache, config, Arc::new(AirlightTexture::new(device, OWNER)))
+    /// The pass walking `data`, with its own airlight table.
+    pub fn new(
+        device: &wgpu::Device,
+        cache: &super::PipelineCache,
+        config: SpokeInscatterConfig,
+        data: &dyn SpokeDataPass,
+    ) -> Result<Self> {
+        Self::with_airlight(device, cache, config, data, Arc::new(AirlightTexture::new(device, OWNER)))
     }
 
-    /// The pass reading a shared airlight table.
+    /// The pass walking `data` (read through its group 1), reading a shared airlight table.
     pub fn with_airlight(
         device: &wgpu::Device,
         cache: &super::PipelineCache,
         config: SpokeInscatterConfig,
+        data: &dyn SpokeDataPass,
         airlight: Arc<AirlightTexture>,
     ) -> Result<Self> {
-        let bindings = match config.walker {
-            SpokeWalker::Segments { .. } => SegmentWalkBindings::BINDINGS,
-            SpokeWalker::Tree => TreeWalkBindings::BINDINGS,
-        };
-        let layout = DeclaredLayout::with_targets(device, OWNER, wgpu::ShaderStages::COMPUTE, bindings, config.targets);
-        let mut constants = vec![
-            ("PAPER_INTEGRATOR", (config.integrator == Integrator::Paper) as u32 as f64),
-            ("COUNT_STATS", config.statistics as u32 as f64),
-        ];
-        let shadow_data = match config.walker {
-            SpokeWalker::Segments { shape, overflow } => {
-                constants.push(("DROP_OVERFLOW", (overflow == Overflow::Drop) as u32 as f64));
-                constants.push(("TWO_ANGLE", (shape == SegmentShape::TwoAngle) as u32 as f64));
-                &super::wgsl::SPOKE_SEGMENTS
-            }
-            SpokeWalker::Tree => &super::wgsl::SPOKE_TREE,
-        };
-        let source = super::wgsl::for_targets(
-            super::wgsl::assemble(&[shadow_data, &super::wgsl::SPOKE_PIXELS], "")?,
-            config.targets,
+        let walk =
+            SpokeWalkShader::new(device, OWNER, config.targets, config.integrator, &super::wgsl::SPOKE_PIXELS, data)?;
+        let stats_layout = DeclaredLayout::new(
+            device,
+            "spoke_inscatter::stats",
+            wgpu::ShaderStages::COMPUTE,
+            SpokePixelStatsBindings::BINDINGS,
         );
-        let parts = [source.as_str()];
-        let pipelines =
-            super::VariantPipelines::compute(device, cache, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
+        let constants = [&walk.constants[..], &[("COUNT_STATS", config.statistics as u32 as f64)]].concat();
+        let parts = [walk.source.as_str()];
+        let groups = [Some(&walk.layout), Some(data.walk_layout()), Some(&stats_layout)];
+        let pipelines = super::VariantPipelines::compute(device, cache, OWNER, "main", &groups, &parts, &constants)?;
         let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);
-        Ok(Self { config, layout, pipelines, stats, airlight })
+        Ok(Self { config, walk, stats_layout, pipelines, stats, airlight })
     }
 
     /// The airlight table it reads.
@@ -207,46 +231,21 @@ impl SpokeInscatterPass {
         timer: Timer,
         inputs: &SpokeInscatterInputs,
     ) {
-        let (frame, t_hit_map, spokes, inscatter_out) = (inputs.frame, inputs.t_hit, inputs.spokes, inputs.output);
-        let (airlight, stats, march_list) = (&self.airlight.view, &self.stats, inputs.march_list);
-        let bind = match (&inputs.shadow, self.config.walker) {
-            (&SpokeShadow::Segments { segments, counts, offsets }, SpokeWalker::Segments { .. }) => {
-                let group = SegmentWalkBindings {
-                    frame,
-                    t_hit_map,
-                    spokes,
-                    segments,
-                    counts,
-                    offsets,
-                    airlight,
-                    inscatter_out,
-                    stats,
-                    march_list,
-                };
-                self.layout.bind_group(device, &group)
-            }
-            (&SpokeShadow::Tree { radial_map, tree, params }, SpokeWalker::Tree) => {
-                let group = TreeWalkBindings {
-                    frame,
-                    t_hit_map,
-                    spokes,
-                    radial_map,
-                    tree,
-                    tree_params: params,
-                    airlight,
-                    inscatter_out,
-                    stats,
-                    march_list,
-                };
-                self.layout.bind_group(device, &group)
-            }
-            _ => panic!("spoke_inscatter: the inputs' shadow data does not match the pass's walker"),
+        let group = SpokeWalkBindings {
+            frame: inputs.frame,
+            t_hit_map: inputs.t_hit,
+            spokes: inputs.spokes,
+            airlight: &self.airlight.view,
+            inscatter_out: inputs.output,
+            march_list: inputs.march_list,
         };
+        let (walk, data) = self.walk.bind(device, &group, inputs.data, inputs.radial_map);
+        let stats = self.stats_layout.bind_group(device, &SpokePixelStatsBindings { stats: &self.stats });
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(inputs.march_list, 0, Some(super::LIST_HEADER));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         let pipeline = self.pipelines.get(device, inputs.variant);
-        dispatch(encoder, timer, OWNER, &pipeline, &[&bind], Workgroups::Direct(workgroups));
+        dispatch(encoder, timer, OWNER, &pipeline, &[&walk, &data, &stats], Workgroups::Direct(workgroups));
     }
 
     /// The shadow reads (segments or tree nodes) of the walks of the last frame (blocking).

@@ -13,11 +13,11 @@ override PAPER_INTEGRATOR: bool = false;
 @group(0) @binding(1) var t_hit_map: texture_2d<f32>;
 // per spoke: r_min, r_max, direction (unit, NDC)
 @group(0) @binding(2) var<storage, read> spokes: array<vec4<f32>>;
-// bindings 3-5: the spoke's shadow data (spoke_segments.wgsl or spoke_tree.wgsl)
-@group(0) @binding(6) var airlight: texture_2d<f32>;
-@group(0) @binding(7) var inscatter_out: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(8) var<storage, read_write> march_list: MarchList;
-// binding 9: the per-pixel pass's statistics (spoke_pixels.wgsl; epipolar sampling binds none there)
+@group(0) @binding(3) var airlight: texture_2d<f32>;
+@group(0) @binding(4) var inscatter_out: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(5) var<storage, read_write> march_list: MarchList;
+// group 1: the spoke's shadow data, declared by its piece (spoke_segments.wgsl, spoke_tree.wgsl)
+// group 2: the including pass's own (spoke_pixels.wgsl's statistics, epipolar sampling's samples)
 
 struct MarchList {
     count: atomic<u32>,

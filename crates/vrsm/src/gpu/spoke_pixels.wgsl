@@ -6,7 +6,7 @@
 override COUNT_STATS: bool = true;
 
 // shadow reads of the walks (segments or tree nodes)
-@group(0) @binding(9) var<storage, read_write> stats: array<atomic<u32>, 1>;
+@group(2) @binding(0) var<storage, read_write> stats: array<atomic<u32>, 1>;
 
 // Per-workgroup statistics, added to the global counter once per workgroup (not once per pixel).
 var<workgroup> group_reads: atomic<u32>;

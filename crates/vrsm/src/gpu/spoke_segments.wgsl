@@ -1,15 +1,16 @@
-// spoke_segments.wgsl — the radial method's shadow data for spoke_inscatter.wgsl: each spoke's segments
-// (segment.wgsl), walked by walk.wgsl.
+// spoke_segments.wgsl — the radial method's shadow data for spoke_inscatter.wgsl, in group 1 of the passes
+// that walk spokes (gpu/segments.rs, SegmentWalkBindings): each spoke's segments (segment.wgsl), walked by
+// walk.wgsl.
 
 // Leave an overflowing spoke dark past its last segment instead of marching its rays (--overflow drop).
 override DROP_OVERFLOW: bool = false;
 
 // the segments (segment.wgsl)
-@group(0) @binding(3) var<storage, read> segments: array<f32>;
+@group(1) @binding(0) var<storage, read> segments: array<f32>;
 // per spoke: stored, needed
-@group(0) @binding(4) var<storage, read> counts: array<vec2<u32>>;
+@group(1) @binding(1) var<storage, read> counts: array<vec2<u32>>;
 // per spoke: first segment
-@group(0) @binding(5) var<storage, read> offsets: array<u32>;
+@group(1) @binding(2) var<storage, read> offsets: array<u32>;
 
 // Whether spoke i's rays can walk it: not when it overflowed, unless DROP_OVERFLOW.
 fn spoke_walkable(i: u32) -> bool {

@@ -1,9 +1,10 @@
-// spoke_tree.wgsl — the min-max method's shadow data for spoke_inscatter.wgsl: the radial map's texels
-// (the leaves) and the tree nodes above them (minmax_tree.wgsl), descended by tree_walk.wgsl.
+// spoke_tree.wgsl — the min-max method's shadow data for spoke_inscatter.wgsl, in group 1 of the passes
+// that walk spokes (gpu/minmax_tree.rs, TreeWalkBindings): the radial map's texels (the leaves) and the
+// tree nodes above them (minmax_tree.wgsl), descended by tree_walk.wgsl.
 
-@group(0) @binding(3) var<storage, read> radial_map: array<vec2<f32>>;
-@group(0) @binding(4) var<storage, read> tree: array<vec2<f32>>;
-@group(0) @binding(5) var<uniform> tree_params: TreeParams;
+@group(1) @binding(0) var<storage, read> radial_map: array<vec2<f32>>;
+@group(1) @binding(1) var<storage, read> tree: array<vec2<f32>>;
+@group(1) @binding(2) var<uniform> tree_params: TreeParams;
 
 // Every spoke with a radial range can be descended.
 fn spoke_walkable(i: u32) -> bool {

@@ -9,10 +9,9 @@
 use std::collections::BTreeMap;
 
 use super::light_depth::{DEPTH_FORMAT, DISTANCE_FORMAT};
-use super::minmax_tree::MinMaxTreeConfig;
 use super::radial_map::RadialMapConfig;
 use super::{FrameTargets, LIST_HEADER};
-use crate::method::{Plan, SpokeData, WalkAt};
+use crate::method::{Plan, WalkAt};
 use crate::scene::Scene;
 use crate::settings::{RenderSettings, SegmentSource};
 use crate::stats::RenderStats;
@@ -98,16 +97,7 @@ pub fn bytes_written(
         let config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps, texel_major: false };
         bytes.insert("radial_map", lights * config.bytes());
     }
-    match data {
-        // The stored segments, each spoke's counts (stored, needed) and offset, and the allocator's total.
-        SpokeData::Segments => {
-            bytes.insert("segments", counts.segment_bytes + lights * (spokes * (8 + 4) + 4));
-        }
-        SpokeData::Trees => {
-            let config = MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps };
-            bytes.insert("minmax_tree", lights * config.bytes());
-        }
-    }
+    bytes.insert(data.stage_name(), data.kind().bytes_written(settings, lights, counts));
     bytes.insert("fallback_march", marched * texel);
     match at {
         // Every walked pixel's in-scatter; the marched ones' list entries instead.

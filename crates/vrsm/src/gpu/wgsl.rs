@@ -30,12 +30,14 @@ macro_rules! file_piece {
         $(#[$meta])*
         pub static $name: Piece = Piece {
             name: $file,
-            source: || Cow::Borrowed(include_str!($file)),
+            source: || std::borrow::Cow::Borrowed(include_str!($file)),
             requires: &[$(&$req),*],
             needs: &[$($need),*],
         };
     };
 }
+
+pub(crate) use file_piece;
 
 /// The generated declaration of the per-frame uniforms.
 pub static FRAME_UNIFORMS: Piece = Piece {
@@ -103,19 +105,12 @@ file_piece!(
     TREE_LAYOUT = "tree_layout.wgsl", requires [PRELUDE], needs []
 );
 file_piece!(
-    /// The min-max tree descent.
-    TREE_WALK = "tree_walk.wgsl", requires [LIT_RANGES, TREE_LAYOUT], needs ["radial_map", "tree", "boundary"]
-);
-file_piece!(
-    /// The radial method's shadow data for the per-pixel walk.
+    /// The radial method's shadow data for the spoke walks: its bindings (group 1) and `walk_spoke`.
     SPOKE_SEGMENTS = "spoke_segments.wgsl", requires [WALK], needs []
 );
 file_piece!(
-    /// The min-max method's shadow data for the per-pixel walk.
-    SPOKE_TREE = "spoke_tree.wgsl", requires [TREE_WALK], needs []
-);
-file_piece!(
-    /// One ray's spoke walk; its shadow data (`SPOKE_SEGMENTS` or `SPOKE_TREE`) is included beside it.
+    /// One ray's spoke walk; its shadow data's piece ([`super::spoke_data::SpokeDataPass::walk_piece`]) is
+    /// included beside it.
     SPOKE_INSCATTER = "spoke_inscatter.wgsl", requires [AIRLIGHT, SPOT_CONE, LIT_RANGES], needs ["walk_spoke", "spoke_walkable"]
 );
 file_piece!(
@@ -138,7 +133,7 @@ pub static EPIPOLAR_STRUCTS: Piece = Piece {
 file_piece!(
     /// Epipolar sampling: the walk at the samples, the interpolation and the direct pixels.
     EPIPOLAR_SAMPLING = "epipolar_sampling.wgsl",
-    requires [EPIPOLAR_STRUCTS, EPIPOLAR_MATH, SPOKE_INSCATTER, SPOKE_SEGMENTS],
+    requires [EPIPOLAR_STRUCTS, EPIPOLAR_MATH, SPOKE_INSCATTER],
     needs []
 );
 
@@ -183,13 +178,13 @@ pass_pieces! {
     DEPTH_TO_DISTANCE = "depth_to_distance.wgsl", requires [PRELUDE];
     FALLBACK_MARCH = "fallback_march.wgsl", requires [MARCH];
     LIGHT_DEPTH = "light_depth.wgsl", requires [PRELUDE];
-    MINMAX_TREE = "minmax_tree.wgsl", requires [TREE_LAYOUT];
     RADIAL_MAP = "radial_map.wgsl", requires [RADIAL_TEXEL, TREE_LAYOUT];
     SEGMENTS = "segments.wgsl", requires [RADIAL_TEXEL, SEGMENT];
     TRADITIONAL = "traditional.wgsl", requires [MARCH];
 }
 
-/// Every piece, so that a test can check that each WGSL file of `gpu/` is one.
+/// Every piece but those of a spoke data's own module ([`crate::spokes::SpokeDataKind::wgsl_pieces`]), so
+/// that a test can check that each WGSL file of `gpu/` is one.
 pub static ALL: &[&Piece] = &[
     &FRAME_UNIFORMS,
     &SHARED,
@@ -204,9 +199,7 @@ pub static ALL: &[&Piece] = &[
     &LIT_RANGES,
     &WALK,
     &TREE_LAYOUT,
-    &TREE_WALK,
     &SPOKE_SEGMENTS,
-    &SPOKE_TREE,
     &SPOKE_INSCATTER,
     &SPOKE_PIXELS,
     &EPIPOLAR_MATH,
@@ -221,7 +214,6 @@ pub static ALL: &[&Piece] = &[
     &DEPTH_TO_DISTANCE,
     &FALLBACK_MARCH,
     &LIGHT_DEPTH,
-    &MINMAX_TREE,
     &RADIAL_MAP,
     &SEGMENTS,
     &TRADITIONAL,
@@ -324,7 +316,8 @@ mod tests {
             .filter(|n| n.ends_with(".wgsl"))
             .collect();
         files.sort();
-        let pieces: Vec<&str> = ALL.iter().map(|p| p.name).collect();
+        let own = crate::method::SpokeData::ALL.into_iter().flat_map(|d| d.kind().wgsl_pieces().iter());
+        let pieces: Vec<&str> = ALL.iter().chain(own).map(|p| p.name).collect();
         let missing: Vec<&String> = files.iter().filter(|f| !pieces.contains(&f.as_str())).collect();
         assert!(missing.is_empty(), "WGSL files that are no piece of gpu::wgsl: {missing:?}");
     }

@@ -14,8 +14,68 @@
 
 use rayon::prelude::*;
 
+use glam::Vec3;
+
 use super::radial_map::RadialShadowMap;
 use super::walk::{LitRanges, Value, Walk};
+use super::{SpokeDataKind, SpokeStructure};
+use crate::gpu::minmax_tree::{MinMaxTreeConfig, MinMaxTreePass};
+use crate::gpu::spoke_data::{SpokeDataPass, SpokePassContext};
+use crate::gpu::traffic::FrameCounts;
+use crate::gpu::wgsl::Piece;
+use crate::settings::RenderSettings;
+use crate::stats::PixelCounts;
+
+/// The `minmax` method's [`SpokeData::Trees`](crate::method::SpokeData::Trees): a min-max tree per spoke,
+/// built here on the CPU and by [`crate::gpu::minmax_tree`] on the GPU, descended by [`walk_tree`].
+pub struct TreeData;
+
+/// [`TreeData`]'s one instance ([`crate::method::SpokeData::kind`]).
+pub static TREE_DATA: TreeData = TreeData;
+
+impl SpokeDataKind for TreeData {
+    fn build(&self, map: &RadialShadowMap, _settings: &RenderSettings) -> Box<dyn SpokeStructure> {
+        Box::new(MinMaxTrees::build(map))
+    }
+
+    fn gpu_pass(&self, gpu: &SpokePassContext) -> anyhow::Result<Box<dyn SpokeDataPass>> {
+        let config = MinMaxTreeConfig { spokes: gpu.settings.spokes, steps: gpu.settings.steps };
+        Ok(Box::new(MinMaxTreePass::new(gpu.device, gpu.cache, gpu.queue, config)?))
+    }
+
+    fn largest_buffer(&self, settings: &RenderSettings) -> (&'static str, u64) {
+        ("the min-max trees", MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps }.bytes())
+    }
+
+    /// Every tree, every frame.
+    fn bytes_written(&self, settings: &RenderSettings, lights: u64, _counts: &FrameCounts) -> u64 {
+        lights * MinMaxTreeConfig { spokes: settings.spokes, steps: settings.steps }.bytes()
+    }
+
+    fn add_reads(&self, counts: &mut PixelCounts, reads: u64) {
+        counts.tree_nodes += reads;
+    }
+
+    fn wgsl_pieces(&self) -> &'static [&'static Piece] {
+        crate::gpu::minmax_tree::PIECES
+    }
+}
+
+impl SpokeStructure for MinMaxTrees {
+    fn walk(
+        &self,
+        map: &RadialShadowMap,
+        i: u32,
+        u0: f32,
+        u1: f32,
+        q: f32,
+        _settings: &RenderSettings,
+        boundary: &mut dyn FnMut(f32) -> Vec3,
+    ) -> Option<Walk<Vec3>> {
+        let (front, back) = map.row(i);
+        Some(walk_tree(front, back, self.tree(i), self.leaves, u0, u1, q, boundary))
+    }
+}
 
 /// The trees of all spokes. Leaves are the radial map's texels; the nodes above them are stored here.
 pub struct MinMaxTrees {

@@ -20,17 +20,65 @@ use std::sync::Arc;
 use glam::Vec3;
 
 use crate::airlight::{tail_ray, AirlightTable};
+use crate::gpu::spoke_data::{SpokeDataPass, SpokePassContext};
+use crate::gpu::traffic::FrameCounts;
+use crate::gpu::wgsl::Piece;
 use crate::medium::Medium;
 use crate::method::{Plan, SpokeData, Stage, WalkAt};
-use crate::settings::{Choice, Integrator, Overflow, RenderSettings};
+use crate::settings::{Choice, Integrator, RenderSettings};
 use crate::shadow_map::ShadowMaps;
 use crate::spot_cone::cone_tail;
+use crate::stats::PixelCounts;
 use crate::traditional;
 
 use angular_range::angular_range;
-use minmax::MinMaxTrees;
 use radial_map::RadialShadowMap;
 use segments::SpokeSegments;
+
+/// One [`SpokeData`] case, described once in its own module: how the CPU builds and walks it, its GPU
+/// pass, its largest buffer, the bytes its pass writes and where its walks' reads are counted. A new case
+/// implements this and gets its arm in [`SpokeData::kind`]; nothing else in either renderer, the bench or
+/// the tests dispatches on the case.
+pub trait SpokeDataKind: Sync {
+    /// Every spoke's data built from the radial map (what its GPU pass builds, readably).
+    fn build(&self, map: &RadialShadowMap, settings: &RenderSettings) -> Box<dyn SpokeStructure>;
+    /// Its GPU pass, made for `gpu.settings` (it builds the data every frame and says how the walks read it).
+    fn gpu_pass(&self, gpu: &SpokePassContext) -> anyhow::Result<Box<dyn SpokeDataPass>>;
+    /// Its largest GPU buffer, named, for the check against the device's limits.
+    fn largest_buffer(&self, settings: &RenderSettings) -> (&'static str, u64);
+    /// Bytes its GPU pass writes in a frame of `lights` lights that stored what `counts` says.
+    fn bytes_written(&self, settings: &RenderSettings, lights: u64, counts: &FrameCounts) -> u64;
+    /// Counts `reads` shadow reads of walks over it (segments walked, tree nodes visited).
+    fn add_reads(&self, counts: &mut PixelCounts, reads: u64);
+    /// The WGSL pieces declared in its own module (for the check that every WGSL file is a piece).
+    fn wgsl_pieces(&self) -> &'static [&'static Piece] {
+        &[]
+    }
+}
+
+/// One frame's per-spoke data on the CPU, as a ray's walk reads it.
+pub trait SpokeStructure: Send + Sync {
+    /// Walks spoke `i` of `map` over `[u0, u1]` for a ray of versine `q`, calling `boundary(u)` at every
+    /// lit/shadow change; `None` where the ray must be marched instead (`settings` say how a capped spoke
+    /// is treated).
+    #[allow(clippy::too_many_arguments)]
+    fn walk(
+        &self,
+        map: &RadialShadowMap,
+        i: u32,
+        u0: f32,
+        u1: f32,
+        q: f32,
+        settings: &RenderSettings,
+        boundary: &mut dyn FnMut(f32) -> Vec3,
+    ) -> Option<walk::Walk<Vec3>>;
+
+    /// The shadow segments, for what reads them beside the walk (statistics, debug views); `None` for
+    /// data that is not segments.
+    fn segments(&self) -> Option<&SpokeSegments> {
+        None
+    }
+}
 
 /// Per-frame state of a spoke method.
 pub struct SpokeFrame {
@@ -40,10 +88,8 @@ pub struct SpokeFrame {
     /// Where the plan walks.
     pub walk_at: WalkAt,
     pub map: Option<RadialShadowMap>,
-    /// [`SpokeData::Segments`].
-    pub segments: Option<SpokeSegments>,
-    /// [`SpokeData::Trees`].
-    pub trees: Option<MinMaxTrees>,
+    /// The data built from `map` (none without a map).
+    pub built: Option<Box<dyn SpokeStructure>>,
     pub settings: RenderSettings,
     /// The tabulated interval integral for the medium's phase function.
     pub airlight: Arc<AirlightTable>,
@@ -81,25 +127,21 @@ impl SpokeFrame {
         if let Some(d) = epi.degeneracy(light) {
             return Err(d);
         }
-        let (mut segments, mut trees) = (None, None);
+        let mut built = None;
         let map = angular_range(camera, light, &epi).map(|range| {
             let map = RadialShadowMap::build(light, &epi, maps, range, settings.spokes, settings.steps);
             lap(Stage::RadialMap);
-            match data {
-                SpokeData::Trees => {
-                    trees = Some(MinMaxTrees::build(&map));
-                    lap(Stage::Trees);
-                }
-                SpokeData::Segments => {
-                    let capacity = segments::SegmentCapacity::of(settings);
-                    segments = Some(SpokeSegments::build(&map, settings.segment_shape, capacity));
-                    lap(Stage::Segments);
-                }
-            }
+            built = Some(data.kind().build(&map, settings));
+            lap(Stage::SpokeBuild(data));
             map
         });
         let airlight = AirlightTable::shared(medium.g);
-        Ok(Self { epi, data, walk_at, map, segments, trees, settings: *settings, airlight })
+        Ok(Self { epi, data, walk_at, map, built, settings: *settings, airlight })
+    }
+
+    /// The shadow segments, when the plan builds them.
+    pub fn segments(&self) -> Option<&SpokeSegments> {
+        self.built.as_ref()?.segments()
     }
 
     /// In-scatter per unit emission along one primary ray (Section 3.5).
@@ -128,23 +170,8 @@ impl SpokeFrame {
         let (u0, u1) = (ua.min(ub), ua.max(ub));
         let q = self.epi.ray_versine(ray.dir);
         // The walk over the spoke's segments or its tree, with `boundary(u)` at every lit/shadow change.
-        let walk = |boundary: &mut dyn FnMut(f32) -> Vec3| -> Option<walk::Walk<Vec3>> {
-            match self.data {
-                SpokeData::Trees => {
-                    let trees = self.trees.as_ref().expect("prepare builds the trees of a tree plan");
-                    let (front, back) = map.row(i);
-                    Some(minmax::walk_tree(front, back, trees.tree(i), trees.leaves, u0, u1, q, boundary))
-                }
-                SpokeData::Segments => {
-                    let segments = self.segments.as_ref().expect("prepare builds the segments of a segment plan");
-                    let (spoke_segments, capped) = segments.spoke(i);
-                    if capped && self.settings.overflow == Overflow::March {
-                        return None;
-                    }
-                    Some(walk::walk_segments(spoke_segments, capped, u0, u1, q, boundary))
-                }
-            }
-        };
+        let built = self.built.as_ref().expect("prepare builds the data of every spoke plan with a map");
+        let walk = |boundary: &mut dyn FnMut(f32) -> Vec3| built.walk(map, i, u0, u1, q, &self.settings, boundary);
         // A lit range [a, b] is boundary(a) − boundary(b): the tail of the in-scatter from t(a) on. Where t
         // decreases with u (camera behind the light's plane) the difference has the other sign.
         let walked = match self.settings.integrator {

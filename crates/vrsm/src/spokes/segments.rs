@@ -23,8 +23,16 @@
 
 use rayon::prelude::*;
 
+use glam::Vec3;
+
 use super::radial_map::RadialShadowMap;
-use crate::settings::SegmentShape;
+use super::walk::{walk_segments, Walk};
+use super::{SpokeDataKind, SpokeStructure};
+use crate::gpu::segments::{SegmentsConfig, SegmentsPass};
+use crate::gpu::spoke_data::{SpokeDataPass, SpokePassContext};
+use crate::gpu::traffic::FrameCounts;
+use crate::settings::{Overflow, RenderSettings, SegmentShape};
+use crate::stats::PixelCounts;
 
 /// One segment: it ends at `end` (fraction of the spoke's radial range, in `(0, 1]`) and starts where the
 /// previous one ends (or at 0).
@@ -82,6 +90,60 @@ pub struct SpokeSegments {
     pub stored: Vec<u32>,
     /// How many segments each spoke needed (more than `stored` when capped).
     pub needed: Vec<u32>,
+}
+
+/// The radial method's [`SpokeData::Segments`](crate::method::SpokeData::Segments): shadow segments,
+/// built here on the CPU and by [`crate::gpu::segments`] on the GPU, walked by [`super::walk`].
+pub struct SegmentData;
+
+/// [`SegmentData`]'s one instance ([`crate::method::SpokeData::kind`]).
+pub static SEGMENT_DATA: SegmentData = SegmentData;
+
+impl SpokeDataKind for SegmentData {
+    fn build(&self, map: &RadialShadowMap, settings: &RenderSettings) -> Box<dyn SpokeStructure> {
+        Box::new(SpokeSegments::build(map, settings.segment_shape, SegmentCapacity::of(settings)))
+    }
+
+    fn gpu_pass(&self, gpu: &SpokePassContext) -> anyhow::Result<Box<dyn SpokeDataPass>> {
+        let config = SegmentsConfig::of(gpu.settings, gpu.explicit_radial_map);
+        Ok(Box::new(SegmentsPass::new(gpu.device, gpu.cache, gpu.queue, config)?))
+    }
+
+    fn largest_buffer(&self, settings: &RenderSettings) -> (&'static str, u64) {
+        ("the segment buffer", SegmentsConfig::of(settings, false).max_bytes())
+    }
+
+    /// The stored segments, each spoke's counts (stored, needed) and offset, and the allocator's total.
+    fn bytes_written(&self, settings: &RenderSettings, lights: u64, counts: &FrameCounts) -> u64 {
+        counts.segment_bytes + lights * (settings.spokes as u64 * (8 + 4) + 4)
+    }
+
+    fn add_reads(&self, counts: &mut PixelCounts, reads: u64) {
+        counts.segments_walked += reads;
+    }
+}
+
+impl SpokeStructure for SpokeSegments {
+    fn walk(
+        &self,
+        _map: &RadialShadowMap,
+        i: u32,
+        u0: f32,
+        u1: f32,
+        q: f32,
+        settings: &RenderSettings,
+        boundary: &mut dyn FnMut(f32) -> Vec3,
+    ) -> Option<Walk<Vec3>> {
+        let (segments, capped) = self.spoke(i);
+        if capped && settings.overflow == Overflow::March {
+            return None;
+        }
+        Some(walk_segments(segments, capped, u0, u1, q, boundary))
+    }
+
+    fn segments(&self) -> Option<&SpokeSegments> {
+        Some(self)
+    }
 }
 
 /// The adaptive layout of spokes that need `needed` segments each within `capacity` segments: the
