@@ -260,7 +260,8 @@ struct Sample {
 /// One method's renderer at one step count, run frame after frame.
 enum Runner<'a> {
     /// The viewer's frames ([`GpuSceneRenderer::for_display`]): statistics counters compiled out, and the
-    /// display's render targets ([`vrsm::gpu::FrameTargets::Display`]); the row's counts and image come from
+    /// display's render targets ([`GpuSceneRenderer::display_targets`]: with one light the composite is
+    /// folded into the in-scatter passes); the row's counts and image come from
     /// a read-back frame of [`vrsm::gpu::render_gpu`].
     Gpu(Box<GpuSceneRenderer<'a>>),
     /// The CPU renderer, whose statistics cost nothing worth compiling out; its last output is the row's.
@@ -461,7 +462,7 @@ pub(crate) fn time_points(
         if !times.work.is_empty() {
             // The timed frames' targets are the viewer's.
             let counts = vrsm::gpu::traffic::FrameCounts::of(&output.stats);
-            let targets = vrsm::gpu::FrameTargets::Display;
+            let targets = GpuSceneRenderer::display_targets(&opts.scene);
             for (pass, bytes) in vrsm::gpu::traffic::bytes_written(&opts.scene, settings, targets, &counts) {
                 times.work.entry(pass.to_string()).or_default().bytes_written = bytes;
             }

@@ -353,10 +353,12 @@ fn small_bench_writes_every_field() {
             let dispatches: u64 = work.values().map(|w| w["dispatches"].as_u64().unwrap()).sum();
             assert_eq!(row["dispatches"].as_u64().unwrap(), dispatches, "{row}");
             let pixels = 64 * v["height"].as_u64().unwrap();
-            let walk = if row["method"] == "traditional" { "traditional" } else { "composite" };
+            // The timed frames fold the composite into the pass that writes every pixel's in-scatter.
+            assert!(!work.contains_key("composite"), "{row}");
+            let walk = if row["method"] == "traditional" { "traditional" } else { "spoke_inscatter" };
             assert!(work[walk]["invocations"].as_u64().unwrap() >= pixels, "{walk} covers every pixel: {row}");
-            // Every pixel's in-scatter (half floats, 8 B) is written by one pass or another.
-            assert!(row["bytes_written"].as_u64().unwrap() >= pixels * 8, "{row}");
+            // Every pixel's displayed texel (4 B) and surface light (half floats, 8 B) are written.
+            assert!(row["bytes_written"].as_u64().unwrap() >= pixels * 12, "{row}");
             assert!(work["camera"]["bytes_written"].as_u64().unwrap() > 0, "the passes that draw: {row}");
             if row["method"] == "radial" {
                 assert!(work["segments"]["invocations"].as_u64().unwrap() > 0, "{row}");

@@ -922,6 +922,57 @@ fn a_steady_viewer_frame_reads_nothing_back() {
     }
 }
 
+/// The composite folded into the in-scatter passes (the viewer's frames with one light,
+/// `FrameTargets::Shown`) displays what the composite does from the half-float targets, bit for bit, for
+/// every method, with a spot light and the sun, grey and coloured; its frames run no composite pass and
+/// keep no in-scatter to read back, and with several lights the fold is refused with a message.
+#[test]
+fn the_folded_composite_displays_what_the_composite_does() {
+    use vrsm::gpu::{FrameTargets, GpuSceneRenderer};
+    let Some(ctx) = gpu() else { return };
+    let sun = vrsm::scene::builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
+    let mut coloured = vrsm::scene::builtin::paper();
+    coloured.medium.sigma_s = Vec3::new(0.09, 0.06, 0.03);
+    coloured.medium.sigma_a = Vec3::new(0.0, 0.01, 0.04);
+    let scenes = [vrsm::scene::builtin::paper(), sun, coloured];
+    for (k, mut scene) in scenes.into_iter().enumerate() {
+        scene.camera.width = 160;
+        scene.camera.height = 90;
+        for method in Method::gpu_methods() {
+            let settings = RenderSettings { method, steps: 128, ..RenderSettings::default() }
+                .with_view_spokes(&scene)
+                .with_view_froxels(&scene);
+            let display = |targets| {
+                let mut r = GpuSceneRenderer::with_targets(&ctx, &scene, &settings, 0.5, targets).unwrap();
+                let mut passes = Vec::new();
+                for _ in 0..3 {
+                    passes = r.frame_with(FrameClock::WallPerPass).unwrap().passes;
+                }
+                let names: Vec<String> = passes.into_iter().map(|p| p.name).collect();
+                let pixels = vrsm::gpu::read_rgba8(&ctx.device, &ctx.queue, r.display_texture()).unwrap();
+                (pixels, names, r.output(0.0).map(|_| ()))
+            };
+            let (composited, names, kept) = display(FrameTargets::Display);
+            let (folded, folded_names, folded_kept) = display(FrameTargets::Shown);
+            assert!(names.iter().any(|n| n == Stage::Composite.name()) && kept.is_ok(), "{k} {method:?}: {names:?}");
+            assert!(!folded_names.iter().any(|n| n == Stage::Composite.name()), "{k} {method:?}: {folded_names:?}");
+            let differ = composited.chunks(4).zip(folded.chunks(4)).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "scene {k}, {method:?}: {differ} pixels differ");
+            assert!(composited.chunks(4).any(|p| p[..3] != [0, 0, 0]), "scene {k}, {method:?}: a black display");
+            let e = folded_kept.unwrap_err().to_string();
+            assert!(e.contains("FrameTargets::Display"), "{e}");
+        }
+    }
+    let mut two = vrsm::scene::builtin::paper();
+    two.lights.push(two.lights[0].clone());
+    let e = GpuSceneRenderer::with_targets(&ctx, &two, &RenderSettings::default(), 0.0, FrameTargets::Shown)
+        .err()
+        .expect("several lights are not folded")
+        .to_string();
+    assert!(e.contains("one light"), "{e}");
+    assert_eq!(GpuSceneRenderer::display_targets(&two), FrameTargets::Display);
+}
+
 /// The viewer's half-float targets change no method's error against the reference by more than 5 %
 /// (160×90, 256 steps: radial 2.42e-3 → 2.50e-3, traditional 1.61e-3 → 1.67e-3, epipolar 3.57e-3 →
 /// 3.60e-3), and differ from the 32-bit frame by the half floats' rounding only, without bias.
@@ -995,7 +1046,8 @@ fn the_lights_share_one_airlight_table_and_their_pipelines() {
 
 /// With WebGPU's default limits (all that a browser grants without asking), every GPU method renders what
 /// it renders with the adapter's own, bit for bit: no pass binds more than WebGPU's 8 storage buffers to a
-/// stage (epipolar sampling, the most, binds exactly 8).
+/// stage (epipolar sampling, the most, binds exactly 8), and the viewer's frames, whose spoke passes bind
+/// WebGPU's 4 bind groups with the folded composite's, display the same.
 #[test]
 fn every_method_fits_webgpu_default_limits() {
     let Some(ctx) = gpu() else { return };
@@ -1017,6 +1069,14 @@ fn every_method_fits_webgpu_default_limits() {
             let web_image = rendered.unwrap_or_else(|e| panic!("{method:?}: {e:#}")).output.image(Aov::Inscatter);
             let native = vrsm::gpu::render_gpu(&ctx, scene, &settings, 0.0).unwrap().output.image(Aov::Inscatter);
             assert!(web_image.pixels == native.pixels, "{method:?}: the same image with WebGPU's limits");
+            // The viewer's frames, the composite folded into the in-scatter passes (one more group each).
+            let shown = |ctx: &GpuContext| {
+                let mut r = vrsm::gpu::GpuSceneRenderer::for_display(ctx, scene, &settings, 0.0)
+                    .unwrap_or_else(|e| panic!("{method:?}, folded: {e:#}"));
+                r.frame(false).unwrap();
+                vrsm::gpu::read_rgba8(&ctx.device, &ctx.queue, r.display_texture()).unwrap()
+            };
+            assert!(shown(&web) == shown(&ctx), "{method:?}: the same display with WebGPU's limits");
         }
     }
 }

@@ -1,6 +1,10 @@
 //! Composite pass: `L = T(t_hit) L_surf + L_in` in linear float (for EXR/PFM and the combined AOV) and the
 //! display transform (exposure, ACES filmic, sRGB; twins of [`crate::image_io::aces_filmic`] and
 //! [`crate::image_io::encode_srgb`]) into 8 bits. It owns both images and the exposure uniform.
+//!
+//! In frames that are only shown, with one light ([`super::FrameTargets::Shown`]), the pass does not run:
+//! the passes that write a pixel's in-scatter write its displayed texel themselves ([`CompositeFold`],
+//! `composite_fold.wgsl`), reading the surface and writing this pass's display with its exposure.
 
 use anyhow::Result;
 
@@ -17,6 +21,59 @@ bind_group! {
         combined_out: StorageTexture(wgpu::TextureFormat::Rgba32Float),
         display_out: StorageTexture(wgpu::TextureFormat::Rgba8Unorm),
         exposure_scale: Uniform,
+    }
+}
+
+bind_group! {
+    /// The folded composite's group in a pass that writes in-scatter (composite_fold.wgsl).
+    pub struct FoldBindings {
+        fold_surface: Texture,
+        fold_display: StorageTexture(wgpu::TextureFormat::Rgba8Unorm),
+        fold_exposure: Uniform,
+    }
+}
+
+/// What a frame's folded composite reads and writes: the surface light, the display image and the
+/// exposure uniform (the camera's and the composite pass's own).
+#[derive(Clone)]
+pub struct FoldTargets {
+    pub surface: wgpu::TextureView,
+    pub display: wgpu::TextureView,
+    pub exposure: wgpu::Buffer,
+}
+
+/// The composite folded into a pass that writes in-scatter: its group's layout, at the index the pass
+/// gives it (its last). Made only where the targets fold the composite ([`CompositeFold::for_pass`]).
+pub struct CompositeFold {
+    layout: DeclaredLayout,
+    group: u32,
+}
+
+impl CompositeFold {
+    /// The fold of `owner`'s pass at group `group`, or `None` where `targets` do not fold the composite.
+    pub fn for_pass(
+        device: &wgpu::Device,
+        owner: &'static str,
+        targets: super::FrameTargets,
+        group: u32,
+    ) -> Option<Self> {
+        targets.folds_composite().then(|| Self {
+            layout: DeclaredLayout::new(device, owner, wgpu::ShaderStages::COMPUTE, FoldBindings::BINDINGS),
+            group,
+        })
+    }
+
+    /// The group's layout.
+    pub fn layout(&self) -> &DeclaredLayout {
+        &self.layout
+    }
+
+    /// The group's bind group with `targets` and its index.
+    pub fn bind(&self, device: &wgpu::Device, targets: Option<&FoldTargets>) -> (u32, wgpu::BindGroup) {
+        let t = targets
+            .expect("a pass that folds the composite is given the frame's display (LightShafts::fold_composite_into)");
+        let group = FoldBindings { fold_surface: &t.surface, fold_display: &t.display, fold_exposure: &t.exposure };
+        (self.group, self.layout.bind_group(device, &group))
     }
 }
 
@@ -41,10 +98,16 @@ pub struct CompositePass {
     pub combined: super::ViewedTexture,
     /// The tone-mapped image (Rgba8Unorm holding sRGB-encoded values).
     pub display: super::ViewedTexture,
-    exposure: wgpu::Buffer,
+    /// `[2^exposure, 0, 0, 0]`.
+    pub exposure: wgpu::Buffer,
 }
 
 impl CompositePass {
+    /// What the in-scatter passes need to fold this pass into theirs.
+    pub fn fold_targets(&self, surface: &wgpu::TextureView) -> FoldTargets {
+        FoldTargets { surface: surface.clone(), display: self.display.view.clone(), exposure: self.exposure.clone() }
+    }
+
     pub fn new(device: &wgpu::Device, cache: &super::PipelineCache, config: CompositeConfig) -> Result<Self> {
         let targets = config.targets;
         let layout = DeclaredLayout::with_targets(

@@ -20,7 +20,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (WRITE_COMBINED) {
         textureStore(combined_out, p, vec4<f32>(linear, 1.0));
     }
-    let x = linear * exposure_scale.x;
-    let display = vec3<f32>(encode_srgb(aces_filmic(x.r)), encode_srgb(aces_filmic(x.g)), encode_srgb(aces_filmic(x.b)));
-    textureStore(display_out, p, vec4<f32>(display, 1.0));
+    textureStore(display_out, p, display_texel(linear, exposure_scale.x));
 }

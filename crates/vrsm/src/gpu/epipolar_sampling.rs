@@ -133,6 +133,9 @@ pub struct EpipolarSamplingInputs<'a> {
     pub output: &'a wgpu::TextureView,
     /// Receives the pixels to be marched (the fallback march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
+    /// Where the frame folds the composite ([`super::FrameTargets::Shown`]): what `unwarp` and
+    /// `walk_direct` write instead.
+    pub fold: Option<&'a super::composite::FoldTargets>,
     /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
@@ -208,7 +211,7 @@ impl EpipolarSamplingPass {
         );
         let parts = [walk.source.as_str()];
         let constants = [&walk.constants[..], &[("EPIPOLAR_STATS", config.statistics as u32 as f64)]].concat();
-        let samples = [Some(&walk.layout), Some(data.walk_layout()), Some(&sample_layout)];
+        let samples = walk.groups(data, &sample_layout);
         let variants =
             |entry: &str| super::VariantPipelines::compute(device, cache, OWNER, entry, &samples, &parts, &constants);
         let variant_pipelines = [
@@ -296,7 +299,7 @@ impl EpipolarSamplingPass {
             inscatter_out: inputs.output,
             march_list: inputs.march_list,
         };
-        let (walk, data) = self.walk.bind(device, &group, inputs.data, inputs.radial_map);
+        let walk = self.walk.bind(device, &group, inputs.data, inputs.radial_map, inputs.fold);
         let samples = self.sample_layout.bind_group(
             device,
             &EpipolarSampleBindings {
@@ -312,7 +315,7 @@ impl EpipolarSamplingPass {
         encoder.clear_buffer(inputs.march_list, 0, Some(LIST_HEADER));
         let groups = super::groups(self.config.slots() as u32, 64);
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
-        let bound: &[(u32, &wgpu::BindGroup)] = &[(0, &walk), (1, &data), (2, &samples)];
+        let bound = &walk.with(&samples)[..];
         let [keys, walk_sources, walk_direct, interpolate, unwarp] =
             self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.variant));
         // One timer scope per stage, so that the bench shows where the time goes.
@@ -349,8 +352,9 @@ mod tests {
     /// [`EpipolarLists`]' offsets are those naga gives the WGSL struct of the same name.
     #[test]
     fn the_lists_offsets_match_the_wgsl_struct() {
-        use super::super::wgsl::{assemble, EPIPOLAR_SAMPLING, SPOKE_SEGMENTS};
-        let source = assemble(&[&SPOKE_SEGMENTS, &EPIPOLAR_SAMPLING], "").unwrap();
+        use super::super::wgsl::{writer_source, EPIPOLAR_SAMPLING, SPOKE_SEGMENTS};
+        let source = writer_source(&[&SPOKE_SEGMENTS, &EPIPOLAR_SAMPLING], super::super::FrameTargets::ReadBack, 3);
+        let source = source.unwrap();
         let module = naga::front::wgsl::parse_str(&source).expect("epipolar_sampling.wgsl parses");
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).expect("the structs lay out");

@@ -443,7 +443,7 @@ fn unwarp(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
             u = unwarp_pixel(r, vec2<f32>(gid.xy) + vec2<f32>(0.5), t_pixel);
         }
         if (u.valid) {
-            textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(u.value * frame.light_intensity));
+            store_inscatter(vec2<i32>(gid.xy), u.value * frame.light_intensity);
         } else {
             slot = atomicAdd(&group_direct, 1u);
         }
@@ -492,7 +492,7 @@ fn walk_direct(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_i
         if (p.fell_back) {
             slot = atomicAdd(&group_direct_marched, 1u);
         } else {
-            textureStore(inscatter_out, vec2<i32>(pixel), target_texel(p.value * frame.light_intensity));
+            store_inscatter(vec2<i32>(pixel), p.value * frame.light_intensity);
         }
         if (EPIPOLAR_STATS) {
             atomicAdd(&group_direct_reads, p.reads);

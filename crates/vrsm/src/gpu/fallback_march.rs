@@ -44,12 +44,16 @@ pub struct FallbackMarchInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the marched rays' in-scatter (the same image the walk writes the others into).
     pub output: &'a wgpu::TextureView,
+    /// Where the frame folds the composite ([`super::FrameTargets::Shown`]): what the pass writes instead.
+    pub fold: Option<&'a super::composite::FoldTargets>,
     /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
 
 pub struct FallbackMarchPass {
     march_layout: DeclaredLayout,
+    /// The folded composite's group 1, where the targets fold it.
+    fold: Option<super::composite::CompositeFold>,
     /// The frame variants ([`super::VariantPipelines`], compiled on first use).
     march_pipelines: super::VariantPipelines,
     /// `[length, workgroups (3), pixel (x | y << 16), ...]`: filled (workgroups included) by the spoke
@@ -68,20 +72,14 @@ impl FallbackMarchPass {
             FallbackMarchBindings::BINDINGS,
             config.targets,
         );
-        let source =
-            super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::FALLBACK_MARCH], "")?, config.targets);
+        let fold = super::composite::CompositeFold::for_pass(device, OWNER, config.targets, 1);
+        let source = super::wgsl::writer_source(&[&super::wgsl::FALLBACK_MARCH], config.targets, 1)?;
         let parts = [source.as_str()];
         // Equiangular, like the CPU's fallback: the march stands in for the exact walk.
         let equiangular = [("MARCH_EQUIANGULAR", 1.0)];
-        let march_pipelines = super::VariantPipelines::compute(
-            device,
-            cache,
-            OWNER,
-            "main",
-            &[Some(&march_layout)],
-            &parts,
-            &equiangular,
-        )?;
+        let groups = [Some(&march_layout), fold.as_ref().map(|f| f.layout())];
+        let march_pipelines =
+            super::VariantPipelines::compute(device, cache, OWNER, "main", &groups, &parts, &equiangular)?;
         let march_list = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("fallback_march::list"),
             size: config.list_bytes(),
@@ -92,7 +90,7 @@ impl FallbackMarchPass {
             mapped_at_creation: false,
         });
         let front_sampler = super::nearest_sampler(device, "fallback_march::front_sampler");
-        Ok(Self { march_layout, march_pipelines, march_list, front_sampler })
+        Ok(Self { march_layout, fold, march_pipelines, march_list, front_sampler })
     }
 
     pub fn encode(
@@ -115,7 +113,10 @@ impl FallbackMarchPass {
         );
         let pipeline = self.march_pipelines.get(device, inputs.variant);
         let workgroups = Workgroups::Indirect { buffer: &self.march_list, offset: super::LIST_GROUPS };
-        dispatch_steps(encoder, timer, OWNER, &[(&pipeline, &[(0, &march)], workgroups)]);
+        let folded = self.fold.as_ref().map(|f| f.bind(device, inputs.fold));
+        let mut groups = vec![(0, &march)];
+        groups.extend(folded.as_ref().map(|(g, b)| (*g, b)));
+        dispatch_steps(encoder, timer, OWNER, &[(&pipeline, &groups, workgroups)]);
     }
 
     /// The number of rays marched in the last frame (blocking).

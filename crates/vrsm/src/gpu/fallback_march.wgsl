@@ -28,5 +28,5 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     let pixel = vec2<u32>(packed & 0xffffu, packed >> 16u);
     let r = primary_ray(frame, pixel_ray(frame, pixel), textureLoad(t_hit_map, vec2<i32>(pixel), 0).r);
     let value = march(r, frame.steps, 0.5);
-    textureStore(inscatter_out, vec2<i32>(pixel), target_texel(value * frame.light_intensity));
+    store_inscatter(vec2<i32>(pixel), value * frame.light_intensity);
 }

@@ -66,6 +66,8 @@ pub struct FroxelInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the in-scattered radiance.
     pub output: &'a wgpu::TextureView,
+    /// Where the frame folds the composite ([`super::FrameTargets::Shown`]): what `apply` writes instead.
+    pub fold: Option<&'a super::composite::FoldTargets>,
     /// The frame's compiled variant (the light's kind, a soft spot cone, a coloured medium).
     pub variant: super::VariantKey,
 }
@@ -73,6 +75,8 @@ pub struct FroxelInputs<'a> {
 pub struct FroxelPass {
     config: FroxelConfig,
     layout: DeclaredLayout,
+    /// The folded composite's group 1, where the targets fold it.
+    fold: Option<super::composite::CompositeFold>,
     inject: super::VariantPipelines,
     integrate: super::VariantPipelines,
     apply: super::VariantPipelines,
@@ -91,9 +95,10 @@ impl FroxelPass {
             FroxelBindings::BINDINGS,
             config.targets,
         );
-        let source = super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::FROXEL], "")?, config.targets);
+        let fold = super::composite::CompositeFold::for_pass(device, OWNER, config.targets, 1);
+        let source = super::wgsl::writer_source(&[&super::wgsl::FROXEL], config.targets, 1)?;
         let parts = [source.as_str()];
-        let groups = [Some(&layout)];
+        let groups = [Some(&layout), fold.as_ref().map(|f| f.layout())];
         let pipelines =
             |entry: &str| super::VariantPipelines::compute(device, cache, OWNER, entry, &groups, &parts, &[]);
         Ok(Self {
@@ -103,6 +108,7 @@ impl FroxelPass {
             params: super::uniform_buffer(device, "froxel::params", FroxelParams::size() as u64),
             cells: super::storage_buffer(device, "froxel::cells", config.bytes()),
             layout,
+            fold,
             config,
         })
     }
@@ -137,7 +143,9 @@ impl FroxelPass {
             self.integrate.get(device, inputs.variant),
             self.apply.get(device, inputs.variant),
         );
-        let groups = [(0, &bind)];
+        let folded = self.fold.as_ref().map(|f| f.bind(device, inputs.fold));
+        let mut groups = vec![(0, &bind)];
+        groups.extend(folded.as_ref().map(|(g, b)| (*g, b)));
         let tiles = [columns.div_ceil(8), rows.div_ceil(8), 1];
         dispatch_steps(
             encoder,

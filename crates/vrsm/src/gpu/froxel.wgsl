@@ -137,5 +137,5 @@ fn apply(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let t_hit = textureLoad(t_hit_map, vec2<i32>(gid.xy), 0).r;
     let value = froxel_apply(vec2<f32>(gid.xy) + vec2<f32>(0.5), pixel_ray(frame, gid.xy), t_hit);
-    textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(value * frame.light_intensity));
+    store_inscatter(vec2<i32>(gid.xy), value * frame.light_intensity);
 }

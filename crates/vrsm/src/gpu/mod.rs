@@ -279,10 +279,16 @@ pub enum FrameTargets {
     /// 32-bit float targets and the combined image.
     #[default]
     ReadBack,
-    /// Shown only (the viewer): half-float targets, 8 bytes a pixel instead of 16, and no combined image;
-    /// the display transform reads the sum directly. Half floats keep 11 significant bits (a relative
-    /// rounding of at most 2^-11, below the methods' own error) and values up to 65504.
+    /// Shown only: half-float targets, 8 bytes a pixel instead of 16, and no combined image; the display
+    /// transform reads the sum directly. Half floats keep 11 significant bits (a relative rounding of at
+    /// most 2^-11, below the methods' own error) and values up to 65504.
     Display,
+    /// Shown only, as `Display`, with the composite folded into the passes that write a pixel's in-scatter
+    /// (the viewer's frames with one light): each adds the in-scatter, rounded as a half-float target
+    /// would hold it, to the surface light and writes the displayed texel (`composite_fold.wgsl`), so the
+    /// in-scatter is neither stored nor read again and the composite pass does not run. The display is
+    /// `Display`'s bit for bit; the in-scatter cannot be read back.
+    Shown,
 }
 
 impl FrameTargets {
@@ -290,13 +296,18 @@ impl FrameTargets {
     pub fn format(self) -> wgpu::TextureFormat {
         match self {
             FrameTargets::ReadBack => wgpu::TextureFormat::Rgba32Float,
-            FrameTargets::Display => wgpu::TextureFormat::Rgba16Float,
+            FrameTargets::Display | FrameTargets::Shown => wgpu::TextureFormat::Rgba16Float,
         }
     }
 
     /// The composite writes the linear combined image.
     pub fn writes_combined(self) -> bool {
         self == FrameTargets::ReadBack
+    }
+
+    /// The passes that write the in-scatter write the displayed texel instead, and no composite runs.
+    pub fn folds_composite(self) -> bool {
+        self == FrameTargets::Shown
     }
 }
 

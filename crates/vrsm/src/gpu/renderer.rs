@@ -172,8 +172,19 @@ impl<'c> GpuSceneRenderer<'c> {
     /// [`GpuSceneRenderer::new`] for showing frames only: the statistics counters are compiled out, the
     /// targets are half floats and no combined image is written ([`FrameTargets::Display`]), and
     /// [`GpuSceneRenderer::output`] fails.
+    /// The targets of [`GpuSceneRenderer::for_display`]'s frames of `scene`: with one light the in-scatter
+    /// passes write the display themselves ([`FrameTargets::Shown`]); several lights sum theirs first, and
+    /// the composite reads the sums ([`FrameTargets::Display`]).
+    pub fn display_targets(scene: &Scene) -> FrameTargets {
+        if scene.lights.len() == 1 {
+            FrameTargets::Shown
+        } else {
+            FrameTargets::Display
+        }
+    }
+
     pub fn for_display(ctx: &'c GpuContext, scene: &Scene, settings: &RenderSettings, exposure: f32) -> Result<Self> {
-        Self::create(ctx, scene, settings, exposure, false, FrameTargets::Display)
+        Self::create(ctx, scene, settings, exposure, false, Self::display_targets(scene))
     }
 
     fn create(
@@ -192,10 +203,16 @@ impl<'c> GpuSceneRenderer<'c> {
         if scene.lights.is_empty() {
             anyhow::bail!("the scene has no light");
         }
+        if targets.folds_composite() && scene.lights.len() > 1 {
+            anyhow::bail!(
+                "the composite is folded into the in-scatter passes with one light only ({} here): use FrameTargets::Display",
+                scene.lights.len()
+            );
+        }
         // One set of pipelines and one airlight table for every light: they differ only in their maps,
         // segments and uniforms, and all see the scene's medium.
         let shared = super::shafts::SharedByLights::new(device);
-        let shafts = scene
+        let mut shafts = scene
             .lights
             .iter()
             .map(|_| {
@@ -217,6 +234,9 @@ impl<'c> GpuSceneRenderer<'c> {
                     .map_err(in_adapter)?,
             ),
         };
+        if targets.folds_composite() {
+            shafts[0].fold_composite_into(composite.fold_targets(&camera.surface.view));
+        }
         ctx.check_errors()?;
         composite.set_exposure(&ctx.queue, exposure);
         let plans = shafts
@@ -226,7 +246,9 @@ impl<'c> GpuSceneRenderer<'c> {
             .collect();
         let usage =
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
-        let inscatter = super::texture_2d(device, "renderer::inscatter", width, height, targets.format(), usage);
+        // Where the composite is folded nothing writes the in-scatter target: a texel to bind in its place.
+        let (iw, ih) = if targets.folds_composite() { (1, 1) } else { (width, height) };
+        let inscatter = super::texture_2d(device, "renderer::inscatter", iw, ih, targets.format(), usage);
         // Display frames are not waited for, and a browser resolves their timestamps' maps a few frames
         // later: room for that many before the profiler drops one.
         let profiler_settings = wgpu_profiler::GpuProfilerSettings { max_num_pending_frames: 8, ..Default::default() };
@@ -388,11 +410,14 @@ impl<'c> GpuSceneRenderer<'c> {
                 ));
             }
         }
-        passes.push((
-            Stage::Composite.name().to_string(),
-            None,
-            Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(device, e, t, &composite_inputs)),
-        ));
+        // Where it is folded, the in-scatter passes wrote the display.
+        if !self.targets.folds_composite() {
+            passes.push((
+                Stage::Composite.name().to_string(),
+                None,
+                Box::new(|e: &mut wgpu::CommandEncoder, t| composite.encode(device, e, t, &composite_inputs)),
+            ));
+        }
         let wait = || {
             device
                 .poll(wgpu::PollType::wait_indefinitely())
@@ -536,8 +561,20 @@ impl<'c> GpuSceneRenderer<'c> {
         Ok(FrameTiming { passes: timings, frame_ms, untimed, source, wall_ms })
     }
 
+    /// Fails where the frames keep no in-scatter to read back (the composite folded into its passes).
+    fn check_kept(&self) -> Result<()> {
+        if self.targets.folds_composite() {
+            anyhow::bail!(
+                "this renderer folds the composite into its in-scatter passes (FrameTargets::Shown): its frames \
+                 keep only the display image; make it with FrameTargets::Display to read the in-scatter back"
+            );
+        }
+        Ok(())
+    }
+
     /// Reads the last frame's images and statistics back.
     pub fn output(&self, seconds: f64) -> Result<RenderOutput> {
+        self.check_kept()?;
         let (ctx, device) = (self.ctx, &self.ctx.device);
         let (width, height) = (self.scene.camera.width, self.scene.camera.height);
         let to_vec3 = |v: Vec<[f32; 4]>| v.into_iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect::<Vec<_>>();
@@ -547,7 +584,7 @@ impl<'c> GpuSceneRenderer<'c> {
         };
         let read = |t: &wgpu::Texture| match self.targets {
             FrameTargets::ReadBack => super::read_rgba32f(device, &ctx.queue, t),
-            FrameTargets::Display => super::readback::read_rgba16f(device, &ctx.queue, t),
+            FrameTargets::Display | FrameTargets::Shown => super::readback::read_rgba16f(device, &ctx.queue, t),
         };
         let inscatter = to_vec3(read(inscatter)?);
         let surface = to_vec3(read(surface)?);
@@ -583,13 +620,14 @@ impl<'c> GpuSceneRenderer<'c> {
     /// The last frame's in-scatter (radiance, rows of `[r, g, b, a]`), read back without blocking: what a
     /// page awaits to compare its image with a native one ([`GpuSceneRenderer::output`] blocks).
     pub async fn inscatter_async(&self) -> Result<Vec<[f32; 4]>> {
+        self.check_kept()?;
         let (device, queue) = (&self.ctx.device, &self.ctx.queue);
         let inscatter = self.accumulate.as_ref().map_or(&self.inscatter, |a| &a.inscatter);
         let pixels = match self.targets {
             FrameTargets::ReadBack => {
                 bytemuck::cast_slice(&super::read_texture_async(device, queue, inscatter, 16).await?).to_vec()
             }
-            FrameTargets::Display => {
+            FrameTargets::Display | FrameTargets::Shown => {
                 super::readback::rgba16f_texels(&super::read_texture_async(device, queue, inscatter, 8).await?)
             }
         };

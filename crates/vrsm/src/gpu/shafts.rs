@@ -124,6 +124,8 @@ pub struct LightShafts {
     pub froxel: Option<FroxelPass>,
     /// The passes count their statistics.
     pub statistics: bool,
+    /// Where the passes fold the composite ([`FrameTargets::Shown`]; [`LightShafts::fold_composite_into`]).
+    fold: Option<super::composite::FoldTargets>,
 }
 
 impl LightShafts {
@@ -286,7 +288,15 @@ impl LightShafts {
             )?,
             froxel: if froxels { Some(FroxelPass::new(device, cache, froxel_config)?) } else { None },
             statistics,
+            fold: None,
         })
+    }
+
+    /// For passes made for [`FrameTargets::Shown`], which fold the composite into the passes that write
+    /// the in-scatter: the surface light they add to, the display they write and its exposure, until set
+    /// again. It must be called before their first frame.
+    pub fn fold_composite_into(&mut self, targets: super::composite::FoldTargets) {
+        self.fold = Some(targets);
     }
 
     /// The per-frame CPU work (Sections 3.1–3.2 and the uniforms), written through `queue`.
@@ -379,7 +389,7 @@ impl LightShafts {
         output: &wgpu::TextureView,
     ) {
         let front_map = self.light_depth.front.view.clone();
-        let frame = &self.frame;
+        let (frame, fold) = (&self.frame, self.fold.as_ref());
         let light = plan.variant.light;
         let missing = || -> ! { panic!("LightShafts for {} has no {} pass", self.settings.method.name(), step.name()) };
         let passes = || self.spoke_passes.as_ref().unwrap_or_else(|| missing());
@@ -415,6 +425,7 @@ impl LightShafts {
                     radial_map: passes.map.as_ref().map(|m| &m.radial_map),
                     output,
                     march_list: &passes.march.march_list,
+                    fold,
                     variant: plan.variant,
                 };
                 inscatter.encode(device, encoder, timer, &inputs);
@@ -431,21 +442,24 @@ impl LightShafts {
                     radial_map: passes.map.as_ref().map(|m| &m.radial_map),
                     output,
                     march_list: &passes.march.march_list,
+                    fold,
                     variant: plan.variant,
                 };
                 epipolar.encode(device, encoder, timer, &inputs);
             }
             Stage::FallbackMarch => {
-                let inputs = FallbackMarchInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
+                let inputs =
+                    FallbackMarchInputs { frame, front_map: &front_map, t_hit, output, fold, variant: plan.variant };
                 passes().march.encode(device, encoder, timer, &inputs);
             }
             Stage::March => {
-                let inputs = TraditionalInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
+                let inputs =
+                    TraditionalInputs { frame, front_map: &front_map, t_hit, output, fold, variant: plan.variant };
                 self.traditional.encode(device, encoder, timer, &inputs);
             }
             Stage::Froxels => {
                 let froxel = self.froxel.as_ref().unwrap_or_else(|| missing());
-                let inputs = FroxelInputs { frame, front_map: &front_map, t_hit, output, variant: plan.variant };
+                let inputs = FroxelInputs { frame, front_map: &front_map, t_hit, output, fold, variant: plan.variant };
                 froxel.encode(device, encoder, timer, &inputs);
             }
             Stage::Exact

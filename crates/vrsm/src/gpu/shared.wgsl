@@ -434,6 +434,13 @@ fn frame_transmittance(u: FrameUniforms, distance: f32) -> vec3<f32> {
 // No slot in a workgroup's share of an append list.
 const NO_SLOT: u32 = 0xffffffffu;
 
+// The display transform of a linear radiance (composite.wgsl, composite_fold.wgsl): exposure, ACES
+// filmic and sRGB per channel, as crate::image_io's display image.
+fn display_texel(linear: vec3<f32>, exposure_scale: f32) -> vec4<f32> {
+    let x = linear * exposure_scale;
+    return vec4<f32>(encode_srgb(aces_filmic(x.r)), encode_srgb(aces_filmic(x.g)), encode_srgb(aces_filmic(x.b)), 1.0);
+}
+
 // The render targets are half floats (gpu::FrameTargets::Display; wgsl::for_targets sets this).
 const HALF_TARGETS: bool = false;
 

@@ -12,7 +12,7 @@ use anyhow::Result;
 
 use std::sync::Mutex;
 
-use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 use std::sync::Arc;
 
@@ -35,11 +35,16 @@ bind_group! {
     }
 }
 
+/// The folded composite's group in the passes that walk spokes (after their own, group 2).
+const FOLD_GROUP: u32 = 3;
+
 /// What both passes that walk spokes are made of besides their own group: group 0 ([`SpokeWalkBindings`]),
 /// the shader of their entry points' piece with the spoke data's walk piece beside it, and the constants
 /// of the integrator and the data's walk. It remembers which data it was made for.
 pub(crate) struct SpokeWalkShader {
     pub layout: DeclaredLayout,
+    /// The folded composite's group 3, where the targets fold it.
+    pub fold: Option<super::composite::CompositeFold>,
     pub source: String,
     pub constants: Vec<(&'static str, f64)>,
     /// The owner of the data's walk layout (checked against each frame's data).
@@ -62,28 +67,62 @@ impl SpokeWalkShader {
             SpokeWalkBindings::BINDINGS,
             targets,
         );
-        let source = super::wgsl::for_targets(super::wgsl::assemble(&[data.walk_piece(), entry_points], "")?, targets);
+        let source = super::wgsl::writer_source(&[data.walk_piece(), entry_points], targets, FOLD_GROUP)?;
         let mut constants = vec![("PAPER_INTEGRATOR", (integrator == Integrator::Paper) as u32 as f64)];
         constants.extend(data.walk_constants());
-        Ok(Self { layout, source, constants, data_owner: data.walk_layout().owner })
+        let fold = super::composite::CompositeFold::for_pass(device, owner, targets, FOLD_GROUP);
+        Ok(Self { layout, fold, source, constants, data_owner: data.walk_layout().owner })
     }
 
-    /// Group 0 with `group`'s resources, and the data's group 1; panics, naming `owner`, for data other
-    /// than the shader was made for.
+    /// The pipelines' groups: this one, the data's, the including pass's own `own` (group 2), and the
+    /// folded composite's where the targets fold it.
+    pub fn groups<'a>(
+        &'a self,
+        data: &'a dyn SpokeDataPass,
+        own: &'a DeclaredLayout,
+    ) -> Vec<Option<&'a DeclaredLayout>> {
+        let mut groups = vec![Some(&self.layout), Some(data.walk_layout()), Some(own)];
+        groups.extend(self.fold.as_ref().map(|f| Some(f.layout())));
+        groups
+    }
+
+    /// Group 0 with `group`'s resources, the data's group 1, and the folded composite's group where the
+    /// targets fold it; panics, naming the pass, for data other than the shader was made for.
     pub fn bind(
         &self,
         device: &wgpu::Device,
         group: &SpokeWalkBindings,
         data: &dyn SpokeDataPass,
         radial_map: Option<&wgpu::Buffer>,
-    ) -> (wgpu::BindGroup, wgpu::BindGroup) {
+        fold: Option<&super::composite::FoldTargets>,
+    ) -> WalkGroups {
         assert_eq!(
             data.walk_layout().owner,
             self.data_owner,
             "{}: the frame's spoke data is not the one the pass was made for",
             self.layout.owner
         );
-        (self.layout.bind_group(device, group), data.walk_bind_group(device, radial_map))
+        WalkGroups {
+            walk: self.layout.bind_group(device, group),
+            data: data.walk_bind_group(device, radial_map),
+            fold: self.fold.as_ref().map(|f| f.bind(device, fold)),
+        }
+    }
+}
+
+/// The bind groups of a walking pass but its own (group 2).
+pub(crate) struct WalkGroups {
+    walk: wgpu::BindGroup,
+    data: wgpu::BindGroup,
+    fold: Option<(u32, wgpu::BindGroup)>,
+}
+
+impl WalkGroups {
+    /// Every group of the pass's dispatches, with `own` as group 2.
+    pub fn with<'a>(&'a self, own: &'a wgpu::BindGroup) -> Vec<(u32, &'a wgpu::BindGroup)> {
+        let mut groups = vec![(0, &self.walk), (1, &self.data), (2, own)];
+        groups.extend(self.fold.as_ref().map(|(g, b)| (*g, b)));
+        groups
     }
 }
 
@@ -116,6 +155,8 @@ pub struct SpokeInscatterInputs<'a> {
     pub output: &'a wgpu::TextureView,
     /// Receives the rays to be marched (the fallback march pass's list; cleared here).
     pub march_list: &'a wgpu::Buffer,
+    /// Where the frame folds the composite ([`super::FrameTargets::Shown`]): what the pass writes instead.
+    pub fold: Option<&'a super::composite::FoldTargets>,
     /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
@@ -208,7 +249,7 @@ impl SpokeInscatterPass {
         );
         let constants = [&walk.constants[..], &[("COUNT_STATS", config.statistics as u32 as f64)]].concat();
         let parts = [walk.source.as_str()];
-        let groups = [Some(&walk.layout), Some(data.walk_layout()), Some(&stats_layout)];
+        let groups = walk.groups(data, &stats_layout);
         let pipelines = super::VariantPipelines::compute(device, cache, OWNER, "main", &groups, &parts, &constants)?;
         let stats = super::storage_buffer(device, "spoke_inscatter::stats", 4);
         Ok(Self { config, walk, stats_layout, pipelines, stats, airlight })
@@ -239,13 +280,13 @@ impl SpokeInscatterPass {
             inscatter_out: inputs.output,
             march_list: inputs.march_list,
         };
-        let (walk, data) = self.walk.bind(device, &group, inputs.data, inputs.radial_map);
+        let walk = self.walk.bind(device, &group, inputs.data, inputs.radial_map, inputs.fold);
         let stats = self.stats_layout.bind_group(device, &SpokePixelStatsBindings { stats: &self.stats });
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(inputs.march_list, 0, Some(super::LIST_HEADER));
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         let pipeline = self.pipelines.get(device, inputs.variant);
-        dispatch(encoder, timer, OWNER, &pipeline, &[&walk, &data, &stats], Workgroups::Direct(workgroups));
+        dispatch_steps(encoder, timer, OWNER, &[(&pipeline, &walk.with(&stats), Workgroups::Direct(workgroups))]);
     }
 
     /// The shadow reads (segments or tree nodes) of the walks of the last frame (blocking).

@@ -28,7 +28,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
         if (p.fell_back) {
             slot = atomicAdd(&group_marched, 1u);
         } else {
-            textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(p.value * frame.light_intensity));
+            store_inscatter(vec2<i32>(gid.xy), p.value * frame.light_intensity);
         }
         if (COUNT_STATS) {
             atomicAdd(&group_reads, p.reads);

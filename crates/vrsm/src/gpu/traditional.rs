@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 
-use super::pass::{bind_group, dispatch, BindGroupDecl, DeclaredLayout, Workgroups};
+use super::pass::{bind_group, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::Timer;
 use crate::method::MarchStart;
 use crate::traditional::Spacing;
@@ -43,6 +43,8 @@ pub struct TraditionalInputs<'a> {
     pub t_hit: &'a wgpu::TextureView,
     /// Receives the in-scattered radiance (Rgba32Float).
     pub output: &'a wgpu::TextureView,
+    /// Where the frame folds the composite ([`super::FrameTargets::Shown`]): what the pass writes instead.
+    pub fold: Option<&'a super::composite::FoldTargets>,
     /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
@@ -50,6 +52,8 @@ pub struct TraditionalInputs<'a> {
 pub struct TraditionalPass {
     config: TraditionalConfig,
     layout: DeclaredLayout,
+    /// The folded composite's group 1, where the targets fold it.
+    fold: Option<super::composite::CompositeFold>,
     /// The frame variants ([`super::VariantPipelines`], compiled on first use).
     pipelines: super::VariantPipelines,
     /// `[rays marched]`, cleared by every `encode`.
@@ -67,18 +71,19 @@ impl TraditionalPass {
             TraditionalBindings::BINDINGS,
             config.targets,
         );
-        let source = super::wgsl::for_targets(super::wgsl::assemble(&[&super::wgsl::TRADITIONAL], "")?, config.targets);
+        let fold = super::composite::CompositeFold::for_pass(device, OWNER, config.targets, 1);
+        let source = super::wgsl::writer_source(&[&super::wgsl::TRADITIONAL], config.targets, 1)?;
         let parts = [source.as_str()];
         let constants = [
             ("COUNT_STATS", config.statistics as u32 as f64),
             ("MARCH_EQUIANGULAR", (config.spacing == Spacing::Equiangular) as u32 as f64),
             ("MARCH_JITTERED", (config.start == MarchStart::Jittered) as u32 as f64),
         ];
-        let pipelines =
-            super::VariantPipelines::compute(device, cache, OWNER, "main", &[Some(&layout)], &parts, &constants)?;
+        let groups = [Some(&layout), fold.as_ref().map(|f| f.layout())];
+        let pipelines = super::VariantPipelines::compute(device, cache, OWNER, "main", &groups, &parts, &constants)?;
         let stats = super::storage_buffer(device, "traditional::stats", 4);
         let front_sampler = super::nearest_sampler(device, "traditional::front_sampler");
-        Ok(Self { config, layout, pipelines, stats, front_sampler })
+        Ok(Self { config, layout, fold, pipelines, stats, front_sampler })
     }
 
     pub fn encode(
@@ -102,7 +107,10 @@ impl TraditionalPass {
         encoder.clear_buffer(&self.stats, 0, None);
         let workgroups = super::pixel_workgroups(self.config.width, self.config.height);
         let pipeline = self.pipelines.get(device, inputs.variant);
-        dispatch(encoder, timer, OWNER, &pipeline, &[&bind], Workgroups::Direct(workgroups));
+        let folded = self.fold.as_ref().map(|f| f.bind(device, inputs.fold));
+        let mut groups = vec![(0, &bind)];
+        groups.extend(folded.as_ref().map(|(g, b)| (*g, b)));
+        dispatch_steps(encoder, timer, OWNER, &[(&pipeline, &groups, Workgroups::Direct(workgroups))]);
     }
 
     /// Rays marched in the last frame (blocking).

@@ -37,7 +37,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
                 atomicAdd(&group_marched, 1u);
             }
         }
-        textureStore(inscatter_out, vec2<i32>(gid.xy), target_texel(value * frame.light_intensity));
+        store_inscatter(vec2<i32>(gid.xy), value * frame.light_intensity);
     }
     workgroupBarrier();
     if (COUNT_STATS && local == 0u) {

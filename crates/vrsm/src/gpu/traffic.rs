@@ -57,7 +57,10 @@ pub fn bytes_written(
 ) -> BTreeMap<&'static str, u64> {
     let pixels = scene.camera.width as u64 * scene.camera.height as u64;
     let lights = scene.lights.len().max(1) as u64;
-    let texel = texel_bytes(targets.format());
+    // The surface light's texel, and what a pass writes for a pixel's in-scatter: its target's texel, or
+    // where the composite is folded the displayed texel (Rgba8Unorm).
+    let surface_texel = texel_bytes(targets.format());
+    let texel = if targets.folds_composite() { 4 } else { surface_texel };
     let distance = texel_bytes(DISTANCE_FORMAT);
     let depth = texel_bytes(DEPTH_FORMAT);
     let map = settings.shadow_map as u64 * settings.shadow_map as u64;
@@ -65,9 +68,11 @@ pub fn bytes_written(
     // Per light: the front and the back map, each with its depth buffer.
     bytes.insert("light_depth", lights * 2 * map * (distance + depth));
     // Per light (it shades with that light's map): t_hit, the surface light, the depth buffer.
-    bytes.insert("camera", lights * pixels * (distance + texel + depth));
-    let combined = if targets.writes_combined() { texel } else { 0 };
-    bytes.insert("composite", pixels * (4 + combined));
+    bytes.insert("camera", lights * pixels * (distance + surface_texel + depth));
+    let combined = if targets.writes_combined() { surface_texel } else { 0 };
+    if !targets.folds_composite() {
+        bytes.insert("composite", pixels * (4 + combined));
+    }
     if lights > 1 {
         // `start` and each `add` write the sums (two vec4<f32> per pixel), `finish` the two targets.
         bytes.insert("accumulate", (lights - 1) * pixels * 32 + pixels * 2 * texel);
@@ -131,7 +136,8 @@ mod tests {
     use crate::method::Method;
 
     /// The shown radial frame at 1080p writes 28 bytes per pixel in its full-screen targets (camera 16,
-    /// walk 8, composite 4), the read-back frame 60, as docs/design.md's table says.
+    /// walk 8, composite 4), the read-back frame 60, and the shown frame with the composite folded 20
+    /// (camera 16, walk 4: the display), as docs/design.md's table says.
     #[test]
     fn full_screen_bytes_match_the_design_notes() {
         let scene = crate::scene::builtin::paper();
@@ -139,10 +145,12 @@ mod tests {
         let settings = RenderSettings { method: Method::Radial, ..RenderSettings::default() };
         let full_screen = |targets| {
             let b = bytes_written(&scene, &settings, targets, &FrameCounts::default());
-            (b["camera"] + b["spoke_inscatter"] - LIST_HEADER + b["composite"]) as f64 / pixels
+            let composite = b.get("composite").copied().unwrap_or(0);
+            (b["camera"] + b["spoke_inscatter"] - LIST_HEADER + composite) as f64 / pixels
         };
         assert_eq!(full_screen(FrameTargets::Display), 28.0);
         assert_eq!(full_screen(FrameTargets::ReadBack), 60.0);
+        assert_eq!(full_screen(FrameTargets::Shown), 20.0);
         // Marched rays move their texels from the walk to the march, and add a list entry each.
         let marched = FrameCounts { marched: 1000, ..FrameCounts::default() };
         let b = bytes_written(&scene, &settings, FrameTargets::Display, &marched);

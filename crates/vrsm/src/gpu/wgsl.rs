@@ -115,7 +115,16 @@ file_piece!(
 );
 file_piece!(
     /// The spoke methods' per-pixel pass: every pixel's walk, and its statistics.
-    SPOKE_PIXELS = "spoke_pixels.wgsl", requires [SPOKE_INSCATTER], needs []
+    SPOKE_PIXELS = "spoke_pixels.wgsl", requires [SPOKE_INSCATTER], needs ["store_inscatter"]
+);
+file_piece!(
+    /// How a pass stores a pixel's in-scatter: into its in-scatter target ([`writer_source`]).
+    INSCATTER_STORE = "inscatter_store.wgsl", requires [PRELUDE], needs ["inscatter_out"]
+);
+file_piece!(
+    /// How a pass stores a pixel's in-scatter where the frame folds the composite
+    /// ([`super::FrameTargets::Shown`]): the displayed texel ([`writer_source`]).
+    COMPOSITE_FOLD = "composite_fold.wgsl", requires [PRELUDE], needs []
 );
 file_piece!(
     /// Epipolar sampling's pure functions.
@@ -134,7 +143,7 @@ file_piece!(
     /// Epipolar sampling: the walk at the samples, the interpolation and the direct pixels.
     EPIPOLAR_SAMPLING = "epipolar_sampling.wgsl",
     requires [EPIPOLAR_STRUCTS, EPIPOLAR_MATH, SPOKE_INSCATTER],
-    needs []
+    needs ["store_inscatter"]
 );
 
 /// The froxel grid's pure functions, with the depth scale from [`crate::froxel`].
@@ -159,28 +168,28 @@ pub static FROXEL_STRUCTS: Piece = Piece {
 };
 file_piece!(
     /// The froxel method's three passes.
-    FROXEL = "froxel.wgsl", requires [FROXEL_STRUCTS, FROXEL_MATH, SHADOW_PCF], needs []
+    FROXEL = "froxel.wgsl", requires [FROXEL_STRUCTS, FROXEL_MATH, SHADOW_PCF], needs ["store_inscatter"]
 );
 
 /// The passes' own files, which nothing includes.
 macro_rules! pass_pieces {
-    ($($name:ident = $file:literal, requires [$($req:expr),*]);+ $(;)?) => {
+    ($($name:ident = $file:literal, requires [$($req:expr),*], needs [$($need:literal),*]);+ $(;)?) => {
         $(file_piece!(
             #[doc = concat!("The pass `", $file, "`.")]
-            $name = $file, requires [$($req),*], needs []
+            $name = $file, requires [$($req),*], needs [$($need),*]
         );)+
     };
 }
 pass_pieces! {
-    ACCUMULATE = "accumulate.wgsl", requires [PRELUDE];
-    CAMERA = "camera.wgsl", requires [SHADOW_PCF];
-    COMPOSITE = "composite.wgsl", requires [PRELUDE];
-    DEPTH_TO_DISTANCE = "depth_to_distance.wgsl", requires [PRELUDE];
-    FALLBACK_MARCH = "fallback_march.wgsl", requires [MARCH];
-    LIGHT_DEPTH = "light_depth.wgsl", requires [PRELUDE];
-    RADIAL_MAP = "radial_map.wgsl", requires [RADIAL_TEXEL, TREE_LAYOUT];
-    SEGMENTS = "segments.wgsl", requires [RADIAL_TEXEL, SEGMENT];
-    TRADITIONAL = "traditional.wgsl", requires [MARCH];
+    ACCUMULATE = "accumulate.wgsl", requires [PRELUDE], needs [];
+    CAMERA = "camera.wgsl", requires [SHADOW_PCF], needs [];
+    COMPOSITE = "composite.wgsl", requires [PRELUDE], needs [];
+    DEPTH_TO_DISTANCE = "depth_to_distance.wgsl", requires [PRELUDE], needs [];
+    FALLBACK_MARCH = "fallback_march.wgsl", requires [MARCH], needs ["store_inscatter"];
+    LIGHT_DEPTH = "light_depth.wgsl", requires [PRELUDE], needs [];
+    RADIAL_MAP = "radial_map.wgsl", requires [RADIAL_TEXEL, TREE_LAYOUT], needs [];
+    SEGMENTS = "segments.wgsl", requires [RADIAL_TEXEL, SEGMENT], needs [];
+    TRADITIONAL = "traditional.wgsl", requires [MARCH], needs ["store_inscatter"];
 }
 
 /// Every piece but those of a spoke data's own module ([`crate::spokes::SpokeDataKind::wgsl_pieces`]), so
@@ -202,6 +211,8 @@ pub static ALL: &[&Piece] = &[
     &SPOKE_SEGMENTS,
     &SPOKE_INSCATTER,
     &SPOKE_PIXELS,
+    &INSCATTER_STORE,
+    &COMPOSITE_FOLD,
     &EPIPOLAR_MATH,
     &EPIPOLAR_STRUCTS,
     &EPIPOLAR_SAMPLING,
@@ -278,6 +289,15 @@ fn defines(source: &str, name: &str) -> bool {
         }
         ident(after) == name
     })
+}
+
+/// The source of a pass that writes a pixel's in-scatter (`store_inscatter`): `roots` and the store that
+/// `targets` ask for, [`INSCATTER_STORE`] or, where the frame folds the composite, [`COMPOSITE_FOLD`] with
+/// its bindings in group `fold_group` (the pass's last), in the targets' formats ([`for_targets`]).
+pub fn writer_source(roots: &[&'static Piece], targets: super::FrameTargets, fold_group: u32) -> Result<String> {
+    let store: &'static Piece = if targets.folds_composite() { &COMPOSITE_FOLD } else { &INSCATTER_STORE };
+    let source = assemble(&[roots, &[store]].concat(), "")?;
+    Ok(for_targets(source.replace("@group(FOLD_GROUP)", &format!("@group({fold_group})")), targets))
 }
 
 /// The render-target writes of an assembled shader in the format of `targets`: every
