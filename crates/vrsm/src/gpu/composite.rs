@@ -37,8 +37,12 @@ bind_group! {
 /// exposure uniform (the camera's and the composite pass's own).
 #[derive(Clone)]
 pub struct FoldTargets {
+    /// The attenuated surface light `T(t_hit) L_surf`, a float texture the size of the image (read with
+    /// `textureLoad`).
     pub surface: wgpu::TextureView,
+    /// Receives the displayed image: an Rgba8Unorm storage texture holding sRGB-encoded values.
     pub display: wgpu::TextureView,
+    /// A 16-byte uniform `[2^exposure, 0, 0, 0]` of `f32`.
     pub exposure: wgpu::Buffer,
 }
 
