@@ -21,7 +21,7 @@ use anyhow::Result;
 
 use super::pass::{bind_group, compute_pipeline_at, dispatch_steps, BindGroupDecl, DeclaredLayout, Workgroups};
 use super::spoke_data::SpokeDataPass;
-use super::spoke_inscatter::{AirlightTexture, SpokeWalkBindings, SpokeWalkShader};
+use super::spoke_inscatter::{AirlightTexture, SpokeWalkInputs, SpokeWalkShader};
 use super::{Timer, LIST_GROUPS, LIST_HEADER};
 use crate::epipolar_sampling::SliceLine;
 use crate::settings::Integrator;
@@ -121,23 +121,9 @@ impl EpipolarSamplingConfig {
 }
 
 pub struct EpipolarSamplingInputs<'a> {
-    pub frame: &'a wgpu::Buffer,
-    pub t_hit: &'a wgpu::TextureView,
+    /// What the samples' and the direct pixels' rays walk, and where the pixels go.
+    pub walk: SpokeWalkInputs<'a>,
     pub front_map: &'a wgpu::TextureView,
-    pub spokes: &'a wgpu::Buffer,
-    /// What the samples' and the direct pixels' rays walk: the pass the walk was made for.
-    pub data: &'a dyn SpokeDataPass,
-    /// The frame's explicit radial map, if it makes one (the data's walk may read it).
-    pub radial_map: Option<&'a wgpu::Buffer>,
-    /// Receives the in-scattered radiance (Rgba32Float) of the pixels not marched.
-    pub output: &'a wgpu::TextureView,
-    /// Receives the pixels to be marched (the fallback march pass's list; cleared here).
-    pub march_list: &'a wgpu::Buffer,
-    /// Where the frame folds the composite ([`super::FrameTargets::Shown`]): what `unwarp` and
-    /// `walk_direct` write instead.
-    pub fold: Option<&'a super::composite::FoldTargets>,
-    /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
-    pub variant: super::VariantKey,
 }
 
 /// What the last frame's statistics counted.
@@ -291,15 +277,7 @@ impl EpipolarSamplingPass {
         timer: Timer,
         inputs: &EpipolarSamplingInputs,
     ) {
-        let group = SpokeWalkBindings {
-            frame: inputs.frame,
-            t_hit_map: inputs.t_hit,
-            spokes: inputs.spokes,
-            airlight: &self.airlight.view,
-            inscatter_out: inputs.output,
-            march_list: inputs.march_list,
-        };
-        let walk = self.walk.bind(device, &group, inputs.data, inputs.radial_map, inputs.fold);
+        let walk = self.walk.bind(device, &self.airlight, &inputs.walk);
         let samples = self.sample_layout.bind_group(
             device,
             &EpipolarSampleBindings {
@@ -312,12 +290,12 @@ impl EpipolarSamplingPass {
         );
         // The headers, the statistics and the masks lie together at the buffer's start: one clear.
         encoder.clear_buffer(&self.lists, 0, Some(EpipolarLists::WORDS + self.config.mask_bytes()));
-        encoder.clear_buffer(inputs.march_list, 0, Some(LIST_HEADER));
+        encoder.clear_buffer(inputs.walk.march_list, 0, Some(LIST_HEADER));
         let groups = super::groups(self.config.slots() as u32, 64);
         let per_sample = Workgroups::Direct([groups.min(65535), groups.div_ceil(65535), 1]);
         let bound = &walk.with(&samples)[..];
         let [keys, walk_sources, walk_direct, interpolate, unwarp] =
-            self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.variant));
+            self.variant_pipelines.each_ref().map(|v| v.get(device, inputs.walk.variant));
         // One timer scope per stage, so that the bench shows where the time goes.
         let pixels = Workgroups::Direct(super::pixel_workgroups(self.config.width, self.config.height));
         dispatch_steps(encoder, timer, "epipolar_keys", &[(&keys, bound, per_sample)]);

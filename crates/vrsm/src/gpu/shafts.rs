@@ -31,7 +31,7 @@ use super::light_depth::{Casters, LightDepthConfig, LightDepthInputs, LightDepth
 use super::radial_map::{RadialMapConfig, RadialMapInputs, RadialMapPass};
 use super::spoke_data::{SpokeBuildInputs, SpokeDataPass, SpokePassContext};
 use super::spoke_inscatter::AirlightTexture;
-use super::spoke_inscatter::{SpokeInscatterConfig, SpokeInscatterInputs, SpokeInscatterPass};
+use super::spoke_inscatter::{SpokeInscatterConfig, SpokeInscatterPass, SpokeWalkInputs};
 use super::traditional::{TraditionalConfig, TraditionalInputs, TraditionalPass};
 use super::uniforms::FrameUniforms;
 use super::FrameTargets;
@@ -393,6 +393,7 @@ impl LightShafts {
         let light = plan.variant.light;
         let missing = || -> ! { panic!("LightShafts for {} has no {} pass", self.settings.method.name(), step.name()) };
         let passes = || self.spoke_passes.as_ref().unwrap_or_else(|| missing());
+
         match step {
             Stage::RadialMap => {
                 let map = passes().map.as_ref().unwrap_or_else(|| missing());
@@ -417,34 +418,13 @@ impl LightShafts {
             Stage::SpokeWalk => {
                 let passes = passes();
                 let inscatter = passes.inscatter.as_ref().unwrap_or_else(|| missing());
-                let inputs = SpokeInscatterInputs {
-                    frame,
-                    t_hit,
-                    spokes: &self.spokes,
-                    data: &*passes.data,
-                    radial_map: passes.map.as_ref().map(|m| &m.radial_map),
-                    output,
-                    march_list: &passes.march.march_list,
-                    fold,
-                    variant: plan.variant,
-                };
-                inscatter.encode(device, encoder, timer, &inputs);
+                inscatter.encode(device, encoder, timer, &self.walk_inputs(passes, plan, t_hit, output));
             }
             Stage::EpipolarSampling => {
                 let passes = passes();
                 let epipolar = passes.epipolar.as_ref().unwrap_or_else(|| missing());
-                let inputs = EpipolarSamplingInputs {
-                    frame,
-                    t_hit,
-                    front_map: &front_map,
-                    spokes: &self.spokes,
-                    data: &*passes.data,
-                    radial_map: passes.map.as_ref().map(|m| &m.radial_map),
-                    output,
-                    march_list: &passes.march.march_list,
-                    fold,
-                    variant: plan.variant,
-                };
+                let walk = self.walk_inputs(passes, plan, t_hit, output);
+                let inputs = EpipolarSamplingInputs { walk, front_map: &front_map };
                 epipolar.encode(device, encoder, timer, &inputs);
             }
             Stage::FallbackMarch => {
@@ -469,6 +449,27 @@ impl LightShafts {
             | Stage::Surface
             | Stage::Accumulate
             | Stage::Composite => missing(),
+        }
+    }
+
+    /// What both passes that walk spokes read in a frame of `plan`.
+    fn walk_inputs<'a>(
+        &'a self,
+        passes: &'a SpokePasses,
+        plan: &FramePlan,
+        t_hit: &'a wgpu::TextureView,
+        output: &'a wgpu::TextureView,
+    ) -> SpokeWalkInputs<'a> {
+        SpokeWalkInputs {
+            frame: &self.frame,
+            t_hit,
+            spokes: &self.spokes,
+            data: &*passes.data,
+            radial_map: passes.map.as_ref().map(|m| &m.radial_map),
+            output,
+            march_list: &passes.march.march_list,
+            fold: self.fold.as_ref(),
+            variant: plan.variant,
         }
     }
 

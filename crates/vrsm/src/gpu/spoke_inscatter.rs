@@ -86,26 +86,28 @@ impl SpokeWalkShader {
         groups
     }
 
-    /// Group 0 with `group`'s resources, the data's group 1, and the folded composite's group where the
-    /// targets fold it; panics, naming the pass, for data other than the shader was made for.
-    pub fn bind(
-        &self,
-        device: &wgpu::Device,
-        group: &SpokeWalkBindings,
-        data: &dyn SpokeDataPass,
-        radial_map: Option<&wgpu::Buffer>,
-        fold: Option<&super::composite::FoldTargets>,
-    ) -> WalkGroups {
+    /// Group 0 with `inputs` and the pass's `airlight` table, the data's group 1, and the folded
+    /// composite's group where the targets fold it; panics, naming the pass, for data other than the
+    /// shader was made for.
+    pub fn bind(&self, device: &wgpu::Device, airlight: &AirlightTexture, inputs: &SpokeWalkInputs) -> WalkGroups {
         assert_eq!(
-            data.walk_layout().owner,
+            inputs.data.walk_layout().owner,
             self.data_owner,
             "{}: the frame's spoke data is not the one the pass was made for",
             self.layout.owner
         );
+        let group = SpokeWalkBindings {
+            frame: inputs.frame,
+            t_hit_map: inputs.t_hit,
+            spokes: inputs.spokes,
+            airlight: &airlight.view,
+            inscatter_out: inputs.output,
+            march_list: inputs.march_list,
+        };
         WalkGroups {
-            walk: self.layout.bind_group(device, group),
-            data: data.walk_bind_group(device, radial_map),
-            fold: self.fold.as_ref().map(|f| f.bind(device, fold)),
+            walk: self.layout.bind_group(device, &group),
+            data: inputs.data.walk_bind_group(device, inputs.radial_map),
+            fold: self.fold.as_ref().map(|f| f.bind(device, inputs.fold)),
         }
     }
 }
@@ -143,23 +145,28 @@ pub struct SpokeInscatterConfig {
     pub targets: super::FrameTargets,
 }
 
-pub struct SpokeInscatterInputs<'a> {
+/// What both passes that walk spokes read each frame (this pass's inputs; epipolar sampling's with its
+/// shadow map).
+pub struct SpokeWalkInputs<'a> {
     pub frame: &'a wgpu::Buffer,
     pub t_hit: &'a wgpu::TextureView,
     pub spokes: &'a wgpu::Buffer,
-    /// What the rays walk: the pass the walk was made for ([`SpokeInscatterPass::with_airlight`]).
+    /// What the rays walk: the data the walking pass was made for.
     pub data: &'a dyn SpokeDataPass,
     /// The frame's explicit radial map, if it makes one (the data's walk may read it).
     pub radial_map: Option<&'a wgpu::Buffer>,
     /// Receives the in-scattered radiance (Rgba32Float) of the rays walked.
     pub output: &'a wgpu::TextureView,
-    /// Receives the rays to be marched (the fallback march pass's list; cleared here).
+    /// Receives the rays to be marched (the fallback march pass's list; cleared by the walking pass).
     pub march_list: &'a wgpu::Buffer,
     /// Where the frame folds the composite ([`super::FrameTargets::Shown`]): what the pass writes instead.
     pub fold: Option<&'a super::composite::FoldTargets>,
     /// The frame's compiled variant (the light's kind, a soft spot cone's falloff, a coloured medium).
     pub variant: super::VariantKey,
 }
+
+/// The per-pixel pass's inputs.
+pub type SpokeInscatterInputs<'a> = SpokeWalkInputs<'a>;
 
 /// The [`AirlightTable`] of one phase asymmetry on the GPU, an R32Float texture of `AIRLIGHT_COLUMNS` ×
 /// `AIRLIGHT_ROWS` read with `textureLoad` (airlight.wgsl), rewritten only when the asymmetry changes. A
@@ -272,15 +279,7 @@ impl SpokeInscatterPass {
         timer: Timer,
         inputs: &SpokeInscatterInputs,
     ) {
-        let group = SpokeWalkBindings {
-            frame: inputs.frame,
-            t_hit_map: inputs.t_hit,
-            spokes: inputs.spokes,
-            airlight: &self.airlight.view,
-            inscatter_out: inputs.output,
-            march_list: inputs.march_list,
-        };
-        let walk = self.walk.bind(device, &group, inputs.data, inputs.radial_map, inputs.fold);
+        let walk = self.walk.bind(device, &self.airlight, inputs);
         let stats = self.stats_layout.bind_group(device, &SpokePixelStatsBindings { stats: &self.stats });
         encoder.clear_buffer(&self.stats, 0, None);
         encoder.clear_buffer(inputs.march_list, 0, Some(super::LIST_HEADER));
