@@ -97,6 +97,15 @@ impl SpokeData {
             SpokeData::Trees => true,
         }
     }
+
+    /// Whether it reads the explicit radial map texel-major (neighbouring spokes' texels side by side, as
+    /// the trees' blocks do) rather than spoke-major.
+    pub const fn reads_radial_map_texel_major(self) -> bool {
+        match self {
+            SpokeData::Segments => false,
+            SpokeData::Trees => true,
+        }
+    }
 }
 
 /// Where a spoke method evaluates its walk.

@@ -198,9 +198,8 @@ impl LightShafts {
             statistics,
             targets,
         };
-        // Data that needs the map whatever the settings (the min-max trees) reads it texel-major, the
-        // segments pass spoke-major.
-        let texel_major = data.is_some_and(|d| d.needs_radial_map());
+        // The min-max trees read the map texel-major, the segments pass spoke-major.
+        let texel_major = data.is_some_and(|d| d.reads_radial_map_texel_major());
         let map_config = RadialMapConfig { spokes: settings.spokes, steps: settings.steps, texel_major };
         let froxel_config = FroxelConfig { width, height, size: settings.froxel_grid, targets };
         let froxels = plan == Plan::Froxels;
