@@ -16,7 +16,7 @@ use super::pass::{bind_group, dispatch_steps, BindGroupDecl, DeclaredLayout, Wor
 use super::Timer;
 use std::sync::Arc;
 
-use super::spoke_data::SpokeDataPass;
+use super::spoke_data::{SpokeDataPass, WALK_DATA_GROUP};
 use crate::airlight::{AirlightTable, AIRLIGHT_COLUMNS, AIRLIGHT_ROWS};
 use crate::settings::Integrator;
 
@@ -36,7 +36,7 @@ bind_group! {
 }
 
 /// The folded composite's group in the passes that walk spokes (after their own, group 2).
-const FOLD_GROUP: u32 = 3;
+const FOLD_GROUP: u32 = WALK_DATA_GROUP + 2;
 
 /// What both passes that walk spokes are made of besides their own group: group 0 ([`SpokeWalkBindings`]),
 /// the shader of their entry points' piece with the spoke data's walk piece beside it, and the constants
@@ -81,6 +81,8 @@ impl SpokeWalkShader {
         data: &'a dyn SpokeDataPass,
         own: &'a DeclaredLayout,
     ) -> Vec<Option<&'a DeclaredLayout>> {
+        // Groups 0, WALK_DATA_GROUP and the pass's own, in that order.
+        const _: () = assert!(WALK_DATA_GROUP == 1);
         let mut groups = vec![Some(&self.layout), Some(data.walk_layout()), Some(own)];
         groups.extend(self.fold.as_ref().map(|f| Some(f.layout())));
         groups
@@ -122,7 +124,7 @@ pub(crate) struct WalkGroups {
 impl WalkGroups {
     /// Every group of the pass's dispatches, with `own` as group 2.
     pub fn with<'a>(&'a self, own: &'a wgpu::BindGroup) -> Vec<(u32, &'a wgpu::BindGroup)> {
-        let mut groups = vec![(0, &self.walk), (1, &self.data), (2, own)];
+        let mut groups = vec![(0, &self.walk), (WALK_DATA_GROUP, &self.data), (WALK_DATA_GROUP + 1, own)];
         groups.extend(self.fold.as_ref().map(|(g, b)| (*g, b)));
         groups
     }
