@@ -680,12 +680,12 @@ fn export_scene(scene: &str, path: &Path) -> Result<()> {
     let bytes =
         if ext.as_deref() == Some("gltf") { gltf_io::to_gltf(&scene).into_bytes() } else { gltf_io::to_glb(&scene) };
     crate::bench::write_file(path, &bytes)?;
-    let boxes = match scene.lights.iter().any(|l| l.is_directional()) {
-        true => "; a directional light's box is not kept (an import fits one to the scene)",
-        false => "",
-    };
+    let mut losses: Vec<&str> = scene.lights.iter().filter_map(gltf_io::export_loss).collect();
+    losses.sort_unstable();
+    losses.dedup();
+    let losses: String = losses.iter().map(|loss| format!("; {loss}")).collect();
     println!(
-        "wrote {} ({} bytes); glTF has no medium, so an import gets the default one{boxes}",
+        "wrote {} ({} bytes); glTF has no medium, so an import gets the default one{losses}",
         path.display(),
         bytes.len()
     );

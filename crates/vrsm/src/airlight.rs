@@ -1,7 +1,7 @@
 //! The exact interval integral as a table lookup: the radial method's in-scatter over a lit interval is
 //! the difference of two values of one tabulated function (Sun et al. 2005's airlight function with the
 //! Henyey–Greenstein phase folded in). The `reference` method keeps its own quadrature
-//! ([`crate::medium::inscatter_interval`]) and so stays an independent check.
+//! ([`crate::light::inscatter_interval`]) and so stays an independent check.
 //!
 //! With `t − t_c = h tan φ` (see [`crate::medium`]), `|x − L| = h / cos φ`, `μ = −sin φ` and
 //! `t + |x − L| = t_c + h E(φ)` where `E(φ) = (1 + sin φ) / cos φ`, the in-scatter over `[t0, t1]` is
@@ -47,8 +47,6 @@
 use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
-
-use crate::medium::{directional_tail, directional_tail_value, Channel, DirectionalTail, RayLight};
 
 /// Columns per half: `x` over `[−1, 0]` before the closest approach, `ξ` over `[0, 1]` beyond it.
 pub const AIRLIGHT_HALF: usize = 512;
@@ -229,7 +227,7 @@ pub fn airlight_row(sr: f32) -> TableRow {
 
 /// One bilinear lookup at fractional column `fc`, kept within columns `lo..=hi`.
 /// WGSL twin: `airlight_lookup` in airlight.wgsl.
-fn airlight_lookup(table: &[f32], fc: f32, lo: usize, hi: usize, r: TableRow) -> f32 {
+pub(crate) fn airlight_lookup(table: &[f32], fc: f32, lo: usize, hi: usize, r: TableRow) -> f32 {
     let fc = fc.clamp(lo as f32, hi as f32);
     let i = (fc as usize).clamp(lo, hi - 1);
     let ac = fc - i as f32;
@@ -240,87 +238,12 @@ fn airlight_lookup(table: &[f32], fc: f32, lo: usize, hi: usize, r: TableRow) ->
     a + r.frac * (b - a)
 }
 
-/// What [`inscatter_tail`] needs of one ray, computed once per ray (twin of WGSL `TailRay`): the table's
-/// constants for a point light, or a directional light's closed form, which needs no table.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum TailRay {
-    Point(PointTail),
-    Directional(DirectionalTail),
-}
-
-/// A point light's [`TailRay`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PointTail {
-    pub t_c: f32,
-    pub h: f32,
-    pub inv_h: f32,
-    pub sigma_t: f32,
-    /// `σ_s / h`.
-    pub scale: f32,
-    /// `u = σ_t h`.
-    pub u: f32,
-    /// The first half's row (of `u`) and `1 / (1 + u)`.
-    pub row: TableRow,
-    pub inv_1pu: f32,
-    /// `√u`, for the second half's row.
-    pub sqrt_u: f32,
-}
-
-/// The per-ray constants of [`inscatter_tail`].
-/// WGSL twin: `tail_ray` in airlight.wgsl.
-pub fn tail_ray(medium: &Channel, ray: &RayLight) -> TailRay {
-    let (t_c, h) = match *ray {
-        RayLight::Point { t_c, h } => (t_c, h),
-        RayLight::Directional { s_eye, cos_travel } => {
-            return TailRay::Directional(directional_tail(medium, s_eye, cos_travel))
-        }
-    };
-    let sigma_t = medium.sigma_t();
-    let u = (sigma_t * h).max(0.0);
-    let sqrt_u = u.sqrt();
-    TailRay::Point(PointTail {
-        t_c,
-        h,
-        inv_h: 1.0 / h,
-        sigma_t,
-        scale: medium.sigma_s / h,
-        u,
-        row: airlight_row(sqrt_u),
-        inv_1pu: 1.0 / (1.0 + u),
-        sqrt_u,
-    })
-}
-
-/// `G(t)`: the unoccluded in-scatter per unit intensity from ray distance `t` to infinity. A lit
-/// interval `[t0, t1]` is `G(t0) − G(t1)`.
-/// WGSL twin: `inscatter_tail` in airlight.wgsl.
-pub fn inscatter_tail(table: &[f32], ray: &TailRay, t: f32) -> f32 {
-    let ray = match ray {
-        TailRay::Point(ray) => ray,
-        TailRay::Directional(tail) => return directional_tail_value(tail, t),
-    };
-    let s = (t - ray.t_c) * ray.inv_h;
-    let root = (1.0 + s * s).sqrt(); // |x − L| / h
-    let half = AIRLIGHT_HALF as f32;
-    let k = if s <= 0.0 {
-        let x = s / (1.0 - s);
-        airlight_lookup(table, (1.0 + x) * half, 0, AIRLIGHT_HALF, ray.row) * ray.inv_1pu
-    } else {
-        let e0 = s + root;
-        let z = ray.u * e0;
-        // One inverse square root gives the column (`1 − 1/√e0`) and the row's `√z = √u e0 / √e0`.
-        let inv_sqrt_e0 = 1.0 / e0.sqrt();
-        let xi = 1.0 - inv_sqrt_e0;
-        let row = airlight_row(ray.sqrt_u * e0 * inv_sqrt_e0);
-        airlight_lookup(table, half + xi * half, AIRLIGHT_HALF, AIRLIGHT_COLUMNS - 1, row) / (e0 * (1.0 + z))
-    };
-    ray.scale * k * (-ray.sigma_t * (t + ray.h * root)).exp()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::medium::ray_light;
+    use crate::light::point::ray_light;
+    use crate::light::{inscatter_tail, tail_ray, RayLight};
+    use crate::medium::Channel;
 
     /// The interval integral in f64 by composite Gauss–Legendre in φ (1024 pieces), `t1 = ∞` allowed.
     fn exact64(medium: &Channel, ray: &RayLight, t0: f32, t1: f32) -> f64 {

@@ -28,11 +28,10 @@
 use glam::{DVec2, DVec3, Vec2, Vec3, Vec4Swizzles};
 use rayon::prelude::*;
 
-use crate::airlight::{inscatter_tail, tail_ray};
 use crate::geometry::spoke_geometry::SpokeGeometry;
 use crate::geometry::{primary_ray, CameraFrame, LightFrame, PrimaryRay};
-use crate::medium::{Medium, RayLight};
-use crate::scene::LightKind;
+use crate::light::{glow_scale, inscatter_tail, tail_ray};
+use crate::medium::Medium;
 use crate::settings::RenderSettings;
 use crate::shadow_map::ShadowMaps;
 use crate::spokes::angular_range::AngularRange;
@@ -152,19 +151,6 @@ fn clip_line(n: DVec2, c: f64, side_n: DVec2, side_c: f64, w: f64, h: f64, max_s
     let (start, end) = (origin + s0 * dir, origin + s1 * dir);
     let samples = ((s1 - s0).ceil() as u32 + 1).clamp(2, max_samples.max(2));
     SliceLine { start: start.as_vec2().to_array(), end: end.as_vec2().to_array(), samples }
-}
-
-/// What the samples interpolate is the in-scatter times `h`, the ray's distance from the light. Near the
-/// light a ray's in-scatter grows as `1/h`, the glow (the medium is lit right up to the light: its near plane
-/// limits shadow casting only), and linear interpolation between samples would overestimate that convex
-/// curve, while `L·h` is the integral over the lit angle (`dt/|x − L|² = dφ/h`) and varies slowly.
-/// A directional light has no glow: its scale is 1.
-/// WGSL twin: `glow_scale` in epipolar_math.wgsl.
-pub fn glow_scale(ray: &RayLight) -> f32 {
-    match *ray {
-        RayLight::Point { h, .. } => h,
-        RayLight::Directional { .. } => 1.0,
-    }
 }
 
 /// How far (pixels) a line that starts at the screen epipole starts from it.
@@ -334,10 +320,7 @@ pub const EPIPOLE_DIRECT_RADIUS: f32 = 2.0;
 /// off-screen positions are returned as they are.
 /// A directional light's is the image of its direction reversed (the sun's vanishing point).
 pub fn screen_epipole(camera: &CameraFrame, light: &LightFrame) -> Option<Vec2> {
-    let to_light = match light.kind {
-        LightKind::Spot => light.position - camera.position,
-        LightKind::Directional => -light.forward,
-    };
+    let (to_light, _) = light.towards_light(camera.position);
     camera.pixel_of_direction(to_light).or_else(|| camera.pixel_of_direction(-to_light)).filter(|p| p.is_finite())
 }
 

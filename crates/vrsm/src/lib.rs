@@ -35,6 +35,7 @@ pub mod froxel;
 pub mod geometry;
 pub mod gpu;
 pub mod image_io;
+pub mod light;
 pub mod medium;
 pub mod method;
 pub mod metrics;

@@ -5,7 +5,7 @@
 //! its own plane. That is an intersection of four half-spaces, so along a camera ray it is one interval,
 //! found exactly by clipping. The union of these intervals over all triangles is the ray's shadowed set;
 //! its complement within the frustum-clipped interval is integrated exactly ([`cone_interval`], which is
-//! [`crate::medium::inscatter_interval`] without a soft spot cone).
+//! [`crate::light::inscatter_interval`] without a soft spot cone).
 //! Only triangles touching the ray's epipolar triangle `(L, x(t_min), x(t_max))` can contribute, which a BVH
 //! query finds. Surfaces use exact shadow rays.
 //!
@@ -18,7 +18,6 @@ use glam::{DVec3, Vec3};
 use crate::bvh::{Bvh, Triangle};
 use crate::geometry::{LightFrame, PrimaryRay};
 use crate::medium::Medium;
-use crate::scene::LightKind;
 use crate::spot_cone::cone_interval;
 
 /// Revision of the light model the reference implements; part of every cache key of reference renders.
@@ -29,13 +28,13 @@ use crate::spot_cone::cone_interval;
 pub const MODEL_REVISION: u32 = 4;
 
 /// What casts shadows, for the shadow volumes: the light's position (a directional light's near-face
-/// centre), its axis, its near distance (0 for a directional light) and its kind.
+/// centre), its axis, its near distance (0 for a directional light) and whether its rays are parallel.
 #[derive(Clone, Copy, Debug)]
 pub struct ShadowSource {
     pub position: DVec3,
     pub forward: DVec3,
     pub near: f64,
-    pub directional: bool,
+    pub parallel: bool,
 }
 
 impl ShadowSource {
@@ -44,7 +43,7 @@ impl ShadowSource {
             position: frame.position.as_dvec3(),
             forward: frame.forward.as_dvec3(),
             near: frame.near as f64,
-            directional: frame.is_directional(),
+            parallel: frame.kind.has_parallel_rays(),
         }
     }
 }
@@ -73,7 +72,7 @@ pub fn shadow_interval(
     let mut bounds: [(f64, f64); 5] = [(0.0, 0.0); 5];
     for e in 0..n_v {
         let (p, q) = (v[e], v[(e + 1) % n_v]);
-        let (n, anchor) = if light.directional {
+        let (n, anchor) = if light.parallel {
             ((q - p).cross(light.forward), p)
         } else {
             ((p - light.position).cross(q - light.position), light.position)
@@ -86,7 +85,7 @@ pub fn shadow_interval(
     }
     let n = (v[1] - v[0]).cross(v[2] - v[0]);
     // Which side of its plane the light is on.
-    let side = if light.directional { -n.dot(light.forward) } else { n.dot(light.position - v[0]) };
+    let side = if light.parallel { -n.dot(light.forward) } else { n.dot(light.position - v[0]) };
     if side == 0.0 {
         return None;
     }
@@ -129,22 +128,6 @@ fn clip_beyond_near(v: [DVec3; 3], light: DVec3, forward: DVec3, near: f64) -> (
     (out, n)
 }
 
-/// How far a shadow ray from `point` towards the light can meet an occluder: the length of the part of the
-/// segment that lies beyond the near plane (nearer geometry casts no shadow); 0 when `point` itself is
-/// nearer. For a directional light, the way back to the near face.
-fn shadow_ray_reach(light: &LightFrame, point: Vec3) -> f32 {
-    match light.kind {
-        LightKind::Directional => return light.light_path(point).max(0.0),
-        LightKind::Spot => {}
-    }
-    let to_light = light.position - point;
-    let depth = -to_light.dot(light.forward);
-    if !(depth > light.near) {
-        return 0.0;
-    }
-    to_light.length() * (1.0 - light.near / depth)
-}
-
 /// The lit sub-intervals of `[t_min, t_max]` along `eye + t dir`, exactly.
 pub fn lit_intervals(bvh: &Bvh, frame: &LightFrame, eye: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Vec<(f32, f32)> {
     let source = ShadowSource::of(frame);
@@ -153,7 +136,7 @@ pub fn lit_intervals(bvh: &Bvh, frame: &LightFrame, eye: Vec3, dir: Vec3, t_min:
     let (a, b) = (e + t0 * d, e + t1 * d);
     // The epipolar plane, and the box around the part of it that can hold occluders: the triangle from
     // the light to the ray's segment, or the strip from the segment back to the near face.
-    let (normal, scale, lo, hi) = if source.directional {
+    let (normal, scale, lo, hi) = if source.parallel {
         // Back along the light to the near face.
         let back = |p: DVec3| p - source.forward * (p - source.position).dot(source.forward).max(0.0);
         let (a_back, b_back) = (back(a), back(b));
@@ -192,7 +175,7 @@ fn sampled_lit_intervals(
     for k in 0..n {
         let t = t_min + (k as f32 + 0.5) * dt;
         let x = eye + t * dir;
-        let reach = shadow_ray_reach(light, x);
+        let reach = light.shadow_ray_reach(x);
         if reach > 1e-5 && bvh.any_hit(x, light.to_light(x), 1e-5, reach) {
             shadows.push(((t - 0.5 * dt) as f64, (t + 0.5 * dt) as f64));
         }
@@ -233,7 +216,7 @@ pub fn surface_visible(bvh: &Bvh, light: &LightFrame, point: Vec3, normal: Vec3)
     }
     let eps = 1e-4 * (1.0 + point.abs().max_element());
     let origin = point + normal * eps;
-    let reach = shadow_ray_reach(light, origin);
+    let reach = light.shadow_ray_reach(origin);
     reach == 0.0 || !bvh.any_hit(origin, light.to_light(origin), 0.0, reach)
 }
 
@@ -241,6 +224,7 @@ pub fn surface_visible(bvh: &Bvh, light: &LightFrame, point: Vec3, normal: Vec3)
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
+    use crate::scene::LightKind;
 
     /// A light looking down at (0, 6, 0) whose near plane (depth 3.5) cuts through the triangles' layer.
     fn overhead_light() -> LightFrame {
@@ -285,7 +269,7 @@ mod tests {
                     LightKind::Spot => (frame.position - x).length(),
                     LightKind::Directional => 100.0,
                 };
-                let shadowed = bvh.any_hit(x, to_light, 0.0, shadow_ray_reach(frame, x));
+                let shadowed = bvh.any_hit(x, to_light, 0.0, frame.shadow_ray_reach(x));
                 clipped += (shadowed != bvh.any_hit(x, to_light, 0.0, whole_way)) as u32;
                 shadowed_samples += shadowed as u32;
                 let in_lit = lit.iter().any(|&(a, b)| t > a && t < b);
@@ -335,8 +319,8 @@ mod tests {
             Triangle { v: [Vec3::new(-1.0, 5.0, -1.0), Vec3::new(1.0, 5.0, -1.0), Vec3::new(0.0, 5.0, 1.0)], mesh: 0 };
         let bvh = Bvh::new(vec![blocker]);
         assert!(surface_visible(&bvh, &frame, Vec3::ZERO, Vec3::Y), "the blocker at depth 1 is nearer than 3.5");
-        assert!(shadow_ray_reach(&frame, Vec3::new(0.0, 3.0, 0.0)) == 0.0);
-        assert!((shadow_ray_reach(&frame, Vec3::ZERO) - 2.5).abs() < 1e-5);
+        assert!(frame.shadow_ray_reach(Vec3::new(0.0, 3.0, 0.0)) == 0.0);
+        assert!((frame.shadow_ray_reach(Vec3::ZERO) - 2.5).abs() < 1e-5);
     }
 
     #[test]

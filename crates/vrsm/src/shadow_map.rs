@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use crate::bvh::{ray_triangle, Bvh, Triangle};
 use crate::geometry::{LightFrame, TexelGrid};
-use crate::scene::{LightKind, Scene};
+use crate::scene::Scene;
 
 pub struct ShadowMaps {
     pub grid: TexelGrid,
@@ -160,10 +160,7 @@ fn cap_cut_solids(
             let (origin, dir) = light.light_ray_through_ndc(ndc);
             let start = origin + dir * path;
             // Back towards the light: to it for a point light, to infinity for a directional one.
-            let reach = match light.kind {
-                LightKind::Spot => path,
-                LightKind::Directional => f32::INFINITY,
-            };
+            let reach = light.reach_back_to_light(path);
             let (mut crossings, mut t) = (0u32, 0.0f32);
             while let Some(hit) = bvh.closest_hit(start, -dir, t, reach) {
                 crossings += 1;

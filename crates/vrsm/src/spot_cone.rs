@@ -11,9 +11,9 @@
 //! sinusoid in φ). The reference does the same over each lit interval ([`cone_interval`]) with the exact
 //! integral in the core. Rays that do not reach into a band cost nothing extra.
 
-use crate::airlight::{inscatter_tail, TailRay};
 use crate::geometry::PrimaryRay;
-use crate::medium::{inscatter_interval, inscatter_interval_weighted, Channel};
+use crate::light::{inscatter_interval, inscatter_interval_weighted, inscatter_tail, TailRay};
+use crate::medium::Channel;
 
 /// The in-scatter per unit intensity over `[t0, t1]` of `ray` with the cone's falloff, exactly.
 pub fn cone_interval(medium: &Channel, ray: &PrimaryRay, t0: f32, t1: f32) -> f32 {
@@ -50,9 +50,10 @@ pub fn cone_tail(table: &[f32], tail: &TailRay, medium: &Channel, ray: &PrimaryR
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::airlight::{tail_ray, AirlightTable};
+    use crate::airlight::AirlightTable;
     use crate::geometry::{primary_ray, LightFrame};
-    use crate::medium::inscatter_density;
+    use crate::light::inscatter_density;
+    use crate::light::tail_ray;
     use crate::scene::{builtin, SpotCone};
 
     #[test]

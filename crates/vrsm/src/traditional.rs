@@ -2,7 +2,7 @@
 //! surface it hits, is marched with a fixed number of steps (midpoint rule), testing every sample against
 //! the front-face shadow map.
 //!
-//! The step is written for its cost, as the best rival deserves ([`march_sample`]): the light distance of
+//! The step is written for its cost, as the best rival deserves ([`crate::light::march_sample`]): the light distance of
 //! the shadow test, the phase angle and the `1/|x − L|²` falloff share one inverse square root, the phase
 //! function takes one more, the transmittance one exponential per channel, and the shadow map one
 //! projective division and a nearest fetch.
@@ -19,7 +19,8 @@
 use glam::{Vec3, Vec4Swizzles};
 
 use crate::geometry::PrimaryRay;
-use crate::medium::{phase_hg, transmittance, Medium, RayLight};
+use crate::light::{march_ray_phase, march_sample};
+use crate::medium::{transmittance, Medium};
 use crate::shadow_map::ShadowMaps;
 
 /// Where a march puts its samples along the ray.
@@ -47,27 +48,6 @@ impl MarchPhase {
     }
 }
 
-/// One march sample at `t`: the light distance (for the shadow test) and the integrand's geometric weight,
-/// `phase(μ) / |x − L|²` for a point light, or `directional_phase`, a directional light's phase, the same
-/// at every sample of the ray. A point
-/// light's distance, phase angle and falloff come from one inverse square root, its phase from one more.
-/// The in-scatter density is `σ_s · exp(−σ_t (t + distance)) · weight` ([`crate::medium::inscatter_density`]).
-/// WGSL twin: `march_sample` in march.wgsl.
-pub fn march_sample(light: &RayLight, t: f32, phase: &MarchPhase, directional_phase: f32) -> (f32, f32) {
-    match *light {
-        RayLight::Point { t_c, h } => {
-            let offset = t - t_c;
-            let dist2 = h * h + offset * offset;
-            let inv_dist = 1.0 / dist2.sqrt();
-            // normalize(x − L) · (−d) = −(t − t_c) / |x − L|
-            let mu = -offset * inv_dist;
-            let x = 1.0 / (phase.a + phase.b * mu).sqrt();
-            (dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist)
-        }
-        RayLight::Directional { s_eye, cos_travel } => (s_eye + t * cos_travel, directional_phase),
-    }
-}
-
 /// Where pixel `(px, py)`'s jittered march puts each sample within its step, as a fraction of the step in
 /// `[0, 1)`: interleaved gradient noise (Jimenez 2014, "Next generation post processing in Call of Duty:
 /// Advanced Warfare"), whose neighbouring pixels take well-spread fractions, so that the bands a few
@@ -85,9 +65,9 @@ pub fn march_jitter(px: u32, py: u32) -> f32 {
 pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, spacing: Spacing, start: f32) -> Vec3 {
     let Some((t_min, t_max)) = ray.interval else { return Vec3::ZERO };
     // A directional light's integrand has no peak: equal steps in t serve it.
-    let angle = match (spacing, ray.light) {
-        (Spacing::Equiangular, RayLight::Point { t_c, h }) => Some((t_c, h)),
-        _ => None,
+    let angle = match spacing {
+        Spacing::Equiangular => ray.light.closest_approach(),
+        Spacing::Uniform => None,
     };
     // The march variable s: t itself, or the angle φ.
     let (s_min, s_max) = match angle {
@@ -96,10 +76,7 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
     };
     let ds = (s_max - s_min) / steps as f32;
     let phase = MarchPhase::new(medium.g);
-    let directional_phase = match ray.light {
-        RayLight::Directional { cos_travel, .. } => phase_hg(-cos_travel, medium.g),
-        RayLight::Point { .. } => 0.0,
-    };
+    let ray_phase = march_ray_phase(&ray.light, medium.g);
     let mut sum = Vec3::ZERO;
     for k in 0..steps {
         let s = s_min + (k as f32 + start) * ds;
@@ -113,7 +90,7 @@ pub fn march(maps: &ShadowMaps, medium: &Medium, ray: &PrimaryRay, steps: u32, s
         };
         let c = ray.origin_clip + t * ray.dir_clip;
         let Some((front, _)) = maps.sample(c.xy() * (1.0 / c.w)) else { continue };
-        let (distance, weight) = march_sample(&ray.light, t, &phase, directional_phase);
+        let (distance, weight) = march_sample(&ray.light, t, &phase, ray_phase);
         if distance <= front {
             let falloff = ray.band.map_or(1.0, |band| band.falloff(t));
             let w = weight * dt_ds * falloff;

@@ -304,7 +304,7 @@ fn closed_form_checks(scene: &Scene) -> (u32, u32) {
             } else {
                 refine(samples[last], samples[last + 1], true)
             };
-            let closed = if light.is_directional() {
+            let closed = if light.kind == vrsm::scene::LightKind::Directional {
                 scene.medium.sigma_s / (4.0 * PI) * (t1 - t0) * scene.lights[0].emission()
             } else {
                 let to_light = light.position - camera.position;

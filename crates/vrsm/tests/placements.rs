@@ -269,7 +269,10 @@ fn random_placements_are_finite_and_agree() {
                 assert!(!light.contains(scene.camera.position), "seed {seed}: not before the sun's near face");
             }
             if class.is_directional() {
-                assert!(light.is_directional() && epi.degeneracy(&light).is_none(), "seed {seed}: degenerate");
+                assert!(
+                    light.kind == vrsm::scene::LightKind::Directional && epi.degeneracy(&light).is_none(),
+                    "seed {seed}: degenerate"
+                );
             }
             // Every fourth placement of CLASSES (every class, as 4 and 9 are coprime; every third of
             // RESHUFFLED_CLASSES and every fifth around the sun, coprime to 10 and 4): the segments against

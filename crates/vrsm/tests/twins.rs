@@ -301,8 +301,8 @@ twins![
         },
     },
     twin_inscatter_density {
-        wgsl: "shared.wgsl",
-        rust: "crate::medium::inscatter_density",
+        wgsl: "light_kind.wgsl",
+        rust: "crate::light::inscatter_density",
         covers: &[],
         eval: "out.x = inscatter_density(Channel(a.x, a.y, a.z), vec2<f32>(b.x, b.y), b.z);",
         check: |h| {
@@ -316,21 +316,21 @@ twins![
                 })
                 .collect();
             for (c, g) in cases.iter().zip(h.run(&cases)) {
-                let ray = vrsm::medium::RayLight::Point { t_c: c[1].x, h: c[1].y };
-                let cpu = vrsm::medium::inscatter_density(&channel(c[0]), &ray, c[1].z);
+                let ray = vrsm::light::RayLight::Point { t_c: c[1].x, h: c[1].y };
+                let cpu = vrsm::light::inscatter_density(&channel(c[0]), &ray, c[1].z);
                 assert!(close(g.x, cpu, 1e-4), "inscatter_density {c:?}: {} vs {cpu}", g.x);
             }
         },
     },
     twin_directional_density {
-        wgsl: "shared.wgsl",
-        rust: "crate::medium::directional_density",
+        wgsl: "light_kind.wgsl",
+        rust: "crate::light::directional::directional_density",
         covers: &[],
         eval: "out.x = directional_density(Channel(a.x, a.y, a.z), b.xy, b.z);",
         check: |h| {
             let cases = directional_cases();
             for (c, g) in cases.iter().zip(h.run(&cases)) {
-                let cpu = vrsm::medium::directional_density(&channel(c[0]), c[1].x, c[1].y, c[1].z);
+                let cpu = vrsm::light::directional::directional_density(&channel(c[0]), c[1].x, c[1].y, c[1].z);
                 assert!(close(g.x, cpu, 1e-4), "directional_density {c:?}: {} vs {cpu}", g.x);
             }
         },
@@ -349,15 +349,15 @@ twins![
         },
     },
     twin_directional_tail {
-        wgsl: "airlight.wgsl",
-        rust: "crate::medium::directional_tail",
+        wgsl: "light_kind.wgsl",
+        rust: "crate::light::directional::directional_tail",
         covers: &[],
         eval: "let tail = directional_tail(Channel(a.x, a.y, a.z), b.xy);
         out = vec4<f32>(0.0, tail.t_anchor, tail.scale, tail.k);",
         check: |h| {
             let cases = directional_cases();
             for (c, g) in cases.iter().zip(h.run(&cases)) {
-                let tail = vrsm::medium::directional_tail(&channel(c[0]), c[1].x, c[1].y);
+                let tail = vrsm::light::directional::directional_tail(&channel(c[0]), c[1].x, c[1].y);
                 assert!(
                     close(g.y, tail.t_anchor, 1e-5) && close(g.z, tail.scale, 1e-4) && close(g.w, tail.k, 1e-5),
                     "directional_tail {c:?}: {g} vs {tail:?}"
@@ -366,15 +366,15 @@ twins![
         },
     },
     twin_directional_tail_value {
-        wgsl: "airlight.wgsl",
-        rust: "crate::medium::directional_tail_value",
+        wgsl: "light_kind.wgsl",
+        rust: "crate::light::directional::directional_tail_value",
         covers: &[],
         eval: "out.x = directional_tail_value(directional_tail(Channel(a.x, a.y, a.z), b.xy), b.z);",
         check: |h| {
             let cases = directional_cases();
             for (c, g) in cases.iter().zip(h.run(&cases)) {
-                let tail = vrsm::medium::directional_tail(&channel(c[0]), c[1].x, c[1].y);
-                let cpu = vrsm::medium::directional_tail_value(&tail, c[1].z);
+                let tail = vrsm::light::directional::directional_tail(&channel(c[0]), c[1].x, c[1].y);
+                let cpu = vrsm::light::directional::directional_tail_value(&tail, c[1].z);
                 assert!(close(g.x, cpu, 1e-4), "directional_tail_value {c:?}: {} vs {cpu}", g.x);
             }
         },
@@ -629,15 +629,15 @@ twins![
         },
     },
     twin_glow_scale {
-        wgsl: "epipolar_math.wgsl",
-        rust: "crate::epipolar_sampling::glow_scale",
+        wgsl: "light_kind.wgsl",
+        rust: "crate::light::glow_scale",
         covers: &[],
         eval: "out.x = glow_scale(vec2<f32>(0.0, a.x));",
         check: |h| {
             let cases = epipolar_cases();
             for (c, g) in cases.iter().zip(h.run(&cases)) {
-                let ray = vrsm::medium::RayLight::Point { t_c: 0.0, h: c[0].x };
-                assert!(close(g.x, vrsm::epipolar_sampling::glow_scale(&ray), 1e-6), "glow_scale {c:?}: {g}");
+                let ray = vrsm::light::RayLight::Point { t_c: 0.0, h: c[0].x };
+                assert!(close(g.x, vrsm::light::glow_scale(&ray), 1e-6), "glow_scale {c:?}: {g}");
             }
         },
     },
@@ -707,9 +707,9 @@ twins![
     },
     twin_inscatter_tail {
         wgsl: "airlight.wgsl",
-        rust: "crate::airlight::inscatter_tail",
+        rust: "crate::light::inscatter_tail",
         covers: &[
-            ("tail_ray", "airlight.wgsl", "crate::airlight::tail_ray"),
+            ("tail_ray", "airlight.wgsl", "crate::light::tail_ray"),
             ("airlight_row", "airlight.wgsl", "crate::airlight::airlight_row"),
             ("airlight_lookup", "airlight.wgsl", "crate::airlight::airlight_lookup"),
         ],
@@ -717,7 +717,8 @@ twins![
         check: |h| {
             // The tabulated tail of the in-scatter (the radial method's interval integral), on rays from
             // h = 1e-3 to 30.
-            use vrsm::airlight::{inscatter_tail, tail_ray, AirlightTable};
+            use vrsm::airlight::AirlightTable;
+            use vrsm::light::{inscatter_tail, tail_ray};
             let mut rng = SplitMix64::new(77);
             let g = 0.35;
             let table = AirlightTable::build(g);
@@ -730,7 +731,7 @@ twins![
                 .collect();
             let data = TwinData { airlight: &table.values, ..Default::default() };
             for (c, got) in cases.iter().zip(h.run_with(&cases, &data)) {
-                let ray = vrsm::medium::RayLight::Point { t_c: c[1].x, h: c[1].y };
+                let ray = vrsm::light::RayLight::Point { t_c: c[1].x, h: c[1].y };
                 let cpu = inscatter_tail(&table.values, &tail_ray(&channel(c[0]), &ray), c[1].z);
                 assert!(close(got.x, cpu, 1e-4), "inscatter_tail {c:?}: {} vs {cpu}", got.x);
             }
@@ -908,7 +909,7 @@ const CHECKED_ELSEWHERE: &[(&[&str], &[&str])] = &[
         ],
     ),
     // A directional light's relation to a ray.
-    (&["gpu_and_cpu_agree_with_a_directional_light"], &["ray_light_of"]),
+    (&["gpu_and_cpu_agree_with_a_directional_light"], &["ray_light_of", "march_ray_phase"]),
     // A spot light's range, in the surface light.
     (&["gpu_and_cpu_agree_for_a_spot_light_with_a_range"], &["in_range"]),
     // The cap of the front map where the near plane cuts a solid.

@@ -11,7 +11,7 @@
 use glam::{Vec3, Vec4};
 
 #[cfg(test)]
-use crate::medium::RayLight;
+use crate::light::RayLight;
 
 /// The interval `[t_min, t_max]` of ray parameters inside the lit pyramid, intersected with
 /// `[t_lo, t_hi]`; `None` when that is empty. `near_bound` adds `z >= 0`: a directional light's box starts
@@ -263,7 +263,9 @@ mod tests {
         for case in 0..2000 {
             let (rel, dir) = (rng.unit_vector() * rng.range(0.0, 12.0), rng.unit_vector());
             let range = rng.range(0.5, 8.0);
-            let RayLight::Point { t_c, h } = crate::medium::ray_light(Vec3::ZERO, dir, -rel) else { unreachable!() };
+            let RayLight::Point { t_c, h } = crate::light::point::ray_light(Vec3::ZERO, dir, -rel) else {
+                unreachable!()
+            };
             let clip = clip_ray_to_sphere(t_c, h, range, 0.0, 20.0);
             let inside = |t: f32| (rel + t * dir).length() <= range;
             let samples: Vec<f32> = (0..2000).map(|i| (i as f32 + 0.5) * 0.01).collect();

@@ -9,7 +9,8 @@ pub mod spoke_geometry;
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4, Vec4Swizzles};
 
-use crate::medium::{ray_light, RayLight};
+use crate::light::point::ray_light;
+use crate::light::RayLight;
 use crate::scene::{Camera, Light, LightKind};
 
 /// A primary ray with everything every method needs: its light-clip direction, its relation to the light,
@@ -72,7 +73,7 @@ pub fn primary_ray(light: &LightFrame, origin: Vec3, origin_clip: Vec4, dir: Vec
         clip::clip_ray_to_light_frustum(origin_clip, dir_clip, 0.0, t_hit, near_bound)
     };
     let ray_light = light.ray_light(origin, dir);
-    if let (Some(range), Some((t_min, t_max)), RayLight::Point { t_c, h }) = (light.range, interval, ray_light) {
+    if let (Some(range), Some((t_min, t_max)), Some((t_c, h))) = (light.range, interval, ray_light.closest_approach()) {
         interval = clip::clip_ray_to_sphere(t_c, h, range, t_min, t_max);
     }
     let mut band = None;
@@ -344,9 +345,52 @@ impl LightFrame {
         proj * view
     }
 
-    /// Whether this is a directional light.
-    pub fn is_directional(&self) -> bool {
-        self.kind == LightKind::Directional
+    /// Where the light is seen from `p`: the vector to a point light and its length, or a directional
+    /// light's direction reversed with an infinite length (its light comes from infinity). The spokes'
+    /// baseline and the screen epipole are the light's direction seen from the eye.
+    pub fn towards_light(&self, p: Vec3) -> (Vec3, f32) {
+        match self.kind {
+            LightKind::Spot => {
+                let to_light = self.position - p;
+                (to_light, to_light.length())
+            }
+            LightKind::Directional => (-self.forward, f32::INFINITY),
+        }
+    }
+
+    /// How far back towards the light the light ray ends that reaches light path `path`: at the point
+    /// light, `path` back, or at infinity for a directional light (the maps' cap over a solid the near plane
+    /// cuts counts the crossings on that way).
+    pub fn reach_back_to_light(&self, path: f32) -> f32 {
+        match self.kind {
+            LightKind::Spot => path,
+            LightKind::Directional => f32::INFINITY,
+        }
+    }
+
+    /// How far a shadow ray from `point` towards the light can meet an occluder: the length of the part of
+    /// the segment that lies beyond the near plane (nearer geometry casts no shadow); 0 when `point` itself
+    /// is nearer. For a directional light, the way back to the near face.
+    pub fn shadow_ray_reach(&self, point: Vec3) -> f32 {
+        match self.kind {
+            LightKind::Directional => return self.light_path(point).max(0.0),
+            LightKind::Spot => {}
+        }
+        let to_light = self.position - point;
+        let depth = -to_light.dot(self.forward);
+        if !(depth > self.near) {
+            return 0.0;
+        }
+        to_light.length() * (1.0 - self.near / depth)
+    }
+
+    /// Why the spokes cannot use an epipole this far out: the camera lies in a point light's plane, or far
+    /// beside a directional light's box.
+    pub fn far_epipole_degeneracy(&self) -> spoke_geometry::Degeneracy {
+        match self.kind {
+            LightKind::Spot => spoke_geometry::Degeneracy::CameraInLightPlane,
+            LightKind::Directional => spoke_geometry::Degeneracy::FarBesideBox,
+        }
     }
 
     /// The distance light travels through the medium to reach `p`: from the point light, or from the

@@ -22,7 +22,6 @@
 use glam::{Vec2, Vec3, Vec4, Vec4Swizzles};
 
 use super::LightFrame;
-use crate::scene::LightKind;
 
 /// How far the epipole may lie from the shadow map (in NDC units) before the spoke parametrisation loses
 /// precision in f32; beyond it the camera is treated as lying in the light's plane (see
@@ -83,13 +82,9 @@ impl SpokeGeometry {
     /// infinite length.
     pub fn new(eye: Vec3, light: &LightFrame) -> Self {
         let eye_clip = light.clip_of_point(eye);
-        let (baseline, baseline_length) = match light.kind {
-            LightKind::Spot => {
-                let to_light = light.position - eye;
-                (to_light / to_light.length(), to_light.length())
-            }
-            LightKind::Directional => (-light.forward, f32::INFINITY),
-        };
+        let (to_light, baseline_length) = light.towards_light(eye);
+        // A light at infinity's direction is already a unit vector.
+        let baseline = if baseline_length.is_finite() { to_light / baseline_length } else { to_light };
         Self { eye, eye_clip, epipole: eye_clip.xy() / eye_clip.w, baseline, baseline_length }
     }
 
@@ -101,10 +96,7 @@ impl SpokeGeometry {
         }
         let e = self.epipole;
         if !e.is_finite() || e.x.abs().max(e.y.abs()) > MAX_EPIPOLE_DISTANCE {
-            return Some(match light.kind {
-                LightKind::Spot => Degeneracy::CameraInLightPlane,
-                LightKind::Directional => Degeneracy::FarBesideBox,
-            });
+            return Some(light.far_epipole_degeneracy());
         }
         None
     }

@@ -34,7 +34,8 @@ fn airlight_lookup(fc_in: f32, lo: u32, hi: u32, r: TableRow) -> f32 {
     return a + r.frac * (b - a);
 }
 
-// The per-ray constants of inscatter_tail (twin of TailRay).
+// The per-ray constants of inscatter_tail (twin of light::TailRay): the table's, or the closed form's of a
+// kind whose tail has one (light_tail_is_closed_form, light_kind.wgsl).
 struct TailRay {
     t_c: f32,
     h: f32,
@@ -48,50 +49,26 @@ struct TailRay {
     inv_1pu: f32,
     // sqrt(u), for the second half's row
     sqrt_u: f32,
-    // a directional light's closed form (twin of medium::DirectionalTail): G(t) = -scale (t - t_anchor)
-    // exp_ratio(k (t - t_anchor)), with `scale` above
-    t_anchor: f32,
-    k: f32,
+    closed: ClosedTail,
 }
 
-// A directional light's tail constants, `ray` = (s_eye, cos_travel).
-// twin: crate::medium::directional_tail
-fn directional_tail(m: Channel, ray: vec2<f32>) -> TailRay {
-    let sigma_t = m.sigma_s + m.sigma_a;
-    var t_anchor = 0.0;
-    if (ray.x < 0.0 && ray.y > 0.0) {
-        t_anchor = -ray.x / ray.y;
-    }
-    let exponent = -sigma_t * (ray.x + (1.0 + ray.y) * t_anchor);
-    let scale = m.sigma_s * phase_hg(-ray.y, m.g) * exp(min(exponent, 80.0));
-    let k = sigma_t * max(1.0 + ray.y, 0.0);
-    return TailRay(0.0, 0.0, 0.0, sigma_t, scale, 0.0, TableRow(0u, 0.0), 0.0, 0.0, t_anchor, k);
-}
-
-// G(t) of a directional light's tail.
-// twin: crate::medium::directional_tail_value
-fn directional_tail_value(ray: TailRay, t: f32) -> f32 {
-    let dt = max(t - ray.t_anchor, 0.0);
-    return -ray.scale * dt * exp_ratio(ray.k * dt);
-}
-
-// twin: crate::airlight::tail_ray
+// twin: crate::light::tail_ray
 fn tail_ray(m: Channel, ray: vec2<f32>) -> TailRay {
-    if (light_is_directional()) {
-        return directional_tail(m, ray);
+    if (light_tail_is_closed_form()) {
+        return TailRay(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, TableRow(0u, 0.0), 0.0, 0.0, closed_tail(m, ray));
     }
     let sigma_t = m.sigma_s + m.sigma_a;
     let u = max(sigma_t * ray.y, 0.0);
     let sqrt_u = sqrt(u);
     let row = airlight_row(sqrt_u);
-    return TailRay(ray.x, ray.y, 1.0 / ray.y, sigma_t, m.sigma_s / ray.y, u, row, 1.0 / (1.0 + u), sqrt_u, 0.0, 0.0);
+    return TailRay(ray.x, ray.y, 1.0 / ray.y, sigma_t, m.sigma_s / ray.y, u, row, 1.0 / (1.0 + u), sqrt_u, ClosedTail(0.0, 0.0, 0.0));
 }
 
 // G(t): the unoccluded in-scatter per unit intensity from ray distance t on.
-// twin: crate::airlight::inscatter_tail
+// twin: crate::light::inscatter_tail
 fn inscatter_tail(ray: TailRay, t: f32) -> f32 {
-    if (light_is_directional()) {
-        return directional_tail_value(ray, t);
+    if (light_tail_is_closed_form()) {
+        return closed_tail_value(ray.closed, t);
     }
     let s = (t - ray.t_c) * ray.inv_h;
     let root = sqrt(1.0 + s * s);

@@ -6,12 +6,6 @@ fn depth_break(t_a: f32, t_b: f32, threshold: f32) -> bool {
     return abs(t_a - t_b) > threshold * min(t_a, t_b);
 }
 
-// twin: crate::epipolar_sampling::glow_scale
-fn glow_scale(ray: vec2<f32>) -> f32 {
-    // a directional light has no glow
-    return select(ray.y, 1.0, light_is_directional());
-}
-
 // twin: crate::epipolar_sampling::bends
 fn bends(before: f32, mid: f32, after: f32, threshold: f32) -> bool {
     return abs(mid - 0.5 * (before + after)) > threshold * abs(mid);

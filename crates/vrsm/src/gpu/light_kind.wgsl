@@ -1,11 +1,14 @@
 // light_kind.wgsl — everything that depends on the light's kind, in one place: twins of LightFrame's
-// per-kind functions (src/geometry/mod.rs). The kind is the pipeline-overridable constant LIGHT_KIND, one of
-// the LIGHT_KIND_* constants (scene::LightKind; gpu::light_kind_constant gives their values): every pipeline
-// whose code depends on the kind is compiled for the frame's light (gpu::VariantKey), so no pass branches
-// on the kind at run time. A spot light's `light_position` is its apex; a directional light's is its box's
-// near-face centre, with `light_forward` its direction and `light_far` its depth.
+// per-kind functions (src/geometry/mod.rs) and of the in-scatter's (src/light/: the ray's relation to the
+// light, the density, the march's sample, the glow, a closed-form walk tail). The kind is the
+// pipeline-overridable constant LIGHT_KIND, one of the LIGHT_KIND_* constants (scene::LightKind's
+// discriminants): every pipeline whose code depends on the kind is compiled for the frame's light
+// (gpu::VariantKey), so no pass branches on the kind at run time. A spot light's `light_position` is its
+// apex; a directional light's is its box's near-face centre, with `light_forward` its direction and
+// `light_far` its depth. The other pieces ask this file's functions and accessors, never LIGHT_KIND.
 //
-// Adding a kind: its constant here, its arm in each function below, and gpu::light_kind_constant.
+// Adding a kind: its constant here, and its arm in each function and accessor below (WGSL has no
+// exhaustive match: the twin tests, where their cases cover the kind, find a missing one).
 
 const LIGHT_KIND_SPOT: u32 = 0u;
 const LIGHT_KIND_DIRECTIONAL: u32 = 1u;
@@ -115,10 +118,116 @@ fn ray_light_of(u: FrameUniforms, dir: vec3<f32>) -> vec2<f32> {
 
 // The light path to x(t) from the ray's relation to the light: |x(t) - L|, or a directional light's
 // s_eye + t cos_travel.
-// twin: crate::medium::RayLight::light_distance
+// twin: crate::light::RayLight::light_distance
 fn light_distance(ray: vec2<f32>, t: f32) -> f32 {
     if (light_is_directional()) {
         return ray.x + t * ray.y;
     }
     return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
+}
+
+// Henyey–Greenstein's phase as scale · (a + b mu)^(-3/2), set once per ray (twin of traditional::MarchPhase).
+struct MarchPhase {
+    scale: f32,
+    a: f32,
+    b: f32,
+}
+
+fn march_phase(g: f32) -> MarchPhase {
+    return MarchPhase((1.0 - g * g) / (4.0 * PI), 1.0 + g * g, -2.0 * g);
+}
+
+// What of a march sample's weight is the same at every sample of the ray: a directional light's phase (its
+// phase angle is constant), 0 where march_sample computes its own.
+// twin: crate::light::march_ray_phase
+fn march_ray_phase(ray: vec2<f32>, g: f32) -> f32 {
+    if (light_is_directional()) {
+        return phase_hg(-ray.y, g);
+    }
+    return 0.0;
+}
+
+// The light distance at t and the integrand's geometric weight: phase(mu) / |x - L|^2 (point light) or
+// `ray_phase` (march_ray_phase).
+// twin: crate::light::march_sample
+fn march_sample(ray: vec2<f32>, t: f32, phase: MarchPhase, ray_phase: f32) -> vec2<f32> {
+    if (light_is_directional()) {
+        return vec2<f32>(ray.x + t * ray.y, ray_phase);
+    }
+    let offset = t - ray.x;
+    let dist2 = ray.y * ray.y + offset * offset;
+    let inv_dist = inverseSqrt(dist2);
+    let mu = -offset * inv_dist;
+    let x = inverseSqrt(phase.a + phase.b * mu);
+    return vec2<f32>(dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist);
+}
+
+// T(t) sigma_s p(mu) T_L per unit irradiance for a directional light, `ray` = (s_eye, cos_travel).
+// twin: crate::light::directional::directional_density
+fn directional_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
+    return m.sigma_s * phase_hg(-ray.y, m.g) * transmittance(m.sigma_s + m.sigma_a, t + ray.x + t * ray.y);
+}
+
+// T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h) (directional: see above).
+// twin: crate::light::inscatter_density
+fn inscatter_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
+    if (light_is_directional()) {
+        return directional_density(m, ray, t);
+    }
+    let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
+    let dist = sqrt(dist2);
+    let mu = -(t - ray.x) / dist;
+    return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
+}
+
+// What epipolar sampling interpolates is the in-scatter times this: the ray's distance h from a point
+// light (its glow grows as 1/h), 1 for a light without a glow.
+// twin: crate::light::glow_scale
+fn glow_scale(ray: vec2<f32>) -> f32 {
+    return select(ray.y, 1.0, light_is_directional());
+}
+
+// Whether the kind's walk tail has a closed form, which needs no table (a directional light's): a TailRay
+// (airlight.wgsl) then carries its ClosedTail, and inscatter_tail evaluates closed_tail_value. Otherwise
+// the tail is the point light's tabulated airlight function.
+fn light_tail_is_closed_form() -> bool {
+    return light_is_directional();
+}
+
+// A closed-form tail's per-ray constants (twin of light::directional::DirectionalTail): G(t) = -scale
+// (t - t_anchor) exp_ratio(k (t - t_anchor)).
+struct ClosedTail {
+    scale: f32,
+    t_anchor: f32,
+    k: f32,
+}
+
+// A directional light's tail constants, `ray` = (s_eye, cos_travel).
+// twin: crate::light::directional::directional_tail
+fn directional_tail(m: Channel, ray: vec2<f32>) -> ClosedTail {
+    let sigma_t = m.sigma_s + m.sigma_a;
+    var t_anchor = 0.0;
+    if (ray.x < 0.0 && ray.y > 0.0) {
+        t_anchor = -ray.x / ray.y;
+    }
+    let exponent = -sigma_t * (ray.x + (1.0 + ray.y) * t_anchor);
+    let scale = m.sigma_s * phase_hg(-ray.y, m.g) * exp(min(exponent, 80.0));
+    let k = sigma_t * max(1.0 + ray.y, 0.0);
+    return ClosedTail(scale, t_anchor, k);
+}
+
+// G(t) of a directional light's tail.
+// twin: crate::light::directional::directional_tail_value
+fn directional_tail_value(tail: ClosedTail, t: f32) -> f32 {
+    let dt = max(t - tail.t_anchor, 0.0);
+    return -tail.scale * dt * exp_ratio(tail.k * dt);
+}
+
+// The closed-form tail of the frame's kind, where light_tail_is_closed_form.
+fn closed_tail(m: Channel, ray: vec2<f32>) -> ClosedTail {
+    return directional_tail(m, ray);
+}
+
+fn closed_tail_value(tail: ClosedTail, t: f32) -> f32 {
+    return directional_tail_value(tail, t);
 }

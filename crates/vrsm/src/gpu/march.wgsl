@@ -9,32 +9,6 @@
 // A directional light's integrand has no peak: it steps in t either way.
 override MARCH_EQUIANGULAR: bool = false;
 
-// Henyey–Greenstein's phase as scale · (a + b mu)^(-3/2) (twin of traditional::MarchPhase).
-struct MarchPhase {
-    scale: f32,
-    a: f32,
-    b: f32,
-}
-
-fn march_phase(g: f32) -> MarchPhase {
-    return MarchPhase((1.0 - g * g) / (4.0 * PI), 1.0 + g * g, -2.0 * g);
-}
-
-// The light distance at t and the integrand's geometric weight: phase(mu) / |x - L|^2 (point light) or
-// `directional_phase`, a directional light's phase, constant along the ray.
-// twin: crate::traditional::march_sample
-fn march_sample(ray: vec2<f32>, t: f32, phase: MarchPhase, directional_phase: f32) -> vec2<f32> {
-    if (light_is_directional()) {
-        return vec2<f32>(ray.x + t * ray.y, directional_phase);
-    }
-    let offset = t - ray.x;
-    let dist2 = ray.y * ray.y + offset * offset;
-    let inv_dist = inverseSqrt(dist2);
-    let mu = -offset * inv_dist;
-    let x = inverseSqrt(phase.a + phase.b * mu);
-    return vec2<f32>(dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist);
-}
-
 // In-scatter per unit intensity per channel (COLOURED_MEDIUM) along the ray, each sample at fraction
 // `start` of its step (0.5: the midpoint rule).
 // twin: crate::traditional::march
@@ -44,11 +18,8 @@ fn march(r: PrimaryRay, steps: u32, start: f32) -> vec3<f32> {
     let sigma_t = sigma_s + vec3<f32>(m.r.sigma_a, m.g.sigma_a, m.b.sigma_a);
     let phase = march_phase(m.r.g);
     let ray = r.light;
-    // A directional light's phase angle is the same at every sample.
-    var directional_phase = 0.0;
-    if (light_is_directional()) {
-        directional_phase = phase_hg(-ray.y, m.r.g);
-    }
+    // What of the sample's weight is the same at every sample (a directional light's phase).
+    let ray_phase = march_ray_phase(ray, m.r.g);
     var s_range = vec2<f32>(r.t_min, r.t_max);
     if (MARCH_EQUIANGULAR && light_peaks_at_closest_approach()) {
         s_range = atan((s_range - ray.x) / ray.y);
@@ -73,7 +44,7 @@ fn march(r: PrimaryRay, steps: u32, start: f32) -> vec3<f32> {
             continue;
         }
         let front = textureSampleLevel(front_map, front_sampler, uv, 0.0).r;
-        let sample = march_sample(ray, t, phase, directional_phase);
+        let sample = march_sample(ray, t, phase, ray_phase);
         if (sample.x <= front) {
             var w = sample.y * dt_ds;
             if (r.in_band) {

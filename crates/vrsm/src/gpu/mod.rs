@@ -79,14 +79,10 @@ impl VariantKey {
     }
 }
 
-/// The `LIGHT_KIND` override constant of `kind` (`LIGHT_KIND_SPOT`, `LIGHT_KIND_DIRECTIONAL` in
-/// `light_kind.wgsl`; the test `light_kind_constants_match_wgsl` checks them).
+/// The `LIGHT_KIND` override constant of `kind`: its discriminant (`LIGHT_KIND_SPOT`,
+/// `LIGHT_KIND_DIRECTIONAL` in `light_kind.wgsl`; the test `light_kind_constants_match_wgsl` checks them).
 pub const fn light_kind_constant(kind: LightKind) -> (&'static str, f64) {
-    let value = match kind {
-        LightKind::Spot => 0.0,
-        LightKind::Directional => 1.0,
-    };
-    ("LIGHT_KIND", value)
+    ("LIGHT_KIND", kind as u32 as f64)
 }
 
 /// Pipelines of one pass, one per key (a [`VariantKey`], or a [`LightKind`] for a pass that depends on the

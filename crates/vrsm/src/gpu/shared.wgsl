@@ -46,7 +46,7 @@ fn transmittance(sigma_t: f32, distance: f32) -> f32 {
 }
 
 // The ray's closest approach to the light: (t_c, h).
-// twin: crate::medium::ray_light
+// twin: crate::light::point::ray_light
 fn ray_light(eye: vec3<f32>, dir: vec3<f32>, light: vec3<f32>) -> vec2<f32> {
     let to_light = light - eye;
     let t_c = dot(to_light, dir);
@@ -62,24 +62,6 @@ fn exp_ratio(x: f32) -> f32 {
         return 1.0 + y / 2.0 * (1.0 + y / 3.0 * (1.0 + y / 4.0 * (1.0 + y / 5.0 * (1.0 + y / 6.0 * (1.0 + y / 7.0)))));
     }
     return (1.0 - exp(-x)) / x;
-}
-
-// T(t) sigma_s p(mu) T_L per unit irradiance for a directional light, `ray` = (s_eye, cos_travel).
-// twin: crate::medium::directional_density
-fn directional_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
-    return m.sigma_s * phase_hg(-ray.y, m.g) * transmittance(m.sigma_s + m.sigma_a, t + ray.x + t * ray.y);
-}
-
-// T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h) (directional: see above).
-// twin: crate::medium::inscatter_density
-fn inscatter_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
-    if (light_is_directional()) {
-        return directional_density(m, ray, t);
-    }
-    let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
-    let dist = sqrt(dist2);
-    let mu = -(t - ray.x) / dist;
-    return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
 }
 
 // Liang-Barsky clip of eye_clip + t dir_clip to the lit pyramid (no near bound: the medium before the

@@ -1,9 +1,9 @@
 // spot_cone.wgsl — a soft spot cone's falloff integrated along a ray (twin of src/spot_cone.rs, which
 // explains the split into band pieces and the core). Needs airlight.wgsl.
 
-// The in-scatter per unit intensity over [t0, t1] with the band's falloff in the integrand: Gauss-Legendre
-// in the angle phi, with the falloff as the weight.
-// twin: crate::medium::inscatter_interval_weighted
+// A point light's in-scatter per unit intensity over [t0, t1] (only a spot light has a cone) with the
+// band's falloff in the integrand: Gauss-Legendre in the angle phi, with the falloff as the weight.
+// twin: crate::light::inscatter_interval_weighted
 fn inscatter_interval_weighted(m: Channel, ray: vec2<f32>, t0: f32, t1: f32, b: ConeBand) -> f32 {
     if (!(t1 > t0)) {
         return 0.0;

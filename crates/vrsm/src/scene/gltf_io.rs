@@ -1074,6 +1074,15 @@ fn document(scene: &Scene, buffer_uri: Option<String>) -> (serde_json::Value, Ve
     (doc, bin)
 }
 
+/// What a glTF export of `light` does not keep, if anything (`vrsm scenes --export` says so).
+pub fn export_loss(light: &Light) -> Option<&'static str> {
+    match light {
+        // KHR_lights_punctual has no box.
+        Light::Directional(_) => Some("a directional light's box is not kept (an import fits one to the scene)"),
+        Light::Spot(_) => None,
+    }
+}
+
 /// The scene as a `.gltf` file, its buffer embedded as a base64 `data:` URI.
 pub fn to_gltf(scene: &Scene) -> String {
     let (_, bin) = document(scene, None);

@@ -56,17 +56,30 @@ pub enum Light {
 
 /// The kinds of [`Light`], without their fields: what selects a kind's code on both renderers (on the GPU,
 /// the `LIGHT_KIND` override constant of every pipeline that depends on it).
+///
+/// Each kind's discriminant is its value of `LIGHT_KIND` (`gpu::light_kind_constant`; the test
+/// `light_kind_constants_match_wgsl` checks them against `light_kind.wgsl`'s `LIGHT_KIND_*`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[repr(u32)]
 pub enum LightKind {
     #[default]
-    Spot,
-    Directional,
+    Spot = 0,
+    Directional = 1,
 }
 
 impl LightKind {
     /// Whether the lit volume starts at the light's near face (the directional box), so that a camera ray
     /// is clipped there too; a spot light lights the medium before its near plane.
     pub const fn lit_from_near_face(self) -> bool {
+        match self {
+            LightKind::Spot => false,
+            LightKind::Directional => true,
+        }
+    }
+
+    /// Whether the light's rays are parallel (the directional light's, from infinity), so that a
+    /// triangle's shadow volume is a prism, not a frustum from the light's position.
+    pub const fn has_parallel_rays(self) -> bool {
         match self {
             LightKind::Spot => false,
             LightKind::Directional => true,

@@ -19,10 +19,11 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
-use crate::airlight::{tail_ray, AirlightTable};
+use crate::airlight::AirlightTable;
 use crate::gpu::spoke_data::{SpokeDataPass, SpokePassContext};
 use crate::gpu::traffic::FrameCounts;
 use crate::gpu::wgsl::Piece;
+use crate::light::tail_ray;
 use crate::medium::Medium;
 use crate::method::{Plan, SpokeData, Stage, WalkAt};
 use crate::settings::{Choice, Integrator, RenderSettings};
