@@ -111,7 +111,7 @@ pub(crate) fn settings_panel(ui: &mut egui::Ui, edit: &mut PanelEdit, info: &Pan
     let selected = edit.selected_light.min(scene.lights.len() - 1);
     let light = &mut scene.lights[selected];
     // The emission in the kind's unit: a spot light's intensity, the sun's irradiance.
-    let unit = if light.is_directional() { "irradiance" } else { "intensity" };
+    let unit = light.kind().emission_name();
     let mut emission = light.emission().max_element();
     if ui.add(egui::Slider::new(&mut emission, 0.0..=5000.0).logarithmic(true).text(unit)).changed() {
         let old = light.emission().max_element().max(1e-6);

@@ -20,8 +20,9 @@
 //! renderer never imports the CPU renderer.
 //!
 //! The crate is organised along the paper's pipeline. Geometry that several methods need lives once in
-//! [`geometry`] (frames and projection, frustum clipping, the spokes' geometry) and [`medium`]
-//! (phase function, transmittance, the exact interval integral). The design notes are `docs/design.md`.
+//! [`geometry`] (frames and projection, frustum clipping, the spokes' geometry), [`medium`] (the medium,
+//! phase function, transmittance) and [`light`] (the in-scatter along a ray per kind of light: density,
+//! the exact interval integral, the walk's tail). The design notes are `docs/design.md`.
 //!
 //! The library has no windowing, UI, command-line or progress-bar dependency; the `vrsm` command is the
 //! separate `vrsm-cli` package.

@@ -601,7 +601,7 @@ fn a_spot_light_range_is_a_sphere_in_every_method() {
 #[test]
 fn a_directional_light_matches_the_reference_in_every_method() {
     let mut scene = builtin::desc("sun").unwrap().build(std::path::Path::new(".")).unwrap();
-    assert!(scene.lights[0].is_directional());
+    assert_eq!(scene.lights[0].kind(), vrsm::scene::LightKind::Directional);
     scene.camera.width = 192;
     scene.camera.height = 108;
     let reference = inscatter(&scene, Method::Reference, 256);
@@ -639,7 +639,10 @@ fn a_far_directional_box_renders_finite() {
 /// The lights example: two spot lights and a low sun at 192×108.
 fn spots_and_sun() -> Scene {
     let scene = example_scene("spots-and-sun.toml");
-    assert_eq!(scene.lights.iter().map(|l| l.is_directional()).collect::<Vec<_>>(), [false, false, true]);
+    assert_eq!(
+        scene.lights.iter().map(|l| l.kind() == vrsm::scene::LightKind::Directional).collect::<Vec<_>>(),
+        [false, false, true]
+    );
     scene
 }
 

@@ -37,7 +37,7 @@ const TOLERANCE: f64 = 0.03;
 fn with_second_light(mut scene: vrsm::scene::Scene, seed: u64) -> vrsm::scene::Scene {
     if seed.is_multiple_of(3) {
         let mut light = scene.lights[0].clone();
-        if light.is_directional() {
+        if light.kind() == vrsm::scene::LightKind::Directional {
             light = vrsm::scene::builtin::paper().lights[0].clone();
         } else {
             let turn = glam::Quat::from_rotation_y(120f32.to_radians());

@@ -7,44 +7,66 @@
 // apex; a directional light's is its box's near-face centre, with `light_forward` its direction and
 // `light_far` its depth. The other pieces ask this file's functions and accessors, never LIGHT_KIND.
 //
-// Adding a kind: its constant here, and its arm in each function and accessor below (WGSL has no
-// exhaustive match: the twin tests, where their cases cover the kind, find a missing one).
+// Every function below that depends on the kind switches on LIGHT_KIND with a case naming each kind (the
+// spot light's also takes `default`, which WGSL requires). Adding a kind: its constant here, and its case
+// in each switch: WGSL has no exhaustive match, so the test `every_kind_switch_names_every_kind`
+// (gpu/mod.rs) lists the switches that miss one, and the twin tests, where their cases cover the kind,
+// check the arms.
 
 const LIGHT_KIND_SPOT: u32 = 0u;
 const LIGHT_KIND_DIRECTIONAL: u32 = 1u;
 override LIGHT_KIND: u32 = LIGHT_KIND_SPOT;
 
-// Whether the light is directional: the ray's relation to the light is (s_eye, cos_travel), not (t_c, h),
-// the in-scatter has a closed form, and the lit box has a near bound.
-fn light_is_directional() -> bool {
-    return LIGHT_KIND == LIGHT_KIND_DIRECTIONAL;
-}
-
 // Whether the lit volume starts at the light's near face (the directional box), so that a camera ray is
 // clipped there too; a spot light lights the medium before its near plane (LightKind::lit_from_near_face).
 fn light_lit_from_near_face() -> bool {
-    return light_is_directional();
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return true;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return false;
+        }
+    }
 }
 
 // Whether the light can have a range (a sphere around a point light).
 fn light_has_range() -> bool {
-    return !light_is_directional();
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return false;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return true;
+        }
+    }
 }
 
 // Whether the in-scatter along a camera ray peaks where the ray passes closest to the light, so that a march
 // steps in equal angles seen from it (traditional::Spacing::Equiangular); a directional light's does not.
 fn light_peaks_at_closest_approach() -> bool {
-    return !light_is_directional();
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return false;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return true;
+        }
+    }
 }
 
 // The light path to a point: from the point light, or from the directional light's near face along its
 // direction (negative before it).
 // twin: crate::geometry::LightFrame::light_path
 fn light_path(u: FrameUniforms, point: vec3<f32>) -> f32 {
-    if (light_is_directional()) {
-        return dot(point - u.light_position, u.light_forward);
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return dot(point - u.light_position, u.light_forward);
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return length(point - u.light_position);
+        }
     }
-    return length(point - u.light_position);
 }
 
 // The light path where the maps' light ray through NDC point `ndc` crosses the projection's near plane:
@@ -58,32 +80,44 @@ fn near_plane_path(u: FrameUniforms, ndc: vec2<f32>) -> f32 {
 // The unit direction from `point` towards the light.
 // twin: crate::geometry::LightFrame::to_light
 fn to_light(u: FrameUniforms, point: vec3<f32>) -> vec3<f32> {
-    if (light_is_directional()) {
-        return -u.light_forward;
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return -u.light_forward;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            let d = u.light_position - point;
+            return d / length(d);
+        }
     }
-    let d = u.light_position - point;
-    return d / length(d);
 }
 
 // The light reaching `point` per unit emission, before visibility and attenuation: the point light's cone
 // falloff / |x - L|^2, or 1 for a directional light.
 // twin: crate::geometry::LightFrame::spreading
 fn light_spreading(u: FrameUniforms, point: vec3<f32>) -> f32 {
-    if (light_is_directional()) {
-        return 1.0;
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return 1.0;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            let dist = length(u.light_position - point);
+            return light_falloff(u, point) / (dist * dist);
+        }
     }
-    let dist = length(u.light_position - point);
-    return light_falloff(u, point) / (dist * dist);
 }
 
 // The world size of a shadow-map texel at light path `path`.
 // twin: crate::geometry::LightFrame::texel_footprint
 fn texel_footprint(u: FrameUniforms, path: f32) -> f32 {
     let res = f32(u.shadow_map);
-    if (light_is_directional()) {
-        return u.light_box_extent / res;
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return u.light_box_extent / res;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return path * 2.0 * u.tan_half_light_fov / res;
+        }
     }
-    return path * 2.0 * u.tan_half_light_fov / res;
 }
 
 // The light ray through a shadow-map point: where it starts (the light, or a directional light's near
@@ -97,12 +131,16 @@ struct LightRay {
 // a block passed by value is copied per call on some drivers.
 // twin: crate::geometry::LightFrame::light_ray_through_ndc
 fn light_ray_through_ndc(world_from_light_clip: mat4x4<f32>, light_position: vec3<f32>, light_forward: vec3<f32>, ndc: vec2<f32>) -> LightRay {
-    if (light_is_directional()) {
-        let p = world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
-        return LightRay(p.xyz / p.w, light_forward);
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            let p = world_from_light_clip * vec4<f32>(ndc, 0.0, 1.0);
+            return LightRay(p.xyz / p.w, light_forward);
+        }
+        case LIGHT_KIND_SPOT, default: {
+            let p = world_from_light_clip * vec4<f32>(ndc, 1.0, 1.0);
+            return LightRay(light_position, normalize(p.xyz / p.w - light_position));
+        }
     }
-    let p = world_from_light_clip * vec4<f32>(ndc, 1.0, 1.0);
-    return LightRay(light_position, normalize(p.xyz / p.w - light_position));
 }
 
 // A camera ray's relation to the light: its closest approach (t_c, h) to the point light, or a directional
@@ -110,20 +148,28 @@ fn light_ray_through_ndc(world_from_light_clip: mat4x4<f32>, light_position: vec
 // the light's direction and the ray's.
 // twin: crate::geometry::LightFrame::ray_light
 fn ray_light_of(u: FrameUniforms, dir: vec3<f32>) -> vec2<f32> {
-    if (light_is_directional()) {
-        return vec2<f32>(dot(u.eye - u.light_position, u.light_forward), dot(u.light_forward, dir));
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return vec2<f32>(dot(u.eye - u.light_position, u.light_forward), dot(u.light_forward, dir));
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return ray_light(u.eye, dir, u.light_position);
+        }
     }
-    return ray_light(u.eye, dir, u.light_position);
 }
 
 // The light path to x(t) from the ray's relation to the light: |x(t) - L|, or a directional light's
 // s_eye + t cos_travel.
 // twin: crate::light::RayLight::light_distance
 fn light_distance(ray: vec2<f32>, t: f32) -> f32 {
-    if (light_is_directional()) {
-        return ray.x + t * ray.y;
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return ray.x + t * ray.y;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
+        }
     }
-    return sqrt(ray.y * ray.y + (t - ray.x) * (t - ray.x));
 }
 
 // Henyey–Greenstein's phase as scale · (a + b mu)^(-3/2), set once per ray (twin of traditional::MarchPhase).
@@ -141,25 +187,33 @@ fn march_phase(g: f32) -> MarchPhase {
 // phase angle is constant), 0 where march_sample computes its own.
 // twin: crate::light::march_ray_phase
 fn march_ray_phase(ray: vec2<f32>, g: f32) -> f32 {
-    if (light_is_directional()) {
-        return phase_hg(-ray.y, g);
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return phase_hg(-ray.y, g);
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return 0.0;
+        }
     }
-    return 0.0;
 }
 
 // The light distance at t and the integrand's geometric weight: phase(mu) / |x - L|^2 (point light) or
 // `ray_phase` (march_ray_phase).
 // twin: crate::light::march_sample
 fn march_sample(ray: vec2<f32>, t: f32, phase: MarchPhase, ray_phase: f32) -> vec2<f32> {
-    if (light_is_directional()) {
-        return vec2<f32>(ray.x + t * ray.y, ray_phase);
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return vec2<f32>(ray.x + t * ray.y, ray_phase);
+        }
+        case LIGHT_KIND_SPOT, default: {
+            let offset = t - ray.x;
+            let dist2 = ray.y * ray.y + offset * offset;
+            let inv_dist = inverseSqrt(dist2);
+            let mu = -offset * inv_dist;
+            let x = inverseSqrt(phase.a + phase.b * mu);
+            return vec2<f32>(dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist);
+        }
     }
-    let offset = t - ray.x;
-    let dist2 = ray.y * ray.y + offset * offset;
-    let inv_dist = inverseSqrt(dist2);
-    let mu = -offset * inv_dist;
-    let x = inverseSqrt(phase.a + phase.b * mu);
-    return vec2<f32>(dist2 * inv_dist, phase.scale * x * x * x * inv_dist * inv_dist);
 }
 
 // T(t) sigma_s p(mu) T_L per unit irradiance for a directional light, `ray` = (s_eye, cos_travel).
@@ -171,27 +225,45 @@ fn directional_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
 // T(t) sigma_s p(mu) T_L / |x - L|^2 per unit intensity; `ray` = (t_c, h) (directional: see above).
 // twin: crate::light::inscatter_density
 fn inscatter_density(m: Channel, ray: vec2<f32>, t: f32) -> f32 {
-    if (light_is_directional()) {
-        return directional_density(m, ray, t);
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return directional_density(m, ray, t);
+        }
+        case LIGHT_KIND_SPOT, default: {
+            let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
+            let dist = sqrt(dist2);
+            let mu = -(t - ray.x) / dist;
+            return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
+        }
     }
-    let dist2 = ray.y * ray.y + (t - ray.x) * (t - ray.x);
-    let dist = sqrt(dist2);
-    let mu = -(t - ray.x) / dist;
-    return m.sigma_s * phase_hg(mu, m.g) * transmittance(m.sigma_s + m.sigma_a, t + dist) / dist2;
 }
 
 // What epipolar sampling interpolates is the in-scatter times this: the ray's distance h from a point
 // light (its glow grows as 1/h), 1 for a light without a glow.
 // twin: crate::light::glow_scale
 fn glow_scale(ray: vec2<f32>) -> f32 {
-    return select(ray.y, 1.0, light_is_directional());
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return 1.0;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return ray.y;
+        }
+    }
 }
 
 // Whether the kind's walk tail has a closed form, which needs no table (a directional light's): a TailRay
 // (airlight.wgsl) then carries its ClosedTail, and inscatter_tail evaluates closed_tail_value. Otherwise
 // the tail is the point light's tabulated airlight function.
 fn light_tail_is_closed_form() -> bool {
-    return light_is_directional();
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return true;
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return false;
+        }
+    }
 }
 
 // A closed-form tail's per-ray constants (twin of light::directional::DirectionalTail): G(t) = -scale
@@ -225,9 +297,24 @@ fn directional_tail_value(tail: ClosedTail, t: f32) -> f32 {
 
 // The closed-form tail of the frame's kind, where light_tail_is_closed_form.
 fn closed_tail(m: Channel, ray: vec2<f32>) -> ClosedTail {
-    return directional_tail(m, ray);
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return directional_tail(m, ray);
+        }
+        // The tabulated tail (airlight.wgsl): never asked for a closed form.
+        case LIGHT_KIND_SPOT, default: {
+            return ClosedTail(0.0, 0.0, 0.0);
+        }
+    }
 }
 
 fn closed_tail_value(tail: ClosedTail, t: f32) -> f32 {
-    return directional_tail_value(tail, t);
+    switch LIGHT_KIND {
+        case LIGHT_KIND_DIRECTIONAL: {
+            return directional_tail_value(tail, t);
+        }
+        case LIGHT_KIND_SPOT, default: {
+            return 0.0;
+        }
+    }
 }

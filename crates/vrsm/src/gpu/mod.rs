@@ -382,4 +382,62 @@ mod tests {
         }
         assert_ne!(light_kind_constant(LightKind::Spot).1, light_kind_constant(LightKind::Directional).1);
     }
+
+    /// WGSL has no exhaustive match: every `switch LIGHT_KIND` of light_kind.wgsl names each `LIGHT_KIND_*`
+    /// constant in a case, so a new kind's missing arm fails here instead of taking the `default` (the spot
+    /// light's) silently; and nothing else reads `LIGHT_KIND`, there or in another piece.
+    #[test]
+    fn every_kind_switch_names_every_kind() {
+        let source = include_str!("light_kind.wgsl");
+        let code: String = source.lines().map(|l| l.split("//").next().unwrap_or("")).collect::<Vec<_>>().join("\n");
+        let kinds: Vec<&str> = code
+            .split("const ")
+            .skip(1)
+            .filter_map(|rest| rest.split(':').next().map(str::trim))
+            .filter(|name| name.starts_with("LIGHT_KIND_"))
+            .collect();
+        assert!(kinds.len() >= 2, "the kinds' constants: {kinds:?}");
+        let mut missing = Vec::new();
+        let mut switches = 0;
+        let mut rest = code.as_str();
+        while let Some(at) = rest.find("switch LIGHT_KIND {") {
+            let function = rest[..at].rsplit("fn ").next().and_then(|f| f.split('(').next()).unwrap_or("?");
+            // The switch's body, to its closing brace.
+            let body = &rest[at..];
+            let (mut depth, mut end) = (0i32, body.len());
+            for (i, c) in body.char_indices() {
+                depth += match c {
+                    '{' => 1,
+                    '}' => -1,
+                    _ => 0,
+                };
+                if c == '}' && depth == 0 {
+                    end = i;
+                    break;
+                }
+            }
+            let body = &body[..end];
+            let cases: Vec<&str> = body.split("case ").skip(1).map(|c| c.split(':').next().unwrap_or("")).collect();
+            for kind in &kinds {
+                if !cases.iter().any(|c| c.split(',').any(|k| k.trim() == *kind)) {
+                    missing.push(format!("{function}: {kind}"));
+                }
+            }
+            switches += 1;
+            rest = &rest[at + end..];
+        }
+        assert!(switches >= 15, "only {switches} switches on LIGHT_KIND found");
+        assert!(missing.is_empty(), "switches on LIGHT_KIND without a case for a kind: {missing:?}");
+        // LIGHT_KIND is read only by those switches.
+        let reads = code.matches("LIGHT_KIND").count() - code.matches("LIGHT_KIND_").count();
+        assert_eq!(reads, switches + 1, "LIGHT_KIND is read outside `switch LIGHT_KIND` (1: its declaration)");
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src").join("gpu");
+        for entry in std::fs::read_dir(&dir).expect("src/gpu is readable") {
+            let path = entry.expect("an entry of src/gpu").path();
+            if path.extension().is_some_and(|e| e == "wgsl") && !path.ends_with("light_kind.wgsl") {
+                let text = std::fs::read_to_string(&path).expect("a WGSL file is readable");
+                assert!(!text.contains("LIGHT_KIND"), "{}: names LIGHT_KIND; ask light_kind.wgsl", path.display());
+            }
+        }
+    }
 }

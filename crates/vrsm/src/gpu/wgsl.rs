@@ -322,7 +322,9 @@ mod tests {
     fn pieces_come_once_after_what_they_require() {
         let source = assemble(&[&WALK, &SEGMENT, &LIT_RANGES], "struct WalkContext { x: f32, }\nvar<private> segments: array<f32, 4>;\nfn boundary(ctx: WalkContext, u: f32) -> vec3<f32> { return vec3<f32>(u); }").unwrap();
         let at = |needle: &str| source.find(needle).unwrap_or_else(|| panic!("{needle} missing"));
-        assert!(at("struct FrameUniforms") < at("fn phase_hg") && at("fn phase_hg") < at("fn light_is_directional"));
+        assert!(
+            at("struct FrameUniforms") < at("fn phase_hg") && at("fn phase_hg") < at("fn light_lit_from_near_face")
+        );
         assert!(at("struct Walk {") < at("fn segment_end("));
         assert_eq!(source.matches("struct Segment {").count(), 1, "a piece required twice is included once");
     }

@@ -77,6 +77,15 @@ impl LightKind {
         }
     }
 
+    /// The name of the kind's emission ([`Light::emission`]): a spot light's radiant intensity, a
+    /// directional light's irradiance.
+    pub const fn emission_name(self) -> &'static str {
+        match self {
+            LightKind::Spot => "intensity",
+            LightKind::Directional => "irradiance",
+        }
+    }
+
     /// Whether the light's rays are parallel (the directional light's, from infinity), so that a
     /// triangle's shadow volume is a prism, not a frustum from the light's position.
     pub const fn has_parallel_rays(self) -> bool {
@@ -136,11 +145,6 @@ impl Light {
             Light::Spot(_) => LightKind::Spot,
             Light::Directional(_) => LightKind::Directional,
         }
-    }
-
-    /// Whether this is a directional light.
-    pub fn is_directional(&self) -> bool {
-        self.kind() == LightKind::Directional
     }
 
     /// Where the light is and where it faces.
