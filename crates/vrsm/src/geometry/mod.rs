@@ -358,9 +358,9 @@ impl LightFrame {
         }
     }
 
-    /// How far back towards the light the light ray ends that reaches light path `path`: at the point
-    /// light, `path` back, or at infinity for a directional light (the maps' cap over a solid the near plane
-    /// cuts counts the crossings on that way).
+    /// How far the light ray through a point at light path `path` runs back towards the light: `path`, to a
+    /// point light, or to infinity for a directional light. The maps' cap over a solid that the near plane
+    /// cuts counts the surfaces that way crosses.
     pub fn reach_back_to_light(&self, path: f32) -> f32 {
         match self.kind {
             LightKind::Spot => path,

@@ -53,8 +53,8 @@ impl RayLight {
 }
 
 /// The in-scatter integrand per unit emission at ray parameter `t`, without visibility:
-/// `T(t) σ_s p(μ) T_L / |x - L|²`, or `T(t) σ_s p(μ) T_L` for a directional light. The reference's
-/// quadratures sample this.
+/// `T(t) σ_s p(μ) T_L / |x - L|²`, or `T(t) σ_s p(μ) T_L` for a directional light: what the interval
+/// integrals integrate, and what the tests' brute-force sums sample.
 /// WGSL twin: `inscatter_density` in light_kind.wgsl.
 pub fn inscatter_density(medium: &Channel, ray: &RayLight, t: f32) -> f32 {
     match *ray {
